@@ -1,0 +1,103 @@
+// Pinhole camera passes (pipeline labels rangesim.camera.rays, rangesim.camera.image):
+// ray generation with Brown–Conrady distortion, and hits → depth, range, intensity, normal,
+// labels. Includes shared/types.wgsl. Rust side: src/sensor/camera.rs.
+
+// Rust twin: GpuCameraParams.
+struct CameraParams {
+    axis_x: vec4<f32>,
+    axis_y: vec4<f32>,
+    axis_z: vec4<f32>,
+    origin: vec4<f32>,
+    intrinsics: vec4<f32>,
+    distortion: vec4<f32>,
+    width: u32,
+    height: u32,
+    min_range: f32,
+    max_range: f32,
+    band: vec4<u32>,
+}
+
+// Rust twin: GpuCameraPixel.
+struct CameraPixel {
+    depth: f32,
+    range: f32,
+    intensity: f32,
+    material: u32,
+    normal: vec3<f32>,
+    object: u32,
+}
+
+@group(0) @binding(0) var<uniform> cam: CameraParams;
+@group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
+@group(0) @binding(2) var<storage, read> hits: array<Hit>;
+@group(0) @binding(3) var<storage, read> materials: array<Material>;
+@group(0) @binding(4) var<storage, read> prim_object: array<u32>;
+@group(0) @binding(5) var<storage, read_write> pixels: array<CameraPixel>;
+
+// Index within the band of this invocation (2-D dispatch of 64-wide groups).
+fn band_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * 64u;
+}
+
+// Inverts Brown–Conrady (k1, k2, p1, p2): distorted normalised coordinates → undistorted,
+// by fixed-point iteration (converges for the distortions of real lenses).
+fn undistort(xd: vec2<f32>, k: vec4<f32>) -> vec2<f32> {
+    var p = xd;
+    for (var it = 0; it < 20; it++) {
+        let r2 = dot(p, p);
+        let radial = 1.0 + k.x * r2 + k.y * r2 * r2;
+        let tx = 2.0 * k.z * p.x * p.y + k.w * (r2 + 2.0 * p.x * p.x);
+        let ty = k.z * (r2 + 2.0 * p.y * p.y) + 2.0 * k.w * p.x * p.y;
+        p = (xd - vec2<f32>(tx, ty)) / radial;
+    }
+    return p;
+}
+
+@compute @workgroup_size(64)
+fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = band_index(gid, groups);
+    if i >= cam.band.y * cam.width {
+        return;
+    }
+    let px = i % cam.width;
+    let py = cam.band.x + i / cam.width;
+    let f = cam.intrinsics;
+    let xd = vec2<f32>((f32(px) + 0.5 - f.z) / f.x, (f32(py) + 0.5 - f.w) / f.y);
+    let xu = undistort(xd, cam.distortion);
+    let d_opt = normalize(vec3<f32>(xu, 1.0));
+    let d = normalize(cam.axis_x.xyz * d_opt.x + cam.axis_y.xyz * d_opt.y + cam.axis_z.xyz * d_opt.z);
+    rays[i] = Ray(cam.origin.xyz, 0.0, d, f32_inf());
+}
+
+// REP 118 classification of a measured value v: −inf nearer than min, +inf beyond max.
+fn classify(v: f32) -> f32 {
+    if v < cam.min_range {
+        return f32_neg_inf();
+    }
+    if v > cam.max_range {
+        return f32_inf();
+    }
+    return v;
+}
+
+@compute @workgroup_size(64)
+fn make_image(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = band_index(gid, groups);
+    if i >= cam.band.y * cam.width {
+        return;
+    }
+    let h = hits[i];
+    if h.prim == NO_HIT {
+        pixels[i] = CameraPixel(f32_nan(), f32_nan(), 0.0, 0u, vec3<f32>(0.0), 0u);
+        return;
+    }
+    let d = rays[i].dir;
+    let range = h.t;
+    let depth = h.t * dot(d, cam.axis_z.xyz);
+    let in_range = range >= cam.min_range && range <= cam.max_range;
+    let cos_inc = abs(dot(h.normal, d));
+    let refl = materials[h.material].reflectivity;
+    let intensity = select(0.0, refl * cos_inc / (range * range), in_range);
+    let n = vec3<f32>(dot(h.normal, cam.axis_x.xyz), dot(h.normal, cam.axis_y.xyz), dot(h.normal, cam.axis_z.xyz));
+    pixels[i] = CameraPixel(classify(depth), classify(range), intensity, h.material + 1u, n, prim_object[h.prim] + 1u);
+}

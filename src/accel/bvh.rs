@@ -1,0 +1,101 @@
+//! BVH build with obvhs (PLOC + reinsertion, parallel): one BVH2 for the WGSL traversal and the
+//! CPU reference, and on demand a CWBVH for the native CPU backend.
+
+use std::time::{Duration, Instant};
+
+use glam::Vec3A;
+use obvhs::bvh2::Bvh2;
+use obvhs::cwbvh::CwBvh;
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+
+use crate::error::{Error, Result};
+use crate::scene::Scene;
+
+/// Most triangles in one BVH2 leaf: small leaves keep the GPU's per-lane loops short.
+pub const MAX_LEAF_TRIANGLES: u32 = 4;
+
+/// Build figures for `rangesim info` and the bench.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct BuildStats {
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// BVH2 nodes.
+    pub nodes: usize,
+    /// Deepest leaf (root = 0).
+    pub max_depth: usize,
+    /// Wall time of the build, s.
+    pub build_s: f64,
+}
+
+/// The scene's triangles in obvhs form with their BVH2.
+pub struct Accel {
+    /// Triangles in scene order (obvhs layout, 16-byte lanes).
+    pub triangles: Vec<Triangle>,
+    /// The BVH2 (leaf ranges index `bvh2.primitive_indices`).
+    pub bvh2: Bvh2,
+    /// Build figures.
+    pub stats: BuildStats,
+}
+
+impl Accel {
+    /// Builds the BVH2 of `scene`. Fails on an empty scene.
+    pub fn build(scene: &Scene) -> Result<Accel> {
+        Self::build_triangles(&scene.triangles)
+    }
+
+    /// Builds the BVH2 of raw triangles (vertices in any frame).
+    pub fn build_triangles(tris: &[[glam::Vec3; 3]]) -> Result<Accel> {
+        if tris.is_empty() {
+            return Err(Error::EmptyScene("scene".into()));
+        }
+        if tris.len() >= (1 << 31) {
+            return Err(Error::Limit(format!("{} triangles: at most 2^31 are supported", tris.len())));
+        }
+        let triangles: Vec<Triangle> = tris
+            .iter()
+            .map(|t| Triangle { v0: Vec3A::from(t[0]), v1: Vec3A::from(t[1]), v2: Vec3A::from(t[2]) })
+            .collect();
+        let start = Instant::now();
+        let mut params = BvhBuildParams::medium_build();
+        params.max_prims_per_leaf = MAX_LEAF_TRIANGLES;
+        let mut core = Duration::ZERO;
+        let bvh2 = obvhs::bvh2::builder::build_bvh2_from_tris(&triangles, params, &mut core);
+        let build_s = start.elapsed().as_secs_f64();
+        let stats = BuildStats {
+            triangles: triangles.len(),
+            nodes: bvh2.nodes.len(),
+            max_depth: depth(&bvh2),
+            build_s,
+        };
+        Ok(Accel { triangles, bvh2, stats })
+    }
+
+    /// Builds the compressed wide BVH (8-wide, obvhs CWBVH) used by the native CPU backend.
+    pub fn build_cwbvh(&self) -> CwBvh {
+        let mut core = Duration::ZERO;
+        obvhs::cwbvh::builder::build_cwbvh_from_tris(
+            &self.triangles,
+            BvhBuildParams::medium_build(),
+            &mut core,
+        )
+    }
+}
+
+/// Deepest level of the BVH2 (iterative: deep trees must not overflow the call stack).
+fn depth(bvh: &Bvh2) -> usize {
+    if bvh.nodes.is_empty() {
+        return 0;
+    }
+    let mut max = 0;
+    let mut stack = vec![(0usize, 0usize)];
+    while let Some((i, d)) = stack.pop() {
+        let n = &bvh.nodes[i];
+        max = max.max(d);
+        if !n.is_leaf() {
+            stack.push((n.first_index as usize, d + 1));
+            stack.push((n.first_index as usize + 1, d + 1));
+        }
+    }
+    max
+}

@@ -1,0 +1,6 @@
+//! Acceleration structures: the obvhs BVH build and its packed GPU byte layout.
+
+pub mod bvh;
+pub mod pack;
+
+pub use bvh::{Accel, BuildStats};

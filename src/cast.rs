@@ -1,0 +1,127 @@
+//! The cast stage: a batch of rays in, a batch of hits out, behind one seam. Sensors call
+//! [`Caster`] and never know whether the WGSL traversal or the native CPU backend ran it, so
+//! secondary rays (bounces, visibility) are just further casts.
+
+use std::sync::Arc;
+
+use crate::accel::{pack, Accel};
+use crate::cpu::backend::CpuCaster;
+use crate::error::{Error, Result};
+use crate::gpu::layout::{GpuHit, GpuRay};
+use crate::gpu::raycast::RayCaster;
+use crate::gpu::Gpu;
+use crate::scene::Scene;
+
+/// What a cast looks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Query {
+    /// The nearest hit in (tmin, tmax).
+    Closest,
+    /// Any hit in (tmin, tmax) (visibility / shadow rays); `t` is that hit's distance.
+    Any,
+}
+
+/// Which implementation casts the rays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// WGSL traversal on the wgpu device.
+    Gpu,
+    /// Native CPU traversal on all cores.
+    Cpu,
+    /// The GPU when the adapter is a real GPU, else the CPU backend.
+    Auto,
+}
+
+enum Imp {
+    Gpu(RayCaster),
+    Cpu(CpuCaster),
+}
+
+/// The cast stage of a run: the scene's acceleration structure on the chosen backend.
+pub struct Caster {
+    accel: Arc<Accel>,
+    imp: Imp,
+}
+
+const HIT_BYTES: u64 = std::mem::size_of::<GpuHit>() as u64;
+const RAY_BYTES: u64 = std::mem::size_of::<GpuRay>() as u64;
+
+impl Caster {
+    /// Prepares `backend` (auto resolved against `gpu`) for `accel` built from `scene`.
+    pub fn new(gpu: &Gpu, accel: Arc<Accel>, scene: &Scene, backend: Backend) -> Result<Caster> {
+        Self::with_materials(gpu, accel, &scene.material, &scene.object, backend)
+    }
+
+    /// As [`Caster::new`], from per-triangle material and object indices.
+    pub fn with_materials(gpu: &Gpu, accel: Arc<Accel>, material: &[u32], object: &[u32], backend: Backend) -> Result<Caster> {
+        let imp = match resolve(backend, gpu) {
+            Backend::Cpu => Imp::Cpu(CpuCaster::new(&accel, material)),
+            _ => Imp::Gpu(RayCaster::new(gpu, &pack::pack(&accel, material, object)?)?),
+        };
+        Ok(Caster { accel, imp })
+    }
+
+    /// `"gpu"` or `"cpu"`.
+    pub fn backend_name(&self) -> &'static str {
+        match self.imp {
+            Imp::Gpu(_) => "gpu",
+            Imp::Cpu(_) => "cpu",
+        }
+    }
+
+    /// The acceleration structure.
+    pub fn accel(&self) -> &Accel {
+        &self.accel
+    }
+
+    /// Casts `count` rays held in device buffer `rays` into device buffer `hits`. Work
+    /// submitted earlier on the queue (ray generation) is complete before the rays are read;
+    /// the hits are in place for passes submitted afterwards.
+    pub fn cast_device(&self, gpu: &Gpu, rays: &wgpu::Buffer, hits: &wgpu::Buffer, count: u32, query: Query) -> Result<()> {
+        match &self.imp {
+            Imp::Gpu(rc) => rc.cast(gpu, rays, hits, count, query),
+            Imp::Cpu(cpu) => {
+                let bytes = gpu.read_back(rays, 0, count as u64 * RAY_BYTES)?;
+                let rays: Vec<GpuRay> = bytemuck::pod_collect_to_vec(&bytes);
+                let out = cpu.cast(&self.accel, &rays, query);
+                gpu.queue.write_buffer(hits, 0, bytemuck::cast_slice(&out));
+                Ok(())
+            }
+        }
+    }
+
+    /// Casts rays in host memory; hits in host memory.
+    pub fn cast_host(&self, gpu: &Gpu, rays: &[GpuRay], query: Query) -> Result<Vec<GpuHit>> {
+        match &self.imp {
+            Imp::Gpu(rc) => rc.cast_host(gpu, rays, query),
+            Imp::Cpu(cpu) => Ok(cpu.cast(&self.accel, rays, query)),
+        }
+    }
+
+    /// Bytes of a hit buffer for `count` rays.
+    pub fn hit_bytes(count: u32) -> u64 {
+        count as u64 * HIT_BYTES
+    }
+}
+
+/// Resolves `Auto`: a real GPU casts on the GPU; a software rasteriser (lavapipe) hands the
+/// cast to the native CPU backend, which is far faster there.
+pub fn resolve(backend: Backend, gpu: &Gpu) -> Backend {
+    match backend {
+        Backend::Auto if gpu.is_software() => Backend::Cpu,
+        Backend::Auto => Backend::Gpu,
+        b => b,
+    }
+}
+
+impl std::str::FromStr for Query {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "closest" => Ok(Query::Closest),
+            "any" => Ok(Query::Any),
+            _ => Err(Error::config("<command line>", "query", "expected closest or any")),
+        }
+    }
+}

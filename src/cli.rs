@@ -1,0 +1,214 @@
+//! Command-line interface: `render`, `info`, `adapters`, `cast`, `bench`.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{bail, Context};
+use clap::{Parser, Subcommand};
+use rangesim::accel::Accel;
+use rangesim::cast::{Backend, Caster, Query};
+use rangesim::gpu::layout::GpuRay;
+use rangesim::gpu::{context, Gpu};
+use rangesim::render::{self, RenderOptions};
+use rangesim::{bench, config, scene};
+
+/// GPU-accelerated range-sensor simulator.
+#[derive(Parser)]
+#[command(name = "rangesim", version, about)]
+struct Cli {
+    /// Print only warnings and errors.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render every sensor of a scene for every frame into OUT/<scene>/.
+    Render {
+        /// Scene file (.toml).
+        scene: PathBuf,
+        /// Output root folder.
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Number of frames (overrides [run] frames).
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Seed (overrides [run] seed).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Cast backend.
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: Backend,
+    },
+    /// Describe a mesh or scene file: triangles, materials, bounds, BVH build.
+    Info {
+        /// A .gltf, .glb, .obj or scene .toml file.
+        file: PathBuf,
+    },
+    /// List the GPU adapters wgpu sees and which one would be chosen.
+    Adapters,
+    /// Cast raw rays (f32 records ox oy oz dx dy dz) against a mesh; write one f32 distance per ray.
+    Cast {
+        /// Mesh file, in its own coordinates (no up-axis rotation).
+        mesh: PathBuf,
+        /// Rays file: little-endian f32 records ox oy oz dx dy dz, unit directions.
+        #[arg(long)]
+        rays: PathBuf,
+        /// Output file: one little-endian f32 distance per ray, +inf for a miss.
+        #[arg(long)]
+        out: PathBuf,
+        /// Cast this many times (each timed).
+        #[arg(long, default_value_t = 1)]
+        repeat: u32,
+        /// Cast backend.
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: Backend,
+        /// closest or any.
+        #[arg(long, default_value = "closest")]
+        query: Query,
+    },
+    /// Measure the ray-cast core and the sensor pipelines on the shipped scenes.
+    Bench {
+        /// Folder with the shipped scenes.
+        #[arg(long, default_value = "scenes")]
+        scenes: PathBuf,
+        /// Fewer repeats (a quick look, not a measurement).
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+/// Runs the CLI; errors are printed with their context chain, exit code 1.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let level = if cli.quiet { "warn" } else { "info" };
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(format!("warn,rangesim={level}")))
+        .format_timestamp(None)
+        .init();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Render { scene, out, frames, seed, backend } => {
+            let cfg = config::load(&scene)?;
+            let opts = RenderOptions { out, frames, seed, quiet: cli.quiet, backend };
+            let s = render::render(&cfg, &opts)?;
+            if !cli.quiet {
+                println!(
+                    "rendered {} frame(s), skipped {} complete, in {:.2} s ({} backend on {}): {}",
+                    s.rendered, s.skipped, s.frames_s, s.backend, s.adapter, s.dir.display()
+                );
+            }
+            Ok(())
+        }
+        Command::Info { file } => info(&file),
+        Command::Adapters => {
+            let list = context::list_adapters();
+            let chosen = context::choose(&list);
+            if list.is_empty() {
+                println!("no adapters. {}", context::NO_ADAPTER_HINT);
+            }
+            for (i, (info, compute)) in list.iter().enumerate() {
+                let mark = if Some(i) == chosen { "*" } else { " " };
+                let note = if *compute { "" } else { "  (no compute shaders)" };
+                println!("{mark} {}{note}", context::describe(info));
+            }
+            Ok(())
+        }
+        Command::Cast { mesh, rays, out, repeat, backend, query } => cast(&mesh, &rays, &out, repeat, backend, query),
+        Command::Bench { scenes, quick } => {
+            let report = bench::run(&scenes, quick)?;
+            println!("{}", report);
+            Ok(())
+        }
+    }
+}
+
+fn info(file: &Path) -> anyhow::Result<()> {
+    let is_toml = file.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+    let (scene, sensors) = if is_toml {
+        let cfg = config::load(file)?;
+        let names: Vec<String> = cfg.sensors.iter().map(|s| format!("{} ({})", s.name, s.config.kind())).collect();
+        (render::load_scene(&cfg)?, names)
+    } else {
+        let m = scene::load_mesh_file(file)?;
+        for w in &m.warnings {
+            log::warn!("{}: {w}", file.display());
+        }
+        let n = m.triangles.len();
+        let s = scene::Scene { triangles: m.triangles, material: m.material, object: vec![0; n], materials: m.materials };
+        (s, Vec::new())
+    };
+    if scene.triangles.is_empty() {
+        bail!("{}: no triangles", file.display());
+    }
+    let accel = Accel::build(&scene)?;
+    let (lo, hi) = scene.bounds().unwrap_or_default();
+    let mats: Vec<_> = scene
+        .materials
+        .iter()
+        .map(|m| serde_json::json!({"name": m.name, "reflectivity": m.reflectivity, "specularity": m.specularity, "transmission": m.transmission}))
+        .collect();
+    let v = serde_json::json!({
+        "file": file, "triangles": scene.triangles.len(), "materials": mats,
+        "bounds_min": lo.to_array(), "bounds_max": hi.to_array(),
+        "bvh": accel.stats, "sensors": sensors,
+    });
+    println!("{}", serde_json::to_string_pretty(&v)?);
+    Ok(())
+}
+
+fn read_rays(path: &Path) -> anyhow::Result<Vec<GpuRay>> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read the rays file", path.display()))?;
+    if bytes.len() % 24 != 0 {
+        bail!("{}: size {} bytes is not a multiple of 24 (records of 6 little-endian f32: ox oy oz dx dy dz)", path.display(), bytes.len());
+    }
+    let vals: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    vals.chunks_exact(6)
+        .enumerate()
+        .map(|(i, r)| {
+            let len = (r[3] * r[3] + r[4] * r[4] + r[5] * r[5]).sqrt();
+            if !r.iter().all(|v| v.is_finite()) || (len - 1.0).abs() > 1e-3 {
+                bail!("{}: ray {i}: origin and direction must be finite and the direction of unit length (|d| = {len})", path.display());
+            }
+            Ok(GpuRay::new([r[0], r[1], r[2]], [r[3], r[4], r[5]], 0.0, f32::INFINITY))
+        })
+        .collect()
+}
+
+fn cast(mesh: &Path, rays: &Path, out: &Path, repeat: u32, backend: Backend, query: Query) -> anyhow::Result<()> {
+    let m = scene::load_mesh_file(mesh)?;
+    let rays = read_rays(rays)?;
+    let object = vec![0u32; m.triangles.len()];
+    let t = Instant::now();
+    let accel = Arc::new(Accel::build_triangles(&m.triangles).with_context(|| format!("{}", mesh.display()))?);
+    let gpu = Gpu::new()?;
+    let caster = Caster::with_materials(&gpu, accel.clone(), &m.material, &object, backend)?;
+    let build_s = t.elapsed().as_secs_f64();
+    let mut cast_s = Vec::new();
+    let mut hits = Vec::new();
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        hits = caster.cast_host(&gpu, &rays, query)?;
+        cast_s.push(t.elapsed().as_secs_f64());
+    }
+    let bytes: Vec<u8> = hits.iter().flat_map(|h| h.t.to_le_bytes()).collect();
+    rangesim::output::atomic::write(out, &bytes)?;
+    let line = serde_json::json!({
+        "adapter": gpu.info.name, "backend": caster.backend_name(), "triangles": m.triangles.len(),
+        "rays": rays.len(), "build_s": build_s, "cast_s": cast_s,
+    });
+    println!("{line}");
+    Ok(())
+}

@@ -1,0 +1,391 @@
+//! The scene file (TOML): meshes, material overrides, the sensor rig, the trajectory and run
+//! settings, validated once into a [`RunConfig`]. Every error names the file, the key and what
+//! is allowed.
+//!
+//! ```toml
+//! name = "room"                 # optional; default: the file's stem
+//! [[mesh]]
+//! path = "room.glb"             # relative to the scene file
+//! translation = [0, 0, 0]       # metres
+//! rotation_deg = [0, 0, 0]      # roll, pitch, yaw (R = Rz·Ry·Rx); or `rotation` in radians
+//! scale = 1.0                   # or [sx, sy, sz]
+//! up = "y"                      # "y" (default, glTF and most OBJ) or "z"
+//! [material."Glass"]            # overrides by material name
+//! reflectivity = 0.1
+//! transmission = 0.9
+//! [[sensor]]
+//! name = "front"
+//! kind = "camera"               # the sensor's own keys follow (see its module doc)
+//! translation = [1, 2, 1.5]
+//! rotation_deg = [0, 0, 90]     # body frame: x forward, y left, z up
+//! [trajectory]                  # moves the whole rig
+//! rate_hz = 10                  # one frame every 1/rate_hz seconds
+//! [[trajectory.keyframe]]
+//! t = 0.0
+//! translation = [0, 0, 0]
+//! rotation_deg = [0, 0, 0]
+//! [run]
+//! frames = 1                    # default: 1, or the whole trajectory
+//! seed = 1
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use glam::{Mat4, Quat, Vec3};
+use serde::de::DeserializeOwned;
+use serde::Deserialize;
+use sha2::{Digest, Sha256};
+
+use crate::error::{Error, Result};
+use crate::pose::{Pose, Trajectory};
+use crate::scene::{MaterialOverride, MeshPlacement, UpAxis};
+use crate::sensor::{self, SensorConfig};
+
+/// The validated run configuration of one scene file.
+#[derive(Debug)]
+pub struct RunConfig {
+    /// The scene file.
+    pub path: PathBuf,
+    /// Scene name (output folder name).
+    pub name: String,
+    /// SHA-256 (hex) of the scene file and every mesh file it loads.
+    pub scene_hash: String,
+    /// Meshes to load.
+    pub meshes: Vec<MeshPlacement>,
+    /// Material overrides by name.
+    pub materials: BTreeMap<String, MaterialOverride>,
+    /// The sensor rig.
+    pub sensors: Vec<SensorSpec>,
+    /// Rig trajectory (empty: the rig stays at the world origin).
+    pub trajectory: Trajectory,
+    /// Frame rate, Hz.
+    pub rate_hz: f64,
+    /// Number of frames.
+    pub frames: u32,
+    /// Seed of every noise source.
+    pub seed: u64,
+}
+
+impl RunConfig {
+    /// Time of frame `i`, s.
+    pub fn frame_time(&self, i: u32) -> f64 {
+        self.trajectory.start() + i as f64 / self.rate_hz
+    }
+}
+
+/// One sensor of the rig: its name, mount pose on the rig, and its kind's validated config.
+#[derive(Debug)]
+pub struct SensorSpec {
+    /// Unique name; also the output sub-folder.
+    pub name: String,
+    /// Mount pose in the rig frame.
+    pub mount: Pose,
+    /// The kind-specific configuration.
+    pub config: Box<dyn SensorConfig>,
+}
+
+/// Context for config errors: the file and the key path under construction.
+#[derive(Debug, Clone)]
+pub struct Ctx<'a> {
+    /// The scene file.
+    pub path: &'a Path,
+    /// Dotted key prefix, e.g. `sensor[0]`.
+    pub key: String,
+}
+
+impl<'a> Ctx<'a> {
+    /// A context for `path` at the top level.
+    pub fn new(path: &'a Path) -> Self {
+        Ctx { path, key: String::new() }
+    }
+    /// Child context `prefix.key`.
+    pub fn at(&self, key: &str) -> Ctx<'a> {
+        let key = match (self.key.is_empty(), key.starts_with('[')) {
+            (true, _) => key.to_string(),
+            (false, true) => format!("{}{key}", self.key),
+            (false, false) => format!("{}.{key}", self.key),
+        };
+        Ctx { path: self.path, key }
+    }
+    /// An error at this context's key (or at `key` below it when non-empty).
+    pub fn err(&self, key: &str, message: impl Into<String>) -> Error {
+        let key = if key.is_empty() { self.key.clone() } else { self.at(key).key };
+        Error::config(self.path, key, message)
+    }
+    /// Deserializes `value` into `T`, naming the failing field in the error.
+    pub fn parse<T: DeserializeOwned>(&self, value: toml::Value) -> Result<T> {
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let inner = e.path().to_string();
+            let key = if inner == "." || inner.is_empty() { String::new() } else { inner };
+            self.err(&key, e.into_inner().to_string())
+        })
+    }
+    /// Checks that `v` is finite and within `lo..=hi`.
+    pub fn range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(self.err(key, format!("{v} is out of range: allowed {lo} to {hi}")))
+        }
+    }
+}
+
+/// Mount or keyframe pose keys: `translation` (m) and `rotation_deg` or `rotation` (rad).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PoseKeys {
+    translation: Option<[f64; 3]>,
+    rotation_deg: Option<[f64; 3]>,
+    rotation: Option<[f64; 3]>,
+}
+
+const POSE_KEYS: [&str; 3] = ["translation", "rotation_deg", "rotation"];
+
+impl PoseKeys {
+    /// Removes the pose keys from `table` and validates them.
+    fn take(table: &mut toml::Table, ctx: &Ctx) -> Result<Pose> {
+        let mut sub = toml::Table::new();
+        for k in POSE_KEYS {
+            if let Some(v) = table.remove(k) {
+                sub.insert(k.to_string(), v);
+            }
+        }
+        let keys: PoseKeys = ctx.parse(toml::Value::Table(sub))?;
+        keys.pose(ctx)
+    }
+
+    fn pose(&self, ctx: &Ctx) -> Result<Pose> {
+        let t = self.translation.unwrap_or([0.0; 3]);
+        let rpy = match (self.rotation_deg, self.rotation) {
+            (Some(_), Some(_)) => {
+                return Err(ctx.err("rotation", "give `rotation_deg` or `rotation`, not both"))
+            }
+            (Some(d), None) => d.map(f64::to_radians),
+            (None, Some(r)) => r,
+            (None, None) => [0.0; 3],
+        };
+        if t.iter().chain(&rpy).any(|v| !v.is_finite()) {
+            return Err(ctx.err("translation", "pose values must be finite numbers"));
+        }
+        Ok(Pose::from_rpy(t, rpy))
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+enum Scale {
+    Uniform(f32),
+    PerAxis([f32; 3]),
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MeshKeys {
+    path: PathBuf,
+    scale: Option<Scale>,
+    up: Option<UpAxis>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RunKeys {
+    frames: Option<u64>,
+    seed: Option<u64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrajectoryKeys {
+    rate_hz: Option<f64>,
+    #[serde(default)]
+    keyframe: Vec<toml::Table>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KeyframeTime {
+    t: f64,
+}
+
+const TOP_KEYS: [&str; 6] = ["name", "mesh", "material", "sensor", "trajectory", "run"];
+
+/// Reads and validates a scene file.
+pub fn load(path: &Path) -> Result<RunConfig> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut doc: toml::Table = toml::from_str(&text).map_err(|e| Error::format(path, e.to_string()))?;
+    let ctx = Ctx::new(path);
+    if let Some(k) = doc.keys().find(|k| !TOP_KEYS.contains(&k.as_str())) {
+        return Err(ctx.err(k, format!("unknown key; expected one of {}", TOP_KEYS.join(", "))));
+    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = match doc.remove("name") {
+        Some(v) => ctx.parse::<String>(v).map_err(|_| ctx.err("name", "must be a string"))?,
+        None => path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned()),
+    };
+    check_file_name(&ctx, "name", &name)?;
+    let meshes = parse_meshes(&ctx, doc.remove("mesh"), dir)?;
+    let materials = parse_materials(&ctx, doc.remove("material"))?;
+    let sensors = parse_sensors(&ctx, doc.remove("sensor"))?;
+    let (trajectory, rate_hz) = parse_trajectory(&ctx, doc.remove("trajectory"))?;
+    let run: RunKeys = match doc.remove("run") {
+        Some(v) => ctx.at("run").parse(v)?,
+        None => RunKeys::default(),
+    };
+    let default_frames = (trajectory.duration() * rate_hz + 1e-9).floor() as u64 + 1;
+    let frames = run.frames.unwrap_or(default_frames);
+    if !(1..=10_000_000).contains(&frames) {
+        return Err(ctx.err("run.frames", format!("{frames} is out of range: allowed 1 to 10000000")));
+    }
+    let scene_hash = hash_files(path, &text, &meshes)?;
+    Ok(RunConfig {
+        path: path.to_path_buf(),
+        name,
+        scene_hash,
+        meshes,
+        materials,
+        sensors,
+        trajectory,
+        rate_hz,
+        frames: frames as u32,
+        seed: run.seed.unwrap_or(0),
+    })
+}
+
+/// Names used as folder names must be plain: letters, digits, `_`, `-`, `.`.
+fn check_file_name(ctx: &Ctx, key: &str, name: &str) -> Result<()> {
+    let ok = !name.is_empty()
+        && !name.starts_with('.')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
+    if ok {
+        Ok(())
+    } else {
+        Err(ctx.err(key, format!("{name:?} is not allowed: use letters, digits, '_', '-', '.'")))
+    }
+}
+
+fn array_of_tables(ctx: &Ctx, key: &str, v: Option<toml::Value>) -> Result<Vec<toml::Table>> {
+    match v {
+        None => Ok(Vec::new()),
+        Some(toml::Value::Array(items)) => items
+            .into_iter()
+            .enumerate()
+            .map(|(i, item)| match item {
+                toml::Value::Table(t) => Ok(t),
+                _ => Err(ctx.err(&format!("{key}[{i}]"), "must be a table")),
+            })
+            .collect(),
+        Some(_) => Err(ctx.err(key, format!("must be an array of tables ([[{key}]])"))),
+    }
+}
+
+fn parse_meshes(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<Vec<MeshPlacement>> {
+    let tables = array_of_tables(ctx, "mesh", v)?;
+    if tables.is_empty() {
+        return Err(ctx.err("mesh", "the scene needs at least one [[mesh]] entry"));
+    }
+    tables
+        .into_iter()
+        .enumerate()
+        .map(|(i, mut t)| {
+            let c = ctx.at(&format!("mesh[{i}]"));
+            let pose = PoseKeys::take(&mut t, &c)?;
+            let keys: MeshKeys = c.parse(toml::Value::Table(t))?;
+            let scale = match keys.scale {
+                None => Vec3::ONE,
+                Some(Scale::Uniform(s)) => Vec3::splat(s),
+                Some(Scale::PerAxis(s)) => Vec3::from(s),
+            };
+            if !scale.is_finite() || scale.min_element() <= 0.0 {
+                return Err(c.err("scale", "must be finite and > 0"));
+            }
+            let path = dir.join(&keys.path);
+            if !path.is_file() {
+                return Err(c.err("path", format!("mesh file {} does not exist", path.display())));
+            }
+            let q = pose.rotation;
+            let transform = Mat4::from_scale_rotation_translation(
+                scale,
+                Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32),
+                pose.translation.as_vec3(),
+            );
+            Ok(MeshPlacement { path, up: keys.up.unwrap_or(UpAxis::Y), transform })
+        })
+        .collect()
+}
+
+fn parse_materials(ctx: &Ctx, v: Option<toml::Value>) -> Result<BTreeMap<String, MaterialOverride>> {
+    let Some(v) = v else { return Ok(BTreeMap::new()) };
+    let toml::Value::Table(t) = v else {
+        return Err(ctx.err("material", "must be a table of [material.\"Name\"] tables"));
+    };
+    t.into_iter()
+        .map(|(name, v)| {
+            let c = ctx.at(&format!("material.{name:?}"));
+            let o: MaterialOverride = c.parse(v)?;
+            if let Some((field, allowed)) = o.invalid_field() {
+                return Err(c.err(field, format!("out of range: allowed {allowed}")));
+            }
+            Ok((name, o))
+        })
+        .collect()
+}
+
+fn parse_sensors(ctx: &Ctx, v: Option<toml::Value>) -> Result<Vec<SensorSpec>> {
+    let tables = array_of_tables(ctx, "sensor", v)?;
+    let mut specs: Vec<SensorSpec> = Vec::new();
+    for (i, mut t) in tables.into_iter().enumerate() {
+        let c = ctx.at(&format!("sensor[{i}]"));
+        let name = match t.remove("name") {
+            Some(toml::Value::String(s)) => s,
+            Some(_) => return Err(c.err("name", "must be a string")),
+            None => format!("sensor{i}"),
+        };
+        check_file_name(&c, "name", &name)?;
+        if specs.iter().any(|s| s.name == name) {
+            return Err(c.err("name", format!("{name:?} is used by another sensor; names must be unique")));
+        }
+        let kind = match t.remove("kind") {
+            Some(toml::Value::String(s)) => s,
+            _ => {
+                return Err(c.err("kind", format!("missing or not a string; expected one of {}", sensor::KINDS.join(", "))))
+            }
+        };
+        let mount = PoseKeys::take(&mut t, &c)?;
+        let config = sensor::parse_config(&kind, t, &c)?;
+        specs.push(SensorSpec { name, mount, config });
+    }
+    Ok(specs)
+}
+
+fn parse_trajectory(ctx: &Ctx, v: Option<toml::Value>) -> Result<(Trajectory, f64)> {
+    let Some(v) = v else { return Ok((Trajectory::default(), 10.0)) };
+    let c = ctx.at("trajectory");
+    let keys: TrajectoryKeys = c.parse(v)?;
+    let rate = keys.rate_hz.unwrap_or(10.0);
+    if !(rate.is_finite() && rate > 0.0 && rate <= 1e6) {
+        return Err(c.err("rate_hz", format!("{rate} is out of range: allowed > 0 and ≤ 1000000")));
+    }
+    let mut keyframes: Vec<(f64, Pose)> = Vec::new();
+    for (i, mut t) in keys.keyframe.into_iter().enumerate() {
+        let kc = c.at(&format!("keyframe[{i}]"));
+        let pose = PoseKeys::take(&mut t, &kc)?;
+        let time: KeyframeTime = kc.parse(toml::Value::Table(t))?;
+        if !time.t.is_finite() || keyframes.last().is_some_and(|(prev, _)| time.t <= *prev) {
+            return Err(kc.err("t", "keyframe times must be finite and strictly increasing"));
+        }
+        keyframes.push((time.t, pose));
+    }
+    Ok((Trajectory { keyframes }, rate))
+}
+
+fn hash_files(path: &Path, text: &str, meshes: &[MeshPlacement]) -> Result<String> {
+    let mut h = Sha256::new();
+    h.update(text.as_bytes());
+    for m in meshes {
+        let bytes = std::fs::read(&m.path).map_err(|e| Error::io(&m.path, e))?;
+        h.update(&bytes);
+    }
+    let _ = path;
+    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+}

@@ -1,0 +1,68 @@
+//! CPU reference of the WGSL traversal: the same BVH2 (obvhs's stack traversal), the same
+//! triangle test. Tests compare the GPU with it per ray.
+
+use glam::Vec3A;
+use obvhs::ray::{Ray, RayHit};
+
+use crate::accel::Accel;
+use crate::cast::Query;
+use crate::cpu::{facing_normal, intersect_triangle};
+use crate::gpu::layout::{GpuHit, GpuRay};
+
+/// Casts one ray through `accel`'s BVH2; `material` gives each triangle's material.
+pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {
+    let o = Vec3A::from(ray.origin);
+    let d = Vec3A::from(ray.dir);
+    let r = Ray::new(o, d, ray.tmin, ray.tmax);
+    let mut best: Option<(f32, f32, f32, u32)> = None;
+    let bvh = &accel.bvh2;
+    let mut test = |r: &Ray, id: usize| {
+        let p = bvh.primitive_indices[id];
+        let t = &accel.triangles[p as usize];
+        match intersect_triangle(o, d, t.v0, t.v1, t.v2, ray.tmin, r.tmax) {
+            Some((th, u, v)) => {
+                best = Some((th, u, v, p));
+                th
+            }
+            None => f32::INFINITY,
+        }
+    };
+    match query {
+        Query::Closest => {
+            let mut hit = RayHit::none();
+            bvh.ray_traverse(r, &mut hit, &mut test);
+        }
+        Query::Any => {
+            bvh.ray_traverse_miss(r, &mut test);
+        }
+    }
+    make_hit(accel, material, d, best)
+}
+
+/// The hit record of `(t, u, v, prim)`, or the miss record.
+pub(crate) fn make_hit(accel: &Accel, material: &[u32], d: Vec3A, best: Option<(f32, f32, f32, u32)>) -> GpuHit {
+    let Some((t, u, v, p)) = best else { return GpuHit::MISS };
+    let tri = &accel.triangles[p as usize];
+    GpuHit {
+        t,
+        prim: p,
+        u,
+        v,
+        normal: facing_normal(tri.v0, tri.v1, tri.v2, d).into(),
+        material: material.get(p as usize).copied().unwrap_or(0),
+    }
+}
+
+/// Brute force over every triangle: the reference of the reference.
+pub fn trace_brute_force(accel: &Accel, material: &[u32], ray: &GpuRay) -> GpuHit {
+    let o = Vec3A::from(ray.origin);
+    let d = Vec3A::from(ray.dir);
+    let mut best: Option<(f32, f32, f32, u32)> = None;
+    for (p, t) in accel.triangles.iter().enumerate() {
+        let tmax = best.map_or(ray.tmax, |b| b.0);
+        if let Some((th, u, v)) = intersect_triangle(o, d, t.v0, t.v1, t.v2, ray.tmin, tmax) {
+            best = Some((th, u, v, p as u32));
+        }
+    }
+    make_hit(accel, material, d, best)
+}

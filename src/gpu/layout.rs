@@ -1,0 +1,197 @@
+//! Rust mirrors of the WGSL structs (twins in `shaders/shared/types.wgsl` and the sensor
+//! shaders). Sizes and member offsets are checked against naga's reflection in
+//! `tests/layout.rs`.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Miss marker for [`GpuHit::prim`] and [`GpuHit::material`].
+pub const NO_HIT: u32 = u32::MAX;
+
+/// A ray. WGSL twin: `Ray` in `shaders/shared/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuRay {
+    /// Origin, metres (world frame).
+    pub origin: [f32; 3],
+    /// Hits nearer than this are ignored, metres.
+    pub tmin: f32,
+    /// Unit direction.
+    pub dir: [f32; 3],
+    /// Hits at or beyond this are ignored, metres (may be +inf).
+    pub tmax: f32,
+}
+
+impl GpuRay {
+    /// A ray from `origin` along unit `dir`, hits accepted in (tmin, tmax).
+    pub fn new(origin: [f32; 3], dir: [f32; 3], tmin: f32, tmax: f32) -> Self {
+        GpuRay { origin, tmin, dir, tmax }
+    }
+}
+
+/// A hit. WGSL twin: `Hit` in `shaders/shared/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuHit {
+    /// Distance along the ray, metres; +inf on a miss.
+    pub t: f32,
+    /// Triangle index in scene order; [`NO_HIT`] on a miss.
+    pub prim: u32,
+    /// Barycentric coordinate of v1.
+    pub u: f32,
+    /// Barycentric coordinate of v2.
+    pub v: f32,
+    /// Unit geometric normal, turned to face the ray origin (zero on a miss).
+    pub normal: [f32; 3],
+    /// Material index; [`NO_HIT`] on a miss.
+    pub material: u32,
+}
+
+impl GpuHit {
+    /// The miss record.
+    pub const MISS: GpuHit = GpuHit {
+        t: f32::INFINITY,
+        prim: NO_HIT,
+        u: 0.0,
+        v: 0.0,
+        normal: [0.0; 3],
+        material: NO_HIT,
+    };
+
+    /// True when the ray hit something.
+    pub fn is_hit(&self) -> bool {
+        self.prim != NO_HIT
+    }
+}
+
+/// A BVH2 node holding both children's boxes. WGSL twin: `BvhNode` in
+/// `shaders/shared/types.wgsl`. A child with `count == 0` is an inner node at index `index`;
+/// otherwise a leaf of `count` triangles starting at triangle `index`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuBvhNode {
+    /// Left child box minimum, metres.
+    pub left_min: [f32; 3],
+    /// Left child: node index or first triangle.
+    pub left_index: u32,
+    /// Left child box maximum, metres.
+    pub left_max: [f32; 3],
+    /// Left child: 0 for an inner node, else triangle count.
+    pub left_count: u32,
+    /// Right child box minimum, metres.
+    pub right_min: [f32; 3],
+    /// Right child: node index or first triangle.
+    pub right_index: u32,
+    /// Right child box maximum, metres.
+    pub right_max: [f32; 3],
+    /// Right child: 0 for an inner node, else triangle count.
+    pub right_count: u32,
+}
+
+/// A triangle in BVH leaf order, full f32. WGSL twin: `Triangle` in
+/// `shaders/shared/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuTriangle {
+    /// Vertex 0, metres.
+    pub v0: [f32; 3],
+    /// Material index.
+    pub material: u32,
+    /// Vertex 1, metres.
+    pub v1: [f32; 3],
+    /// Object index (scene `[[mesh]]` entry).
+    pub object: u32,
+    /// Vertex 2, metres.
+    pub v2: [f32; 3],
+    /// Triangle index in scene order (reported as `Hit.prim`).
+    pub prim: u32,
+}
+
+/// A sensor material. WGSL twin: `Material` in `shaders/shared/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuMaterial {
+    /// Diffuse IR reflectivity, 0..1.
+    pub reflectivity: f32,
+    /// Specular fraction, 0..1.
+    pub specularity: f32,
+    /// Specular (Phong) exponent.
+    pub specular_exponent: f32,
+    /// Transmission, 0..1.
+    pub transmission: f32,
+    /// Acoustic reflectivity, 0..1.
+    pub acoustic_reflectivity: f32,
+    /// Acoustic roughness, 0..1.
+    pub acoustic_roughness: f32,
+    /// Padding to 32 bytes.
+    pub _pad: [f32; 2],
+}
+
+impl From<&crate::scene::Material> for GpuMaterial {
+    fn from(m: &crate::scene::Material) -> Self {
+        GpuMaterial {
+            reflectivity: m.reflectivity,
+            specularity: m.specularity,
+            specular_exponent: m.specular_exponent,
+            transmission: m.transmission,
+            acoustic_reflectivity: m.acoustic_reflectivity,
+            acoustic_roughness: m.acoustic_roughness,
+            _pad: [0.0; 2],
+        }
+    }
+}
+
+/// Parameters of one cast dispatch. WGSL twin: `CastParams` in `shaders/raycast.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuCastParams {
+    /// Rays in this batch.
+    pub count: u32,
+    /// Padding to 16 bytes.
+    pub _pad: [u32; 3],
+}
+
+/// Pinhole camera. WGSL twin: `CameraParams` in `shaders/camera.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuCameraParams {
+    /// World-from-optical rotation, column 0 (optical x = image right), w unused.
+    pub axis_x: [f32; 4],
+    /// Column 1 (optical y = image down), w unused.
+    pub axis_y: [f32; 4],
+    /// Column 2 (optical z = forward), w unused.
+    pub axis_z: [f32; 4],
+    /// Camera centre in the world, metres; w unused.
+    pub origin: [f32; 4],
+    /// fx, fy, cx, cy in pixels.
+    pub intrinsics: [f32; 4],
+    /// Brown–Conrady k1, k2, p1, p2.
+    pub distortion: [f32; 4],
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Nearer returns are reported as −inf, metres.
+    pub min_range: f32,
+    /// Farther returns are reported as +inf, metres.
+    pub max_range: f32,
+    /// First image row of this band, rows in the band, unused, unused.
+    pub band: [u32; 4],
+}
+
+/// One camera pixel's measurements. WGSL twin: `CameraPixel` in `shaders/camera.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuCameraPixel {
+    /// z along the optical axis, metres (REP 118 NaN/±inf).
+    pub depth: f32,
+    /// Euclidean range, metres (REP 118 NaN/±inf).
+    pub range: f32,
+    /// ρ·cos θ·(1 m / r)², 0 for no return.
+    pub intensity: f32,
+    /// Material index + 1 (0 = no hit).
+    pub material: u32,
+    /// Unit normal in the optical frame (zero for no hit).
+    pub normal: [f32; 3],
+    /// Object index + 1 (0 = no hit).
+    pub object: u32,
+}

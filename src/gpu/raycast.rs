@@ -1,0 +1,131 @@
+//! The one ray-cast core on the GPU: BVH and triangles uploaded once, rays in, hits out, in
+//! batches that fit the device's binding and dispatch limits. Shader: `shaders/raycast.wgsl`.
+
+use crate::accel::pack::PackedBvh;
+use crate::cast::Query;
+use crate::error::{Error, Result};
+use crate::gpu::context::{Binding, Gpu};
+use crate::gpu::layout::{GpuCastParams, GpuHit, GpuMaterial, GpuRay};
+use crate::scene::Scene;
+
+const RAY_BYTES: u64 = std::mem::size_of::<GpuRay>() as u64;
+const HIT_BYTES: u64 = std::mem::size_of::<GpuHit>() as u64;
+
+/// Per-scene buffers the sensor passes read: materials and the object of each triangle.
+pub struct GpuScene {
+    /// `array<Material>`, indexed by `Hit.material`.
+    pub materials: wgpu::Buffer,
+    /// `array<u32>`: object index of each triangle, indexed by `Hit.prim`.
+    pub prim_object: wgpu::Buffer,
+}
+
+impl GpuScene {
+    /// Uploads `scene`'s materials and per-triangle objects.
+    pub fn new(gpu: &Gpu, scene: &Scene) -> GpuScene {
+        let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
+        GpuScene {
+            materials: gpu.storage_init("rangesim.materials", bytemuck::cast_slice(&mats), wgpu::BufferUsages::empty()),
+            prim_object: gpu.storage_init("rangesim.prim_object", bytemuck::cast_slice(&scene.object), wgpu::BufferUsages::empty()),
+        }
+    }
+}
+
+/// The WGSL traversal with the scene's BVH resident on the device.
+pub struct RayCaster {
+    nodes: wgpu::Buffer,
+    triangles: wgpu::Buffer,
+    params: wgpu::Buffer,
+    layout: wgpu::BindGroupLayout,
+    closest: wgpu::ComputePipeline,
+    any: wgpu::ComputePipeline,
+    batch: u32,
+}
+
+impl RayCaster {
+    /// Uploads the packed BVH and builds the cast pipelines.
+    pub fn new(gpu: &Gpu, bvh: &PackedBvh) -> Result<RayCaster> {
+        let max = gpu.max_binding_bytes();
+        let node_bytes = std::mem::size_of_val(bvh.nodes.as_slice()) as u64;
+        let tri_bytes = std::mem::size_of_val(bvh.triangles.as_slice()) as u64;
+        if node_bytes > max || tri_bytes > max {
+            return Err(Error::Limit(format!(
+                "the scene needs {} MiB of BVH nodes and {} MiB of triangles in single bindings; \
+                 {} allows {} MiB",
+                node_bytes >> 20, tri_bytes >> 20, gpu.info.name, max >> 20
+            )));
+        }
+        let none = wgpu::BufferUsages::empty();
+        let layout = gpu.layout(
+            "rangesim.raycast",
+            &[Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite, Binding::Uniform],
+        );
+        let module = gpu.shader("raycast.wgsl");
+        // Rays per batch: what one binding holds, a multiple of 1024 so offsets stay aligned.
+        let batch = ((max / HIT_BYTES.max(RAY_BYTES)).min(1 << 22) as u32 / 1024 * 1024).max(1024);
+        Ok(RayCaster {
+            nodes: gpu.storage_init("rangesim.bvh_nodes", bytemuck::cast_slice(&bvh.nodes), none),
+            triangles: gpu.storage_init("rangesim.bvh_triangles", bytemuck::cast_slice(&bvh.triangles), none),
+            params: gpu.uniform("rangesim.cast_params", std::mem::size_of::<GpuCastParams>() as u64),
+            closest: gpu.pipeline_with("rangesim.raycast.closest", &module, "cast_rays", &layout, &[("ANY_HIT", 0.0)]),
+            any: gpu.pipeline_with("rangesim.raycast.any", &module, "cast_rays", &layout, &[("ANY_HIT", 1.0)]),
+            layout,
+            batch,
+        })
+    }
+
+    /// Casts `count` rays from device buffer `rays` into `hits` (both at offset 0).
+    pub fn cast(&self, gpu: &Gpu, rays: &wgpu::Buffer, hits: &wgpu::Buffer, count: u32, query: Query) -> Result<()> {
+        let pipeline = match query {
+            Query::Closest => &self.closest,
+            Query::Any => &self.any,
+        };
+        let mut first = 0u32;
+        while first < count {
+            let n = (count - first).min(self.batch);
+            let params = GpuCastParams { count: n, _pad: [0; 3] };
+            gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+            fn range(buf: &wgpu::Buffer, first: u32, n: u32, stride: u64) -> wgpu::BindingResource<'_> {
+                wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: buf,
+                    offset: first as u64 * stride,
+                    size: wgpu::BufferSize::new(n as u64 * stride),
+                })
+            }
+            let bind = gpu.bind(
+                "rangesim.raycast",
+                &self.layout,
+                &[
+                    self.nodes.as_entire_binding(),
+                    self.triangles.as_entire_binding(),
+                    range(rays, first, n, RAY_BYTES),
+                    range(hits, first, n, HIT_BYTES),
+                    self.params.as_entire_binding(),
+                ],
+            );
+            let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.raycast") });
+            {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("rangesim.raycast"), timestamp_writes: None });
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &bind, &[]);
+                let (gx, gy) = gpu.groups(n);
+                pass.dispatch_workgroups(gx, gy, 1);
+            }
+            gpu.queue.submit([enc.finish()]);
+            first += n;
+        }
+        Ok(())
+    }
+
+    /// Casts rays from host memory and returns the hits in host memory.
+    pub fn cast_host(&self, gpu: &Gpu, rays: &[GpuRay], query: Query) -> Result<Vec<GpuHit>> {
+        if rays.is_empty() {
+            return Ok(Vec::new());
+        }
+        let count = u32::try_from(rays.len()).map_err(|_| Error::Limit("more than 2^32 rays in one cast".into()))?;
+        let ray_buf = gpu.storage_init("rangesim.rays", bytemuck::cast_slice(rays), wgpu::BufferUsages::empty());
+        let hit_buf = gpu.storage("rangesim.hits", count as u64 * HIT_BYTES);
+        self.cast(gpu, &ray_buf, &hit_buf, count, query)?;
+        let bytes = gpu.read_back(&hit_buf, 0, count as u64 * HIT_BYTES)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+}

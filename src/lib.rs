@@ -1,0 +1,21 @@
+//! rangesim: a GPU-accelerated range-sensor simulator.
+//!
+//! Scenes (glTF/OBJ) become one world-space triangle soup ([`scene`]), an obvhs BVH packed for
+//! the GPU ([`accel`]), and one ray-cast core ([`gpu::raycast`], with a native CPU backend
+//! behind the same seam in [`cast`]). Sensors ([`sensor`]) make rays, cast them through the
+//! core and turn hits into measurements; [`output`] writes what they produce.
+
+pub mod accel;
+pub mod bench;
+pub mod cast;
+pub mod config;
+pub mod cpu;
+pub mod error;
+pub mod gpu;
+pub mod output;
+pub mod pose;
+pub mod render;
+pub mod scene;
+pub mod sensor;
+
+pub use error::{Error, Result};

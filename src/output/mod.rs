@@ -1,0 +1,110 @@
+//! Output: turns sensor products into files. A writer never knows what a ray is.
+//!
+//! Every file is written to a temporary name beside its target and renamed into place, so an
+//! interrupted run never leaves a half-written file.
+
+pub mod atomic;
+pub mod exr;
+pub mod golden;
+pub mod manifest;
+pub mod png;
+
+use std::path::{Path, PathBuf};
+
+use crate::error::Result;
+
+/// A float image, row-major, `channels` interleaved values per pixel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImageF32 {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Values per pixel (1 or 3).
+    pub channels: u32,
+    /// `width × height × channels` values, row 0 first.
+    pub data: Vec<f32>,
+}
+
+/// A 16-bit image, row-major, single channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImageU16 {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height` values, row 0 first.
+    pub data: Vec<u16>,
+}
+
+/// An 8-bit RGB image (previews for people), row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImageRgb8 {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height × 3` bytes.
+    pub data: Vec<u8>,
+}
+
+/// What a sensor hands to the writer for one frame: a kind (the file-name suffix) and data.
+#[derive(Debug, Clone)]
+pub enum Product {
+    /// Float image → `<kind>.exr` (32-bit float channels; 1 channel "Y", 3 channels "R","G","B").
+    Exr {
+        /// File-name kind, e.g. `depth`.
+        kind: String,
+        /// The image.
+        image: ImageF32,
+    },
+    /// 16-bit grey PNG → `<kind>.png`.
+    Png16 {
+        /// File-name kind.
+        kind: String,
+        /// The image.
+        image: ImageU16,
+    },
+    /// 8-bit RGB PNG → `<kind>.png` (previews).
+    PngRgb {
+        /// File-name kind.
+        kind: String,
+        /// The image.
+        image: ImageRgb8,
+    },
+    /// Any other bytes (CSV, JSON, point clouds) → `<kind>.<ext>`.
+    Bytes {
+        /// File-name kind.
+        kind: String,
+        /// Extension without the dot.
+        ext: String,
+        /// The bytes.
+        bytes: Vec<u8>,
+    },
+}
+
+impl Product {
+    /// `<kind>.<ext>`: the part of the file name after `<frame:06>_`.
+    pub fn file_suffix(&self) -> String {
+        match self {
+            Product::Exr { kind, .. } => format!("{kind}.exr"),
+            Product::Png16 { kind, .. } | Product::PngRgb { kind, .. } => format!("{kind}.png"),
+            Product::Bytes { kind, ext, .. } => format!("{kind}.{ext}"),
+        }
+    }
+}
+
+/// Path of one product: `<dir>/<sensor>/<frame:06>_<suffix>`.
+pub fn product_path(dir: &Path, sensor: &str, frame: u32, suffix: &str) -> PathBuf {
+    dir.join(sensor).join(format!("{frame:06}_{suffix}"))
+}
+
+/// Encodes and writes one product to `path` atomically.
+pub fn write_product(path: &Path, product: &Product) -> Result<()> {
+    match product {
+        Product::Exr { image, .. } => exr::write(path, image),
+        Product::Png16 { image, .. } => png::write_u16(path, image),
+        Product::PngRgb { image, .. } => png::write_rgb8(path, image),
+        Product::Bytes { bytes, .. } => atomic::write(path, bytes),
+    }
+}

@@ -1,0 +1,139 @@
+//! Rigid poses (REP 103: x forward, y left, z up), roll/pitch/yaw, and trajectories.
+
+use glam::{DQuat, DVec3, EulerRot};
+
+/// A rigid transform: rotate, then translate. Maps body coordinates to the parent frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// Translation, metres.
+    pub translation: DVec3,
+    /// Rotation (unit quaternion).
+    pub rotation: DQuat,
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Pose::IDENTITY
+    }
+}
+
+impl Pose {
+    /// The identity pose.
+    pub const IDENTITY: Pose = Pose { translation: DVec3::ZERO, rotation: DQuat::IDENTITY };
+
+    /// Pose from a translation (m) and roll, pitch, yaw (rad): R = Rz(yaw)·Ry(pitch)·Rx(roll).
+    /// Positive pitch tips the x axis down.
+    pub fn from_rpy(translation: [f64; 3], rpy: [f64; 3]) -> Pose {
+        Pose {
+            translation: DVec3::from(translation),
+            rotation: DQuat::from_euler(EulerRot::ZYX, rpy[2], rpy[1], rpy[0]),
+        }
+    }
+
+    /// Composition: `self ∘ child` (child expressed in self's frame).
+    pub fn compose(&self, child: &Pose) -> Pose {
+        Pose {
+            translation: self.translation + self.rotation * child.translation,
+            rotation: (self.rotation * child.rotation).normalize(),
+        }
+    }
+
+    /// Transforms a point from body to parent coordinates.
+    pub fn transform_point(&self, p: DVec3) -> DVec3 {
+        self.translation + self.rotation * p
+    }
+
+    /// Roll, pitch, yaw in radians (inverse of [`Pose::from_rpy`]).
+    pub fn rpy(&self) -> [f64; 3] {
+        let (yaw, pitch, roll) = self.rotation.to_euler(EulerRot::ZYX);
+        [roll, pitch, yaw]
+    }
+
+    /// Linear interpolation of position and slerp of rotation, `s` in 0..1.
+    pub fn lerp(&self, other: &Pose, s: f64) -> Pose {
+        Pose {
+            translation: self.translation.lerp(other.translation, s),
+            rotation: self.rotation.slerp(other.rotation, s).normalize(),
+        }
+    }
+
+    /// Quaternion as [x, y, z, w] (TUM / ROS order).
+    pub fn quat_xyzw(&self) -> [f64; 4] {
+        let q = self.rotation;
+        [q.x, q.y, q.z, q.w]
+    }
+}
+
+/// Timestamped keyframe poses of the rig, interpolated between keyframes and held at the ends.
+#[derive(Debug, Clone, Default)]
+pub struct Trajectory {
+    /// (time s, pose), strictly increasing in time; empty means the rig stays at the origin.
+    pub keyframes: Vec<(f64, Pose)>,
+}
+
+impl Trajectory {
+    /// Rig pose at time `t` (s).
+    pub fn pose_at(&self, t: f64) -> Pose {
+        let k = &self.keyframes;
+        match k.len() {
+            0 => Pose::IDENTITY,
+            _ if t <= k[0].0 => k[0].1,
+            n if t >= k[n - 1].0 => k[n - 1].1,
+            _ => {
+                let i = k.partition_point(|(kt, _)| *kt <= t);
+                let (t0, p0) = k[i - 1];
+                let (t1, p1) = k[i];
+                p0.lerp(&p1, (t - t0) / (t1 - t0))
+            }
+        }
+    }
+
+    /// Time of the first keyframe (0 when there is none).
+    pub fn start(&self) -> f64 {
+        self.keyframes.first().map_or(0.0, |k| k.0)
+    }
+
+    /// Time from first to last keyframe, s.
+    pub fn duration(&self) -> f64 {
+        match (self.keyframes.first(), self.keyframes.last()) {
+            (Some(a), Some(b)) => b.0 - a.0,
+            _ => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::FRAC_PI_2;
+
+    /// Yaw 90° turns body x (forward) into world y; pitch +90° turns x into −z (down).
+    #[test]
+    fn rpy_convention() {
+        let yaw = Pose::from_rpy([0.0; 3], [0.0, 0.0, FRAC_PI_2]);
+        assert!((yaw.transform_point(DVec3::X) - DVec3::Y).length() < 1e-12);
+        let pitch = Pose::from_rpy([0.0; 3], [0.0, FRAC_PI_2, 0.0]);
+        assert!((pitch.transform_point(DVec3::X) - DVec3::NEG_Z).length() < 1e-12);
+        let roll = Pose::from_rpy([0.0; 3], [FRAC_PI_2, 0.0, 0.0]);
+        assert!((roll.transform_point(DVec3::Y) - DVec3::Z).length() < 1e-12);
+        let p = Pose::from_rpy([1.0, 2.0, 3.0], [0.1, -0.2, 0.3]);
+        let rpy = p.rpy();
+        assert!((rpy[0] - 0.1).abs() < 1e-12 && (rpy[1] + 0.2).abs() < 1e-12 && (rpy[2] - 0.3).abs() < 1e-12);
+    }
+
+    /// Halfway between (0,0,0, yaw 0) at t=0 and (2,0,0, yaw 90°) at t=2: (1,0,0), yaw 45°.
+    #[test]
+    fn trajectory_interpolates_and_clamps() {
+        let tr = Trajectory {
+            keyframes: vec![
+                (0.0, Pose::IDENTITY),
+                (2.0, Pose::from_rpy([2.0, 0.0, 0.0], [0.0, 0.0, FRAC_PI_2])),
+            ],
+        };
+        let mid = tr.pose_at(1.0);
+        assert!((mid.translation - DVec3::new(1.0, 0.0, 0.0)).length() < 1e-12);
+        assert!((mid.rpy()[2] - FRAC_PI_2 / 2.0).abs() < 1e-12);
+        assert_eq!(tr.pose_at(-1.0), tr.keyframes[0].1);
+        assert_eq!(tr.pose_at(5.0), tr.keyframes[1].1);
+    }
+}

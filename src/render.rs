@@ -1,0 +1,212 @@
+//! A dataset run: load the scene once, build the BVH and the sensors once, then capture every
+//! frame and write `OUT/<scene>/`: `manifest.json`, `poses.txt` and `<sensor>/<frame:06>_*`.
+//! Frames whose files all exist (from a run of the same scene and seed) are skipped.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::accel::Accel;
+use crate::cast::{Backend, Caster};
+use crate::config::RunConfig;
+use crate::error::{Error, Result};
+use crate::gpu::raycast::GpuScene;
+use crate::gpu::Gpu;
+use crate::output::{self, manifest};
+use crate::pose::Pose;
+use crate::scene::{self, Scene};
+use crate::sensor::{FrameCtx, Sensor};
+
+/// Command-line choices for a run.
+#[derive(Debug, Clone)]
+pub struct RenderOptions {
+    /// Output root; the run writes `out/<scene name>/`.
+    pub out: PathBuf,
+    /// Overrides `[run] frames`.
+    pub frames: Option<u32>,
+    /// Overrides `[run] seed`.
+    pub seed: Option<u64>,
+    /// No progress bar.
+    pub quiet: bool,
+    /// Cast backend.
+    pub backend: Backend,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RenderSummary {
+    /// The run's folder.
+    pub dir: PathBuf,
+    /// Frames rendered now.
+    pub rendered: u32,
+    /// Frames skipped as already complete.
+    pub skipped: u32,
+    /// Seconds spent loading the scene.
+    pub load_s: f64,
+    /// Seconds spent building the BVH.
+    pub build_s: f64,
+    /// Seconds spent rendering and writing frames.
+    pub frames_s: f64,
+    /// The cast backend used.
+    pub backend: &'static str,
+    /// The adapter used.
+    pub adapter: String,
+}
+
+/// Loads and merges the meshes of `cfg`, logging each skipped-content warning once.
+pub fn load_scene(cfg: &RunConfig) -> Result<Scene> {
+    let (scene, warnings) = scene::assemble(&cfg.meshes, &cfg.materials)?;
+    for w in warnings {
+        log::warn!("{w}");
+    }
+    if scene.triangles.is_empty() {
+        return Err(Error::EmptyScene(cfg.path.clone()));
+    }
+    Ok(scene)
+}
+
+fn pose_json(p: &Pose) -> serde_json::Value {
+    let t = p.translation;
+    let rpy = p.rpy().map(f64::to_degrees);
+    json!({ "translation": [t.x, t.y, t.z], "rotation_deg": rpy, "quaternion_xyzw": p.quat_xyzw() })
+}
+
+/// Renders every frame of `cfg`.
+pub fn render(cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
+    if cfg.sensors.is_empty() {
+        return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
+    }
+    let frames = opts.frames.unwrap_or(cfg.frames);
+    let seed = opts.seed.unwrap_or(cfg.seed);
+    let t0 = Instant::now();
+    let scene = load_scene(cfg)?;
+    let load_s = t0.elapsed().as_secs_f64();
+    let accel = Arc::new(Accel::build(&scene)?);
+    let gpu = Gpu::new()?;
+    let caster = Caster::new(&gpu, accel.clone(), &scene, opts.backend)?;
+    let gpu_scene = GpuScene::new(&gpu, &scene);
+    let mut sensors: Vec<Box<dyn Sensor>> =
+        cfg.sensors.iter().map(|s| s.config.build(&gpu)).collect::<Result<_>>()?;
+    let dir = opts.out.join(&cfg.name);
+    let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed);
+    let frame_pose = |i: u32| cfg.trajectory.pose_at(cfg.frame_time(i));
+    let mut doc = manifest_json(cfg, frames, seed, &caster, &gpu);
+    write_run_files(&dir, &mut doc, cfg, frames)?;
+
+    let bar = progress(frames, opts.quiet);
+    let (mut rendered, mut skipped) = (0, 0);
+    let tf = Instant::now();
+    for i in 0..frames {
+        if resumable && frame_complete(&dir, cfg, i) {
+            skipped += 1;
+            bar.inc(1);
+            continue;
+        }
+        let rig = frame_pose(i);
+        for (k, (spec, sensor)) in cfg.sensors.iter().zip(sensors.iter_mut()).enumerate() {
+            let ctx = FrameCtx {
+                gpu: &gpu,
+                caster: &caster,
+                scene: &gpu_scene,
+                frame: i,
+                time_s: cfg.frame_time(i),
+                pose: rig.compose(&spec.mount),
+                trajectory: &cfg.trajectory,
+                mount: spec.mount,
+                seed,
+                sensor_index: k as u32,
+            };
+            let products = sensor.capture(&ctx)?;
+            products.par_iter().try_for_each(|p| {
+                output::write_product(&output::product_path(&dir, &spec.name, i, &p.file_suffix()), p)
+            })?;
+        }
+        rendered += 1;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(RenderSummary {
+        dir,
+        rendered,
+        skipped,
+        load_s,
+        build_s: accel.stats.build_s,
+        frames_s: tf.elapsed().as_secs_f64(),
+        backend: caster.backend_name(),
+        adapter: gpu.info.name.clone(),
+    })
+}
+
+fn progress(frames: u32, quiet: bool) -> indicatif::ProgressBar {
+    if quiet {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(frames as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// True when `manifest` exists and records the same scene hash and seed.
+fn same_run(manifest: &Path, hash: &str, seed: u64) -> bool {
+    let Ok(text) = std::fs::read_to_string(manifest) else { return false };
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { return false };
+    v["scene_hash"] == hash && v["seed"] == seed
+}
+
+fn frame_complete(dir: &Path, cfg: &RunConfig, frame: u32) -> bool {
+    cfg.sensors.iter().all(|s| {
+        s.config.outputs().iter().all(|suffix| output::product_path(dir, &s.name, frame, suffix).is_file())
+    })
+}
+
+fn manifest_json(cfg: &RunConfig, frames: u32, seed: u64, caster: &Caster, gpu: &Gpu) -> serde_json::Value {
+    let sensors: Vec<_> = cfg
+        .sensors
+        .iter()
+        .map(|s| {
+            json!({
+                "name": s.name, "kind": s.config.kind(), "mount": pose_json(&s.mount),
+                "parameters": s.config.describe(), "files": s.config.outputs(),
+            })
+        })
+        .collect();
+    let frame_list: Vec<_> = (0..frames)
+        .map(|i| {
+            let rig = cfg.trajectory.pose_at(cfg.frame_time(i));
+            let poses: serde_json::Map<_, _> =
+                cfg.sensors.iter().map(|s| (s.name.clone(), pose_json(&rig.compose(&s.mount)))).collect();
+            json!({ "index": i, "time_s": cfg.frame_time(i), "rig_pose": pose_json(&rig), "sensor_poses": poses })
+        })
+        .collect();
+    json!({
+        "tool": "rangesim", "version": env!("CARGO_PKG_VERSION"),
+        "scene": cfg.name, "scene_file": cfg.path, "scene_hash": cfg.scene_hash,
+        "seed": seed, "frame_count": frames, "rate_hz": cfg.rate_hz,
+        "backend": caster.backend_name(), "adapter": gpu.info.name,
+        "conventions": {
+            "world": "right-handed, z up (REP 103)",
+            "sensor_body": "x forward, y left, z up",
+            "camera_images": "optical frame: z forward, x right, y down; pixel centres at +0.5",
+            "invalid_values": "REP 118: NaN no return, +inf beyond max range, -inf nearer than min range; 16-bit PNGs use 0"
+        },
+        "sensors": sensors, "frames": frame_list,
+    })
+}
+
+fn write_run_files(dir: &Path, doc: &mut serde_json::Value, cfg: &RunConfig, frames: u32) -> Result<()> {
+    manifest::write_json(&dir.join("manifest.json"), doc)?;
+    let poses: Vec<_> = (0..frames)
+        .map(|i| {
+            let p = cfg.trajectory.pose_at(cfg.frame_time(i));
+            let t = p.translation;
+            (cfg.frame_time(i), [t.x, t.y, t.z], p.quat_xyzw())
+        })
+        .collect();
+    manifest::write_tum_poses(&dir.join("poses.txt"), &poses)
+}

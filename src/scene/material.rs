@@ -1,0 +1,125 @@
+//! Sensor materials: what each sensor needs to know about a surface, and how glTF/MTL map to it.
+
+/// A surface as the sensors see it. All values are dimensionless.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Material {
+    /// Name from the mesh file (glTF material name or MTL `newmtl`); overrides match on it.
+    pub name: String,
+    /// Diffuse reflectivity in the near infrared, 0..1 (lidar, depth cameras).
+    pub reflectivity: f32,
+    /// Fraction of reflected light in a specular lobe, 0..1 (from metallic/roughness).
+    pub specularity: f32,
+    /// Phong exponent of the specular lobe, ≥ 1.
+    pub specular_exponent: f32,
+    /// Fraction of light transmitted through the surface, 0..1 (glass).
+    pub transmission: f32,
+    /// Acoustic reflectivity (fraction of sound energy reflected), 0..1.
+    pub acoustic_reflectivity: f32,
+    /// Acoustic roughness, 0 (mirror) .. 1 (fully diffuse): width of the back-scatter lobe.
+    pub acoustic_roughness: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            name: "default".into(),
+            reflectivity: 0.5,
+            specularity: 0.0,
+            specular_exponent: 20.0,
+            transmission: 0.0,
+            acoustic_reflectivity: 0.9,
+            acoustic_roughness: 0.1,
+        }
+    }
+}
+
+impl Material {
+    /// Maps glTF PBR parameters to a sensor material.
+    ///
+    /// - reflectivity = luminance of the base colour (Rec. 709 weights) × base texture mean
+    ///   luminance (1 when untextured);
+    /// - specularity = max(metallic, (1 − roughness)²);
+    /// - specular exponent = 2/α² − 2 with α = roughness² (Blinn-Phong equivalent of GGX),
+    ///   clamped to 1..10 000;
+    /// - transmission = `KHR_materials_transmission` factor, or 1 − alpha for alpha BLEND.
+    pub fn from_pbr(
+        name: &str,
+        base_color: [f32; 4],
+        texture_luminance: f32,
+        metallic: f32,
+        roughness: f32,
+        transmission: f32,
+    ) -> Material {
+        let lum = 0.2126 * base_color[0] + 0.7152 * base_color[1] + 0.0722 * base_color[2];
+        let roughness = roughness.clamp(0.0, 1.0);
+        let alpha = (roughness * roughness).max(1e-4);
+        Material {
+            name: name.to_string(),
+            reflectivity: (lum * texture_luminance).clamp(0.0, 1.0),
+            specularity: metallic.max((1.0 - roughness).powi(2)).clamp(0.0, 1.0),
+            specular_exponent: (2.0 / (alpha * alpha) - 2.0).clamp(1.0, 10_000.0),
+            transmission: transmission.clamp(0.0, 1.0),
+            acoustic_reflectivity: 0.9,
+            acoustic_roughness: (0.05 + 0.5 * roughness).clamp(0.0, 1.0),
+        }
+    }
+}
+
+/// Per-material overrides from the scene file's `[material."Name"]` tables.
+#[derive(Debug, Clone, Default, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialOverride {
+    /// IR reflectivity, 0..1.
+    pub reflectivity: Option<f32>,
+    /// Specular fraction, 0..1.
+    pub specularity: Option<f32>,
+    /// Specular exponent, ≥ 1.
+    pub specular_exponent: Option<f32>,
+    /// Transmission, 0..1.
+    pub transmission: Option<f32>,
+    /// Acoustic reflectivity, 0..1.
+    pub acoustic_reflectivity: Option<f32>,
+    /// Acoustic roughness, 0..1.
+    pub acoustic_roughness: Option<f32>,
+}
+
+impl MaterialOverride {
+    /// Writes every set field into `m`.
+    pub fn apply(&self, m: &mut Material) {
+        let set = |dst: &mut f32, src: Option<f32>| {
+            if let Some(v) = src {
+                *dst = v;
+            }
+        };
+        set(&mut m.reflectivity, self.reflectivity);
+        set(&mut m.specularity, self.specularity);
+        set(&mut m.specular_exponent, self.specular_exponent);
+        set(&mut m.transmission, self.transmission);
+        set(&mut m.acoustic_reflectivity, self.acoustic_reflectivity);
+        set(&mut m.acoustic_roughness, self.acoustic_roughness);
+    }
+
+    /// Checks ranges; returns (field, allowed range) of the first bad value.
+    pub fn invalid_field(&self) -> Option<(&'static str, &'static str)> {
+        let unit = |v: Option<f32>| v.is_some_and(|v| !(0.0..=1.0).contains(&v));
+        if unit(self.reflectivity) {
+            return Some(("reflectivity", "0 to 1"));
+        }
+        if unit(self.specularity) {
+            return Some(("specularity", "0 to 1"));
+        }
+        if self.specular_exponent.is_some_and(|v| !(v >= 1.0 && v.is_finite())) {
+            return Some(("specular_exponent", "a finite number ≥ 1"));
+        }
+        if unit(self.transmission) {
+            return Some(("transmission", "0 to 1"));
+        }
+        if unit(self.acoustic_reflectivity) {
+            return Some(("acoustic_reflectivity", "0 to 1"));
+        }
+        if unit(self.acoustic_roughness) {
+            return Some(("acoustic_roughness", "0 to 1"));
+        }
+        None
+    }
+}

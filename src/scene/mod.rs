@@ -1,0 +1,145 @@
+//! Scenes: mesh files (glTF, OBJ) turned into one world-space triangle soup with sensor materials.
+//!
+//! World frame: right-handed, z up (ROS REP 103). Loaders return triangles in the asset's own
+//! frame with its node hierarchy applied; [`assemble`] rotates y-up assets to z-up
+//! ((x, y, z) → (x, −z, y)), applies each mesh entry's scale, rotation and translation, and
+//! applies the scene file's material overrides by name.
+
+pub mod gltf;
+pub mod material;
+pub mod obj;
+
+use std::path::{Path, PathBuf};
+
+use glam::{Mat4, Vec3};
+
+pub use material::{Material, MaterialOverride};
+
+use crate::error::{Error, Result};
+
+/// Triangles of one mesh file, in the file's own coordinates (node transforms applied).
+#[derive(Debug, Clone, Default)]
+pub struct LoadedMesh {
+    /// Triangle vertices, three per triangle, metres in the file's frame.
+    pub triangles: Vec<[Vec3; 3]>,
+    /// Index into `materials` for each triangle.
+    pub material: Vec<u32>,
+    /// Materials referenced by this file (a default one is added when primitives have none).
+    pub materials: Vec<Material>,
+    /// Things skipped while loading (degenerate triangles, unsupported primitive modes, missing
+    /// textures…), each with a count: worth one warning each, not fatal.
+    pub warnings: Vec<String>,
+}
+
+/// Which axis of a mesh file points up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UpAxis {
+    /// y up (glTF's convention, and most OBJ exporters'): rotated to z-up on load.
+    Y,
+    /// Already z up: loaded as is.
+    Z,
+}
+
+impl UpAxis {
+    /// Matrix taking the file's frame to the z-up world frame: (x, y, z) → (x, −z, y) for y-up.
+    pub fn to_z_up(self) -> Mat4 {
+        match self {
+            UpAxis::Z => Mat4::IDENTITY,
+            UpAxis::Y => Mat4::from_cols(
+                glam::Vec4::new(1.0, 0.0, 0.0, 0.0),
+                glam::Vec4::new(0.0, 0.0, 1.0, 0.0),
+                glam::Vec4::new(0.0, -1.0, 0.0, 0.0),
+                glam::Vec4::new(0.0, 0.0, 0.0, 1.0),
+            ),
+        }
+    }
+}
+
+/// One world-space scene: the triangle soup every sensor casts against.
+#[derive(Debug, Clone, Default)]
+pub struct Scene {
+    /// Triangle vertices in the world frame (z up), metres.
+    pub triangles: Vec<[Vec3; 3]>,
+    /// Material index per triangle (into `materials`).
+    pub material: Vec<u32>,
+    /// Object index per triangle: which `[[mesh]]` entry it came from (0-based).
+    pub object: Vec<u32>,
+    /// Sensor materials, after overrides.
+    pub materials: Vec<Material>,
+}
+
+impl Scene {
+    /// Axis-aligned bounds (min, max) of all triangles; `None` for an empty scene.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let mut it = self.triangles.iter().flatten();
+        let first = *it.next()?;
+        Some(it.fold((first, first), |(lo, hi), p| (lo.min(*p), hi.max(*p))))
+    }
+}
+
+/// Loads a mesh file by extension (`.gltf`, `.glb`, `.obj`).
+pub fn load_mesh_file(path: &Path) -> Result<LoadedMesh> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("gltf") | Some("glb") => gltf::load(path),
+        Some("obj") => obj::load(path),
+        _ => Err(Error::format(path, "unknown mesh format: expected .gltf, .glb or .obj")),
+    }
+}
+
+/// One mesh placed in the world, as the scene file describes it.
+#[derive(Debug, Clone)]
+pub struct MeshPlacement {
+    /// Path of the mesh file (already resolved relative to the scene file).
+    pub path: PathBuf,
+    /// Asset up axis.
+    pub up: UpAxis,
+    /// Transform from the (z-up) asset frame to the world: T · R · S.
+    pub transform: Mat4,
+}
+
+/// Loads every placed mesh and merges them into one world-space [`Scene`], with material
+/// overrides applied by material name. Materials with the same name in different files are
+/// merged (first definition wins, then the override applies).
+pub fn assemble(
+    placements: &[MeshPlacement],
+    overrides: &std::collections::BTreeMap<String, MaterialOverride>,
+) -> Result<(Scene, Vec<String>)> {
+    let mut scene = Scene::default();
+    let mut warnings = Vec::new();
+    let mut by_name = std::collections::HashMap::<String, u32>::new();
+    for (object, placement) in placements.iter().enumerate() {
+        let mesh = load_mesh_file(&placement.path)?;
+        for w in &mesh.warnings {
+            warnings.push(format!("{}: {w}", placement.path.display()));
+        }
+        let remap: Vec<u32> = mesh
+            .materials
+            .iter()
+            .map(|m| {
+                *by_name.entry(m.name.clone()).or_insert_with(|| {
+                    scene.materials.push(m.clone());
+                    (scene.materials.len() - 1) as u32
+                })
+            })
+            .collect();
+        let m = placement.transform * placement.up.to_z_up();
+        for (tri, mat) in mesh.triangles.iter().zip(&mesh.material) {
+            scene.triangles.push(tri.map(|v| m.transform_point3(v)));
+            scene.material.push(remap[*mat as usize]);
+            scene.object.push(object as u32);
+        }
+    }
+    for mat in &mut scene.materials {
+        if let Some(o) = overrides.get(&mat.name) {
+            o.apply(mat);
+        }
+    }
+    Ok((scene, warnings))
+}
+
+/// True when all three vertices are finite and the triangle has a non-zero area.
+pub fn is_usable_triangle(t: &[Vec3; 3]) -> bool {
+    t.iter().all(|v| v.is_finite()) && (t[1] - t[0]).cross(t[2] - t[0]).length_squared() > 0.0
+}

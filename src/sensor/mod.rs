@@ -1,0 +1,68 @@
+//! Sensors: each one makes rays, casts them through the shared [`crate::cast::Caster`], and
+//! turns hits into measurements ([`crate::output::Product`]s). A sensor is a plugin: its
+//! config parser, its GPU passes and one line in [`parse_config`].
+
+pub mod camera;
+
+use std::fmt::Debug;
+
+use crate::cast::Caster;
+use crate::config::Ctx;
+use crate::error::Result;
+use crate::gpu::raycast::GpuScene;
+use crate::gpu::Gpu;
+use crate::output::Product;
+use crate::pose::{Pose, Trajectory};
+
+/// Every `kind` the scene file accepts.
+pub const KINDS: &[&str] = &["camera"];
+
+/// A sensor's validated configuration (parsed before any GPU work, so bad input fails fast).
+pub trait SensorConfig: Debug + Send + Sync {
+    /// The scene-file `kind`.
+    fn kind(&self) -> &'static str;
+    /// Parameters for the manifest (intrinsics, preset, ranges…).
+    fn describe(&self) -> serde_json::Value;
+    /// File suffixes (`<kind>.<ext>`) written per frame; a frame is complete when all exist.
+    fn outputs(&self) -> Vec<String>;
+    /// Creates the sensor's GPU passes and buffers (once per run).
+    fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>>;
+}
+
+/// What a sensor sees of the run for one frame.
+pub struct FrameCtx<'a> {
+    /// The device.
+    pub gpu: &'a Gpu,
+    /// The cast stage.
+    pub caster: &'a Caster,
+    /// Scene materials and labels on the device.
+    pub scene: &'a GpuScene,
+    /// Frame index.
+    pub frame: u32,
+    /// Frame time, s.
+    pub time_s: f64,
+    /// The sensor's world pose at `time_s` (rig pose ∘ mount).
+    pub pose: Pose,
+    /// The rig trajectory (for sensors that fire over time).
+    pub trajectory: &'a Trajectory,
+    /// The sensor's mount on the rig.
+    pub mount: Pose,
+    /// Run seed.
+    pub seed: u64,
+    /// Index of the sensor in the rig (RNG key).
+    pub sensor_index: u32,
+}
+
+/// A sensor ready to capture frames.
+pub trait Sensor {
+    /// Captures one frame.
+    fn capture(&mut self, ctx: &FrameCtx) -> Result<Vec<Product>>;
+}
+
+/// Parses the kind-specific keys of a `[[sensor]]` table (the registry of kinds).
+pub fn parse_config(kind: &str, table: toml::Table, ctx: &Ctx) -> Result<Box<dyn SensorConfig>> {
+    match kind {
+        "camera" => Ok(Box::new(camera::CameraConfig::parse(table, ctx)?)),
+        _ => Err(ctx.err("kind", format!("unknown sensor kind {kind:?}; expected one of {}", KINDS.join(", ")))),
+    }
+}
