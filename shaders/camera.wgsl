@@ -39,16 +39,30 @@ fn band_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return gid.x + gid.y * groups.x * 64u;
 }
 
-// Inverts Brown–Conrady (k1, k2, p1, p2): distorted normalised coordinates → undistorted,
-// by fixed-point iteration (converges for the distortions of real lenses).
+// Inverts Brown–Conrady (k1, k2, p1, p2; OpenCV convention): distorted normalised
+// coordinates → undistorted, by Newton's method with the analytic Jacobian (converges
+// wherever the lens model is monotonic, including strong wide-angle barrel distortion).
 fn undistort(xd: vec2<f32>, k: vec4<f32>) -> vec2<f32> {
     var p = xd;
-    for (var it = 0; it < 20; it++) {
-        let r2 = dot(p, p);
-        let radial = 1.0 + k.x * r2 + k.y * r2 * r2;
-        let tx = 2.0 * k.z * p.x * p.y + k.w * (r2 + 2.0 * p.x * p.x);
-        let ty = k.z * (r2 + 2.0 * p.y * p.y) + 2.0 * k.w * p.x * p.y;
-        p = (xd - vec2<f32>(tx, ty)) / radial;
+    for (var it = 0; it < 12; it++) {
+        let x = p.x;
+        let y = p.y;
+        let r2 = x * x + y * y;
+        let rad = 1.0 + k.x * r2 + k.y * r2 * r2;
+        let drad = 2.0 * (k.x + 2.0 * k.y * r2);
+        let f = vec2<f32>(
+            x * rad + 2.0 * k.z * x * y + k.w * (r2 + 2.0 * x * x),
+            y * rad + k.z * (r2 + 2.0 * y * y) + 2.0 * k.w * x * y,
+        ) - xd;
+        let a = rad + x * x * drad + 2.0 * k.z * y + 6.0 * k.w * x;
+        let b = x * y * drad + 2.0 * k.z * x + 2.0 * k.w * y;
+        let c = x * y * drad + 2.0 * k.z * x + 2.0 * k.w * y;
+        let d = rad + y * y * drad + 6.0 * k.z * y + 2.0 * k.w * x;
+        let det = a * d - b * c;
+        if abs(det) < 1e-12 {
+            break;
+        }
+        p -= vec2<f32>(d * f.x - b * f.y, -c * f.x + a * f.y) / det;
     }
     return p;
 }

@@ -1,0 +1,87 @@
+//! Shared test helpers: the one GPU of a test binary (failing, never skipping, when the
+//! expected adapter is missing) and small analytic worlds.
+#![allow(dead_code)]
+
+use std::sync::{Arc, OnceLock};
+
+use glam::Vec3;
+use rangesim::accel::Accel;
+use rangesim::cast::{Backend, Caster};
+use rangesim::gpu::raycast::GpuScene;
+use rangesim::gpu::Gpu;
+use rangesim::pose::{Pose, Trajectory};
+use rangesim::scene::{Material, Scene};
+use rangesim::sensor::camera::{Camera, CameraConfig, CameraFrame};
+use rangesim::sensor::FrameCtx;
+
+/// The test binary's device. Panics (fails the test) when no adapter opens, or when
+/// `RANGESIM_EXPECT_ADAPTER` is set and the adapter's name does not contain it.
+pub fn gpu() -> &'static Gpu {
+    static GPU: OnceLock<Gpu> = OnceLock::new();
+    GPU.get_or_init(|| {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("GPU tests need an adapter: {e}"));
+        if let Ok(want) = std::env::var("RANGESIM_EXPECT_ADAPTER") {
+            assert!(
+                gpu.info.name.to_lowercase().contains(&want.to_lowercase()),
+                "expected adapter {want:?}, got {:?}",
+                gpu.info.name
+            );
+        }
+        gpu
+    })
+}
+
+/// A scene, its BVH and a caster on one backend.
+pub struct World {
+    pub scene: Scene,
+    pub accel: Arc<Accel>,
+    pub caster: Caster,
+    pub gpu_scene: GpuScene,
+}
+
+/// A world from triangles with one material each (index into `materials`).
+pub fn world(triangles: Vec<[Vec3; 3]>, material: Vec<u32>, materials: Vec<Material>, backend: Backend) -> World {
+    let n = triangles.len();
+    let scene = Scene { triangles, material, object: (0..n as u32).map(|i| i / 2).collect(), materials };
+    world_of(scene, backend)
+}
+
+/// A world from a whole scene.
+pub fn world_of(scene: Scene, backend: Backend) -> World {
+    let gpu = gpu();
+    let accel = Arc::new(Accel::build(&scene).expect("BVH build"));
+    let caster = Caster::new(gpu, accel.clone(), &scene, backend).expect("caster");
+    let gpu_scene = GpuScene::new(gpu, &scene);
+    World { scene, accel, caster, gpu_scene }
+}
+
+/// An axis-aligned rectangle as two triangles: centre `c`, spanned by `a` and `b` (half extents).
+pub fn quad(c: Vec3, a: Vec3, b: Vec3) -> [[Vec3; 3]; 2] {
+    let p = [c - a - b, c + a - b, c + a + b, c - a + b];
+    [[p[0], p[1], p[2]], [p[0], p[2], p[3]]]
+}
+
+/// A material of reflectivity `rho`.
+pub fn material(name: &str, rho: f32) -> Material {
+    Material { name: name.into(), reflectivity: rho, ..Material::default() }
+}
+
+/// Renders one camera frame of `world` from world pose `pose`.
+pub fn render_camera(w: &World, cfg: &CameraConfig, pose: Pose) -> CameraFrame {
+    let gpu = gpu();
+    let cam = Camera::new(gpu, cfg.clone());
+    let trajectory = Trajectory::default();
+    let ctx = FrameCtx {
+        gpu,
+        caster: &w.caster,
+        scene: &w.gpu_scene,
+        frame: 0,
+        time_s: 0.0,
+        pose,
+        trajectory: &trajectory,
+        mount: Pose::IDENTITY,
+        seed: 0,
+        sensor_index: 0,
+    };
+    cam.render(&ctx).expect("camera render")
+}

@@ -1,0 +1,81 @@
+//! Every shader parses and validates with naga, and every mirrored struct has the same size
+//! and member offsets in WGSL (naga's layouter) and Rust (`size_of`, `offset_of!`). No GPU.
+
+use std::mem::{offset_of, size_of};
+
+use rangesim::gpu::layout::*;
+use rangesim::gpu::shaders::{validate, SHADERS};
+
+#[test]
+fn every_shader_validates() {
+    for s in SHADERS {
+        if let Err(e) = validate(s.name) {
+            panic!("{e}");
+        }
+    }
+}
+
+/// (size, [(member, offset)]) of WGSL struct `name` in shader `shader`.
+fn wgsl_layout(shader: &str, name: &str) -> (u32, Vec<(String, u32)>) {
+    let module = validate(shader).expect("valid shader");
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).expect("layout");
+    for (_, ty) in module.types.iter() {
+        if ty.name.as_deref() == Some(name) {
+            if let naga::TypeInner::Struct { members, span } = &ty.inner {
+                let m = members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect();
+                return (*span, m);
+            }
+        }
+    }
+    panic!("struct {name} not found in {shader}");
+}
+
+macro_rules! check {
+    ($shader:expr, $wgsl:expr, $rust:ty, [$(($wname:expr, $field:ident)),* $(,)?]) => {{
+        let (span, members) = wgsl_layout($shader, $wgsl);
+        assert_eq!(span as usize, size_of::<$rust>(), "size of {} vs {}", $wgsl, stringify!($rust));
+        $(
+            let off = members.iter().find(|(n, _)| n == $wname).unwrap_or_else(|| panic!("{}.{} missing", $wgsl, $wname)).1;
+            assert_eq!(off as usize, offset_of!($rust, $field), "offset of {}.{}", $wgsl, $wname);
+        )*
+    }};
+}
+
+#[test]
+fn core_structs_match() {
+    check!("raycast.wgsl", "Ray", GpuRay, [("origin", origin), ("tmin", tmin), ("dir", dir), ("tmax", tmax)]);
+    check!("raycast.wgsl", "Hit", GpuHit, [("t", t), ("prim", prim), ("u", u), ("v", v), ("normal", normal), ("material", material)]);
+    check!("raycast.wgsl", "BvhNode", GpuBvhNode, [
+        ("left_min", left_min), ("left_index", left_index), ("left_max", left_max), ("left_count", left_count),
+        ("right_min", right_min), ("right_index", right_index), ("right_max", right_max), ("right_count", right_count),
+    ]);
+    check!("raycast.wgsl", "Triangle", GpuTriangle, [("v0", v0), ("material", material), ("v1", v1), ("object", object), ("v2", v2), ("prim", prim)]);
+    check!("raycast.wgsl", "CastParams", GpuCastParams, [("count", count)]);
+    check!("camera.wgsl", "Material", GpuMaterial, [
+        ("reflectivity", reflectivity), ("specularity", specularity), ("specular_exponent", specular_exponent),
+        ("transmission", transmission), ("acoustic_reflectivity", acoustic_reflectivity), ("acoustic_roughness", acoustic_roughness),
+    ]);
+}
+
+#[test]
+fn camera_structs_match() {
+    check!("camera.wgsl", "CameraParams", GpuCameraParams, [
+        ("axis_x", axis_x), ("axis_y", axis_y), ("axis_z", axis_z), ("origin", origin),
+        ("intrinsics", intrinsics), ("distortion", distortion), ("width", width), ("height", height),
+        ("min_range", min_range), ("max_range", max_range), ("band", band),
+    ]);
+    check!("camera.wgsl", "CameraPixel", GpuCameraPixel, [
+        ("depth", depth), ("range", range), ("intensity", intensity), ("material", material), ("normal", normal), ("object", object),
+    ]);
+}
+
+/// Byte sizes the packers and shaders rely on.
+#[test]
+fn byte_sizes() {
+    assert_eq!(size_of::<GpuRay>(), 32);
+    assert_eq!(size_of::<GpuHit>(), 32);
+    assert_eq!(size_of::<GpuBvhNode>(), 64);
+    assert_eq!(size_of::<GpuTriangle>(), 48);
+    assert_eq!(size_of::<GpuMaterial>(), 32);
+}
