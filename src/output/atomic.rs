@@ -1,0 +1,150 @@
+//! Atomic file writes: write beside the target under a temporary name, sync, rename into place.
+//!
+//! A reader (or a resumed run) therefore sees either the old file, no file, or the complete new
+//! file, never a half-written one. The temporary name is `.<file>.tmp-<pid>-<counter>` in the
+//! target's directory, so the rename never crosses a file system.
+
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{Error, Result};
+
+/// Distinguishes temporary files of concurrent writers in one process.
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Writes `bytes` to `path` atomically, creating parent directories as needed.
+pub fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_with(path, |w| w.write_all(bytes))
+}
+
+/// Writes to `path` atomically through `f`, creating parent directories as needed.
+///
+/// If `f` fails (or flushing, syncing or renaming does), the temporary file is removed, the
+/// target is left as it was (absent or with its old content) and the error names `path`.
+pub fn write_with(
+    path: &Path,
+    f: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
+) -> Result<()> {
+    let file_name = path.file_name().ok_or_else(|| {
+        Error::io(
+            path,
+            io::Error::new(io::ErrorKind::InvalidInput, "not a file path"),
+        )
+    })?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(file_name);
+    tmp_name.push(format!(".tmp-{}-{n}", std::process::id()));
+    let tmp = dir.join(tmp_name);
+
+    let file = OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(|e| Error::io(path, e))?;
+    match fill_and_rename(file, &tmp, path, f) {
+        Ok(()) => {
+            sync_dir(&dir);
+            Ok(())
+        }
+        Err(e) => {
+            // Best effort: the temporary may already be gone (rename half-succeeded) or be
+            // undeletable; the error that matters is the original one.
+            let _ = fs::remove_file(&tmp);
+            Err(Error::io(path, e))
+        }
+    }
+}
+
+/// Runs the writer, flushes and syncs the temporary, then renames it over the target.
+fn fill_and_rename(
+    file: File,
+    tmp: &Path,
+    target: &Path,
+    f: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>,
+) -> io::Result<()> {
+    let mut w = BufWriter::new(file);
+    f(&mut w)?;
+    let file = w.into_inner().map_err(|e| e.into_error())?;
+    file.sync_all()?;
+    drop(file);
+    fs::rename(tmp, target)
+}
+
+/// Makes the rename durable where the platform allows (Unix); failures are ignored because the
+/// data itself is already complete and synced.
+fn sync_dir(dir: &Path) {
+    #[cfg(unix)]
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+    #[cfg(not(unix))]
+    let _ = dir;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Names in `dir` other than `keep`.
+    fn others(dir: &Path, keep: &str) -> Vec<String> {
+        fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n != keep)
+            .collect()
+    }
+
+    #[test]
+    fn writes_and_creates_parents_without_leftovers() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a/b/out.bin");
+        write(&path, b"hello").unwrap();
+        assert_eq!(fs::read(&path).unwrap(), b"hello");
+        write(&path, b"again").unwrap();
+        assert_eq!(fs::read(&path).unwrap(), b"again");
+        assert!(others(&dir.path().join("a/b"), "out.bin").is_empty());
+    }
+
+    #[test]
+    fn failing_closure_leaves_no_target_and_no_temp() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.bin");
+        let err = write_with(&path, |w| {
+            w.write_all(&[7u8; 100_000])?;
+            Err(io::Error::other("boom"))
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("out.bin"), "{err}");
+        assert!(err.to_string().contains("boom"), "{err}");
+        assert!(!path.exists());
+        assert!(others(dir.path(), "").is_empty());
+    }
+
+    #[test]
+    fn failing_closure_keeps_old_content() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.txt");
+        write(&path, b"old").unwrap();
+        let res = write_with(&path, |w| {
+            w.write_all(b"new partial")?;
+            Err(io::Error::other("boom"))
+        });
+        assert!(res.is_err());
+        assert_eq!(fs::read(&path).unwrap(), b"old");
+        assert!(others(dir.path(), "out.txt").is_empty());
+    }
+
+    #[test]
+    fn rejects_path_without_file_name() {
+        assert!(write(Path::new("/"), b"x").is_err());
+    }
+}

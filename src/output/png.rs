@@ -1,0 +1,285 @@
+//! PNG files (16-bit grey data, 8-bit RGB previews) and the colour helpers that make previews.
+//!
+//! Conventions: depth previews use Google's turbo colormap with near = red and far = blue;
+//! NaN (no return) is black, +Inf (beyond range) dark grey, −Inf white. 16-bit PNGs store
+//! `round(value × scale)` with 0 reserved for invalid (e.g. depth in millimetres).
+
+use std::io::Cursor;
+use std::path::Path;
+
+use image::{DynamicImage, ImageBuffer, ImageFormat, Luma, Rgb};
+
+use super::{atomic, ImageF32, ImageRgb8, ImageU16};
+use crate::error::{Error, Result};
+
+/// Colour of NaN pixels in previews.
+pub const NAN_RGB: [u8; 3] = [0, 0, 0];
+/// Colour of +Inf pixels in previews.
+pub const POS_INF_RGB: [u8; 3] = [40, 40, 40];
+/// Colour of −Inf pixels in previews.
+pub const NEG_INF_RGB: [u8; 3] = [255, 255, 255];
+
+/// Error for a data length that does not match the image size.
+fn size_error(path: &Path, len: usize, width: u32, height: u32, per_pixel: usize) -> Error {
+    let expected = width as usize * height as usize * per_pixel;
+    Error::format(
+        path,
+        format!("image data has {len} values, expected {width}×{height}×{per_pixel} = {expected}"),
+    )
+}
+
+/// Encodes an image buffer as PNG in memory and writes it atomically.
+fn write_png<P>(path: &Path, buf: &ImageBuffer<P, Vec<P::Subpixel>>) -> Result<()>
+where
+    P: image::Pixel + image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+{
+    let mut bytes = Vec::new();
+    buf.write_to(&mut Cursor::new(&mut bytes), ImageFormat::Png)
+        .map_err(|e| Error::format(path, format!("PNG encoding failed: {e}")))?;
+    atomic::write(path, &bytes)
+}
+
+/// Writes a 16-bit greyscale PNG atomically.
+pub fn write_u16(path: &Path, image: &ImageU16) -> Result<()> {
+    let len = image.data.len();
+    let buf: ImageBuffer<Luma<u16>, Vec<u16>> =
+        ImageBuffer::from_raw(image.width, image.height, image.data.clone())
+            .ok_or_else(|| size_error(path, len, image.width, image.height, 1))?;
+    write_png(path, &buf)
+}
+
+/// Writes an 8-bit RGB PNG atomically.
+pub fn write_rgb8(path: &Path, image: &ImageRgb8) -> Result<()> {
+    let len = image.data.len();
+    let buf: ImageBuffer<Rgb<u8>, Vec<u8>> =
+        ImageBuffer::from_raw(image.width, image.height, image.data.clone())
+            .ok_or_else(|| size_error(path, len, image.width, image.height, 3))?;
+    write_png(path, &buf)
+}
+
+/// Reads a 16-bit greyscale PNG (as written by [`write_u16`]).
+pub fn read_u16(path: &Path) -> Result<ImageU16> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let img = image::load_from_memory_with_format(&bytes, ImageFormat::Png)
+        .map_err(|e| Error::format(path, format!("not a readable PNG file: {e}")))?;
+    match img {
+        DynamicImage::ImageLuma16(buf) => Ok(ImageU16 {
+            width: buf.width(),
+            height: buf.height(),
+            data: buf.into_raw(),
+        }),
+        other => Err(Error::format(
+            path,
+            format!("expected a 16-bit greyscale PNG, found {:?}", other.color()),
+        )),
+    }
+}
+
+/// Google's turbo colormap, polynomial approximation (Mikhailov's colormap, Ruofei Du's fit);
+/// `x` is clamped to [0, 1] (NaN → 0). Returns RGB in [0, 1]: 0 is near-black violet, the low
+/// end blue, the middle green-yellow and 1 dark red.
+pub fn turbo(x: f32) -> [f32; 3] {
+    // Coefficients of 1, x, x², x³, x⁴, x⁵ per channel, as published.
+    const R: [f64; 6] = [
+        0.13572138,
+        4.61539260,
+        -42.66032258,
+        132.13108234,
+        -152.94239396,
+        59.28637943,
+    ];
+    const G: [f64; 6] = [
+        0.09140261,
+        2.19418839,
+        4.84296658,
+        -14.18503333,
+        4.27729857,
+        2.82956604,
+    ];
+    const B: [f64; 6] = [
+        0.10667330,
+        12.64194608,
+        -60.58204836,
+        110.36276771,
+        -89.90310912,
+        27.34824973,
+    ];
+    let x = if x.is_nan() {
+        0.0
+    } else {
+        f64::from(x.clamp(0.0, 1.0))
+    };
+    // Horner's scheme from the x⁵ coefficient down.
+    let poly = |k: [f64; 6]| {
+        k.iter()
+            .rev()
+            .fold(0.0, |acc, c| acc * x + c)
+            .clamp(0.0, 1.0) as f32
+    };
+    [poly(R), poly(G), poly(B)]
+}
+
+/// Converts a [0, 1] colour to bytes.
+fn to_rgb8(c: [f32; 3]) -> [u8; 3] {
+    c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+}
+
+/// False-colour preview of a float image's first channel: `t = (v − min)/(max − min)` is
+/// clamped to [0, 1] and shown as `turbo(1 − t)`, so values near `min` are red and near `max`
+/// blue. NaN is black, +Inf dark grey (40,40,40), −Inf white. If `max ≤ min` every finite
+/// value maps to `t = 0`.
+pub fn depth_preview(image: &ImageF32, min: f32, max: f32) -> ImageRgb8 {
+    let stride = image.channels.max(1) as usize;
+    let span = max - min;
+    let data = image
+        .data
+        .chunks(stride)
+        .flat_map(|px| {
+            let v = px[0];
+            if v.is_nan() {
+                NAN_RGB
+            } else if v == f32::INFINITY {
+                POS_INF_RGB
+            } else if v == f32::NEG_INFINITY {
+                NEG_INF_RGB
+            } else {
+                let t = if span > 0.0 && span.is_finite() {
+                    (v - min) / span
+                } else {
+                    0.0
+                };
+                to_rgb8(turbo(1.0 - t.clamp(0.0, 1.0)))
+            }
+        })
+        .collect();
+    ImageRgb8 {
+        width: image.width,
+        height: image.height,
+        data,
+    }
+}
+
+/// Quantises a float image's first channel to 16 bits: `round(v × scale)` clamped to
+/// 0..=65535; non-finite values become 0 (the "invalid" code).
+pub fn to_u16_scaled(image: &ImageF32, scale: f32) -> ImageU16 {
+    let stride = image.channels.max(1) as usize;
+    let data = image
+        .data
+        .chunks(stride)
+        .map(|px| {
+            let s = px[0] * scale;
+            if s.is_finite() {
+                s.round().clamp(0.0, 65535.0) as u16
+            } else {
+                0
+            }
+        })
+        .collect();
+    ImageU16 {
+        width: image.width,
+        height: image.height,
+        data,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn png16_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sub/depth.png");
+        let image = ImageU16 {
+            width: 3,
+            height: 2,
+            data: vec![0, 1, 255, 256, 40_000, 65_535],
+        };
+        write_u16(&path, &image).unwrap();
+        assert_eq!(read_u16(&path).unwrap(), image);
+    }
+
+    #[test]
+    fn rgb8_writes_and_size_is_checked() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.png");
+        let image = ImageRgb8 {
+            width: 2,
+            height: 1,
+            data: vec![255, 0, 0, 0, 0, 255],
+        };
+        write_rgb8(&path, &image).unwrap();
+        let back = image::open(&path).unwrap().into_rgb8();
+        assert_eq!(back.into_raw(), image.data);
+        // An RGB file is not a 16-bit grey file.
+        assert!(read_u16(&path).unwrap_err().to_string().contains("16-bit"));
+        let bad = ImageU16 {
+            width: 2,
+            height: 2,
+            data: vec![0; 3],
+        };
+        let err = write_u16(&dir.path().join("bad.png"), &bad)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("bad.png") && err.contains("3 values"), "{err}");
+        assert!(!dir.path().join("bad.png").exists());
+    }
+
+    #[test]
+    fn turbo_endpoints() {
+        let lo = to_rgb8(turbo(0.0));
+        let hi = to_rgb8(turbo(1.0));
+        assert_ne!(lo, hi);
+        // 0 is very dark (the polynomial gives about (35, 23, 27)), the low end then turns
+        // blue, and 1 is dark red (red dominates blue and green).
+        assert!(lo.iter().all(|&c| c < 60), "{lo:?}");
+        let blue = to_rgb8(turbo(0.15));
+        assert!(blue[2] > blue[0] && blue[2] > 150, "{blue:?}");
+        assert!(hi[0] > hi[1] && hi[0] > hi[2], "{hi:?}");
+        // The middle is bright green-yellow.
+        let mid = to_rgb8(turbo(0.5));
+        assert!(mid[1] > 200, "{mid:?}");
+        assert_eq!(turbo(f32::NAN), turbo(0.0));
+        assert_eq!(turbo(2.0), turbo(1.0));
+    }
+
+    #[test]
+    fn depth_preview_conventions() {
+        let data = vec![1.0, 5.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 3.0];
+        let image = ImageF32 {
+            width: 3,
+            height: 2,
+            channels: 1,
+            data,
+        };
+        let p = depth_preview(&image, 1.0, 5.0);
+        assert_eq!(p.data.len(), 18);
+        let px = |i: usize| [p.data[3 * i], p.data[3 * i + 1], p.data[3 * i + 2]];
+        assert_eq!(px(0), to_rgb8(turbo(1.0)), "near is red");
+        assert_eq!(px(1), to_rgb8(turbo(0.0)), "far is blue");
+        assert_eq!(px(2), NAN_RGB);
+        assert_eq!(px(3), POS_INF_RGB);
+        assert_eq!(px(4), NEG_INF_RGB);
+        assert_eq!(px(5), to_rgb8(turbo(0.5)));
+        // Degenerate range does not panic or divide by zero.
+        let flat = depth_preview(&image, 2.0, 2.0);
+        assert_eq!(flat.data.len(), 18);
+    }
+
+    #[test]
+    fn u16_scaling() {
+        let data = vec![0.0, 0.5, 1.0, 2.0, -1.0, f32::NAN, f32::INFINITY, 1.2345];
+        let image = ImageF32 {
+            width: 8,
+            height: 1,
+            channels: 1,
+            data,
+        };
+        let q = to_u16_scaled(&image, 65535.0);
+        assert_eq!(q.data[..7], [0, 32768, 65535, 65535, 0, 0, 0]);
+        let mm = to_u16_scaled(&image, 1000.0);
+        assert_eq!(mm.data[7], 1235);
+        assert_eq!(mm.data[3], 2000);
+    }
+}

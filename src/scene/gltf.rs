@@ -1,0 +1,742 @@
+//! glTF 2.0 loader (`.gltf` with external or data-URI buffers, and `.glb`): the default scene's
+//! node hierarchy flattened into triangles in the file's own frame, with sensor materials.
+//!
+//! Panic safety: the gltf crate's convenience importers can panic on malformed files (a GLB
+//! header length below 12 underflows, a relative URI with bad percent-encoding is unwrapped, a
+//! POSITION accessor index out of range is indexed in a validation hook, an image `bufferView`
+//! without `mimeType` is unwrapped, an accessor with `count` 0 or a stride below its element size
+//! makes the accessor reader underflow or assert). So this module parses without validation,
+//! checks those cases itself, then runs gltf's validation, reads every buffer and image itself,
+//! and bounds-checks each accessor before handing it to gltf's reader. No `catch_unwind`.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+use std::rc::Rc;
+
+use glam::{Mat4, Quat, Vec3};
+use gltf::accessor::{DataType, Dimensions};
+use gltf::mesh::{Mode, Semantic};
+
+use crate::error::{Error, Result};
+use crate::scene::{is_usable_triangle, LoadedMesh, Material};
+
+/// Loads a `.gltf` or `.glb` file: every triangle of the default scene, node transforms applied.
+pub fn load(path: &Path) -> Result<LoadedMesh> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let gltf::Gltf { document, blob } = parse(path, &bytes)?;
+    let base = path.parent().unwrap_or_else(|| Path::new("."));
+    let buffers = load_buffers(path, &document, base, blob)?;
+    let mut loader = Loader::new(path, base, &document, &buffers);
+    loader.walk_scene()?;
+    Ok(loader.finish())
+}
+
+/// Parses the JSON (or GLB container) and validates it without hitting gltf's panic paths.
+fn parse(path: &Path, bytes: &[u8]) -> Result<gltf::Gltf> {
+    if bytes.starts_with(b"glTF") {
+        check_glb_header(path, bytes)?;
+    }
+    let gltf = gltf::Gltf::from_slice_without_validation(bytes)
+        .map_err(|e| Error::format(path, format!("cannot parse glTF: {e}")))?;
+    check_position_indices(path, gltf.document.as_json())?;
+    validate(path, &gltf.document)?;
+    Ok(gltf)
+}
+
+/// Rejects a GLB whose header length is too small or larger than the file (gltf underflows on
+/// a length below 12).
+fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<()> {
+    let declared = bytes
+        .get(8..12)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    match declared {
+        Some(n) if n >= 20 && n as usize <= bytes.len() => Ok(()),
+        Some(n) => Err(Error::format(
+            path,
+            format!(
+                "truncated or corrupt GLB: header declares {n} bytes, the file has {}",
+                bytes.len()
+            ),
+        )),
+        None => Err(Error::format(
+            path,
+            format!(
+                "truncated GLB: {} bytes, shorter than the 12-byte header",
+                bytes.len()
+            ),
+        )),
+    }
+}
+
+/// gltf's primitive validation hook indexes `accessors[POSITION]` unchecked: check it first.
+fn check_position_indices(path: &Path, root: &gltf::json::Root) -> Result<()> {
+    use gltf::json::validation::Checked;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let pos = prim.attributes.get(&Checked::Valid(Semantic::Positions));
+            if let Some(index) = pos.filter(|i| i.value() >= root.accessors.len()) {
+                let name = mesh_label(m, mesh.name.as_deref());
+                return Err(Error::format(
+                    path,
+                    format!(
+                        "{name} primitive {p}: POSITION refers to accessor {index}, but the file has {} accessors",
+                        root.accessors.len()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Runs gltf's validation, tolerating what this loader handles itself (a primitive without
+/// POSITION is skipped with a warning; POSITION `min`/`max` are not needed).
+fn validate(path: &Path, document: &gltf::Document) -> Result<()> {
+    use gltf::json::validation::Validate;
+    let root = document.as_json();
+    let mut errors = Vec::new();
+    root.validate(root, gltf::json::Path::new, &mut |p, e| {
+        errors.push(format!("{}: {e}", p()))
+    });
+    errors.retain(|e| !e.contains("attributes[\"POSITION\"]"));
+    if errors.is_empty() {
+        return Ok(());
+    }
+    let shown = errors
+        .iter()
+        .take(8)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join("; ");
+    let more = if errors.len() > 8 {
+        format!(" (and {} more)", errors.len() - 8)
+    } else {
+        String::new()
+    };
+    Err(Error::format(path, format!("invalid glTF: {shown}{more}")))
+}
+
+/// Reads every buffer (GLB BIN chunk, data URI or external file); any failure is an error.
+fn load_buffers(
+    path: &Path,
+    document: &gltf::Document,
+    base: &Path,
+    mut blob: Option<Vec<u8>>,
+) -> Result<Vec<Vec<u8>>> {
+    let mut out = Vec::new();
+    for buffer in document.buffers() {
+        let label = match buffer.name() {
+            Some(n) => format!("buffer {} ('{n}')", buffer.index()),
+            None => format!("buffer {}", buffer.index()),
+        };
+        let data = match buffer.source() {
+            gltf::buffer::Source::Bin => blob
+                .take()
+                .ok_or_else(|| "the GLB has no BIN chunk".to_string()),
+            gltf::buffer::Source::Uri(uri) => read_uri(base, uri),
+        }
+        .map_err(|m| Error::format(path, format!("{label}: {m}")))?;
+        if data.len() < buffer.length() {
+            let msg = format!(
+                "{label}: declares {} bytes but only {} were read",
+                buffer.length(),
+                data.len()
+            );
+            return Err(Error::format(path, msg));
+        }
+        out.push(data);
+    }
+    Ok(out)
+}
+
+/// Reads the bytes a URI names: `data:` (base64), `file:` or a path relative to `base`.
+fn read_uri(base: &Path, uri: &str) -> std::result::Result<Vec<u8>, String> {
+    if uri.starts_with("data:") {
+        return gltf::buffer::Data::from_source(gltf::buffer::Source::Uri(uri), None)
+            .map(|d| d.0)
+            .map_err(|e| format!("cannot decode data URI: {e}"));
+    }
+    let file = if let Some(rest) = uri
+        .strip_prefix("file://")
+        .or_else(|| uri.strip_prefix("file:"))
+    {
+        std::path::PathBuf::from(percent_decode(rest)?)
+    } else if uri.contains(':') {
+        return Err(format!("unsupported URI scheme in '{uri}'"));
+    } else {
+        base.join(percent_decode(uri)?)
+    };
+    std::fs::read(&file).map_err(|e| format!("cannot read '{}': {e}", file.display()))
+}
+
+/// Decodes `%XX` escapes in a URI path; a `%` not followed by two hex digits is kept as is.
+fn percent_decode(s: &str) -> std::result::Result<String, String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        let hex = b
+            .get(i + 1..i + 3)
+            .and_then(|h| std::str::from_utf8(h).ok());
+        match hex
+            .filter(|_| b[i] == b'%')
+            .and_then(|h| u8::from_str_radix(h, 16).ok())
+        {
+            Some(byte) => {
+                out.push(byte);
+                i += 3;
+            }
+            None => {
+                out.push(b[i]);
+                i += 1;
+            }
+        }
+    }
+    String::from_utf8(out).map_err(|_| format!("URI '{s}' does not decode to UTF-8"))
+}
+
+/// "mesh 'Name'" or "mesh 3" when unnamed.
+fn mesh_label(index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(n) => format!("mesh '{n}'"),
+        None => format!("mesh {index}"),
+    }
+}
+
+/// "node 3 ('Name')" or "node 3" when unnamed.
+fn node_label(node: &gltf::Node) -> String {
+    match node.name() {
+        Some(n) => format!("node {} ('{n}')", node.index()),
+        None => format!("node {}", node.index()),
+    }
+}
+
+/// One primitive, decoded once per mesh: triangles in the mesh's frame and a material slot.
+struct DecodedPrimitive {
+    triangles: Vec<[Vec3; 3]>,
+    material: u32,
+}
+
+/// Things skipped while loading, turned into one warning string each.
+#[derive(Default)]
+struct Skipped {
+    modes: BTreeMap<String, usize>,
+    no_position: usize,
+    unusable_triangles: usize,
+    leftover_indices: usize,
+    textures: Vec<String>,
+}
+
+impl Skipped {
+    fn into_warnings(self) -> Vec<String> {
+        let mut w = Vec::new();
+        let n_modes: usize = self.modes.values().sum();
+        if n_modes > 0 {
+            let names: Vec<_> = self.modes.keys().cloned().collect();
+            w.push(format!(
+                "skipped {n_modes} primitives in unsupported modes ({})",
+                names.join(", ")
+            ));
+        }
+        if self.no_position > 0 {
+            w.push(format!(
+                "skipped {} primitives without a POSITION attribute",
+                self.no_position
+            ));
+        }
+        if self.unusable_triangles > 0 {
+            w.push(format!(
+                "skipped {} degenerate or non-finite triangles",
+                self.unusable_triangles
+            ));
+        }
+        if self.leftover_indices > 0 {
+            w.push(format!(
+                "ignored {} trailing indices that do not make a whole triangle",
+                self.leftover_indices
+            ));
+        }
+        if !self.textures.is_empty() {
+            w.push(format!(
+                "{} base colour textures could not be loaded, used luminance 1.0 ({})",
+                self.textures.len(),
+                self.textures.join("; ")
+            ));
+        }
+        w
+    }
+}
+
+/// State of one load: the document, its buffers, caches and the output being built.
+struct Loader<'a> {
+    path: &'a Path,
+    base: &'a Path,
+    doc: &'a gltf::Document,
+    buffers: &'a [Vec<u8>],
+    meshes: HashMap<usize, Rc<Vec<DecodedPrimitive>>>,
+    material_slots: HashMap<Option<usize>, u32>,
+    image_luminance: HashMap<usize, f32>,
+    skipped: Skipped,
+    out: LoadedMesh,
+}
+
+impl<'a> Loader<'a> {
+    fn new(
+        path: &'a Path,
+        base: &'a Path,
+        doc: &'a gltf::Document,
+        buffers: &'a [Vec<u8>],
+    ) -> Self {
+        Loader {
+            path,
+            base,
+            doc,
+            buffers,
+            meshes: HashMap::new(),
+            material_slots: HashMap::new(),
+            image_luminance: HashMap::new(),
+            skipped: Skipped::default(),
+            out: LoadedMesh::default(),
+        }
+    }
+
+    fn finish(mut self) -> LoadedMesh {
+        self.out.warnings = std::mem::take(&mut self.skipped).into_warnings();
+        self.out
+    }
+
+    fn err(&self, msg: impl Into<String>) -> Error {
+        Error::format(self.path, msg)
+    }
+
+    /// The default scene's root nodes, else scene 0's, else every node that is nobody's child.
+    fn roots(&self) -> Vec<gltf::Node<'a>> {
+        if let Some(scene) = self
+            .doc
+            .default_scene()
+            .or_else(|| self.doc.scenes().next())
+        {
+            return scene.nodes().collect();
+        }
+        let mut is_child = vec![false; self.doc.nodes().len()];
+        for child in self.doc.nodes().flat_map(|n| n.children()) {
+            is_child[child.index()] = true;
+        }
+        self.doc.nodes().filter(|n| !is_child[n.index()]).collect()
+    }
+
+    /// Walks the node tree depth first (parent × child), emitting every mesh instance.
+    fn walk_scene(&mut self) -> Result<()> {
+        let mut visited = vec![false; self.doc.nodes().len()];
+        let mut stack: Vec<(gltf::Node<'a>, Mat4)> = self
+            .roots()
+            .into_iter()
+            .rev()
+            .map(|n| (n, Mat4::IDENTITY))
+            .collect();
+        while let Some((node, parent)) = stack.pop() {
+            if std::mem::replace(&mut visited[node.index()], true) {
+                let msg = format!(
+                    "{} is reached twice: the node hierarchy must be a tree",
+                    node_label(&node)
+                );
+                return Err(self.err(msg));
+            }
+            let world = parent * self.local_matrix(&node)?;
+            if let Some(mesh) = node.mesh() {
+                self.emit_mesh(&mesh, &world)?;
+            }
+            let children: Vec<_> = node.children().collect();
+            stack.extend(children.into_iter().rev().map(|c| (c, world)));
+        }
+        Ok(())
+    }
+
+    /// The node's TRS or matrix transform; non-finite values are an error.
+    fn local_matrix(&self, node: &gltf::Node) -> Result<Mat4> {
+        let m = match node.transform() {
+            gltf::scene::Transform::Matrix { matrix } => Mat4::from_cols_array_2d(&matrix),
+            gltf::scene::Transform::Decomposed {
+                translation,
+                rotation,
+                scale,
+            } => {
+                let q = Quat::from_array(rotation);
+                if q.length_squared() == 0.0 {
+                    return Err(
+                        self.err(format!("{}: rotation quaternion is zero", node_label(node)))
+                    );
+                }
+                Mat4::from_scale_rotation_translation(
+                    scale.into(),
+                    q.normalize(),
+                    translation.into(),
+                )
+            }
+        };
+        if !m.is_finite() {
+            return Err(self.err(format!(
+                "{}: transform contains a non-finite value",
+                node_label(node)
+            )));
+        }
+        Ok(m)
+    }
+
+    /// Appends one instance of `mesh`, transformed by `world`.
+    fn emit_mesh(&mut self, mesh: &gltf::Mesh, world: &Mat4) -> Result<()> {
+        let prims = match self.meshes.get(&mesh.index()) {
+            Some(p) => Rc::clone(p),
+            None => {
+                let p = Rc::new(self.decode_mesh(mesh)?);
+                self.meshes.insert(mesh.index(), Rc::clone(&p));
+                p
+            }
+        };
+        let mirrored = world.determinant() < 0.0;
+        for prim in prims.iter() {
+            for tri in &prim.triangles {
+                let mut t = tri.map(|v| world.transform_point3(v));
+                if mirrored {
+                    t.swap(1, 2);
+                }
+                if is_usable_triangle(&t) {
+                    self.out.triangles.push(t);
+                    self.out.material.push(prim.material);
+                } else {
+                    self.skipped.unusable_triangles += 1;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn decode_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<DecodedPrimitive>> {
+        let mut out = Vec::new();
+        for prim in mesh.primitives() {
+            let ctx = format!(
+                "{} primitive {}",
+                mesh_label(mesh.index(), mesh.name()),
+                prim.index()
+            );
+            if let Some(p) = self.decode_primitive(&prim, &ctx)? {
+                out.push(p);
+            }
+        }
+        Ok(out)
+    }
+
+    /// Triangles of one primitive in its mesh's frame; `None` when skipped (with a count).
+    fn decode_primitive(
+        &mut self,
+        prim: &gltf::Primitive,
+        ctx: &str,
+    ) -> Result<Option<DecodedPrimitive>> {
+        let mode = prim.mode();
+        if !matches!(
+            mode,
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+        ) {
+            *self.skipped.modes.entry(format!("{mode:?}")).or_default() += 1;
+            return Ok(None);
+        }
+        let Some(positions) = self.read_positions(prim, ctx)? else {
+            self.skipped.no_position += 1;
+            return Ok(None);
+        };
+        let indices = self.read_indices(prim, positions.len(), ctx)?;
+        let (corners, leftover) = triangle_corners(mode, &indices);
+        self.skipped.leftover_indices += leftover;
+        let triangles = corners
+            .iter()
+            .map(|c| c.map(|i| positions[i as usize]))
+            .collect();
+        let material = self.material_slot(&prim.material());
+        Ok(Some(DecodedPrimitive {
+            triangles,
+            material,
+        }))
+    }
+
+    /// Slice accessor for gltf's reader: buffer bytes by buffer index.
+    fn buffer_data(&self) -> impl Clone + Fn(gltf::Buffer<'a>) -> Option<&'a [u8]> {
+        let buffers = self.buffers;
+        move |b: gltf::Buffer<'a>| buffers.get(b.index()).map(|v| v.as_slice())
+    }
+
+    /// POSITION as VEC3 FLOAT, bounds-checked and finite; `None` when the attribute is absent.
+    fn read_positions(&self, prim: &gltf::Primitive<'a>, ctx: &str) -> Result<Option<Vec<Vec3>>> {
+        let Some(acc) = prim.get(&Semantic::Positions) else {
+            return Ok(None);
+        };
+        if acc.data_type() != DataType::F32 || acc.dimensions() != Dimensions::Vec3 {
+            let msg = format!(
+                "{ctx}: POSITION must be VEC3 of FLOAT, found {:?} of {:?}",
+                acc.dimensions(),
+                acc.data_type()
+            );
+            return Err(self.err(msg));
+        }
+        self.check_accessor(&acc, 12)
+            .map_err(|m| self.err(format!("{ctx}: POSITION {m}")))?;
+        let reader = prim.reader(self.buffer_data());
+        let iter = reader
+            .read_positions()
+            .ok_or_else(|| self.err(format!("{ctx}: POSITION cannot be read")))?;
+        let positions: Vec<Vec3> = iter.map(Vec3::from).collect();
+        if let Some(v) = positions.iter().position(|p| !p.is_finite()) {
+            let msg = format!("{ctx}: POSITION contains a non-finite value (vertex {v})");
+            return Err(self.err(msg));
+        }
+        Ok(Some(positions))
+    }
+
+    /// Indices as u32 (0..n when not indexed), each checked against the vertex count.
+    fn read_indices(
+        &self,
+        prim: &gltf::Primitive<'a>,
+        n_vertices: usize,
+        ctx: &str,
+    ) -> Result<Vec<u32>> {
+        let Some(acc) = prim.indices() else {
+            return u32::try_from(n_vertices)
+                .map(|n| (0..n).collect())
+                .map_err(|_| self.err(format!("{ctx}: too many vertices")));
+        };
+        let size = match (acc.data_type(), acc.dimensions()) {
+            (DataType::U8, Dimensions::Scalar) => 1,
+            (DataType::U16, Dimensions::Scalar) => 2,
+            (DataType::U32, Dimensions::Scalar) => 4,
+            (t, d) => {
+                let msg = format!(
+                    "{ctx}: indices must be a SCALAR of unsigned integers, found {d:?} of {t:?}"
+                );
+                return Err(self.err(msg));
+            }
+        };
+        self.check_accessor(&acc, size)
+            .map_err(|m| self.err(format!("{ctx}: indices {m}")))?;
+        let reader = prim.reader(self.buffer_data());
+        let iter = reader
+            .read_indices()
+            .ok_or_else(|| self.err(format!("{ctx}: indices cannot be read")))?;
+        let indices: Vec<u32> = iter.into_u32().collect();
+        if let Some((at, i)) = indices
+            .iter()
+            .enumerate()
+            .find(|(_, &i)| i as usize >= n_vertices)
+        {
+            let msg = format!("{ctx}: index {i} at position {at} is out of range (the primitive has {n_vertices} vertices)");
+            return Err(self.err(msg));
+        }
+        Ok(indices)
+    }
+
+    /// Checks everything gltf's accessor reader assumes (count ≥ 1, stride ≥ element size, all
+    /// bytes inside the view and the view inside its buffer), for the base and sparse parts.
+    fn check_accessor(&self, acc: &gltf::Accessor, elem: usize) -> std::result::Result<(), String> {
+        let index = acc.index();
+        if acc.count() == 0 {
+            return Err(format!("(accessor {index}) has count 0"));
+        }
+        if let Some(view) = acc.view() {
+            self.check_span(&view, acc.offset(), acc.count(), elem)
+                .map_err(|m| format!("(accessor {index}) {m}"))?;
+        }
+        if let Some(sparse) = acc.sparse() {
+            if sparse.count() == 0 {
+                return Err(format!("(accessor {index}) has a sparse count of 0"));
+            }
+            let (ix, vals) = (sparse.indices(), sparse.values());
+            self.check_span(
+                &ix.view(),
+                ix.offset(),
+                sparse.count(),
+                ix.index_type().size(),
+            )
+            .map_err(|m| format!("(accessor {index}) sparse indices {m}"))?;
+            self.check_span(&vals.view(), vals.offset(), sparse.count(), elem)
+                .map_err(|m| format!("(accessor {index}) sparse values {m}"))?;
+        }
+        Ok(())
+    }
+
+    /// `count` elements of `elem` bytes from `offset` in `view` fit the view and its buffer.
+    fn check_span(
+        &self,
+        view: &gltf::buffer::View,
+        offset: usize,
+        count: usize,
+        elem: usize,
+    ) -> std::result::Result<(), String> {
+        let stride = view.stride().unwrap_or(elem);
+        if stride < elem {
+            return Err(format!(
+                "byteStride {stride} is smaller than its element size {elem}"
+            ));
+        }
+        let end = stride
+            .checked_mul(count - 1)
+            .and_then(|s| s.checked_add(offset))
+            .and_then(|s| s.checked_add(elem));
+        if end.is_none_or(|e| e > view.length()) {
+            return Err(format!("runs past the end of bufferView {}", view.index()));
+        }
+        let buffer_len = self.buffers.get(view.buffer().index()).map_or(0, Vec::len);
+        if view
+            .offset()
+            .checked_add(view.length())
+            .is_none_or(|e| e > buffer_len)
+        {
+            return Err(format!(
+                "bufferView {} runs past the end of buffer {}",
+                view.index(),
+                view.buffer().index()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Index into `out.materials` for a glTF material, converting it on first use.
+    fn material_slot(&mut self, mat: &gltf::Material) -> u32 {
+        if let Some(&slot) = self.material_slots.get(&mat.index()) {
+            return slot;
+        }
+        let m = match mat.index() {
+            None => Material::default(),
+            Some(index) => self.convert_material(mat, index),
+        };
+        self.out.materials.push(m);
+        let slot = (self.out.materials.len() - 1) as u32;
+        self.material_slots.insert(mat.index(), slot);
+        slot
+    }
+
+    fn convert_material(&mut self, mat: &gltf::Material, index: usize) -> Material {
+        let pbr = mat.pbr_metallic_roughness();
+        let color = pbr.base_color_factor();
+        let texture_luminance = match pbr.base_color_texture() {
+            Some(info) => self.texture_luminance(info.texture().source().index()),
+            None => 1.0,
+        };
+        let transmission = match mat.transmission() {
+            Some(t) => t.transmission_factor(),
+            None if mat.alpha_mode() == gltf::material::AlphaMode::Blend => 1.0 - color[3],
+            None => 0.0,
+        };
+        // Unnamed materials are named after the file, so two files' `material_0` stay apart.
+        let stem = self.path.file_stem().map_or("mesh".into(), |s| s.to_string_lossy());
+        let name = mat
+            .name()
+            .map_or_else(|| format!("{stem}:material_{index}"), str::to_owned);
+        Material::from_pbr(
+            &name,
+            color,
+            texture_luminance,
+            pbr.metallic_factor(),
+            pbr.roughness_factor(),
+            transmission,
+        )
+    }
+
+    /// Mean linear luminance of an image (cached); 1.0 with a warning when it cannot be loaded.
+    fn texture_luminance(&mut self, image: usize) -> f32 {
+        if let Some(&l) = self.image_luminance.get(&image) {
+            return l;
+        }
+        let l = match self.image_bytes(image).and_then(|b| mean_luminance(&b)) {
+            Ok(l) => l,
+            Err(e) => {
+                self.skipped.textures.push(format!("image {image}: {e}"));
+                1.0
+            }
+        };
+        self.image_luminance.insert(image, l);
+        l
+    }
+
+    /// The encoded bytes of an image, from its bufferView or URI.
+    fn image_bytes(&self, image: usize) -> std::result::Result<Vec<u8>, String> {
+        let json = self
+            .doc
+            .as_json()
+            .images
+            .get(image)
+            .ok_or("no such image")?;
+        if let Some(view) = json
+            .buffer_view
+            .and_then(|v| self.doc.views().nth(v.value()))
+        {
+            let start = view.offset();
+            let bytes = view
+                .offset()
+                .checked_add(view.length())
+                .and_then(|end| self.buffers.get(view.buffer().index())?.get(start..end))
+                .ok_or_else(|| {
+                    format!(
+                        "bufferView {} runs past the end of its buffer",
+                        view.index()
+                    )
+                })?;
+            return Ok(bytes.to_vec());
+        }
+        match &json.uri {
+            Some(uri) => read_uri(self.base, uri),
+            None => Err("the image has neither a uri nor a bufferView".into()),
+        }
+    }
+}
+
+/// Vertex-index triples for a triangle mode (glTF 2.0 §3.7.2.1), and how many trailing
+/// indices of a TRIANGLES list were left over.
+fn triangle_corners(mode: Mode, idx: &[u32]) -> (Vec<[u32; 3]>, usize) {
+    let n = idx.len();
+    match mode {
+        Mode::Triangles => (
+            idx.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            n % 3,
+        ),
+        Mode::TriangleStrip => {
+            let tris = (0..n.saturating_sub(2))
+                .map(|i| {
+                    if i % 2 == 0 {
+                        [idx[i], idx[i + 1], idx[i + 2]]
+                    } else {
+                        [idx[i], idx[i + 2], idx[i + 1]]
+                    }
+                })
+                .collect();
+            (tris, 0)
+        }
+        Mode::TriangleFan => (
+            (0..n.saturating_sub(2))
+                .map(|i| [idx[i + 1], idx[i + 2], idx[0]])
+                .collect(),
+            0,
+        ),
+        _ => (Vec::new(), 0),
+    }
+}
+
+/// Mean Rec. 709 luminance of an encoded image, texels decoded from sRGB to linear.
+fn mean_luminance(encoded: &[u8]) -> std::result::Result<f32, String> {
+    let img = image::load_from_memory(encoded)
+        .map_err(|e| e.to_string())?
+        .to_rgb32f();
+    let n = img.pixels().len();
+    if n == 0 {
+        return Err("the image is empty".into());
+    }
+    let lin = |c: f32| {
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let sum: f64 = img
+        .pixels()
+        .map(|p| f64::from(0.2126 * lin(p[0]) + 0.7152 * lin(p[1]) + 0.0722 * lin(p[2])))
+        .sum();
+    Ok((sum / n as f64) as f32)
+}
