@@ -144,20 +144,26 @@ pub fn compare(actual: &ImageF32, expected: &ImageF32, tol: &Tolerance) -> Compa
 /// `name` may contain `/` (e.g. `lidar/plane`). With `RANGESIM_UPDATE_GOLDEN=1` the golden and
 /// its PNG preview are (re)written and the check passes.
 pub fn check(name: &str, actual: &ImageF32, tol: &Tolerance) -> Result<(), String> {
+    let (golden, failures) = dirs();
+    let update = std::env::var(UPDATE_ENV).is_ok_and(|v| v == "1");
+    check_in(&golden, &failures, name, actual, tol, update)
+}
+
+/// `<crate>/golden` and the failure folder `<target>/golden-failures`.
+fn dirs() -> (PathBuf, PathBuf) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let target = match std::env::var_os("CARGO_TARGET_DIR") {
         Some(dir) => root.join(dir),
         None => root.join("target"),
     };
-    let update = std::env::var(UPDATE_ENV).is_ok_and(|v| v == "1");
-    check_in(
-        &root.join("golden"),
-        &target.join("golden-failures"),
-        name,
-        actual,
-        tol,
-        update,
-    )
+    (root.join("golden"), target.join("golden-failures"))
+}
+
+/// As [`check`], but never (re)writes the golden: for a second renderer of the same image
+/// (e.g. another cast backend) that must match what the first one recorded.
+pub fn verify(name: &str, actual: &ImageF32, tol: &Tolerance) -> Result<(), String> {
+    let (golden, failures) = dirs();
+    check_in(&golden, &failures, name, actual, tol, false)
 }
 
 /// [`check`] with explicit directories and update flag (testable without touching the crate).
@@ -170,7 +176,12 @@ pub fn check_in(
     update: bool,
 ) -> Result<(), String> {
     let golden = golden_dir.join(format!("{name}.exr"));
-    if update {
+    // Regenerating keeps goldens that still pass: lavapipe differs by a few ULP across CPUs,
+    // and a rewrite for no reason would only churn the repository.
+    let still_passes = || {
+        exr::read(&golden).is_ok_and(|expected| compare(actual, &expected, tol).passed(tol))
+    };
+    if update && !(golden.exists() && still_passes()) {
         exr::write(&golden, actual).map_err(|e| format!("golden `{name}`: {e}"))?;
         let preview = golden_dir.join(format!("{name}.png"));
         png::write_rgb8(&preview, &preview_of(actual))

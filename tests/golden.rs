@@ -1,0 +1,66 @@
+//! Golden images: 64×48 camera renders of each shipped scene from its first sensor's pose at
+//! frame 0, compared with `golden/camera/<scene>_<plane>.exr` under tolerance. The WGSL
+//! traversal records/compares the goldens; the native CPU backend must match the same files.
+//! Regenerate with `RANGESIM_UPDATE_GOLDEN=1 cargo test --test golden` and look at the PNGs.
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use rangesim::cast::Backend;
+use rangesim::output::golden::{self, Tolerance};
+use rangesim::output::ImageF32;
+use rangesim::sensor::camera::{CameraConfig, CameraFrame};
+
+fn render_small(scene: &str, backend: Backend) -> (CameraConfig, CameraFrame) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(format!("{scene}.toml"));
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let pose = cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&cfg.sensors[0].mount);
+    let w = world_of(rangesim::render::load_scene(&cfg).expect("scene"), backend);
+    let mut cam = CameraConfig::from_hfov(64, 48, 90.0);
+    cam.max_range_m = 150.0;
+    let frame = render_camera(&w, &cam, pose);
+    (cam, frame)
+}
+
+fn planes(cam: &CameraConfig, f: CameraFrame) -> Vec<(&'static str, ImageF32, Tolerance)> {
+    let img = |data| ImageF32 { width: cam.width, height: cam.height, channels: 1, data };
+    // About 2 % of the 3072 pixels may flip at silhouettes between float implementations.
+    let outliers = 60;
+    vec![
+        ("depth", img(f.depth), Tolerance { abs: 1e-4, rel: 1e-4, max_outliers: outliers }),
+        ("range", img(f.range), Tolerance { abs: 1e-4, rel: 1e-4, max_outliers: outliers }),
+        ("intensity", img(f.intensity), Tolerance { abs: 1e-5, rel: 1e-3, max_outliers: outliers }),
+    ]
+}
+
+fn check_scene(scene: &str) {
+    let mut failures = Vec::new();
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let (cam, frame) = render_small(scene, backend);
+        let valid = frame.depth.iter().filter(|d| d.is_finite()).count();
+        assert!(valid > 3072 / 2, "{scene}: only {valid} valid pixels: the camera should see the scene");
+        for (plane, image, tol) in planes(&cam, frame) {
+            let name = format!("camera/{scene}_{plane}");
+            let r = match backend {
+                Backend::Gpu => golden::check(&name, &image, &tol),
+                _ => golden::verify(&name, &image, &tol),
+            };
+            if let Err(e) = r {
+                failures.push(format!("{backend:?}: {e}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn room_camera() {
+    check_scene("room");
+}
+
+#[test]
+fn yard_camera() {
+    check_scene("yard");
+}
