@@ -126,8 +126,8 @@ fn to_rgb8(c: [f32; 3]) -> [u8; 3] {
 }
 
 /// False-colour preview of a float image's first channel: `t = (v − min)/(max − min)` is
-/// clamped to [0, 1] and shown as `turbo(1 − t)`, so values near `min` are red and near `max`
-/// blue. NaN is black, +Inf dark grey (40,40,40), −Inf white. If `max ≤ min` every finite
+/// clamped to [0, 1] and shown as `turbo(1 − 0.9·t)`, so values near `min` are red and near
+/// `max` blue (turbo's darkest tenth is skipped so far pixels stay distinct from no-return black). NaN is black, +Inf dark grey (40,40,40), −Inf white. If `max ≤ min` every finite
 /// value maps to `t = 0`.
 pub fn depth_preview(image: &ImageF32, min: f32, max: f32) -> ImageRgb8 {
     let stride = image.channels.max(1) as usize;
@@ -149,7 +149,7 @@ pub fn depth_preview(image: &ImageF32, min: f32, max: f32) -> ImageRgb8 {
                 } else {
                     0.0
                 };
-                to_rgb8(turbo(1.0 - t.clamp(0.0, 1.0)))
+                to_rgb8(turbo(1.0 - 0.9 * t.clamp(0.0, 1.0)))
             }
         })
         .collect();
@@ -257,11 +257,11 @@ mod tests {
         assert_eq!(p.data.len(), 18);
         let px = |i: usize| [p.data[3 * i], p.data[3 * i + 1], p.data[3 * i + 2]];
         assert_eq!(px(0), to_rgb8(turbo(1.0)), "near is red");
-        assert_eq!(px(1), to_rgb8(turbo(0.0)), "far is blue");
+        assert_eq!(px(1), to_rgb8(turbo(0.1)), "far is blue");
         assert_eq!(px(2), NAN_RGB);
         assert_eq!(px(3), POS_INF_RGB);
         assert_eq!(px(4), NEG_INF_RGB);
-        assert_eq!(px(5), to_rgb8(turbo(0.5)));
+        assert_eq!(px(5), to_rgb8(turbo(0.55)));
         // Degenerate range does not panic or divide by zero.
         let flat = depth_preview(&image, 2.0, 2.0);
         assert_eq!(flat.data.len(), 18);
