@@ -1,11 +1,217 @@
-//! `rangesim bench`: BVH build time, rays/s of the cast core (GPU path and CPU reference side
-//! by side), and end-to-end frames/s of `render`, on the shipped scenes.
+//! `rangesim bench`: for each shipped scene, BVH build time, rays/s of the cast core for a
+//! 640×480 camera and an HDL-64E-like scan (64 × 2048 rays) on the WGSL path, the native CPU
+//! backend and the CPU reference traversal side by side, and end-to-end frames/s of `render`
+//! (ray generation, cast, post-processing, readback and file writing).
 
+use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
 
-use crate::error::Result;
+use glam::DVec3;
+use rayon::prelude::*;
 
-/// Runs the benchmark and returns a printable report.
-pub fn run(_scenes: &Path, _quick: bool) -> Result<String> {
-    Ok(String::new())
+use crate::accel::Accel;
+use crate::cast::{Backend, Caster, Query};
+use crate::config::{self, RunConfig};
+use crate::cpu::reference;
+use crate::error::{Error, Result};
+use crate::gpu::layout::{GpuHit, GpuRay};
+use crate::gpu::Gpu;
+use crate::pose::Pose;
+use crate::render::{self, RenderOptions};
+
+/// Scenes measured, in order.
+const SCENES: [&str; 2] = ["room.toml", "yard.toml"];
+
+/// One measured workload.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CastFigures {
+    /// Workload name.
+    pub workload: String,
+    /// Rays per cast.
+    pub rays: usize,
+    /// Fraction of rays that hit.
+    pub hit_fraction: f64,
+    /// Mrays/s through the WGSL traversal on the adapter (host rays → host hits).
+    pub gpu_mrays: f64,
+    /// Mrays/s through the native CPU backend.
+    pub cpu_mrays: f64,
+    /// Mrays/s through the CPU reference traversal (BVH2, all cores).
+    pub reference_mrays: f64,
+}
+
+/// Figures of one scene.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SceneFigures {
+    /// Scene name.
+    pub scene: String,
+    /// Triangles.
+    pub triangles: usize,
+    /// Scene loading, s.
+    pub load_s: f64,
+    /// BVH2 build (GPU layout and reference), s.
+    pub bvh2_build_s: f64,
+    /// CWBVH build (CPU backend), s.
+    pub cwbvh_build_s: f64,
+    /// Cast workloads.
+    pub casts: Vec<CastFigures>,
+    /// `render` frames/s with the auto backend, end to end.
+    pub render_fps_auto: f64,
+    /// Backend `auto` resolved to.
+    pub auto_backend: String,
+    /// `render` frames/s with the GPU backend, end to end.
+    pub render_fps_gpu: f64,
+}
+
+/// Rays of a distortion-free 640×480, 90° camera at `pose` (optical frame → world).
+pub fn camera_rays(pose: &Pose, width: u32, height: u32, hfov_deg: f64) -> Vec<GpuRay> {
+    let f = width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
+    let o = pose.translation.as_vec3().into();
+    (0..height)
+        .flat_map(|y| (0..width).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let xo = (x as f64 + 0.5 - width as f64 / 2.0) / f;
+            let yo = (y as f64 + 0.5 - height as f64 / 2.0) / f;
+            let d = pose.rotation * DVec3::new(1.0, -xo, -yo).normalize();
+            GpuRay::new(o, d.as_vec3().into(), 0.0, f32::INFINITY)
+        })
+        .collect()
+}
+
+/// Rays of an HDL-64E-like scan at `origin`: 64 lasers from +2° to −24.9° elevation, 2048
+/// azimuth steps over 360°, 120 m.
+pub fn hdl64_rays(origin: DVec3) -> Vec<GpuRay> {
+    let o = origin.as_vec3().into();
+    (0..2048)
+        .flat_map(|a| (0..64).map(move |l| (a, l)))
+        .map(|(a, l)| {
+            let az = a as f64 / 2048.0 * std::f64::consts::TAU;
+            let el = (2.0 - 26.9 * l as f64 / 63.0).to_radians();
+            let d = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+            GpuRay::new(o, d.as_vec3().into(), 0.0, 120.0)
+        })
+        .collect()
+}
+
+/// Best of `repeat` timings of `f`, after one warm-up call; returns (seconds, last result).
+fn best_of<T>(repeat: u32, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
+    let mut out = f()?;
+    let mut best = f64::INFINITY;
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        out = f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok((best, out))
+}
+
+fn measure(
+    gpu: &Gpu,
+    name: &str,
+    rays: &[GpuRay],
+    gpu_caster: &Caster,
+    cpu_caster: &Caster,
+    accel: &Accel,
+    material: &[u32],
+    repeat: u32,
+) -> Result<CastFigures> {
+    let mrays = |s: f64| rays.len() as f64 / s / 1e6;
+    let (gs, hits) = best_of(repeat, || gpu_caster.cast_host(gpu, rays, Query::Closest))?;
+    let (cs, _) = best_of(repeat, || cpu_caster.cast_host(gpu, rays, Query::Closest))?;
+    let (rs, _) = best_of(repeat, || {
+        Ok(rays.par_iter().map(|r| reference::trace(accel, material, r, Query::Closest)).collect::<Vec<GpuHit>>())
+    })?;
+    Ok(CastFigures {
+        workload: name.into(),
+        rays: rays.len(),
+        hit_fraction: hits.iter().filter(|h| h.is_hit()).count() as f64 / rays.len().max(1) as f64,
+        gpu_mrays: mrays(gs),
+        cpu_mrays: mrays(cs),
+        reference_mrays: mrays(rs),
+    })
+}
+
+fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> {
+    let repeat = if quick { 1 } else { 3 };
+    let t = Instant::now();
+    let scene = render::load_scene(cfg)?;
+    let load_s = t.elapsed().as_secs_f64();
+    let accel = Arc::new(Accel::build(&scene)?);
+    let gpu_caster = Caster::new(gpu, accel.clone(), &scene, Backend::Gpu)?;
+    let t = Instant::now();
+    let cpu_caster = Caster::new(gpu, accel.clone(), &scene, Backend::Cpu)?;
+    let cwbvh_build_s = t.elapsed().as_secs_f64();
+    // The first sensor's pose at frame 0 places the camera and the scanner.
+    let pose = cfg
+        .sensors
+        .first()
+        .map(|s| cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&s.mount))
+        .unwrap_or_default();
+    let cam = camera_rays(&pose, 640, 480, 90.0);
+    let scan = hdl64_rays(pose.translation);
+    let casts = vec![
+        measure(gpu, "camera 640x480", &cam, &gpu_caster, &cpu_caster, &accel, &scene.material, repeat)?,
+        measure(gpu, "hdl64e 64x2048", &scan, &gpu_caster, &cpu_caster, &accel, &scene.material, repeat)?,
+    ];
+    let frames = if quick { 2 } else { 5 };
+    let out = std::env::temp_dir().join(format!("rangesim-bench-{}", std::process::id()));
+    let fps = |backend: Backend| -> Result<f64> {
+        let _ = std::fs::remove_dir_all(&out);
+        let opts = RenderOptions { out: out.clone(), frames: Some(frames), seed: None, quiet: true, backend };
+        let s = render::render(cfg, &opts)?;
+        Ok(s.rendered as f64 / s.frames_s)
+    };
+    let render_fps_auto = fps(Backend::Auto)?;
+    let render_fps_gpu = fps(Backend::Gpu)?;
+    let _ = std::fs::remove_dir_all(&out);
+    Ok(SceneFigures {
+        scene: cfg.name.clone(),
+        triangles: scene.triangles.len(),
+        load_s,
+        bvh2_build_s: accel.stats.build_s,
+        cwbvh_build_s,
+        casts,
+        render_fps_auto,
+        auto_backend: crate::cast::resolve(Backend::Auto, gpu).name().into(),
+        render_fps_gpu,
+    })
+}
+
+/// Runs the benchmark over the shipped scenes in `dir` and formats the report.
+pub fn run(dir: &Path, quick: bool) -> Result<String> {
+    let gpu = Gpu::new()?;
+    let mut figures = Vec::new();
+    for name in SCENES {
+        let path = dir.join(name);
+        if !path.is_file() {
+            return Err(Error::io(&path, std::io::Error::new(std::io::ErrorKind::NotFound, "shipped scene missing")));
+        }
+        figures.push(bench_scene(&gpu, &config::load(&path)?, quick)?);
+    }
+    let mut s = String::new();
+    let _ = writeln!(s, "rangesim bench — adapter: {} ({:?}), {} CPU threads", gpu.info.name, gpu.info.backend, rayon::current_num_threads());
+    for f in &figures {
+        let _ = writeln!(
+            s,
+            "\n{}: {} triangles, load {:.3} s, BVH2 build {:.3} s, CWBVH build {:.3} s",
+            f.scene, f.triangles, f.load_s, f.bvh2_build_s, f.cwbvh_build_s
+        );
+        let _ = writeln!(s, "  {:<16} {:>8} {:>6} {:>12} {:>12} {:>12} {:>9}", "workload", "rays", "hit", "gpu Mray/s", "cpu Mray/s", "ref Mray/s", "cpu/ref");
+        for c in &f.casts {
+            let _ = writeln!(
+                s,
+                "  {:<16} {:>8} {:>5.0}% {:>12.3} {:>12.3} {:>12.3} {:>8.2}x",
+                c.workload, c.rays, c.hit_fraction * 100.0, c.gpu_mrays, c.cpu_mrays, c.reference_mrays,
+                c.cpu_mrays / c.reference_mrays
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  render (scene's sensors, end to end): {:.2} frames/s with auto ({} backend), {:.2} frames/s with the gpu backend",
+            f.render_fps_auto, f.auto_backend, f.render_fps_gpu
+        );
+    }
+    let _ = write!(s, "\njson: {}", serde_json::to_string(&figures).unwrap_or_default());
+    Ok(s)
 }

@@ -105,6 +105,17 @@ impl Caster {
     }
 }
 
+impl Backend {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Gpu => "gpu",
+            Backend::Cpu => "cpu",
+            Backend::Auto => "auto",
+        }
+    }
+}
+
 /// Resolves `Auto`: a real GPU casts on the GPU; a software rasteriser (lavapipe) hands the
 /// cast to the native CPU backend, which is far faster there.
 pub fn resolve(backend: Backend, gpu: &Gpu) -> Backend {

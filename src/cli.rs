@@ -189,10 +189,13 @@ fn read_rays(path: &Path) -> anyhow::Result<Vec<GpuRay>> {
 
 fn cast(mesh: &Path, rays: &Path, out: &Path, repeat: u32, backend: Backend, query: Query) -> anyhow::Result<()> {
     let m = scene::load_mesh_file(mesh)?;
+    if m.triangles.is_empty() {
+        bail!("{}: the mesh has no triangles", mesh.display());
+    }
     let rays = read_rays(rays)?;
     let object = vec![0u32; m.triangles.len()];
     let t = Instant::now();
-    let accel = Arc::new(Accel::build_triangles(&m.triangles).with_context(|| format!("{}", mesh.display()))?);
+    let accel = Arc::new(Accel::build_triangles(&m.triangles)?);
     let gpu = Gpu::new()?;
     let caster = Caster::with_materials(&gpu, accel.clone(), &m.material, &object, backend)?;
     let build_s = t.elapsed().as_secs_f64();

@@ -140,6 +140,9 @@ struct PoseKeys {
     rotation: Option<[f64; 3]>,
 }
 
+/// Largest coordinate accepted in a pose, m: far beyond any scene, well within f32.
+pub const MAX_COORDINATE_M: f64 = 1e7;
+
 const POSE_KEYS: [&str; 3] = ["translation", "rotation_deg", "rotation"];
 
 impl PoseKeys {
@@ -165,26 +168,43 @@ impl PoseKeys {
             (None, Some(r)) => r,
             (None, None) => [0.0; 3],
         };
-        if t.iter().chain(&rpy).any(|v| !v.is_finite()) {
-            return Err(ctx.err("translation", "pose values must be finite numbers"));
+        if t.iter().any(|v| !(v.is_finite() && v.abs() <= MAX_COORDINATE_M)) {
+            return Err(ctx.err("translation", format!("values must be finite and within ±{MAX_COORDINATE_M} m")));
+        }
+        if rpy.iter().any(|v| !v.is_finite()) {
+            let key = if self.rotation.is_some() { "rotation" } else { "rotation_deg" };
+            return Err(ctx.err(key, "values must be finite numbers"));
         }
         Ok(Pose::from_rpy(t, rpy))
     }
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(untagged)]
-enum Scale {
-    Uniform(f32),
-    PerAxis([f32; 3]),
-}
-
-#[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct MeshKeys {
     path: PathBuf,
-    scale: Option<Scale>,
+    scale: Option<toml::Value>,
     up: Option<UpAxis>,
+}
+
+/// `scale = s` or `scale = [sx, sy, sz]`, each finite and > 0.
+fn parse_scale(c: &Ctx, v: Option<toml::Value>) -> Result<Vec3> {
+    let num = |v: &toml::Value| match v {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    };
+    let s = match &v {
+        None => return Ok(Vec3::ONE),
+        Some(toml::Value::Array(a)) if a.len() == 3 => a.iter().map(num).collect::<Option<Vec<f64>>>(),
+        Some(x) => num(x).map(|s| vec![s; 3]),
+    };
+    match s {
+        Some(s) if s.iter().all(|v| v.is_finite() && *v > 0.0 && *v <= 1e6) => {
+            Ok(Vec3::new(s[0] as f32, s[1] as f32, s[2] as f32))
+        }
+        _ => Err(c.err("scale", "expected a number or an array of 3 numbers [sx, sy, sz], each finite, > 0 and ≤ 1000000")),
+    }
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -234,9 +254,7 @@ pub fn load(path: &Path) -> Result<RunConfig> {
     };
     let default_frames = (trajectory.duration() * rate_hz + 1e-9).floor() as u64 + 1;
     let frames = run.frames.unwrap_or(default_frames);
-    if !(1..=10_000_000).contains(&frames) {
-        return Err(ctx.err("run.frames", format!("{frames} is out of range: allowed 1 to 10000000")));
-    }
+    check_frames(path, "run.frames", frames)?;
     let scene_hash = hash_files(path, &text, &meshes)?;
     Ok(RunConfig {
         path: path.to_path_buf(),
@@ -250,6 +268,18 @@ pub fn load(path: &Path) -> Result<RunConfig> {
         frames: frames as u32,
         seed: run.seed.unwrap_or(0),
     })
+}
+
+/// Most frames of one run.
+pub const MAX_FRAMES: u64 = 10_000_000;
+
+/// Checks a frame count (`key` names where it came from).
+pub fn check_frames(path: &Path, key: &str, frames: u64) -> Result<()> {
+    if (1..=MAX_FRAMES).contains(&frames) {
+        Ok(())
+    } else {
+        Err(Error::config(path, key, format!("{frames} is out of range: allowed 1 to {MAX_FRAMES}")))
+    }
 }
 
 /// Names used as folder names must be plain: letters, digits, `_`, `-`, `.`.
@@ -291,14 +321,7 @@ fn parse_meshes(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<Vec<Mes
             let c = ctx.at(&format!("mesh[{i}]"));
             let pose = PoseKeys::take(&mut t, &c)?;
             let keys: MeshKeys = c.parse(toml::Value::Table(t))?;
-            let scale = match keys.scale {
-                None => Vec3::ONE,
-                Some(Scale::Uniform(s)) => Vec3::splat(s),
-                Some(Scale::PerAxis(s)) => Vec3::from(s),
-            };
-            if !scale.is_finite() || scale.min_element() <= 0.0 {
-                return Err(c.err("scale", "must be finite and > 0"));
-            }
+            let scale = parse_scale(&c, keys.scale)?;
             let path = dir.join(&keys.path);
             if !path.is_file() {
                 return Err(c.err("path", format!("mesh file {} does not exist", path.display())));

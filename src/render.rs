@@ -79,6 +79,9 @@ pub fn render(cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
     if cfg.sensors.is_empty() {
         return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
     }
+    if let Some(f) = opts.frames {
+        crate::config::check_frames(Path::new("<command line>"), "--frames", f as u64)?;
+    }
     let frames = opts.frames.unwrap_or(cfg.frames);
     let seed = opts.seed.unwrap_or(cfg.seed);
     let t0 = Instant::now();

@@ -47,7 +47,7 @@ impl Accel {
     /// Builds the BVH2 of raw triangles (vertices in any frame).
     pub fn build_triangles(tris: &[[glam::Vec3; 3]]) -> Result<Accel> {
         if tris.is_empty() {
-            return Err(Error::EmptyScene("scene".into()));
+            return Err(Error::Limit("a BVH needs at least one triangle".into()));
         }
         if tris.len() >= (1 << 31) {
             return Err(Error::Limit(format!("{} triangles: at most 2^31 are supported", tris.len())));

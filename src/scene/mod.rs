@@ -126,7 +126,14 @@ pub fn assemble(
             .collect();
         let m = placement.transform * placement.up.to_z_up();
         for (tri, mat) in mesh.triangles.iter().zip(&mesh.material) {
-            scene.triangles.push(tri.map(|v| m.transform_point3(v)));
+            let world = tri.map(|v| m.transform_point3(v));
+            if !world.iter().all(|v| v.is_finite()) {
+                return Err(Error::format(
+                    &placement.path,
+                    "a vertex leaves the f32 range after the mesh's scale, rotation and translation",
+                ));
+            }
+            scene.triangles.push(world);
             scene.material.push(remap[*mat as usize]);
             scene.object.push(object as u32);
         }
