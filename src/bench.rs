@@ -143,11 +143,8 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     let cpu_caster = Caster::new(gpu, accel.clone(), &scene, Backend::Cpu)?;
     let cwbvh_build_s = t.elapsed().as_secs_f64();
     // The first sensor's pose at frame 0 places the camera and the scanner.
-    let pose = cfg
-        .sensors
-        .first()
-        .map(|s| cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&s.mount))
-        .unwrap_or_default();
+    let pose =
+        cfg.sensors.first().map(|s| cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&s.mount)).unwrap_or_default();
     let cam = camera_rays(&pose, 640, 480, 90.0);
     let scan = hdl64_rays(pose.translation);
     let casts = vec![
@@ -190,19 +187,34 @@ pub fn run(dir: &Path, quick: bool) -> Result<String> {
         figures.push(bench_scene(&gpu, &config::load(&path)?, quick)?);
     }
     let mut s = String::new();
-    let _ = writeln!(s, "rangesim bench — adapter: {} ({:?}), {} CPU threads", gpu.info.name, gpu.info.backend, rayon::current_num_threads());
+    let _ = writeln!(
+        s,
+        "rangesim bench — adapter: {} ({:?}), {} CPU threads",
+        gpu.info.name,
+        gpu.info.backend,
+        rayon::current_num_threads()
+    );
     for f in &figures {
         let _ = writeln!(
             s,
             "\n{}: {} triangles, load {:.3} s, BVH2 build {:.3} s, CWBVH build {:.3} s",
             f.scene, f.triangles, f.load_s, f.bvh2_build_s, f.cwbvh_build_s
         );
-        let _ = writeln!(s, "  {:<16} {:>8} {:>6} {:>12} {:>12} {:>12} {:>9}", "workload", "rays", "hit", "gpu Mray/s", "cpu Mray/s", "ref Mray/s", "cpu/ref");
+        let _ = writeln!(
+            s,
+            "  {:<16} {:>8} {:>6} {:>12} {:>12} {:>12} {:>9}",
+            "workload", "rays", "hit", "gpu Mray/s", "cpu Mray/s", "ref Mray/s", "cpu/ref"
+        );
         for c in &f.casts {
             let _ = writeln!(
                 s,
                 "  {:<16} {:>8} {:>5.0}% {:>12.3} {:>12.3} {:>12.3} {:>8.2}x",
-                c.workload, c.rays, c.hit_fraction * 100.0, c.gpu_mrays, c.cpu_mrays, c.reference_mrays,
+                c.workload,
+                c.rays,
+                c.hit_fraction * 100.0,
+                c.gpu_mrays,
+                c.cpu_mrays,
+                c.reference_mrays,
                 c.cpu_mrays / c.reference_mrays
             );
         }

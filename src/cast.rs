@@ -54,7 +54,13 @@ impl Caster {
     }
 
     /// As [`Caster::new`], from per-triangle material and object indices.
-    pub fn with_materials(gpu: &Gpu, accel: Arc<Accel>, material: &[u32], object: &[u32], backend: Backend) -> Result<Caster> {
+    pub fn with_materials(
+        gpu: &Gpu,
+        accel: Arc<Accel>,
+        material: &[u32],
+        object: &[u32],
+        backend: Backend,
+    ) -> Result<Caster> {
         let imp = match resolve(backend, gpu) {
             Backend::Cpu => Imp::Cpu(CpuCaster::new(&accel, material)),
             _ => Imp::Gpu(RayCaster::new(gpu, &pack::pack(&accel, material, object)?)?),
@@ -78,7 +84,14 @@ impl Caster {
     /// Casts `count` rays held in device buffer `rays` into device buffer `hits`. Work
     /// submitted earlier on the queue (ray generation) is complete before the rays are read;
     /// the hits are in place for passes submitted afterwards.
-    pub fn cast_device(&self, gpu: &Gpu, rays: &wgpu::Buffer, hits: &wgpu::Buffer, count: u32, query: Query) -> Result<()> {
+    pub fn cast_device(
+        &self,
+        gpu: &Gpu,
+        rays: &wgpu::Buffer,
+        hits: &wgpu::Buffer,
+        count: u32,
+        query: Query,
+    ) -> Result<()> {
         match &self.imp {
             Imp::Gpu(rc) => rc.cast(gpu, rays, hits, count, query),
             Imp::Cpu(cpu) => {

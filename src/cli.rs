@@ -107,7 +107,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             if !cli.quiet {
                 println!(
                     "rendered {} frame(s), skipped {} complete, in {:.2} s ({} backend on {}): {}",
-                    s.rendered, s.skipped, s.frames_s, s.backend, s.adapter, s.dir.display()
+                    s.rendered,
+                    s.skipped,
+                    s.frames_s,
+                    s.backend,
+                    s.adapter,
+                    s.dir.display()
                 );
             }
             Ok(())
@@ -147,7 +152,8 @@ fn info(file: &Path) -> anyhow::Result<()> {
             log::warn!("{}: {w}", file.display());
         }
         let n = m.triangles.len();
-        let s = scene::Scene { triangles: m.triangles, material: m.material, object: vec![0; n], materials: m.materials };
+        let s =
+            scene::Scene { triangles: m.triangles, material: m.material, object: vec![0; n], materials: m.materials };
         (s, Vec::new())
     };
     if scene.triangles.is_empty() {
@@ -172,7 +178,11 @@ fn info(file: &Path) -> anyhow::Result<()> {
 fn read_rays(path: &Path) -> anyhow::Result<Vec<GpuRay>> {
     let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read the rays file", path.display()))?;
     if bytes.len() % 24 != 0 {
-        bail!("{}: size {} bytes is not a multiple of 24 (records of 6 little-endian f32: ox oy oz dx dy dz)", path.display(), bytes.len());
+        bail!(
+            "{}: size {} bytes is not a multiple of 24 (records of 6 little-endian f32: ox oy oz dx dy dz)",
+            path.display(),
+            bytes.len()
+        );
     }
     let vals: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
     vals.chunks_exact(6)
@@ -180,7 +190,10 @@ fn read_rays(path: &Path) -> anyhow::Result<Vec<GpuRay>> {
         .map(|(i, r)| {
             let len = (r[3] * r[3] + r[4] * r[4] + r[5] * r[5]).sqrt();
             if !r.iter().all(|v| v.is_finite()) || (len - 1.0).abs() > 1e-3 {
-                bail!("{}: ray {i}: origin and direction must be finite and the direction of unit length (|d| = {len})", path.display());
+                bail!(
+                    "{}: ray {i}: origin and direction must be finite and the direction of unit length (|d| = {len})",
+                    path.display()
+                );
             }
             Ok(GpuRay::new([r[0], r[1], r[2]], [r[3], r[4], r[5]], 0.0, f32::INFINITY))
         })

@@ -161,9 +161,7 @@ impl PoseKeys {
     fn pose(&self, ctx: &Ctx) -> Result<Pose> {
         let t = self.translation.unwrap_or([0.0; 3]);
         let rpy = match (self.rotation_deg, self.rotation) {
-            (Some(_), Some(_)) => {
-                return Err(ctx.err("rotation", "give `rotation_deg` or `rotation`, not both"))
-            }
+            (Some(_), Some(_)) => return Err(ctx.err("rotation", "give `rotation_deg` or `rotation`, not both")),
             (Some(d), None) => d.map(f64::to_radians),
             (None, Some(r)) => r,
             (None, None) => [0.0; 3],
@@ -203,7 +201,9 @@ fn parse_scale(c: &Ctx, v: Option<toml::Value>) -> Result<Vec3> {
         Some(s) if s.iter().all(|v| v.is_finite() && *v > 0.0 && *v <= 1e6) => {
             Ok(Vec3::new(s[0] as f32, s[1] as f32, s[2] as f32))
         }
-        _ => Err(c.err("scale", "expected a number or an array of 3 numbers [sx, sy, sz], each finite, > 0 and ≤ 1000000")),
+        _ => Err(
+            c.err("scale", "expected a number or an array of 3 numbers [sx, sy, sz], each finite, > 0 and ≤ 1000000")
+        ),
     }
 }
 
@@ -371,7 +371,9 @@ fn parse_sensors(ctx: &Ctx, v: Option<toml::Value>) -> Result<Vec<SensorSpec>> {
         let kind = match t.remove("kind") {
             Some(toml::Value::String(s)) => s,
             _ => {
-                return Err(c.err("kind", format!("missing or not a string; expected one of {}", sensor::KINDS.join(", "))))
+                return Err(
+                    c.err("kind", format!("missing or not a string; expected one of {}", sensor::KINDS.join(", ")))
+                )
             }
         };
         let mount = PoseKeys::take(&mut t, &c)?;

@@ -125,10 +125,7 @@ mod tests {
     #[test]
     fn trajectory_interpolates_and_clamps() {
         let tr = Trajectory {
-            keyframes: vec![
-                (0.0, Pose::IDENTITY),
-                (2.0, Pose::from_rpy([2.0, 0.0, 0.0], [0.0, 0.0, FRAC_PI_2])),
-            ],
+            keyframes: vec![(0.0, Pose::IDENTITY), (2.0, Pose::from_rpy([2.0, 0.0, 0.0], [0.0, 0.0, FRAC_PI_2]))],
         };
         let mid = tr.pose_at(1.0);
         assert!((mid.translation - DVec3::new(1.0, 0.0, 0.0)).length() < 1e-12);

@@ -91,8 +91,7 @@ pub fn render(cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
     let gpu = Gpu::new()?;
     let caster = Caster::new(&gpu, accel.clone(), &scene, opts.backend)?;
     let gpu_scene = GpuScene::new(&gpu, &scene);
-    let mut sensors: Vec<Box<dyn Sensor>> =
-        cfg.sensors.iter().map(|s| s.config.build(&gpu)).collect::<Result<_>>()?;
+    let mut sensors: Vec<Box<dyn Sensor>> = cfg.sensors.iter().map(|s| s.config.build(&gpu)).collect::<Result<_>>()?;
     let dir = opts.out.join(&cfg.name);
     let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed);
     let frame_pose = |i: u32| cfg.trajectory.pose_at(cfg.frame_time(i));
@@ -163,9 +162,9 @@ fn same_run(manifest: &Path, hash: &str, seed: u64) -> bool {
 }
 
 fn frame_complete(dir: &Path, cfg: &RunConfig, frame: u32) -> bool {
-    cfg.sensors.iter().all(|s| {
-        s.config.outputs().iter().all(|suffix| output::product_path(dir, &s.name, frame, suffix).is_file())
-    })
+    cfg.sensors
+        .iter()
+        .all(|s| s.config.outputs().iter().all(|suffix| output::product_path(dir, &s.name, frame, suffix).is_file()))
 }
 
 fn manifest_json(cfg: &RunConfig, frames: u32, seed: u64, caster: &Caster, gpu: &Gpu) -> serde_json::Value {

@@ -65,10 +65,7 @@ impl Fixture {
 
 /// Asserts that `msg` names the scene file and contains every one of `parts`.
 fn assert_names(msg: &str, parts: &[&str]) {
-    assert!(
-        msg.contains("scene.toml"),
-        "error does not name the file: {msg}"
-    );
+    assert!(msg.contains("scene.toml"), "error does not name the file: {msg}");
     for p in parts {
         assert!(msg.contains(p), "error does not mention {p:?}: {msg}");
     }
@@ -99,11 +96,7 @@ fn rangesim(args: &[&dyn AsRef<std::ffi::OsStr>]) -> Run {
 /// Asserts a clean failure: a non-zero exit code (not a signal), `error:` on stderr, no panic,
 /// and every one of `parts` in stderr.
 fn assert_fails(run: &Run, parts: &[&str]) {
-    assert!(
-        !run.stderr.contains("panicked"),
-        "the binary panicked:\n{}",
-        run.stderr
-    );
+    assert!(!run.stderr.contains("panicked"), "the binary panicked:\n{}", run.stderr);
     assert!(
         matches!(run.code, Some(c) if c != 0),
         "expected a non-zero exit code, got {:?}\nstdout: {}\nstderr: {}",
@@ -111,17 +104,9 @@ fn assert_fails(run: &Run, parts: &[&str]) {
         run.stdout,
         run.stderr
     );
-    assert!(
-        run.stderr.contains("error:"),
-        "stderr has no `error:` line:\n{}",
-        run.stderr
-    );
+    assert!(run.stderr.contains("error:"), "stderr has no `error:` line:\n{}", run.stderr);
     for p in parts {
-        assert!(
-            run.stderr.contains(p),
-            "stderr does not mention {p:?}:\n{}",
-            run.stderr
-        );
+        assert!(run.stderr.contains(p), "stderr does not mention {p:?}:\n{}", run.stderr);
     }
 }
 
@@ -145,10 +130,7 @@ fn files_below(dir: &Path) -> Vec<PathBuf> {
 /// Asserts that a failed run left nothing behind in `out`.
 fn assert_no_output(out: &Path) {
     let files = files_below(out);
-    assert!(
-        files.is_empty(),
-        "a failed run left files behind: {files:?}"
-    );
+    assert!(files.is_empty(), "a failed run left files behind: {files:?}");
 }
 
 /// Base64 (standard alphabet, padded) for data URIs.
@@ -156,9 +138,7 @@ fn base64(bytes: &[u8]) -> String {
     const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::new();
     for c in bytes.chunks(3) {
-        let n = (c[0] as u32) << 16
-            | (*c.get(1).unwrap_or(&0) as u32) << 8
-            | *c.get(2).unwrap_or(&0) as u32;
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
         for k in 0..4 {
             if k <= c.len() {
                 s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
@@ -198,13 +178,7 @@ fn gltf_json(uri: Option<String>, byte_len: usize) -> String {
 /// A `.gltf` with one triangle whose positions are `pos` (9 floats), buffer as a data URI.
 fn gltf_triangle(pos: &[f32; 9]) -> String {
     let bin = f32_bytes(pos);
-    gltf_json(
-        Some(format!(
-            "data:application/octet-stream;base64,{}",
-            base64(&bin)
-        )),
-        bin.len(),
-    )
+    gltf_json(Some(format!("data:application/octet-stream;base64,{}", base64(&bin))), bin.len())
 }
 
 /// A complete, valid `.glb` holding one triangle.
@@ -230,13 +204,7 @@ fn glb_triangle() -> Vec<u8> {
 
 /// Options for a library render into `out`.
 fn opts(out: &Path) -> RenderOptions {
-    RenderOptions {
-        out: out.to_path_buf(),
-        frames: None,
-        seed: None,
-        quiet: true,
-        backend: Backend::Cpu,
-    }
+    RenderOptions { out: out.to_path_buf(), frames: None, seed: None, quiet: true, backend: Backend::Cpu }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -246,8 +214,7 @@ fn opts(out: &Path) -> RenderOptions {
 #[test]
 fn base_scene_is_valid() {
     let f = Fixture::new();
-    let cfg =
-        rangesim::config::load(&f.scene(&format!("{MESH}{CAMERA}"))).expect("the base scene loads");
+    let cfg = rangesim::config::load(&f.scene(&format!("{MESH}{CAMERA}"))).expect("the base scene loads");
     assert_eq!(cfg.name, "scene");
     assert_eq!(cfg.sensors.len(), 1);
     assert_eq!(cfg.sensors[0].name, "cam");
@@ -283,9 +250,7 @@ fn unknown_sensor_key() {
 #[test]
 fn unknown_sensor_key_in_second_sensor() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}{CAMERA}[[sensor]]\nname = \"b\"\nkind = \"camera\"\nhfov = 60\n"
-    ));
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[[sensor]]\nname = \"b\"\nkind = \"camera\"\nhfov = 60\n"));
     assert_names(&msg, &["sensor[1]", "hfov"]);
 }
 
@@ -306,9 +271,7 @@ fn unknown_sensor_key_through_the_binary() {
 #[test]
 fn width_is_a_string() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}[[sensor]]\nkind = \"camera\"\nwidth = \"big\"\n"
-    ));
+    let msg = f.load_err(&format!("{MESH}[[sensor]]\nkind = \"camera\"\nwidth = \"big\"\n"));
     assert_names(&msg, &["sensor[0].width"]);
 }
 
@@ -354,9 +317,7 @@ fn width_zero() {
 #[test]
 fn width_too_large() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}[[sensor]]\nkind = \"camera\"\nwidth = 100000\n"
-    ));
+    let msg = f.load_err(&format!("{MESH}[[sensor]]\nkind = \"camera\"\nwidth = 100000\n"));
     assert_names(&msg, &["sensor[0].width", "100000", "16384"]);
 }
 
@@ -405,9 +366,7 @@ fn rate_zero() {
 #[test]
 fn material_reflectivity_above_one() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}{CAMERA}[material.\"Glass\"]\nreflectivity = 1.5\n"
-    ));
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[material.\"Glass\"]\nreflectivity = 1.5\n"));
     assert_names(&msg, &["Glass", "reflectivity", "0 to 1"]);
 }
 
@@ -479,9 +438,7 @@ fn hfov_and_fx() {
 #[test]
 fn rotation_deg_and_rotation() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}{CAMERA}rotation_deg = [0, 0, 90]\nrotation = [0, 0, 1.57]\n"
-    ));
+    let msg = f.load_err(&format!("{MESH}{CAMERA}rotation_deg = [0, 0, 90]\nrotation = [0, 0, 1.57]\n"));
     assert_names(&msg, &["sensor[0]", "rotation_deg", "rotation", "not both"]);
 }
 
@@ -491,10 +448,7 @@ fn rotation_deg_and_rotation_on_keyframe() {
     let msg = f.load_err(&format!(
         "{MESH}{CAMERA}[[trajectory.keyframe]]\nt = 0\nrotation_deg = [0, 0, 0]\nrotation = [0, 0, 0]\n"
     ));
-    assert_names(
-        &msg,
-        &["trajectory.keyframe[0]", "rotation_deg", "not both"],
-    );
+    assert_names(&msg, &["trajectory.keyframe[0]", "rotation_deg", "not both"]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -514,18 +468,15 @@ fn keyframe_times_not_increasing() {
 #[test]
 fn keyframe_times_decreasing() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}{CAMERA}[[trajectory.keyframe]]\nt = 1.0\n[[trajectory.keyframe]]\nt = 0.5\n"
-    ));
+    let msg =
+        f.load_err(&format!("{MESH}{CAMERA}[[trajectory.keyframe]]\nt = 1.0\n[[trajectory.keyframe]]\nt = 0.5\n"));
     assert_names(&msg, &["trajectory.keyframe[1].t", "increasing"]);
 }
 
 #[test]
 fn keyframe_without_time() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}{CAMERA}[[trajectory.keyframe]]\ntranslation = [0, 0, 0]\n"
-    ));
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[[trajectory.keyframe]]\ntranslation = [0, 0, 0]\n"));
     assert_names(&msg, &["trajectory.keyframe[0]", "`t`"]);
 }
 
@@ -539,9 +490,7 @@ fn duplicate_sensor_names() {
 #[test]
 fn sensor_name_with_a_slash() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}[[sensor]]\nname = \"front/left\"\nkind = \"camera\"\n"
-    ));
+    let msg = f.load_err(&format!("{MESH}[[sensor]]\nname = \"front/left\"\nkind = \"camera\"\n"));
     assert_names(&msg, &["sensor[0].name", "front/left"]);
 }
 
@@ -555,9 +504,7 @@ fn scene_name_with_parent_dir() {
 #[test]
 fn unknown_sensor_kind() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}[[sensor]]\nname = \"r\"\nkind = \"radar\"\n"
-    ));
+    let msg = f.load_err(&format!("{MESH}[[sensor]]\nname = \"r\"\nkind = \"radar\"\n"));
     assert_names(&msg, &["sensor[0].kind", "radar", "camera"]);
 }
 
@@ -582,9 +529,7 @@ fn missing_mesh_file() {
 #[test]
 fn missing_second_mesh_file() {
     let f = Fixture::new();
-    let msg = f.load_err(&format!(
-        "{MESH}[[mesh]]\npath = \"sub/gone.glb\"\n{CAMERA}"
-    ));
+    let msg = f.load_err(&format!("{MESH}[[mesh]]\npath = \"sub/gone.glb\"\n{CAMERA}"));
     assert_names(&msg, &["mesh[1].path", "gone.glb"]);
 }
 
@@ -621,9 +566,7 @@ fn toml_syntax_error_through_the_binary() {
 #[test]
 fn missing_scene_file() {
     let f = Fixture::new();
-    let err = rangesim::config::load(&f.path("absent.toml"))
-        .unwrap_err()
-        .to_string();
+    let err = rangesim::config::load(&f.path("absent.toml")).unwrap_err().to_string();
     assert!(err.contains("absent.toml"), "{err}");
 }
 
@@ -633,9 +576,8 @@ fn missing_scene_file() {
 fn scene_with_only_an_empty_obj() {
     let f = Fixture::new();
     f.file("empty.obj", "# nothing here\n");
-    let cfg =
-        rangesim::config::load(&f.scene(&format!("[[mesh]]\npath = \"empty.obj\"\n{CAMERA}")))
-            .expect("an empty mesh file is a valid scene file");
+    let cfg = rangesim::config::load(&f.scene(&format!("[[mesh]]\npath = \"empty.obj\"\n{CAMERA}")))
+        .expect("an empty mesh file is a valid scene file");
     let out = f.path("out");
     let err = render::render(&cfg, &opts(&out)).expect_err("rendering an empty scene must fail");
     assert!(matches!(err, rangesim::Error::EmptyScene(_)), "{err:?}");
@@ -672,16 +614,7 @@ fn frames_zero_on_the_command_line() {
     let f = Fixture::new();
     let scene = f.scene(&format!("{MESH}{CAMERA}"));
     let out = f.path("out");
-    let run = rangesim(&[
-        &"render",
-        &scene,
-        &"--out",
-        &out,
-        &"--frames",
-        &"0",
-        &"--backend",
-        &"cpu",
-    ]);
+    let run = rangesim(&[&"render", &scene, &"--out", &out, &"--frames", &"0", &"--backend", &"cpu"]);
     assert_fails(&run, &["frames"]);
     assert_no_output(&out);
 }
@@ -709,10 +642,7 @@ fn assert_bad_mesh(f: &Fixture, name: &str, parts: &[&str]) {
     let cfg = rangesim::config::load(&scene).expect("the scene file itself is valid");
     let msg = render::render(&cfg, &opts(&out)).unwrap_err().to_string();
     for p in &want {
-        assert!(
-            msg.contains(p),
-            "render error does not mention {p:?}: {msg}"
-        );
+        assert!(msg.contains(p), "render error does not mention {p:?}: {msg}");
     }
     assert_no_output(&out);
 }
@@ -723,10 +653,7 @@ fn valid_glb_fixture_loads() {
     let glb = f.file("tri.glb", glb_triangle());
     let mesh = rangesim::scene::load_mesh_file(&glb).expect("the untruncated GLB is valid");
     assert_eq!(mesh.triangles.len(), 1);
-    let gltf = f.file(
-        "tri.gltf",
-        gltf_triangle(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
-    );
+    let gltf = f.file("tri.gltf", gltf_triangle(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]));
     let mesh = rangesim::scene::load_mesh_file(&gltf).expect("the finite glTF is valid");
     assert_eq!(mesh.triangles.len(), 1);
 }
@@ -749,9 +676,7 @@ fn glb_shorter_than_its_header() {
 #[test]
 fn garbage_named_gltf() {
     let f = Fixture::new();
-    let garbage: Vec<u8> = (0..512u32)
-        .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8)
-        .collect();
+    let garbage: Vec<u8> = (0..512u32).map(|i| (i.wrapping_mul(2654435761) >> 13) as u8).collect();
     f.file("junk.gltf", garbage);
     assert_bad_mesh(&f, "junk.gltf", &["glTF"]);
 }
@@ -759,10 +684,7 @@ fn garbage_named_gltf() {
 #[test]
 fn obj_face_index_out_of_range() {
     let f = Fixture::new();
-    f.file(
-        "bad_face.obj",
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n",
-    );
+    f.file("bad_face.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n");
     assert_bad_mesh(&f, "bad_face.obj", &["line 5", "9"]);
 }
 
@@ -776,10 +698,7 @@ fn obj_with_nan_coordinates() {
 #[test]
 fn gltf_with_nan_coordinates() {
     let f = Fixture::new();
-    f.file(
-        "nan.gltf",
-        gltf_triangle(&[0.0, 0.0, 0.0, 1.0, f32::NAN, 0.0, 0.0, 1.0, 0.0]),
-    );
+    f.file("nan.gltf", gltf_triangle(&[0.0, 0.0, 0.0, 1.0, f32::NAN, 0.0, 0.0, 1.0, 0.0]));
     assert_bad_mesh(&f, "nan.gltf", &["finite"]);
 }
 
@@ -801,31 +720,16 @@ fn assert_bad_rays(bytes: &[u8], parts: &[&str]) {
     let f = Fixture::new();
     let rays = f.file("rays.bin", bytes);
     let out = f.path("t.bin");
-    let run = rangesim(&[
-        &"cast",
-        &f.path("plane.obj"),
-        &"--rays",
-        &rays,
-        &"--out",
-        &out,
-        &"--backend",
-        &"cpu",
-    ]);
+    let run = rangesim(&[&"cast", &f.path("plane.obj"), &"--rays", &rays, &"--out", &out, &"--backend", &"cpu"]);
     let mut want = vec!["rays.bin"];
     want.extend_from_slice(parts);
     assert_fails(&run, &want);
     assert!(!out.exists(), "a failed cast wrote {}", out.display());
     let leftovers: Vec<_> = files_below(f.dir.path())
         .into_iter()
-        .filter(|p| {
-            p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with('.'))
-        })
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with('.')))
         .collect();
-    assert!(
-        leftovers.is_empty(),
-        "a failed cast left temporary files: {leftovers:?}"
-    );
+    assert!(leftovers.is_empty(), "a failed cast left temporary files: {leftovers:?}");
 }
 
 #[test]
@@ -837,20 +741,7 @@ fn rays_file_not_a_multiple_of_24() {
 
 #[test]
 fn rays_file_with_nan() {
-    let bytes = f32_bytes(&[
-        0.0,
-        0.0,
-        1.0,
-        0.0,
-        -1.0,
-        0.0,
-        0.0,
-        f32::NAN,
-        1.0,
-        0.0,
-        -1.0,
-        0.0,
-    ]);
+    let bytes = f32_bytes(&[0.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0, f32::NAN, 1.0, 0.0, -1.0, 0.0]);
     assert_bad_rays(&bytes, &["ray 1", "finite"]);
 }
 
@@ -867,24 +758,11 @@ fn cast_against_an_empty_mesh() {
     let mesh = f.file("empty.obj", "");
     let rays = f.file("rays.bin", f32_bytes(&[0.0, 0.0, 1.0, 0.0, -1.0, 0.0]));
     let out = f.path("t.bin");
-    let run = rangesim(&[
-        &"cast",
-        &mesh,
-        &"--rays",
-        &rays,
-        &"--out",
-        &out,
-        &"--backend",
-        &"cpu",
-    ]);
+    let run = rangesim(&[&"cast", &mesh, &"--rays", &rays, &"--out", &out, &"--backend", &"cpu"]);
     assert_fails(&run, &["empty.obj", "no triangles"]);
     assert!(!out.exists());
     // The file is the only path in the message: no placeholder "scene" standing in as a path.
-    assert!(
-        !run.stderr.contains(": scene: "),
-        "misleading error: {}",
-        run.stderr
-    );
+    assert!(!run.stderr.contains(": scene: "), "misleading error: {}", run.stderr);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -33,10 +33,7 @@ fn rangesim(args: &[&dyn AsRef<OsStr>]) -> Run {
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
         stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
     };
-    let shown: Vec<String> = args
-        .iter()
-        .map(|a| a.as_ref().to_string_lossy().into_owned())
-        .collect();
+    let shown: Vec<String> = args.iter().map(|a| a.as_ref().to_string_lossy().into_owned()).collect();
     assert!(
         out.status.success() && !run.stderr.contains("panicked"),
         "rangesim {} failed ({:?})\nstdout: {}\nstderr: {}",
@@ -50,18 +47,13 @@ fn rangesim(args: &[&dyn AsRef<OsStr>]) -> Run {
 
 /// The adapter name a run must report, when the environment names one.
 fn expected_adapter() -> Option<String> {
-    std::env::var("RANGESIM_EXPECT_ADAPTER")
-        .ok()
-        .filter(|s| !s.is_empty())
+    std::env::var("RANGESIM_EXPECT_ADAPTER").ok().filter(|s| !s.is_empty())
 }
 
 /// Every regular file below `dir`, recursively.
 fn files_below(dir: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
-    for e in std::fs::read_dir(dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .flatten()
-    {
+    for e in std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display())).flatten() {
         let p = e.path();
         if p.is_dir() {
             out.extend(files_below(&p));
@@ -85,8 +77,7 @@ fn mtimes(dir: &Path) -> BTreeMap<PathBuf, SystemTime> {
 
 fn read_json(path: &Path) -> Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text)
-        .unwrap_or_else(|e| panic!("{}: not JSON: {e}\n{text}", path.display()))
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: not JSON: {e}\n{text}", path.display()))
 }
 
 fn f32_bytes(v: &[f32]) -> Vec<u8> {
@@ -98,10 +89,7 @@ struct Lcg(u64);
 
 impl Lcg {
     fn next(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
         ((self.0 >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
     }
 }
@@ -125,8 +113,7 @@ impl Lcg {
 // Centre pixel: s = 2 / sin 30° = 4 m.
 // ---------------------------------------------------------------------------------------------
 
-const FLOOR_OBJ: &str =
-    "v -50 -0.5 -50\nv 50 -0.5 -50\nv 50 -0.5 50\nv -50 -0.5 50\nf 1 2 3\nf 1 3 4\n";
+const FLOOR_OBJ: &str = "v -50 -0.5 -50\nv 50 -0.5 -50\nv 50 -0.5 50\nv -50 -0.5 50\nf 1 2 3\nf 1 3 4\n";
 
 const SCENE: &str = r#"name = "floor"
 
@@ -204,12 +191,7 @@ fn floor_depth(v: u32) -> Option<f64> {
 fn adapters_lists_and_marks_the_chosen_one() {
     let run = rangesim(&[&"adapters"]);
     let chosen: Vec<&str> = run.stdout.lines().filter(|l| l.starts_with("* ")).collect();
-    assert_eq!(
-        chosen.len(),
-        1,
-        "exactly one adapter must be marked `* `:\n{}",
-        run.stdout
-    );
+    assert_eq!(chosen.len(), 1, "exactly one adapter must be marked `* `:\n{}", run.stdout);
     match expected_adapter() {
         Some(want) => {
             assert!(
@@ -218,17 +200,10 @@ fn adapters_lists_and_marks_the_chosen_one() {
                 run.stdout
             );
         }
-        None => assert!(
-            chosen[0].len() > 2,
-            "the chosen adapter line has no name:\n{}",
-            run.stdout
-        ),
+        None => assert!(chosen[0].len() > 2, "the chosen adapter line has no name:\n{}", run.stdout),
     }
     for l in run.stdout.lines() {
-        assert!(
-            l.starts_with("* ") || l.starts_with("  "),
-            "unexpected line {l:?}"
-        );
+        assert!(l.starts_with("* ") || l.starts_with("  "), "unexpected line {l:?}");
     }
 }
 
@@ -243,11 +218,7 @@ fn render_writes_the_run_and_resumes() {
     let (dir, scene) = render_fixture();
     let out = dir.path().join("out");
     let run = rangesim(&[&"render", &scene, &"--out", &out]);
-    assert!(
-        run.stdout.contains("rendered 2 frame(s), skipped 0"),
-        "{}",
-        run.stdout
-    );
+    assert!(run.stdout.contains("rendered 2 frame(s), skipped 0"), "{}", run.stdout);
     let root = out.join("floor");
 
     // manifest.json
@@ -263,13 +234,8 @@ fn render_writes_the_run_and_resumes() {
     assert_eq!(p["width"], 32);
     assert_eq!(p["height"], 24);
     for (key, want) in [("fx", FX), ("fy", FX), ("cx", 16.5), ("cy", CY)] {
-        let got = p[key]
-            .as_f64()
-            .unwrap_or_else(|| panic!("parameters.{key} missing: {p}"));
-        assert!(
-            (got - want).abs() < 1e-9,
-            "parameters.{key} = {got}, want {want}"
-        );
+        let got = p[key].as_f64().unwrap_or_else(|| panic!("parameters.{key} missing: {p}"));
+        assert!((got - want).abs() < 1e-9, "parameters.{key} = {got}, want {want}");
     }
     let frames = m["frames"].as_array().expect("frames is an array");
     assert_eq!(frames.len(), 2);
@@ -281,22 +247,14 @@ fn render_writes_the_run_and_resumes() {
     // poses.txt (TUM): the rig at x = 0 and x = 0.1 (10 Hz along a 1 m/s keyframe segment).
     let poses = std::fs::read_to_string(root.join("poses.txt")).unwrap();
     let mut lines = poses.lines();
-    assert!(
-        lines.next().is_some_and(|h| h.starts_with('#')),
-        "no header:\n{poses}"
-    );
-    let rows: Vec<Vec<f64>> = lines
-        .map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect())
-        .collect();
+    assert!(lines.next().is_some_and(|h| h.starts_with('#')), "no header:\n{poses}");
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect()).collect();
     assert_eq!(rows.len(), 2, "{poses}");
     for (i, r) in rows.iter().enumerate() {
         assert_eq!(r.len(), 8, "line {i}: {r:?}");
         let want = [0.1 * i as f64, 0.1 * i as f64, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
         for (k, (g, w)) in r.iter().zip(want).enumerate() {
-            assert!(
-                (g - w).abs() < 1e-6,
-                "poses line {i} value {k}: {g}, want {w}"
-            );
+            assert!((g - w).abs() < 1e-6, "poses line {i} value {k}: {g}, want {w}");
         }
     }
 
@@ -305,18 +263,11 @@ fn render_writes_the_run_and_resumes() {
         for kind in KINDS {
             let f = root.join("cam").join(format!("{frame:06}_{kind}"));
             assert!(f.is_file(), "missing {}", f.display());
-            assert!(
-                std::fs::metadata(&f).unwrap().len() > 0,
-                "empty {}",
-                f.display()
-            );
+            assert!(std::fs::metadata(&f).unwrap().len() > 0, "empty {}", f.display());
         }
     }
     let all = files_below(&out);
-    let hidden: Vec<_> = all
-        .iter()
-        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with('.'))
-        .collect();
+    let hidden: Vec<_> = all.iter().filter(|p| p.file_name().unwrap().to_string_lossy().starts_with('.')).collect();
     assert!(hidden.is_empty(), "temporary files left: {hidden:?}");
     assert_eq!(all.len(), 2 + 2 * KINDS.len(), "unexpected files: {all:?}");
 
@@ -324,30 +275,14 @@ fn render_writes_the_run_and_resumes() {
     let before = mtimes(&root.join("cam"));
     std::thread::sleep(std::time::Duration::from_millis(20));
     let run = rangesim(&[&"render", &scene, &"--out", &out]);
-    assert!(
-        run.stdout.contains("rendered 0 frame(s), skipped 2"),
-        "{}",
-        run.stdout
-    );
-    assert_eq!(
-        mtimes(&root.join("cam")),
-        before,
-        "a resumed run rewrote frame files"
-    );
+    assert!(run.stdout.contains("rendered 0 frame(s), skipped 2"), "{}", run.stdout);
+    assert_eq!(mtimes(&root.join("cam")), before, "a resumed run rewrote frame files");
 
     // Another seed: the manifest no longer matches, so every frame is rendered again.
     let run = rangesim(&[&"render", &scene, &"--out", &out, &"--seed", &"5"]);
-    assert!(
-        run.stdout.contains("rendered 2 frame(s), skipped 0"),
-        "{}",
-        run.stdout
-    );
+    assert!(run.stdout.contains("rendered 2 frame(s), skipped 0"), "{}", run.stdout);
     assert_eq!(read_json(&root.join("manifest.json"))["seed"], 5);
-    assert_ne!(
-        mtimes(&root.join("cam")),
-        before,
-        "a run with another seed reused the frames"
-    );
+    assert_ne!(mtimes(&root.join("cam")), before, "a run with another seed reused the frames");
 }
 
 #[test]
@@ -362,14 +297,8 @@ fn render_frames_override() {
     let poses = std::fs::read_to_string(root.join("poses.txt")).unwrap();
     assert_eq!(poses.lines().count(), 2, "header + 1 pose:\n{poses}");
     for kind in KINDS {
-        assert!(
-            root.join("cam").join(format!("000000_{kind}")).is_file(),
-            "missing frame 0 {kind}"
-        );
-        assert!(
-            !root.join("cam").join(format!("000001_{kind}")).exists(),
-            "frame 1 {kind} written"
-        );
+        assert!(root.join("cam").join(format!("000000_{kind}")).is_file(), "missing frame 0 {kind}");
+        assert!(!root.join("cam").join(format!("000001_{kind}")).exists(), "frame 1 {kind} written");
     }
 }
 
@@ -381,30 +310,15 @@ fn render_depth_matches_the_plane() {
     for backend in ["gpu", "cpu"] {
         let (dir, scene) = render_fixture();
         let out = dir.path().join("out");
-        rangesim(&[
-            &"render",
-            &scene,
-            &"--out",
-            &out,
-            &"--frames",
-            &"1",
-            &"--backend",
-            &backend,
-        ]);
+        rangesim(&[&"render", &scene, &"--out", &out, &"--frames", &"1", &"--backend", &backend]);
         let cam = out.join("floor").join("cam");
         let depth = rangesim::output::exr::read(&cam.join("000000_depth.exr")).unwrap();
         assert_eq!((depth.width, depth.height, depth.channels), (32, 24, 1));
         let centre = depth.data[12 * 32 + 16] as f64;
-        assert!(
-            (centre - 4.0).abs() <= 1e-5,
-            "{backend}: centre depth {centre}, want 4"
-        );
+        assert!((centre - 4.0).abs() <= 1e-5, "{backend}: centre depth {centre}, want 4");
         let range = rangesim::output::exr::read(&cam.join("000000_range.exr")).unwrap();
         let centre_range = range.data[12 * 32 + 16] as f64;
-        assert!(
-            (centre_range - 4.0).abs() <= 1e-5,
-            "{backend}: centre range {centre_range}, want 4"
-        );
+        assert!((centre_range - 4.0).abs() <= 1e-5, "{backend}: centre range {centre_range}, want 4");
 
         let mut checked = 0;
         for v in 0..24u32 {
@@ -413,26 +327,17 @@ fn render_depth_matches_the_plane() {
                 match floor_depth(v) {
                     Some(want) => {
                         let err = (got as f64 - want).abs();
-                        assert!(
-                            err <= 1e-5 * want,
-                            "{backend}: pixel ({u}, {v}): depth {got}, want {want}"
-                        );
+                        assert!(err <= 1e-5 * want, "{backend}: pixel ({u}, {v}): depth {got}, want {want}");
                         checked += 1;
                     }
                     None if (v as f64 + 0.5 - CY) / FX < -0.6 => {
-                        assert!(
-                            got.is_nan(),
-                            "{backend}: pixel ({u}, {v}) looks above the horizon: {got}"
-                        )
+                        assert!(got.is_nan(), "{backend}: pixel ({u}, {v}) looks above the horizon: {got}")
                     }
                     None => {}
                 }
             }
         }
-        assert!(
-            checked >= 32 * 12,
-            "{backend}: only {checked} pixels checked"
-        );
+        assert!(checked >= 32 * 12, "{backend}: only {checked} pixels checked");
     }
 }
 
@@ -458,11 +363,7 @@ fn wall_rays() -> (Vec<f32>, Vec<f64>) {
         let d = d.map(|c| c / len);
         rays.extend_from_slice(&o);
         rays.extend_from_slice(&d);
-        want.push(if d[0] > 0.0 {
-            (3.0 - o[0] as f64) / d[0] as f64
-        } else {
-            f64::INFINITY
-        });
+        want.push(if d[0] > 0.0 { (3.0 - o[0] as f64) / d[0] as f64 } else { f64::INFINITY });
     }
     (rays, want)
 }
@@ -475,71 +376,33 @@ fn cast_with(backend: &str) -> Vec<f32> {
     let rays_file = dir.path().join("rays.bin");
     std::fs::write(&rays_file, f32_bytes(&rays)).unwrap();
     let out = dir.path().join("t.bin");
-    let run = rangesim(&[
-        &"cast",
-        &mesh,
-        &"--rays",
-        &rays_file,
-        &"--out",
-        &out,
-        &"--repeat",
-        &"2",
-        &"--backend",
-        &backend,
-    ]);
+    let run =
+        rangesim(&[&"cast", &mesh, &"--rays", &rays_file, &"--out", &out, &"--repeat", &"2", &"--backend", &backend]);
 
-    let lines: Vec<&str> = run
-        .stdout
-        .lines()
-        .filter(|l| !l.trim().is_empty())
-        .collect();
-    assert_eq!(
-        lines.len(),
-        1,
-        "{backend}: expected one JSON line:\n{}",
-        run.stdout
-    );
-    let v: Value =
-        serde_json::from_str(lines[0]).unwrap_or_else(|e| panic!("{backend}: {e}: {}", lines[0]));
+    let lines: Vec<&str> = run.stdout.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{backend}: expected one JSON line:\n{}", run.stdout);
+    let v: Value = serde_json::from_str(lines[0]).unwrap_or_else(|e| panic!("{backend}: {e}: {}", lines[0]));
     let adapter = v["adapter"].as_str().expect("adapter");
     assert!(!adapter.is_empty());
     if let Some(want) = expected_adapter() {
-        assert!(
-            adapter.to_lowercase().contains(&want.to_lowercase()),
-            "adapter {adapter:?}, want {want:?}"
-        );
+        assert!(adapter.to_lowercase().contains(&want.to_lowercase()), "adapter {adapter:?}, want {want:?}");
     }
     assert_eq!(v["backend"], backend);
     assert_eq!(v["triangles"], 2);
-    assert!(
-        v["build_s"].as_f64().is_some_and(|s| s >= 0.0),
-        "build_s: {v}"
-    );
+    assert!(v["build_s"].as_f64().is_some_and(|s| s >= 0.0), "build_s: {v}");
     let cast_s = v["cast_s"].as_array().expect("cast_s is an array");
     assert_eq!(cast_s.len(), 2, "{v}");
-    assert!(
-        cast_s.iter().all(|s| s.as_f64().is_some_and(|s| s >= 0.0)),
-        "{v}"
-    );
+    assert!(cast_s.iter().all(|s| s.as_f64().is_some_and(|s| s >= 0.0)), "{v}");
 
     let bytes = std::fs::read(&out).unwrap();
     assert_eq!(bytes.len(), 4 * 100, "{backend}: 4 bytes per ray");
-    let t: Vec<f32> = bytes
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
+    let t: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
     for (i, (got, want)) in t.iter().zip(&want).enumerate() {
         if want.is_infinite() {
-            assert!(
-                *got == f32::INFINITY,
-                "{backend}: ray {i} points away but got {got}"
-            );
+            assert!(*got == f32::INFINITY, "{backend}: ray {i} points away but got {got}");
         } else {
             let err = (*got as f64 - want).abs();
-            assert!(
-                err <= 1e-5 * want,
-                "{backend}: ray {i}: t = {got}, want {want}"
-            );
+            assert!(err <= 1e-5 * want, "{backend}: ray {i}: t = {got}, want {want}");
         }
     }
     let leftovers: Vec<_> = files_below(dir.path())
@@ -573,10 +436,7 @@ fn assert_vec3(v: &Value, want: [f64; 3], what: &str) {
         .collect();
     assert_eq!(got.len(), 3, "{what}: {v}");
     for k in 0..3 {
-        assert!(
-            (got[k] - want[k]).abs() < 1e-5,
-            "{what}: {got:?}, want {want:?}"
-        );
+        assert!((got[k] - want[k]).abs() < 1e-5, "{what}: {got:?}, want {want:?}");
     }
 }
 
@@ -587,8 +447,7 @@ fn info_on_a_mesh_file() {
     let mesh = dir.path().join("wall.obj");
     std::fs::write(&mesh, WALL_OBJ).unwrap();
     let run = rangesim(&[&"info", &mesh]);
-    let v: Value =
-        serde_json::from_str(&run.stdout).unwrap_or_else(|e| panic!("{e}: {}", run.stdout));
+    let v: Value = serde_json::from_str(&run.stdout).unwrap_or_else(|e| panic!("{e}: {}", run.stdout));
     assert_eq!(v["triangles"], 2);
     assert_vec3(&v["bounds_min"], [3.0, -10.0, -10.0], "bounds_min");
     assert_vec3(&v["bounds_max"], [3.0, 10.0, 10.0], "bounds_max");
@@ -608,17 +467,11 @@ fn info_on_a_scene_file() {
     )
     .unwrap();
     let run = rangesim(&[&"info", &scene]);
-    let v: Value =
-        serde_json::from_str(&run.stdout).unwrap_or_else(|e| panic!("{e}: {}", run.stdout));
+    let v: Value = serde_json::from_str(&run.stdout).unwrap_or_else(|e| panic!("{e}: {}", run.stdout));
     assert_eq!(v["triangles"], 2);
     assert_vec3(&v["bounds_min"], [-99.0, -98.0, 2.0], "bounds_min");
     assert_vec3(&v["bounds_max"], [101.0, 102.0, 2.0], "bounds_max");
     let sensors = v["sensors"].as_array().expect("sensors");
     assert_eq!(sensors.len(), 1);
-    assert!(
-        sensors[0]
-            .as_str()
-            .is_some_and(|s| s.contains("cam") && s.contains("camera")),
-        "{v}"
-    );
+    assert!(sensors[0].as_str().is_some_and(|s| s.contains("cam") && s.contains("camera")), "{v}");
 }

@@ -48,7 +48,12 @@ fn soup(n: usize, seed: u32) -> Scene {
         .collect();
     let material = (0..n as u32).map(|i| i % 3).collect();
     let object = vec![0; n];
-    Scene { triangles, material, object, materials: vec![material_named("a"), material_named("b"), material_named("c")] }
+    Scene {
+        triangles,
+        material,
+        object,
+        materials: vec![material_named("a"), material_named("b"), material_named("c")],
+    }
 }
 
 fn material_named(n: &str) -> rangesim::scene::Material {
@@ -88,8 +93,11 @@ fn compare(label: &str, got: &[GpuHit], want: &[GpuHit]) -> usize {
         }
         let tol = 1e-5 * w.t.abs().max(1e-3);
         if (g.t - w.t).abs() > tol {
-            // Another, nearer surface found by one side: only allowed when grazing an edge.
-            assert!(edge_margin(g).min(edge_margin(w)) < 1e-5, "{label}: ray {i}: t {} vs {}", g.t, w.t);
+            // Another, nearer surface found by one side: only allowed when grazing an edge, or
+            // for a surface within 1 mm of the origin (self-intersection range, where the
+            // wide BVH's quantised boxes may round the entry distance).
+            let near_origin = g.t.min(w.t) < 1e-3;
+            assert!(near_origin || edge_margin(g).min(edge_margin(w)) < 1e-5, "{label}: ray {i}: t {} vs {}", g.t, w.t);
             grazing += 1;
             continue;
         }
@@ -106,7 +114,8 @@ fn compare(label: &str, got: &[GpuHit], want: &[GpuHit]) -> usize {
 fn check_scene(scene: &Scene, rays: &[GpuRay]) {
     let gpu = gpu();
     let accel = Arc::new(Accel::build(scene).expect("build"));
-    let cpu_ref: Vec<GpuHit> = rays.iter().map(|r| reference::trace(&accel, &scene.material, r, Query::Closest)).collect();
+    let cpu_ref: Vec<GpuHit> =
+        rays.iter().map(|r| reference::trace(&accel, &scene.material, r, Query::Closest)).collect();
     let hits = cpu_ref.iter().filter(|h| h.is_hit()).count();
     assert!(hits > rays.len() / 10 && hits < rays.len(), "fixture should mix hits ({hits}) and misses");
     let allowed = rays.len() / 1000 + 1;
@@ -122,7 +131,12 @@ fn check_scene(scene: &Scene, rays: &[GpuRay]) {
             if a.is_hit() != c.is_hit() {
                 differ += 1;
             } else if a.is_hit() {
-                assert!(a.t > r.tmin && a.t < r.tmax && a.t >= c.t * (1.0 - 1e-5), "any-hit t {} vs closest {}", a.t, c.t);
+                assert!(
+                    a.t > r.tmin && a.t < r.tmax && a.t >= c.t * (1.0 - 1e-5),
+                    "any-hit t {} vs closest {}",
+                    a.t,
+                    c.t
+                );
             }
         }
         assert!(differ <= allowed, "{backend:?} any-hit: {differ} disagreements");

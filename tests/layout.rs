@@ -45,29 +45,82 @@ macro_rules! check {
 #[test]
 fn core_structs_match() {
     check!("raycast.wgsl", "Ray", GpuRay, [("origin", origin), ("tmin", tmin), ("dir", dir), ("tmax", tmax)]);
-    check!("raycast.wgsl", "Hit", GpuHit, [("t", t), ("prim", prim), ("u", u), ("v", v), ("normal", normal), ("material", material)]);
-    check!("raycast.wgsl", "BvhNode", GpuBvhNode, [
-        ("left_min", left_min), ("left_index", left_index), ("left_max", left_max), ("left_count", left_count),
-        ("right_min", right_min), ("right_index", right_index), ("right_max", right_max), ("right_count", right_count),
-    ]);
-    check!("raycast.wgsl", "Triangle", GpuTriangle, [("v0", v0), ("material", material), ("v1", v1), ("object", object), ("v2", v2), ("prim", prim)]);
+    check!(
+        "raycast.wgsl",
+        "Hit",
+        GpuHit,
+        [("t", t), ("prim", prim), ("u", u), ("v", v), ("normal", normal), ("material", material)]
+    );
+    check!(
+        "raycast.wgsl",
+        "BvhNode",
+        GpuBvhNode,
+        [
+            ("left_min", left_min),
+            ("left_index", left_index),
+            ("left_max", left_max),
+            ("left_count", left_count),
+            ("right_min", right_min),
+            ("right_index", right_index),
+            ("right_max", right_max),
+            ("right_count", right_count),
+        ]
+    );
+    check!(
+        "raycast.wgsl",
+        "Triangle",
+        GpuTriangle,
+        [("v0", v0), ("material", material), ("v1", v1), ("object", object), ("v2", v2), ("prim", prim)]
+    );
     check!("raycast.wgsl", "CastParams", GpuCastParams, [("count", count)]);
-    check!("camera.wgsl", "Material", GpuMaterial, [
-        ("reflectivity", reflectivity), ("specularity", specularity), ("specular_exponent", specular_exponent),
-        ("transmission", transmission), ("acoustic_reflectivity", acoustic_reflectivity), ("acoustic_roughness", acoustic_roughness),
-    ]);
+    check!(
+        "camera.wgsl",
+        "Material",
+        GpuMaterial,
+        [
+            ("reflectivity", reflectivity),
+            ("specularity", specularity),
+            ("specular_exponent", specular_exponent),
+            ("transmission", transmission),
+            ("acoustic_reflectivity", acoustic_reflectivity),
+            ("acoustic_roughness", acoustic_roughness),
+        ]
+    );
 }
 
 #[test]
 fn camera_structs_match() {
-    check!("camera.wgsl", "CameraParams", GpuCameraParams, [
-        ("axis_x", axis_x), ("axis_y", axis_y), ("axis_z", axis_z), ("origin", origin),
-        ("intrinsics", intrinsics), ("distortion", distortion), ("width", width), ("height", height),
-        ("min_range", min_range), ("max_range", max_range), ("band", band),
-    ]);
-    check!("camera.wgsl", "CameraPixel", GpuCameraPixel, [
-        ("depth", depth), ("range", range), ("intensity", intensity), ("material", material), ("normal", normal), ("object", object),
-    ]);
+    check!(
+        "camera.wgsl",
+        "CameraParams",
+        GpuCameraParams,
+        [
+            ("axis_x", axis_x),
+            ("axis_y", axis_y),
+            ("axis_z", axis_z),
+            ("origin", origin),
+            ("intrinsics", intrinsics),
+            ("distortion", distortion),
+            ("width", width),
+            ("height", height),
+            ("min_range", min_range),
+            ("max_range", max_range),
+            ("band", band),
+        ]
+    );
+    check!(
+        "camera.wgsl",
+        "CameraPixel",
+        GpuCameraPixel,
+        [
+            ("depth", depth),
+            ("range", range),
+            ("intensity", intensity),
+            ("material", material),
+            ("normal", normal),
+            ("object", object),
+        ]
+    );
 }
 
 /// Byte sizes the packers and shaders rely on.

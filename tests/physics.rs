@@ -54,8 +54,16 @@ fn wall_facing_camera() {
                 let r = 3.0 * (x * x + y * y + 1.0).sqrt();
                 let intensity = rho as f64 * (3.0 / r) / (r * r);
                 assert!((f.depth[i] as f64 - 3.0).abs() < 3e-6, "{backend:?} depth[{px},{py}] = {}", f.depth[i]);
-                assert!((f.range[i] as f64 - r).abs() < 1e-5 * r, "{backend:?} range[{px},{py}] = {} vs {r}", f.range[i]);
-                assert!((f.intensity[i] as f64 - intensity).abs() < 1e-5, "{backend:?} intensity {} vs {intensity}", f.intensity[i]);
+                assert!(
+                    (f.range[i] as f64 - r).abs() < 1e-5 * r,
+                    "{backend:?} range[{px},{py}] = {} vs {r}",
+                    f.range[i]
+                );
+                assert!(
+                    (f.intensity[i] as f64 - intensity).abs() < 1e-5,
+                    "{backend:?} intensity {} vs {intensity}",
+                    f.intensity[i]
+                );
                 // Optical frame: the wall's normal faces the camera, i.e. −z.
                 let n = &f.normal[3 * i..3 * i + 3];
                 assert!(n[0].abs() < 1e-6 && n[1].abs() < 1e-6 && (n[2] + 1.0).abs() < 1e-6, "normal {n:?}");
@@ -93,7 +101,11 @@ fn tilted_wall_range_and_cosine() {
                 let intensity = rho * n.dot(d).abs() / (t * t);
                 assert!((f.range[i] as f64 - t).abs() < 2e-5 * t, "{backend:?} range {} vs {t}", f.range[i]);
                 assert!((f.depth[i] as f64 - depth).abs() < 2e-5 * t, "{backend:?} depth {} vs {depth}", f.depth[i]);
-                assert!((f.intensity[i] as f64 - intensity).abs() < 1e-5, "{backend:?} intensity {} vs {intensity}", f.intensity[i]);
+                assert!(
+                    (f.intensity[i] as f64 - intensity).abs() < 1e-5,
+                    "{backend:?} intensity {} vs {intensity}",
+                    f.intensity[i]
+                );
             }
         }
     }

@@ -45,20 +45,14 @@ impl Bin {
         let view = self.view(&data, None);
         let finite = pts.iter().flatten().all(|f| f.is_finite());
         let (lo, hi) = if finite {
-            let lo = (0..3)
-                .map(|k| pts.iter().map(|p| p[k]).fold(f32::MAX, f32::min))
-                .collect::<Vec<_>>();
-            let hi = (0..3)
-                .map(|k| pts.iter().map(|p| p[k]).fold(f32::MIN, f32::max))
-                .collect::<Vec<_>>();
+            let lo = (0..3).map(|k| pts.iter().map(|p| p[k]).fold(f32::MAX, f32::min)).collect::<Vec<_>>();
+            let hi = (0..3).map(|k| pts.iter().map(|p| p[k]).fold(f32::MIN, f32::max)).collect::<Vec<_>>();
             (json!(lo), json!(hi))
         } else {
             (json!([0.0, 0.0, 0.0]), json!([0.0, 0.0, 0.0]))
         };
-        self.accessor(
-            json!({"bufferView": view, "componentType": 5126, "count": pts.len(),
-                             "type": "VEC3", "min": lo, "max": hi}),
-        )
+        self.accessor(json!({"bufferView": view, "componentType": 5126, "count": pts.len(),
+                             "type": "VEC3", "min": lo, "max": hi}))
     }
 
     /// A SCALAR UNSIGNED_SHORT index accessor; returns its index.
@@ -102,11 +96,7 @@ fn base64(data: &[u8]) -> String {
     const ABC: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::new();
     for chunk in data.chunks(3) {
-        let b = [
-            chunk[0],
-            *chunk.get(1).unwrap_or(&0),
-            *chunk.get(2).unwrap_or(&0),
-        ];
+        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
         let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
         for k in 0..4 {
             if k <= chunk.len() {
@@ -168,31 +158,18 @@ fn load(path: &Path) -> LoadedMesh {
 
 fn load_err(path: &Path) -> String {
     match scene::load_mesh_file(path) {
-        Ok(m) => panic!(
-            "{} should fail, loaded {} triangles",
-            path.display(),
-            m.triangles.len()
-        ),
+        Ok(m) => panic!("{} should fail, loaded {} triangles", path.display(), m.triangles.len()),
         Err(e) => {
             let msg = e.to_string();
-            let name = path
-                .file_name()
-                .and_then(|n| n.to_str())
-                .unwrap_or_default();
-            assert!(
-                msg.contains(name),
-                "error should name the file {name}: {msg}"
-            );
+            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+            assert!(msg.contains(name), "error should name the file {name}: {msg}");
             msg
         }
     }
 }
 
 fn assert_near(actual: Vec3, expected: [f32; 3]) {
-    assert!(
-        (actual - Vec3::from(expected)).abs().max_element() < 1e-5,
-        "expected {expected:?}, got {actual:?}"
-    );
+    assert!((actual - Vec3::from(expected)).abs().max_element() < 1e-5, "expected {expected:?}, got {actual:?}");
 }
 
 fn assert_tri(actual: &[Vec3; 3], expected: [[f32; 3]; 3]) {
@@ -221,10 +198,7 @@ fn triangle_bin() -> (Bin, usize) {
 fn single_triangle_has_exact_vertices() {
     let dir = tempfile::tempdir().unwrap();
     let (bin, pos) = triangle_bin();
-    let doc = embedded(
-        &bin,
-        one_mesh("Tri", json!([{"attributes": {"POSITION": pos}}])),
-    );
+    let doc = embedded(&bin, one_mesh("Tri", json!([{"attributes": {"POSITION": pos}}])));
     let mesh = load(&write_json(dir.path(), "tri.gltf", &doc));
     assert_eq!(mesh.triangles.len(), 1);
     assert_eq!(mesh.triangles[0], TRI.map(Vec3::from));
@@ -261,14 +235,8 @@ fn node_hierarchy_applies_trs_and_matrix_parent_times_child() {
     );
     let mesh = load(&write_json(dir.path(), "tree.gltf", &doc));
     assert_eq!(mesh.triangles.len(), 2);
-    assert_tri(
-        &mesh.triangles[0],
-        [[10.0, 0.0, 0.0], [10.0, 1.0, 0.0], [9.0, 0.0, 0.0]],
-    );
-    assert_tri(
-        &mesh.triangles[1],
-        [[10.0, 0.0, 5.0], [10.0, 2.0, 5.0], [8.0, 0.0, 5.0]],
-    );
+    assert_tri(&mesh.triangles[0], [[10.0, 0.0, 0.0], [10.0, 1.0, 0.0], [9.0, 0.0, 0.0]]);
+    assert_tri(&mesh.triangles[1], [[10.0, 0.0, 5.0], [10.0, 2.0, 5.0], [8.0, 0.0, 5.0]]);
 }
 
 #[test]
@@ -293,28 +261,15 @@ fn default_scene_is_used_and_no_scene_means_all_root_nodes() {
 #[test]
 fn indexed_and_non_indexed_give_the_same_triangles() {
     let dir = tempfile::tempdir().unwrap();
-    let quad = [
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [0.0, 1.0, 0.0],
-    ];
+    let quad = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
     let mut bin = Bin::default();
     let pos4 = bin.positions(&quad);
     let idx = bin.indices(&[0, 1, 2, 0, 2, 3]);
     let pos6 = bin.positions(&[quad[0], quad[1], quad[2], quad[0], quad[2], quad[3]]);
     let prims = json!([{"attributes": {"POSITION": pos4}, "indices": idx}]);
-    let indexed = load(&write_json(
-        dir.path(),
-        "indexed.gltf",
-        &embedded(&bin, one_mesh("Q", prims)),
-    ));
+    let indexed = load(&write_json(dir.path(), "indexed.gltf", &embedded(&bin, one_mesh("Q", prims))));
     let prims = json!([{"attributes": {"POSITION": pos6}}]);
-    let flat = load(&write_json(
-        dir.path(),
-        "flat.gltf",
-        &embedded(&bin, one_mesh("Q", prims)),
-    ));
+    let flat = load(&write_json(dir.path(), "flat.gltf", &embedded(&bin, one_mesh("Q", prims))));
     assert_eq!(indexed.triangles.len(), 2);
     assert_eq!(indexed.triangles, flat.triangles);
     assert_tri(&indexed.triangles[1], [quad[0], quad[2], quad[3]]);
@@ -326,39 +281,20 @@ fn indexed_and_non_indexed_give_the_same_triangles() {
 #[test]
 fn triangle_strip_and_fan_are_converted() {
     let dir = tempfile::tempdir().unwrap();
-    let strip = [
-        [0.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [2.0, 0.0, 0.0],
-    ];
-    let fan = [
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [-1.0, 1.0, 0.0],
-    ];
+    let strip = [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 0.0, 0.0]];
+    let fan = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 1.0, 0.0]];
     let mut bin = Bin::default();
     let ps = bin.positions(&strip);
     let pf = bin.positions(&fan);
     let prims = json!([{"attributes": {"POSITION": ps}, "mode": 5}, {"attributes": {"POSITION": pf}, "mode": 6}]);
-    let mesh = load(&write_json(
-        dir.path(),
-        "strip.gltf",
-        &embedded(&bin, one_mesh("S", prims)),
-    ));
+    let mesh = load(&write_json(dir.path(), "strip.gltf", &embedded(&bin, one_mesh("S", prims))));
     assert_eq!(mesh.triangles.len(), 6);
     let t = &mesh.triangles;
     assert_tri(&t[0], [strip[0], strip[1], strip[2]]);
     assert_tri(&t[1], [strip[1], strip[3], strip[2]]);
     assert_tri(&t[2], [strip[2], strip[3], strip[4]]);
     for tri in &t[..3] {
-        assert!(
-            (tri[1] - tri[0]).cross(tri[2] - tri[0]).z < 0.0,
-            "strip winding flipped: {tri:?}"
-        );
+        assert!((tri[1] - tri[0]).cross(tri[2] - tri[0]).z < 0.0, "strip winding flipped: {tri:?}");
     }
     assert_tri(&t[3], [fan[1], fan[2], fan[0]]);
     assert_tri(&t[4], [fan[2], fan[3], fan[0]]);
@@ -369,30 +305,14 @@ fn triangle_strip_and_fan_are_converted() {
 fn embedded_external_and_glb_load_the_same_triangles() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let pos = bin.positions(&[
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [1.0, 1.0, 0.0],
-        [0.0, 1.0, 2.0],
-    ]);
+    let pos = bin.positions(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 2.0]]);
     let idx = bin.indices(&[0, 1, 2, 0, 2, 3]);
-    let scene = one_mesh(
-        "Q",
-        json!([{"attributes": {"POSITION": pos}, "indices": idx}]),
-    );
-    let a = load(&write_json(
-        dir.path(),
-        "embedded.gltf",
-        &embedded(&bin, scene.clone()),
-    ));
+    let scene = one_mesh("Q", json!([{"attributes": {"POSITION": pos}, "indices": idx}]));
+    let a = load(&write_json(dir.path(), "embedded.gltf", &embedded(&bin, scene.clone())));
     write(dir.path(), "quad data.bin", &bin.bytes);
     let external = document(&bin, Some("quad%20data.bin"), scene.clone());
     let b = load(&write_json(dir.path(), "external.gltf", &external));
-    let c = load(&write(
-        dir.path(),
-        "binary.glb",
-        &glb(&document(&bin, None, scene), &bin.bytes),
-    ));
+    let c = load(&write(dir.path(), "binary.glb", &glb(&document(&bin, None, scene), &bin.bytes)));
     assert_eq!(a.triangles.len(), 2);
     assert_eq!(a.triangles, b.triangles);
     assert_eq!(a.triangles, c.triangles);
@@ -413,16 +333,7 @@ fn materials_map_base_colour_transmission_and_blend() {
         Some(m) => json!({"attributes": {"POSITION": pos}, "material": m}),
         None => json!({"attributes": {"POSITION": pos}}),
     };
-    let mut extra = one_mesh(
-        "M",
-        json!([
-            prim(Some(0)),
-            prim(Some(1)),
-            prim(Some(2)),
-            prim(None),
-            prim(Some(0))
-        ]),
-    );
+    let mut extra = one_mesh("M", json!([prim(Some(0)), prim(Some(1)), prim(Some(2)), prim(None), prim(Some(0))]));
     extra["extensionsUsed"] = json!(["KHR_materials_transmission"]);
     extra["materials"] = json!([
         {"name": "Paint", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.4, 0.2, 1.0],
@@ -430,19 +341,11 @@ fn materials_map_base_colour_transmission_and_blend() {
         {"name": "Glass", "extensions": {"KHR_materials_transmission": {"transmissionFactor": 0.9}}},
         {"alphaMode": "BLEND", "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 0.25]}},
     ]);
-    let mesh = load(&write_json(
-        dir.path(),
-        "materials.gltf",
-        &embedded(&bin, extra),
-    ));
+    let mesh = load(&write_json(dir.path(), "materials.gltf", &embedded(&bin, extra)));
     assert_eq!(mesh.triangles.len(), 5);
     let mat = |i: usize| &mesh.materials[mesh.material[i] as usize];
     assert_eq!(mat(0).name, "Paint");
-    assert!(
-        approx(mat(0).reflectivity, 0.4706),
-        "{}",
-        mat(0).reflectivity
-    );
+    assert!(approx(mat(0).reflectivity, 0.4706), "{}", mat(0).reflectivity);
     assert!(approx(mat(0).specularity, 0.0));
     assert_eq!(mat(0).transmission, 0.0);
     assert_eq!(mat(1).name, "Glass");
@@ -473,32 +376,19 @@ fn base_colour_texture_luminance_and_missing_texture() {
         "T",
         json!([{"attributes": {"POSITION": pos}, "material": 0}, {"attributes": {"POSITION": pos}, "material": 1}]),
     );
-    extra["images"] =
-        json!([{"bufferView": img_view, "mimeType": "image/png"}, {"uri": "missing.png"}]);
+    extra["images"] = json!([{"bufferView": img_view, "mimeType": "image/png"}, {"uri": "missing.png"}]);
     extra["textures"] = json!([{"source": 0}, {"source": 1}]);
     extra["materials"] = json!([
         {"name": "Checker", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},
         {"name": "Lost", "pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.4, 0.2, 1.0],
                                                   "baseColorTexture": {"index": 1}}},
     ]);
-    let mesh = load(&write_json(
-        dir.path(),
-        "textured.gltf",
-        &embedded(&bin, extra),
-    ));
+    let mesh = load(&write_json(dir.path(), "textured.gltf", &embedded(&bin, extra)));
     let mat = |i: usize| &mesh.materials[mesh.material[i] as usize];
     assert!(approx(mat(0).reflectivity, 0.5), "{}", mat(0).reflectivity);
-    assert!(
-        approx(mat(1).reflectivity, 0.4706),
-        "{}",
-        mat(1).reflectivity
-    );
+    assert!(approx(mat(1).reflectivity, 0.4706), "{}", mat(1).reflectivity);
     assert_eq!(mesh.warnings.len(), 1, "{:?}", mesh.warnings);
-    assert!(
-        mesh.warnings[0].contains("missing.png"),
-        "{:?}",
-        mesh.warnings
-    );
+    assert!(mesh.warnings[0].contains("missing.png"), "{:?}", mesh.warnings);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -516,30 +406,16 @@ fn obj_with_mtl_maps_kd_ns_and_dissolve() {
                o wall\nusemtl Brick\nf 1/1/1 2/1/1 3/1/1 4/1/1\no floor\nusemtl Grey\nf 1//1 2//1 4//1\n";
     let mesh = load(&write(dir.path(), "room.obj", obj.as_bytes()));
     assert_eq!(mesh.triangles.len(), 3, "quad triangulated + one triangle");
-    assert_tri(
-        &mesh.triangles[0],
-        [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]],
-    );
-    assert_tri(
-        &mesh.triangles[1],
-        [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]],
-    );
+    assert_tri(&mesh.triangles[0], [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]);
+    assert_tri(&mesh.triangles[1], [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]]);
     let brick = &mesh.materials[mesh.material[0] as usize];
     assert_eq!(brick.name, "Brick");
     assert!(approx(brick.reflectivity, 0.4706), "{}", brick.reflectivity);
     assert!(approx(brick.transmission, 0.75));
-    assert!(
-        (brick.specularity - 0.7372).abs() < 1e-3,
-        "{}",
-        brick.specularity
-    );
+    assert!((brick.specularity - 0.7372).abs() < 1e-3, "{}", brick.specularity);
     let grey = &mesh.materials[mesh.material[2] as usize];
     assert_eq!(grey.name, "Grey");
-    assert!(
-        approx(grey.reflectivity, 0.5),
-        "single-number Kd expands to grey: {}",
-        grey.reflectivity
-    );
+    assert!(approx(grey.reflectivity, 0.5), "single-number Kd expands to grey: {}", grey.reflectivity);
     assert!(mesh.warnings.is_empty(), "{:?}", mesh.warnings);
 }
 
@@ -574,11 +450,7 @@ fn obj_malformed_mtl_colour_is_a_warning_not_a_panic() {
     assert_eq!(mesh.triangles.len(), 1);
     assert_eq!(mesh.materials[0].name, "Odd");
     assert_eq!(mesh.warnings.len(), 2, "{:?}", mesh.warnings);
-    assert!(
-        mesh.warnings[0].contains("line 2") && mesh.warnings[0].contains("Kd"),
-        "{:?}",
-        mesh.warnings
-    );
+    assert!(mesh.warnings[0].contains("line 2") && mesh.warnings[0].contains("Kd"), "{:?}", mesh.warnings);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -589,11 +461,7 @@ fn obj_malformed_mtl_colour_is_a_warning_not_a_panic() {
 fn truncated_glb_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let (bin, pos) = triangle_bin();
-    let doc = document(
-        &bin,
-        None,
-        one_mesh("T", json!([{"attributes": {"POSITION": pos}}])),
-    );
+    let doc = document(&bin, None, one_mesh("T", json!([{"attributes": {"POSITION": pos}}])));
     let bytes = glb(&doc, &bin.bytes);
     let msg = load_err(&write(dir.path(), "cut.glb", &bytes[..bytes.len() / 2]));
     assert!(msg.contains("GLB"), "{msg}");
@@ -609,44 +477,23 @@ fn truncated_glb_is_an_error() {
 #[test]
 fn malformed_json_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
-    let msg = load_err(&write(
-        dir.path(),
-        "broken.gltf",
-        b"{\"asset\": {\"version\": \"2.0\"}, \"meshes\": [",
-    ));
-    assert!(
-        msg.contains("cannot parse glTF") && msg.contains("EOF"),
-        "{msg}"
-    );
+    let msg = load_err(&write(dir.path(), "broken.gltf", b"{\"asset\": {\"version\": \"2.0\"}, \"meshes\": ["));
+    assert!(msg.contains("cannot parse glTF") && msg.contains("EOF"), "{msg}");
 }
 
 #[test]
 fn missing_external_buffer_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let (bin, pos) = triangle_bin();
-    let doc = document(
-        &bin,
-        Some("gone.bin"),
-        one_mesh("T", json!([{"attributes": {"POSITION": pos}}])),
-    );
+    let doc = document(&bin, Some("gone.bin"), one_mesh("T", json!([{"attributes": {"POSITION": pos}}])));
     let msg = load_err(&write_json(dir.path(), "nobuffer.gltf", &doc));
-    assert!(
-        msg.contains("buffer 0") && msg.contains("gone.bin"),
-        "{msg}"
-    );
+    assert!(msg.contains("buffer 0") && msg.contains("gone.bin"), "{msg}");
     // Bad percent-encoding in a relative URI (gltf's own importer unwraps here).
-    let doc = document(
-        &bin,
-        Some("%FF%FE.bin"),
-        one_mesh("T", json!([{"attributes": {"POSITION": pos}}])),
-    );
+    let doc = document(&bin, Some("%FF%FE.bin"), one_mesh("T", json!([{"attributes": {"POSITION": pos}}])));
     let msg = load_err(&write_json(dir.path(), "badescape.gltf", &doc));
     assert!(msg.contains("UTF-8"), "{msg}");
     // A buffer shorter than its declared byteLength.
-    let mut doc = embedded(
-        &bin,
-        one_mesh("T", json!([{"attributes": {"POSITION": pos}}])),
-    );
+    let mut doc = embedded(&bin, one_mesh("T", json!([{"attributes": {"POSITION": pos}}])));
     doc["buffers"][0]["byteLength"] = json!(4096);
     let msg = load_err(&write_json(dir.path(), "short.gltf", &doc));
     assert!(msg.contains("4096"), "{msg}");
@@ -657,18 +504,9 @@ fn out_of_range_index_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let (mut bin, pos) = triangle_bin();
     let idx = bin.indices(&[0, 1, 5]);
-    let doc = embedded(
-        &bin,
-        one_mesh(
-            "Bad",
-            json!([{"attributes": {"POSITION": pos}, "indices": idx}]),
-        ),
-    );
+    let doc = embedded(&bin, one_mesh("Bad", json!([{"attributes": {"POSITION": pos}, "indices": idx}])));
     let msg = load_err(&write_json(dir.path(), "badindex.gltf", &doc));
-    assert!(
-        msg.contains("mesh 'Bad' primitive 0") && msg.contains("index 5"),
-        "{msg}"
-    );
+    assert!(msg.contains("mesh 'Bad' primitive 0") && msg.contains("index 5"), "{msg}");
 }
 
 #[test]
@@ -676,15 +514,9 @@ fn nan_position_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
     let pos = bin.positions(&[[0.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0], [0.0, 1.0, 0.0]]);
-    let doc = embedded(
-        &bin,
-        one_mesh("Broken", json!([{"attributes": {"POSITION": pos}}])),
-    );
+    let doc = embedded(&bin, one_mesh("Broken", json!([{"attributes": {"POSITION": pos}}])));
     let msg = load_err(&write_json(dir.path(), "nan.gltf", &doc));
-    assert!(
-        msg.contains("mesh 'Broken' primitive 0: POSITION contains a non-finite value"),
-        "{msg}"
-    );
+    assert!(msg.contains("mesh 'Broken' primitive 0: POSITION contains a non-finite value"), "{msg}");
 }
 
 #[test]
@@ -693,42 +525,21 @@ fn lines_primitive_is_skipped_with_a_warning() {
     let (bin, pos) = triangle_bin();
     let prims = json!([{"attributes": {"POSITION": pos}, "mode": 1}, {"attributes": {"POSITION": pos}},
                        {"attributes": {"POSITION": pos}, "mode": 0}]);
-    let mesh = load(&write_json(
-        dir.path(),
-        "lines.gltf",
-        &embedded(&bin, one_mesh("L", prims)),
-    ));
+    let mesh = load(&write_json(dir.path(), "lines.gltf", &embedded(&bin, one_mesh("L", prims))));
     assert_eq!(mesh.triangles.len(), 1);
-    assert_eq!(
-        mesh.warnings,
-        vec!["skipped 2 primitives in unsupported modes (Lines, Points)".to_string()]
-    );
+    assert_eq!(mesh.warnings, vec!["skipped 2 primitives in unsupported modes (Lines, Points)".to_string()]);
 }
 
 #[test]
 fn degenerate_triangles_are_counted_in_one_warning() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let pos = bin.positions(&[
-        [0.0, 0.0, 0.0],
-        [1.0, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-        [2.0, 0.0, 0.0],
-    ]);
+    let pos = bin.positions(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [2.0, 0.0, 0.0]]);
     let idx = bin.indices(&[0, 1, 2, 0, 1, 3, 1, 1, 2]);
-    let doc = embedded(
-        &bin,
-        one_mesh(
-            "D",
-            json!([{"attributes": {"POSITION": pos}, "indices": idx}]),
-        ),
-    );
+    let doc = embedded(&bin, one_mesh("D", json!([{"attributes": {"POSITION": pos}, "indices": idx}])));
     let mesh = load(&write_json(dir.path(), "degenerate.gltf", &doc));
     assert_eq!(mesh.triangles.len(), 1);
-    assert_eq!(
-        mesh.warnings,
-        vec!["skipped 2 degenerate or non-finite triangles".to_string()]
-    );
+    assert_eq!(mesh.warnings, vec!["skipped 2 degenerate or non-finite triangles".to_string()]);
 }
 
 #[test]
@@ -736,16 +547,9 @@ fn primitive_without_position_is_skipped_with_a_warning() {
     let dir = tempfile::tempdir().unwrap();
     let (bin, pos) = triangle_bin();
     let prims = json!([{"attributes": {"NORMAL": pos}}, {"attributes": {"POSITION": pos}}]);
-    let mesh = load(&write_json(
-        dir.path(),
-        "nopos.gltf",
-        &embedded(&bin, one_mesh("N", prims)),
-    ));
+    let mesh = load(&write_json(dir.path(), "nopos.gltf", &embedded(&bin, one_mesh("N", prims))));
     assert_eq!(mesh.triangles.len(), 1);
-    assert_eq!(
-        mesh.warnings,
-        vec!["skipped 1 primitives without a POSITION attribute".to_string()]
-    );
+    assert_eq!(mesh.warnings, vec!["skipped 1 primitives without a POSITION attribute".to_string()]);
 }
 
 /// Inputs on which the gltf crate's own import path or accessor reader would panic.
@@ -754,50 +558,25 @@ fn gltf_panic_paths_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let (mut bin, pos) = triangle_bin();
     // POSITION names an accessor that does not exist.
-    let doc = embedded(
-        &bin,
-        one_mesh("Far", json!([{"attributes": {"POSITION": 42}}])),
-    );
+    let doc = embedded(&bin, one_mesh("Far", json!([{"attributes": {"POSITION": 42}}])));
     let msg = load_err(&write_json(dir.path(), "faraccessor.gltf", &doc));
-    assert!(
-        msg.contains("mesh 'Far' primitive 0") && msg.contains("accessor 42"),
-        "{msg}"
-    );
+    assert!(msg.contains("mesh 'Far' primitive 0") && msg.contains("accessor 42"), "{msg}");
     // A byteStride smaller than a VEC3 of floats.
     let data = vec![0u8; 36];
     let view = bin.view(&data, Some(4));
-    let strided = bin.accessor(
-        json!({"bufferView": view, "componentType": 5126, "count": 3, "type": "VEC3",
-                                      "min": [0.0, 0.0, 0.0], "max": [0.0, 0.0, 0.0]}),
-    );
+    let strided = bin.accessor(json!({"bufferView": view, "componentType": 5126, "count": 3, "type": "VEC3",
+                                      "min": [0.0, 0.0, 0.0], "max": [0.0, 0.0, 0.0]}));
     // An index accessor with count 0, and one of floats.
-    let empty =
-        bin.accessor(json!({"bufferView": 0, "componentType": 5123, "count": 0, "type": "SCALAR"}));
-    let floats =
-        bin.accessor(json!({"bufferView": 0, "componentType": 5126, "count": 3, "type": "SCALAR"}));
+    let empty = bin.accessor(json!({"bufferView": 0, "componentType": 5123, "count": 0, "type": "SCALAR"}));
+    let floats = bin.accessor(json!({"bufferView": 0, "componentType": 5126, "count": 3, "type": "SCALAR"}));
     for (name, prim, needle) in [
-        (
-            "stride.gltf",
-            json!({"attributes": {"POSITION": strided}}),
-            "byteStride 4",
-        ),
-        (
-            "count0.gltf",
-            json!({"attributes": {"POSITION": pos}, "indices": empty}),
-            "count 0",
-        ),
-        (
-            "floatidx.gltf",
-            json!({"attributes": {"POSITION": pos}, "indices": floats}),
-            "unsigned integers",
-        ),
+        ("stride.gltf", json!({"attributes": {"POSITION": strided}}), "byteStride 4"),
+        ("count0.gltf", json!({"attributes": {"POSITION": pos}, "indices": empty}), "count 0"),
+        ("floatidx.gltf", json!({"attributes": {"POSITION": pos}, "indices": floats}), "unsigned integers"),
     ] {
         let doc = embedded(&bin, one_mesh("P", json!([prim])));
         let msg = load_err(&write_json(dir.path(), name, &doc));
-        assert!(
-            msg.contains("mesh 'P' primitive 0") && msg.contains(needle),
-            "{msg}"
-        );
+        assert!(msg.contains("mesh 'P' primitive 0") && msg.contains(needle), "{msg}");
     }
 }
 
@@ -820,10 +599,7 @@ fn obj_face_referencing_missing_vertex_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99\n";
     let msg = load_err(&write(dir.path(), "far.obj", obj.as_bytes()));
-    assert!(
-        msg.contains("out of bounds") && msg.contains("vertex 99") && msg.contains("line 4"),
-        "{msg}"
-    );
+    assert!(msg.contains("out of bounds") && msg.contains("vertex 99") && msg.contains("line 4"), "{msg}");
 }
 
 #[test]
@@ -831,15 +607,8 @@ fn obj_nan_position_and_garbage_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     let obj = "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n";
     let msg = load_err(&write(dir.path(), "nan.obj", obj.as_bytes()));
-    assert!(
-        msg.contains("line 2") && msg.contains("not finite"),
-        "{msg}"
-    );
-    let msg = load_err(&write(
-        dir.path(),
-        "garbage.obj",
-        b"v 0 zero 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
-    ));
+    assert!(msg.contains("line 2") && msg.contains("not finite"), "{msg}");
+    let msg = load_err(&write(dir.path(), "garbage.obj", b"v 0 zero 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"));
     assert!(msg.contains("cannot parse OBJ"), "{msg}");
     // Texture-coordinate indices that would overflow tobj's bounds arithmetic are ignored.
     let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/-99 2/-99 3/-99\n";
@@ -853,28 +622,15 @@ fn obj_nan_position_and_garbage_are_errors() {
 fn sparse_positions_without_base_view() {
     let dir = tempfile::tempdir().unwrap();
     let mut bin = Bin::default();
-    let ix = bin.view(
-        &[1u16, 2]
-            .iter()
-            .flat_map(|i| i.to_le_bytes())
-            .collect::<Vec<_>>(),
-        None,
-    );
-    let vals: Vec<u8> = [TRI[1], TRI[2]]
-        .iter()
-        .flatten()
-        .flat_map(|f| f.to_le_bytes())
-        .collect();
+    let ix = bin.view(&[1u16, 2].iter().flat_map(|i| i.to_le_bytes()).collect::<Vec<_>>(), None);
+    let vals: Vec<u8> = [TRI[1], TRI[2]].iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
     let vv = bin.view(&vals, None);
     let pos = bin.accessor(json!({
         "componentType": 5126, "count": 3, "type": "VEC3", "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0],
         "sparse": {"count": 2, "indices": {"bufferView": ix, "componentType": 5123},
                    "values": {"bufferView": vv}},
     }));
-    let doc = embedded(
-        &bin,
-        one_mesh("Sparse", json!([{"attributes": {"POSITION": pos}}])),
-    );
+    let doc = embedded(&bin, one_mesh("Sparse", json!([{"attributes": {"POSITION": pos}}])));
     let mesh = load(&write_json(dir.path(), "sparse.gltf", &doc));
     assert_eq!(mesh.triangles, vec![TRI.map(Vec3::from)]);
 }
@@ -892,10 +648,7 @@ fn mirrored_node_keeps_front_faces() {
                "meshes": [{"primitives": [{"attributes": {"POSITION": pos}}]}]}),
     );
     let mesh = load(&write_json(dir.path(), "mirror.gltf", &doc));
-    assert_tri(
-        &mesh.triangles[0],
-        [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]],
-    );
+    assert_tri(&mesh.triangles[0], [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]);
     let t = &mesh.triangles[0];
     assert!((t[1] - t[0]).cross(t[2] - t[0]).z > 0.0);
 }

@@ -1,6 +1,6 @@
 // The one BVH traversal every sensor uses (closest hit and any hit). Needs bindings named
 // `bvh_nodes: array<BvhNode>` and `bvh_triangles: array<Triangle>` in the including shader.
-// CPU twin: src/cpu/reference.rs (same slab test and Möller–Trumbore intersection).
+// CPU twin: src/cpu/reference.rs (same BVH, same watertight triangle test).
 
 const STACK_SIZE: u32 = 64u;
 // Bound on node visits per ray: a corrupt BVH must not hang a driver without a watchdog.
@@ -22,34 +22,66 @@ fn slab(o: vec3<f32>, inv: vec3<f32>, lo: vec3<f32>, hi: vec3<f32>, tmin: f32, t
     let tn = min(t0, t1);
     let tf = max(t0, t1);
     let enter = max(max(tn.x, tn.y), max(tn.z, tmin));
-    let exit = min(min(tf.x, tf.y), min(tf.z, tmax));
+    // Exit pushed out by 2γ₃ (Ize 2013) so rounding never culls a box a ray touches: flat
+    // boxes (a floor) and shared faces stay hit.
+    let exit = min(min(tf.x, tf.y) * 1.0000004, min(tf.z * 1.0000004, tmax));
     return select(f32_inf(), enter, enter <= exit);
 }
 
-// Möller–Trumbore: (t, u, v) of the hit with `tri`, t = +inf when there is none in (tmin, tmax).
-fn intersect_triangle(o: vec3<f32>, d: vec3<f32>, tri: Triangle, tmin: f32, tmax: f32) -> vec3<f32> {
-    let e1 = tri.v1 - tri.v0;
-    let e2 = tri.v2 - tri.v0;
-    let p = cross(d, e2);
-    let det = dot(e1, p);
+// Per-ray set-up of the watertight triangle test (Woop, Benthin, Wald 2013): axes permuted so
+// that z is the ray's dominant axis, and the shear that maps the ray onto +z.
+struct RayShear {
+    k: vec3<u32>,
+    s: vec3<f32>,
+}
+
+fn ray_shear(d: vec3<f32>) -> RayShear {
+    let a = abs(d);
+    var kz = 2u;
+    if a.x >= a.y && a.x >= a.z {
+        kz = 0u;
+    } else if a.y >= a.z {
+        kz = 1u;
+    }
+    var kx = (kz + 1u) % 3u;
+    var ky = (kx + 1u) % 3u;
+    if d[kz] < 0.0 {
+        let tmp = kx;
+        kx = ky;
+        ky = tmp;
+    }
+    let sz = 1.0 / d[kz];
+    return RayShear(vec3<u32>(kx, ky, kz), vec3<f32>(d[kx] * sz, d[ky] * sz, sz));
+}
+
+// Watertight ray/triangle test: (t, u, v) of the hit in (tmin, tmax), t = +inf when there is
+// none. Rays through a shared edge or vertex hit at least one of its triangles: no cracks.
+fn intersect_triangle(o: vec3<f32>, sh: RayShear, tri: Triangle, tmin: f32, tmax: f32) -> vec3<f32> {
     let none = vec3<f32>(f32_inf(), 0.0, 0.0);
+    let a = tri.v0 - o;
+    let b = tri.v1 - o;
+    let c = tri.v2 - o;
+    let k = sh.k;
+    let ax = a[k.x] - sh.s.x * a[k.z];
+    let ay = a[k.y] - sh.s.y * a[k.z];
+    let bx = b[k.x] - sh.s.x * b[k.z];
+    let by = b[k.y] - sh.s.y * b[k.z];
+    let cx = c[k.x] - sh.s.x * c[k.z];
+    let cy = c[k.y] - sh.s.y * c[k.z];
+    let u = cx * by - cy * bx;
+    let v = ax * cy - ay * cx;
+    let w = bx * ay - by * ax;
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return none;
+    }
+    let det = u + v + w;
     if det == 0.0 {
         return none;
     }
-    let inv_det = 1.0 / det;
-    let s = o - tri.v0;
-    let u = dot(s, p) * inv_det;
-    if u < 0.0 || u > 1.0 {
-        return none;
-    }
-    let q = cross(s, e1);
-    let v = dot(d, q) * inv_det;
-    if v < 0.0 || u + v > 1.0 {
-        return none;
-    }
-    let t = dot(e2, q) * inv_det;
+    let tt = u * sh.s.z * a[k.z] + v * sh.s.z * b[k.z] + w * sh.s.z * c[k.z];
+    let t = tt / det;
     if t > tmin && t < tmax {
-        return vec3<f32>(t, u, v);
+        return vec3<f32>(t, v / det, w / det);
     }
     return none;
 }
@@ -59,6 +91,7 @@ fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
     let o = ray.origin;
     let d = ray.dir;
     let inv = vec3<f32>(safe_inv(d.x), safe_inv(d.y), safe_inv(d.z));
+    let sh = ray_shear(d);
     var best_t = ray.tmax;
     var best_tri = NO_HIT;
     var best_uv = vec2<f32>(0.0);
@@ -75,7 +108,7 @@ fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
         if go_left && n.left_count > 0u {
             go_left = false;
             for (var i = n.left_index; i < n.left_index + n.left_count; i++) {
-                let h = intersect_triangle(o, d, bvh_triangles[i], ray.tmin, best_t);
+                let h = intersect_triangle(o, sh, bvh_triangles[i], ray.tmin, best_t);
                 if h.x < best_t {
                     best_t = h.x;
                     best_tri = i;
@@ -86,7 +119,7 @@ fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
         if go_right && n.right_count > 0u {
             go_right = false;
             for (var i = n.right_index; i < n.right_index + n.right_count; i++) {
-                let h = intersect_triangle(o, d, bvh_triangles[i], ray.tmin, best_t);
+                let h = intersect_triangle(o, sh, bvh_triangles[i], ray.tmin, best_t);
                 if h.x < best_t {
                     best_t = h.x;
                     best_tri = i;

@@ -4,6 +4,7 @@
 use std::time::{Duration, Instant};
 
 use glam::Vec3A;
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::cwbvh::CwBvh;
 use obvhs::triangle::Triangle;
@@ -60,26 +61,31 @@ impl Accel {
         let mut params = BvhBuildParams::medium_build();
         params.max_prims_per_leaf = MAX_LEAF_TRIANGLES;
         let mut core = Duration::ZERO;
-        let bvh2 = obvhs::bvh2::builder::build_bvh2_from_tris(&triangles, params, &mut core);
+        let bvh2 = obvhs::bvh2::builder::build_bvh2(&padded_boxes(&triangles), params, &mut core);
         let build_s = start.elapsed().as_secs_f64();
-        let stats = BuildStats {
-            triangles: triangles.len(),
-            nodes: bvh2.nodes.len(),
-            max_depth: depth(&bvh2),
-            build_s,
-        };
+        let stats =
+            BuildStats { triangles: triangles.len(), nodes: bvh2.nodes.len(), max_depth: depth(&bvh2), build_s };
         Ok(Accel { triangles, bvh2, stats })
     }
 
     /// Builds the compressed wide BVH (8-wide, obvhs CWBVH) used by the native CPU backend.
     pub fn build_cwbvh(&self) -> CwBvh {
         let mut core = Duration::ZERO;
-        obvhs::cwbvh::builder::build_cwbvh_from_tris(
-            &self.triangles,
-            BvhBuildParams::medium_build(),
-            &mut core,
-        )
+        obvhs::cwbvh::builder::build_cwbvh(&padded_boxes(&self.triangles), BvhBuildParams::medium_build(), &mut core)
     }
+}
+
+/// Each triangle's box grown by 16 ulps of its largest coordinate, so that rounding in a slab
+/// test never culls a box the ray touches (flat floors have zero-thickness boxes otherwise).
+fn padded_boxes(triangles: &[Triangle]) -> Vec<Aabb> {
+    triangles
+        .iter()
+        .map(|t| {
+            let b = t.aabb();
+            let pad = 1e-6 * b.min.abs().max(b.max.abs()).max_element() + 1e-9;
+            Aabb { min: b.min - Vec3A::splat(pad), max: b.max + Vec3A::splat(pad) }
+        })
+        .collect()
 }
 
 /// Deepest level of the BVH2 (iterative: deep trees must not overflow the call stack).

@@ -8,8 +8,8 @@ use rayon::prelude::*;
 
 use crate::accel::Accel;
 use crate::cast::Query;
-use crate::cpu::intersect_triangle;
 use crate::cpu::reference::make_hit;
+use crate::cpu::{intersect_triangle, RayShear};
 use crate::gpu::layout::{GpuHit, GpuRay};
 
 /// Rays per rayon task: large enough to amortise scheduling, small enough to balance.
@@ -41,13 +41,14 @@ impl CpuCaster {
     fn trace(&self, accel: &Accel, ray: &GpuRay, query: Query) -> GpuHit {
         let o = Vec3A::from(ray.origin);
         let d = Vec3A::from(ray.dir);
+        let sh = RayShear::new(d);
         let r = Ray::new(o, d, ray.tmin, ray.tmax);
         let mut best: Option<(f32, f32, f32, u32)> = None;
         let bvh = &self.cwbvh;
         let mut test = |r: &Ray, id: usize| {
             let p = bvh.primitive_indices[id];
             let t = &accel.triangles[p as usize];
-            match intersect_triangle(o, d, t.v0, t.v1, t.v2, ray.tmin, r.tmax) {
+            match intersect_triangle(o, &sh, t.v0, t.v1, t.v2, ray.tmin, r.tmax) {
                 Some((th, u, v)) => {
                     best = Some((th, u, v, p));
                     th

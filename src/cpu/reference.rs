@@ -6,20 +6,21 @@ use obvhs::ray::{Ray, RayHit};
 
 use crate::accel::Accel;
 use crate::cast::Query;
-use crate::cpu::{facing_normal, intersect_triangle};
+use crate::cpu::{facing_normal, intersect_triangle, RayShear};
 use crate::gpu::layout::{GpuHit, GpuRay};
 
 /// Casts one ray through `accel`'s BVH2; `material` gives each triangle's material.
 pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {
     let o = Vec3A::from(ray.origin);
     let d = Vec3A::from(ray.dir);
+    let sh = RayShear::new(d);
     let r = Ray::new(o, d, ray.tmin, ray.tmax);
     let mut best: Option<(f32, f32, f32, u32)> = None;
     let bvh = &accel.bvh2;
     let mut test = |r: &Ray, id: usize| {
         let p = bvh.primitive_indices[id];
         let t = &accel.triangles[p as usize];
-        match intersect_triangle(o, d, t.v0, t.v1, t.v2, ray.tmin, r.tmax) {
+        match intersect_triangle(o, &sh, t.v0, t.v1, t.v2, ray.tmin, r.tmax) {
             Some((th, u, v)) => {
                 best = Some((th, u, v, p));
                 th
@@ -57,10 +58,11 @@ pub(crate) fn make_hit(accel: &Accel, material: &[u32], d: Vec3A, best: Option<(
 pub fn trace_brute_force(accel: &Accel, material: &[u32], ray: &GpuRay) -> GpuHit {
     let o = Vec3A::from(ray.origin);
     let d = Vec3A::from(ray.dir);
+    let sh = RayShear::new(d);
     let mut best: Option<(f32, f32, f32, u32)> = None;
     for (p, t) in accel.triangles.iter().enumerate() {
         let tmax = best.map_or(ray.tmax, |b| b.0);
-        if let Some((th, u, v)) = intersect_triangle(o, d, t.v0, t.v1, t.v2, ray.tmin, tmax) {
+        if let Some((th, u, v)) = intersect_triangle(o, &sh, t.v0, t.v1, t.v2, ray.tmin, tmax) {
             best = Some((th, u, v, p as u32));
         }
     }

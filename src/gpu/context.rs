@@ -71,9 +71,7 @@ pub fn choose(adapters: &[(wgpu::AdapterInfo, bool)]) -> Option<usize> {
     adapters
         .iter()
         .enumerate()
-        .filter(|(_, (info, compute))| {
-            *compute && wanted.as_ref().is_none_or(|w| info.name.to_lowercase().contains(w))
-        })
+        .filter(|(_, (info, compute))| *compute && wanted.as_ref().is_none_or(|w| info.name.to_lowercase().contains(w)))
         .min_by_key(|(_, (info, _))| rank(info))
         .map(|(i, _)| i)
 }
@@ -96,8 +94,12 @@ impl Gpu {
             .collect();
         let Some(idx) = choose(&infos) else {
             let named = std::env::var("WGPU_ADAPTER_NAME")
-                .map(|n| format!(" (WGPU_ADAPTER_NAME={n:?} matched none of: {})",
-                    infos.iter().map(|(i, _)| i.name.clone()).collect::<Vec<_>>().join(", ")))
+                .map(|n| {
+                    format!(
+                        " (WGPU_ADAPTER_NAME={n:?} matched none of: {})",
+                        infos.iter().map(|(i, _)| i.name.clone()).collect::<Vec<_>>().join(", ")
+                    )
+                })
                 .unwrap_or_default();
             return Err(Error::NoAdapter(format!("{NO_ADAPTER_HINT}{named}")));
         };
@@ -205,7 +207,12 @@ impl Gpu {
     }
 
     /// A bind group binding `buffers[i]` (whole buffer or a range) at binding i.
-    pub fn bind(&self, label: &str, layout: &wgpu::BindGroupLayout, buffers: &[wgpu::BindingResource]) -> wgpu::BindGroup {
+    pub fn bind(
+        &self,
+        label: &str,
+        layout: &wgpu::BindGroupLayout,
+        buffers: &[wgpu::BindingResource],
+    ) -> wgpu::BindGroup {
         let entries: Vec<_> = buffers
             .iter()
             .enumerate()
@@ -215,7 +222,13 @@ impl Gpu {
     }
 
     /// A compute pipeline for `entry` of shader file `shader`, labelled `label`.
-    pub fn pipeline(&self, label: &str, shader: &wgpu::ShaderModule, entry: &str, layout: &wgpu::BindGroupLayout) -> wgpu::ComputePipeline {
+    pub fn pipeline(
+        &self,
+        label: &str,
+        shader: &wgpu::ShaderModule,
+        entry: &str,
+        layout: &wgpu::BindGroupLayout,
+    ) -> wgpu::ComputePipeline {
         self.pipeline_with(label, shader, entry, layout, &[])
     }
 
@@ -268,7 +281,8 @@ impl Gpu {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.readback") });
+        let mut enc =
+            self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.readback") });
         enc.copy_buffer_to_buffer(src, offset, &staging, 0, size);
         self.queue.submit([enc.finish()]);
         let slice = staging.slice(..);
@@ -276,12 +290,8 @@ impl Gpu {
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
         });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| Error::Gpu(format!("poll: {e}")))?;
-        rx.recv()
-            .map_err(|e| Error::Gpu(format!("map: {e}")))?
-            .map_err(|e| Error::Gpu(format!("map: {e}")))?;
+        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Gpu(format!("poll: {e}")))?;
+        rx.recv().map_err(|e| Error::Gpu(format!("map: {e}")))?.map_err(|e| Error::Gpu(format!("map: {e}")))?;
         self.check()?;
         let data = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("map: {e}")))?.to_vec();
         staging.unmap();

@@ -48,14 +48,8 @@ pub struct GpuHit {
 
 impl GpuHit {
     /// The miss record.
-    pub const MISS: GpuHit = GpuHit {
-        t: f32::INFINITY,
-        prim: NO_HIT,
-        u: 0.0,
-        v: 0.0,
-        normal: [0.0; 3],
-        material: NO_HIT,
-    };
+    pub const MISS: GpuHit =
+        GpuHit { t: f32::INFINITY, prim: NO_HIT, u: 0.0, v: 0.0, normal: [0.0; 3], material: NO_HIT };
 
     /// True when the ray hit something.
     pub fn is_hit(&self) -> bool {

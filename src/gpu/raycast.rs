@@ -25,7 +25,11 @@ impl GpuScene {
         let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
         GpuScene {
             materials: gpu.storage_init("rangesim.materials", bytemuck::cast_slice(&mats), wgpu::BufferUsages::empty()),
-            prim_object: gpu.storage_init("rangesim.prim_object", bytemuck::cast_slice(&scene.object), wgpu::BufferUsages::empty()),
+            prim_object: gpu.storage_init(
+                "rangesim.prim_object",
+                bytemuck::cast_slice(&scene.object),
+                wgpu::BufferUsages::empty(),
+            ),
         }
     }
 }
@@ -51,7 +55,10 @@ impl RayCaster {
             return Err(Error::Limit(format!(
                 "the scene needs {} MiB of BVH nodes and {} MiB of triangles in single bindings; \
                  {} allows {} MiB",
-                node_bytes >> 20, tri_bytes >> 20, gpu.info.name, max >> 20
+                node_bytes >> 20,
+                tri_bytes >> 20,
+                gpu.info.name,
+                max >> 20
             )));
         }
         let none = wgpu::BufferUsages::empty();
@@ -102,9 +109,13 @@ impl RayCaster {
                     self.params.as_entire_binding(),
                 ],
             );
-            let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.raycast") });
+            let mut enc =
+                gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.raycast") });
             {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("rangesim.raycast"), timestamp_writes: None });
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("rangesim.raycast"),
+                    timestamp_writes: None,
+                });
                 pass.set_pipeline(pipeline);
                 pass.set_bind_group(0, &bind, &[]);
                 let (gx, gy) = gpu.groups(n);

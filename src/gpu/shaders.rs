@@ -34,10 +34,8 @@ pub const SHADERS: &[ShaderSource] = &[
 
 /// The composed source of shader `name` (shared includes first).
 pub fn source(name: &str) -> String {
-    let shader = SHADERS
-        .iter()
-        .find(|s| s.name == name)
-        .unwrap_or_else(|| panic!("unknown shader {name}: add it to SHADERS"));
+    let shader =
+        SHADERS.iter().find(|s| s.name == name).unwrap_or_else(|| panic!("unknown shader {name}: add it to SHADERS"));
     let mut out = String::new();
     for inc in shader.includes {
         let (_, text) = SHARED.iter().find(|(n, _)| n == inc).expect("shared include listed in SHARED");
@@ -51,10 +49,8 @@ pub fn source(name: &str) -> String {
 /// Parses and validates `name` with naga; the module, or naga's rendered message.
 pub fn validate(name: &str) -> crate::Result<naga::Module> {
     let src = source(name);
-    let module = naga::front::wgsl::parse_str(&src).map_err(|e| crate::Error::Shader {
-        name: name.into(),
-        message: e.emit_to_string(&src),
-    })?;
+    let module = naga::front::wgsl::parse_str(&src)
+        .map_err(|e| crate::Error::Shader { name: name.into(), message: e.emit_to_string(&src) })?;
     naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
         .validate(&module)
         .map_err(|e| crate::Error::Shader { name: name.into(), message: e.emit_to_string(&src) })?;

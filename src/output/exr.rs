@@ -8,19 +8,16 @@ use std::io::Cursor;
 use std::path::Path;
 
 use exr::prelude::{
-    AnyChannel, AnyChannels, Blocks, Compression, Encoding, FlatSamples, Image, Layer,
-    LayerAttributes, LineOrder, ReadChannels, ReadLayers, SmallVec, WritableImage,
+    AnyChannel, AnyChannels, Blocks, Compression, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder,
+    ReadChannels, ReadLayers, SmallVec, WritableImage,
 };
 
 use super::{atomic, ImageF32};
 use crate::error::{Error, Result};
 
 /// The encoding every rangesim EXR uses.
-const ENCODING: Encoding = Encoding {
-    compression: Compression::ZIP16,
-    blocks: Blocks::ScanLines,
-    line_order: LineOrder::Increasing,
-};
+const ENCODING: Encoding =
+    Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
 
 /// Channel names for a 1- or 3-channel image, in interleaving order.
 fn channel_names(channels: u32) -> Option<&'static [&'static str]> {
@@ -45,10 +42,7 @@ fn validate(path: &Path, image: &ImageF32) -> Result<&'static [&'static str]> {
     if image.width == 0 || image.height == 0 {
         return Err(Error::format(
             path,
-            format!(
-                "cannot write an empty {}×{} image as EXR",
-                image.width, image.height
-            ),
+            format!("cannot write an empty {}×{} image as EXR", image.width, image.height),
         ));
     }
     let expected = image.width as usize * image.height as usize * image.channels as usize;
@@ -128,10 +122,7 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<ImageF32> {
             let found: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
             return Err(Error::format(
                 path,
-                format!(
-                    "first layer has channels [{}]; expected Y, R,G,B, or a single channel",
-                    found.join(", ")
-                ),
+                format!("first layer has channels [{}]; expected Y, R,G,B, or a single channel", found.join(", ")),
             ));
         }
     };
@@ -139,10 +130,7 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<ImageF32> {
     let (width, height) = (layer.size.width(), layer.size.height());
     let pixels = width * height;
     if planes.iter().any(|p| p.len() != pixels) {
-        return Err(Error::format(
-            path,
-            "channel sample count does not match the layer size",
-        ));
+        return Err(Error::format(path, "channel sample count does not match the layer size"));
     }
     let too_big = || Error::format(path, format!("image size {width}×{height} is too large"));
     let width_u32 = u32::try_from(width).map_err(|_| too_big())?;
@@ -151,21 +139,11 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<ImageF32> {
     let stride = planes.len();
     let mut data = vec![0.0f32; pixels * stride];
     for (c, plane) in planes.iter().enumerate() {
-        for (dst, v) in data
-            .iter_mut()
-            .skip(c)
-            .step_by(stride)
-            .zip(plane.values_as_f32())
-        {
+        for (dst, v) in data.iter_mut().skip(c).step_by(stride).zip(plane.values_as_f32()) {
             *dst = v;
         }
     }
-    Ok(ImageF32 {
-        width: width_u32,
-        height: height_u32,
-        channels: stride as u32,
-        data,
-    })
+    Ok(ImageF32 { width: width_u32, height: height_u32, channels: stride as u32, data })
 }
 
 #[cfg(test)]
@@ -197,12 +175,7 @@ mod tests {
     fn round_trip_one_channel_bit_exact() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("depth.exr");
-        let image = ImageF32 {
-            width: 4,
-            height: 3,
-            channels: 1,
-            data: specials(),
-        };
+        let image = ImageF32 { width: 4, height: 3, channels: 1, data: specials() };
         write(&path, &image).unwrap();
         let back = read(&path).unwrap();
         assert_eq!((back.width, back.height, back.channels), (4, 3, 1));
@@ -216,12 +189,7 @@ mod tests {
         let mut data = specials();
         data.extend(specials().iter().map(|v| -v));
         data.extend((0..12).map(|i| i as f32 * 0.25));
-        let image = ImageF32 {
-            width: 3,
-            height: 4,
-            channels: 3,
-            data,
-        };
+        let image = ImageF32 { width: 3, height: 4, channels: 3, data };
         write(&path, &image).unwrap();
         let back = read(&path).unwrap();
         assert_eq!((back.width, back.height, back.channels), (3, 4, 3));
@@ -232,21 +200,8 @@ mod tests {
     fn larger_image_round_trips() {
         // More than one 16-line ZIP block, with a pattern that compresses.
         let (w, h) = (64u32, 48u32);
-        let data: Vec<f32> = (0..w * h)
-            .map(|i| {
-                if i % 97 == 0 {
-                    f32::NAN
-                } else {
-                    (i % w) as f32 * 0.01
-                }
-            })
-            .collect();
-        let image = ImageF32 {
-            width: w,
-            height: h,
-            channels: 1,
-            data,
-        };
+        let data: Vec<f32> = (0..w * h).map(|i| if i % 97 == 0 { f32::NAN } else { (i % w) as f32 * 0.01 }).collect();
+        let image = ImageF32 { width: w, height: h, channels: 1, data };
         let path = Path::new("mem.exr");
         let back = decode(path, &encode(path, &image).unwrap()).unwrap();
         assert_eq!(bits(&back.data), bits(&image.data));
@@ -256,27 +211,12 @@ mod tests {
     fn rejects_unsupported_channel_counts_and_bad_sizes() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("x.exr");
-        let two = ImageF32 {
-            width: 1,
-            height: 1,
-            channels: 2,
-            data: vec![0.0; 2],
-        };
+        let two = ImageF32 { width: 1, height: 1, channels: 2, data: vec![0.0; 2] };
         let err = write(&path, &two).unwrap_err().to_string();
         assert!(err.contains("2-channel") && err.contains("x.exr"), "{err}");
-        let short = ImageF32 {
-            width: 2,
-            height: 2,
-            channels: 1,
-            data: vec![0.0; 3],
-        };
+        let short = ImageF32 { width: 2, height: 2, channels: 1, data: vec![0.0; 3] };
         assert!(write(&path, &short).is_err());
-        let empty = ImageF32 {
-            width: 0,
-            height: 2,
-            channels: 1,
-            data: vec![],
-        };
+        let empty = ImageF32 { width: 0, height: 2, channels: 1, data: vec![] };
         assert!(write(&path, &empty).is_err());
         assert!(!path.exists());
     }

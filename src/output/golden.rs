@@ -49,8 +49,7 @@ impl Comparison {
 /// `Some(description)` if the two images cannot be compared value by value.
 fn shape_mismatch(actual: &ImageF32, expected: &ImageF32) -> Option<String> {
     let shape = |i: &ImageF32| (i.width, i.height, i.channels);
-    let consistent =
-        |i: &ImageF32| i.data.len() == i.width as usize * i.height as usize * i.channels as usize;
+    let consistent = |i: &ImageF32| i.data.len() == i.width as usize * i.height as usize * i.channels as usize;
     if shape(actual) != shape(expected) || !consistent(actual) || !consistent(expected) {
         Some(format!(
             "shape mismatch: actual {}×{}×{} ({} values), expected {}×{}×{} ({} values)",
@@ -71,18 +70,10 @@ fn shape_mismatch(actual: &ImageF32, expected: &ImageF32) -> Option<String> {
 /// Error of one value pair and whether it passes.
 fn value_error(a: f32, b: f32, tol: &Tolerance) -> (f32, bool) {
     if a.is_nan() || b.is_nan() {
-        return if a.is_nan() && b.is_nan() {
-            (0.0, true)
-        } else {
-            (f32::INFINITY, false)
-        };
+        return if a.is_nan() && b.is_nan() { (0.0, true) } else { (f32::INFINITY, false) };
     }
     if a.is_infinite() || b.is_infinite() {
-        return if a == b {
-            (0.0, true)
-        } else {
-            (f32::INFINITY, false)
-        };
+        return if a == b { (0.0, true) } else { (f32::INFINITY, false) };
     }
     let d = (a - b).abs();
     (d, d <= tol.abs + tol.rel * b.abs())
@@ -95,12 +86,7 @@ pub fn compare(actual: &ImageF32, expected: &ImageF32, tol: &Tolerance) -> Compa
             outliers: usize::MAX,
             max_abs_err: f32::INFINITY,
             worst_index: None,
-            diff: ImageF32 {
-                width: 0,
-                height: 0,
-                channels: actual.channels,
-                data: Vec::new(),
-            },
+            diff: ImageF32 { width: 0, height: 0, channels: actual.channels, data: Vec::new() },
         };
     }
     let stride = actual.channels.max(1) as usize;
@@ -108,12 +94,7 @@ pub fn compare(actual: &ImageF32, expected: &ImageF32, tol: &Tolerance) -> Compa
     let mut outliers = 0;
     let mut max_abs_err = 0.0f32;
     let mut worst_index = None;
-    for (p, (pa, pb)) in actual
-        .data
-        .chunks(stride)
-        .zip(expected.data.chunks(stride))
-        .enumerate()
-    {
+    for (p, (pa, pb)) in actual.data.chunks(stride).zip(expected.data.chunks(stride)).enumerate() {
         let mut pixel_ok = true;
         for (&a, &b) in pa.iter().zip(pb) {
             let (d, ok) = value_error(a, b, tol);
@@ -130,12 +111,7 @@ pub fn compare(actual: &ImageF32, expected: &ImageF32, tol: &Tolerance) -> Compa
         outliers,
         max_abs_err,
         worst_index,
-        diff: ImageF32 {
-            width: actual.width,
-            height: actual.height,
-            channels: actual.channels,
-            data: diff,
-        },
+        diff: ImageF32 { width: actual.width, height: actual.height, channels: actual.channels, data: diff },
     }
 }
 
@@ -178,14 +154,11 @@ pub fn check_in(
     let golden = golden_dir.join(format!("{name}.exr"));
     // Regenerating keeps goldens that still pass: lavapipe differs by a few ULP across CPUs,
     // and a rewrite for no reason would only churn the repository.
-    let still_passes = || {
-        exr::read(&golden).is_ok_and(|expected| compare(actual, &expected, tol).passed(tol))
-    };
+    let still_passes = || exr::read(&golden).is_ok_and(|expected| compare(actual, &expected, tol).passed(tol));
     if update && !(golden.exists() && still_passes()) {
         exr::write(&golden, actual).map_err(|e| format!("golden `{name}`: {e}"))?;
         let preview = golden_dir.join(format!("{name}.png"));
-        png::write_rgb8(&preview, &preview_of(actual))
-            .map_err(|e| format!("golden `{name}`: {e}"))?;
+        png::write_rgb8(&preview, &preview_of(actual)).map_err(|e| format!("golden `{name}`: {e}"))?;
         return Ok(());
     }
     if !golden.exists() {
@@ -209,22 +182,12 @@ pub fn check_in(
     };
     note(exr::write(&out("actual.exr"), actual), out("actual.exr"));
     if actual.width > 0 && actual.height > 0 {
-        note(
-            png::write_rgb8(&out("actual.png"), &preview_of(actual)),
-            out("actual.png"),
-        );
+        note(png::write_rgb8(&out("actual.png"), &preview_of(actual)), out("actual.png"));
     }
     if let Some(why) = shape_mismatch(actual, &expected) {
-        return Err(format!(
-            "golden `{name}` ({}): {why}; wrote {}",
-            golden.display(),
-            written.join(", ")
-        ));
+        return Err(format!("golden `{name}` ({}): {why}; wrote {}", golden.display(), written.join(", ")));
     }
-    note(
-        png::write_rgb8(&out("diff.png"), &diff_image(&cmp, actual, &expected, tol)),
-        out("diff.png"),
-    );
+    note(png::write_rgb8(&out("diff.png"), &diff_image(&cmp, actual, &expected, tol)), out("diff.png"));
     let worst = cmp
         .worst_index
         .map(|i| {
@@ -260,19 +223,9 @@ pub fn preview_of(image: &ImageF32) -> ImageRgb8 {
         let data = image
             .data
             .iter()
-            .map(|&v| {
-                if v.is_finite() {
-                    ((v.clamp(-1.0, 1.0) + 1.0) * 127.5).round() as u8
-                } else {
-                    0
-                }
-            })
+            .map(|&v| if v.is_finite() { ((v.clamp(-1.0, 1.0) + 1.0) * 127.5).round() as u8 } else { 0 })
             .collect();
-        ImageRgb8 {
-            width: image.width,
-            height: image.height,
-            data,
-        }
+        ImageRgb8 { width: image.width, height: image.height, data }
     } else {
         let (lo, hi) = finite_range(&image.data);
         png::depth_preview(image, lo, hi)
@@ -282,12 +235,7 @@ pub fn preview_of(image: &ImageF32) -> ImageRgb8 {
 /// Per-pixel heat image of a comparison: passing pixels grey in proportion to their largest
 /// error (relative to the largest finite error), outlier pixels red (brighter = larger error),
 /// NaN/Inf class mismatches magenta.
-fn diff_image(
-    cmp: &Comparison,
-    actual: &ImageF32,
-    expected: &ImageF32,
-    tol: &Tolerance,
-) -> ImageRgb8 {
+fn diff_image(cmp: &Comparison, actual: &ImageF32, expected: &ImageF32, tol: &Tolerance) -> ImageRgb8 {
     let stride = cmp.diff.channels.max(1) as usize;
     let max_finite = finite_range(&cmp.diff.data).1.max(f32::MIN_POSITIVE);
     let mut data = Vec::with_capacity(cmp.diff.data.len() / stride * 3);
@@ -306,11 +254,7 @@ fn diff_image(
         };
         data.extend_from_slice(&rgb);
     }
-    ImageRgb8 {
-        width: cmp.diff.width,
-        height: cmp.diff.height,
-        data,
-    }
+    ImageRgb8 { width: cmp.diff.width, height: cmp.diff.height, data }
 }
 
 #[cfg(test)]
@@ -318,19 +262,10 @@ mod tests {
     use super::*;
 
     fn img(width: u32, height: u32, channels: u32, data: Vec<f32>) -> ImageF32 {
-        ImageF32 {
-            width,
-            height,
-            channels,
-            data,
-        }
+        ImageF32 { width, height, channels, data }
     }
 
-    const TOL: Tolerance = Tolerance {
-        abs: 0.01,
-        rel: 0.0,
-        max_outliers: 0,
-    };
+    const TOL: Tolerance = Tolerance { abs: 0.01, rel: 0.0, max_outliers: 0 };
 
     #[test]
     fn counts_outliers() {
@@ -343,20 +278,13 @@ mod tests {
         assert!((c.max_abs_err - 0.1).abs() < 1e-5);
         assert!(c.worst_index == Some(1) || c.worst_index == Some(4));
         assert!(!c.passed(&TOL));
-        assert!(c.passed(&Tolerance {
-            max_outliers: 2,
-            ..TOL
-        }));
+        assert!(c.passed(&Tolerance { max_outliers: 2, ..TOL }));
 
         let mut close = expected.clone();
         close.data[0] += 0.005;
         assert_eq!(compare(&close, &expected, &TOL).outliers, 0);
         // Relative tolerance: 0.1 off at 6.0 passes with rel 2 %.
-        let rel = Tolerance {
-            abs: 0.0,
-            rel: 0.02,
-            max_outliers: 0,
-        };
+        let rel = Tolerance { abs: 0.0, rel: 0.02, max_outliers: 0 };
         let mut far = expected.clone();
         far.data[5] += 0.1;
         assert_eq!(compare(&far, &expected, &rel).outliers, 0);
@@ -391,10 +319,7 @@ mod tests {
     fn shape_mismatch_fails() {
         let a = img(2, 2, 1, vec![0.0; 4]);
         let b = img(2, 1, 1, vec![0.0; 2]);
-        let loose = Tolerance {
-            max_outliers: 1000,
-            ..TOL
-        };
+        let loose = Tolerance { max_outliers: 1000, ..TOL };
         let c = compare(&a, &b, &loose);
         assert!(!c.passed(&loose));
         assert_eq!(c.worst_index, None);
@@ -412,18 +337,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let golden = dir.path().join("golden");
         let fail = dir.path().join("fail");
-        let image = img(
-            4,
-            2,
-            1,
-            vec![1.0, 2.0, f32::NAN, f32::INFINITY, 3.0, 4.0, 5.0, 6.0],
-        );
+        let image = img(4, 2, 1, vec![1.0, 2.0, f32::NAN, f32::INFINITY, 3.0, 4.0, 5.0, 6.0]);
 
         let err = check_in(&golden, &fail, "cam/plane", &image, &TOL, false).unwrap_err();
-        assert!(
-            err.contains("missing") && err.contains("RANGESIM_UPDATE_GOLDEN=1"),
-            "{err}"
-        );
+        assert!(err.contains("missing") && err.contains("RANGESIM_UPDATE_GOLDEN=1"), "{err}");
 
         check_in(&golden, &fail, "cam/plane", &image, &TOL, true).unwrap();
         assert!(golden.join("cam/plane.exr").exists());
@@ -435,21 +352,11 @@ mod tests {
         off.data[0] = 1.5;
         off.data[7] = f32::NAN;
         let err = check_in(&golden, &fail, "cam/plane", &off, &TOL, false).unwrap_err();
-        assert!(
-            err.contains("2 outlier pixels") && err.contains("0 allowed"),
-            "{err}"
-        );
-        for f in [
-            "cam/plane.actual.exr",
-            "cam/plane.actual.png",
-            "cam/plane.diff.png",
-        ] {
+        assert!(err.contains("2 outlier pixels") && err.contains("0 allowed"), "{err}");
+        for f in ["cam/plane.actual.exr", "cam/plane.actual.png", "cam/plane.diff.png"] {
             assert!(fail.join(f).exists(), "{f} missing; {err}");
         }
-        assert_eq!(
-            exr::read(&fail.join("cam/plane.actual.exr")).unwrap().data[0],
-            1.5
-        );
+        assert_eq!(exr::read(&fail.join("cam/plane.actual.exr")).unwrap().data[0], 1.5);
     }
 
     #[test]

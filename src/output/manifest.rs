@@ -8,8 +8,8 @@ use crate::error::{Error, Result};
 
 /// Writes `value` as pretty-printed JSON with a trailing newline, atomically.
 pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
-    let mut text = serde_json::to_string_pretty(value)
-        .map_err(|e| Error::format(path, format!("JSON encoding failed: {e}")))?;
+    let mut text =
+        serde_json::to_string_pretty(value).map_err(|e| Error::format(path, format!("JSON encoding failed: {e}")))?;
     text.push('\n');
     atomic::write(path, text.as_bytes())
 }
@@ -56,11 +56,7 @@ mod tests {
     fn tum_line_format() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("poses.txt");
-        let poses = [(
-            1.5,
-            [1.0, -2.25, 0.1234567],
-            [0.0, -0.0, FRAC_1_SQRT_2, FRAC_1_SQRT_2],
-        )];
+        let poses = [(1.5, [1.0, -2.25, 0.1234567], [0.0, -0.0, FRAC_1_SQRT_2, FRAC_1_SQRT_2])];
         write_tum_poses(&path, &poses).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert_eq!(
@@ -74,9 +70,7 @@ mod tests {
     fn tum_rejects_nan() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("poses.txt");
-        let err = write_tum_poses(&path, &[(0.0, [f64::NAN, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])])
-            .unwrap_err()
-            .to_string();
+        let err = write_tum_poses(&path, &[(0.0, [f64::NAN, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0])]).unwrap_err().to_string();
         assert!(err.contains("pose 0") && err.contains("poses.txt"), "{err}");
         assert!(!path.exists());
     }

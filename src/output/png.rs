@@ -22,10 +22,7 @@ pub const NEG_INF_RGB: [u8; 3] = [255, 255, 255];
 /// Error for a data length that does not match the image size.
 fn size_error(path: &Path, len: usize, width: u32, height: u32, per_pixel: usize) -> Error {
     let expected = width as usize * height as usize * per_pixel;
-    Error::format(
-        path,
-        format!("image data has {len} values, expected {width}×{height}×{per_pixel} = {expected}"),
-    )
+    Error::format(path, format!("image data has {len} values, expected {width}×{height}×{per_pixel} = {expected}"))
 }
 
 /// Encodes an image buffer as PNG in memory and writes it atomically.
@@ -43,18 +40,16 @@ where
 /// Writes a 16-bit greyscale PNG atomically.
 pub fn write_u16(path: &Path, image: &ImageU16) -> Result<()> {
     let len = image.data.len();
-    let buf: ImageBuffer<Luma<u16>, Vec<u16>> =
-        ImageBuffer::from_raw(image.width, image.height, image.data.clone())
-            .ok_or_else(|| size_error(path, len, image.width, image.height, 1))?;
+    let buf: ImageBuffer<Luma<u16>, Vec<u16>> = ImageBuffer::from_raw(image.width, image.height, image.data.clone())
+        .ok_or_else(|| size_error(path, len, image.width, image.height, 1))?;
     write_png(path, &buf)
 }
 
 /// Writes an 8-bit RGB PNG atomically.
 pub fn write_rgb8(path: &Path, image: &ImageRgb8) -> Result<()> {
     let len = image.data.len();
-    let buf: ImageBuffer<Rgb<u8>, Vec<u8>> =
-        ImageBuffer::from_raw(image.width, image.height, image.data.clone())
-            .ok_or_else(|| size_error(path, len, image.width, image.height, 3))?;
+    let buf: ImageBuffer<Rgb<u8>, Vec<u8>> = ImageBuffer::from_raw(image.width, image.height, image.data.clone())
+        .ok_or_else(|| size_error(path, len, image.width, image.height, 3))?;
     write_png(path, &buf)
 }
 
@@ -64,15 +59,10 @@ pub fn read_u16(path: &Path) -> Result<ImageU16> {
     let img = image::load_from_memory_with_format(&bytes, ImageFormat::Png)
         .map_err(|e| Error::format(path, format!("not a readable PNG file: {e}")))?;
     match img {
-        DynamicImage::ImageLuma16(buf) => Ok(ImageU16 {
-            width: buf.width(),
-            height: buf.height(),
-            data: buf.into_raw(),
-        }),
-        other => Err(Error::format(
-            path,
-            format!("expected a 16-bit greyscale PNG, found {:?}", other.color()),
-        )),
+        DynamicImage::ImageLuma16(buf) => {
+            Ok(ImageU16 { width: buf.width(), height: buf.height(), data: buf.into_raw() })
+        }
+        other => Err(Error::format(path, format!("expected a 16-bit greyscale PNG, found {:?}", other.color()))),
     }
 }
 
@@ -81,42 +71,12 @@ pub fn read_u16(path: &Path) -> Result<ImageU16> {
 /// end blue, the middle green-yellow and 1 dark red.
 pub fn turbo(x: f32) -> [f32; 3] {
     // Coefficients of 1, x, x², x³, x⁴, x⁵ per channel, as published.
-    const R: [f64; 6] = [
-        0.13572138,
-        4.61539260,
-        -42.66032258,
-        132.13108234,
-        -152.94239396,
-        59.28637943,
-    ];
-    const G: [f64; 6] = [
-        0.09140261,
-        2.19418839,
-        4.84296658,
-        -14.18503333,
-        4.27729857,
-        2.82956604,
-    ];
-    const B: [f64; 6] = [
-        0.10667330,
-        12.64194608,
-        -60.58204836,
-        110.36276771,
-        -89.90310912,
-        27.34824973,
-    ];
-    let x = if x.is_nan() {
-        0.0
-    } else {
-        f64::from(x.clamp(0.0, 1.0))
-    };
+    const R: [f64; 6] = [0.13572138, 4.61539260, -42.66032258, 132.13108234, -152.94239396, 59.28637943];
+    const G: [f64; 6] = [0.09140261, 2.19418839, 4.84296658, -14.18503333, 4.27729857, 2.82956604];
+    const B: [f64; 6] = [0.10667330, 12.64194608, -60.58204836, 110.36276771, -89.90310912, 27.34824973];
+    let x = if x.is_nan() { 0.0 } else { f64::from(x.clamp(0.0, 1.0)) };
     // Horner's scheme from the x⁵ coefficient down.
-    let poly = |k: [f64; 6]| {
-        k.iter()
-            .rev()
-            .fold(0.0, |acc, c| acc * x + c)
-            .clamp(0.0, 1.0) as f32
-    };
+    let poly = |k: [f64; 6]| k.iter().rev().fold(0.0, |acc, c| acc * x + c).clamp(0.0, 1.0) as f32;
     [poly(R), poly(G), poly(B)]
 }
 
@@ -144,20 +104,12 @@ pub fn depth_preview(image: &ImageF32, min: f32, max: f32) -> ImageRgb8 {
             } else if v == f32::NEG_INFINITY {
                 NEG_INF_RGB
             } else {
-                let t = if span > 0.0 && span.is_finite() {
-                    (v - min) / span
-                } else {
-                    0.0
-                };
+                let t = if span > 0.0 && span.is_finite() { (v - min) / span } else { 0.0 };
                 to_rgb8(turbo(1.0 - 0.9 * t.clamp(0.0, 1.0)))
             }
         })
         .collect();
-    ImageRgb8 {
-        width: image.width,
-        height: image.height,
-        data,
-    }
+    ImageRgb8 { width: image.width, height: image.height, data }
 }
 
 /// Quantises a float image's first channel to 16 bits: `round(v × scale)` clamped to
@@ -176,11 +128,7 @@ pub fn to_u16_scaled(image: &ImageF32, scale: f32) -> ImageU16 {
             }
         })
         .collect();
-    ImageU16 {
-        width: image.width,
-        height: image.height,
-        data,
-    }
+    ImageU16 { width: image.width, height: image.height, data }
 }
 
 #[cfg(test)]
@@ -191,11 +139,7 @@ mod tests {
     fn png16_round_trip() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("sub/depth.png");
-        let image = ImageU16 {
-            width: 3,
-            height: 2,
-            data: vec![0, 1, 255, 256, 40_000, 65_535],
-        };
+        let image = ImageU16 { width: 3, height: 2, data: vec![0, 1, 255, 256, 40_000, 65_535] };
         write_u16(&path, &image).unwrap();
         assert_eq!(read_u16(&path).unwrap(), image);
     }
@@ -204,24 +148,14 @@ mod tests {
     fn rgb8_writes_and_size_is_checked() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("p.png");
-        let image = ImageRgb8 {
-            width: 2,
-            height: 1,
-            data: vec![255, 0, 0, 0, 0, 255],
-        };
+        let image = ImageRgb8 { width: 2, height: 1, data: vec![255, 0, 0, 0, 0, 255] };
         write_rgb8(&path, &image).unwrap();
         let back = image::open(&path).unwrap().into_rgb8();
         assert_eq!(back.into_raw(), image.data);
         // An RGB file is not a 16-bit grey file.
         assert!(read_u16(&path).unwrap_err().to_string().contains("16-bit"));
-        let bad = ImageU16 {
-            width: 2,
-            height: 2,
-            data: vec![0; 3],
-        };
-        let err = write_u16(&dir.path().join("bad.png"), &bad)
-            .unwrap_err()
-            .to_string();
+        let bad = ImageU16 { width: 2, height: 2, data: vec![0; 3] };
+        let err = write_u16(&dir.path().join("bad.png"), &bad).unwrap_err().to_string();
         assert!(err.contains("bad.png") && err.contains("3 values"), "{err}");
         assert!(!dir.path().join("bad.png").exists());
     }
@@ -247,12 +181,7 @@ mod tests {
     #[test]
     fn depth_preview_conventions() {
         let data = vec![1.0, 5.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 3.0];
-        let image = ImageF32 {
-            width: 3,
-            height: 2,
-            channels: 1,
-            data,
-        };
+        let image = ImageF32 { width: 3, height: 2, channels: 1, data };
         let p = depth_preview(&image, 1.0, 5.0);
         assert_eq!(p.data.len(), 18);
         let px = |i: usize| [p.data[3 * i], p.data[3 * i + 1], p.data[3 * i + 2]];
@@ -270,12 +199,7 @@ mod tests {
     #[test]
     fn u16_scaling() {
         let data = vec![0.0, 0.5, 1.0, 2.0, -1.0, f32::NAN, f32::INFINITY, 1.2345];
-        let image = ImageF32 {
-            width: 8,
-            height: 1,
-            channels: 1,
-            data,
-        };
+        let image = ImageF32 { width: 8, height: 1, channels: 1, data };
         let q = to_u16_scaled(&image, 65535.0);
         assert_eq!(q.data[..7], [0, 32768, 65535, 65535, 0, 0, 0]);
         let mm = to_u16_scaled(&image, 1000.0);

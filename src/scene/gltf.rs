@@ -46,25 +46,16 @@ fn parse(path: &Path, bytes: &[u8]) -> Result<gltf::Gltf> {
 /// Rejects a GLB whose header length is too small or larger than the file (gltf underflows on
 /// a length below 12).
 fn check_glb_header(path: &Path, bytes: &[u8]) -> Result<()> {
-    let declared = bytes
-        .get(8..12)
-        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+    let declared = bytes.get(8..12).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
     match declared {
         Some(n) if n >= 20 && n as usize <= bytes.len() => Ok(()),
         Some(n) => Err(Error::format(
             path,
-            format!(
-                "truncated or corrupt GLB: header declares {n} bytes, the file has {}",
-                bytes.len()
-            ),
+            format!("truncated or corrupt GLB: header declares {n} bytes, the file has {}", bytes.len()),
         )),
-        None => Err(Error::format(
-            path,
-            format!(
-                "truncated GLB: {} bytes, shorter than the 12-byte header",
-                bytes.len()
-            ),
-        )),
+        None => {
+            Err(Error::format(path, format!("truncated GLB: {} bytes, shorter than the 12-byte header", bytes.len())))
+        }
     }
 }
 
@@ -95,24 +86,13 @@ fn validate(path: &Path, document: &gltf::Document) -> Result<()> {
     use gltf::json::validation::Validate;
     let root = document.as_json();
     let mut errors = Vec::new();
-    root.validate(root, gltf::json::Path::new, &mut |p, e| {
-        errors.push(format!("{}: {e}", p()))
-    });
+    root.validate(root, gltf::json::Path::new, &mut |p, e| errors.push(format!("{}: {e}", p())));
     errors.retain(|e| !e.contains("attributes[\"POSITION\"]"));
     if errors.is_empty() {
         return Ok(());
     }
-    let shown = errors
-        .iter()
-        .take(8)
-        .cloned()
-        .collect::<Vec<_>>()
-        .join("; ");
-    let more = if errors.len() > 8 {
-        format!(" (and {} more)", errors.len() - 8)
-    } else {
-        String::new()
-    };
+    let shown = errors.iter().take(8).cloned().collect::<Vec<_>>().join("; ");
+    let more = if errors.len() > 8 { format!(" (and {} more)", errors.len() - 8) } else { String::new() };
     Err(Error::format(path, format!("invalid glTF: {shown}{more}")))
 }
 
@@ -130,18 +110,12 @@ fn load_buffers(
             None => format!("buffer {}", buffer.index()),
         };
         let data = match buffer.source() {
-            gltf::buffer::Source::Bin => blob
-                .take()
-                .ok_or_else(|| "the GLB has no BIN chunk".to_string()),
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| "the GLB has no BIN chunk".to_string()),
             gltf::buffer::Source::Uri(uri) => read_uri(base, uri),
         }
         .map_err(|m| Error::format(path, format!("{label}: {m}")))?;
         if data.len() < buffer.length() {
-            let msg = format!(
-                "{label}: declares {} bytes but only {} were read",
-                buffer.length(),
-                data.len()
-            );
+            let msg = format!("{label}: declares {} bytes but only {} were read", buffer.length(), data.len());
             return Err(Error::format(path, msg));
         }
         out.push(data);
@@ -156,10 +130,7 @@ fn read_uri(base: &Path, uri: &str) -> std::result::Result<Vec<u8>, String> {
             .map(|d| d.0)
             .map_err(|e| format!("cannot decode data URI: {e}"));
     }
-    let file = if let Some(rest) = uri
-        .strip_prefix("file://")
-        .or_else(|| uri.strip_prefix("file:"))
-    {
+    let file = if let Some(rest) = uri.strip_prefix("file://").or_else(|| uri.strip_prefix("file:")) {
         std::path::PathBuf::from(percent_decode(rest)?)
     } else if uri.contains(':') {
         return Err(format!("unsupported URI scheme in '{uri}'"));
@@ -175,13 +146,8 @@ fn percent_decode(s: &str) -> std::result::Result<String, String> {
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
     while i < b.len() {
-        let hex = b
-            .get(i + 1..i + 3)
-            .and_then(|h| std::str::from_utf8(h).ok());
-        match hex
-            .filter(|_| b[i] == b'%')
-            .and_then(|h| u8::from_str_radix(h, 16).ok())
-        {
+        let hex = b.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
+        match hex.filter(|_| b[i] == b'%').and_then(|h| u8::from_str_radix(h, 16).ok()) {
             Some(byte) => {
                 out.push(byte);
                 i += 3;
@@ -233,28 +199,16 @@ impl Skipped {
         let n_modes: usize = self.modes.values().sum();
         if n_modes > 0 {
             let names: Vec<_> = self.modes.keys().cloned().collect();
-            w.push(format!(
-                "skipped {n_modes} primitives in unsupported modes ({})",
-                names.join(", ")
-            ));
+            w.push(format!("skipped {n_modes} primitives in unsupported modes ({})", names.join(", ")));
         }
         if self.no_position > 0 {
-            w.push(format!(
-                "skipped {} primitives without a POSITION attribute",
-                self.no_position
-            ));
+            w.push(format!("skipped {} primitives without a POSITION attribute", self.no_position));
         }
         if self.unusable_triangles > 0 {
-            w.push(format!(
-                "skipped {} degenerate or non-finite triangles",
-                self.unusable_triangles
-            ));
+            w.push(format!("skipped {} degenerate or non-finite triangles", self.unusable_triangles));
         }
         if self.leftover_indices > 0 {
-            w.push(format!(
-                "ignored {} trailing indices that do not make a whole triangle",
-                self.leftover_indices
-            ));
+            w.push(format!("ignored {} trailing indices that do not make a whole triangle", self.leftover_indices));
         }
         if !self.textures.is_empty() {
             w.push(format!(
@@ -281,12 +235,7 @@ struct Loader<'a> {
 }
 
 impl<'a> Loader<'a> {
-    fn new(
-        path: &'a Path,
-        base: &'a Path,
-        doc: &'a gltf::Document,
-        buffers: &'a [Vec<u8>],
-    ) -> Self {
+    fn new(path: &'a Path, base: &'a Path, doc: &'a gltf::Document, buffers: &'a [Vec<u8>]) -> Self {
         Loader {
             path,
             base,
@@ -311,11 +260,7 @@ impl<'a> Loader<'a> {
 
     /// The default scene's root nodes, else scene 0's, else every node that is nobody's child.
     fn roots(&self) -> Vec<gltf::Node<'a>> {
-        if let Some(scene) = self
-            .doc
-            .default_scene()
-            .or_else(|| self.doc.scenes().next())
-        {
+        if let Some(scene) = self.doc.default_scene().or_else(|| self.doc.scenes().next()) {
             return scene.nodes().collect();
         }
         let mut is_child = vec![false; self.doc.nodes().len()];
@@ -328,18 +273,11 @@ impl<'a> Loader<'a> {
     /// Walks the node tree depth first (parent × child), emitting every mesh instance.
     fn walk_scene(&mut self) -> Result<()> {
         let mut visited = vec![false; self.doc.nodes().len()];
-        let mut stack: Vec<(gltf::Node<'a>, Mat4)> = self
-            .roots()
-            .into_iter()
-            .rev()
-            .map(|n| (n, Mat4::IDENTITY))
-            .collect();
+        let mut stack: Vec<(gltf::Node<'a>, Mat4)> =
+            self.roots().into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
         while let Some((node, parent)) = stack.pop() {
             if std::mem::replace(&mut visited[node.index()], true) {
-                let msg = format!(
-                    "{} is reached twice: the node hierarchy must be a tree",
-                    node_label(&node)
-                );
+                let msg = format!("{} is reached twice: the node hierarchy must be a tree", node_label(&node));
                 return Err(self.err(msg));
             }
             let world = parent * self.local_matrix(&node)?;
@@ -356,29 +294,16 @@ impl<'a> Loader<'a> {
     fn local_matrix(&self, node: &gltf::Node) -> Result<Mat4> {
         let m = match node.transform() {
             gltf::scene::Transform::Matrix { matrix } => Mat4::from_cols_array_2d(&matrix),
-            gltf::scene::Transform::Decomposed {
-                translation,
-                rotation,
-                scale,
-            } => {
+            gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
                 let q = Quat::from_array(rotation);
                 if q.length_squared() == 0.0 {
-                    return Err(
-                        self.err(format!("{}: rotation quaternion is zero", node_label(node)))
-                    );
+                    return Err(self.err(format!("{}: rotation quaternion is zero", node_label(node))));
                 }
-                Mat4::from_scale_rotation_translation(
-                    scale.into(),
-                    q.normalize(),
-                    translation.into(),
-                )
+                Mat4::from_scale_rotation_translation(scale.into(), q.normalize(), translation.into())
             }
         };
         if !m.is_finite() {
-            return Err(self.err(format!(
-                "{}: transform contains a non-finite value",
-                node_label(node)
-            )));
+            return Err(self.err(format!("{}: transform contains a non-finite value", node_label(node))));
         }
         Ok(m)
     }
@@ -414,11 +339,7 @@ impl<'a> Loader<'a> {
     fn decode_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<DecodedPrimitive>> {
         let mut out = Vec::new();
         for prim in mesh.primitives() {
-            let ctx = format!(
-                "{} primitive {}",
-                mesh_label(mesh.index(), mesh.name()),
-                prim.index()
-            );
+            let ctx = format!("{} primitive {}", mesh_label(mesh.index(), mesh.name()), prim.index());
             if let Some(p) = self.decode_primitive(&prim, &ctx)? {
                 out.push(p);
             }
@@ -427,16 +348,9 @@ impl<'a> Loader<'a> {
     }
 
     /// Triangles of one primitive in its mesh's frame; `None` when skipped (with a count).
-    fn decode_primitive(
-        &mut self,
-        prim: &gltf::Primitive,
-        ctx: &str,
-    ) -> Result<Option<DecodedPrimitive>> {
+    fn decode_primitive(&mut self, prim: &gltf::Primitive, ctx: &str) -> Result<Option<DecodedPrimitive>> {
         let mode = prim.mode();
-        if !matches!(
-            mode,
-            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
-        ) {
+        if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
             *self.skipped.modes.entry(format!("{mode:?}")).or_default() += 1;
             return Ok(None);
         }
@@ -447,15 +361,9 @@ impl<'a> Loader<'a> {
         let indices = self.read_indices(prim, positions.len(), ctx)?;
         let (corners, leftover) = triangle_corners(mode, &indices);
         self.skipped.leftover_indices += leftover;
-        let triangles = corners
-            .iter()
-            .map(|c| c.map(|i| positions[i as usize]))
-            .collect();
+        let triangles = corners.iter().map(|c| c.map(|i| positions[i as usize])).collect();
         let material = self.material_slot(&prim.material());
-        Ok(Some(DecodedPrimitive {
-            triangles,
-            material,
-        }))
+        Ok(Some(DecodedPrimitive { triangles, material }))
     }
 
     /// Slice accessor for gltf's reader: buffer bytes by buffer index.
@@ -470,19 +378,13 @@ impl<'a> Loader<'a> {
             return Ok(None);
         };
         if acc.data_type() != DataType::F32 || acc.dimensions() != Dimensions::Vec3 {
-            let msg = format!(
-                "{ctx}: POSITION must be VEC3 of FLOAT, found {:?} of {:?}",
-                acc.dimensions(),
-                acc.data_type()
-            );
+            let msg =
+                format!("{ctx}: POSITION must be VEC3 of FLOAT, found {:?} of {:?}", acc.dimensions(), acc.data_type());
             return Err(self.err(msg));
         }
-        self.check_accessor(&acc, 12)
-            .map_err(|m| self.err(format!("{ctx}: POSITION {m}")))?;
+        self.check_accessor(&acc, 12).map_err(|m| self.err(format!("{ctx}: POSITION {m}")))?;
         let reader = prim.reader(self.buffer_data());
-        let iter = reader
-            .read_positions()
-            .ok_or_else(|| self.err(format!("{ctx}: POSITION cannot be read")))?;
+        let iter = reader.read_positions().ok_or_else(|| self.err(format!("{ctx}: POSITION cannot be read")))?;
         let positions: Vec<Vec3> = iter.map(Vec3::from).collect();
         if let Some(v) = positions.iter().position(|p| !p.is_finite()) {
             let msg = format!("{ctx}: POSITION contains a non-finite value (vertex {v})");
@@ -492,12 +394,7 @@ impl<'a> Loader<'a> {
     }
 
     /// Indices as u32 (0..n when not indexed), each checked against the vertex count.
-    fn read_indices(
-        &self,
-        prim: &gltf::Primitive<'a>,
-        n_vertices: usize,
-        ctx: &str,
-    ) -> Result<Vec<u32>> {
+    fn read_indices(&self, prim: &gltf::Primitive<'a>, n_vertices: usize, ctx: &str) -> Result<Vec<u32>> {
         let Some(acc) = prim.indices() else {
             return u32::try_from(n_vertices)
                 .map(|n| (0..n).collect())
@@ -508,25 +405,17 @@ impl<'a> Loader<'a> {
             (DataType::U16, Dimensions::Scalar) => 2,
             (DataType::U32, Dimensions::Scalar) => 4,
             (t, d) => {
-                let msg = format!(
-                    "{ctx}: indices must be a SCALAR of unsigned integers, found {d:?} of {t:?}"
-                );
+                let msg = format!("{ctx}: indices must be a SCALAR of unsigned integers, found {d:?} of {t:?}");
                 return Err(self.err(msg));
             }
         };
-        self.check_accessor(&acc, size)
-            .map_err(|m| self.err(format!("{ctx}: indices {m}")))?;
+        self.check_accessor(&acc, size).map_err(|m| self.err(format!("{ctx}: indices {m}")))?;
         let reader = prim.reader(self.buffer_data());
-        let iter = reader
-            .read_indices()
-            .ok_or_else(|| self.err(format!("{ctx}: indices cannot be read")))?;
+        let iter = reader.read_indices().ok_or_else(|| self.err(format!("{ctx}: indices cannot be read")))?;
         let indices: Vec<u32> = iter.into_u32().collect();
-        if let Some((at, i)) = indices
-            .iter()
-            .enumerate()
-            .find(|(_, &i)| i as usize >= n_vertices)
-        {
-            let msg = format!("{ctx}: index {i} at position {at} is out of range (the primitive has {n_vertices} vertices)");
+        if let Some((at, i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n_vertices) {
+            let msg =
+                format!("{ctx}: index {i} at position {at} is out of range (the primitive has {n_vertices} vertices)");
             return Err(self.err(msg));
         }
         Ok(indices)
@@ -540,21 +429,15 @@ impl<'a> Loader<'a> {
             return Err(format!("(accessor {index}) has count 0"));
         }
         if let Some(view) = acc.view() {
-            self.check_span(&view, acc.offset(), acc.count(), elem)
-                .map_err(|m| format!("(accessor {index}) {m}"))?;
+            self.check_span(&view, acc.offset(), acc.count(), elem).map_err(|m| format!("(accessor {index}) {m}"))?;
         }
         if let Some(sparse) = acc.sparse() {
             if sparse.count() == 0 {
                 return Err(format!("(accessor {index}) has a sparse count of 0"));
             }
             let (ix, vals) = (sparse.indices(), sparse.values());
-            self.check_span(
-                &ix.view(),
-                ix.offset(),
-                sparse.count(),
-                ix.index_type().size(),
-            )
-            .map_err(|m| format!("(accessor {index}) sparse indices {m}"))?;
+            self.check_span(&ix.view(), ix.offset(), sparse.count(), ix.index_type().size())
+                .map_err(|m| format!("(accessor {index}) sparse indices {m}"))?;
             self.check_span(&vals.view(), vals.offset(), sparse.count(), elem)
                 .map_err(|m| format!("(accessor {index}) sparse values {m}"))?;
         }
@@ -571,28 +454,15 @@ impl<'a> Loader<'a> {
     ) -> std::result::Result<(), String> {
         let stride = view.stride().unwrap_or(elem);
         if stride < elem {
-            return Err(format!(
-                "byteStride {stride} is smaller than its element size {elem}"
-            ));
+            return Err(format!("byteStride {stride} is smaller than its element size {elem}"));
         }
-        let end = stride
-            .checked_mul(count - 1)
-            .and_then(|s| s.checked_add(offset))
-            .and_then(|s| s.checked_add(elem));
+        let end = stride.checked_mul(count - 1).and_then(|s| s.checked_add(offset)).and_then(|s| s.checked_add(elem));
         if end.is_none_or(|e| e > view.length()) {
             return Err(format!("runs past the end of bufferView {}", view.index()));
         }
         let buffer_len = self.buffers.get(view.buffer().index()).map_or(0, Vec::len);
-        if view
-            .offset()
-            .checked_add(view.length())
-            .is_none_or(|e| e > buffer_len)
-        {
-            return Err(format!(
-                "bufferView {} runs past the end of buffer {}",
-                view.index(),
-                view.buffer().index()
-            ));
+        if view.offset().checked_add(view.length()).is_none_or(|e| e > buffer_len) {
+            return Err(format!("bufferView {} runs past the end of buffer {}", view.index(), view.buffer().index()));
         }
         Ok(())
     }
@@ -626,17 +496,8 @@ impl<'a> Loader<'a> {
         };
         // Unnamed materials are named after the file, so two files' `material_0` stay apart.
         let stem = self.path.file_stem().map_or("mesh".into(), |s| s.to_string_lossy());
-        let name = mat
-            .name()
-            .map_or_else(|| format!("{stem}:material_{index}"), str::to_owned);
-        Material::from_pbr(
-            &name,
-            color,
-            texture_luminance,
-            pbr.metallic_factor(),
-            pbr.roughness_factor(),
-            transmission,
-        )
+        let name = mat.name().map_or_else(|| format!("{stem}:material_{index}"), str::to_owned);
+        Material::from_pbr(&name, color, texture_luminance, pbr.metallic_factor(), pbr.roughness_factor(), transmission)
     }
 
     /// Mean linear luminance of an image (cached); 1.0 with a warning when it cannot be loaded.
@@ -657,27 +518,14 @@ impl<'a> Loader<'a> {
 
     /// The encoded bytes of an image, from its bufferView or URI.
     fn image_bytes(&self, image: usize) -> std::result::Result<Vec<u8>, String> {
-        let json = self
-            .doc
-            .as_json()
-            .images
-            .get(image)
-            .ok_or("no such image")?;
-        if let Some(view) = json
-            .buffer_view
-            .and_then(|v| self.doc.views().nth(v.value()))
-        {
+        let json = self.doc.as_json().images.get(image).ok_or("no such image")?;
+        if let Some(view) = json.buffer_view.and_then(|v| self.doc.views().nth(v.value())) {
             let start = view.offset();
             let bytes = view
                 .offset()
                 .checked_add(view.length())
                 .and_then(|end| self.buffers.get(view.buffer().index())?.get(start..end))
-                .ok_or_else(|| {
-                    format!(
-                        "bufferView {} runs past the end of its buffer",
-                        view.index()
-                    )
-                })?;
+                .ok_or_else(|| format!("bufferView {} runs past the end of its buffer", view.index()))?;
             return Ok(bytes.to_vec());
         }
         match &json.uri {
@@ -692,37 +540,21 @@ impl<'a> Loader<'a> {
 fn triangle_corners(mode: Mode, idx: &[u32]) -> (Vec<[u32; 3]>, usize) {
     let n = idx.len();
     match mode {
-        Mode::Triangles => (
-            idx.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-            n % 3,
-        ),
+        Mode::Triangles => (idx.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(), n % 3),
         Mode::TriangleStrip => {
             let tris = (0..n.saturating_sub(2))
-                .map(|i| {
-                    if i % 2 == 0 {
-                        [idx[i], idx[i + 1], idx[i + 2]]
-                    } else {
-                        [idx[i], idx[i + 2], idx[i + 1]]
-                    }
-                })
+                .map(|i| if i % 2 == 0 { [idx[i], idx[i + 1], idx[i + 2]] } else { [idx[i], idx[i + 2], idx[i + 1]] })
                 .collect();
             (tris, 0)
         }
-        Mode::TriangleFan => (
-            (0..n.saturating_sub(2))
-                .map(|i| [idx[i + 1], idx[i + 2], idx[0]])
-                .collect(),
-            0,
-        ),
+        Mode::TriangleFan => ((0..n.saturating_sub(2)).map(|i| [idx[i + 1], idx[i + 2], idx[0]]).collect(), 0),
         _ => (Vec::new(), 0),
     }
 }
 
 /// Mean Rec. 709 luminance of an encoded image, texels decoded from sRGB to linear.
 fn mean_luminance(encoded: &[u8]) -> std::result::Result<f32, String> {
-    let img = image::load_from_memory(encoded)
-        .map_err(|e| e.to_string())?
-        .to_rgb32f();
+    let img = image::load_from_memory(encoded).map_err(|e| e.to_string())?.to_rgb32f();
     let n = img.pixels().len();
     if n == 0 {
         return Err("the image is empty".into());
@@ -734,9 +566,6 @@ fn mean_luminance(encoded: &[u8]) -> std::result::Result<f32, String> {
             ((c + 0.055) / 1.055).powf(2.4)
         }
     };
-    let sum: f64 = img
-        .pixels()
-        .map(|p| f64::from(0.2126 * lin(p[0]) + 0.7152 * lin(p[1]) + 0.0722 * lin(p[2])))
-        .sum();
+    let sum: f64 = img.pixels().map(|p| f64::from(0.2126 * lin(p[0]) + 0.7152 * lin(p[1]) + 0.0722 * lin(p[2]))).sum();
     Ok((sum / n as f64) as f32)
 }

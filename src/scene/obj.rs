@@ -22,24 +22,15 @@ pub fn load(path: &Path) -> Result<LoadedMesh> {
     let pre = preprocess(&String::from_utf8_lossy(&bytes)).map_err(|m| Error::format(path, m))?;
     let base = path.parent().unwrap_or_else(|| Path::new("."));
     let warnings = RefCell::new(Vec::new());
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ignore_points: true,
-        ignore_lines: true,
-    };
-    let (models, materials) = tobj::load_obj_buf(&mut pre.text.as_bytes(), &options, |lib| {
-        load_mtl(base, lib, &warnings)
-    })
-    .map_err(|e| Error::format(path, format!("cannot parse OBJ: {e}")))?;
+    let options = tobj::LoadOptions { triangulate: true, single_index: true, ignore_points: true, ignore_lines: true };
+    let (models, materials) =
+        tobj::load_obj_buf(&mut pre.text.as_bytes(), &options, |lib| load_mtl(base, lib, &warnings))
+            .map_err(|e| Error::format(path, format!("cannot parse OBJ: {e}")))?;
     // A failed material library was already reported by `load_mtl`.
     let materials = materials.unwrap_or_default();
     let mut warnings = warnings.into_inner();
     if pre.points_and_lines > 0 {
-        warnings.push(format!(
-            "skipped {} point and line elements (only faces are loaded)",
-            pre.points_and_lines
-        ));
+        warnings.push(format!("skipped {} point and line elements (only faces are loaded)", pre.points_and_lines));
     }
     build(path, &models, &materials, warnings)
 }
@@ -54,10 +45,7 @@ struct Preprocessed {
 /// positions (finite) and face indices (1..=vertex count, or a valid negative offset).
 /// Line numbers are kept (dropped lines become empty).
 fn preprocess(text: &str) -> std::result::Result<Preprocessed, String> {
-    let total = text
-        .lines()
-        .filter(|l| l.split_whitespace().next() == Some("v"))
-        .count();
+    let total = text.lines().filter(|l| l.split_whitespace().next() == Some("v")).count();
     let mut out = String::with_capacity(text.len());
     let (mut seen, mut points_and_lines) = (0usize, 0usize);
     for (n, line) in text.lines().enumerate() {
@@ -75,17 +63,11 @@ fn preprocess(text: &str) -> std::result::Result<Preprocessed, String> {
         }
         out.push('\n');
     }
-    Ok(Preprocessed {
-        text: out,
-        points_and_lines,
-    })
+    Ok(Preprocessed { text: out, points_and_lines })
 }
 
 /// Errors when a `v` line's coordinates parse as numbers but are not finite.
-fn check_position<'a>(
-    words: impl Iterator<Item = &'a str>,
-    line: usize,
-) -> std::result::Result<(), String> {
+fn check_position<'a>(words: impl Iterator<Item = &'a str>, line: usize) -> std::result::Result<(), String> {
     let coords: Vec<f32> = words.take(3).filter_map(|w| w.parse().ok()).collect();
     if coords.iter().any(|c| !c.is_finite()) {
         return Err(format!("line {line}: vertex position is not finite"));
@@ -123,19 +105,13 @@ fn face_line<'a>(
 fn load_mtl(base: &Path, lib: &Path, warnings: &RefCell<Vec<String>>) -> tobj::MTLLoadResult {
     let file = base.join(lib);
     let bytes = std::fs::read(&file).map_err(|e| {
-        let msg = format!(
-            "material library '{}' cannot be read ({e}); using default materials",
-            file.display()
-        );
+        let msg = format!("material library '{}' cannot be read ({e}); using default materials", file.display());
         warnings.borrow_mut().push(msg);
         tobj::LoadError::OpenFileFailed
     })?;
     let text = sanitize_mtl(&String::from_utf8_lossy(&bytes), &file, warnings);
     tobj::load_mtl_buf(&mut text.as_bytes()).inspect_err(|e| {
-        let msg = format!(
-            "material library '{}': {e}; using default materials",
-            file.display()
-        );
+        let msg = format!("material library '{}': {e}; using default materials", file.display());
         warnings.borrow_mut().push(msg);
     })
 }
@@ -149,11 +125,7 @@ fn sanitize_mtl(text: &str, file: &Path, warnings: &RefCell<Vec<String>>) -> Str
         match words.as_slice() {
             [key @ ("Ka" | "Kd" | "Ks" | "Ke"), v] => out.push_str(&format!("{key} {v} {v} {v}")),
             [key @ ("Ka" | "Kd" | "Ks" | "Ke")] | [key @ ("Ka" | "Kd" | "Ks" | "Ke"), _, _] => {
-                let msg = format!(
-                    "{}: line {}: '{key}' needs 3 numbers; ignored",
-                    file.display(),
-                    n + 1
-                );
+                let msg = format!("{}: line {}: '{key}' needs 3 numbers; ignored", file.display(), n + 1);
                 warnings.borrow_mut().push(msg);
             }
             _ => out.push_str(line),
@@ -164,27 +136,18 @@ fn sanitize_mtl(text: &str, file: &Path, warnings: &RefCell<Vec<String>>) -> Str
 }
 
 /// Turns tobj's models into the triangle soup, with only the materials actually used.
-fn build(
-    path: &Path,
-    models: &[tobj::Model],
-    mtl: &[tobj::Material],
-    mut warnings: Vec<String>,
-) -> Result<LoadedMesh> {
+fn build(path: &Path, models: &[tobj::Model], mtl: &[tobj::Material], mut warnings: Vec<String>) -> Result<LoadedMesh> {
     let mut out = LoadedMesh::default();
     let mut slots = std::collections::HashMap::<Option<usize>, u32>::new();
     let mut unusable = 0usize;
     for model in models {
         let mesh = &model.mesh;
         if mesh.positions.iter().any(|p| !p.is_finite()) {
-            return Err(Error::format(
-                path,
-                format!("object '{}': a vertex position is not finite", model.name),
-            ));
+            return Err(Error::format(path, format!("object '{}': a vertex position is not finite", model.name)));
         }
         let key = mesh.material_id.filter(|&i| i < mtl.len());
         let slot = *slots.entry(key).or_insert_with(|| {
-            out.materials
-                .push(key.map_or_else(Material::default, |i| convert_material(&mtl[i])));
+            out.materials.push(key.map_or_else(Material::default, |i| convert_material(&mtl[i])));
             (out.materials.len() - 1) as u32
         });
         for tri in mesh.indices.chunks_exact(3) {
@@ -198,9 +161,7 @@ fn build(
         }
     }
     if unusable > 0 {
-        warnings.push(format!(
-            "skipped {unusable} degenerate or non-finite triangles"
-        ));
+        warnings.push(format!("skipped {unusable} degenerate or non-finite triangles"));
     }
     out.warnings = warnings;
     Ok(out)
@@ -212,11 +173,7 @@ fn triangle(positions: &[f32], tri: &[u32]) -> Option<[Vec3; 3]> {
         let s = (i as usize).checked_mul(3)?;
         positions.get(s..s.checked_add(3)?).map(Vec3::from_slice)
     };
-    Some([
-        vertex(*tri.first()?)?,
-        vertex(*tri.get(1)?)?,
-        vertex(*tri.get(2)?)?,
-    ])
+    Some([vertex(*tri.first()?)?, vertex(*tri.get(1)?)?, vertex(*tri.get(2)?)?])
 }
 
 /// Maps an MTL material: base colour Kd (grey 0.5 if absent), metallic 0, roughness
@@ -226,18 +183,8 @@ fn convert_material(m: &tobj::Material) -> Material {
     let kd = m.diffuse.unwrap_or([0.5; 3]).map(|c| finite(c, 0.5));
     let ns = finite(m.shininess.unwrap_or(0.0), 0.0).max(0.0);
     let roughness = (2.0 / (ns + 2.0)).sqrt();
-    let tr = m
-        .unknown_param
-        .get("Tr")
-        .and_then(|t| t.trim().parse::<f32>().ok());
+    let tr = m.unknown_param.get("Tr").and_then(|t| t.trim().parse::<f32>().ok());
     let d = finite(m.dissolve.or(tr.map(|t| 1.0 - t)).unwrap_or(1.0), 1.0);
     let transmission = if d < 1.0 { 1.0 - d } else { 0.0 };
-    Material::from_pbr(
-        &m.name,
-        [kd[0], kd[1], kd[2], 1.0],
-        1.0,
-        0.0,
-        roughness,
-        transmission,
-    )
+    Material::from_pbr(&m.name, [kd[0], kd[1], kd[2], 1.0], 1.0, 0.0, roughness, transmission)
 }

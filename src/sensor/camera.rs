@@ -142,7 +142,10 @@ impl CameraConfig {
         ctx.range("min_range_m", c.min_range_m, 0.0, 1e6)?;
         c.max_range_m = k.max_range_m.unwrap_or(100.0);
         if !(c.max_range_m.is_finite() && c.max_range_m > c.min_range_m) {
-            return Err(ctx.err("max_range_m", format!("{} must be finite and > min_range_m ({})", c.max_range_m, c.min_range_m)));
+            return Err(ctx.err(
+                "max_range_m",
+                format!("{} must be finite and > min_range_m ({})", c.max_range_m, c.min_range_m),
+            ));
         }
         Ok(c)
     }
@@ -262,9 +265,13 @@ impl Camera {
     }
 
     fn dispatch(&self, gpu: &Gpu, pipeline: &wgpu::ComputePipeline, bind: &wgpu::BindGroup, n: u32) {
-        let mut enc = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.camera") });
+        let mut enc =
+            gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.camera") });
         {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("rangesim.camera"), timestamp_writes: None });
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("rangesim.camera"),
+                timestamp_writes: None,
+            });
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bind, &[]);
             let (gx, gy) = gpu.groups(n);
@@ -323,7 +330,11 @@ impl Sensor for Camera {
         let labels = |data: Vec<u16>| ImageU16 { width, height, data };
         let depth = plane(f.depth, 1);
         let intensity = plane(f.intensity, 1);
-        let preview = png::depth_preview(&depth, self.cfg.min_range_m as f32, self.cfg.max_range_m.min(finite_max(&depth.data) as f64) as f32);
+        let preview = png::depth_preview(
+            &depth,
+            self.cfg.min_range_m as f32,
+            self.cfg.max_range_m.min(finite_max(&depth.data) as f64) as f32,
+        );
         Ok(vec![
             Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Exr { kind: "depth".into(), image: depth },
