@@ -156,7 +156,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     let fps = |backend: Backend| -> Result<f64> {
         let _ = std::fs::remove_dir_all(&out);
         let opts = RenderOptions { out: out.clone(), frames: Some(frames), seed: None, quiet: true, backend };
-        let s = render::render(cfg, &opts)?;
+        let s = render::render_on(gpu, cfg, &opts)?;
         Ok(s.rendered as f64 / s.frames_s)
     };
     let render_fps_auto = fps(Backend::Auto)?;

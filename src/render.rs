@@ -74,28 +74,38 @@ fn pose_json(p: &Pose) -> serde_json::Value {
     json!({ "translation": [t.x, t.y, t.z], "rotation_deg": rpy, "quaternion_xyzw": p.quat_xyzw() })
 }
 
-/// Renders every frame of `cfg`.
+/// Renders every frame of `cfg` on the adapter chosen from the environment.
 pub fn render(cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
+    check_options(cfg, opts)?;
+    render_on(&Gpu::new()?, cfg, opts)
+}
+
+fn check_options(cfg: &RunConfig, opts: &RenderOptions) -> Result<()> {
     if cfg.sensors.is_empty() {
         return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
     }
     if let Some(f) = opts.frames {
         crate::config::check_frames(Path::new("<command line>"), "--frames", f as u64)?;
     }
+    Ok(())
+}
+
+/// Renders every frame of `cfg` on `gpu`.
+pub fn render_on(gpu: &Gpu, cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
+    check_options(cfg, opts)?;
     let frames = opts.frames.unwrap_or(cfg.frames);
     let seed = opts.seed.unwrap_or(cfg.seed);
     let t0 = Instant::now();
     let scene = load_scene(cfg)?;
     let load_s = t0.elapsed().as_secs_f64();
     let accel = Arc::new(Accel::build(&scene)?);
-    let gpu = Gpu::new()?;
-    let caster = Caster::new(&gpu, accel.clone(), &scene, opts.backend)?;
-    let gpu_scene = GpuScene::new(&gpu, &scene);
-    let mut sensors: Vec<Box<dyn Sensor>> = cfg.sensors.iter().map(|s| s.config.build(&gpu)).collect::<Result<_>>()?;
+    let caster = Caster::new(gpu, accel.clone(), &scene, opts.backend)?;
+    let gpu_scene = GpuScene::new(gpu, &scene);
+    let mut sensors: Vec<Box<dyn Sensor>> = cfg.sensors.iter().map(|s| s.config.build(gpu)).collect::<Result<_>>()?;
     let dir = opts.out.join(&cfg.name);
     let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed);
     let frame_pose = |i: u32| cfg.trajectory.pose_at(cfg.frame_time(i));
-    let mut doc = manifest_json(cfg, frames, seed, &caster, &gpu);
+    let mut doc = manifest_json(cfg, frames, seed, &caster, gpu);
     write_run_files(&dir, &mut doc, cfg, frames)?;
 
     let bar = progress(frames, opts.quiet);
@@ -110,7 +120,7 @@ pub fn render(cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
         let rig = frame_pose(i);
         for (k, (spec, sensor)) in cfg.sensors.iter().zip(sensors.iter_mut()).enumerate() {
             let ctx = FrameCtx {
-                gpu: &gpu,
+                gpu,
                 caster: &caster,
                 scene: &gpu_scene,
                 frame: i,

@@ -153,8 +153,9 @@ const FX: f64 = 16.0;
 const CY: f64 = 12.5;
 
 /// The per-frame files of the camera.
-const KINDS: [&str; 8] = [
+const KINDS: [&str; 9] = [
     "depth.exr",
+    "depth_mm.png",
     "range.exr",
     "intensity.exr",
     "intensity.png",

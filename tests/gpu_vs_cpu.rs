@@ -198,3 +198,21 @@ fn gpu_matches_reference_in_room() {
     }
     check_scene(&scene, &rs);
 }
+
+/// A cast split into many batches (bindings at offsets) equals the same cast in one batch.
+#[test]
+fn batched_cast_equals_single_batch() {
+    let scene = soup(2000, 5);
+    let accel = Accel::build(&scene).expect("build");
+    let packed = rangesim::accel::pack::pack_scene(&accel, &scene).expect("pack");
+    let gpu = gpu();
+    let whole = rangesim::gpu::raycast::RayCaster::new(gpu, &packed).expect("caster");
+    let mut split = rangesim::gpu::raycast::RayCaster::new(gpu, &packed).expect("caster");
+    split.set_batch_rays(1024);
+    assert_eq!(split.batch_rays(), 1024);
+    let rs = rays(5000, -6.0, 6.0, 6);
+    let a = whole.cast_host(gpu, &rs, Query::Closest).expect("cast");
+    let b = split.cast_host(gpu, &rs, Query::Closest).expect("cast");
+    assert_eq!(a, b);
+    assert!(a.iter().filter(|h| h.is_hit()).count() > 500);
+}

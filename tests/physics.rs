@@ -188,3 +188,44 @@ fn pose_convention_yaw_left_pitch_down() {
     let bottom = pitch.range[8 * 9 + 4];
     assert!((top - bottom).abs() < 1e-5, "symmetric about the nadir: {top} vs {bottom}");
 }
+
+/// An image rendered in bands of 5 rows equals the same image in one band.
+#[test]
+fn banded_render_equals_single_band() {
+    use rangesim::pose::Trajectory;
+    use rangesim::sensor::camera::Camera;
+    use rangesim::sensor::FrameCtx;
+    let tris = [
+        quad(Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 50.0, 0.0), Vec3::new(0.0, 0.0, 50.0)),
+        quad(Vec3::new(2.0, 0.3, 0.2), Vec3::new(0.0, 0.4, 0.0), Vec3::new(0.0, 0.0, 0.3)),
+    ]
+    .concat();
+    let w = world(tris, vec![0, 0, 1, 1], vec![material("wall", 0.5), material("box", 0.9)], Backend::Gpu);
+    let cfg = CameraConfig::from_hfov(33, 23, 80.0);
+    let gpu = gpu();
+    let trajectory = Trajectory::default();
+    let ctx = FrameCtx {
+        gpu,
+        caster: &w.caster,
+        scene: &w.gpu_scene,
+        frame: 0,
+        time_s: 0.0,
+        pose: Pose::IDENTITY,
+        trajectory: &trajectory,
+        mount: Pose::IDENTITY,
+        seed: 0,
+        sensor_index: 0,
+    };
+    let whole = Camera::new(gpu, cfg.clone());
+    assert_eq!(whole.band_rows(), 23);
+    let mut banded = Camera::new(gpu, cfg);
+    banded.set_band_rows(5);
+    let a = whole.render(&ctx).expect("render");
+    let b = banded.render(&ctx).expect("render");
+    assert_eq!(
+        a.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    assert_eq!(a.material, b.material);
+    assert!(a.material.contains(&2), "the box is in view");
+}

@@ -113,7 +113,8 @@ impl Gpu {
             ..Default::default()
         }))
         .map_err(|e| Error::Gpu(format!("cannot open {}: {e}", info.name)))?;
-        log::info!("adapter: {}", describe(&info));
+        static LOGGED: std::sync::Once = std::sync::Once::new();
+        LOGGED.call_once(|| log::info!("adapter: {}", describe(&info)));
         let errors = std::sync::Arc::new(std::sync::Mutex::new(None));
         let sink = errors.clone();
         device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {

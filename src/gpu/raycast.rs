@@ -80,6 +80,17 @@ impl RayCaster {
         })
     }
 
+    /// Rays per dispatch (set from the device's binding limit).
+    pub fn batch_rays(&self) -> u32 {
+        self.batch
+    }
+
+    /// Sets the rays per dispatch (rounded down to a multiple of 1024, at least 1024), e.g. to
+    /// exercise batching on small inputs; never above what the device allows.
+    pub fn set_batch_rays(&mut self, rays: u32) {
+        self.batch = (rays / 1024 * 1024).clamp(1024, self.batch);
+    }
+
     /// Casts `count` rays from device buffer `rays` into `hits` (both at offset 0).
     pub fn cast(&self, gpu: &Gpu, rays: &wgpu::Buffer, hits: &wgpu::Buffer, count: u32, query: Query) -> Result<()> {
         let pipeline = match query {

@@ -17,9 +17,10 @@
 //! | `max_range_m` | m | 100 | > `min_range_m` |
 //!
 //! Intensity is ρ·|cos θ|·(1 m / r)²: a white Lambertian wall facing the camera at 1 m is 1.
-//! Files per frame: `depth.exr`, `range.exr`, `intensity.exr`, `intensity.png` (16-bit,
-//! 0..1 → 0..65535), `normal.exr` (optical frame), `material.png` and `object.png` (16-bit,
-//! index + 1, 0 = no hit), `depth.png` (false-colour preview, red near, blue far).
+//! Files per frame: `depth.exr`, `depth_mm.png` (16-bit millimetres, 0 = invalid),
+//! `range.exr`, `intensity.exr`, `intensity.png` (16-bit, 0..1 → 0..65535), `normal.exr`
+//! (optical frame), `material.png` and `object.png` (16-bit, index + 1, 0 = no hit),
+//! `depth.png` (false-colour preview, red near, blue far).
 
 use glam::DVec3;
 use serde::Deserialize;
@@ -173,8 +174,9 @@ impl CameraConfig {
     }
 }
 
-const OUTPUTS: [&str; 8] = [
+const OUTPUTS: [&str; 9] = [
     "depth.exr",
+    "depth_mm.png",
     "range.exr",
     "intensity.exr",
     "intensity.png",
@@ -264,6 +266,17 @@ impl Camera {
         }
     }
 
+    /// Image rows per band (bands keep each binding within the device's limits).
+    pub fn band_rows(&self) -> u32 {
+        self.band_rows
+    }
+
+    /// Sets the rows per band (at least 1, at most what the device allows), e.g. to exercise
+    /// banding on small images.
+    pub fn set_band_rows(&mut self, rows: u32) {
+        self.band_rows = rows.clamp(1, self.band_rows);
+    }
+
     fn dispatch(&self, gpu: &Gpu, pipeline: &wgpu::ComputePipeline, bind: &wgpu::BindGroup, n: u32) {
         let mut enc =
             gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.camera") });
@@ -329,6 +342,7 @@ impl Sensor for Camera {
         let plane = |data: Vec<f32>, channels| ImageF32 { width, height, channels, data };
         let labels = |data: Vec<u16>| ImageU16 { width, height, data };
         let depth = plane(f.depth, 1);
+        let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let intensity = plane(f.intensity, 1);
         let preview = png::depth_preview(
             &depth,
@@ -339,6 +353,7 @@ impl Sensor for Camera {
             Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Exr { kind: "depth".into(), image: depth },
             Product::Exr { kind: "range".into(), image: plane(f.range, 1) },
+            Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
             Product::Png16 { kind: "intensity".into(), image: png::to_u16_scaled(&intensity, 65535.0) },
             Product::Exr { kind: "intensity".into(), image: intensity },
             Product::Exr { kind: "normal".into(), image: plane(f.normal, 3) },
