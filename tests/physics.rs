@@ -194,7 +194,6 @@ fn pose_convention_yaw_left_pitch_down() {
 fn banded_render_equals_single_band() {
     use rangesim::pose::Trajectory;
     use rangesim::sensor::camera::Camera;
-    use rangesim::sensor::FrameCtx;
     let tris = [
         quad(Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 50.0, 0.0), Vec3::new(0.0, 0.0, 50.0)),
         quad(Vec3::new(2.0, 0.3, 0.2), Vec3::new(0.0, 0.4, 0.0), Vec3::new(0.0, 0.0, 0.3)),
@@ -204,18 +203,7 @@ fn banded_render_equals_single_band() {
     let cfg = CameraConfig::from_hfov(33, 23, 80.0);
     let gpu = gpu();
     let trajectory = Trajectory::default();
-    let ctx = FrameCtx {
-        gpu,
-        caster: &w.caster,
-        scene: &w.gpu_scene,
-        frame: 0,
-        time_s: 0.0,
-        pose: Pose::IDENTITY,
-        trajectory: &trajectory,
-        mount: Pose::IDENTITY,
-        seed: 0,
-        sensor_index: 0,
-    };
+    let ctx = frame_ctx(&w, Pose::IDENTITY, &trajectory);
     let whole = Camera::new(gpu, cfg.clone());
     assert_eq!(whole.band_rows(), 23);
     let mut banded = Camera::new(gpu, cfg);

@@ -86,48 +86,52 @@ fn intersect_triangle(o: vec3<f32>, sh: RayShear, tri: Triangle, tmin: f32, tmax
     return none;
 }
 
+// The nearest hit found so far: distance, barycentrics, triangle slot (NO_HIT for none).
+struct Best {
+    t: f32,
+    u: f32,
+    v: f32,
+    tri: u32,
+}
+
+// Tests the leaf's triangles [first, first + count) and keeps the nearest hit.
+fn intersect_leaf(first: u32, count: u32, o: vec3<f32>, sh: RayShear, tmin: f32, best_in: Best) -> Best {
+    var best = best_in;
+    for (var i = first; i < first + count; i++) {
+        let h = intersect_triangle(o, sh, bvh_triangles[i], tmin, best.t);
+        if h.x < best.t {
+            best = Best(h.x, h.y, h.z, i);
+        }
+    }
+    return best;
+}
+
 // Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility).
 fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
     let o = ray.origin;
     let d = ray.dir;
     let inv = vec3<f32>(safe_inv(d.x), safe_inv(d.y), safe_inv(d.z));
     let sh = ray_shear(d);
-    var best_t = ray.tmax;
-    var best_tri = NO_HIT;
-    var best_uv = vec2<f32>(0.0);
+    var best = Best(ray.tmax, 0.0, 0.0, NO_HIT);
     var stack: array<u32, STACK_SIZE>;
     var sp = 0u;
     var node = 0u;
     var done = false;
     for (var visit = 0u; visit < MAX_VISITS && !done; visit++) {
         let n = bvh_nodes[node];
-        let tl = slab(o, inv, n.left_min, n.left_max, ray.tmin, best_t);
-        let tr = slab(o, inv, n.right_min, n.right_max, ray.tmin, best_t);
+        let tl = slab(o, inv, n.left_min, n.left_max, ray.tmin, best.t);
+        let tr = slab(o, inv, n.right_min, n.right_max, ray.tmin, best.t);
         var go_left = tl < f32_inf();
         var go_right = tr < f32_inf();
         if go_left && n.left_count > 0u {
             go_left = false;
-            for (var i = n.left_index; i < n.left_index + n.left_count; i++) {
-                let h = intersect_triangle(o, sh, bvh_triangles[i], ray.tmin, best_t);
-                if h.x < best_t {
-                    best_t = h.x;
-                    best_tri = i;
-                    best_uv = h.yz;
-                }
-            }
+            best = intersect_leaf(n.left_index, n.left_count, o, sh, ray.tmin, best);
         }
         if go_right && n.right_count > 0u {
             go_right = false;
-            for (var i = n.right_index; i < n.right_index + n.right_count; i++) {
-                let h = intersect_triangle(o, sh, bvh_triangles[i], ray.tmin, best_t);
-                if h.x < best_t {
-                    best_t = h.x;
-                    best_tri = i;
-                    best_uv = h.yz;
-                }
-            }
+            best = intersect_leaf(n.right_index, n.right_count, o, sh, ray.tmin, best);
         }
-        if any_hit && best_tri != NO_HIT {
+        if any_hit && best.tri != NO_HIT {
             break;
         }
         if go_left && go_right {
@@ -149,13 +153,13 @@ fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
             done = true;
         }
     }
-    if best_tri == NO_HIT {
+    if best.tri == NO_HIT {
         return miss_hit();
     }
-    let tri = bvh_triangles[best_tri];
+    let tri = bvh_triangles[best.tri];
     var nrm = normalize(cross(tri.v1 - tri.v0, tri.v2 - tri.v0));
     if dot(nrm, d) > 0.0 {
         nrm = -nrm;
     }
-    return Hit(best_t, tri.prim, best_uv.x, best_uv.y, nrm, tri.material);
+    return Hit(best.t, tri.prim, best.u, best.v, nrm, tri.material);
 }

@@ -1,15 +1,12 @@
 //! The native CPU cast backend: obvhs's 8-wide compressed BVH traversal on all cores (rayon),
 //! for machines whose only Vulkan device is a software rasteriser.
 
-use glam::Vec3A;
 use obvhs::cwbvh::CwBvh;
-use obvhs::ray::{Ray, RayHit};
 use rayon::prelude::*;
 
 use crate::accel::Accel;
 use crate::cast::Query;
-use crate::cpu::reference::make_hit;
-use crate::cpu::{intersect_triangle, RayShear};
+use crate::cpu::reference::trace_bvh;
 use crate::gpu::layout::{GpuHit, GpuRay};
 
 /// Rays per rayon task: large enough to amortise scheduling, small enough to balance.
@@ -39,31 +36,6 @@ impl CpuCaster {
     }
 
     fn trace(&self, accel: &Accel, ray: &GpuRay, query: Query) -> GpuHit {
-        let o = Vec3A::from(ray.origin);
-        let d = Vec3A::from(ray.dir);
-        let sh = RayShear::new(d);
-        let r = Ray::new(o, d, ray.tmin, ray.tmax);
-        let mut best: Option<(f32, f32, f32, u32)> = None;
-        let bvh = &self.cwbvh;
-        let mut test = |r: &Ray, id: usize| {
-            let p = bvh.primitive_indices[id];
-            let t = &accel.triangles[p as usize];
-            match intersect_triangle(o, &sh, t.v0, t.v1, t.v2, ray.tmin, r.tmax) {
-                Some((th, u, v)) => {
-                    best = Some((th, u, v, p));
-                    th
-                }
-                None => f32::INFINITY,
-            }
-        };
-        match query {
-            Query::Closest => {
-                bvh.ray_traverse(r, &mut RayHit::none(), &mut test);
-            }
-            Query::Any => {
-                bvh.ray_traverse_miss(r, &mut test);
-            }
-        }
-        make_hit(accel, &self.material, d, best)
+        trace_bvh(&self.cwbvh, accel, &self.material, ray, query)
     }
 }

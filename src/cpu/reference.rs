@@ -9,16 +9,49 @@ use crate::cast::Query;
 use crate::cpu::{facing_normal, intersect_triangle, RayShear};
 use crate::gpu::layout::{GpuHit, GpuRay};
 
-/// Casts one ray through `accel`'s BVH2; `material` gives each triangle's material.
-pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {
+/// An obvhs BVH the CPU can traverse: BVH2 (the reference) or CWBVH (the native backend).
+pub(crate) trait CpuBvh {
+    /// Leaf slot → scene triangle.
+    fn primitive_indices(&self) -> &[u32];
+    /// Closest-hit traversal calling `test(ray, leaf slot)` → t.
+    fn closest(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32);
+    /// Traversal that stops at the first hit.
+    fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32);
+}
+
+impl CpuBvh for obvhs::bvh2::Bvh2 {
+    fn primitive_indices(&self) -> &[u32] {
+        &self.primitive_indices
+    }
+    fn closest(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
+        self.ray_traverse(ray, &mut RayHit::none(), test);
+    }
+    fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
+        self.ray_traverse_miss(ray, test);
+    }
+}
+
+impl CpuBvh for obvhs::cwbvh::CwBvh {
+    fn primitive_indices(&self) -> &[u32] {
+        &self.primitive_indices
+    }
+    fn closest(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
+        self.ray_traverse(ray, &mut RayHit::none(), test);
+    }
+    fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
+        self.ray_traverse_miss(ray, test);
+    }
+}
+
+/// Casts one ray through `bvh` over `accel`'s triangles with the shader's triangle test.
+pub(crate) fn trace_bvh(bvh: &impl CpuBvh, accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {
     let o = Vec3A::from(ray.origin);
     let d = Vec3A::from(ray.dir);
     let sh = RayShear::new(d);
-    let r = Ray::new(o, d, ray.tmin, ray.tmax);
     let mut best: Option<(f32, f32, f32, u32)> = None;
-    let bvh = &accel.bvh2;
+    let indices = bvh.primitive_indices();
     let mut test = |r: &Ray, id: usize| {
-        let p = bvh.primitive_indices[id];
+        let p = indices[id];
         let t = &accel.triangles[p as usize];
         match intersect_triangle(o, &sh, t.v0, t.v1, t.v2, ray.tmin, r.tmax) {
             Some((th, u, v)) => {
@@ -28,16 +61,18 @@ pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> Gpu
             None => f32::INFINITY,
         }
     };
+    let r = Ray::new(o, d, ray.tmin, ray.tmax);
     match query {
-        Query::Closest => {
-            let mut hit = RayHit::none();
-            bvh.ray_traverse(r, &mut hit, &mut test);
-        }
-        Query::Any => {
-            bvh.ray_traverse_miss(r, &mut test);
-        }
+        Query::Closest => bvh.closest(r, &mut test),
+        Query::Any => bvh.any(r, &mut test),
     }
     make_hit(accel, material, d, best)
+}
+
+/// Casts one ray through `accel`'s BVH2 (the tree the GPU traverses); `material` gives each
+/// triangle's material.
+pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {
+    trace_bvh(&accel.bvh2, accel, material, ray, query)
 }
 
 /// The hit record of `(t, u, v, prim)`, or the miss record.

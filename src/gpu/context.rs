@@ -265,6 +265,21 @@ impl Gpu {
         })
     }
 
+    /// Encodes and submits one compute dispatch of `pipeline` over `n` invocations (64-wide
+    /// groups, see [`Gpu::groups`]) with `bind` at group 0.
+    pub fn dispatch(&self, label: &str, pipeline: &wgpu::ComputePipeline, bind: &wgpu::BindGroup, n: u32) {
+        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
+        {
+            let mut pass =
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(label), timestamp_writes: None });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, bind, &[]);
+            let (gx, gy) = self.groups(n);
+            pass.dispatch_workgroups(gx, gy, 1);
+        }
+        self.queue.submit([enc.finish()]);
+    }
+
     /// Workgroup counts (x, y) covering `n` invocations of 64-wide groups within the
     /// per-dimension dispatch limit; shaders index with `gid.x + gid.y · groups.x · 64`.
     pub fn groups(&self, n: u32) -> (u32, u32) {

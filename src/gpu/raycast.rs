@@ -120,19 +120,7 @@ impl RayCaster {
                     self.params.as_entire_binding(),
                 ],
             );
-            let mut enc =
-                gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.raycast") });
-            {
-                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("rangesim.raycast"),
-                    timestamp_writes: None,
-                });
-                pass.set_pipeline(pipeline);
-                pass.set_bind_group(0, &bind, &[]);
-                let (gx, gy) = gpu.groups(n);
-                pass.dispatch_workgroups(gx, gy, 1);
-            }
-            gpu.queue.submit([enc.finish()]);
+            gpu.dispatch("rangesim.raycast", pipeline, &bind, n);
             first += n;
         }
         Ok(())

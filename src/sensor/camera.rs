@@ -277,22 +277,6 @@ impl Camera {
         self.band_rows = rows.clamp(1, self.band_rows);
     }
 
-    fn dispatch(&self, gpu: &Gpu, pipeline: &wgpu::ComputePipeline, bind: &wgpu::BindGroup, n: u32) {
-        let mut enc =
-            gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.camera") });
-        {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("rangesim.camera"),
-                timestamp_writes: None,
-            });
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, bind, &[]);
-            let (gx, gy) = gpu.groups(n);
-            pass.dispatch_workgroups(gx, gy, 1);
-        }
-        gpu.queue.submit([enc.finish()]);
-    }
-
     /// Renders one frame from world pose `pose` into full-resolution planes.
     pub fn render(&self, ctx: &FrameCtx) -> Result<CameraFrame> {
         let gpu = ctx.gpu;
@@ -316,9 +300,9 @@ impl Camera {
             let n = rows * w;
             let params = self.cfg.params(&ctx.pose, row, rows);
             gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
-            self.dispatch(gpu, &self.rays_pass, &bind, n);
+            gpu.dispatch("rangesim.camera.rays", &self.rays_pass, &bind, n);
             ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest)?;
-            self.dispatch(gpu, &self.image_pass, &bind, n);
+            gpu.dispatch("rangesim.camera.image", &self.image_pass, &bind, n);
             let bytes = gpu.read_back(&self.pixels, 0, n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64)?;
             let px: &[GpuCameraPixel] = bytemuck::cast_slice(&bytes);
             for p in px {

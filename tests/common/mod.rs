@@ -66,22 +66,25 @@ pub fn material(name: &str, rho: f32) -> Material {
     Material { name: name.into(), reflectivity: rho, ..Material::default() }
 }
 
-/// Renders one camera frame of `world` from world pose `pose`.
-pub fn render_camera(w: &World, cfg: &CameraConfig, pose: Pose) -> CameraFrame {
-    let gpu = gpu();
-    let cam = Camera::new(gpu, cfg.clone());
-    let trajectory = Trajectory::default();
-    let ctx = FrameCtx {
-        gpu,
+/// A frame context for frame 0 of `w`, with the sensor at world pose `pose`.
+pub fn frame_ctx<'a>(w: &'a World, pose: Pose, trajectory: &'a Trajectory) -> FrameCtx<'a> {
+    FrameCtx {
+        gpu: gpu(),
         caster: &w.caster,
         scene: &w.gpu_scene,
         frame: 0,
         time_s: 0.0,
         pose,
-        trajectory: &trajectory,
+        trajectory,
         mount: Pose::IDENTITY,
         seed: 0,
         sensor_index: 0,
-    };
-    cam.render(&ctx).expect("camera render")
+    }
+}
+
+/// Renders one camera frame of `world` from world pose `pose`.
+pub fn render_camera(w: &World, cfg: &CameraConfig, pose: Pose) -> CameraFrame {
+    let cam = Camera::new(gpu(), cfg.clone());
+    let trajectory = Trajectory::default();
+    cam.render(&frame_ctx(w, pose, &trajectory)).expect("camera render")
 }
