@@ -8,6 +8,7 @@ pub mod exr;
 pub mod golden;
 pub mod manifest;
 pub mod png;
+pub mod pointcloud;
 
 use std::path::{Path, PathBuf};
 
