@@ -1093,7 +1093,32 @@ struct SceneSpec {
     min_hit_fraction: f32,
     /// The camera must stay inside this z-up box (x, y) at every keyframe.
     keep_inside: ([f32; 2], [f32; 2]),
+    /// More `[[sensor]]` tables after the camera (lidars on the same rig).
+    more_sensors: &'static str,
 }
+
+const ROOM_LIDARS: &str = "
+[[sensor]]
+name = \"top\"
+kind = \"lidar\"
+preset = \"vlp16\"
+translation = [0.8, 0.8, 1.5]
+
+[[sensor]]
+name = \"planar\"
+kind = \"lidar\"
+preset = \"sick_lms200\"
+translation = [0.8, 0.8, 0.3]
+returns = \"dual\"
+";
+
+const YARD_LIDARS: &str = "
+[[sensor]]
+name = \"roof\"
+kind = \"lidar\"
+preset = \"hdl64e\"
+translation = [-34.0, -1.2, 2.0]
+";
 
 const ROOM_ABOUT: &str = "\
 # Indoor room, 6 x 4 x 2.7 m (z up, x east, y north; interior x 0..6, y 0..4, floor z = 0),
@@ -1130,6 +1155,7 @@ fn specs() -> [SceneSpec; 2] {
             triangles: (8_000, 15_000),
             min_hit_fraction: 1.0,
             keep_inside: ([0.3, 0.3], [5.7, 3.7]),
+            more_sensors: ROOM_LIDARS,
         },
         SceneSpec {
             name: "yard",
@@ -1146,6 +1172,7 @@ fn specs() -> [SceneSpec; 2] {
             triangles: (200_000, usize::MAX),
             min_hit_fraction: 0.4,
             keep_inside: ([-40.0, -4.0], [40.0, 4.0]),
+            more_sensors: YARD_LIDARS,
         },
     ]
 }
@@ -1187,7 +1214,7 @@ width = {CAMERA_WIDTH}
 height = {CAMERA_HEIGHT}
 hfov_deg = {CAMERA_HFOV_DEG:?}
 max_range_m = {range:?}
-
+{more}
 [trajectory]
 rate_hz = 10.0
 
@@ -1212,6 +1239,7 @@ seed = 1
         end = v3(c.rig_end),
         end_yaw = c.rig_end_yaw_deg,
         frames = spec.frames,
+        more = spec.more_sensors,
     )
 }
 

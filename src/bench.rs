@@ -62,6 +62,23 @@ pub struct SceneFigures {
     pub auto_backend: String,
     /// `render` frames/s with the GPU backend, end to end.
     pub render_fps_gpu: f64,
+    /// HDL-64E lidar scans (ray generation, casts, echoes, returns, readback).
+    pub lidar: Vec<LidarFigures>,
+}
+
+/// One lidar workload.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct LidarFigures {
+    /// Workload name.
+    pub workload: String,
+    /// Sub-rays per scan (beams × sub-rays).
+    pub rays: usize,
+    /// Cast backend.
+    pub backend: String,
+    /// Sub-rays per second through the whole lidar pipeline, millions.
+    pub mrays: f64,
+    /// Scans per second.
+    pub scans_per_s: f64,
 }
 
 /// Rays of a distortion-free 640×480, 90° camera at `pose` (optical frame → world).
@@ -159,6 +176,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         let s = render::render_on(gpu, cfg, &opts)?;
         Ok(s.rendered as f64 / s.frames_s)
     };
+    let lidar = lidar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], cfg, &scene, pose, repeat)?;
     let render_fps_auto = fps(Backend::Auto)?;
     let render_fps_gpu = fps(Backend::Gpu)?;
     let _ = std::fs::remove_dir_all(&out);
@@ -172,7 +190,52 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         render_fps_auto,
         auto_backend: crate::cast::resolve(Backend::Auto, gpu).name().into(),
         render_fps_gpu,
+        lidar,
     })
+}
+
+/// HDL-64E scans with 1 and 7 sub-rays per beam from `pose`, on each caster.
+fn lidar_figures(
+    gpu: &Gpu,
+    casters: &[(&str, &Caster)],
+    cfg: &RunConfig,
+    scene: &crate::scene::Scene,
+    pose: Pose,
+    repeat: u32,
+) -> Result<Vec<LidarFigures>> {
+    use crate::sensor::lidar::{Lidar, LidarConfig};
+    let gpu_scene = crate::gpu::raycast::GpuScene::new(gpu, scene);
+    let trajectory = crate::pose::Trajectory { keyframes: vec![(0.0, pose)] };
+    let mut out = Vec::new();
+    for subrays in [1, 7] {
+        let mut lc = LidarConfig::hdl64e();
+        lc.subrays = subrays;
+        let lidar = Lidar::new(gpu, lc)?;
+        let rays = 64 * 2048 * subrays as usize;
+        for (name, caster) in casters {
+            let ctx = crate::sensor::FrameCtx {
+                gpu,
+                caster,
+                scene: &gpu_scene,
+                frame: 0,
+                time_s: 0.0,
+                pose,
+                trajectory: &trajectory,
+                mount: Pose::IDENTITY,
+                seed: cfg.seed,
+                sensor_index: 0,
+            };
+            let (s, _) = best_of(repeat, || lidar.scan(&ctx))?;
+            out.push(LidarFigures {
+                workload: format!("hdl64e x{subrays} sub-rays"),
+                rays,
+                backend: name.to_string(),
+                mrays: rays as f64 / s / 1e6,
+                scans_per_s: 1.0 / s,
+            });
+        }
+    }
+    Ok(out)
 }
 
 /// Runs the benchmark over the shipped scenes in `dir` and formats the report.
@@ -216,6 +279,13 @@ pub fn run(dir: &Path, quick: bool) -> Result<String> {
                 c.cpu_mrays,
                 c.reference_mrays,
                 c.cpu_mrays / c.reference_mrays
+            );
+        }
+        for l in &f.lidar {
+            let _ = writeln!(
+                s,
+                "  lidar {:<22} {:>8} rays, {} backend: {:>8.3} Mray/s, {:>6.2} scans/s",
+                l.workload, l.rays, l.backend, l.mrays, l.scans_per_s
             );
         }
         let _ = writeln!(

@@ -49,7 +49,7 @@ pub struct RunConfig {
     pub path: PathBuf,
     /// Scene name (output folder name).
     pub name: String,
-    /// SHA-256 (hex) of the scene file and every mesh file it loads.
+    /// SHA-256 (hex) of the scene file and every file it loads (meshes, sensor tables).
     pub scene_hash: String,
     /// Meshes to load.
     pub meshes: Vec<MeshPlacement>,
@@ -255,7 +255,9 @@ pub fn load(path: &Path) -> Result<RunConfig> {
     let default_frames = (trajectory.duration() * rate_hz + 1e-9).floor() as u64 + 1;
     let frames = run.frames.unwrap_or(default_frames);
     check_frames(path, "run.frames", frames)?;
-    let scene_hash = hash_files(path, &text, &meshes)?;
+    let mut inputs: Vec<PathBuf> = meshes.iter().map(|m| m.path.clone()).collect();
+    inputs.extend(sensors.iter().flat_map(|s| s.config.files()));
+    let scene_hash = hash_files(&text, &inputs)?;
     Ok(RunConfig {
         path: path.to_path_buf(),
         name,
@@ -404,13 +406,13 @@ fn parse_trajectory(ctx: &Ctx, v: Option<toml::Value>) -> Result<(Trajectory, f6
     Ok((Trajectory { keyframes }, rate))
 }
 
-fn hash_files(path: &Path, text: &str, meshes: &[MeshPlacement]) -> Result<String> {
+/// SHA-256 of the scene text and every file it reads (meshes, sensor tables).
+fn hash_files(text: &str, files: &[PathBuf]) -> Result<String> {
     let mut h = Sha256::new();
     h.update(text.as_bytes());
-    for m in meshes {
-        let bytes = std::fs::read(&m.path).map_err(|e| Error::io(&m.path, e))?;
+    for f in files {
+        let bytes = std::fs::read(f).map_err(|e| Error::io(f, e))?;
         h.update(&bytes);
     }
-    let _ = path;
     Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }

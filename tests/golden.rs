@@ -64,3 +64,44 @@ fn room_camera() {
 fn yard_camera() {
     check_scene("yard");
 }
+
+/// Lidar goldens of the room: the VLP-16 (`top`) and the SICK LMS 200 (`planar`, dual
+/// returns) of `scenes/room.toml`, scanning while the rig moves (frame 0).
+#[test]
+fn room_lidars() {
+    use rangesim::sensor::lidar::LidarConfig;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let mount =
+        |name: &str| cfg.sensors.iter().find(|s| s.name == name).unwrap_or_else(|| panic!("sensor {name}")).mount;
+    let mut sick = LidarConfig::sick_lms200();
+    sick.returns = rangesim::sensor::lidar::Returns::Dual;
+    let sensors = [("vlp16", LidarConfig::vlp16(), mount("top")), ("sick", sick, mount("planar"))];
+    let mut failures = Vec::new();
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let w = world_of(rangesim::render::load_scene(&cfg).expect("scene"), backend);
+        for (name, lidar, mount) in &sensors {
+            let scan = scan_lidar(&w, lidar, &cfg.trajectory, *mount, cfg.seed);
+            let finite = scan.beams.iter().filter(|o| o.range[0].is_finite()).count();
+            assert!(finite * 10 > scan.beams.len() * 9, "{name}: only {finite} returns in a closed room");
+            // One range quantum of slack: a value on a rounding boundary may round either way.
+            let q = lidar.range_resolution_m as f32 + 1e-4;
+            let outliers = scan.beams.len() / 100;
+            let planes = [
+                ("range", scan.image(0, false), Tolerance { abs: q, rel: 1e-4, max_outliers: outliers }),
+                ("intensity", scan.image(0, true), Tolerance { abs: 1e-6, rel: 1e-3, max_outliers: outliers }),
+            ];
+            for (plane, image, tol) in planes {
+                let golden_name = format!("lidar/room_{name}_{plane}");
+                let r = match backend {
+                    Backend::Gpu => golden::check(&golden_name, &image, &tol),
+                    _ => golden::verify(&golden_name, &image, &tol),
+                };
+                if let Err(e) = r {
+                    failures.push(format!("{backend:?}: {e}"));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

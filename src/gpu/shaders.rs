@@ -26,6 +26,11 @@ pub const SHADERS: &[ShaderSource] = &[
         includes: &["shared/types.wgsl", "shared/traverse.wgsl"],
     },
     ShaderSource {
+        name: "lidar.wgsl",
+        body: include_str!("../../shaders/lidar.wgsl"),
+        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
+    },
+    ShaderSource {
         name: "camera.wgsl",
         body: include_str!("../../shaders/camera.wgsl"),
         includes: &["shared/types.wgsl"],

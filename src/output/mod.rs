@@ -95,9 +95,13 @@ impl Product {
     }
 }
 
-/// Path of one product: `<dir>/<sensor>/<frame:06>_<suffix>`.
+/// Path of one product: `<dir>/<sensor>/<frame:06>_<suffix>`, or `<frame:06>.<ext>` for a
+/// product with an empty kind (point clouds: `000000.ply`, as KITTI names its scans).
 pub fn product_path(dir: &Path, sensor: &str, frame: u32, suffix: &str) -> PathBuf {
-    dir.join(sensor).join(format!("{frame:06}_{suffix}"))
+    match suffix.strip_prefix('.') {
+        Some(ext) => dir.join(sensor).join(format!("{frame:06}.{ext}")),
+        None => dir.join(sensor).join(format!("{frame:06}_{suffix}")),
+    }
 }
 
 /// Encodes and writes one product to `path` atomically.

@@ -3,6 +3,7 @@
 //! config parser, its GPU passes and one line in [`parse_config`].
 
 pub mod camera;
+pub mod lidar;
 
 use std::fmt::Debug;
 
@@ -15,7 +16,7 @@ use crate::output::Product;
 use crate::pose::{Pose, Trajectory};
 
 /// Every `kind` the scene file accepts.
-pub const KINDS: &[&str] = &["camera"];
+pub const KINDS: &[&str] = &["camera", "lidar"];
 
 /// A sensor's validated configuration (parsed before any GPU work, so bad input fails fast).
 pub trait SensorConfig: Debug + Send + Sync {
@@ -25,6 +26,10 @@ pub trait SensorConfig: Debug + Send + Sync {
     fn describe(&self) -> serde_json::Value;
     /// File suffixes (`<kind>.<ext>`) written per frame; a frame is complete when all exist.
     fn outputs(&self) -> Vec<String>;
+    /// Files the sensor's configuration reads (pattern tables…): part of the scene hash.
+    fn files(&self) -> Vec<std::path::PathBuf> {
+        Vec::new()
+    }
     /// Creates the sensor's GPU passes and buffers (once per run).
     fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>>;
 }
@@ -63,6 +68,7 @@ pub trait Sensor {
 pub fn parse_config(kind: &str, table: toml::Table, ctx: &Ctx) -> Result<Box<dyn SensorConfig>> {
     match kind {
         "camera" => Ok(Box::new(camera::CameraConfig::parse(table, ctx)?)),
+        "lidar" => Ok(Box::new(lidar::LidarConfig::parse(table, ctx)?)),
         _ => Err(ctx.err("kind", format!("unknown sensor kind {kind:?}; expected one of {}", KINDS.join(", ")))),
     }
 }

@@ -12,6 +12,7 @@ use rangesim::gpu::Gpu;
 use rangesim::pose::{Pose, Trajectory};
 use rangesim::scene::{Material, Scene};
 use rangesim::sensor::camera::{Camera, CameraConfig, CameraFrame};
+use rangesim::sensor::lidar::{Lidar, LidarConfig};
 use rangesim::sensor::FrameCtx;
 
 /// The test binary's device. Panics (fails the test) when no adapter opens, or when
@@ -87,4 +88,25 @@ pub fn render_camera(w: &World, cfg: &CameraConfig, pose: Pose) -> CameraFrame {
     let cam = Camera::new(gpu(), cfg.clone());
     let trajectory = Trajectory::default();
     cam.render(&frame_ctx(w, pose, &trajectory)).expect("camera render")
+}
+
+/// Scans `w` once with `cfg`: the rig follows `trajectory` from t = 0, the sensor mounted at
+/// `mount`.
+pub fn scan_lidar(
+    w: &World,
+    cfg: &LidarConfig,
+    trajectory: &Trajectory,
+    mount: Pose,
+    seed: u64,
+) -> rangesim::sensor::lidar::Scan {
+    let lidar = Lidar::new(gpu(), cfg.clone()).expect("lidar");
+    let mut ctx = frame_ctx(w, Pose::IDENTITY, trajectory);
+    ctx.mount = mount;
+    ctx.seed = seed;
+    lidar.scan(&ctx).expect("scan")
+}
+
+/// A trajectory that holds the rig at `pose`.
+pub fn still(pose: Pose) -> Trajectory {
+    Trajectory { keyframes: vec![(0.0, pose)] }
 }

@@ -1,0 +1,268 @@
+//! The lidar's GPU passes and per-frame capture: pose table, sub-rays, one cast per surface
+//! layer, echo accumulation, return formation, then images and point clouds.
+
+use crate::cast::Query;
+use crate::error::{Error, Result};
+use crate::gpu::context::Binding;
+use crate::gpu::layout::{GpuHit, GpuLidarOut, GpuLidarParams, GpuPoseSample, GpuRay};
+use crate::gpu::Gpu;
+use crate::output::pointcloud::{self, Point};
+use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::sensor::lidar::{LidarConfig, Pattern, Ranging, Returns};
+use crate::sensor::{FrameCtx, Sensor};
+
+/// Pose samples over a scan (motion distortion is interpolated between them).
+const POSE_SAMPLES: usize = 1025;
+
+/// A lidar with its pattern, passes and buffers (allocated once per run).
+pub struct Lidar {
+    cfg: LidarConfig,
+    pattern: Pattern,
+    layout: wgpu::BindGroupLayout,
+    rays_pass: wgpu::ComputePipeline,
+    accumulate_pass: wgpu::ComputePipeline,
+    returns_pass: wgpu::ComputePipeline,
+    params: wgpu::Buffer,
+    beams: wgpu::Buffer,
+    poses: wgpu::Buffer,
+    rays: wgpu::Buffer,
+    hits: wgpu::Buffer,
+    state: wgpu::Buffer,
+    echoes: wgpu::Buffer,
+    outs: wgpu::Buffer,
+}
+
+/// One scan's results per beam, in firing order.
+#[derive(Debug, Clone)]
+pub struct Scan {
+    /// The pattern scanned.
+    pub pattern: Pattern,
+    /// One result per beam.
+    pub beams: Vec<GpuLidarOut>,
+}
+
+impl Lidar {
+    /// Builds the passes; fails when a scan's buffers do not fit one binding of the device.
+    pub fn new(gpu: &Gpu, cfg: LidarConfig) -> Result<Lidar> {
+        let pattern = cfg.build_pattern();
+        let sub = pattern.beams.len() as u64 * cfg.subrays as u64;
+        let echo_bytes = sub * cfg.layers as u64 * 8;
+        let ray_bytes = sub * std::mem::size_of::<GpuRay>() as u64;
+        if ray_bytes.max(echo_bytes) > gpu.max_binding_bytes() {
+            return Err(Error::Limit(format!(
+                "a scan of {} beams × {} sub-rays needs {} MiB in one binding; {} allows {} MiB",
+                pattern.beams.len(),
+                cfg.subrays,
+                ray_bytes.max(echo_bytes) >> 20,
+                gpu.info.name,
+                gpu.max_binding_bytes() >> 20
+            )));
+        }
+        use Binding::*;
+        let layout = gpu
+            .layout("rangesim.lidar", &[Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite]);
+        let module = gpu.shader("lidar.wgsl");
+        let pose_bytes = (POSE_SAMPLES * std::mem::size_of::<GpuPoseSample>()) as u64;
+        Ok(Lidar {
+            rays_pass: gpu.pipeline("rangesim.lidar.rays", &module, "make_rays", &layout),
+            accumulate_pass: gpu.pipeline("rangesim.lidar.accumulate", &module, "accumulate", &layout),
+            returns_pass: gpu.pipeline("rangesim.lidar.returns", &module, "form_returns", &layout),
+            layout,
+            params: gpu.uniform("rangesim.lidar.params", std::mem::size_of::<GpuLidarParams>() as u64),
+            beams: gpu.storage_init(
+                "rangesim.lidar.beams",
+                bytemuck::cast_slice(&pattern.beams),
+                wgpu::BufferUsages::empty(),
+            ),
+            poses: gpu.storage("rangesim.lidar.poses", pose_bytes),
+            rays: gpu.storage("rangesim.lidar.rays", ray_bytes),
+            hits: gpu.storage("rangesim.lidar.hits", sub * std::mem::size_of::<GpuHit>() as u64),
+            state: gpu.storage("rangesim.lidar.state", sub * 16),
+            echoes: gpu.storage("rangesim.lidar.echoes", echo_bytes),
+            outs: gpu
+                .storage("rangesim.lidar.outs", pattern.beams.len() as u64 * std::mem::size_of::<GpuLidarOut>() as u64),
+            pattern,
+            cfg,
+        })
+    }
+
+    fn params(&self, ctx: &FrameCtx, layer: u32, pose_dt: f32) -> GpuLidarParams {
+        let c = &self.cfg;
+        GpuLidarParams {
+            beam_count: self.pattern.beams.len() as u32,
+            subrays: c.subrays,
+            layer,
+            layers: c.layers,
+            pose_count: POSE_SAMPLES as u32,
+            ranging: (c.ranging == Ranging::Phase) as u32,
+            returns: match c.returns {
+                Returns::First => 0,
+                Returns::Strongest => 1,
+                Returns::Last => 2,
+                Returns::Dual => 3,
+            },
+            seed: (ctx.seed ^ (ctx.seed >> 32)) as u32,
+            frame: ctx.frame,
+            sensor: ctx.sensor_index,
+            pose_dt,
+            divergence: (c.divergence_mrad * 1e-3) as f32,
+            min_range: c.min_range_m as f32,
+            max_range: c.max_range_m as f32,
+            resolution: c.range_resolution_m as f32,
+            range_noise: c.range_noise_m as f32,
+            min_separation: c.min_separation_m as f32,
+            threshold: c.threshold() as f32,
+            extinction: c.extinction_per_m as f32,
+            modulation_hz: c.modulation_hz as f32,
+            modulation2_hz: c.modulation2_hz.unwrap_or(0.0) as f32,
+            phase_noise: c.phase_noise_rad as f32,
+            _pad: [0; 2],
+        }
+    }
+
+    /// The sensor's world pose at `POSE_SAMPLES` times across the scan (rig pose at the
+    /// frame time plus the offset, composed with the mount).
+    fn pose_table(&self, ctx: &FrameCtx) -> (Vec<GpuPoseSample>, f32) {
+        let dt = (self.pattern.duration_s / (POSE_SAMPLES - 1) as f64).max(1e-9);
+        let table = (0..POSE_SAMPLES)
+            .map(|i| {
+                let p = ctx.trajectory.pose_at(ctx.time_s + i as f64 * dt).compose(&ctx.mount);
+                let q = p.rotation;
+                let t = p.translation;
+                GpuPoseSample {
+                    rotation: [q.x as f32, q.y as f32, q.z as f32, q.w as f32],
+                    position: [t.x as f32, t.y as f32, t.z as f32, 0.0],
+                }
+            })
+            .collect();
+        (table, dt as f32)
+    }
+
+    /// Scans once: every beam's returns.
+    pub fn scan(&self, ctx: &FrameCtx) -> Result<Scan> {
+        let gpu = ctx.gpu;
+        let (table, dt) = self.pose_table(ctx);
+        gpu.queue.write_buffer(&self.poses, 0, bytemuck::cast_slice(&table));
+        let bind = gpu.bind(
+            "rangesim.lidar",
+            &self.layout,
+            &[
+                self.params.as_entire_binding(),
+                self.beams.as_entire_binding(),
+                self.poses.as_entire_binding(),
+                self.rays.as_entire_binding(),
+                self.hits.as_entire_binding(),
+                ctx.scene.materials.as_entire_binding(),
+                self.state.as_entire_binding(),
+                self.echoes.as_entire_binding(),
+                self.outs.as_entire_binding(),
+            ],
+        );
+        let beams = self.pattern.beams.len() as u32;
+        let sub = beams * self.cfg.subrays;
+        let write = |layer| gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params(ctx, layer, dt)));
+        write(0);
+        gpu.dispatch("rangesim.lidar.rays", &self.rays_pass, &bind, sub);
+        for layer in 0..self.cfg.layers {
+            write(layer);
+            ctx.caster.cast_device(gpu, &self.rays, &self.hits, sub, Query::Closest)?;
+            gpu.dispatch("rangesim.lidar.accumulate", &self.accumulate_pass, &bind, sub);
+        }
+        gpu.dispatch("rangesim.lidar.returns", &self.returns_pass, &bind, beams);
+        let bytes = gpu.read_back(&self.outs, 0, beams as u64 * std::mem::size_of::<GpuLidarOut>() as u64)?;
+        Ok(Scan { pattern: self.pattern.clone(), beams: bytemuck::pod_collect_to_vec(&bytes) })
+    }
+}
+
+impl Scan {
+    /// Range (or intensity, `what` = 1) image of return `ret`: rings × columns, highest ring
+    /// on top; NaN where no beam fired.
+    pub fn image(&self, ret: usize, intensity: bool) -> ImageF32 {
+        let (w, h) = (self.pattern.columns, self.pattern.rings);
+        let mut data = vec![f32::NAN; (w * h) as usize];
+        for (b, o) in self.pattern.beams.iter().zip(&self.beams) {
+            let row = h - 1 - b.ring;
+            let p = if ret == 0 { o.p0 } else { o.p1 };
+            let v = if intensity {
+                if (ret as u32) < o.count {
+                    p[3]
+                } else {
+                    0.0
+                }
+            } else {
+                o.range[ret]
+            };
+            data[(row * w + b.column) as usize] = v;
+        }
+        ImageF32 { width: w, height: h, channels: 1, data }
+    }
+
+    /// The points with a finite range, in the sensor frame at their firing time.
+    pub fn points(&self) -> Vec<Point> {
+        let mut pts = Vec::new();
+        for (b, o) in self.pattern.beams.iter().zip(&self.beams) {
+            for (ret, p) in [o.p0, o.p1].iter().enumerate().take(o.count as usize) {
+                if o.range[ret].is_finite() {
+                    pts.push(Point {
+                        x: p[0],
+                        y: p[1],
+                        z: p[2],
+                        intensity: p[3],
+                        ring: b.ring as u16,
+                        time: b.time,
+                        ret: ret as u8,
+                    });
+                }
+            }
+        }
+        pts
+    }
+}
+
+/// False-colour range preview from `min` to the frame's farthest finite range, each ring
+/// repeated so that the picture is no flatter than 8:1.
+fn preview(range: &ImageF32, min: f32) -> crate::output::ImageRgb8 {
+    let max = range.data.iter().copied().filter(|v| v.is_finite()).fold(min, f32::max);
+    let rgb = png::depth_preview(range, min, if max > min { max } else { min + 1.0 });
+    let k = (rgb.width / (8 * rgb.height)).max(1) as usize;
+    let row = 3 * rgb.width as usize;
+    let data = rgb.data.chunks(row).flat_map(|r| std::iter::repeat_n(r, k).flatten().copied()).collect();
+    crate::output::ImageRgb8 { width: rgb.width, height: rgb.height * k as u32, data }
+}
+
+/// 16-bit intensity preview scaled so the frame's brightest return is white.
+fn intensity_png(img: &ImageF32) -> ImageU16 {
+    let max = img.data.iter().copied().filter(|v| v.is_finite()).fold(0.0f32, f32::max);
+    png::to_u16_scaled(img, if max > 0.0 { 65535.0 / max } else { 0.0 })
+}
+
+impl Sensor for Lidar {
+    fn capture(&mut self, ctx: &FrameCtx) -> Result<Vec<Product>> {
+        let scan = self.scan(ctx)?;
+        let range = scan.image(0, false);
+        let intensity = scan.image(0, true);
+        let points = scan.points();
+        let preview = preview(&range, self.cfg.min_range_m as f32);
+        let bytes = |ext: &str, b: Vec<u8>| Product::Bytes { kind: String::new(), ext: ext.into(), bytes: b };
+        let mut out = vec![
+            Product::PngRgb { kind: "range".into(), image: preview },
+            Product::Png16 { kind: "intensity".into(), image: intensity_png(&intensity) },
+            Product::Exr { kind: "range".into(), image: range },
+            Product::Exr { kind: "intensity".into(), image: intensity },
+            bytes("ply", pointcloud::encode_ply(&points)),
+            bytes("pcd", pointcloud::encode_pcd(&points)),
+            bytes("bin", pointcloud::encode_kitti(&points)),
+        ];
+        if self.cfg.returns == Returns::Dual && self.cfg.ranging == Ranging::Pulsed {
+            out.push(Product::Exr { kind: "range2".into(), image: scan.image(1, false) });
+            out.push(Product::Exr { kind: "intensity2".into(), image: scan.image(1, true) });
+        }
+        Ok(out)
+    }
+}
+
+impl std::fmt::Debug for Lidar {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Lidar").field("cfg", &self.cfg).finish_non_exhaustive()
+    }
+}

@@ -1,0 +1,276 @@
+//! Lidar physics against numbers derived by hand: phase wrap and two-frequency unwrapping,
+//! mixed measurements at a step edge, dual returns through glass, cos θ / r² radiometry,
+//! motion distortion, determinism. Both cast backends where the backend could matter.
+
+mod common;
+
+use common::*;
+use glam::{DVec3, Vec3};
+use rangesim::cast::Backend;
+use rangesim::pose::{Pose, Trajectory};
+use rangesim::scene::Material;
+use rangesim::sensor::lidar::{LidarConfig, PatternSpec, Ranging, Returns, Scan};
+
+const C: f64 = 299_792_458.0;
+
+/// A wall facing −x at distance `x` (a 200 m square).
+fn wall(x: f32) -> [[Vec3; 3]; 2] {
+    quad(Vec3::new(x, 0.0, 0.0), Vec3::new(0.0, 100.0, 0.0), Vec3::new(0.0, 0.0, 100.0))
+}
+
+/// A noise-free planar scanner of `fov_deg` in `step_deg` steps, 100 m.
+fn planar(fov_deg: f64, step_deg: f64) -> LidarConfig {
+    let mut c = LidarConfig::new(PatternSpec::Planar { fov_deg, step_deg }, 10.0, 100.0);
+    c.range_noise_m = 0.0;
+    c.range_resolution_m = 0.0;
+    c.phase_noise_rad = 0.0;
+    c.min_range_m = 0.0;
+    c
+}
+
+fn mat(name: &str, rho: f32) -> Material {
+    material(name, rho)
+}
+
+/// Index of the beam nearest azimuth `az_deg`.
+fn beam_at(scan: &Scan, az_deg: f64) -> usize {
+    let az = az_deg.to_radians() as f32;
+    (0..scan.beams.len())
+        .min_by(|&a, &b| {
+            (scan.pattern.beams[a].azimuth - az).abs().total_cmp(&(scan.pattern.beams[b].azimuth - az).abs())
+        })
+        .expect("beams")
+}
+
+/// Phase shift at f = 10 MHz: R_a = c/(2f) = 14.9896 m, so a wall at 20 m reads
+/// 20 − 14.9896 = 5.0104 m; with a second frequency of 9 MHz (R_a = 16.655 m) the wraps are
+/// resolved and it reads 20 m.
+#[test]
+fn phase_wraps_and_two_frequencies_unwrap() {
+    let w = world(wall(20.0).to_vec(), vec![0, 0], vec![mat("wall", 0.5)], Backend::Gpu);
+    let mut cfg = planar(2.0, 1.0);
+    cfg.ranging = Ranging::Phase;
+    cfg.modulation_hz = 10e6;
+    let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+    let centre = beam_at(&scan, 0.0);
+    let want = 20.0 - C / (2.0 * 10e6);
+    assert!(
+        (scan.beams[centre].range[0] as f64 - want).abs() < 1e-3,
+        "wrapped {} vs {want}",
+        scan.beams[centre].range[0]
+    );
+    cfg.modulation2_hz = Some(9e6);
+    let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+    assert!((scan.beams[centre].range[0] as f64 - 20.0).abs() < 1e-3, "unwrapped {}", scan.beams[centre].range[0]);
+}
+
+/// With phase noise σ₀ at the threshold the spread of the range is σ₀·(c/4πf)·√(threshold/A);
+/// a weaker return is noisier.
+#[test]
+fn phase_noise_grows_as_amplitude_falls() {
+    let spread = |rho: f32| {
+        let w = world(wall(10.0).to_vec(), vec![0, 0], vec![mat("wall", rho)], Backend::Gpu);
+        let mut cfg = planar(20.0, 0.05);
+        cfg.ranging = Ranging::Phase;
+        cfg.phase_noise_rad = 0.05;
+        let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 3);
+        // Residual after removing the geometric 10 / cos(az).
+        let res: Vec<f64> = scan
+            .pattern
+            .beams
+            .iter()
+            .zip(&scan.beams)
+            .map(|(b, o)| o.range[0] as f64 - 10.0 / (b.azimuth as f64).cos())
+            .collect();
+        let m = res.iter().sum::<f64>() / res.len() as f64;
+        (res.iter().map(|r| (r - m).powi(2)).sum::<f64>() / res.len() as f64).sqrt()
+    };
+    let bright = spread(0.9);
+    let dark = spread(0.1);
+    // σ ∝ 1/√A: amplitude ratio 9 → noise ratio 3 (within sampling error of 400 beams).
+    assert!((dark / bright - 3.0).abs() < 0.6, "noise ratio {} (bright {bright}, dark {dark})", dark / bright);
+    let sigma0 = 0.05 * C / (4.0 * std::f64::consts::PI * 10e6);
+    let threshold = 0.1 / (0.4f64 * 100.0).powi(2);
+    let expected_bright = sigma0 * (threshold / (0.9 / 100.0)).sqrt();
+    assert!((bright / expected_bright - 1.0).abs() < 0.25, "bright σ {bright} vs {expected_bright}");
+}
+
+/// A near panel at 5 m covering y < 0 in front of a far wall at 10 m. Beams whose footprint
+/// straddles the edge: phase shift reports a range between the surfaces; pulsed dual reports
+/// both; beams away from the edge see one surface only.
+#[test]
+fn step_edge_mixed_measurements() {
+    let near = quad(Vec3::new(5.0, -5.0, 0.0), Vec3::new(0.0, 5.0, 0.0), Vec3::new(0.0, 0.0, 5.0));
+    let tris = [near, wall(10.0)].concat();
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let w = world(tris.clone(), vec![0, 0, 0, 0], vec![mat("white", 0.8)], backend);
+        let mut cfg = planar(4.0, 0.02);
+        cfg.subrays = 16;
+        cfg.divergence_mrad = 10.0;
+        cfg.ranging = Ranging::Phase;
+        let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+        let between = scan.beams.iter().filter(|o| o.range[0] > 5.05 && o.range[0] < 9.9).count();
+        assert!(between >= 2, "{backend:?}: {between} mixed phase readings");
+        for (b, o) in scan.pattern.beams.iter().zip(&scan.beams) {
+            let az = (b.azimuth as f64).to_degrees();
+            if az.abs() > 0.5 {
+                let want = if az < 0.0 { 5.0 } else { 10.0 } / (b.azimuth as f64).cos();
+                assert!((o.range[0] as f64 - want).abs() < 0.01, "{backend:?} az {az}: {} vs {want}", o.range[0]);
+            }
+        }
+        cfg.ranging = Ranging::Pulsed;
+        cfg.returns = Returns::Dual;
+        let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+        let doubles: Vec<_> = scan.beams.iter().filter(|o| o.count == 2).collect();
+        assert!(!doubles.is_empty(), "{backend:?}: no dual returns at the edge");
+        for o in &doubles {
+            let (a, b) = (o.range[0].min(o.range[1]), o.range[0].max(o.range[1]));
+            assert!((a - 5.0).abs() < 0.01 && (b - 10.0).abs() < 0.01, "{backend:?}: dual {a} {b}");
+        }
+    }
+}
+
+/// Echoes closer than the pulse separates (0.3 m < 0.75 m) merge into one return whose range
+/// lies between the two surfaces.
+#[test]
+fn close_echoes_merge() {
+    let near = quad(Vec3::new(5.0, -5.0, 0.0), Vec3::new(0.0, 5.0, 0.0), Vec3::new(0.0, 0.0, 5.0));
+    let w = world([near, wall(5.3)].concat(), vec![0, 0, 0, 0], vec![mat("white", 0.8)], Backend::Gpu);
+    let mut cfg = planar(4.0, 0.02);
+    cfg.subrays = 16;
+    cfg.divergence_mrad = 10.0;
+    cfg.returns = Returns::Dual;
+    let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+    assert!(scan.beams.iter().all(|o| o.count == 1), "merged echoes must give one return");
+    let merged = scan.beams.iter().filter(|o| o.range[0] > 5.02 && o.range[0] < 5.28).count();
+    assert!(merged >= 2, "{merged} merged readings between the surfaces");
+}
+
+/// A glass pane (ρ 0.08, T 0.9) at 3 m in front of a wall (ρ 0.5) at 8 m. On axis the pane
+/// returns 0.08/3² = 8.9e-3 and the wall 0.5·0.9²/8² = 6.3e-3: dual mode reports both (the
+/// strongest, the pane, first; the last, the wall, second); one layer sees only the pane.
+#[test]
+fn glass_gives_two_returns() {
+    let pane = quad(Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0), Vec3::new(0.0, 0.0, 2.0));
+    let glass = Material { name: "glass".into(), reflectivity: 0.08, transmission: 0.9, ..Material::default() };
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let w = world([pane, wall(8.0)].concat(), vec![0, 0, 1, 1], vec![glass.clone(), mat("wall", 0.5)], backend);
+        let mut cfg = planar(2.0, 1.0);
+        cfg.returns = Returns::Dual;
+        let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+        let o = scan.beams[beam_at(&scan, 0.0)];
+        assert_eq!(o.count, 2, "{backend:?}");
+        assert!((o.range[0] - 3.0).abs() < 1e-4 && (o.range[1] - 8.0).abs() < 1e-4, "{backend:?}: {:?}", o.range);
+        assert!((o.p0[3] as f64 - 0.08 / 9.0).abs() < 1e-6, "pane amplitude {}", o.p0[3]);
+        assert!((o.p1[3] as f64 - 0.5 * 0.81 / 64.0).abs() < 1e-6, "wall amplitude {}", o.p1[3]);
+        cfg.layers = 1;
+        let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+        let o = scan.beams[beam_at(&scan, 0.0)];
+        assert_eq!(o.count, 1);
+        assert!((o.range[0] - 3.0).abs() < 1e-4);
+    }
+}
+
+/// Lambertian radiometry: amplitude ρ·cos θ / r². Turning the wall by 60° halves it; doubling
+/// the distance quarters it.
+#[test]
+fn intensity_follows_cosine_over_r_squared() {
+    let amplitude = |dist: f64, tilt_deg: f64| {
+        let t = tilt_deg.to_radians();
+        let along = DVec3::new(-t.sin(), t.cos(), 0.0) * 50.0;
+        let tris = quad(DVec3::new(dist, 0.0, 0.0).as_vec3(), along.as_vec3(), Vec3::new(0.0, 0.0, 50.0)).to_vec();
+        let w = world(tris, vec![0, 0], vec![mat("lambert", 0.6)], Backend::Gpu);
+        let scan = scan_lidar(&w, &planar(2.0, 1.0), &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+        let o = scan.beams[beam_at(&scan, 0.0)];
+        assert!((o.range[0] as f64 - dist).abs() < 1e-4);
+        o.p0[3] as f64
+    };
+    let a0 = amplitude(4.0, 0.0);
+    assert!((a0 - 0.6 / 16.0).abs() < 1e-6, "{a0}");
+    assert!((amplitude(4.0, 60.0) / a0 - 0.5).abs() < 1e-4);
+    assert!((amplitude(8.0, 0.0) / a0 - 0.25).abs() < 1e-4);
+    assert!((amplitude(8.0, 60.0) / a0 - 0.125).abs() < 1e-4);
+}
+
+/// A dark target beyond the reach of the detection threshold drops out; a bright one at the
+/// same range does not.
+#[test]
+fn weak_returns_drop_out() {
+    let mut cfg = planar(2.0, 1.0);
+    cfg.max_range_m = 100.0;
+    // Threshold 0.1/40² = 6.25e-5: at 60 m ρ 0.1 gives 2.8e-5 (lost), ρ 0.9 gives 2.5e-4.
+    let seen = |rho: f32| {
+        let w = world(wall(60.0).to_vec(), vec![0, 0], vec![mat("t", rho)], Backend::Gpu);
+        let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+        scan.beams[beam_at(&scan, 0.0)]
+    };
+    assert!(seen(0.1).count == 0 && seen(0.1).range[0].is_nan());
+    assert!((seen(0.9).range[0] - 60.0).abs() < 1e-3);
+}
+
+/// A rig driving at 10 m/s toward a wall 20 m ahead while a single-laser head turns at 10 Hz:
+/// each beam leaves from where the rig is at its own firing time, so a point's x in the
+/// sensor frame is 20 − 10·t.
+#[test]
+fn motion_distortion_follows_firing_time() {
+    let w = world(wall(20.0).to_vec(), vec![0, 0], vec![mat("wall", 0.5)], Backend::Gpu);
+    let mut cfg = planar(1.0, 1.0);
+    cfg.pattern = PatternSpec::Rotating { elevations_deg: vec![0.0], offsets_s: vec![0.0], step_deg: 1.0 };
+    let traj = Trajectory { keyframes: vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([10.0, 0.0, 0.0], [0.0; 3]))] };
+    let scan = scan_lidar(&w, &cfg, &traj, Pose::IDENTITY, 1);
+    let pts = scan.points();
+    let ahead: Vec<_> = pts.iter().filter(|p| p.x > 0.0 && p.y.abs() < p.x).collect();
+    assert!(ahead.len() > 60, "{} points on the wall", ahead.len());
+    for p in &ahead {
+        let want = 20.0 - 10.0 * p.time as f64;
+        assert!((p.x as f64 - want).abs() < 2e-3, "x {} at t {} vs {want}", p.x, p.time);
+    }
+    let span =
+        ahead.iter().map(|p| p.time).fold(0.0f32, f32::max) - ahead.iter().map(|p| p.time).fold(1.0f32, f32::min);
+    assert!(span > 0.05, "the wall spans most of a turn: {span} s");
+}
+
+/// The same seed gives the same scan; another seed gives other range noise.
+#[test]
+fn noise_is_deterministic_per_seed() {
+    let w = world(wall(10.0).to_vec(), vec![0, 0], vec![mat("wall", 0.5)], Backend::Gpu);
+    let mut cfg = planar(20.0, 0.5);
+    cfg.range_noise_m = 0.02;
+    let a = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 7);
+    let b = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 7);
+    let c = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 8);
+    let r = |s: &Scan| s.beams.iter().map(|o| o.range[0].to_bits()).collect::<Vec<_>>();
+    assert_eq!(r(&a), r(&b));
+    assert_ne!(r(&a), r(&c));
+    // σ = 2 cm around the geometric range.
+    let res: Vec<f64> = a
+        .pattern
+        .beams
+        .iter()
+        .zip(&a.beams)
+        .map(|(bm, o)| o.range[0] as f64 - 10.0 / (bm.azimuth as f64).cos())
+        .collect();
+    let sd = (res.iter().map(|x| x * x).sum::<f64>() / res.len() as f64).sqrt();
+    assert!((sd - 0.02).abs() < 0.006, "σ {sd}");
+}
+
+/// VLP-16: 1800 columns 0.2° apart (the head turns 0.2° per column at 10 Hz) and ranges
+/// quantised to 2 mm.
+#[test]
+fn vlp16_pattern_and_quantisation() {
+    let box_room = [wall(5.0), wall(-5.0)].concat();
+    let w = world(box_room, vec![0; 4], vec![mat("wall", 0.5)], Backend::Gpu);
+    let mut cfg = LidarConfig::vlp16();
+    cfg.range_noise_m = 0.0;
+    let scan = scan_lidar(&w, &cfg, &still(Pose::IDENTITY), Pose::IDENTITY, 1);
+    assert_eq!((scan.pattern.rings, scan.pattern.columns), (16, 1800));
+    let ring0: Vec<_> = scan.pattern.beams.iter().filter(|b| b.ring == 0).collect();
+    for pair in ring0.windows(2) {
+        let d = (pair[1].azimuth - pair[0].azimuth).to_degrees();
+        assert!((d - 0.2).abs() < 1e-3, "azimuth step {d}");
+    }
+    for o in scan.beams.iter().filter(|o| o.range[0].is_finite()) {
+        let q = o.range[0] / 0.002;
+        assert!((q - q.round()).abs() < 1e-3, "range {} is not a multiple of 2 mm", o.range[0]);
+    }
+}
