@@ -283,6 +283,17 @@ impl LidarConfig {
         self.detection_threshold.unwrap_or(0.1 / (0.4 * self.max_range_m).powi(2))
     }
 
+    /// Beams per scan, without building the pattern.
+    pub fn beam_count(&self) -> u64 {
+        match &self.pattern {
+            PatternSpec::Planar { fov_deg, step_deg } => (fov_deg / step_deg + 1e-6).floor() as u64 + 1,
+            PatternSpec::Rotating { elevations_deg, step_deg, .. } => {
+                (360.0 / step_deg).round().max(1.0) as u64 * elevations_deg.len() as u64
+            }
+            PatternSpec::Custom { pattern, .. } => pattern.beams.len() as u64,
+        }
+    }
+
     /// The beams of one scan.
     pub fn build_pattern(&self) -> Pattern {
         match &self.pattern {
@@ -360,7 +371,10 @@ impl LidarConfig {
                 "a phase-shift scanner measures one (mixed) range per beam: dual returns need ranging = \"pulsed\"",
             ));
         }
-        let beams = c.build_pattern().beams.len() as u64;
+        let beams = c.beam_count();
+        if beams > 1 << 24 {
+            return Err(ctx.err("step_deg", format!("the pattern has {beams} beams; at most 16 777 216 per scan")));
+        }
         if beams * c.subrays as u64 > 1 << 24 {
             return Err(ctx.err(
                 "subrays",
@@ -384,6 +398,27 @@ fn parse_pattern(k: &LidarKeys, preset: &PatternSpec, ctx: &Ctx) -> Result<Patte
         (None, PatternSpec::Planar { .. }) => "planar",
         (None, _) => "rotating",
     };
+    // Keys of another kind of pattern are mistakes, not silently ignored values.
+    let given = |key: &str, set: bool| -> Result<()> {
+        if set {
+            Err(ctx.err(key, format!("does not apply to a {kind} pattern")))
+        } else {
+            Ok(())
+        }
+    };
+    match kind {
+        "planar" => {
+            given("elevations_deg", k.elevations_deg.is_some())?;
+            given("firing_offsets_s", k.firing_offsets_s.is_some())?;
+        }
+        "rotating" => given("fov_deg", k.fov_deg.is_some())?,
+        _ => {
+            given("fov_deg", k.fov_deg.is_some())?;
+            given("step_deg", k.step_deg.is_some())?;
+            given("elevations_deg", k.elevations_deg.is_some())?;
+            given("firing_offsets_s", k.firing_offsets_s.is_some())?;
+        }
+    }
     let step = k.step_deg.unwrap_or(if kind == "planar" && !matches!(preset, PatternSpec::Planar { .. }) {
         0.5
     } else {

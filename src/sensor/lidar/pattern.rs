@@ -100,7 +100,8 @@ pub fn from_csv(path: &Path, text: &str) -> Result<Pattern> {
             {
                 rows.push((v[0], v[1], v[2]))
             }
-            None if rows.is_empty() && i == 0 => continue,
+            // A header line: no field of it is a number.
+            None if rows.is_empty() && i == 0 && fields.iter().all(|f| f.parse::<f64>().is_err()) => continue,
             _ => {
                 return Err(Error::format(
                     path,
@@ -164,6 +165,8 @@ mod tests {
         assert_eq!(p.columns, 2);
         let e = from_csv(Path::new("p.csv"), "0,0,0\n1,x,0\n").unwrap_err().to_string();
         assert!(e.contains("p.csv") && e.contains("line 2"), "{e}");
+        let e = from_csv(Path::new("p.csv"), "0,x,0\n1,0,0\n").unwrap_err().to_string();
+        assert!(e.contains("line 1"), "a malformed first row is not a header: {e}");
         let e = from_csv(Path::new("p.csv"), "0,120,0\n").unwrap_err().to_string();
         assert!(e.contains("line 1"), "{e}");
     }
