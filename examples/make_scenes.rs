@@ -1110,6 +1110,13 @@ kind = \"lidar\"
 preset = \"sick_lms200\"
 translation = [0.8, 0.8, 0.3]
 returns = \"dual\"
+
+[[sensor]]
+name = \"sonar\"
+kind = \"sonar\"
+preset = \"polaroid6500\"
+translation = [0.8, 0.8, 0.5]
+ring = { count = 16, radius_m = 0.2 }
 ";
 
 const YARD_LIDARS: &str = "

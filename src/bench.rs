@@ -64,6 +64,8 @@ pub struct SceneFigures {
     pub render_fps_gpu: f64,
     /// HDL-64E lidar scans (ray generation, casts, echoes, returns, readback).
     pub lidar: Vec<LidarFigures>,
+    /// Sonar: a 24-transducer ring fired together, 4096 rays each, 3 bounces: pings/s per backend.
+    pub sonar_pings_per_s: Vec<(String, f64)>,
 }
 
 /// One lidar workload.
@@ -177,6 +179,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         Ok(s.rendered as f64 / s.frames_s)
     };
     let lidar = lidar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], cfg, &scene, pose, repeat)?;
+    let sonar_pings_per_s = sonar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
     let render_fps_auto = fps(Backend::Auto)?;
     let render_fps_gpu = fps(Backend::Gpu)?;
     let _ = std::fs::remove_dir_all(&out);
@@ -191,7 +194,42 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         auto_backend: crate::cast::resolve(Backend::Auto, gpu).name().into(),
         render_fps_gpu,
         lidar,
+        sonar_pings_per_s,
     })
+}
+
+/// Pings/s of a Polaroid 24-ring (4096 rays per transducer, 3 bounces, simultaneous firing).
+fn sonar_figures(
+    gpu: &Gpu,
+    casters: &[(&str, &Caster)],
+    scene: &crate::scene::Scene,
+    pose: Pose,
+    repeat: u32,
+) -> Result<Vec<(String, f64)>> {
+    use crate::sensor::sonar::{Ring, Sonar, SonarConfig};
+    let gpu_scene = crate::gpu::raycast::GpuScene::new(gpu, scene);
+    let trajectory = crate::pose::Trajectory::default();
+    let mut cfg = SonarConfig::polaroid6500();
+    cfg.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
+    let mut sonar = Sonar::new(gpu, cfg)?;
+    let mut out = Vec::new();
+    for (name, caster) in casters {
+        let ctx = crate::sensor::FrameCtx {
+            gpu,
+            caster,
+            scene: &gpu_scene,
+            frame: 0,
+            time_s: 0.0,
+            pose,
+            trajectory: &trajectory,
+            mount: Pose::IDENTITY,
+            seed: 1,
+            sensor_index: 0,
+        };
+        let (s, _) = best_of(repeat, || sonar.ping(&ctx))?;
+        out.push((name.to_string(), 1.0 / s));
+    }
+    Ok(out)
 }
 
 /// HDL-64E scans with 1 and 7 sub-rays per beam from `pose`, on each caster.
@@ -287,6 +325,9 @@ pub fn run(dir: &Path, quick: bool) -> Result<String> {
                 "  lidar {:<22} {:>8} rays, {} backend: {:>8.3} Mray/s, {:>6.2} scans/s",
                 l.workload, l.rays, l.backend, l.mrays, l.scans_per_s
             );
+        }
+        for (backend, pps) in &f.sonar_pings_per_s {
+            let _ = writeln!(s, "  sonar 24-ring x4096 rays x3 bounces, {backend} backend: {pps:.2} pings/s");
         }
         let _ = writeln!(
             s,

@@ -140,6 +140,15 @@ struct PoseKeys {
     rotation: Option<[f64; 3]>,
 }
 
+/// Parses a table holding only pose keys (`translation`, `rotation_deg` or `rotation`).
+pub fn parse_pose(mut table: toml::Table, ctx: &Ctx) -> Result<Pose> {
+    let pose = PoseKeys::take(&mut table, ctx)?;
+    if let Some(k) = table.keys().next() {
+        return Err(ctx.err(k, "unknown key; expected translation, rotation_deg or rotation"));
+    }
+    Ok(pose)
+}
+
 /// Largest coordinate accepted in a pose, m: far beyond any scene, well within f32.
 pub const MAX_COORDINATE_M: f64 = 1e7;
 

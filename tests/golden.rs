@@ -105,3 +105,42 @@ fn room_lidars() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Sonar golden of the room: the 16-transducer ring of `scenes/room.toml` (all fired
+/// together), its echo envelopes (transducers × bins) and readings.
+#[test]
+fn room_sonar_ring() {
+    use rangesim::sensor::sonar::{Ring, SonarConfig};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let spec = cfg.sensors.iter().find(|s| s.name == "sonar").expect("sonar ring in room.toml");
+    let pose = cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&spec.mount);
+    let mut sonar = SonarConfig::polaroid6500();
+    sonar.ring = Some(Ring { count: 16, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
+    let mut failures = Vec::new();
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let w = world_of(rangesim::render::load_scene(&cfg).expect("scene"), backend);
+        let ping = ping_sonar(&w, &sonar, pose, cfg.seed);
+        let echoes = ping.readings.iter().filter(|r| r.is_finite()).count();
+        assert!(echoes >= 8, "{backend:?}: only {echoes} of 16 transducers hear an echo in a closed room");
+        let envelope = ImageF32 { width: ping.bins, height: 16, channels: 1, data: ping.envelope.clone() };
+        let readings =
+            ImageF32 { width: 16, height: 1, channels: 1, data: ping.readings.iter().map(|&r| r as f32).collect() };
+        let planes = [
+            ("envelope", envelope, Tolerance { abs: 0.05, rel: 0.02, max_outliers: 16 * ping.bins as usize / 50 }),
+            // A reading may move by one bin where an echo sits on the threshold.
+            ("readings", readings, Tolerance { abs: 0.0101, rel: 0.0, max_outliers: 1 }),
+        ];
+        for (plane, image, tol) in planes {
+            let name = format!("sonar/room_ring16_{plane}");
+            let r = match backend {
+                Backend::Gpu => golden::check(&name, &image, &tol),
+                _ => golden::verify(&name, &image, &tol),
+            };
+            if let Err(e) = r {
+                failures.push(format!("{backend:?}: {e}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -132,3 +132,82 @@ fn byte_sizes() {
     assert_eq!(size_of::<GpuTriangle>(), 48);
     assert_eq!(size_of::<GpuMaterial>(), 32);
 }
+
+#[test]
+fn lidar_structs_match() {
+    check!(
+        "lidar.wgsl",
+        "LidarBeam",
+        GpuLidarBeam,
+        [
+            ("azimuth", azimuth),
+            ("elevation", elevation),
+            ("time", time),
+            ("index", index),
+            ("ring", ring),
+            ("column", column),
+        ]
+    );
+    check!("lidar.wgsl", "PoseSample", GpuPoseSample, [("rotation", rotation), ("position", position)]);
+    check!(
+        "lidar.wgsl",
+        "LidarParams",
+        GpuLidarParams,
+        [
+            ("beam_count", beam_count),
+            ("subrays", subrays),
+            ("layer", layer),
+            ("layers", layers),
+            ("pose_count", pose_count),
+            ("ranging", ranging),
+            ("returns", returns),
+            ("seed", seed),
+            ("frame", frame),
+            ("sensor", sensor),
+            ("pose_dt", pose_dt),
+            ("divergence", divergence),
+            ("min_range", min_range),
+            ("max_range", max_range),
+            ("resolution", resolution),
+            ("range_noise", range_noise),
+            ("min_separation", min_separation),
+            ("threshold", threshold),
+            ("extinction", extinction),
+            ("modulation_hz", modulation_hz),
+            ("modulation2_hz", modulation2_hz),
+            ("phase_noise", phase_noise),
+        ]
+    );
+    check!("lidar.wgsl", "LidarOut", GpuLidarOut, [("p0", p0), ("p1", p1), ("range", range), ("count", count)]);
+}
+
+#[test]
+fn sonar_structs_match() {
+    check!("sonar.wgsl", "Transducer", GpuTransducer, [("position", position), ("axis", axis), ("side", side)]);
+    check!(
+        "sonar.wgsl",
+        "SonarParams",
+        GpuSonarParams,
+        [
+            ("transducers", transducers),
+            ("rays", rays),
+            ("rx_first", rx_first),
+            ("rx_count", rx_count),
+            ("bins", bins),
+            ("beam", beam),
+            ("seed", seed),
+            ("frame", frame),
+            ("sensor", sensor),
+            ("ka", ka),
+            ("half_angle", half_angle),
+            ("max_angle", max_angle),
+            ("speed", speed),
+            ("bin_m", bin_m),
+            ("max_range", max_range),
+            ("threshold", threshold),
+            ("absorption_db_per_m", absorption_db_per_m),
+            ("bounce", bounce),
+            ("energy_norm", energy_norm),
+        ]
+    );
+}

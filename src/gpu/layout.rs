@@ -287,3 +287,62 @@ pub struct GpuLidarOut {
     /// Padding to 48 bytes.
     pub _pad: u32,
 }
+
+/// One sonar transducer of a ring, in the world frame for the current ping. WGSL twin:
+/// `Transducer` in `shaders/sonar.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuTransducer {
+    /// Face centre, m (world); w = firing time after the ping start, s.
+    pub position: [f32; 4],
+    /// Unit acoustic axis (world); w unused.
+    pub axis: [f32; 4],
+    /// A unit vector perpendicular to the axis (world), to build the sampling frame; w unused.
+    pub side: [f32; 4],
+}
+
+/// Sonar pass parameters. WGSL twin: `SonarParams` in `shaders/sonar.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuSonarParams {
+    /// Transducers in the ring.
+    pub transducers: u32,
+    /// Rays per emitter.
+    pub rays: u32,
+    /// First receiver of the current chunk.
+    pub rx_first: u32,
+    /// Receivers in the current chunk.
+    pub rx_count: u32,
+    /// Time bins per receiver.
+    pub bins: u32,
+    /// 0 piston (2·J1(x)/x), 1 lobe (cos² main lobe to `half_angle`).
+    pub beam: u32,
+    /// Seed of the run.
+    pub seed: u32,
+    /// Frame index.
+    pub frame: u32,
+    /// Sensor index in the rig.
+    pub sensor: u32,
+    /// ka of the piston (wavenumber × radius).
+    pub ka: f32,
+    /// Lobe half-angle (first null), rad.
+    pub half_angle: f32,
+    /// Largest angle sampled off the axis (transmit and receive), rad.
+    pub max_angle: f32,
+    /// Speed of sound, m/s.
+    pub speed: f32,
+    /// Range bin width, m.
+    pub bin_m: f32,
+    /// Maximum range, m.
+    pub max_range: f32,
+    /// Echo energy that triggers a reading.
+    pub threshold: f32,
+    /// Air absorption, dB/m.
+    pub absorption_db_per_m: f32,
+    /// Bounce being traced (0 = first hit).
+    pub bounce: u32,
+    /// 1 / Σ D² over one emitter's rays: each ray's share of the radiated energy.
+    pub energy_norm: f32,
+    /// Padding to a multiple of 16 bytes.
+    pub _pad: u32,
+}

@@ -31,6 +31,11 @@ pub const SHADERS: &[ShaderSource] = &[
         includes: &["shared/types.wgsl", "shared/rng.wgsl"],
     },
     ShaderSource {
+        name: "sonar.wgsl",
+        body: include_str!("../../shaders/sonar.wgsl"),
+        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
+    },
+    ShaderSource {
         name: "camera.wgsl",
         body: include_str!("../../shaders/camera.wgsl"),
         includes: &["shared/types.wgsl"],

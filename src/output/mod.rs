@@ -7,6 +7,7 @@ pub mod atomic;
 pub mod exr;
 pub mod golden;
 pub mod manifest;
+pub mod plot;
 pub mod png;
 pub mod pointcloud;
 

@@ -112,6 +112,15 @@ pub fn depth_preview(image: &ImageF32, min: f32, max: f32) -> ImageRgb8 {
     ImageRgb8 { width: image.width, height: image.height, data }
 }
 
+/// Repeats each row so that a wide, flat image (rings × azimuth, transducers × time bins) is
+/// no flatter than 8:1 when people look at it.
+pub fn stretch_rows(image: ImageRgb8) -> ImageRgb8 {
+    let k = (image.width / (8 * image.height.max(1))).max(1) as usize;
+    let row = 3 * image.width as usize;
+    let data = image.data.chunks(row).flat_map(|r| std::iter::repeat_n(r, k).flatten().copied()).collect();
+    ImageRgb8 { width: image.width, height: image.height * k as u32, data }
+}
+
 /// Quantises a float image's first channel to 16 bits: `round(v × scale)` clamped to
 /// 0..=65535; non-finite values become 0 (the "invalid" code).
 pub fn to_u16_scaled(image: &ImageF32, scale: f32) -> ImageU16 {

@@ -4,6 +4,7 @@
 
 pub mod camera;
 pub mod lidar;
+pub mod sonar;
 
 use std::fmt::Debug;
 
@@ -16,7 +17,7 @@ use crate::output::Product;
 use crate::pose::{Pose, Trajectory};
 
 /// Every `kind` the scene file accepts.
-pub const KINDS: &[&str] = &["camera", "lidar"];
+pub const KINDS: &[&str] = &["camera", "lidar", "sonar"];
 
 /// A sensor's validated configuration (parsed before any GPU work, so bad input fails fast).
 pub trait SensorConfig: Debug + Send + Sync {
@@ -69,6 +70,7 @@ pub fn parse_config(kind: &str, table: toml::Table, ctx: &Ctx) -> Result<Box<dyn
     match kind {
         "camera" => Ok(Box::new(camera::CameraConfig::parse(table, ctx)?)),
         "lidar" => Ok(Box::new(lidar::LidarConfig::parse(table, ctx)?)),
+        "sonar" => Ok(Box::new(sonar::SonarConfig::parse(table, ctx)?)),
         _ => Err(ctx.err("kind", format!("unknown sensor kind {kind:?}; expected one of {}", KINDS.join(", ")))),
     }
 }

@@ -110,3 +110,17 @@ pub fn scan_lidar(
 pub fn still(pose: Pose) -> Trajectory {
     Trajectory { keyframes: vec![(0.0, pose)] }
 }
+
+/// Pings `w` once with `cfg` from sensor world pose `pose`.
+pub fn ping_sonar(
+    w: &World,
+    cfg: &rangesim::sensor::sonar::SonarConfig,
+    pose: Pose,
+    seed: u64,
+) -> rangesim::sensor::sonar::Ping {
+    let mut sonar = rangesim::sensor::sonar::Sonar::new(gpu(), cfg.clone()).expect("sonar");
+    let trajectory = Trajectory::default();
+    let mut ctx = frame_ctx(w, pose, &trajectory);
+    ctx.seed = seed;
+    sonar.ping(&ctx).expect("ping")
+}

@@ -223,11 +223,7 @@ impl Scan {
 /// repeated so that the picture is no flatter than 8:1.
 fn preview(range: &ImageF32, min: f32) -> crate::output::ImageRgb8 {
     let max = range.data.iter().copied().filter(|v| v.is_finite()).fold(min, f32::max);
-    let rgb = png::depth_preview(range, min, if max > min { max } else { min + 1.0 });
-    let k = (rgb.width / (8 * rgb.height)).max(1) as usize;
-    let row = 3 * rgb.width as usize;
-    let data = rgb.data.chunks(row).flat_map(|r| std::iter::repeat_n(r, k).flatten().copied()).collect();
-    crate::output::ImageRgb8 { width: rgb.width, height: rgb.height * k as u32, data }
+    png::stretch_rows(png::depth_preview(range, min, if max > min { max } else { min + 1.0 }))
 }
 
 /// 16-bit intensity preview scaled so the frame's brightest return is white.

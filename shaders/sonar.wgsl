@@ -1,0 +1,218 @@
+// Sonar passes (pipelines rangesim.sonar.rays, rangesim.sonar.scatter, rangesim.sonar.bin):
+// every emitter's ping sampled by rays over its beam pattern (weighted by D²), traced through
+// specular bounces; at each hit the energy scattered back toward every receiver (a lobe around
+// the mirror direction whose width is the material's acoustic roughness) is sent along a
+// visibility ray and, if it arrives inside the receiver's listening window, binned by arrival
+// time into that receiver's echo envelope. Includes shared/types.wgsl and shared/rng.wgsl.
+// Rust side: src/sensor/sonar.rs.
+
+// Rust twin: GpuTransducer.
+struct Transducer {
+    position: vec4<f32>,
+    axis: vec4<f32>,
+    side: vec4<f32>,
+}
+
+// Rust twin: GpuSonarParams.
+struct SonarParams {
+    transducers: u32,
+    rays: u32,
+    rx_first: u32,
+    rx_count: u32,
+    bins: u32,
+    beam: u32,
+    seed: u32,
+    frame: u32,
+    sensor: u32,
+    ka: f32,
+    half_angle: f32,
+    max_angle: f32,
+    speed: f32,
+    bin_m: f32,
+    max_range: f32,
+    threshold: f32,
+    absorption_db_per_m: f32,
+    bounce: u32,
+    energy_norm: f32,
+    _pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> sp: SonarParams;
+@group(0) @binding(1) var<storage, read> transducers: array<Transducer>;
+@group(0) @binding(2) var<storage, read_write> rays: array<Ray>;
+@group(0) @binding(3) var<storage, read> hits: array<Hit>;
+@group(0) @binding(4) var<storage, read> materials: array<Material>;
+// Per path: length so far (m), energy, emitter index (as f32 bits), unused.
+@group(0) @binding(5) var<storage, read_write> paths: array<vec4<f32>>;
+// Per (path, receiver of the chunk): visibility ray toward the receiver.
+@group(0) @binding(6) var<storage, read_write> shadows: array<Ray>;
+// Per (path, receiver of the chunk): energy (0 = none) and time bin (as f32 bits).
+@group(0) @binding(7) var<storage, read_write> contribs: array<vec2<f32>>;
+// Visibility results of the shadow rays.
+@group(0) @binding(8) var<storage, read> shadow_hits: array<Hit>;
+// Echo envelopes: receivers × bins, energy in units of threshold/1024.
+@group(0) @binding(9) var<storage, read_write> envelope: array<atomic<u32>>;
+
+const TAU: f32 = 6.2831853;
+const GOLDEN_ANGLE: f32 = 2.3999632;
+const SURFACE_OFFSET: f32 = 1e-4;
+// Fixed-point scale of the envelope: units per threshold.
+const ENVELOPE_SCALE: f32 = 1024.0;
+
+fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * 64u;
+}
+
+// Bessel J1 (Abramowitz & Stegun 9.4.4 and 9.4.6). Rust twin: sonar::bessel_j1.
+fn bessel_j1(x: f32) -> f32 {
+    let ax = abs(x);
+    if ax <= 3.0 {
+        let y = (x / 3.0) * (x / 3.0);
+        return x * (0.5 + y * (-0.56249985 + y * (0.21093573 + y * (-0.03954289 + y * (0.00443319 + y * (-0.00031761 + y * 0.00001109))))));
+    }
+    let y = 3.0 / ax;
+    let f1 = 0.79788456 + y * (0.00000156 + y * (0.01659667 + y * (0.00017105 + y * (-0.00249511 + y * (0.00113653 - y * 0.00020033)))));
+    let t1 = ax - 2.35619449 + y * (0.12499612 + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
+    return sign(x) * f1 * cos(t1) / sqrt(ax);
+}
+
+// Pressure directivity D(θ): circular piston 2·J1(ka·sin θ)/(ka·sin θ), or a cos² main lobe
+// reaching zero at the half-angle. Rust twin: sonar::directivity.
+fn directivity(theta: f32) -> f32 {
+    if theta > sp.max_angle {
+        return 0.0;
+    }
+    if sp.beam == 1u {
+        if theta >= sp.half_angle {
+            return 0.0;
+        }
+        let c = cos(0.5 * 3.14159265 * theta / sp.half_angle);
+        return c * c;
+    }
+    let x = sp.ka * sin(theta);
+    if abs(x) < 1e-4 {
+        return 1.0;
+    }
+    return 2.0 * bessel_j1(x) / x;
+}
+
+@compute @workgroup_size(64)
+fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sp.transducers * sp.rays {
+        return;
+    }
+    let e = i / sp.rays;
+    let k = i % sp.rays;
+    let t = transducers[e];
+    // Fibonacci points on the cap θ ≤ max_angle (equal solid angle each), rotated per ping.
+    let key = rng_key(sp.seed, sp.frame, sp.sensor, e);
+    let cos_max = cos(sp.max_angle);
+    let cos_t = 1.0 - (f32(k) + rng_uniform(key, k)) / f32(sp.rays) * (1.0 - cos_max);
+    let theta = acos(clamp(cos_t, -1.0, 1.0));
+    let phi = f32(k) * GOLDEN_ANGLE + TAU * rng_uniform(key, 0xffffu);
+    let up = cross(t.axis.xyz, t.side.xyz);
+    let d = normalize(t.axis.xyz * cos_t + (t.side.xyz * cos(phi) + up * sin(phi)) * sin(theta));
+    let dtx = directivity(theta);
+    // Energy share of this ray: D² over Σ D² of the emitter's equal-solid-angle cells.
+    rays[i] = Ray(t.position.xyz, 0.0, d, f32_inf());
+    paths[i] = vec4<f32>(0.0, dtx * dtx * sp.energy_norm, bitcast<f32>(e), 0.0);
+}
+
+// Energy scattered from a hit toward a receiver: acoustic reflectivity × lobe around the
+// mirror direction (width from roughness) × receive directivity² × spherical spreading over
+// the whole path × air absorption.
+fn back_scatter(m: Material, mirror: vec3<f32>, to_rx: vec3<f32>, cos_rx: f32, path: f32, energy: f32) -> f32 {
+    let psi = acos(clamp(dot(mirror, to_rx), -1.0, 1.0));
+    let sigma = max(m.acoustic_roughness, 0.01) * 1.5707963;
+    let lobe = exp(-0.5 * (psi / sigma) * (psi / sigma));
+    let drx = directivity(acos(clamp(cos_rx, -1.0, 1.0)));
+    let absorb = pow(10.0, -0.1 * sp.absorption_db_per_m * path);
+    return energy * m.acoustic_reflectivity * lobe * drx * drx * absorb / (path * path);
+}
+
+@compute @workgroup_size(64)
+fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sp.transducers * sp.rays {
+        return;
+    }
+    let h = hits[i];
+    let r = rays[i];
+    let p = paths[i];
+    let base = i * sp.rx_count;
+    let alive = h.prim != NO_HIT && p.y > 0.0;
+    let hit_point = r.origin + r.dir * h.t;
+    let mirror = r.dir - 2.0 * dot(r.dir, h.normal) * h.normal;
+    let e = bitcast<u32>(p.z);
+    let t_emit = transducers[e].position.w;
+    var m = materials[0];
+    if alive {
+        m = materials[h.material];
+    }
+    for (var c = 0u; c < sp.rx_count; c++) {
+        var contrib = vec2<f32>(0.0, 0.0);
+        var shadow = Ray(hit_point, 0.0, vec3<f32>(0.0, 0.0, 1.0), 0.0);
+        if alive {
+            let rx = transducers[sp.rx_first + c];
+            let v = rx.position.xyz - hit_point;
+            let dist = length(v);
+            let u = v / max(dist, 1e-6);
+            let cos_rx = dot(rx.axis.xyz, -u);
+            let path = p.x + h.t + dist;
+            let arrival = t_emit + path / sp.speed - rx.position.w;
+            let range = 0.5 * arrival * sp.speed;
+            if cos_rx > cos(sp.max_angle) && dot(u, h.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
+                let energy = back_scatter(m, mirror, u, cos_rx, path, p.y);
+                if energy > 1e-4 * sp.threshold {
+                    let bin = u32(range / sp.bin_m);
+                    contrib = vec2<f32>(energy, bitcast<f32>(bin));
+                    shadow = Ray(hit_point + h.normal * SURFACE_OFFSET, 0.0, u, dist - 2.0 * SURFACE_OFFSET);
+                }
+            }
+        }
+        contribs[base + c] = contrib;
+        shadows[base + c] = shadow;
+    }
+}
+
+@compute @workgroup_size(64)
+fn bin_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sp.transducers * sp.rays * sp.rx_count {
+        return;
+    }
+    let c = contribs[i];
+    if c.x <= 0.0 || shadow_hits[i].prim != NO_HIT {
+        return;
+    }
+    let rx = sp.rx_first + i % sp.rx_count;
+    let bin = bitcast<u32>(c.y);
+    let units = u32(min(c.x / sp.threshold * ENVELOPE_SCALE, 262144.0));
+    if units > 0u {
+        atomicAdd(&envelope[rx * sp.bins + bin], units);
+    }
+}
+
+// After a bounce's echoes are binned: continue every live path along the mirror direction,
+// its energy scaled by the acoustic reflectivity.
+@compute @workgroup_size(64)
+fn reflect_paths(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sp.transducers * sp.rays {
+        return;
+    }
+    let h = hits[i];
+    let r = rays[i];
+    let p = paths[i];
+    if h.prim == NO_HIT || p.y <= 0.0 {
+        rays[i] = Ray(r.origin, 0.0, r.dir, 0.0);
+        paths[i] = vec4<f32>(p.x, 0.0, p.z, 0.0);
+        return;
+    }
+    let m = materials[h.material];
+    let hit_point = r.origin + r.dir * h.t;
+    let mirror = normalize(r.dir - 2.0 * dot(r.dir, h.normal) * h.normal);
+    rays[i] = Ray(hit_point + h.normal * SURFACE_OFFSET, 0.0, mirror, f32_inf());
+    paths[i] = vec4<f32>(p.x + h.t, p.y * m.acoustic_reflectivity, p.z, 0.0);
+}
