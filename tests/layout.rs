@@ -211,3 +211,39 @@ fn sonar_structs_match() {
         ]
     );
 }
+
+#[test]
+fn structured_light_structs_match() {
+    check!(
+        "structured_light.wgsl",
+        "SlParams",
+        GpuSlParams,
+        [
+            ("axis_x", axis_x),
+            ("axis_y", axis_y),
+            ("axis_z", axis_z),
+            ("origin", origin),
+            ("projector", projector),
+            ("intrinsics", intrinsics),
+            ("width", width),
+            ("height", height),
+            ("half_window", half_window),
+            ("seed", seed),
+            ("frame", frame),
+            ("sensor", sensor),
+            ("disp_min", disp_min),
+            ("disp_max", disp_max),
+            ("fb", fb),
+            ("ref_z", ref_z),
+            ("gain", gain),
+            ("ambient", ambient),
+            ("read_noise", read_noise),
+            ("shot_k", shot_k),
+            ("ncc_min", ncc_min),
+            ("ncc_margin", ncc_margin),
+            ("min_depth", min_depth),
+            ("max_depth", max_depth),
+            ("subpixel", subpixel),
+        ]
+    );
+}

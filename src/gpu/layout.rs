@@ -346,3 +346,61 @@ pub struct GpuSonarParams {
     /// Padding to a multiple of 16 bytes.
     pub _pad: u32,
 }
+
+/// Structured-light camera parameters. WGSL twin: `SlParams` in `shaders/structured_light.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuSlParams {
+    /// World-from-optical rotation, column 0 (image right); w unused.
+    pub axis_x: [f32; 4],
+    /// Column 1 (image down); w unused.
+    pub axis_y: [f32; 4],
+    /// Column 2 (forward); w unused.
+    pub axis_z: [f32; 4],
+    /// Camera centre (world, m); w unused.
+    pub origin: [f32; 4],
+    /// Projector centre (world, m): the camera centre + baseline along image right; w unused.
+    pub projector: [f32; 4],
+    /// Camera fx, fy, cx, cy (px); the projector shares them.
+    pub intrinsics: [f32; 4],
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+    /// Half the matching window (4 for 9 × 9).
+    pub half_window: u32,
+    /// Seed of the run.
+    pub seed: u32,
+    /// Frame index.
+    pub frame: u32,
+    /// Sensor index in the rig.
+    pub sensor: u32,
+    /// Smallest disparity searched (px, relative to the reference plane).
+    pub disp_min: i32,
+    /// Largest disparity searched (px).
+    pub disp_max: i32,
+    /// f·b, px·m.
+    pub fb: f32,
+    /// Distance of the reference plane, m.
+    pub ref_z: f32,
+    /// Projector power (IR of a white wall facing it at 1 m where a dot is 1).
+    pub gain: f32,
+    /// Ambient IR.
+    pub ambient: f32,
+    /// Read noise σ.
+    pub read_noise: f32,
+    /// Shot noise: σ² = shot_k · signal.
+    pub shot_k: f32,
+    /// Least normalised cross-correlation of a valid match.
+    pub ncc_min: f32,
+    /// Least margin between the best and the second-best (non-adjacent) correlation.
+    pub ncc_margin: f32,
+    /// Nearest reported depth, m.
+    pub min_depth: f32,
+    /// Farthest reported depth, m.
+    pub max_depth: f32,
+    /// Sub-pixel steps per pixel (8 for 1/8 px).
+    pub subpixel: f32,
+    /// Padding to a multiple of 16 bytes.
+    pub _pad: [u32; 5],
+}

@@ -36,6 +36,11 @@ pub const SHADERS: &[ShaderSource] = &[
         includes: &["shared/types.wgsl", "shared/rng.wgsl"],
     },
     ShaderSource {
+        name: "structured_light.wgsl",
+        body: include_str!("../../shaders/structured_light.wgsl"),
+        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
+    },
+    ShaderSource {
         name: "camera.wgsl",
         body: include_str!("../../shaders/camera.wgsl"),
         includes: &["shared/types.wgsl"],

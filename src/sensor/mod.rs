@@ -5,6 +5,7 @@
 pub mod camera;
 pub mod lidar;
 pub mod sonar;
+pub mod structured_light;
 
 use std::fmt::Debug;
 
@@ -17,7 +18,7 @@ use crate::output::Product;
 use crate::pose::{Pose, Trajectory};
 
 /// Every `kind` the scene file accepts.
-pub const KINDS: &[&str] = &["camera", "lidar", "sonar"];
+pub const KINDS: &[&str] = &["camera", "lidar", "sonar", "structured_light"];
 
 /// A sensor's validated configuration (parsed before any GPU work, so bad input fails fast).
 pub trait SensorConfig: Debug + Send + Sync {
@@ -71,6 +72,7 @@ pub fn parse_config(kind: &str, table: toml::Table, ctx: &Ctx) -> Result<Box<dyn
         "camera" => Ok(Box::new(camera::CameraConfig::parse(table, ctx)?)),
         "lidar" => Ok(Box::new(lidar::LidarConfig::parse(table, ctx)?)),
         "sonar" => Ok(Box::new(sonar::SonarConfig::parse(table, ctx)?)),
+        "structured_light" => Ok(Box::new(structured_light::StructuredLightConfig::parse(table, ctx)?)),
         _ => Err(ctx.err("kind", format!("unknown sensor kind {kind:?}; expected one of {}", KINDS.join(", ")))),
     }
 }

@@ -124,3 +124,18 @@ pub fn ping_sonar(
     ctx.seed = seed;
     sonar.ping(&ctx).expect("ping")
 }
+
+/// Renders one structured-light frame of `w` from sensor world pose `pose`.
+pub fn render_sl(
+    w: &World,
+    cfg: &rangesim::sensor::structured_light::StructuredLightConfig,
+    pose: Pose,
+    seed: u64,
+) -> rangesim::sensor::structured_light::SlFrame {
+    let mut sl =
+        rangesim::sensor::structured_light::StructuredLight::new(gpu(), cfg.clone()).expect("structured light");
+    let trajectory = Trajectory::default();
+    let mut ctx = frame_ctx(w, pose, &trajectory);
+    ctx.seed = seed;
+    sl.render(&ctx).expect("render")
+}

@@ -1,0 +1,235 @@
+// Structured-light depth camera passes (pipelines rangesim.structured_light.*): camera rays,
+// visibility rays toward the dot projector, the IR image (pattern × reflectivity × cos / d² +
+// ambient + shot and read noise), the reference image (the pattern on a plane at ref_z), and
+// block matching (9 × 9 normalised cross-correlation along the horizontal epipolar line,
+// parabolic sub-pixel refinement quantised to 1/8 px, depth from disparity).
+// Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/structured_light.rs.
+
+// Rust twin: GpuSlParams.
+struct SlParams {
+    axis_x: vec4<f32>,
+    axis_y: vec4<f32>,
+    axis_z: vec4<f32>,
+    origin: vec4<f32>,
+    projector: vec4<f32>,
+    intrinsics: vec4<f32>,
+    width: u32,
+    height: u32,
+    half_window: u32,
+    seed: u32,
+    frame: u32,
+    sensor: u32,
+    disp_min: i32,
+    disp_max: i32,
+    fb: f32,
+    ref_z: f32,
+    gain: f32,
+    ambient: f32,
+    read_noise: f32,
+    shot_k: f32,
+    ncc_min: f32,
+    ncc_margin: f32,
+    min_depth: f32,
+    max_depth: f32,
+    subpixel: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
+    _pad4: u32,
+}
+
+@group(0) @binding(0) var<uniform> sl: SlParams;
+@group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
+@group(0) @binding(2) var<storage, read> hits: array<Hit>;
+@group(0) @binding(3) var<storage, read> materials: array<Material>;
+@group(0) @binding(4) var<storage, read_write> shadows: array<Ray>;
+@group(0) @binding(5) var<storage, read> shadow_hits: array<Hit>;
+// The projected pattern, projector pixels (same size as the image), row-major.
+@group(0) @binding(6) var<storage, read> pattern: array<f32>;
+// The IR image.
+@group(0) @binding(7) var<storage, read_write> ir: array<f32>;
+// The reference image (the pattern seen on the plane at ref_z).
+@group(0) @binding(8) var<storage, read_write> reference: array<f32>;
+// Per pixel: depth (m, REP 118), disparity (px), best correlation, valid (1/0).
+@group(0) @binding(9) var<storage, read_write> depth: array<vec4<f32>>;
+
+fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * 64u;
+}
+
+@compute @workgroup_size(64)
+fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sl.width * sl.height {
+        return;
+    }
+    let f = sl.intrinsics;
+    let x = (f32(i % sl.width) + 0.5 - f.z) / f.x;
+    let y = (f32(i / sl.width) + 0.5 - f.w) / f.y;
+    let d = normalize(sl.axis_x.xyz * x + sl.axis_y.xyz * y + sl.axis_z.xyz);
+    rays[i] = Ray(sl.origin.xyz, 0.0, d, f32_inf());
+}
+
+@compute @workgroup_size(64)
+fn make_shadow_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sl.width * sl.height {
+        return;
+    }
+    let h = hits[i];
+    let p = rays[i].origin + rays[i].dir * h.t;
+    let v = sl.projector.xyz - p;
+    let dist = length(v);
+    var tmax = 0.0;
+    if h.prim != NO_HIT {
+        tmax = dist - 2e-4;
+    }
+    shadows[i] = Ray(p + h.normal * 1e-4, 0.0, v / max(dist, 1e-9), tmax);
+}
+
+// Bilinear sample of the pattern at projector pixel coordinates (u, v) (centres at +0.5);
+// 0 outside the projector's image.
+fn sample_pattern(u: f32, v: f32) -> f32 {
+    let x = u - 0.5;
+    let y = v - 0.5;
+    if x < 0.0 || y < 0.0 || x > f32(sl.width - 1u) || y > f32(sl.height - 1u) {
+        return 0.0;
+    }
+    let x0 = u32(floor(x));
+    let y0 = u32(floor(y));
+    let x1 = min(x0 + 1u, sl.width - 1u);
+    let y1 = min(y0 + 1u, sl.height - 1u);
+    let fx = x - f32(x0);
+    let fy = y - f32(y0);
+    let top = mix(pattern[y0 * sl.width + x0], pattern[y0 * sl.width + x1], fx);
+    let bottom = mix(pattern[y1 * sl.width + x0], pattern[y1 * sl.width + x1], fx);
+    return mix(top, bottom, fy);
+}
+
+@compute @workgroup_size(64)
+fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sl.width * sl.height {
+        return;
+    }
+    let h = hits[i];
+    var signal = 0.0;
+    if h.prim != NO_HIT && shadow_hits[i].prim == NO_HIT {
+        let p = rays[i].origin + rays[i].dir * h.t;
+        let q = p - sl.projector.xyz;
+        let zp = dot(q, sl.axis_z.xyz);
+        if zp > 0.0 {
+            let f = sl.intrinsics;
+            let u = f.x * dot(q, sl.axis_x.xyz) / zp + f.z;
+            let v = f.y * dot(q, sl.axis_y.xyz) / zp + f.w;
+            let dist2 = dot(q, q);
+            let cos_p = abs(dot(h.normal, q)) / sqrt(dist2);
+            signal = sl.gain * sample_pattern(u, v) * materials[h.material].reflectivity * cos_p / dist2;
+        }
+    }
+    let key = rng_key(sl.seed, sl.frame, sl.sensor, i);
+    let clean = signal + sl.ambient;
+    let noise = sqrt(sl.shot_k * clean) * rng_normal(key, 0u) + sl.read_noise * rng_normal(key, 1u);
+    ir[i] = max(clean + noise, 0.0);
+}
+
+// The reference: on a plane at ref_z facing the camera, pixel u sees projector column
+// u − f·b/ref_z of the same row.
+@compute @workgroup_size(64)
+fn make_reference(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sl.width * sl.height {
+        return;
+    }
+    let u = f32(i % sl.width) + 0.5;
+    let v = f32(i / sl.width) + 0.5;
+    reference[i] = sample_pattern(u - sl.fb / sl.ref_z, v);
+}
+
+// Normalised cross-correlation of the IR window at (x, y) with the reference window at
+// (x − d, y).
+fn ncc(x: i32, y: i32, d: i32) -> f32 {
+    let hw = i32(sl.half_window);
+    let w = i32(sl.width);
+    var si = 0.0;
+    var sr = 0.0;
+    var sii = 0.0;
+    var srr = 0.0;
+    var sir = 0.0;
+    for (var dy = -hw; dy <= hw; dy++) {
+        for (var dx = -hw; dx <= hw; dx++) {
+            let a = ir[(y + dy) * w + x + dx];
+            let b = reference[(y + dy) * w + x + dx - d];
+            si += a;
+            sr += b;
+            sii += a * a;
+            srr += b * b;
+            sir += a * b;
+        }
+    }
+    let n = f32((2 * hw + 1) * (2 * hw + 1));
+    let cov = sir - si * sr / n;
+    let vi = sii - si * si / n;
+    let vr = srr - sr * sr / n;
+    return cov / sqrt(max(vi * vr, 1e-20));
+}
+
+@compute @workgroup_size(64)
+fn match_blocks(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sl.width * sl.height {
+        return;
+    }
+    let x = i32(i % sl.width);
+    let y = i32(i / sl.width);
+    let hw = i32(sl.half_window);
+    var out = vec4<f32>(f32_nan(), f32_nan(), 0.0, 0.0);
+    let d_lo = max(sl.disp_min, x + hw - i32(sl.width) + 1);
+    let d_hi = min(sl.disp_max, x - hw);
+    if y < hw || y >= i32(sl.height) - hw || x < hw || x >= i32(sl.width) - hw || d_lo > d_hi {
+        depth[i] = out;
+        return;
+    }
+    var best = -2.0;
+    var best_d = d_lo;
+    for (var d = d_lo; d <= d_hi; d++) {
+        let c = ncc(x, y, d);
+        if c > best {
+            best = c;
+            best_d = d;
+        }
+    }
+    var second = -2.0;
+    for (var d = d_lo; d <= d_hi; d++) {
+        if abs(d - best_d) >= 2 {
+            second = max(second, ncc(x, y, d));
+        }
+    }
+    out.z = best;
+    // At the ends of the search range the true match may lie outside it.
+    if best < sl.ncc_min || best - second < sl.ncc_margin || best_d == d_lo || best_d == d_hi {
+        depth[i] = out;
+        return;
+    }
+    let cm = ncc(x, y, best_d - 1);
+    let cp = ncc(x, y, best_d + 1);
+    let den = cm - 2.0 * best + cp;
+    var off = 0.0;
+    if den < 0.0 {
+        off = clamp(0.5 * (cm - cp) / den, -0.5, 0.5);
+    }
+    let disp = round((f32(best_d) + off) * sl.subpixel) / sl.subpixel;
+    let inv_z = disp / sl.fb + 1.0 / sl.ref_z;
+    var z = f32_inf();
+    if inv_z > 0.0 {
+        z = 1.0 / inv_z;
+    }
+    if z < sl.min_depth {
+        z = f32_neg_inf();
+    } else if z > sl.max_depth {
+        z = f32_inf();
+    }
+    out = vec4<f32>(z, disp, best, select(0.0, 1.0, z > -1e30 && z < 1e30));
+    depth[i] = out;
+}

@@ -1,0 +1,489 @@
+//! Structured-light depth camera (Kinect v1 style): a pseudo-random dot projector beside an
+//! IR camera. Per pixel the camera ray is cast, then a visibility ray toward the projector:
+//! points the projector cannot see stay dark (the shadow band beside every object). Depth comes
+//! from block matching the IR image against the reference image (the pattern on a plane at a
+//! known distance) along the horizontal epipolar line, refined to sub-pixel and quantised to
+//! 1/8 px, so the depth step grows as z²/(f·b)/8 (2.9 mm at 1 m, 11.5 mm at 2 m for the Kinect).
+//! All per-pixel passes run in WGSL (`shaders/structured_light.wgsl`,
+//! `rangesim.structured_light.*`); the casts go through the shared stage.
+//!
+//! | key | unit | default (`kinect_v1`) | allowed |
+//! |---|---|---|---|
+//! | `preset` | – | `kinect_v1` | `kinect_v1` |
+//! | `width`, `height` | px | 640, 480 | 16..4096 |
+//! | `fx` (or `hfov_deg`), `fy`, `cx`, `cy` | px | 580, fx, w/2, h/2 | fx > 0 |
+//! | `baseline_m` | m | 0.075 | > 0, ≤ 1: projector along image right (optical +x) |
+//! | `reference_distance_m` | m | 2.0 | > 0 |
+//! | `min_depth_m`, `max_depth_m` | m | 0.7, 6.0 | reported range, 0 < min < max |
+//! | `window` | px | 9 | odd, 3..31 |
+//! | `subpixel` | – | 8 | disparity steps per pixel, 1..64 |
+//! | `disparity_min_px`, `disparity_max_px` | px | from the depth range ± 2 | min < max |
+//! | `dot_density` | – | 0.1 | dots per projector pixel, 0 < d ≤ 1 |
+//! | `dot_size_px` | px | 1.2 | dot FWHM, 0.3..10 |
+//! | `gain` | – | 2.0 | IR of a white wall at 1 m under a full dot |
+//! | `ambient` | – | 0.02 | ambient IR |
+//! | `read_noise`, `shot_k` | – | 0.005, 0.001 | read-noise σ; shot noise σ² = shot_k·signal |
+//! | `ncc_min`, `ncc_margin` | – | 0.7, 0.05 | least correlation; least lead over the runner-up |
+//!
+//! Files per frame: `ir.png` (16-bit, IR 0..1), `depth.exr` (metres, REP 118: NaN no match,
+//! +inf beyond, −inf nearer than the reported range), `depth_mm.png` (16-bit millimetres,
+//! 0 = invalid, as the device reports) and `valid.png` (65535 valid, 0 invalid).
+
+use serde::Deserialize;
+
+use crate::cast::Query;
+use crate::config::Ctx;
+use crate::cpu::rng::{rng_key, rng_uniform};
+use crate::error::{Error, Result};
+use crate::gpu::context::Binding;
+use crate::gpu::layout::{GpuHit, GpuRay, GpuSlParams};
+use crate::gpu::Gpu;
+use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::sensor::{FrameCtx, Sensor, SensorConfig};
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SlKeys {
+    preset: Option<String>,
+    width: Option<u32>,
+    height: Option<u32>,
+    fx: Option<f64>,
+    hfov_deg: Option<f64>,
+    fy: Option<f64>,
+    cx: Option<f64>,
+    cy: Option<f64>,
+    baseline_m: Option<f64>,
+    reference_distance_m: Option<f64>,
+    min_depth_m: Option<f64>,
+    max_depth_m: Option<f64>,
+    window: Option<u32>,
+    subpixel: Option<u32>,
+    disparity_min_px: Option<i32>,
+    disparity_max_px: Option<i32>,
+    dot_density: Option<f64>,
+    dot_size_px: Option<f64>,
+    gain: Option<f64>,
+    ambient: Option<f64>,
+    read_noise: Option<f64>,
+    shot_k: Option<f64>,
+    ncc_min: Option<f64>,
+    ncc_margin: Option<f64>,
+}
+
+/// Validated structured-light parameters (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+#[allow(missing_docs)]
+pub struct StructuredLightConfig {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub baseline_m: f64,
+    pub reference_distance_m: f64,
+    pub min_depth_m: f64,
+    pub max_depth_m: f64,
+    pub window: u32,
+    pub subpixel: u32,
+    pub disparity_min_px: i32,
+    pub disparity_max_px: i32,
+    pub dot_density: f64,
+    pub dot_size_px: f64,
+    pub gain: f64,
+    pub ambient: f64,
+    pub read_noise: f64,
+    pub shot_k: f64,
+    pub ncc_min: f64,
+    pub ncc_margin: f64,
+}
+
+impl StructuredLightConfig {
+    /// Kinect v1: 640 × 480, f ≈ 580 px (57° × 43°), 7.5 cm baseline, 0.7–6 m reported.
+    pub fn kinect_v1() -> StructuredLightConfig {
+        let mut c = StructuredLightConfig {
+            width: 640,
+            height: 480,
+            fx: 580.0,
+            fy: 580.0,
+            cx: 320.0,
+            cy: 240.0,
+            baseline_m: 0.075,
+            reference_distance_m: 2.0,
+            min_depth_m: 0.7,
+            max_depth_m: 6.0,
+            window: 9,
+            subpixel: 8,
+            disparity_min_px: 0,
+            disparity_max_px: 0,
+            dot_density: 0.1,
+            dot_size_px: 1.2,
+            gain: 2.0,
+            ambient: 0.02,
+            read_noise: 0.005,
+            shot_k: 0.001,
+            ncc_min: 0.7,
+            ncc_margin: 0.05,
+        };
+        c.set_disparity_range();
+        c
+    }
+
+    /// The same device at a reduced resolution (intrinsics scaled), e.g. for tests.
+    pub fn scaled(&self, width: u32, height: u32) -> StructuredLightConfig {
+        let s = width as f64 / self.width as f64;
+        let mut c = StructuredLightConfig {
+            width,
+            height,
+            fx: self.fx * s,
+            fy: self.fy * s,
+            cx: self.cx * s,
+            cy: self.cy * height as f64 / self.height as f64,
+            ..self.clone()
+        };
+        c.set_disparity_range();
+        c
+    }
+
+    /// f·b, px·m.
+    pub fn fb(&self) -> f64 {
+        self.fx * self.baseline_m
+    }
+
+    /// Disparity (px) of a surface at depth z relative to the reference plane.
+    pub fn disparity(&self, z: f64) -> f64 {
+        self.fb() * (1.0 / z - 1.0 / self.reference_distance_m)
+    }
+
+    /// Recomputes the search range after the geometry (f, b, reference, depth range) changed.
+    pub fn rescan_disparity_range(&mut self) {
+        self.set_disparity_range();
+    }
+
+    /// Search range from the reported depth range, two pixels wider on each side.
+    fn set_disparity_range(&mut self) {
+        self.disparity_min_px = self.disparity(self.max_depth_m).floor() as i32 - 2;
+        self.disparity_max_px = self.disparity(self.min_depth_m).ceil() as i32 + 2;
+    }
+
+    /// Parses and validates the keys of a `[[sensor]]` table.
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<StructuredLightConfig> {
+        let k: SlKeys = ctx.parse(toml::Value::Table(table))?;
+        let mut c = match k.preset.as_deref() {
+            None | Some("kinect_v1") => Self::kinect_v1(),
+            Some(p) => return Err(ctx.err("preset", format!("unknown preset {p:?}; expected kinect_v1"))),
+        };
+        let (w0, h0) = (c.width, c.height);
+        if let Some(w) = k.width {
+            ctx.range("width", w as f64, 16.0, 4096.0)?;
+            c.width = w;
+        }
+        if let Some(h) = k.height {
+            ctx.range("height", h as f64, 16.0, 4096.0)?;
+            c.height = h;
+        }
+        if (c.width, c.height) != (w0, h0) {
+            c = Self::kinect_v1().scaled(c.width, c.height);
+        }
+        match (k.fx, k.hfov_deg) {
+            (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
+            (Some(fx), None) => {
+                ctx.range("fx", fx, 1e-3, 1e6)?;
+                c.fx = fx;
+                c.fy = fx;
+            }
+            (None, Some(h)) => {
+                if !(h > 0.0 && h < 180.0) {
+                    return Err(ctx.err("hfov_deg", format!("{h} is out of range: allowed 0 < hfov_deg < 180")));
+                }
+                c.fx = c.width as f64 / 2.0 / (h.to_radians() / 2.0).tan();
+                c.fy = c.fx;
+            }
+            (None, None) => {}
+        }
+        let set = |dst: &mut f64, v: Option<f64>, key: &str, lo: f64, hi: f64| -> Result<()> {
+            if let Some(v) = v {
+                ctx.range(key, v, lo, hi)?;
+                *dst = v;
+            }
+            Ok(())
+        };
+        set(&mut c.fy, k.fy, "fy", 1e-3, 1e6)?;
+        set(&mut c.cx, k.cx, "cx", -1e5, 1e5)?;
+        set(&mut c.cy, k.cy, "cy", -1e5, 1e5)?;
+        if let Some(b) = k.baseline_m {
+            if !(b.is_finite() && b > 0.0 && b <= 1.0) {
+                return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 1")));
+            }
+            c.baseline_m = b;
+        }
+        set(&mut c.reference_distance_m, k.reference_distance_m, "reference_distance_m", 0.01, 1e3)?;
+        set(&mut c.min_depth_m, k.min_depth_m, "min_depth_m", 0.01, 1e3)?;
+        set(&mut c.max_depth_m, k.max_depth_m, "max_depth_m", 0.01, 1e3)?;
+        if c.max_depth_m <= c.min_depth_m {
+            return Err(ctx.err("max_depth_m", format!("{} must be > min_depth_m ({})", c.max_depth_m, c.min_depth_m)));
+        }
+        if let Some(w) = k.window {
+            if w < 3 || w > 31 || w % 2 == 0 {
+                return Err(ctx.err("window", format!("{w} is not allowed: an odd size from 3 to 31")));
+            }
+            c.window = w;
+        }
+        if let Some(s) = k.subpixel {
+            ctx.range("subpixel", s as f64, 1.0, 64.0)?;
+            c.subpixel = s;
+        }
+        set(&mut c.dot_density, k.dot_density, "dot_density", 1e-4, 1.0)?;
+        set(&mut c.dot_size_px, k.dot_size_px, "dot_size_px", 0.3, 10.0)?;
+        set(&mut c.gain, k.gain, "gain", 0.0, 1e6)?;
+        set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
+        set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
+        set(&mut c.shot_k, k.shot_k, "shot_k", 0.0, 10.0)?;
+        set(&mut c.ncc_min, k.ncc_min, "ncc_min", -1.0, 1.0)?;
+        set(&mut c.ncc_margin, k.ncc_margin, "ncc_margin", 0.0, 2.0)?;
+        c.set_disparity_range();
+        if let Some(d) = k.disparity_min_px {
+            c.disparity_min_px = d;
+        }
+        if let Some(d) = k.disparity_max_px {
+            c.disparity_max_px = d;
+        }
+        if c.disparity_min_px >= c.disparity_max_px {
+            return Err(ctx.err(
+                "disparity_max_px",
+                format!(
+                    "the disparity range {}..{} px is empty: it needs min < max",
+                    c.disparity_min_px, c.disparity_max_px
+                ),
+            ));
+        }
+        Ok(c)
+    }
+
+    /// The projected dot pattern (projector pixels, row-major): `dot_density` dots per pixel at
+    /// seeded uniform positions, each a Gaussian of FWHM `dot_size_px`, clamped to 1.
+    pub fn pattern(&self, seed: u32, sensor: u32) -> Vec<f32> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut p = vec![0f32; w * h];
+        let dots = (self.dot_density * (w * h) as f64).round() as u32;
+        let key = rng_key(seed, 0, sensor, 0x5eed);
+        let sigma = self.dot_size_px / 2.3548;
+        let reach = (3.0 * sigma).ceil() as i64;
+        for k in 0..dots {
+            let x = rng_uniform(key, 2 * k) as f64 * w as f64;
+            let y = rng_uniform(key, 2 * k + 1) as f64 * h as f64;
+            for py in (y as i64 - reach).max(0)..=(y as i64 + reach).min(h as i64 - 1) {
+                for px in (x as i64 - reach).max(0)..=(x as i64 + reach).min(w as i64 - 1) {
+                    let dx = px as f64 + 0.5 - x;
+                    let dy = py as f64 + 0.5 - y;
+                    let v = (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp();
+                    let cell = &mut p[py as usize * w + px as usize];
+                    *cell = (*cell + v as f32).min(1.0);
+                }
+            }
+        }
+        p
+    }
+}
+
+impl SensorConfig for StructuredLightConfig {
+    fn kind(&self) -> &'static str {
+        "structured_light"
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        serde_json::json!({
+            "width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
+            "baseline_m": self.baseline_m, "projector": "along optical +x (image right)",
+            "reference_distance_m": self.reference_distance_m, "min_depth_m": self.min_depth_m,
+            "max_depth_m": self.max_depth_m, "window": self.window, "subpixel": self.subpixel,
+            "disparity_range_px": [self.disparity_min_px, self.disparity_max_px],
+            "depth_step_at_1m_m": 1.0 / (self.fb() * self.subpixel as f64),
+            "dot_density": self.dot_density, "dot_size_px": self.dot_size_px, "gain": self.gain,
+            "ambient": self.ambient, "read_noise": self.read_noise, "shot_k": self.shot_k,
+            "ncc_min": self.ncc_min, "ncc_margin": self.ncc_margin,
+            "frame": "optical (z forward, x right, y down)",
+        })
+    }
+
+    fn outputs(&self) -> Vec<String> {
+        ["ir.png", "depth.exr", "depth_mm.png", "valid.png"].iter().map(|s| s.to_string()).collect()
+    }
+
+    fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(StructuredLight::new(gpu, self.clone())?))
+    }
+}
+
+/// A structured-light camera with its passes and buffers.
+pub struct StructuredLight {
+    cfg: StructuredLightConfig,
+    layout: wgpu::BindGroupLayout,
+    passes: [wgpu::ComputePipeline; 5],
+    params: wgpu::Buffer,
+    rays: wgpu::Buffer,
+    hits: wgpu::Buffer,
+    shadows: wgpu::Buffer,
+    shadow_hits: wgpu::Buffer,
+    pattern: wgpu::Buffer,
+    ir: wgpu::Buffer,
+    reference: wgpu::Buffer,
+    depth: wgpu::Buffer,
+    pattern_seed: Option<u64>,
+}
+
+/// One frame: IR image, depth, validity.
+#[derive(Debug, Clone)]
+pub struct SlFrame {
+    /// IR intensity per pixel.
+    pub ir: Vec<f32>,
+    /// Depth per pixel, m (REP 118).
+    pub depth: Vec<f32>,
+    /// Disparity per pixel, px (NaN where unmatched).
+    pub disparity: Vec<f32>,
+    /// Valid pixels.
+    pub valid: Vec<bool>,
+}
+
+impl StructuredLight {
+    /// Builds the passes and buffers.
+    pub fn new(gpu: &Gpu, cfg: StructuredLightConfig) -> Result<StructuredLight> {
+        let n = cfg.width as u64 * cfg.height as u64;
+        if n * 32 > gpu.max_binding_bytes() {
+            return Err(Error::Limit(format!(
+                "{}×{} rays do not fit one binding of {}",
+                cfg.width, cfg.height, gpu.info.name
+            )));
+        }
+        use Binding::*;
+        let layout = gpu.layout(
+            "rangesim.structured_light",
+            &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite],
+        );
+        let module = gpu.shader("structured_light.wgsl");
+        let p = |label: &str, entry: &str| gpu.pipeline(label, &module, entry, &layout);
+        let ray = std::mem::size_of::<GpuRay>() as u64;
+        let hit = std::mem::size_of::<GpuHit>() as u64;
+        Ok(StructuredLight {
+            passes: [
+                p("rangesim.structured_light.rays", "make_rays"),
+                p("rangesim.structured_light.shadow_rays", "make_shadow_rays"),
+                p("rangesim.structured_light.ir", "shade"),
+                p("rangesim.structured_light.reference", "make_reference"),
+                p("rangesim.structured_light.match", "match_blocks"),
+            ],
+            layout,
+            params: gpu.uniform("rangesim.structured_light.params", std::mem::size_of::<GpuSlParams>() as u64),
+            rays: gpu.storage("rangesim.structured_light.rays", n * ray),
+            hits: gpu.storage("rangesim.structured_light.hits", n * hit),
+            shadows: gpu.storage("rangesim.structured_light.shadows", n * ray),
+            shadow_hits: gpu.storage("rangesim.structured_light.shadow_hits", n * hit),
+            pattern: gpu.storage("rangesim.structured_light.pattern", n * 4),
+            ir: gpu.storage("rangesim.structured_light.ir", n * 4),
+            reference: gpu.storage("rangesim.structured_light.reference", n * 4),
+            depth: gpu.storage("rangesim.structured_light.depth", n * 16),
+            pattern_seed: None,
+            cfg,
+        })
+    }
+
+    fn params(&self, ctx: &FrameCtx) -> GpuSlParams {
+        let c = &self.cfg;
+        let axis = |v: glam::DVec3| {
+            let w = ctx.pose.rotation * v;
+            [w.x as f32, w.y as f32, w.z as f32, 0.0]
+        };
+        let o = ctx.pose.translation;
+        let p = ctx.pose.transform_point(glam::DVec3::new(0.0, -c.baseline_m, 0.0));
+        GpuSlParams {
+            axis_x: axis(glam::DVec3::NEG_Y),
+            axis_y: axis(glam::DVec3::NEG_Z),
+            axis_z: axis(glam::DVec3::X),
+            origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
+            projector: [p.x as f32, p.y as f32, p.z as f32, 0.0],
+            intrinsics: [c.fx as f32, c.fy as f32, c.cx as f32, c.cy as f32],
+            width: c.width,
+            height: c.height,
+            half_window: c.window / 2,
+            seed: (ctx.seed ^ (ctx.seed >> 32)) as u32,
+            frame: ctx.frame,
+            sensor: ctx.sensor_index,
+            disp_min: c.disparity_min_px,
+            disp_max: c.disparity_max_px,
+            fb: c.fb() as f32,
+            ref_z: c.reference_distance_m as f32,
+            gain: c.gain as f32,
+            ambient: c.ambient as f32,
+            read_noise: c.read_noise as f32,
+            shot_k: c.shot_k as f32,
+            ncc_min: c.ncc_min as f32,
+            ncc_margin: c.ncc_margin as f32,
+            min_depth: c.min_depth_m as f32,
+            max_depth: c.max_depth_m as f32,
+            subpixel: c.subpixel as f32,
+            _pad: [0; 5],
+        }
+    }
+
+    /// Renders the IR image and matches it (the pattern and reference are made once per seed).
+    pub fn render(&mut self, ctx: &FrameCtx) -> Result<SlFrame> {
+        let gpu = ctx.gpu;
+        let n = self.cfg.width * self.cfg.height;
+        let params = self.params(ctx);
+        gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+        let bind = gpu.bind(
+            "rangesim.structured_light",
+            &self.layout,
+            &[
+                self.params.as_entire_binding(),
+                self.rays.as_entire_binding(),
+                self.hits.as_entire_binding(),
+                ctx.scene.materials.as_entire_binding(),
+                self.shadows.as_entire_binding(),
+                self.shadow_hits.as_entire_binding(),
+                self.pattern.as_entire_binding(),
+                self.ir.as_entire_binding(),
+                self.reference.as_entire_binding(),
+                self.depth.as_entire_binding(),
+            ],
+        );
+        let [rays, shadow_rays, shade, reference, matching] = &self.passes;
+        if self.pattern_seed != Some(ctx.seed) {
+            let pattern = self.cfg.pattern(params.seed, ctx.sensor_index);
+            gpu.queue.write_buffer(&self.pattern, 0, bytemuck::cast_slice(&pattern));
+            gpu.dispatch("rangesim.structured_light.reference", reference, &bind, n);
+            self.pattern_seed = Some(ctx.seed);
+        }
+        gpu.dispatch("rangesim.structured_light.rays", rays, &bind, n);
+        ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest)?;
+        gpu.dispatch("rangesim.structured_light.shadow_rays", shadow_rays, &bind, n);
+        ctx.caster.cast_device(gpu, &self.shadows, &self.shadow_hits, n, Query::Any)?;
+        gpu.dispatch("rangesim.structured_light.ir", shade, &bind, n);
+        gpu.dispatch("rangesim.structured_light.match", matching, &bind, n);
+        let ir: Vec<f32> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.ir, 0, n as u64 * 4)?);
+        let d: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.depth, 0, n as u64 * 16)?);
+        Ok(SlFrame {
+            ir,
+            depth: d.iter().map(|p| p[0]).collect(),
+            disparity: d.iter().map(|p| p[1]).collect(),
+            valid: d.iter().map(|p| p[3] > 0.5).collect(),
+        })
+    }
+}
+
+impl Sensor for StructuredLight {
+    fn capture(&mut self, ctx: &FrameCtx) -> Result<Vec<Product>> {
+        let f = self.render(ctx)?;
+        let (width, height) = (self.cfg.width, self.cfg.height);
+        let img = |data| ImageF32 { width, height, channels: 1, data };
+        let depth = img(f.depth);
+        let ir = png::to_u16_scaled(&img(f.ir), 65535.0);
+        let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };
+        Ok(vec![
+            Product::Png16 { kind: "ir".into(), image: ir },
+            Product::Png16 { kind: "depth_mm".into(), image: png::to_u16_scaled(&depth, 1000.0) },
+            Product::Png16 { kind: "valid".into(), image: valid },
+            Product::Exr { kind: "depth".into(), image: depth },
+        ])
+    }
+}

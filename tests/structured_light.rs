@@ -1,0 +1,165 @@
+//! Structured light against the device geometry: depth of flat walls and its 1/8-px
+//! quantisation steps z²/(f·b)/8, the projector shadow band beside a box, the reported range,
+//! reflectivity and range against validity, determinism of the speckle.
+
+mod common;
+
+use common::*;
+use glam::Vec3;
+use rangesim::cast::Backend;
+use rangesim::pose::Pose;
+use rangesim::sensor::structured_light::StructuredLightConfig;
+
+/// A wall facing the sensor (which looks along +x) at distance `x`, 40 m square.
+fn wall(x: f32) -> [[Vec3; 3]; 2] {
+    quad(Vec3::new(x, 0.0, 0.0), Vec3::new(0.0, 20.0, 0.0), Vec3::new(0.0, 0.0, 20.0))
+}
+
+/// The Kinect at a quarter of its resolution (160 × 120, f = 145 px) with a 4× baseline
+/// (0.3 m), so that f·b = 43.5 px·m and disparities and depth steps are the device's.
+fn kinect_small() -> StructuredLightConfig {
+    let mut c = StructuredLightConfig::kinect_v1().scaled(160, 120);
+    c.baseline_m *= 4.0;
+    c.rescan_disparity_range();
+    c
+}
+
+fn median(mut v: Vec<f32>) -> f32 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Flat walls at 1, 2 and 3 m: the median depth is within 1 % of the truth and the depth values
+/// are quantised: distinct values differ by the depth of a 1/8 px disparity step,
+/// Δz = z²/(f·b)/8 (with the full-resolution Kinect: 2.9 mm at 1 m, 11.5 mm at 2 m).
+#[test]
+fn flat_walls_depth_and_quantisation() {
+    let full = StructuredLightConfig::kinect_v1();
+    assert!((1.0 / (full.fb() * 8.0) - 0.002874).abs() < 1e-5, "step at 1 m");
+    assert!((4.0 / (full.fb() * 8.0) - 0.011494).abs() < 1e-5, "step at 2 m");
+    let cfg = kinect_small();
+    for z in [1.0f32, 2.0, 3.0] {
+        let w = world(wall(z).to_vec(), vec![0, 0], vec![material("wall", 0.8)], Backend::Gpu);
+        let f = render_sl(&w, &cfg, Pose::IDENTITY, 1);
+        let valid: Vec<f32> = f.depth.iter().zip(&f.valid).filter(|(_, v)| **v).map(|(d, _)| *d).collect();
+        assert!(valid.len() > f.depth.len() / 2, "z {z}: only {} valid pixels", valid.len());
+        let m = median(valid.clone());
+        assert!((m - z).abs() < 0.01 * z, "z {z}: median {m}");
+        // Every valid depth is 1/(d/fb + 1/z_ref) for a disparity d on the 1/8 px grid.
+        for (&d, &disp) in f.depth.iter().zip(&f.disparity).filter(|(d, _)| d.is_finite()) {
+            let q = disp * 8.0;
+            assert!((q - q.round()).abs() < 1e-3, "disparity {disp} not on the 1/8 px grid");
+            let want = 1.0 / (disp as f64 / cfg.fb() + 1.0 / cfg.reference_distance_m);
+            assert!((d as f64 - want).abs() < 1e-5 * want, "depth {d} vs {want}");
+        }
+        // Adjacent disparity levels (1/8 px apart) are Δz = z²/(f·b)/8 apart in depth.
+        let mut levels: Vec<(i64, f64)> = f
+            .depth
+            .iter()
+            .zip(&f.disparity)
+            .filter(|(d, _)| d.is_finite())
+            .map(|(&d, &disp)| ((disp * 8.0).round() as i64, d as f64))
+            .collect();
+        levels.sort_by_key(|l| l.0);
+        levels.dedup_by_key(|l| l.0);
+        let mut adjacent = 0;
+        for pair in levels.windows(2).filter(|p| p[1].0 - p[0].0 == 1) {
+            let z_mid = 0.5 * (pair[0].1 + pair[1].1);
+            let step = z_mid * z_mid / (cfg.fb() * 8.0);
+            let gap = pair[0].1 - pair[1].1;
+            assert!((gap / step - 1.0).abs() < 0.02, "z {z}: step {gap} vs {step}");
+            adjacent += 1;
+        }
+        assert!(adjacent >= 1, "z {z}: no adjacent disparity levels to compare");
+    }
+}
+
+/// A box face at 1 m in front of a wall at 2 m: the projector (to the right, optical +x)
+/// cannot light a band of the wall just left of the box, f·b·(1/1 − 1/2) = 21.75 px wide.
+/// Those pixels are invalid; there is no such band right of the box.
+#[test]
+fn projector_shadow_band_beside_a_box() {
+    let cfg = kinect_small();
+    // Box face spans optical x from −0.1 to +0.1 m at 1 m (body y from +0.1 to −0.1).
+    let face = quad(Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 0.1, 0.0), Vec3::new(0.0, 0.0, 0.3));
+    let tris = [face, wall(2.0)].concat();
+    let w = world(tris, vec![0, 0, 0, 0], vec![material("white", 0.8)], Backend::Gpu);
+    let f = render_sl(&w, &cfg, Pose::IDENTITY, 1);
+    // Under flood light (dense, large dots) the shadow is the only dark part of the wall.
+    let mut flood_cfg = cfg.clone();
+    flood_cfg.dot_density = 1.0;
+    flood_cfg.dot_size_px = 4.0;
+    let flood = render_sl(&w, &flood_cfg, Pose::IDENTITY, 1);
+    let row = 60usize;
+    let px = |x: usize| row * 160 + x;
+    // The box's left edge (optical x = −0.1 at 1 m) is at column cx − fx·0.1 = 80 − 14.5 = 65.5.
+    let left_edge = 65usize;
+    let band = cfg.fb() * (1.0 - 0.5);
+    let shadowed: Vec<usize> = (left_edge.saturating_sub(40)..left_edge).filter(|&x| flood.ir[px(x)] < 0.05).collect();
+    assert!(
+        (shadowed.len() as f64 - band).abs() <= 1.5,
+        "shadow band {} px wide ({shadowed:?}), expected {band:.1}",
+        shadowed.len()
+    );
+    // Shadowed pixels have no depth; the right side of the box has no shadow.
+    let invalid_left = (left_edge - band as usize..left_edge).filter(|&x| !f.valid[px(x)]).count();
+    assert!(invalid_left as f64 >= band - 1.5, "{invalid_left} invalid pixels left of the box");
+    let right_edge = 94usize;
+    let dark_right = (right_edge + 1..right_edge + 20).filter(|&x| flood.ir[px(x)] < 0.05).count();
+    assert!(dark_right <= 1, "no shadow on the projector's side: {dark_right}");
+}
+
+/// Outside the reported range (0.7–6 m) there is no valid depth: a wall at 8 m or 0.5 m is
+/// invalid everywhere.
+#[test]
+fn out_of_range_walls_are_invalid() {
+    let cfg = kinect_small();
+    for z in [8.0f32, 0.5] {
+        let w = world(wall(z).to_vec(), vec![0, 0], vec![material("wall", 0.8)], Backend::Gpu);
+        let f = render_sl(&w, &cfg, Pose::IDENTITY, 1);
+        let valid = f.valid.iter().filter(|v| **v).count();
+        assert!(valid < f.valid.len() / 100, "z {z}: {valid} valid pixels");
+    }
+}
+
+/// A dark wall at 3.5 m yields more invalid pixels than a bright one at the same distance.
+#[test]
+fn dark_far_walls_lose_depth() {
+    let cfg = kinect_small();
+    let invalid = |rho: f32| {
+        let w = world(wall(3.5).to_vec(), vec![0, 0], vec![material("w", rho)], Backend::Gpu);
+        render_sl(&w, &cfg, Pose::IDENTITY, 1).valid.iter().filter(|v| !**v).count()
+    };
+    let (bright, dark) = (invalid(0.9), invalid(0.03));
+    assert!(dark > bright + 500, "invalid pixels: dark {dark}, bright {bright}");
+}
+
+/// The same seed gives identical images; another seed another speckle.
+#[test]
+fn speckle_is_seeded() {
+    let cfg = kinect_small();
+    let w = world(wall(1.5).to_vec(), vec![0, 0], vec![material("wall", 0.8)], Backend::Gpu);
+    let a = render_sl(&w, &cfg, Pose::IDENTITY, 3);
+    let b = render_sl(&w, &cfg, Pose::IDENTITY, 3);
+    let c = render_sl(&w, &cfg, Pose::IDENTITY, 4);
+    assert_eq!(a.ir, b.ir);
+    assert_eq!(
+        a.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    assert_ne!(a.ir, c.ir);
+}
+
+/// The CPU cast backend gives the same depth.
+#[test]
+fn backends_agree() {
+    let cfg = kinect_small();
+    let face = quad(Vec3::new(1.2, 0.2, 0.0), Vec3::new(0.0, 0.2, 0.0), Vec3::new(0.0, 0.0, 0.2));
+    let tris = [face, wall(2.5)].concat();
+    let g =
+        render_sl(&world(tris.clone(), vec![0; 4], vec![material("w", 0.7)], Backend::Gpu), &cfg, Pose::IDENTITY, 1);
+    let c = render_sl(&world(tris, vec![0; 4], vec![material("w", 0.7)], Backend::Cpu), &cfg, Pose::IDENTITY, 1);
+    let differ =
+        g.depth.iter().zip(&c.depth).filter(|(a, b)| a.to_bits() != b.to_bits() && (*a - *b).abs() > 1e-4).count();
+    assert!(differ < g.depth.len() / 200, "{differ} pixels differ");
+}
