@@ -1117,6 +1117,13 @@ kind = \"sonar\"
 preset = \"polaroid6500\"
 translation = [0.8, 0.8, 0.5]
 ring = { count = 16, radius_m = 0.2 }
+
+[[sensor]]
+name = \"kinect\"
+kind = \"structured_light\"
+preset = \"kinect_v1\"
+translation = [0.8, 0.8, 1.0]
+rotation_deg = [0.0, 0.0, 30.0]
 ";
 
 const YARD_LIDARS: &str = "

@@ -66,6 +66,8 @@ pub struct SceneFigures {
     pub lidar: Vec<LidarFigures>,
     /// Sonar: a 24-transducer ring fired together, 4096 rays each, 3 bounces: pings/s per backend.
     pub sonar_pings_per_s: Vec<(String, f64)>,
+    /// Kinect v1 frames/s at 640 × 480 (camera and projector rays, IR, block matching) per backend.
+    pub structured_light_fps: Vec<(String, f64)>,
 }
 
 /// One lidar workload.
@@ -180,6 +182,8 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     };
     let lidar = lidar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], cfg, &scene, pose, repeat)?;
     let sonar_pings_per_s = sonar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
+    let structured_light_fps =
+        structured_light_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
     let render_fps_auto = fps(Backend::Auto)?;
     let render_fps_gpu = fps(Backend::Gpu)?;
     let _ = std::fs::remove_dir_all(&out);
@@ -195,7 +199,40 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         render_fps_gpu,
         lidar,
         sonar_pings_per_s,
+        structured_light_fps,
     })
+}
+
+/// Frames/s of a 640 × 480 Kinect v1 (both ray passes, IR, reference once, block matching).
+fn structured_light_figures(
+    gpu: &Gpu,
+    casters: &[(&str, &Caster)],
+    scene: &crate::scene::Scene,
+    pose: Pose,
+    repeat: u32,
+) -> Result<Vec<(String, f64)>> {
+    use crate::sensor::structured_light::{StructuredLight, StructuredLightConfig};
+    let gpu_scene = crate::gpu::raycast::GpuScene::new(gpu, scene);
+    let trajectory = crate::pose::Trajectory::default();
+    let mut sl = StructuredLight::new(gpu, StructuredLightConfig::kinect_v1())?;
+    let mut out = Vec::new();
+    for (name, caster) in casters {
+        let ctx = crate::sensor::FrameCtx {
+            gpu,
+            caster,
+            scene: &gpu_scene,
+            frame: 0,
+            time_s: 0.0,
+            pose,
+            trajectory: &trajectory,
+            mount: Pose::IDENTITY,
+            seed: 1,
+            sensor_index: 0,
+        };
+        let (s, _) = best_of(repeat, || sl.render(&ctx))?;
+        out.push((name.to_string(), 1.0 / s));
+    }
+    Ok(out)
 }
 
 /// Pings/s of a Polaroid 24-ring (4096 rays per transducer, 3 bounces, simultaneous firing).
@@ -328,6 +365,9 @@ pub fn run(dir: &Path, quick: bool) -> Result<String> {
         }
         for (backend, pps) in &f.sonar_pings_per_s {
             let _ = writeln!(s, "  sonar 24-ring x4096 rays x3 bounces, {backend} backend: {pps:.2} pings/s");
+        }
+        for (backend, fps) in &f.structured_light_fps {
+            let _ = writeln!(s, "  structured light 640x480 (Kinect v1), {backend} backend: {fps:.2} frames/s");
         }
         let _ = writeln!(
             s,

@@ -144,3 +144,47 @@ fn room_sonar_ring() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Structured-light golden of the room: the Kinect (`kinect`) of `scenes/room.toml` at
+/// 160 × 120 (intrinsics scaled): IR, depth and validity.
+#[test]
+fn room_structured_light() {
+    use rangesim::sensor::structured_light::StructuredLightConfig;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let spec = cfg.sensors.iter().find(|s| s.name == "kinect").expect("kinect in room.toml");
+    let pose = cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&spec.mount);
+    let sl = StructuredLightConfig::kinect_v1().scaled(160, 120);
+    let mut failures = Vec::new();
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let w = world_of(rangesim::render::load_scene(&cfg).expect("scene"), backend);
+        let f = render_sl(&w, &sl, pose, cfg.seed);
+        let valid = f.valid.iter().filter(|v| **v).count();
+        // At a quarter of the resolution the 9 × 9 window spans depth edges often: about a fifth
+        // of the pixels match.
+        assert!(valid > f.valid.len() / 10, "{backend:?}: only {valid} valid pixels");
+        let img = |data: Vec<f32>| ImageF32 { width: 160, height: 120, channels: 1, data };
+        let outliers = 160 * 120 / 50;
+        let planes = [
+            ("ir", img(f.ir.clone()), Tolerance { abs: 1e-3, rel: 1e-3, max_outliers: outliers }),
+            // A disparity on a 1/8 px rounding boundary may land on the next level.
+            ("depth", img(f.depth.clone()), Tolerance { abs: 1e-3, rel: 0.02, max_outliers: outliers }),
+            (
+                "valid",
+                img(f.valid.iter().map(|&v| v as u8 as f32).collect()),
+                Tolerance { abs: 0.0, rel: 0.0, max_outliers: outliers },
+            ),
+        ];
+        for (plane, image, tol) in planes {
+            let name = format!("structured_light/room_kinect_{plane}");
+            let r = match backend {
+                Backend::Gpu => golden::check(&name, &image, &tol),
+                _ => golden::verify(&name, &image, &tol),
+            };
+            if let Err(e) = r {
+                failures.push(format!("{backend:?}: {e}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

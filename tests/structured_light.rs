@@ -163,3 +163,34 @@ fn backends_agree() {
         g.depth.iter().zip(&c.depth).filter(|(a, b)| a.to_bits() != b.to_bits() && (*a - *b).abs() > 1e-4).count();
     assert!(differ < g.depth.len() / 200, "{differ} pixels differ");
 }
+
+/// Bad input: each names the file, the key and what is allowed.
+#[test]
+fn bad_structured_light_parameters() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
+    let cases = [
+        ("baseline_m = 0", "sensor[0].baseline_m", "0 < baseline_m"),
+        ("window = 8", "sensor[0].window", "odd size from 3 to 31"),
+        ("window = 1", "sensor[0].window", "odd size from 3 to 31"),
+        ("disparity_min_px = 10\ndisparity_max_px = 10", "sensor[0].disparity_max_px", "empty"),
+        ("min_depth_m = 3\nmax_depth_m = 2", "sensor[0].max_depth_m", "min_depth_m"),
+        ("preset = \"kinect_v2\"", "sensor[0].preset", "kinect_v1"),
+        ("width = 8", "sensor[0].width", "16 to 4096"),
+        ("dot_density = 0", "sensor[0].dot_density", "0.0001"),
+        ("fx = 500\nhfov_deg = 60", "sensor[0].fx", "not both"),
+    ];
+    for (keys, key, allowed) in cases {
+        let scene = dir.path().join("scene.toml");
+        std::fs::write(
+            &scene,
+            format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"structured_light\"\n{keys}\n"),
+        )
+        .expect("toml");
+        let msg = match rangesim::config::load(&scene) {
+            Ok(_) => panic!("{keys}: accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
+    }
+}
