@@ -247,3 +247,35 @@ fn structured_light_structs_match() {
         ]
     );
 }
+
+#[test]
+fn light_striper_structs_match() {
+    check!(
+        "light_striper.wgsl",
+        "StriperParams",
+        GpuStriperParams,
+        [
+            ("axis_x", axis_x),
+            ("axis_y", axis_y),
+            ("axis_z", axis_z),
+            ("origin", origin),
+            ("projector", projector),
+            ("plane", plane),
+            ("body_x", body_x),
+            ("body_y", body_y),
+            ("body_z", body_z),
+            ("intrinsics", intrinsics),
+            ("width", width),
+            ("height", height),
+            ("seed", seed),
+            ("frame", frame),
+            ("sheet_sigma", sheet_sigma),
+            ("gain", gain),
+            ("ambient", ambient),
+            ("read_noise", read_noise),
+            ("threshold", threshold),
+            ("sensor", sensor),
+        ]
+    );
+    check!("light_striper.wgsl", "StripePoint", GpuStripePoint, [("point", point), ("row", row)]);
+}

@@ -404,3 +404,62 @@ pub struct GpuSlParams {
     /// Padding to a multiple of 16 bytes.
     pub _pad: [u32; 5],
 }
+
+/// Light-striper parameters. WGSL twin: `StriperParams` in `shaders/light_striper.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuStriperParams {
+    /// World-from-optical rotation, column 0 (image right); w unused.
+    pub axis_x: [f32; 4],
+    /// Column 1 (image down); w unused.
+    pub axis_y: [f32; 4],
+    /// Column 2 (forward); w unused.
+    pub axis_z: [f32; 4],
+    /// Camera centre (world, m); w unused.
+    pub origin: [f32; 4],
+    /// Stripe projector centre (world, m); w unused.
+    pub projector: [f32; 4],
+    /// Unit normal of the light plane (world); w = its offset n·projector.
+    pub plane: [f32; 4],
+    /// Sensor body frame x (forward), y (left), z (up) in the world, for the profile points.
+    pub body_x: [f32; 4],
+    /// Body y axis (world).
+    pub body_y: [f32; 4],
+    /// Body z axis (world).
+    pub body_z: [f32; 4],
+    /// fx, fy, cx, cy (px).
+    pub intrinsics: [f32; 4],
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+    /// Seed of the run.
+    pub seed: u32,
+    /// Frame index.
+    pub frame: u32,
+    /// Angular half-width (σ) of the light sheet, rad.
+    pub sheet_sigma: f32,
+    /// Stripe power (a white surface facing it at 1 m on the sheet's centre).
+    pub gain: f32,
+    /// Ambient light.
+    pub ambient: f32,
+    /// Read noise σ.
+    pub read_noise: f32,
+    /// Least peak brightness of a detected stripe.
+    pub threshold: f32,
+    /// Sensor index in the rig.
+    pub sensor: u32,
+    /// Padding to a multiple of 16 bytes.
+    pub _pad: [u32; 2],
+}
+
+/// One column's stripe. WGSL twin: `StripePoint` in `shaders/light_striper.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuStripePoint {
+    /// Triangulated point in the sensor body frame (m); w = range from the camera (m). NaN
+    /// where the column has no stripe.
+    pub point: [f32; 4],
+    /// Sub-pixel stripe row (NaN where none), peak brightness, unused, unused.
+    pub row: [f32; 4],
+}

@@ -41,6 +41,11 @@ pub const SHADERS: &[ShaderSource] = &[
         includes: &["shared/types.wgsl", "shared/rng.wgsl"],
     },
     ShaderSource {
+        name: "light_striper.wgsl",
+        body: include_str!("../../shaders/light_striper.wgsl"),
+        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
+    },
+    ShaderSource {
         name: "camera.wgsl",
         body: include_str!("../../shaders/camera.wgsl"),
         includes: &["shared/types.wgsl"],

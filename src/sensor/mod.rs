@@ -4,6 +4,7 @@
 
 pub mod camera;
 pub mod lidar;
+pub mod light_striper;
 pub mod sonar;
 pub mod structured_light;
 
@@ -18,7 +19,7 @@ use crate::output::Product;
 use crate::pose::{Pose, Trajectory};
 
 /// Every `kind` the scene file accepts.
-pub const KINDS: &[&str] = &["camera", "lidar", "sonar", "structured_light"];
+pub const KINDS: &[&str] = &["camera", "lidar", "sonar", "structured_light", "light_striper"];
 
 /// A sensor's validated configuration (parsed before any GPU work, so bad input fails fast).
 pub trait SensorConfig: Debug + Send + Sync {
@@ -73,6 +74,7 @@ pub fn parse_config(kind: &str, table: toml::Table, ctx: &Ctx) -> Result<Box<dyn
         "lidar" => Ok(Box::new(lidar::LidarConfig::parse(table, ctx)?)),
         "sonar" => Ok(Box::new(sonar::SonarConfig::parse(table, ctx)?)),
         "structured_light" => Ok(Box::new(structured_light::StructuredLightConfig::parse(table, ctx)?)),
+        "light_striper" => Ok(Box::new(light_striper::LightStriperConfig::parse(table, ctx)?)),
         _ => Err(ctx.err("kind", format!("unknown sensor kind {kind:?}; expected one of {}", KINDS.join(", ")))),
     }
 }
