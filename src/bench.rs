@@ -180,7 +180,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         let s = render::render_on(gpu, cfg, &opts)?;
         Ok(s.rendered as f64 / s.frames_s)
     };
-    let lidar = lidar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], cfg, &scene, pose, repeat)?;
+    let lidar = lidar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
     let sonar_pings_per_s = sonar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
     let structured_light_fps =
         structured_light_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
@@ -212,23 +212,11 @@ fn structured_light_figures(
     repeat: u32,
 ) -> Result<Vec<(String, f64)>> {
     use crate::sensor::structured_light::{StructuredLight, StructuredLightConfig};
-    let gpu_scene = crate::gpu::raycast::GpuScene::new(gpu, scene);
-    let trajectory = crate::pose::Trajectory::default();
+    let still = Still::new(gpu, scene, pose);
     let mut sl = StructuredLight::new(gpu, StructuredLightConfig::kinect_v1())?;
     let mut out = Vec::new();
     for (name, caster) in casters {
-        let ctx = crate::sensor::FrameCtx {
-            gpu,
-            caster,
-            scene: &gpu_scene,
-            frame: 0,
-            time_s: 0.0,
-            pose,
-            trajectory: &trajectory,
-            mount: Pose::IDENTITY,
-            seed: 1,
-            sensor_index: 0,
-        };
+        let ctx = still.ctx(caster);
         let (s, _) = best_of(repeat, || sl.render(&ctx))?;
         out.push((name.to_string(), 1.0 / s));
     }
@@ -244,43 +232,62 @@ fn sonar_figures(
     repeat: u32,
 ) -> Result<Vec<(String, f64)>> {
     use crate::sensor::sonar::{Ring, Sonar, SonarConfig};
-    let gpu_scene = crate::gpu::raycast::GpuScene::new(gpu, scene);
-    let trajectory = crate::pose::Trajectory::default();
+    let still = Still::new(gpu, scene, pose);
     let mut cfg = SonarConfig::polaroid6500();
     cfg.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
     let mut sonar = Sonar::new(gpu, cfg)?;
     let mut out = Vec::new();
     for (name, caster) in casters {
-        let ctx = crate::sensor::FrameCtx {
-            gpu,
-            caster,
-            scene: &gpu_scene,
-            frame: 0,
-            time_s: 0.0,
-            pose,
-            trajectory: &trajectory,
-            mount: Pose::IDENTITY,
-            seed: 1,
-            sensor_index: 0,
-        };
+        let ctx = still.ctx(caster);
         let (s, _) = best_of(repeat, || sonar.ping(&ctx))?;
         out.push((name.to_string(), 1.0 / s));
     }
     Ok(out)
 }
 
+/// A rig standing at one pose, for timing one sensor: the scene's device buffers, a trajectory
+/// that holds the pose, the frame context.
+struct Still<'a> {
+    gpu: &'a Gpu,
+    scene: crate::gpu::raycast::GpuScene,
+    trajectory: crate::pose::Trajectory,
+    pose: Pose,
+}
+
+impl<'a> Still<'a> {
+    fn new(gpu: &'a Gpu, scene: &crate::scene::Scene, pose: Pose) -> Self {
+        let trajectory = crate::pose::Trajectory { keyframes: vec![(0.0, pose)] };
+        Still { gpu, scene: crate::gpu::raycast::GpuScene::new(gpu, scene), trajectory, pose }
+    }
+
+    /// Frame 0 of a sensor at the pose (as its world pose, and as the rig pose with an identity
+    /// mount), seed 1.
+    fn ctx<'b>(&'b self, caster: &'b Caster) -> crate::sensor::FrameCtx<'b> {
+        crate::sensor::FrameCtx {
+            gpu: self.gpu,
+            caster,
+            scene: &self.scene,
+            frame: 0,
+            time_s: 0.0,
+            pose: self.pose,
+            trajectory: &self.trajectory,
+            mount: Pose::IDENTITY,
+            seed: 1,
+            sensor_index: 0,
+        }
+    }
+}
+
 /// HDL-64E scans with 1 and 7 sub-rays per beam from `pose`, on each caster.
 fn lidar_figures(
     gpu: &Gpu,
     casters: &[(&str, &Caster)],
-    cfg: &RunConfig,
     scene: &crate::scene::Scene,
     pose: Pose,
     repeat: u32,
 ) -> Result<Vec<LidarFigures>> {
     use crate::sensor::lidar::{Lidar, LidarConfig};
-    let gpu_scene = crate::gpu::raycast::GpuScene::new(gpu, scene);
-    let trajectory = crate::pose::Trajectory { keyframes: vec![(0.0, pose)] };
+    let still = Still::new(gpu, scene, pose);
     let mut out = Vec::new();
     for subrays in [1, 7] {
         let mut lc = LidarConfig::hdl64e();
@@ -288,18 +295,7 @@ fn lidar_figures(
         let lidar = Lidar::new(gpu, lc)?;
         let rays = 64 * 2048 * subrays as usize;
         for (name, caster) in casters {
-            let ctx = crate::sensor::FrameCtx {
-                gpu,
-                caster,
-                scene: &gpu_scene,
-                frame: 0,
-                time_s: 0.0,
-                pose,
-                trajectory: &trajectory,
-                mount: Pose::IDENTITY,
-                seed: cfg.seed,
-                sensor_index: 0,
-            };
+            let ctx = still.ctx(caster);
             let (s, _) = best_of(repeat, || lidar.scan(&ctx))?;
             out.push(LidarFigures {
                 workload: format!("hdl64e x{subrays} sub-rays"),

@@ -35,6 +35,18 @@ fn planes(cam: &CameraConfig, f: CameraFrame) -> Vec<(&'static str, ImageF32, To
     ]
 }
 
+/// Checks `image` against golden `name`: the WGSL traversal may record it (with
+/// `RANGESIM_UPDATE_GOLDEN=1`), the CPU backend must match what is recorded.
+fn record(failures: &mut Vec<String>, backend: Backend, name: &str, image: &ImageF32, tol: &Tolerance) {
+    let r = match backend {
+        Backend::Gpu => golden::check(name, image, tol),
+        _ => golden::verify(name, image, tol),
+    };
+    if let Err(e) = r {
+        failures.push(format!("{backend:?}: {e}"));
+    }
+}
+
 fn check_scene(scene: &str) {
     let mut failures = Vec::new();
     for backend in [Backend::Gpu, Backend::Cpu] {
@@ -43,13 +55,7 @@ fn check_scene(scene: &str) {
         assert!(valid > 3072 / 2, "{scene}: only {valid} valid pixels: the camera should see the scene");
         for (plane, image, tol) in planes(&cam, frame) {
             let name = format!("camera/{scene}_{plane}");
-            let r = match backend {
-                Backend::Gpu => golden::check(&name, &image, &tol),
-                _ => golden::verify(&name, &image, &tol),
-            };
-            if let Err(e) = r {
-                failures.push(format!("{backend:?}: {e}"));
-            }
+            record(&mut failures, backend, &name, &image, &tol);
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -93,13 +99,7 @@ fn room_lidars() {
             ];
             for (plane, image, tol) in planes {
                 let golden_name = format!("lidar/room_{name}_{plane}");
-                let r = match backend {
-                    Backend::Gpu => golden::check(&golden_name, &image, &tol),
-                    _ => golden::verify(&golden_name, &image, &tol),
-                };
-                if let Err(e) = r {
-                    failures.push(format!("{backend:?}: {e}"));
-                }
+                record(&mut failures, backend, &golden_name, &image, &tol);
             }
         }
     }
@@ -133,13 +133,7 @@ fn room_sonar_ring() {
         ];
         for (plane, image, tol) in planes {
             let name = format!("sonar/room_ring16_{plane}");
-            let r = match backend {
-                Backend::Gpu => golden::check(&name, &image, &tol),
-                _ => golden::verify(&name, &image, &tol),
-            };
-            if let Err(e) = r {
-                failures.push(format!("{backend:?}: {e}"));
-            }
+            record(&mut failures, backend, &name, &image, &tol);
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
@@ -177,13 +171,7 @@ fn room_structured_light() {
         ];
         for (plane, image, tol) in planes {
             let name = format!("structured_light/room_kinect_{plane}");
-            let r = match backend {
-                Backend::Gpu => golden::check(&name, &image, &tol),
-                _ => golden::verify(&name, &image, &tol),
-            };
-            if let Err(e) = r {
-                failures.push(format!("{backend:?}: {e}"));
-            }
+            record(&mut failures, backend, &name, &image, &tol);
         }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
