@@ -74,11 +74,12 @@ fn make_shadow_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_
     let p = rays[i].origin + rays[i].dir * h.t;
     let v = lsp.projector.xyz - p;
     let dist = length(v);
-    var tmax = 0.0;
-    if h.prim != NO_HIT {
-        tmax = dist - 2e-4;
+    if h.prim == NO_HIT {
+        // Nothing to light: a disabled ray from a finite origin.
+        shadows[i] = Ray(rays[i].origin, 0.0, rays[i].dir, 0.0);
+        return;
     }
-    shadows[i] = Ray(p + h.normal * 1e-4, 0.0, v / max(dist, 1e-9), tmax);
+    shadows[i] = Ray(p + h.normal * 1e-4, 0.0, v / max(dist, 1e-9), dist - 2e-4);
 }
 
 @compute @workgroup_size(64)

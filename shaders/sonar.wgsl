@@ -142,7 +142,8 @@ fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     let p = paths[i];
     let base = i * sp.rx_count;
     let alive = h.prim != NO_HIT && p.y > 0.0;
-    let hit_point = r.origin + r.dir * h.t;
+    // Finite even for a miss (t = inf), so that disabled shadow rays have finite origins.
+    let hit_point = r.origin + r.dir * select(0.0, h.t, alive);
     let mirror = r.dir - 2.0 * dot(r.dir, h.normal) * h.normal;
     let e = bitcast<u32>(p.z);
     let t_emit = transducers[e].position.w;

@@ -49,8 +49,9 @@ struct SlParams {
 @group(0) @binding(6) var<storage, read> pattern: array<f32>;
 // The IR image.
 @group(0) @binding(7) var<storage, read_write> ir: array<f32>;
-// The reference image (the pattern seen on the plane at ref_z).
-@group(0) @binding(8) var<storage, read_write> reference: array<f32>;
+// The reference image (the pattern seen on the plane at ref_z): value, and the norm
+// √Σ(r − r̄)² of the window centred on the pixel; z, w unused.
+@group(0) @binding(8) var<storage, read_write> reference: array<vec4<f32>>;
 // Per pixel: depth (m, REP 118), disparity (px), best correlation, valid (1/0).
 @group(0) @binding(9) var<storage, read_write> depth: array<vec4<f32>>;
 
@@ -81,11 +82,12 @@ fn make_shadow_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_
     let p = rays[i].origin + rays[i].dir * h.t;
     let v = sl.projector.xyz - p;
     let dist = length(v);
-    var tmax = 0.0;
-    if h.prim != NO_HIT {
-        tmax = dist - 2e-4;
+    if h.prim == NO_HIT {
+        // Nothing to light: a disabled ray from a finite origin.
+        shadows[i] = Ray(rays[i].origin, 0.0, rays[i].dir, 0.0);
+        return;
     }
-    shadows[i] = Ray(p + h.normal * 1e-4, 0.0, v / max(dist, 1e-9), tmax);
+    shadows[i] = Ray(p + h.normal * 1e-4, 0.0, v / max(dist, 1e-9), dist - 2e-4);
 }
 
 // Bilinear sample of the pattern at projector pixel coordinates (u, v) (centres at +0.5);
@@ -144,36 +146,40 @@ fn make_reference(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
     }
     let u = f32(i % sl.width) + 0.5;
     let v = f32(i / sl.width) + 0.5;
-    reference[i] = sample_pattern(u - sl.fb / sl.ref_z, v);
+    reference[i] = vec4<f32>(sample_pattern(u - sl.fb / sl.ref_z, v), 0.0, 0.0, 0.0);
 }
 
-// Normalised cross-correlation of the IR window at (x, y) with the reference window at
-// (x − d, y).
-fn ncc(x: i32, y: i32, d: i32) -> f32 {
+// Window norms of the reference, once per run: matching then needs one product per window
+// pixel and disparity (the IR window is made zero-mean, so Σ a'·r = Σ a'·(r − r̄)).
+@compute @workgroup_size(64)
+fn reference_norms(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sl.width * sl.height {
+        return;
+    }
+    let x = i32(i % sl.width);
+    let y = i32(i / sl.width);
     let hw = i32(sl.half_window);
-    let w = i32(sl.width);
-    var si = 0.0;
-    var sr = 0.0;
-    var sii = 0.0;
-    var srr = 0.0;
-    var sir = 0.0;
+    if x < hw || y < hw || x >= i32(sl.width) - hw || y >= i32(sl.height) - hw {
+        return;
+    }
+    var s = 0.0;
+    var ss = 0.0;
     for (var dy = -hw; dy <= hw; dy++) {
         for (var dx = -hw; dx <= hw; dx++) {
-            let a = ir[(y + dy) * w + x + dx];
-            let b = reference[(y + dy) * w + x + dx - d];
-            si += a;
-            sr += b;
-            sii += a * a;
-            srr += b * b;
-            sir += a * b;
+            let r = reference[u32((y + dy) * i32(sl.width) + x + dx)].x;
+            s += r;
+            ss += r * r;
         }
     }
     let n = f32((2 * hw + 1) * (2 * hw + 1));
-    let cov = sir - si * sr / n;
-    let vi = sii - si * si / n;
-    let vr = srr - sr * sr / n;
-    return cov / sqrt(max(vi * vr, 1e-20));
+    reference[i].y = sqrt(max(ss - s * s / n, 0.0));
 }
+
+// Disparities one search can hold (the config keeps the range within it).
+const MAX_DISPARITIES: i32 = 256;
+// Window pixels at most (31 × 31).
+const MAX_WINDOW: u32 = 961u;
 
 @compute @workgroup_size(64)
 fn match_blocks(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -184,26 +190,57 @@ fn match_blocks(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let x = i32(i % sl.width);
     let y = i32(i / sl.width);
     let hw = i32(sl.half_window);
+    let w = i32(sl.width);
     var out = vec4<f32>(f32_nan(), f32_nan(), 0.0, 0.0);
-    let d_lo = max(sl.disp_min, x + hw - i32(sl.width) + 1);
-    let d_hi = min(sl.disp_max, x - hw);
-    if y < hw || y >= i32(sl.height) - hw || x < hw || x >= i32(sl.width) - hw || d_lo > d_hi {
+    let d_lo = max(sl.disp_min, x + hw - w + 1);
+    let d_hi = min(min(sl.disp_max, x - hw), d_lo + MAX_DISPARITIES - 1);
+    if y < hw || y >= i32(sl.height) - hw || x < hw || x >= w - hw || d_lo > d_hi {
         depth[i] = out;
         return;
     }
+    // The IR window, zero-mean, and its norm.
+    var a: array<f32, MAX_WINDOW>;
+    var n = 0u;
+    var mean = 0.0;
+    for (var dy = -hw; dy <= hw; dy++) {
+        for (var dx = -hw; dx <= hw; dx++) {
+            a[n] = ir[(y + dy) * w + x + dx];
+            mean += a[n];
+            n++;
+        }
+    }
+    mean /= f32(n);
+    var norm_a = 0.0;
+    for (var k = 0u; k < n; k++) {
+        a[k] -= mean;
+        norm_a += a[k] * a[k];
+    }
+    norm_a = sqrt(norm_a);
+    // Correlation at every disparity, kept for the runner-up and the sub-pixel fit.
+    var c: array<f32, MAX_DISPARITIES>;
     var best = -2.0;
     var best_d = d_lo;
     for (var d = d_lo; d <= d_hi; d++) {
-        let c = ncc(x, y, d);
-        if c > best {
-            best = c;
+        var cross = 0.0;
+        var k = 0u;
+        for (var dy = -hw; dy <= hw; dy++) {
+            let row = (y + dy) * w + x - d;
+            for (var dx = -hw; dx <= hw; dx++) {
+                cross += a[k] * reference[row + dx].x;
+                k++;
+            }
+        }
+        let v = cross / max(norm_a * reference[y * w + x - d].y, 1e-20);
+        c[d - d_lo] = v;
+        if v > best {
+            best = v;
             best_d = d;
         }
     }
     var second = -2.0;
     for (var d = d_lo; d <= d_hi; d++) {
         if abs(d - best_d) >= 2 {
-            second = max(second, ncc(x, y, d));
+            second = max(second, c[d - d_lo]);
         }
     }
     out.z = best;
@@ -212,8 +249,8 @@ fn match_blocks(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         depth[i] = out;
         return;
     }
-    let cm = ncc(x, y, best_d - 1);
-    let cp = ncc(x, y, best_d + 1);
+    let cm = c[best_d - 1 - d_lo];
+    let cp = c[best_d + 1 - d_lo];
     let den = cm - 2.0 * best + cp;
     var off = 0.0;
     if den < 0.0 {

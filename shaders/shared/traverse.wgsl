@@ -108,6 +108,12 @@ fn intersect_leaf(first: u32, count: u32, o: vec3<f32>, sh: RayShear, tmin: f32,
 
 // Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility).
 fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
+    // An empty interval (disabled rays use tmax = 0; NaN fails the test too) hits nothing. The
+    // slab test must not see it: min/max return the non-NaN operand, so a NaN origin with
+    // tmax = tmin would enter every box.
+    if !(ray.tmax > ray.tmin) {
+        return miss_hit();
+    }
     let o = ray.origin;
     let d = ray.dir;
     let inv = vec3<f32>(safe_inv(d.x), safe_inv(d.y), safe_inv(d.z));

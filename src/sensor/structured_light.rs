@@ -248,6 +248,12 @@ impl StructuredLightConfig {
         if let Some(d) = k.disparity_max_px {
             c.disparity_max_px = d;
         }
+        if c.disparity_max_px - c.disparity_min_px >= 256 {
+            return Err(ctx.err(
+                "disparity_max_px",
+                format!("the disparity range {}..{} px is wider than 256 px", c.disparity_min_px, c.disparity_max_px),
+            ));
+        }
         if c.disparity_min_px >= c.disparity_max_px {
             return Err(ctx.err(
                 "disparity_max_px",
@@ -319,7 +325,7 @@ impl SensorConfig for StructuredLightConfig {
 pub struct StructuredLight {
     cfg: StructuredLightConfig,
     layout: wgpu::BindGroupLayout,
-    passes: [wgpu::ComputePipeline; 5],
+    passes: [wgpu::ComputePipeline; 6],
     params: wgpu::Buffer,
     rays: wgpu::Buffer,
     hits: wgpu::Buffer,
@@ -370,6 +376,7 @@ impl StructuredLight {
                 p("rangesim.structured_light.shadow_rays", "make_shadow_rays"),
                 p("rangesim.structured_light.ir", "shade"),
                 p("rangesim.structured_light.reference", "make_reference"),
+                p("rangesim.structured_light.reference_norms", "reference_norms"),
                 p("rangesim.structured_light.match", "match_blocks"),
             ],
             layout,
@@ -380,7 +387,7 @@ impl StructuredLight {
             shadow_hits: gpu.storage("rangesim.structured_light.shadow_hits", n * hit),
             pattern: gpu.storage("rangesim.structured_light.pattern", n * 4),
             ir: gpu.storage("rangesim.structured_light.ir", n * 4),
-            reference: gpu.storage("rangesim.structured_light.reference", n * 4),
+            reference: gpu.storage("rangesim.structured_light.reference", n * 16),
             depth: gpu.storage("rangesim.structured_light.depth", n * 16),
             pattern_seed: None,
             cfg,
@@ -447,11 +454,12 @@ impl StructuredLight {
                 self.depth.as_entire_binding(),
             ],
         );
-        let [rays, shadow_rays, shade, reference, matching] = &self.passes;
+        let [rays, shadow_rays, shade, reference, norms, matching] = &self.passes;
         if self.pattern_seed != Some(ctx.seed) {
             let pattern = self.cfg.pattern(params.seed, ctx.sensor_index);
             gpu.queue.write_buffer(&self.pattern, 0, bytemuck::cast_slice(&pattern));
             gpu.dispatch("rangesim.structured_light.reference", reference, &bind, n);
+            gpu.dispatch("rangesim.structured_light.reference_norms", norms, &bind, n);
             self.pattern_seed = Some(ctx.seed);
         }
         gpu.dispatch("rangesim.structured_light.rays", rays, &bind, n);
