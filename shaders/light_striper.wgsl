@@ -2,7 +2,7 @@
 // the stripe projector, the camera image of the light sheet (Gaussian across the sheet, its
 // width the laser's divergence combined with the pixel footprint), and per column the stripe's
 // sub-pixel row and its triangulation with the light plane. Includes shared/types.wgsl and
-// shared/rng.wgsl. Rust side: src/sensor/light_striper.rs.
+// shared/rng.wgsl and shared/projector.wgsl. Rust side: src/sensor/light_striper.rs.
 
 // Rust twin: GpuStriperParams.
 struct StriperParams {
@@ -70,16 +70,7 @@ fn make_shadow_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_
     if i >= lsp.width * lsp.height {
         return;
     }
-    let h = hits[i];
-    let p = rays[i].origin + rays[i].dir * h.t;
-    let v = lsp.projector.xyz - p;
-    let dist = length(v);
-    if h.prim == NO_HIT {
-        // Nothing to light: a disabled ray from a finite origin.
-        shadows[i] = Ray(rays[i].origin, 0.0, rays[i].dir, 0.0);
-        return;
-    }
-    shadows[i] = Ray(p + h.normal * 1e-4, 0.0, v / max(dist, 1e-9), dist - 2e-4);
+    shadows[i] = shadow_ray_to(rays[i], hits[i], lsp.projector.xyz);
 }
 
 @compute @workgroup_size(64)

@@ -3,7 +3,7 @@
 // ambient + shot and read noise), the reference image (the pattern on a plane at ref_z), and
 // block matching (9 × 9 normalised cross-correlation along the horizontal epipolar line,
 // parabolic sub-pixel refinement quantised to 1/8 px, depth from disparity).
-// Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/structured_light.rs.
+// Includes shared/types.wgsl, shared/rng.wgsl and shared/projector.wgsl. Rust side: src/sensor/structured_light.rs.
 
 // Rust twin: GpuSlParams.
 struct SlParams {
@@ -78,16 +78,7 @@ fn make_shadow_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_
     if i >= sl.width * sl.height {
         return;
     }
-    let h = hits[i];
-    let p = rays[i].origin + rays[i].dir * h.t;
-    let v = sl.projector.xyz - p;
-    let dist = length(v);
-    if h.prim == NO_HIT {
-        // Nothing to light: a disabled ray from a finite origin.
-        shadows[i] = Ray(rays[i].origin, 0.0, rays[i].dir, 0.0);
-        return;
-    }
-    shadows[i] = Ray(p + h.normal * 1e-4, 0.0, v / max(dist, 1e-9), dist - 2e-4);
+    shadows[i] = shadow_ray_to(rays[i], hits[i], sl.projector.xyz);
 }
 
 // Bilinear sample of the pattern at projector pixel coordinates (u, v) (centres at +0.5);

@@ -2,10 +2,11 @@
 //! embedded in the binary, and validated with naga.
 
 /// Shared files, in include order.
-const SHARED: [(&str, &str); 3] = [
+const SHARED: [(&str, &str); 4] = [
     ("shared/types.wgsl", include_str!("../../shaders/shared/types.wgsl")),
     ("shared/rng.wgsl", include_str!("../../shaders/shared/rng.wgsl")),
     ("shared/traverse.wgsl", include_str!("../../shaders/shared/traverse.wgsl")),
+    ("shared/projector.wgsl", include_str!("../../shaders/shared/projector.wgsl")),
 ];
 
 /// A top-level shader: name and which shared files it includes.
@@ -38,12 +39,12 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource {
         name: "structured_light.wgsl",
         body: include_str!("../../shaders/structured_light.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
+        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl"],
     },
     ShaderSource {
         name: "light_striper.wgsl",
         body: include_str!("../../shaders/light_striper.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
+        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl"],
     },
     ShaderSource {
         name: "camera.wgsl",

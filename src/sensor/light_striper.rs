@@ -22,14 +22,14 @@
 use glam::DVec3;
 use serde::Deserialize;
 
-use crate::cast::Query;
 use crate::config::Ctx;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::gpu::context::Binding;
-use crate::gpu::layout::{GpuHit, GpuRay, GpuStripePoint, GpuStriperParams};
+use crate::gpu::layout::{GpuStripePoint, GpuStriperParams};
 use crate::gpu::Gpu;
 use crate::output::plot::Canvas;
 use crate::output::{png, ImageF32, Product};
+use crate::sensor::projector::ProjectorCasts;
 use crate::sensor::{FrameCtx, Sensor, SensorConfig};
 
 #[derive(Debug, Default, Deserialize)]
@@ -166,10 +166,7 @@ pub struct LightStriper {
     layout: wgpu::BindGroupLayout,
     passes: [wgpu::ComputePipeline; 4],
     params: wgpu::Buffer,
-    rays: wgpu::Buffer,
-    hits: wgpu::Buffer,
-    shadows: wgpu::Buffer,
-    shadow_hits: wgpu::Buffer,
+    casts: ProjectorCasts,
     image: wgpu::Buffer,
     profile: wgpu::Buffer,
 }
@@ -187,19 +184,11 @@ impl LightStriper {
     /// Builds the passes and buffers.
     pub fn new(gpu: &Gpu, cfg: LightStriperConfig) -> Result<LightStriper> {
         let n = cfg.width as u64 * cfg.height as u64;
-        if n * 32 > gpu.max_binding_bytes() {
-            return Err(Error::Limit(format!(
-                "{}×{} rays do not fit one binding of {}",
-                cfg.width, cfg.height, gpu.info.name
-            )));
-        }
         use Binding::*;
         let layout = gpu
             .layout("rangesim.light_striper", &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, ReadWrite, ReadWrite]);
         let module = gpu.shader("light_striper.wgsl");
         let p = |label: &str, entry: &str| gpu.pipeline(label, &module, entry, &layout);
-        let ray = std::mem::size_of::<GpuRay>() as u64;
-        let hit = std::mem::size_of::<GpuHit>() as u64;
         Ok(LightStriper {
             passes: [
                 p("rangesim.light_striper.rays", "make_rays"),
@@ -209,10 +198,7 @@ impl LightStriper {
             ],
             layout,
             params: gpu.uniform("rangesim.light_striper.params", std::mem::size_of::<GpuStriperParams>() as u64),
-            rays: gpu.storage("rangesim.light_striper.rays", n * ray),
-            hits: gpu.storage("rangesim.light_striper.hits", n * hit),
-            shadows: gpu.storage("rangesim.light_striper.shadows", n * ray),
-            shadow_hits: gpu.storage("rangesim.light_striper.shadow_hits", n * hit),
+            casts: ProjectorCasts::new(gpu, "rangesim.light_striper", cfg.width, cfg.height)?,
             image: gpu.storage("rangesim.light_striper.image", n * 4),
             profile: gpu.storage("rangesim.light_striper.profile", cfg.width as u64 * 32),
             cfg,
@@ -263,20 +249,17 @@ impl LightStriper {
             &self.layout,
             &[
                 self.params.as_entire_binding(),
-                self.rays.as_entire_binding(),
-                self.hits.as_entire_binding(),
+                self.casts.rays.as_entire_binding(),
+                self.casts.hits.as_entire_binding(),
                 ctx.scene.materials.as_entire_binding(),
-                self.shadows.as_entire_binding(),
-                self.shadow_hits.as_entire_binding(),
+                self.casts.shadows.as_entire_binding(),
+                self.casts.shadow_hits.as_entire_binding(),
                 self.image.as_entire_binding(),
                 self.profile.as_entire_binding(),
             ],
         );
         let [rays, shadow_rays, shade, extract] = &self.passes;
-        gpu.dispatch("rangesim.light_striper.rays", rays, &bind, n);
-        ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest)?;
-        gpu.dispatch("rangesim.light_striper.shadow_rays", shadow_rays, &bind, n);
-        ctx.caster.cast_device(gpu, &self.shadows, &self.shadow_hits, n, Query::Any)?;
+        self.casts.run(ctx, &bind, rays, shadow_rays)?;
         gpu.dispatch("rangesim.light_striper.image", shade, &bind, n);
         gpu.dispatch("rangesim.light_striper.extract", extract, &bind, self.cfg.width);
         let image = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.image, 0, n as u64 * 4)?);

@@ -5,6 +5,7 @@
 pub mod camera;
 pub mod lidar;
 pub mod light_striper;
+pub mod projector;
 pub mod sonar;
 pub mod structured_light;
 

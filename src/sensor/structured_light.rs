@@ -31,14 +31,14 @@
 
 use serde::Deserialize;
 
-use crate::cast::Query;
 use crate::config::Ctx;
 use crate::cpu::rng::{rng_key, rng_uniform};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::gpu::context::Binding;
-use crate::gpu::layout::{GpuHit, GpuRay, GpuSlParams};
+use crate::gpu::layout::GpuSlParams;
 use crate::gpu::Gpu;
 use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::sensor::projector::ProjectorCasts;
 use crate::sensor::{FrameCtx, Sensor, SensorConfig};
 
 #[derive(Debug, Default, Deserialize)]
@@ -327,10 +327,7 @@ pub struct StructuredLight {
     layout: wgpu::BindGroupLayout,
     passes: [wgpu::ComputePipeline; 6],
     params: wgpu::Buffer,
-    rays: wgpu::Buffer,
-    hits: wgpu::Buffer,
-    shadows: wgpu::Buffer,
-    shadow_hits: wgpu::Buffer,
+    casts: ProjectorCasts,
     pattern: wgpu::Buffer,
     ir: wgpu::Buffer,
     reference: wgpu::Buffer,
@@ -355,12 +352,6 @@ impl StructuredLight {
     /// Builds the passes and buffers.
     pub fn new(gpu: &Gpu, cfg: StructuredLightConfig) -> Result<StructuredLight> {
         let n = cfg.width as u64 * cfg.height as u64;
-        if n * 32 > gpu.max_binding_bytes() {
-            return Err(Error::Limit(format!(
-                "{}×{} rays do not fit one binding of {}",
-                cfg.width, cfg.height, gpu.info.name
-            )));
-        }
         use Binding::*;
         let layout = gpu.layout(
             "rangesim.structured_light",
@@ -368,8 +359,6 @@ impl StructuredLight {
         );
         let module = gpu.shader("structured_light.wgsl");
         let p = |label: &str, entry: &str| gpu.pipeline(label, &module, entry, &layout);
-        let ray = std::mem::size_of::<GpuRay>() as u64;
-        let hit = std::mem::size_of::<GpuHit>() as u64;
         Ok(StructuredLight {
             passes: [
                 p("rangesim.structured_light.rays", "make_rays"),
@@ -381,10 +370,7 @@ impl StructuredLight {
             ],
             layout,
             params: gpu.uniform("rangesim.structured_light.params", std::mem::size_of::<GpuSlParams>() as u64),
-            rays: gpu.storage("rangesim.structured_light.rays", n * ray),
-            hits: gpu.storage("rangesim.structured_light.hits", n * hit),
-            shadows: gpu.storage("rangesim.structured_light.shadows", n * ray),
-            shadow_hits: gpu.storage("rangesim.structured_light.shadow_hits", n * hit),
+            casts: ProjectorCasts::new(gpu, "rangesim.structured_light", cfg.width, cfg.height)?,
             pattern: gpu.storage("rangesim.structured_light.pattern", n * 4),
             ir: gpu.storage("rangesim.structured_light.ir", n * 4),
             reference: gpu.storage("rangesim.structured_light.reference", n * 16),
@@ -443,11 +429,11 @@ impl StructuredLight {
             &self.layout,
             &[
                 self.params.as_entire_binding(),
-                self.rays.as_entire_binding(),
-                self.hits.as_entire_binding(),
+                self.casts.rays.as_entire_binding(),
+                self.casts.hits.as_entire_binding(),
                 ctx.scene.materials.as_entire_binding(),
-                self.shadows.as_entire_binding(),
-                self.shadow_hits.as_entire_binding(),
+                self.casts.shadows.as_entire_binding(),
+                self.casts.shadow_hits.as_entire_binding(),
                 self.pattern.as_entire_binding(),
                 self.ir.as_entire_binding(),
                 self.reference.as_entire_binding(),
@@ -462,10 +448,7 @@ impl StructuredLight {
             gpu.dispatch("rangesim.structured_light.reference_norms", norms, &bind, n);
             self.pattern_seed = Some(ctx.seed);
         }
-        gpu.dispatch("rangesim.structured_light.rays", rays, &bind, n);
-        ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest)?;
-        gpu.dispatch("rangesim.structured_light.shadow_rays", shadow_rays, &bind, n);
-        ctx.caster.cast_device(gpu, &self.shadows, &self.shadow_hits, n, Query::Any)?;
+        self.casts.run(ctx, &bind, rays, shadow_rays)?;
         gpu.dispatch("rangesim.structured_light.ir", shade, &bind, n);
         gpu.dispatch("rangesim.structured_light.match", matching, &bind, n);
         let ir: Vec<f32> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.ir, 0, n as u64 * 4)?);
