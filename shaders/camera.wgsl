@@ -34,11 +34,6 @@ struct CameraPixel {
 @group(0) @binding(4) var<storage, read> prim_object: array<u32>;
 @group(0) @binding(5) var<storage, read_write> pixels: array<CameraPixel>;
 
-// Index within the band of this invocation (2-D dispatch of 64-wide groups).
-fn band_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return gid.x + gid.y * groups.x * 64u;
-}
-
 // Inverts Brown–Conrady (k1, k2, p1, p2; OpenCV convention): distorted normalised
 // coordinates → undistorted, by Newton's method with the analytic Jacobian (converges
 // wherever the lens model is monotonic, including strong wide-angle barrel distortion).
@@ -69,7 +64,7 @@ fn undistort(xd: vec2<f32>, k: vec4<f32>) -> vec2<f32> {
 
 @compute @workgroup_size(64)
 fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = band_index(gid, groups);
+    let i = linear_index(gid, groups);
     if i >= cam.band.y * cam.width {
         return;
     }
@@ -96,7 +91,7 @@ fn classify(v: f32) -> f32 {
 
 @compute @workgroup_size(64)
 fn make_image(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = band_index(gid, groups);
+    let i = linear_index(gid, groups);
     if i >= cam.band.y * cam.width {
         return;
     }

@@ -79,10 +79,6 @@ const MAX_ECHOES: u32 = 96u;
 // Step past a transmissive surface before continuing, m.
 const PASS_THROUGH: f32 = 1e-4;
 
-fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return gid.x + gid.y * groups.x * 64u;
-}
-
 fn quat_rotate(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     let t = 2.0 * cross(q.xyz, v);
     return v + q.w * t + cross(q.xyz, t);

@@ -45,10 +45,6 @@ struct StripePoint {
 @group(0) @binding(6) var<storage, read_write> image: array<f32>;
 @group(0) @binding(7) var<storage, read_write> profile: array<StripePoint>;
 
-fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return gid.x + gid.y * groups.x * 64u;
-}
-
 fn camera_dir(u: f32, v: f32) -> vec3<f32> {
     let f = lsp.intrinsics;
     return normalize(lsp.axis_x.xyz * ((u - f.z) / f.x) + lsp.axis_y.xyz * ((v - f.w) / f.y) + lsp.axis_z.xyz);

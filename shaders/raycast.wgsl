@@ -20,7 +20,7 @@ override ANY_HIT: bool = false;
 
 @compute @workgroup_size(64)
 fn cast_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = gid.x + gid.y * groups.x * 64u;
+    let i = linear_index(gid, groups);
     if i >= params.count {
         return;
     }

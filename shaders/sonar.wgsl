@@ -59,10 +59,6 @@ const SURFACE_OFFSET: f32 = 1e-4;
 // Fixed-point scale of the envelope: units per threshold.
 const ENVELOPE_SCALE: f32 = 1024.0;
 
-fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return gid.x + gid.y * groups.x * 64u;
-}
-
 // Bessel J1 (Abramowitz & Stegun 9.4.4 and 9.4.6). Rust twin: sonar::bessel_j1.
 fn bessel_j1(x: f32) -> f32 {
     let ax = abs(x);

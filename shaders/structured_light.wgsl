@@ -55,10 +55,6 @@ struct SlParams {
 // Per pixel: depth (m, REP 118), disparity (px), best correlation, valid (1/0).
 @group(0) @binding(9) var<storage, read_write> depth: array<vec4<f32>>;
 
-fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return gid.x + gid.y * groups.x * 64u;
-}
-
 @compute @workgroup_size(64)
 fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = linear_index(gid, groups);

@@ -214,13 +214,8 @@ fn structured_light_figures(
     use crate::sensor::structured_light::{StructuredLight, StructuredLightConfig};
     let still = Still::new(gpu, scene, pose);
     let mut sl = StructuredLight::new(gpu, StructuredLightConfig::kinect_v1())?;
-    let mut out = Vec::new();
-    for (name, caster) in casters {
-        let ctx = still.ctx(caster);
-        let (s, _) = best_of(repeat, || sl.render(&ctx))?;
-        out.push((name.to_string(), 1.0 / s));
-    }
-    Ok(out)
+    let times = per_backend(&still, casters, repeat, |ctx| sl.render(ctx))?;
+    Ok(times.into_iter().map(|(name, s)| (name, 1.0 / s)).collect())
 }
 
 /// Pings/s of a Polaroid 24-ring (4096 rays per transducer, 3 bounces, simultaneous firing).
@@ -236,13 +231,8 @@ fn sonar_figures(
     let mut cfg = SonarConfig::polaroid6500();
     cfg.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
     let mut sonar = Sonar::new(gpu, cfg)?;
-    let mut out = Vec::new();
-    for (name, caster) in casters {
-        let ctx = still.ctx(caster);
-        let (s, _) = best_of(repeat, || sonar.ping(&ctx))?;
-        out.push((name.to_string(), 1.0 / s));
-    }
-    Ok(out)
+    let times = per_backend(&still, casters, repeat, |ctx| sonar.ping(ctx))?;
+    Ok(times.into_iter().map(|(name, s)| (name, 1.0 / s)).collect())
 }
 
 /// A rig standing at one pose, for timing one sensor: the scene's device buffers, a trajectory
@@ -278,6 +268,23 @@ impl<'a> Still<'a> {
     }
 }
 
+/// Times `op` (best of `repeat`) on every caster; returns seconds per call by backend name.
+fn per_backend<T>(
+    still: &Still,
+    casters: &[(&str, &Caster)],
+    repeat: u32,
+    mut op: impl FnMut(&crate::sensor::FrameCtx) -> Result<T>,
+) -> Result<Vec<(String, f64)>> {
+    casters
+        .iter()
+        .map(|(name, caster)| {
+            let ctx = still.ctx(caster);
+            let (s, _) = best_of(repeat, || op(&ctx))?;
+            Ok((name.to_string(), s))
+        })
+        .collect()
+}
+
 /// HDL-64E scans with 1 and 7 sub-rays per beam from `pose`, on each caster.
 fn lidar_figures(
     gpu: &Gpu,
@@ -294,13 +301,11 @@ fn lidar_figures(
         lc.subrays = subrays;
         let lidar = Lidar::new(gpu, lc)?;
         let rays = 64 * 2048 * subrays as usize;
-        for (name, caster) in casters {
-            let ctx = still.ctx(caster);
-            let (s, _) = best_of(repeat, || lidar.scan(&ctx))?;
+        for (backend, s) in per_backend(&still, casters, repeat, |ctx| lidar.scan(ctx))? {
             out.push(LidarFigures {
                 workload: format!("hdl64e x{subrays} sub-rays"),
                 rays,
-                backend: name.to_string(),
+                backend,
                 mrays: rays as f64 / s / 1e6,
                 scans_per_s: 1.0 / s,
             });

@@ -66,6 +66,11 @@ fn f32_nan() -> f32 {
     return bitcast<f32>(0x7fc00000u);
 }
 
+// Index of an invocation of a 2-D dispatch of 64-wide groups (x first): see Gpu::groups.
+fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
+    return gid.x + gid.y * groups.x * 64u;
+}
+
 fn miss_hit() -> Hit {
     return Hit(f32_inf(), NO_HIT, 0.0, 0.0, vec3<f32>(0.0), NO_HIT);
 }

@@ -19,29 +19,25 @@ pub(crate) trait CpuBvh {
     fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32);
 }
 
-impl CpuBvh for obvhs::bvh2::Bvh2 {
-    fn primitive_indices(&self) -> &[u32] {
-        &self.primitive_indices
-    }
-    fn closest(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
-        self.ray_traverse(ray, &mut RayHit::none(), test);
-    }
-    fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
-        self.ray_traverse_miss(ray, test);
-    }
+/// Both obvhs trees expose the same traversal entry points.
+macro_rules! cpu_bvh {
+    ($t:ty) => {
+        impl CpuBvh for $t {
+            fn primitive_indices(&self) -> &[u32] {
+                &self.primitive_indices
+            }
+            fn closest(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
+                self.ray_traverse(ray, &mut RayHit::none(), test);
+            }
+            fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
+                self.ray_traverse_miss(ray, test);
+            }
+        }
+    };
 }
 
-impl CpuBvh for obvhs::cwbvh::CwBvh {
-    fn primitive_indices(&self) -> &[u32] {
-        &self.primitive_indices
-    }
-    fn closest(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
-        self.ray_traverse(ray, &mut RayHit::none(), test);
-    }
-    fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
-        self.ray_traverse_miss(ray, test);
-    }
-}
+cpu_bvh!(obvhs::bvh2::Bvh2);
+cpu_bvh!(obvhs::cwbvh::CwBvh);
 
 /// Casts one ray through `bvh` over `accel`'s triangles with the shader's triangle test.
 pub(crate) fn trace_bvh(bvh: &impl CpuBvh, accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {

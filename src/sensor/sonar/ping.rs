@@ -39,7 +39,20 @@ pub struct Sonar {
     envelope: wgpu::Buffer,
     chunk: u32,
     bins: u32,
+    energy_norm: f32,
     history: Vec<[f64; 2]>,
+}
+
+/// 1 / Σ D² over one emitter's equal-solid-angle rays (cell centres): each ray's share of the
+/// radiated energy is D²·energy_norm.
+fn energy_norm(c: &SonarConfig) -> f32 {
+    let norm: f64 = (0..c.rays)
+        .map(|k| {
+            let cos_t = 1.0 - (k as f64 + 0.5) / c.rays as f64 * (1.0 - c.max_angle().cos());
+            c.directivity(cos_t.clamp(-1.0, 1.0).acos()).powi(2)
+        })
+        .sum();
+    (1.0 / norm.max(1e-30)) as f32
 }
 
 /// One ping's results.
@@ -101,6 +114,7 @@ impl Sonar {
             envelope: gpu.storage("rangesim.sonar.envelope", n as u64 * bins as u64 * 4),
             chunk,
             bins,
+            energy_norm: energy_norm(&cfg),
             history: vec![[f64::INFINITY; 2]; n as usize],
             cfg,
         })
@@ -120,12 +134,6 @@ impl Sonar {
 
     fn params(&self, ctx: &FrameCtx, bounce: u32, rx_first: u32, rx_count: u32) -> GpuSonarParams {
         let c = &self.cfg;
-        let norm: f64 = (0..c.rays)
-            .map(|k| {
-                let cos_t = 1.0 - (k as f64 + 0.5) / c.rays as f64 * (1.0 - c.max_angle().cos());
-                c.directivity(cos_t.clamp(-1.0, 1.0).acos()).powi(2)
-            })
-            .sum();
         GpuSonarParams {
             transducers: c.count(),
             rays: c.rays,
@@ -145,7 +153,7 @@ impl Sonar {
             threshold: c.threshold() as f32,
             absorption_db_per_m: c.absorption_db_per_m as f32,
             bounce,
-            energy_norm: (1.0 / norm.max(1e-30)) as f32,
+            energy_norm: self.energy_norm,
             _pad: 0,
         }
     }
