@@ -12,7 +12,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::accel::Accel;
-use crate::cast::{Backend, Caster, Query};
+use crate::cast::{Backend, Caster, Layout, Query};
 use crate::config::{self, RunConfig};
 use crate::cpu::reference;
 use crate::error::{Error, Result};
@@ -136,10 +136,12 @@ fn measure(
     accel: &Accel,
     material: &[u32],
     repeat: u32,
+    layout: Layout,
 ) -> Result<CastFigures> {
     let mrays = |s: f64| rays.len() as f64 / s / 1e6;
-    let (gs, hits) = best_of(repeat, || gpu_caster.cast_host(gpu, rays, Query::Closest))?;
-    let (cs, _) = best_of(repeat, || cpu_caster.cast_host(gpu, rays, Query::Closest))?;
+    let (gs, hits) = best_of(repeat, || gpu_caster.cast_host(gpu, rays, Query::Closest, layout))?;
+    let mut out = Vec::new();
+    let (cs, _) = best_of(repeat, || cpu_caster.cast_host_into(gpu, rays, Query::Closest, layout, &mut out))?;
     let (rs, _) = best_of(repeat, || {
         Ok(rays.par_iter().map(|r| reference::trace(accel, material, r, Query::Closest)).collect::<Vec<GpuHit>>())
     })?;
@@ -169,8 +171,28 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     let cam = camera_rays(&pose, 640, 480, 90.0);
     let scan = hdl64_rays(pose.translation);
     let casts = vec![
-        measure(gpu, "camera 640x480", &cam, &gpu_caster, &cpu_caster, &accel, &scene.material, repeat)?,
-        measure(gpu, "hdl64e 64x2048", &scan, &gpu_caster, &cpu_caster, &accel, &scene.material, repeat)?,
+        measure(
+            gpu,
+            "camera 640x480",
+            &cam,
+            &gpu_caster,
+            &cpu_caster,
+            &accel,
+            &scene.material,
+            repeat,
+            Layout::Image { width: 640 },
+        )?,
+        measure(
+            gpu,
+            "hdl64e 64x2048",
+            &scan,
+            &gpu_caster,
+            &cpu_caster,
+            &accel,
+            &scene.material,
+            repeat,
+            Layout::Image { width: 64 },
+        )?,
     ];
     let frames = if quick { 2 } else { 5 };
     let out = std::env::temp_dir().join(format!("rangesim-bench-{}", std::process::id()));

@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use crate::accel::{pack, Accel};
-use crate::cpu::backend::CpuCaster;
+use crate::cpu::packet::PacketBvh;
 use crate::error::{Error, Result};
 use crate::gpu::layout::{GpuHit, GpuRay};
 use crate::gpu::raycast::RayCaster;
@@ -19,6 +19,19 @@ pub enum Query {
     Closest,
     /// Any hit in (tmin, tmax) (visibility / shadow rays); `t` is that hit's distance.
     Any,
+}
+
+/// How the rays of a batch are laid out, so that the CPU backend can trace neighbours
+/// together (a 4 × 4 tile of an image, or consecutive rays: a lidar's firing order).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// No shape: packets are runs of consecutive rays.
+    Linear,
+    /// Rows of `width` rays (a camera image, row-major).
+    Image {
+        /// Rays per row.
+        width: u32,
+    },
 }
 
 /// Which implementation casts the rays.
@@ -35,7 +48,7 @@ pub enum Backend {
 
 enum Imp {
     Gpu(RayCaster),
-    Cpu(CpuCaster),
+    Cpu(PacketBvh),
 }
 
 /// The cast stage of a run: the scene's acceleration structure on the chosen backend.
@@ -62,8 +75,14 @@ impl Caster {
         backend: Backend,
     ) -> Result<Caster> {
         let imp = match resolve(backend, gpu) {
-            Backend::Cpu => Imp::Cpu(CpuCaster::new(&accel, material)),
-            _ => Imp::Gpu(RayCaster::new(gpu, &pack::pack(&accel, material, object)?)?),
+            Backend::Cpu => {
+                let _span = crate::profile::span("cpu backend: packing");
+                Imp::Cpu(PacketBvh::new(&accel, material)?)
+            }
+            _ => {
+                let _span = crate::profile::span("gpu backend: packing + upload");
+                Imp::Gpu(RayCaster::new(gpu, &pack::pack(&accel, material, object)?)?)
+            }
         };
         Ok(Caster { accel, imp })
     }
@@ -81,9 +100,9 @@ impl Caster {
         &self.accel
     }
 
-    /// Casts `count` rays held in device buffer `rays` into device buffer `hits`. Work
-    /// submitted earlier on the queue (ray generation) is complete before the rays are read;
-    /// the hits are in place for passes submitted afterwards.
+    /// Casts `count` rays held in device buffer `rays`, laid out as `layout`, into device
+    /// buffer `hits`. Work submitted earlier on the queue (ray generation) is complete before
+    /// the rays are read; the hits are in place for passes submitted afterwards.
     pub fn cast_device(
         &self,
         gpu: &Gpu,
@@ -91,13 +110,21 @@ impl Caster {
         hits: &wgpu::Buffer,
         count: u32,
         query: Query,
+        layout: Layout,
     ) -> Result<()> {
         match &self.imp {
             Imp::Gpu(rc) => rc.cast(gpu, rays, hits, count, query),
             Imp::Cpu(cpu) => {
                 let bytes = gpu.read_back(rays, 0, count as u64 * RAY_BYTES)?;
-                let rays: Vec<GpuRay> = bytemuck::pod_collect_to_vec(&bytes);
-                let out = cpu.cast(&self.accel, &rays, query);
+                let span = crate::profile::span("cast: cpu traversal");
+                let rays: std::borrow::Cow<[GpuRay]> = match bytemuck::try_cast_slice(&bytes) {
+                    Ok(r) => r.into(),
+                    Err(_) => bytemuck::pod_collect_to_vec(&bytes).into(),
+                };
+                let mut out = Vec::new();
+                cpu.cast_into(&rays, query, layout, &mut out);
+                drop(span);
+                let _span = crate::profile::span("cast: hits to the device");
                 gpu.queue.write_buffer(hits, 0, bytemuck::cast_slice(&out));
                 Ok(())
             }
@@ -105,11 +132,29 @@ impl Caster {
     }
 
     /// Casts rays in host memory; hits in host memory.
-    pub fn cast_host(&self, gpu: &Gpu, rays: &[GpuRay], query: Query) -> Result<Vec<GpuHit>> {
+    pub fn cast_host(&self, gpu: &Gpu, rays: &[GpuRay], query: Query, layout: Layout) -> Result<Vec<GpuHit>> {
+        let mut out = Vec::new();
+        self.cast_host_into(gpu, rays, query, layout, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`Caster::cast_host`], reusing `out`'s allocation.
+    pub fn cast_host_into(
+        &self,
+        gpu: &Gpu,
+        rays: &[GpuRay],
+        query: Query,
+        layout: Layout,
+        out: &mut Vec<GpuHit>,
+    ) -> Result<()> {
         match &self.imp {
-            Imp::Gpu(rc) => rc.cast_host(gpu, rays, query),
-            Imp::Cpu(cpu) => Ok(cpu.cast(&self.accel, rays, query)),
+            Imp::Gpu(rc) => *out = rc.cast_host(gpu, rays, query)?,
+            Imp::Cpu(cpu) => {
+                let _span = crate::profile::span("cast: cpu traversal");
+                cpu.cast_into(rays, query, layout, out)
+            }
         }
+        Ok(())
     }
 
     /// Bytes of a hit buffer for `count` rays.

@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
 use rangesim::accel::Accel;
-use rangesim::cast::{Backend, Caster, Query};
+use rangesim::cast::{Backend, Caster, Layout, Query};
 use rangesim::gpu::layout::GpuRay;
 use rangesim::gpu::{context, Gpu};
 use rangesim::render::{self, RenderOptions};
@@ -70,6 +70,10 @@ enum Command {
         /// closest or any.
         #[arg(long, default_value = "closest")]
         query: Query,
+        /// The rays are a row-major image this many rays wide: the CPU backend then traces
+        /// 4 × 4 tiles together.
+        #[arg(long)]
+        image_width: Option<u32>,
     },
     /// Measure the ray-cast core and the sensor pipelines on the shipped scenes.
     Bench {
@@ -131,7 +135,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Cast { mesh, rays, out, repeat, backend, query } => cast(&mesh, &rays, &out, repeat, backend, query),
+        Command::Cast { mesh, rays, out, repeat, backend, query, image_width } => {
+            let layout = match image_width {
+                Some(0) => bail!("--image-width: must be at least 1"),
+                Some(width) => Layout::Image { width },
+                None => Layout::Linear,
+            };
+            cast(&mesh, &rays, &out, repeat, backend, query, layout)
+        }
         Command::Bench { scenes, quick } => {
             let report = bench::run(&scenes, quick)?;
             println!("{}", report);
@@ -200,7 +211,15 @@ fn read_rays(path: &Path) -> anyhow::Result<Vec<GpuRay>> {
         .collect()
 }
 
-fn cast(mesh: &Path, rays: &Path, out: &Path, repeat: u32, backend: Backend, query: Query) -> anyhow::Result<()> {
+fn cast(
+    mesh: &Path,
+    rays: &Path,
+    out: &Path,
+    repeat: u32,
+    backend: Backend,
+    query: Query,
+    layout: Layout,
+) -> anyhow::Result<()> {
     let m = scene::load_mesh_file(mesh)?;
     if m.triangles.is_empty() {
         bail!("{}: the mesh has no triangles", mesh.display());
@@ -216,7 +235,7 @@ fn cast(mesh: &Path, rays: &Path, out: &Path, repeat: u32, backend: Backend, que
     let mut hits = Vec::new();
     for _ in 0..repeat.max(1) {
         let t = Instant::now();
-        hits = caster.cast_host(&gpu, &rays, query)?;
+        caster.cast_host_into(&gpu, &rays, query, layout, &mut hits)?;
         cast_s.push(t.elapsed().as_secs_f64());
     }
     let bytes: Vec<u8> = hits.iter().flat_map(|h| h.t.to_le_bytes()).collect();

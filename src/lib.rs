@@ -14,6 +14,7 @@ pub mod error;
 pub mod gpu;
 pub mod output;
 pub mod pose;
+pub mod profile;
 pub mod render;
 pub mod scene;
 pub mod sensor;

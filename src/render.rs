@@ -20,6 +20,9 @@ use crate::pose::Pose;
 use crate::scene::{self, Scene};
 use crate::sensor::{FrameCtx, Sensor};
 
+/// Frames whose files may wait for the writer thread.
+const WRITE_QUEUE: usize = 2;
+
 /// Command-line choices for a run.
 #[derive(Debug, Clone)]
 pub struct RenderOptions {
@@ -58,6 +61,7 @@ pub struct RenderSummary {
 
 /// Loads and merges the meshes of `cfg`, logging each skipped-content warning once.
 pub fn load_scene(cfg: &RunConfig) -> Result<Scene> {
+    let _span = crate::profile::span("scene load");
     let (scene, warnings) = scene::assemble(&cfg.meshes, &cfg.materials)?;
     for w in warnings {
         log::warn!("{w}");
@@ -111,34 +115,56 @@ pub fn render_on(gpu: &Gpu, cfg: &RunConfig, opts: &RenderOptions) -> Result<Ren
     let bar = progress(frames, opts.quiet);
     let (mut rendered, mut skipped) = (0, 0);
     let tf = Instant::now();
-    for i in 0..frames {
-        if resumable && frame_complete(&dir, cfg, i) {
-            skipped += 1;
-            bar.inc(1);
-            continue;
-        }
-        let rig = frame_pose(i);
-        for (k, (spec, sensor)) in cfg.sensors.iter().zip(sensors.iter_mut()).enumerate() {
-            let ctx = FrameCtx {
-                gpu,
-                caster: &caster,
-                scene: &gpu_scene,
-                frame: i,
-                time_s: cfg.frame_time(i),
-                pose: rig.compose(&spec.mount),
-                trajectory: &cfg.trajectory,
-                mount: spec.mount,
-                seed,
-                sensor_index: k as u32,
-            };
-            let products = sensor.capture(&ctx)?;
-            products.par_iter().try_for_each(|p| {
-                output::write_product(&output::product_path(&dir, &spec.name, i, &p.file_suffix()), p)
-            })?;
-        }
-        rendered += 1;
-        bar.inc(1);
-    }
+    // Frame N's files are encoded and written on a writer thread while frame N+1 renders; at
+    // most WRITE_QUEUE frames wait, which bounds the memory they hold.
+    std::thread::scope(|scope| -> Result<()> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<(PathBuf, output::Product)>>(WRITE_QUEUE);
+        let writer = scope.spawn(move || -> Result<()> {
+            for batch in rx {
+                batch.par_iter().try_for_each(|(path, p)| output::write_product(path, p))?;
+            }
+            Ok(())
+        });
+        let captured = (|| -> Result<()> {
+            for i in 0..frames {
+                if resumable && frame_complete(&dir, cfg, i) {
+                    skipped += 1;
+                    bar.inc(1);
+                    continue;
+                }
+                let rig = frame_pose(i);
+                let mut batch = Vec::new();
+                for (k, (spec, sensor)) in cfg.sensors.iter().zip(sensors.iter_mut()).enumerate() {
+                    let ctx = FrameCtx {
+                        gpu,
+                        caster: &caster,
+                        scene: &gpu_scene,
+                        frame: i,
+                        time_s: cfg.frame_time(i),
+                        pose: rig.compose(&spec.mount),
+                        trajectory: &cfg.trajectory,
+                        mount: spec.mount,
+                        seed,
+                        sensor_index: k as u32,
+                    };
+                    let _span = crate::profile::span_with("sensor frame", || spec.config.kind().to_string());
+                    for p in sensor.capture(&ctx)? {
+                        batch.push((output::product_path(&dir, &spec.name, i, &p.file_suffix()), p));
+                    }
+                }
+                if tx.send(batch).is_err() {
+                    // The writer stopped on an error, which its join reports.
+                    break;
+                }
+                rendered += 1;
+                bar.inc(1);
+            }
+            Ok(())
+        })();
+        drop(tx);
+        let written = writer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        captured.and(written)
+    })?;
     bar.finish_and_clear();
     Ok(RenderSummary {
         dir,

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use common::*;
 use glam::Vec3;
 use rangesim::accel::Accel;
-use rangesim::cast::{Backend, Caster, Query};
+use rangesim::cast::{Backend, Caster, Layout, Query};
 use rangesim::cpu::reference;
 use rangesim::cpu::rng::{rng_key, rng_uniform};
 use rangesim::gpu::layout::{GpuHit, GpuRay};
@@ -79,7 +79,10 @@ fn edge_margin(h: &GpuHit) -> f32 {
 }
 
 /// Compares `got` with `want` per ray; returns the number of edge-grazing disagreements.
-fn compare(label: &str, got: &[GpuHit], want: &[GpuHit]) -> usize {
+/// Hit points (from the barycentrics on `tris`) must agree within 10 µm + 1e-5 · t: the
+/// triangle tests differ (sheared 2D edges on the GPU and the reference, Plücker products in
+/// the packet kernel) and both round at the scale of the vertices' coordinates.
+fn compare(label: &str, tris: &[[Vec3; 3]], got: &[GpuHit], want: &[GpuHit]) -> usize {
     let mut grazing = 0;
     for (i, (g, w)) in got.iter().zip(want).enumerate() {
         if g.is_hit() != w.is_hit() {
@@ -91,18 +94,18 @@ fn compare(label: &str, got: &[GpuHit], want: &[GpuHit]) -> usize {
         if !g.is_hit() {
             continue;
         }
-        let tol = 1e-5 * w.t.abs().max(1e-3);
+        let tol = 1e-5 + 1e-5 * w.t.abs();
         if (g.t - w.t).abs() > tol {
-            // Another, nearer surface found by one side: only allowed when grazing an edge, or
-            // for a surface within 1 mm of the origin (self-intersection range, where the
-            // wide BVH's quantised boxes may round the entry distance).
-            let near_origin = g.t.min(w.t) < 1e-3;
-            assert!(near_origin || edge_margin(g).min(edge_margin(w)) < 1e-5, "{label}: ray {i}: t {} vs {}", g.t, w.t);
+            // Another, nearer surface found by one side: only allowed when grazing an edge.
+            assert!(edge_margin(g).min(edge_margin(w)) < 1e-5, "{label}: ray {i}: t {} vs {}: {g:?} {w:?}", g.t, w.t);
             grazing += 1;
             continue;
         }
         if g.prim == w.prim {
-            assert!((g.u - w.u).abs() < 1e-4 && (g.v - w.v).abs() < 1e-4, "{label}: ray {i}: barycentrics");
+            let [a, b, c] = tris[g.prim as usize];
+            let at = |h: &GpuHit| a + (b - a) * h.u + (c - a) * h.v;
+            let gap = at(g).distance(at(w));
+            assert!(gap < 1e-5 + 1e-5 * w.t, "{label}: ray {i}: hit points {gap} m apart: {g:?} {w:?}");
             let dn: f32 = (0..3).map(|k| (g.normal[k] - w.normal[k]).abs()).sum();
             assert!(dn < 1e-5, "{label}: ray {i}: normals {:?} vs {:?}", g.normal, w.normal);
             assert_eq!(g.material, w.material, "{label}: ray {i}: material");
@@ -121,18 +124,18 @@ fn check_scene(scene: &Scene, rays: &[GpuRay]) {
     let allowed = rays.len() / 1000 + 1;
     for backend in [Backend::Gpu, Backend::Cpu] {
         let caster = Caster::new(gpu, accel.clone(), scene, backend).expect("caster");
-        let got = caster.cast_host(gpu, rays, Query::Closest).expect("cast");
-        let grazing = compare(&format!("{backend:?} closest"), &got, &cpu_ref);
+        let got = caster.cast_host(gpu, rays, Query::Closest, Layout::Linear).expect("cast");
+        let grazing = compare(&format!("{backend:?} closest"), &scene.triangles, &got, &cpu_ref);
         assert!(grazing <= allowed, "{backend:?}: {grazing} edge disagreements (allowed {allowed})");
         // Any-hit: hit/miss agrees with closest hit; the reported hit lies within (tmin, tmax).
-        let any = caster.cast_host(gpu, rays, Query::Any).expect("cast any");
+        let any = caster.cast_host(gpu, rays, Query::Any, Layout::Linear).expect("cast any");
         let mut differ = 0;
         for ((a, c), r) in any.iter().zip(&cpu_ref).zip(rays) {
             if a.is_hit() != c.is_hit() {
                 differ += 1;
             } else if a.is_hit() {
                 assert!(
-                    a.t > r.tmin && a.t < r.tmax && a.t >= c.t * (1.0 - 1e-5),
+                    a.t > r.tmin && a.t < r.tmax && a.t >= c.t - (1e-5 + 1e-5 * c.t),
                     "any-hit t {} vs closest {}",
                     a.t,
                     c.t
@@ -151,7 +154,7 @@ fn reference_matches_brute_force() {
     let rs = rays(3000, -6.0, 6.0, 8);
     let bvh: Vec<_> = rs.iter().map(|r| reference::trace(&accel, &scene.material, r, Query::Closest)).collect();
     let brute: Vec<_> = rs.iter().map(|r| reference::trace_brute_force(&accel, &scene.material, r)).collect();
-    let grazing = compare("reference vs brute force", &bvh, &brute);
+    let grazing = compare("reference vs brute force", &scene.triangles, &bvh, &brute);
     assert!(grazing <= 3, "{grazing}");
     assert!(bvh.iter().filter(|h| h.is_hit()).count() > 300);
 }
@@ -172,16 +175,18 @@ fn single_triangle_scene() {
     };
     let gpu = gpu();
     let accel = Arc::new(Accel::build(&scene).expect("build"));
-    let caster = Caster::new(gpu, accel, &scene, Backend::Gpu).expect("caster");
-    let rays = [
-        GpuRay::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, f32::INFINITY),
-        GpuRay::new([0.0; 3], [-1.0, 0.0, 0.0], 0.0, f32::INFINITY),
-        GpuRay::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, 1.5),
-    ];
-    let h = caster.cast_host(gpu, &rays, Query::Closest).expect("cast");
-    assert!((h[0].t - 2.0).abs() < 1e-6 && h[0].prim == 0 && h[0].normal == [-1.0, 0.0, 0.0]);
-    assert!(!h[1].is_hit() && h[1].t == f32::INFINITY);
-    assert!(!h[2].is_hit(), "tmax 1.5 stops short of the triangle at 2 m");
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let caster = Caster::new(gpu, accel.clone(), &scene, backend).expect("caster");
+        let rays = [
+            GpuRay::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, f32::INFINITY),
+            GpuRay::new([0.0; 3], [-1.0, 0.0, 0.0], 0.0, f32::INFINITY),
+            GpuRay::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, 1.5),
+        ];
+        let h = caster.cast_host(gpu, &rays, Query::Closest, Layout::Linear).expect("cast");
+        assert!((h[0].t - 2.0).abs() < 1e-6 && h[0].prim == 0 && h[0].normal == [-1.0, 0.0, 0.0], "{backend:?}");
+        assert!(!h[1].is_hit() && h[1].t == f32::INFINITY, "{backend:?}");
+        assert!(!h[2].is_hit(), "{backend:?}: tmax 1.5 stops short of the triangle at 2 m");
+    }
 }
 
 /// The shipped room, rays from inside it.
@@ -215,4 +220,52 @@ fn batched_cast_equals_single_batch() {
     let b = split.cast_host(gpu, &rs, Query::Closest).expect("cast");
     assert_eq!(a, b);
     assert!(a.iter().filter(|h| h.is_hit()).count() > 500);
+}
+
+/// Image-shaped batches (tiles cut at the right and bottom edges) give the same hits as the
+/// linear order, and every kernel variant this CPU runs agrees with the reference.
+#[test]
+fn cpu_packets_in_every_layout_and_isa_match_reference() {
+    use rangesim::cpu::packet::{Isa, PacketBvh};
+    let scene = soup(5000, 11);
+    let accel = Accel::build(&scene).expect("build");
+    // A 37 × 29 fan of rays from one origin (the same-origin path), then random rays.
+    let (w, h) = (37u32, 29u32);
+    let mut fan: Vec<GpuRay> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f32 / w as f32 - 0.5, (i / w) as f32 / h as f32 - 0.5);
+            let d = Vec3::new(1.0, 1.5 * x, 1.2 * y).normalize();
+            GpuRay::new([-6.0, 0.1, 0.2], d.into(), 0.0, f32::INFINITY)
+        })
+        .collect();
+    fan[5].tmax = fan[5].tmin; // empty interval: a miss
+    fan[6].origin[0] = f32::NAN; // non-finite ray: a miss
+    let random = rays(4000, -6.0, 6.0, 12);
+    let allowed = 4;
+    for (label, batch, layout) in [
+        ("fan", &fan, Layout::Image { width: w }),
+        ("fan linear", &fan, Layout::Linear),
+        ("random", &random, Layout::Linear),
+    ] {
+        let want: Vec<GpuHit> =
+            batch.iter().map(|r| reference::trace(&accel, &scene.material, r, Query::Closest)).collect();
+        let want_any: Vec<GpuHit> =
+            batch.iter().map(|r| reference::trace(&accel, &scene.material, r, Query::Any)).collect();
+        assert!(want.iter().filter(|h| h.is_hit()).count() > batch.len() / 10, "{label}: too few hits");
+        for isa in [Isa::Avx512, Isa::Avx2, Isa::Baseline] {
+            let Ok(bvh) = PacketBvh::new(&accel, &scene.material).expect("pack").with_isa(isa) else {
+                assert_ne!(isa, Isa::detect(), "the detected kernel must run");
+                continue;
+            };
+            let mut got = Vec::new();
+            bvh.cast_into(batch, Query::Closest, layout, &mut got);
+            assert_eq!(got.len(), batch.len());
+            let grazing = compare(&format!("{label} {isa:?}"), &scene.triangles, &got, &want);
+            assert!(grazing <= allowed, "{label} {isa:?}: {grazing} edge disagreements");
+            bvh.cast_into(batch, Query::Any, layout, &mut got);
+            let differ = got.iter().zip(&want_any).filter(|(a, b)| a.is_hit() != b.is_hit()).count();
+            assert!(differ <= allowed, "{label} {isa:?} any-hit: {differ} disagreements");
+        }
+    }
+    assert!(!reference::trace(&accel, &scene.material, &fan[5], Query::Closest).is_hit());
 }

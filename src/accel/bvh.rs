@@ -1,12 +1,11 @@
-//! BVH build with obvhs (PLOC + reinsertion, parallel): one BVH2 for the WGSL traversal and the
-//! CPU reference, and on demand a CWBVH for the native CPU backend.
+//! BVH build with obvhs (PLOC + reinsertion, parallel): one BVH2 for the WGSL traversal, the
+//! native CPU backend's packet traversal and the CPU reference.
 
 use std::time::{Duration, Instant};
 
 use glam::Vec3A;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
-use obvhs::cwbvh::CwBvh;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
 
@@ -47,6 +46,7 @@ impl Accel {
 
     /// Builds the BVH2 of raw triangles (vertices in any frame).
     pub fn build_triangles(tris: &[[glam::Vec3; 3]]) -> Result<Accel> {
+        let _span = crate::profile::span("bvh2 build");
         if tris.is_empty() {
             return Err(Error::Limit("a BVH needs at least one triangle".into()));
         }
@@ -66,12 +66,6 @@ impl Accel {
         let stats =
             BuildStats { triangles: triangles.len(), nodes: bvh2.nodes.len(), max_depth: depth(&bvh2), build_s };
         Ok(Accel { triangles, bvh2, stats })
-    }
-
-    /// Builds the compressed wide BVH (8-wide, obvhs CWBVH) used by the native CPU backend.
-    pub fn build_cwbvh(&self) -> CwBvh {
-        let mut core = Duration::ZERO;
-        obvhs::cwbvh::builder::build_cwbvh(&padded_boxes(&self.triangles), BvhBuildParams::medium_build(), &mut core)
     }
 }
 

@@ -1,7 +1,7 @@
 //! CPU twins of the GPU code: the reference traversal used by tests, the native CPU cast
 //! backend, and the hash RNG.
 
-pub mod backend;
+pub mod packet;
 pub mod reference;
 pub mod rng;
 

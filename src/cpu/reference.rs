@@ -1,5 +1,5 @@
 //! CPU reference of the WGSL traversal: the same BVH2 (obvhs's stack traversal), the same
-//! triangle test. Tests compare the GPU with it per ray.
+//! triangle test. Tests compare the GPU and the native CPU backend with it per ray.
 
 use glam::Vec3A;
 use obvhs::ray::{Ray, RayHit};
@@ -9,43 +9,15 @@ use crate::cast::Query;
 use crate::cpu::{facing_normal, intersect_triangle, RayShear};
 use crate::gpu::layout::{GpuHit, GpuRay};
 
-/// An obvhs BVH the CPU can traverse: BVH2 (the reference) or CWBVH (the native backend).
-pub(crate) trait CpuBvh {
-    /// Leaf slot → scene triangle.
-    fn primitive_indices(&self) -> &[u32];
-    /// Closest-hit traversal calling `test(ray, leaf slot)` → t.
-    fn closest(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32);
-    /// Traversal that stops at the first hit.
-    fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32);
-}
-
-/// Both obvhs trees expose the same traversal entry points.
-macro_rules! cpu_bvh {
-    ($t:ty) => {
-        impl CpuBvh for $t {
-            fn primitive_indices(&self) -> &[u32] {
-                &self.primitive_indices
-            }
-            fn closest(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
-                self.ray_traverse(ray, &mut RayHit::none(), test);
-            }
-            fn any(&self, ray: Ray, test: &mut dyn FnMut(&Ray, usize) -> f32) {
-                self.ray_traverse_miss(ray, test);
-            }
-        }
-    };
-}
-
-cpu_bvh!(obvhs::bvh2::Bvh2);
-cpu_bvh!(obvhs::cwbvh::CwBvh);
-
-/// Casts one ray through `bvh` over `accel`'s triangles with the shader's triangle test.
-pub(crate) fn trace_bvh(bvh: &impl CpuBvh, accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {
+/// Casts one ray through `accel`'s BVH2 (the tree the GPU traverses) with the shader's triangle
+/// test; `material` gives each triangle's material.
+pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {
+    let bvh = &accel.bvh2;
     let o = Vec3A::from(ray.origin);
     let d = Vec3A::from(ray.dir);
     let sh = RayShear::new(d);
     let mut best: Option<(f32, f32, f32, u32)> = None;
-    let indices = bvh.primitive_indices();
+    let indices = &bvh.primitive_indices;
     let mut test = |r: &Ray, id: usize| {
         let p = indices[id];
         let t = &accel.triangles[p as usize];
@@ -59,16 +31,14 @@ pub(crate) fn trace_bvh(bvh: &impl CpuBvh, accel: &Accel, material: &[u32], ray:
     };
     let r = Ray::new(o, d, ray.tmin, ray.tmax);
     match query {
-        Query::Closest => bvh.closest(r, &mut test),
-        Query::Any => bvh.any(r, &mut test),
+        Query::Closest => {
+            bvh.ray_traverse(r, &mut RayHit::none(), &mut test);
+        }
+        Query::Any => {
+            bvh.ray_traverse_miss(r, &mut test);
+        }
     }
     make_hit(accel, material, d, best)
-}
-
-/// Casts one ray through `accel`'s BVH2 (the tree the GPU traverses); `material` gives each
-/// triangle's material.
-pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> GpuHit {
-    trace_bvh(&accel.bvh2, accel, material, ray, query)
 }
 
 /// The hit record of `(t, u, v, prim)`, or the miss record.

@@ -268,6 +268,7 @@ impl Gpu {
     /// Encodes and submits one compute dispatch of `pipeline` over `n` invocations (64-wide
     /// groups, see [`Gpu::groups`]) with `bind` at group 0.
     pub fn dispatch(&self, label: &str, pipeline: &wgpu::ComputePipeline, bind: &wgpu::BindGroup, n: u32) {
+        let _span = crate::profile::span_with("gpu pass", || label.trim_start_matches("rangesim.").to_string());
         let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) });
         {
             let mut pass =
@@ -278,6 +279,10 @@ impl Gpu {
             pass.dispatch_workgroups(gx, gy, 1);
         }
         self.queue.submit([enc.finish()]);
+        if crate::profile::enabled() {
+            // Profiling attributes each pass its own time (see `crate::profile`).
+            let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+        }
     }
 
     /// Workgroup counts (x, y) covering `n` invocations of 64-wide groups within the
@@ -291,6 +296,7 @@ impl Gpu {
 
     /// Copies `size` bytes of `src` from `offset` into host memory (waits for the queue).
     pub fn read_back(&self, src: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
+        let _span = crate::profile::span("gpu readback");
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("rangesim.readback"),
             size,

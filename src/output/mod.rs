@@ -107,6 +107,13 @@ pub fn product_path(dir: &Path, sensor: &str, frame: u32, suffix: &str) -> PathB
 
 /// Encodes and writes one product to `path` atomically.
 pub fn write_product(path: &Path, product: &Product) -> Result<()> {
+    let _span = crate::profile::span_with("encode + write", || {
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        match name.split_once('_') {
+            Some((_, kind)) => kind.to_string(),
+            None => path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or(name),
+        }
+    });
     match product {
         Product::Exr { image, .. } => exr::write(path, image),
         Product::Png16 { image, .. } => png::write_u16(path, image),

@@ -25,7 +25,7 @@
 use glam::DVec3;
 use serde::Deserialize;
 
-use crate::cast::Query;
+use crate::cast::{Layout, Query};
 use crate::config::Ctx;
 use crate::error::Result;
 use crate::gpu::context::Binding;
@@ -301,7 +301,7 @@ impl Camera {
             let params = self.cfg.params(&ctx.pose, row, rows);
             gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
             gpu.dispatch("rangesim.camera.rays", &self.rays_pass, &bind, n);
-            ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest)?;
+            ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest, Layout::Image { width: w })?;
             gpu.dispatch("rangesim.camera.image", &self.image_pass, &bind, n);
             let bytes = gpu.read_back(&self.pixels, 0, n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64)?;
             let px: &[GpuCameraPixel] = bytemuck::cast_slice(&bytes);

@@ -2,7 +2,7 @@
 //! checked for visibility from a projector. The four buffers and the two casts between their
 //! ray passes (`make_rays`, `make_shadow_rays` with `shaders/shared/projector.wgsl`).
 
-use crate::cast::Query;
+use crate::cast::{Layout, Query};
 use crate::error::{Error, Result};
 use crate::gpu::layout::{GpuHit, GpuRay};
 use crate::gpu::Gpu;
@@ -19,6 +19,7 @@ pub struct ProjectorCasts {
     /// Their hits (binding 5): a miss means the projector lights the point.
     pub shadow_hits: wgpu::Buffer,
     pixels: u32,
+    width: u32,
 }
 
 impl ProjectorCasts {
@@ -35,6 +36,7 @@ impl ProjectorCasts {
             shadows: gpu.storage(&format!("{label}.shadows"), n * ray),
             shadow_hits: gpu.storage(&format!("{label}.shadow_hits"), n * hit),
             pixels: n as u32,
+            width,
         })
     }
 
@@ -47,9 +49,10 @@ impl ProjectorCasts {
         shadow_pass: &wgpu::ComputePipeline,
     ) -> Result<()> {
         let gpu = ctx.gpu;
+        let layout = Layout::Image { width: self.width };
         gpu.dispatch("rangesim.projector.rays", rays_pass, bind, self.pixels);
-        ctx.caster.cast_device(gpu, &self.rays, &self.hits, self.pixels, Query::Closest)?;
+        ctx.caster.cast_device(gpu, &self.rays, &self.hits, self.pixels, Query::Closest, layout)?;
         gpu.dispatch("rangesim.projector.shadow_rays", shadow_pass, bind, self.pixels);
-        ctx.caster.cast_device(gpu, &self.shadows, &self.shadow_hits, self.pixels, Query::Any)
+        ctx.caster.cast_device(gpu, &self.shadows, &self.shadow_hits, self.pixels, Query::Any, layout)
     }
 }

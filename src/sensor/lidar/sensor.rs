@@ -1,7 +1,7 @@
 //! The lidar's GPU passes and per-frame capture: pose table, sub-rays, one cast per surface
 //! layer, echo accumulation, return formation, then images and point clouds.
 
-use crate::cast::Query;
+use crate::cast::{Layout, Query};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
 use crate::gpu::layout::{GpuHit, GpuLidarOut, GpuLidarParams, GpuPoseSample, GpuRay};
@@ -165,7 +165,7 @@ impl Lidar {
         gpu.dispatch("rangesim.lidar.rays", &self.rays_pass, &bind, sub);
         for layer in 0..self.cfg.layers {
             write(layer);
-            ctx.caster.cast_device(gpu, &self.rays, &self.hits, sub, Query::Closest)?;
+            ctx.caster.cast_device(gpu, &self.rays, &self.hits, sub, Query::Closest, Layout::Linear)?;
             gpu.dispatch("rangesim.lidar.accumulate", &self.accumulate_pass, &bind, sub);
         }
         gpu.dispatch("rangesim.lidar.returns", &self.returns_pass, &bind, beams);

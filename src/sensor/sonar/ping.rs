@@ -4,7 +4,7 @@
 
 use glam::{DVec3, Vec3A};
 
-use crate::cast::Query;
+use crate::cast::{Layout, Query};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
 use crate::gpu::layout::{GpuHit, GpuRay, GpuSonarParams, GpuTransducer};
@@ -202,13 +202,20 @@ impl Sonar {
         write(0, 0, self.chunk);
         gpu.dispatch("rangesim.sonar.rays", &self.rays_pass, &bind, paths);
         for bounce in 0..self.cfg.max_bounces {
-            ctx.caster.cast_device(gpu, &self.rays, &self.hits, paths, Query::Closest)?;
+            ctx.caster.cast_device(gpu, &self.rays, &self.hits, paths, Query::Closest, Layout::Linear)?;
             let mut first = 0;
             while first < n {
                 let count = self.chunk.min(n - first);
                 write(bounce, first, count);
                 gpu.dispatch("rangesim.sonar.scatter", &self.scatter_pass, &bind, paths);
-                ctx.caster.cast_device(gpu, &self.shadows, &self.shadow_hits, paths * count, Query::Any)?;
+                ctx.caster.cast_device(
+                    gpu,
+                    &self.shadows,
+                    &self.shadow_hits,
+                    paths * count,
+                    Query::Any,
+                    Layout::Linear,
+                )?;
                 gpu.dispatch("rangesim.sonar.bin", &self.bin_pass, &bind, paths * count);
                 first += count;
             }
@@ -230,7 +237,7 @@ impl Sonar {
                 GpuRay::new(o.into(), d.into(), 0.0, f32::INFINITY)
             })
             .collect();
-        let hits = ctx.caster.cast_host(ctx.gpu, &rays, Query::Closest)?;
+        let hits = ctx.caster.cast_host(ctx.gpu, &rays, Query::Closest, Layout::Linear)?;
         Ok(hits.iter().map(|h| h.t as f64).collect())
     }
 

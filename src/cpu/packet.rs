@@ -1,0 +1,816 @@
+//! The native CPU cast backend: coherent packets of 16 rays traverse a two-child BVH together
+//! (Wald, Slusallek, Benthin, Wagner 2001), one SIMD lane per ray, on all cores.
+//!
+//! Every node visit tests both child boxes against all 16 rays in a handful of 16-wide
+//! instructions, so a camera tile or a lidar's neighbouring beams share the whole walk. The
+//! kernel is written once over `[f32; 16]` lanes and compiled three times, for AVX-512, for
+//! AVX2 + FMA and for the baseline ISA; the best one this CPU runs is chosen at start-up.
+//!
+//! The triangle test is watertight like the WGSL one: the three edge functions are Plücker
+//! products d · ((p − o) × (q − o)), and a shared edge gives its two triangles exactly negated
+//! values, so a ray through the edge hits at least one of them. Crosses are computed without
+//! fused multiply-adds to keep that negation exact.
+
+use std::mem::MaybeUninit;
+
+use glam::Vec3A;
+use rayon::prelude::*;
+
+use crate::accel::Accel;
+use crate::cast::{Layout, Query};
+use crate::error::{Error, Result};
+use crate::gpu::layout::{GpuHit, GpuRay, NO_HIT};
+
+/// Rays per packet: an 8 × 8 image tile, four 512-bit registers of f32 per quantity.
+pub const LANES: usize = 64;
+/// Width and height of a packet's image tile.
+const TILE_W: usize = 8;
+const TILE_H: usize = LANES / TILE_W;
+/// One bit per lane.
+type Mask = u64;
+/// Packets per rayon task for linear batches.
+const PACKETS_PER_TASK: usize = 8;
+
+type Fx = [f32; LANES];
+
+/// Kernel variants (the `K` parameter): baseline ISA, AVX2 + FMA, AVX-512.
+const BASE: u8 = 0;
+const AVX2: u8 = 1;
+const AVX512: u8 = 2;
+
+/// Bit per lane of `ok` (all ones or zero per lane): one mask instruction per 16 lanes on
+/// AVX-512, sign moves elsewhere. Inlined into the variant's entry point, which enables the
+/// features.
+#[inline(always)]
+fn lane_mask<const K: u8>(ok: &[u32; LANES]) -> Mask {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        let mut m: Mask = 0;
+        for (c, chunk) in ok.chunks_exact(16).enumerate() {
+            let ptr = chunk.as_ptr();
+            // SAFETY: the loads stay inside `chunk`'s 16 lanes (unaligned loads); the AVX-512
+            // and AVX2 forms run only inside entry points that enable those features (K says
+            // which), and SSE is part of the x86-64 baseline.
+            let bits = unsafe {
+                if K == AVX512 {
+                    _mm512_movepi32_mask(_mm512_loadu_si512(ptr.cast())) as Mask
+                } else if K == AVX2 {
+                    let lo = _mm256_movemask_ps(_mm256_loadu_ps(ptr.cast())) as Mask;
+                    let hi = _mm256_movemask_ps(_mm256_loadu_ps(ptr.add(8).cast())) as Mask;
+                    lo | hi << 8
+                } else {
+                    let q = |k: usize| _mm_movemask_ps(_mm_loadu_ps(ptr.add(4 * k).cast())) as Mask;
+                    q(0) | q(1) << 4 | q(2) << 8 | q(3) << 12
+                }
+            };
+            m |= bits << (16 * c);
+        }
+        m
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    ok.iter().enumerate().fold(0, |m, (i, &v)| m | ((v & 1) as Mask) << i)
+}
+
+/// Two child boxes and their references, 64 bytes (one cache line).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Node {
+    /// lo.xyz, hi.xyz of child 0, then of child 1.
+    b: [f32; 12],
+    /// Per child: node index (inner child) or first triangle (leaf child).
+    index: [u32; 2],
+    /// Per child: triangle count, 0 for an inner child.
+    count: [u16; 2],
+    /// Axis along which child 0's centre lies below child 1's: rays going up it visit 0 first.
+    axis: u32,
+}
+
+/// A triangle in leaf order, 64 bytes: vertices, the unnormalised normal (v1 − v0) × (v2 − v0),
+/// the unit normal and the scene index.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Tri {
+    a: [f32; 3],
+    b: [f32; 3],
+    c: [f32; 3],
+    n: [f32; 3],
+    unit: [f32; 3],
+    prim: u32,
+}
+
+/// Instruction sets the kernel is compiled for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Isa {
+    /// AVX-512 F/VL/DQ/BW with FMA.
+    Avx512,
+    /// AVX2 with FMA.
+    Avx2,
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+}
+
+impl Isa {
+    /// The best set this CPU runs.
+    pub fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f")
+                && std::is_x86_feature_detected!("avx512vl")
+                && std::is_x86_feature_detected!("avx512dq")
+                && std::is_x86_feature_detected!("avx512bw")
+                && std::is_x86_feature_detected!("fma")
+            {
+                return Isa::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Avx512 => "avx512",
+            Isa::Avx2 => "avx2",
+            Isa::Baseline => "baseline",
+        }
+    }
+}
+
+/// The packet traversal's scene: nodes, triangles in leaf order, and their scene indices.
+pub struct PacketBvh {
+    nodes: Vec<Node>,
+    tris: Vec<Tri>,
+    material: Vec<u32>,
+    stack: usize,
+    isa: Isa,
+}
+
+/// The rays of one packet in structure-of-arrays form, and their best hits so far.
+struct Packet {
+    o: [Fx; 3],
+    d: [Fx; 3],
+    inv: [Fx; 3],
+    oinv: [Fx; 3],
+    tmin: Fx,
+    /// Culling bound: the closest hit so far (closest query), −inf once a lane is done (any).
+    far: Fx,
+    t: Fx,
+    u: Fx,
+    v: Fx,
+    prim: [u32; LANES],
+    /// Ray index in the batch per lane; `u32::MAX` for an empty lane.
+    index: [u32; LANES],
+    neg: [bool; 3],
+    /// Every live lane's direction has the signs `neg`: the slab test picks planes up front.
+    same_signs: bool,
+    /// Every live lane starts at `origin`: the triangle test's crosses are shared.
+    same_origin: bool,
+    origin: [f32; 3],
+    /// First lane that may still enter the current subtree.
+    first: u32,
+    /// Per axis, over the lanes: origin min and max, reciprocal direction min and max (the
+    /// packet's interval bounds, used when the signs agree).
+    bounds: [[f32; 4]; 3],
+    tmin_lo: f32,
+    /// Largest `far` over the lanes.
+    far_hi: f32,
+}
+
+impl PacketBvh {
+    /// Re-packs `accel`'s BVH2 for packets; `material` gives each scene triangle's material.
+    pub fn new(accel: &Accel, material: &[u32]) -> Result<PacketBvh> {
+        let bvh = &accel.bvh2;
+        let tris = bvh
+            .primitive_indices
+            .iter()
+            .map(|&p| {
+                let t = &accel.triangles[p as usize];
+                let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
+                Tri {
+                    a: t.v0.into(),
+                    b: t.v1.into(),
+                    c: t.v2.into(),
+                    n: n.into(),
+                    unit: n.normalize_or_zero().into(),
+                    prim: p,
+                }
+            })
+            .collect();
+        let mut packed_of = vec![u32::MAX; bvh.nodes.len()];
+        let mut inner = Vec::new();
+        for (i, n) in bvh.nodes.iter().enumerate() {
+            if !n.is_leaf() {
+                packed_of[i] = inner.len() as u32;
+                inner.push(i);
+            }
+        }
+        let child = |i: usize| -> Result<([f32; 6], u32, u16)> {
+            let n = &bvh.nodes[i];
+            let b = [n.aabb.min.x, n.aabb.min.y, n.aabb.min.z, n.aabb.max.x, n.aabb.max.y, n.aabb.max.z];
+            if !n.is_leaf() {
+                return Ok((b, packed_of[i], 0));
+            }
+            let count = u16::try_from(n.prim_count)
+                .map_err(|_| Error::Limit(format!("a BVH leaf holds {} triangles: at most 65535", n.prim_count)))?;
+            Ok((b, n.first_index, count))
+        };
+        let nodes = if bvh.nodes[0].is_leaf() {
+            // A one-leaf tree: the root leaf beside an empty box no ray enters.
+            let empty = (
+                [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY],
+                0,
+                1,
+            );
+            vec![node(child(0)?, empty)]
+        } else {
+            inner
+                .iter()
+                .map(|&i| {
+                    let f = bvh.nodes[i].first_index as usize;
+                    Ok(node(child(f)?, child(f + 1)?))
+                })
+                .collect::<Result<Vec<_>>>()?
+        };
+        Ok(PacketBvh { nodes, tris, material: material.to_vec(), stack: accel.stats.max_depth + 2, isa: Isa::detect() })
+    }
+
+    /// The instruction set the kernel runs with.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// Runs the kernel with instruction set `isa` instead of the detected one (tests compare
+    /// them). Fails when this CPU lacks it.
+    pub fn with_isa(mut self, isa: Isa) -> Result<PacketBvh> {
+        let detected = Isa::detect();
+        let runs = match isa {
+            Isa::Avx512 => detected == Isa::Avx512,
+            Isa::Avx2 => detected != Isa::Baseline,
+            Isa::Baseline => true,
+        };
+        if !runs {
+            return Err(Error::Limit(format!("this CPU does not run the {} kernel", isa.name())));
+        }
+        self.isa = isa;
+        Ok(self)
+    }
+
+    /// Bytes held: nodes, triangles and index arrays.
+    pub fn bytes(&self) -> usize {
+        self.nodes.len() * size_of::<Node>() + self.tris.len() * size_of::<Tri>() + self.material.len() * 4
+    }
+
+    /// Casts `rays` laid out as `layout` on all cores; the hits replace `out`'s contents.
+    pub fn cast_into(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut Vec<GpuHit>) {
+        out.clear();
+        out.reserve(rays.len());
+        let spare = &mut out.spare_capacity_mut()[..rays.len()];
+        match layout {
+            Layout::Image { width } if width as usize >= TILE_W => {
+                let w = width as usize;
+                // One task per band of TILE_H image rows: a contiguous run of the batch.
+                spare.par_chunks_mut(w * TILE_H).zip(rays.par_chunks(w * TILE_H)).for_each(|(o, r)| {
+                    let rows = r.len().div_ceil(w);
+                    let tiles = (0..w.div_ceil(TILE_W)).map(|tx| {
+                        std::array::from_fn(|lane| {
+                            let (x, y) = (tx * TILE_W + lane % TILE_W, lane / TILE_W);
+                            if x < w && y < rows && y * w + x < r.len() {
+                                (y * w + x) as u32
+                            } else {
+                                u32::MAX
+                            }
+                        })
+                    });
+                    self.run(r, o, query, tiles);
+                });
+            }
+            _ => {
+                let span = LANES * PACKETS_PER_TASK;
+                spare.par_chunks_mut(span).zip(rays.par_chunks(span)).for_each(|(o, r)| {
+                    let packets = (0..r.len().div_ceil(LANES)).map(|p| {
+                        std::array::from_fn(|lane| {
+                            let i = p * LANES + lane;
+                            if i < r.len() {
+                                i as u32
+                            } else {
+                                u32::MAX
+                            }
+                        })
+                    });
+                    self.run(r, o, query, packets);
+                });
+            }
+        }
+        // SAFETY: every index below rays.len() belongs to exactly one packet lane of exactly one
+        // task (the chunks partition the batch; the lane maps cover each chunk), and `run`
+        // writes every lane's hit, so all rays.len() elements are initialised.
+        unsafe { out.set_len(rays.len()) };
+    }
+
+    /// Traces the packets of one task: `packets` maps lanes to indices into `rays` / `out`.
+    fn run<P: Iterator<Item = [u32; LANES]>>(
+        &self,
+        rays: &[GpuRay],
+        out: &mut [MaybeUninit<GpuHit>],
+        query: Query,
+        packets: P,
+    ) {
+        let mut stack = vec![[0u32; 2]; self.stack];
+        let any = query == Query::Any;
+        match self.isa {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `isa` is Avx512 only when `Isa::detect` found every feature enabled here.
+            Isa::Avx512 => unsafe { self.run_avx512(rays, out, any, packets, &mut stack) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2 and FMA.
+            Isa::Avx2 => unsafe { self.run_avx2(rays, out, any, packets, &mut stack) },
+            _ => self.run_with::<BASE, P>(rays, out, any, packets, &mut stack),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma,bmi1,bmi2,popcnt")]
+    fn run_avx512<P: Iterator<Item = [u32; LANES]>>(
+        &self,
+        rays: &[GpuRay],
+        out: &mut [MaybeUninit<GpuHit>],
+        any: bool,
+        packets: P,
+        stack: &mut [[u32; 2]],
+    ) {
+        self.run_with::<AVX512, P>(rays, out, any, packets, stack)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,popcnt")]
+    fn run_avx2<P: Iterator<Item = [u32; LANES]>>(
+        &self,
+        rays: &[GpuRay],
+        out: &mut [MaybeUninit<GpuHit>],
+        any: bool,
+        packets: P,
+        stack: &mut [[u32; 2]],
+    ) {
+        self.run_with::<AVX2, P>(rays, out, any, packets, stack)
+    }
+
+    /// Set-up, traversal and write-out of every packet, inlined into the ISA's entry point.
+    #[inline(always)]
+    fn run_with<const K: u8, P: Iterator<Item = [u32; LANES]>>(
+        &self,
+        rays: &[GpuRay],
+        out: &mut [MaybeUninit<GpuHit>],
+        any: bool,
+        packets: P,
+        stack: &mut [[u32; 2]],
+    ) {
+        for index in packets {
+            let mut p = Packet::new::<K>(rays, index);
+            if any {
+                self.trace::<K, true>(&mut p, stack);
+            } else {
+                self.trace::<K, false>(&mut p, stack);
+            }
+            for lane in 0..LANES {
+                let i = p.index[lane];
+                if i != u32::MAX {
+                    out[i as usize].write(self.hit(&p, lane));
+                }
+            }
+        }
+    }
+
+    /// The traversal: children in the packet's direction order, leaves tested as met, inner
+    /// children pushed. `FMA` fuses the slab products; `ANY` retires a lane at its first hit.
+    #[inline(always)]
+    fn trace<const K: u8, const ANY: bool>(&self, p: &mut Packet, stack: &mut [[u32; 2]]) {
+        let mut sp = 0usize;
+        let mut cur = [0u32, p.first];
+        loop {
+            let n = &self.nodes[cur[0] as usize];
+            let order = p.neg[n.axis as usize] as usize;
+            let mut next = [[0u32; 2]; 2];
+            let mut inner = 0;
+            for c in [order, 1 - order] {
+                let b = &n.b[6 * c..6 * c + 6];
+                let Some(first) = p.enters::<K>(b, cur[1]) else { continue };
+                let count = n.count[c] as usize;
+                if count == 0 {
+                    next[inner] = [n.index[c], first];
+                    inner += 1;
+                    continue;
+                }
+                let start = n.index[c] as usize;
+                for k in start..start + count {
+                    if p.same_origin {
+                        triangle_from_origin::<K, ANY>(p, &self.tris[k], k as u32);
+                    } else {
+                        triangle::<K, ANY>(p, &self.tris[k], k as u32);
+                    }
+                }
+                if ANY && p.far_hi == f32::NEG_INFINITY {
+                    return;
+                }
+            }
+            match inner {
+                2 => {
+                    stack[sp] = next[1];
+                    sp += 1;
+                    cur = next[0];
+                }
+                1 => cur = next[0],
+                _ => {
+                    if sp == 0 {
+                        return;
+                    }
+                    sp -= 1;
+                    cur = stack[sp];
+                }
+            }
+        }
+    }
+
+    /// Lane `lane`'s hit record (leaf slot → scene triangle, facing normal, material).
+    #[inline(always)]
+    fn hit(&self, p: &Packet, lane: usize) -> GpuHit {
+        let slot = p.prim[lane];
+        if slot == NO_HIT {
+            return GpuHit::MISS;
+        }
+        let tri = &self.tris[slot as usize];
+        let prim = tri.prim;
+        let n = Vec3A::from(tri.unit);
+        let d = Vec3A::new(p.d[0][lane], p.d[1][lane], p.d[2][lane]);
+        let n = if n.dot(d) > 0.0 { -n } else { n };
+        GpuHit {
+            t: p.t[lane],
+            prim,
+            u: p.u[lane],
+            v: p.v[lane],
+            normal: n.into(),
+            material: self.material.get(prim as usize).copied().unwrap_or(0),
+        }
+    }
+}
+
+fn node(c0: ([f32; 6], u32, u16), c1: ([f32; 6], u32, u16)) -> Node {
+    let centre = |b: &[f32; 6], k: usize| b[k] + b[k + 3];
+    let spread = |k: usize| (centre(&c1.0, k) - centre(&c0.0, k)).abs();
+    let axis = (0..3).fold(0, |best, k| if spread(k) > spread(best) { k } else { best });
+    let (c0, c1) = if centre(&c0.0, axis) <= centre(&c1.0, axis) { (c0, c1) } else { (c1, c0) };
+    let mut b = [0.0; 12];
+    b[..6].copy_from_slice(&c0.0);
+    b[6..].copy_from_slice(&c1.0);
+    Node { b, index: [c0.1, c1.1], count: [c0.2, c1.2], axis: axis as u32 }
+}
+
+/// Reciprocal that keeps 0 · inf out of the slab test (as `safe_inv` in the WGSL core).
+#[inline(always)]
+fn safe_inv(x: f32) -> f32 {
+    let big = if x >= 0.0 { 1e30 } else { -1e30 };
+    let inv = 1.0 / x;
+    if x.abs() < 1e-30 {
+        big
+    } else {
+        inv
+    }
+}
+
+#[inline(always)]
+fn min(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline(always)]
+fn max(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+impl Packet {
+    /// Gathers the rays at `index` (`u32::MAX`: empty lane). Lanes with an empty or NaN
+    /// interval, or a non-finite ray, never enter a box.
+    #[inline(always)]
+    fn new<const K: u8>(rays: &[GpuRay], index: [u32; LANES]) -> Packet {
+        let z = [0.0f32; LANES];
+        let mut p = Packet {
+            o: [z; 3],
+            d: [z; 3],
+            inv: [z; 3],
+            oinv: [z; 3],
+            tmin: z,
+            far: [f32::NEG_INFINITY; LANES],
+            t: [f32::INFINITY; LANES],
+            u: z,
+            v: z,
+            prim: [NO_HIT; LANES],
+            index,
+            neg: [false; 3],
+            same_signs: true,
+            same_origin: true,
+            origin: [0.0; 3],
+            first: 0,
+            bounds: [[0.0; 4]; 3],
+            tmin_lo: 0.0,
+            far_hi: f32::NEG_INFINITY,
+        };
+        // Gather (an absent lane reads as an empty interval), then everything else lane-wise.
+        let mut tmax = [f32::NEG_INFINITY; LANES];
+        for lane in 0..LANES {
+            let Some(r) = rays.get(index[lane] as usize) else { continue };
+            for k in 0..3 {
+                p.o[k][lane] = r.origin[k];
+                p.d[k][lane] = r.dir[k];
+            }
+            p.tmin[lane] = r.tmin;
+            tmax[lane] = r.tmax;
+        }
+        let mut ok = [0u32; LANES];
+        for i in 0..LANES {
+            // x − x is 0 exactly when x is finite.
+            let finite = (0..3).all(|k| p.o[k][i] - p.o[k][i] == 0.0 && p.d[k][i] - p.d[k][i] == 0.0);
+            ok[i] = if finite && tmax[i] > p.tmin[i] { u32::MAX } else { 0 };
+        }
+        let live = lane_mask::<K>(&ok);
+        if live == 0 {
+            return p;
+        }
+        // Dead lanes take the first live lane's ray with an empty interval, so that they agree
+        // with the packet's origin and signs and never enter a box.
+        let lead = live.trailing_zeros() as usize;
+        let lo = [p.o[0][lead], p.o[1][lead], p.o[2][lead]];
+        let ld = [p.d[0][lead], p.d[1][lead], p.d[2][lead]];
+        let (mut same_o, mut same_s) = ([0u32; LANES], [0u32; LANES]);
+        for i in 0..LANES {
+            let alive = ok[i] != 0;
+            let mut same = (true, true);
+            for k in 0..3 {
+                let o = if alive { p.o[k][i] } else { lo[k] };
+                let d = if alive { p.d[k][i] } else { ld[k] };
+                let inv = safe_inv(d);
+                p.o[k][i] = o;
+                p.d[k][i] = d;
+                p.inv[k][i] = inv;
+                p.oinv[k][i] = o * inv;
+                same = (same.0 & (o == lo[k]), same.1 & ((d < 0.0) == (ld[k] < 0.0)));
+            }
+            p.tmin[i] = if alive { p.tmin[i] } else { 0.0 };
+            p.far[i] = if alive { tmax[i] } else { f32::NEG_INFINITY };
+            same_o[i] = if same.0 { u32::MAX } else { 0 };
+            same_s[i] = if same.1 { u32::MAX } else { 0 };
+        }
+        let all = Mask::MAX >> (Mask::BITS as usize - LANES);
+        p.same_origin = lane_mask::<K>(&same_o) == all;
+        p.same_signs = lane_mask::<K>(&same_s) == all;
+        p.neg = [ld[0] < 0.0, ld[1] < 0.0, ld[2] < 0.0];
+        p.origin = lo;
+        p.first = lead as u32;
+        for k in 0..3 {
+            p.bounds[k] = [hmin(&p.o[k]), hmax(&p.o[k]), hmin(&p.inv[k]), hmax(&p.inv[k])];
+        }
+        p.tmin_lo = hmin(&p.tmin);
+        p.far_hi = hmax(&p.far);
+        p
+    }
+}
+
+impl Packet {
+    /// Which lanes from `first` on may enter box `b`: `None` when none does, else the first
+    /// that does. Lane `first` alone is tested first (when it enters, the whole packet goes
+    /// down); then the packet's interval bounds may cull the box for every lane at once; only
+    /// then are all lanes tested (Wald, Boulos, Shirley 2007).
+    #[inline(always)]
+    fn enters<const K: u8>(&self, b: &[f32], first: u32) -> Option<u32> {
+        let f = first as usize;
+        let plane = |k: usize, v: f32| (v - self.o[k][f]) * self.inv[k][f];
+        let (x0, x1) = (plane(0, b[0]), plane(0, b[3]));
+        let (y0, y1) = (plane(1, b[1]), plane(1, b[4]));
+        let (z0, z1) = (plane(2, b[2]), plane(2, b[5]));
+        let enter = max(max(min(x0, x1), min(y0, y1)), max(min(z0, z1), self.tmin[f]));
+        let exit = min(min(max(x0, x1), max(y0, y1)), max(z0, z1)) * 1.000_000_4;
+        if enter <= min(exit, self.far[f]) {
+            return Some(first);
+        }
+        if self.same_signs && self.misses_all(b) {
+            return None;
+        }
+        let all = if self.same_signs { slab_ordered::<K>(self, b) } else { slab::<K>(self, b) };
+        let m = all & (Mask::MAX << f);
+        (m != 0).then(|| m.trailing_zeros())
+    }
+
+    /// Interval arithmetic over the lanes (signs agree): true when no lane can enter `b`.
+    #[inline(always)]
+    fn misses_all(&self, b: &[f32]) -> bool {
+        let mut enter = self.tmin_lo;
+        let mut exit = self.far_hi;
+        for k in 0..3 {
+            let [o_lo, o_hi, i_lo, i_hi] = self.bounds[k];
+            let (near, far) = if self.neg[k] { (b[k + 3], b[k]) } else { (b[k], b[k + 3]) };
+            // Entry: smallest (near − o) · inv; exit: largest (far − o) · inv.
+            let (n_lo, n_hi) = (near - o_hi, near - o_lo);
+            let (f_lo, f_hi) = (far - o_hi, far - o_lo);
+            let (tn, tf) = if self.neg[k] {
+                (
+                    if n_hi >= 0.0 { n_hi * i_lo } else { n_hi * i_hi },
+                    if f_lo < 0.0 { f_lo * i_lo } else { f_lo * i_hi },
+                )
+            } else {
+                (
+                    if n_lo >= 0.0 { n_lo * i_lo } else { n_lo * i_hi },
+                    if f_hi >= 0.0 { f_hi * i_hi } else { f_hi * i_lo },
+                )
+            };
+            enter = max(enter, tn);
+            exit = min(exit, tf);
+        }
+        // A margin well above the lanes' rounding keeps the cull conservative.
+        enter - exit > 1e-5 * (enter.abs() + exit.abs()) + 1e-12
+    }
+}
+
+/// Smallest lane value (a halving tree, so that each step is one vector operation).
+#[inline(always)]
+fn hmin(v: &Fx) -> f32 {
+    reduce(v, min)
+}
+
+/// Largest lane value.
+#[inline(always)]
+fn hmax(v: &Fx) -> f32 {
+    reduce(v, max)
+}
+
+#[inline(always)]
+fn reduce(v: &Fx, op: impl Fn(f32, f32) -> f32) -> f32 {
+    let mut a = *v;
+    let mut n = LANES;
+    while n > 1 {
+        n /= 2;
+        for i in 0..n {
+            a[i] = op(a[i], a[i + n]);
+        }
+    }
+    a[0]
+}
+
+/// Bit per lane: does the ray enter box `b` (lo.xyz, hi.xyz) within (tmin, far)? The exit is
+/// pushed out by 2γ₃ (Ize 2013) so rounding never culls a box a ray touches.
+#[inline(always)]
+fn slab<const K: u8>(p: &Packet, b: &[f32]) -> Mask {
+    let mut ok = [0u32; LANES];
+    for i in 0..LANES {
+        let plane = |k: usize, v: f32| {
+            if K > BASE {
+                v.mul_add(p.inv[k][i], -p.oinv[k][i])
+            } else {
+                v * p.inv[k][i] - p.oinv[k][i]
+            }
+        };
+        let (x0, x1) = (plane(0, b[0]), plane(0, b[3]));
+        let (y0, y1) = (plane(1, b[1]), plane(1, b[4]));
+        let (z0, z1) = (plane(2, b[2]), plane(2, b[5]));
+        let enter = max(max(min(x0, x1), min(y0, y1)), max(min(z0, z1), p.tmin[i]));
+        let exit = min(min(max(x0, x1), max(y0, y1)), max(z0, z1)) * 1.000_000_4;
+        let exit = min(exit, p.far[i]);
+        ok[i] = if enter <= exit { u32::MAX } else { 0 };
+    }
+    lane_mask::<K>(&ok)
+}
+
+/// As [`slab`] for a packet whose directions share their signs: near and far planes are
+/// known per axis, so no per-lane min/max sorts them.
+#[inline(always)]
+fn slab_ordered<const K: u8>(p: &Packet, b: &[f32]) -> Mask {
+    let near = |k: usize| if p.neg[k] { b[k + 3] } else { b[k] };
+    let far = |k: usize| if p.neg[k] { b[k] } else { b[k + 3] };
+    let (n, f) = ([near(0), near(1), near(2)], [far(0), far(1), far(2)]);
+    let mut ok = [0u32; LANES];
+    for i in 0..LANES {
+        let plane = |k: usize, v: f32| {
+            if K > BASE {
+                v.mul_add(p.inv[k][i], -p.oinv[k][i])
+            } else {
+                v * p.inv[k][i] - p.oinv[k][i]
+            }
+        };
+        let enter = max(max(plane(0, n[0]), plane(1, n[1])), max(plane(2, n[2]), p.tmin[i]));
+        let exit = min(min(plane(0, f[0]), plane(1, f[1])), plane(2, f[2])) * 1.000_000_4;
+        let exit = min(exit, p.far[i]);
+        ok[i] = if enter <= exit { u32::MAX } else { 0 };
+    }
+    lane_mask::<K>(&ok)
+}
+
+/// The vertices relative to an origin and the three edge crosses: u for edge (b, c) (weight
+/// of a), v for (c, a), w for (a, b). No fused products: a shared edge's crosses are exact
+/// negations of each other.
+#[inline(always)]
+fn edge_crosses(tri: &Tri, o: [f32; 3]) -> ([f32; 3], [[f32; 3]; 3]) {
+    let (ax, ay, az) = (tri.a[0] - o[0], tri.a[1] - o[1], tri.a[2] - o[2]);
+    let (bx, by, bz) = (tri.b[0] - o[0], tri.b[1] - o[1], tri.b[2] - o[2]);
+    let (cx, cy, cz) = (tri.c[0] - o[0], tri.c[1] - o[1], tri.c[2] - o[2]);
+    let bc = [by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx];
+    let ca = [cy * az - cz * ay, cz * ax - cx * az, cx * ay - cy * ax];
+    let ab = [ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx];
+    ([ax, ay, az], [bc, ca, ab])
+}
+
+/// Watertight test of triangle `slot` against every lane; records closer hits.
+#[inline(always)]
+fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) {
+    let mut e = Edges::new(0.0);
+    for i in 0..LANES {
+        let (a, c) = edge_crosses(tri, [p.o[0][i], p.o[1][i], p.o[2][i]]);
+        e.num[i] = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
+        e.set(p, i, &c);
+    }
+    record::<K, ANY>(p, &e, &tri.n, slot);
+}
+
+/// As [`triangle`] for a packet from one origin: the crosses are computed once, bit-identical
+/// to the per-lane ones.
+#[inline(always)]
+fn triangle_from_origin<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) {
+    let (a, c) = edge_crosses(tri, p.origin);
+    let num = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
+    let mut e = Edges::new(num);
+    for i in 0..LANES {
+        e.set(p, i, &c);
+    }
+    record::<K, ANY>(p, &e, &tri.n, slot);
+}
+
+/// Per lane: the edge functions d · cross and the plane distance's numerator n · (v0 − o).
+struct Edges {
+    u: Fx,
+    v: Fx,
+    w: Fx,
+    num: Fx,
+}
+
+impl Edges {
+    #[inline(always)]
+    fn new(num: f32) -> Edges {
+        let z = [0.0; LANES];
+        Edges { u: z, v: z, w: z, num: [num; LANES] }
+    }
+
+    #[inline(always)]
+    fn set(&mut self, p: &Packet, i: usize, c: &[[f32; 3]; 3]) {
+        let (dx, dy, dz) = (p.d[0][i], p.d[1][i], p.d[2][i]);
+        self.u[i] = dx * c[0][0] + dy * c[0][1] + dz * c[0][2];
+        self.v[i] = dx * c[1][0] + dy * c[1][1] + dz * c[1][2];
+        self.w[i] = dx * c[2][0] + dy * c[2][1] + dz * c[2][2];
+    }
+}
+
+/// The inside test on the edge functions' signs; the plane distance t = n · (v0 − o) / n · d,
+/// compared without a division (num · sign(det) against tmin · |det| and far · |det|); only a
+/// packet with a hit divides. Barycentrics are the edge functions over their sum.
+#[inline(always)]
+fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3], slot: u32) {
+    let mut ok = [0u32; LANES];
+    for i in 0..LANES {
+        let (u, v, w) = (e.u[i], e.v[i], e.w[i]);
+        let det = p.d[0][i] * n[0] + p.d[1][i] * n[1] + p.d[2][i] * n[2];
+        let num = if det < 0.0 { -e.num[i] } else { e.num[i] };
+        let size = det.abs();
+        let inside = (u >= 0.0 && v >= 0.0 && w >= 0.0) || (u <= 0.0 && v <= 0.0 && w <= 0.0);
+        let hit = inside & (u + v + w != 0.0) & (det != 0.0) & (num > p.tmin[i] * size) & (num < p.far[i] * size);
+        ok[i] = if hit { u32::MAX } else { 0 };
+    }
+    if lane_mask::<K>(&ok) == 0 {
+        return;
+    }
+    for i in 0..LANES {
+        let hit = ok[i] != 0;
+        let inv_sum = 1.0 / (e.u[i] + e.v[i] + e.w[i]);
+        let t = e.num[i] / (p.d[0][i] * n[0] + p.d[1][i] * n[1] + p.d[2][i] * n[2]);
+        p.t[i] = if hit { t } else { p.t[i] };
+        p.u[i] = if hit { e.v[i] * inv_sum } else { p.u[i] };
+        p.v[i] = if hit { e.w[i] * inv_sum } else { p.v[i] };
+        p.prim[i] = if hit { slot } else { p.prim[i] };
+        p.far[i] = if hit {
+            if ANY {
+                f32::NEG_INFINITY
+            } else {
+                t
+            }
+        } else {
+            p.far[i]
+        };
+    }
+    p.far_hi = hmax(&p.far);
+}
