@@ -83,6 +83,13 @@ enum Command {
         /// Fewer repeats (a quick look, not a measurement).
         #[arg(long)]
         quick: bool,
+        /// Also profile a cast and a `render` frame stage by stage.
+        #[arg(long)]
+        verbose: bool,
+        /// Measure the growth with the triangle count instead (synthetic scenes of 100k, 1M
+        /// and 5M triangles: load, build, casts, a `render` frame, peak memory).
+        #[arg(long)]
+        scaling: bool,
     },
 }
 
@@ -143,8 +150,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             cast(&mesh, &rays, &out, repeat, backend, query, layout)
         }
-        Command::Bench { scenes, quick } => {
-            let report = bench::run(&scenes, quick)?;
+        Command::Bench { scenes, quick, verbose, scaling } => {
+            let report = bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling })?;
             println!("{}", report);
             Ok(())
         }

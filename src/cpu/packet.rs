@@ -184,57 +184,23 @@ impl PacketBvh {
     /// Re-packs `accel`'s BVH2 for packets; `material` gives each scene triangle's material.
     pub fn new(accel: &Accel, material: &[u32]) -> Result<PacketBvh> {
         let bvh = &accel.bvh2;
-        let tris = bvh
-            .primitive_indices
-            .iter()
-            .map(|&p| {
-                let t = &accel.triangles[p as usize];
-                let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
-                Tri {
-                    a: t.v0.into(),
-                    b: t.v1.into(),
-                    c: t.v2.into(),
-                    n: n.into(),
-                    unit: n.normalize_or_zero().into(),
-                    prim: p,
-                }
-            })
-            .collect();
-        let mut packed_of = vec![u32::MAX; bvh.nodes.len()];
-        let mut inner = Vec::new();
-        for (i, n) in bvh.nodes.iter().enumerate() {
-            if !n.is_leaf() {
-                packed_of[i] = inner.len() as u32;
-                inner.push(i);
-            }
-        }
-        let child = |i: usize| -> Result<([f32; 6], u32, u16)> {
-            let n = &bvh.nodes[i];
-            let b = [n.aabb.min.x, n.aabb.min.y, n.aabb.min.z, n.aabb.max.x, n.aabb.max.y, n.aabb.max.z];
-            if !n.is_leaf() {
-                return Ok((b, packed_of[i], 0));
-            }
-            let count = u16::try_from(n.prim_count)
-                .map_err(|_| Error::Limit(format!("a BVH leaf holds {} triangles: at most 65535", n.prim_count)))?;
-            Ok((b, n.first_index, count))
+        let inner = bvh.nodes.iter().filter(|n| !n.is_leaf()).count().max(1);
+        let mut packer = Packer {
+            accel,
+            nodes: huge_pages(Vec::with_capacity(inner)),
+            tris: huge_pages(Vec::with_capacity(bvh.primitive_indices.len())),
         };
-        let nodes = if bvh.nodes[0].is_leaf() {
+        if bvh.nodes[0].is_leaf() {
             // A one-leaf tree: the root leaf beside an empty box no ray enters.
-            let empty = (
-                [f32::INFINITY, f32::INFINITY, f32::INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY, f32::NEG_INFINITY],
-                0,
-                1,
-            );
-            vec![node(child(0)?, empty)]
+            packer.nodes.push(Node { b: [0.0; 12], index: [0; 2], count: [0; 2], axis: 0 });
+            let leaf = packer.child(0)?;
+            let mut empty = [f32::INFINITY; 6];
+            empty[3..].fill(f32::NEG_INFINITY);
+            packer.nodes[0] = pair(leaf, (empty, 0, 1), 0);
         } else {
-            inner
-                .iter()
-                .map(|&i| {
-                    let f = bvh.nodes[i].first_index as usize;
-                    Ok(node(child(f)?, child(f + 1)?))
-                })
-                .collect::<Result<Vec<_>>>()?
-        };
+            packer.inner(0)?;
+        }
+        let Packer { nodes, tris, .. } = packer;
         Ok(PacketBvh { nodes, tris, material: material.to_vec(), stack: accel.stats.max_depth + 2, isa: Isa::detect() })
     }
 
@@ -392,6 +358,14 @@ impl PacketBvh {
         let mut cur = [0u32, p.first];
         loop {
             let n = &self.nodes[cur[0] as usize];
+            // The children's lines are fetched while their boxes are tested.
+            for c in 0..2 {
+                let i = n.index[c] as usize;
+                match n.count[c] {
+                    0 => prefetch(self.nodes.as_ptr().wrapping_add(i)),
+                    k => (0..k as usize).for_each(|j| prefetch(self.tris.as_ptr().wrapping_add(i + j))),
+                }
+            }
             let order = p.neg[n.axis as usize] as usize;
             let mut next = [[0u32; 2]; 2];
             let mut inner = 0;
@@ -457,15 +431,120 @@ impl PacketBvh {
     }
 }
 
-fn node(c0: ([f32; 6], u32, u16), c1: ([f32; 6], u32, u16)) -> Node {
+/// A packed child: its box (lo.xyz, hi.xyz), node index or first triangle, triangle count.
+type Child = ([f32; 6], u32, u16);
+
+/// Re-packs the obvhs BVH2 depth first: a subtree's nodes and its leaves' triangles lie
+/// together in memory, the lower child (along the node's axis) first.
+struct Packer<'a> {
+    accel: &'a Accel,
+    nodes: Vec<Node>,
+    tris: Vec<Tri>,
+}
+
+impl Packer<'_> {
+    fn aabb(&self, i: usize) -> [f32; 6] {
+        let a = &self.accel.bvh2.nodes[i].aabb;
+        [a.min.x, a.min.y, a.min.z, a.max.x, a.max.y, a.max.z]
+    }
+
+    /// Packs obvhs inner node `i` at the next free slot; returns the slot.
+    fn inner(&mut self, i: usize) -> Result<u32> {
+        let slot = self.nodes.len();
+        self.nodes.push(Node { b: [0.0; 12], index: [0; 2], count: [0; 2], axis: 0 });
+        let f = self.accel.bvh2.nodes[i].first_index as usize;
+        let (axis, swap) = split_axis(&self.aabb(f), &self.aabb(f + 1));
+        let (lo, hi) = if swap { (f + 1, f) } else { (f, f + 1) };
+        let (c0, c1) = (self.child(lo)?, self.child(hi)?);
+        self.nodes[slot] = pair(c0, c1, axis);
+        Ok(slot as u32)
+    }
+
+    /// Packs obvhs node `i` as a child: a leaf's triangles are appended, an inner node packed.
+    fn child(&mut self, i: usize) -> Result<Child> {
+        let b = self.aabb(i);
+        let n = &self.accel.bvh2.nodes[i];
+        if !n.is_leaf() {
+            return Ok((b, self.inner(i)?, 0));
+        }
+        let count = u16::try_from(n.prim_count)
+            .map_err(|_| Error::Limit(format!("a BVH leaf holds {} triangles: at most 65535", n.prim_count)))?;
+        let first = self.tris.len() as u32;
+        let range = n.first_index as usize..(n.first_index + n.prim_count) as usize;
+        for &p in &self.accel.bvh2.primitive_indices[range] {
+            let t = &self.accel.triangles[p as usize];
+            let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
+            self.tris.push(Tri {
+                a: t.v0.into(),
+                b: t.v1.into(),
+                c: t.v2.into(),
+                n: n.into(),
+                unit: n.normalize_or_zero().into(),
+                prim: p,
+            });
+        }
+        Ok((b, first, count))
+    }
+}
+
+/// The axis along which two boxes' centres differ most, and whether `b0` lies above `b1` on it.
+fn split_axis(b0: &[f32; 6], b1: &[f32; 6]) -> (usize, bool) {
     let centre = |b: &[f32; 6], k: usize| b[k] + b[k + 3];
-    let spread = |k: usize| (centre(&c1.0, k) - centre(&c0.0, k)).abs();
+    let spread = |k: usize| (centre(b1, k) - centre(b0, k)).abs();
     let axis = (0..3).fold(0, |best, k| if spread(k) > spread(best) { k } else { best });
-    let (c0, c1) = if centre(&c0.0, axis) <= centre(&c1.0, axis) { (c0, c1) } else { (c1, c0) };
+    (axis, centre(b0, axis) > centre(b1, axis))
+}
+
+/// A node of two children, `c0` the lower along `axis`.
+fn pair(c0: Child, c1: Child, axis: usize) -> Node {
     let mut b = [0.0; 12];
     b[..6].copy_from_slice(&c0.0);
     b[6..].copy_from_slice(&c1.0);
     Node { b, index: [c0.1, c1.1], count: [c0.2, c1.2], axis: axis as u32 }
+}
+
+/// a · b, fused on the variants with FMA.
+#[inline(always)]
+fn dot<const K: u8>(a: [f32; 3], b: [f32; 3]) -> f32 {
+    if K > BASE {
+        a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]))
+    } else {
+        a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    }
+}
+
+/// Asks the kernel to back `v`'s (still untouched) allocation with transparent huge pages:
+/// a traversal of a scene of millions of triangles jumps across hundreds of megabytes, and
+/// 4 KiB pages then cost a TLB miss on nearly every node.
+fn huge_pages<T>(v: Vec<T>) -> Vec<T> {
+    #[cfg(target_os = "linux")]
+    {
+        const PAGE: usize = 4096;
+        let start = (v.as_ptr() as usize).next_multiple_of(PAGE);
+        let end = (v.as_ptr() as usize + v.capacity() * size_of::<T>()) / PAGE * PAGE;
+        if end > start {
+            // SAFETY: the range lies inside `v`'s allocation, which this function owns; the
+            // advice only changes how its pages are backed (its contents are unaffected), and a
+            // refusal (no THP support) is harmless, so the result is ignored.
+            unsafe {
+                libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    v
+}
+
+/// Asks for the cache line at `ptr` (a hint: never faults, whatever the address).
+#[inline(always)]
+fn prefetch<T>(ptr: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint that never faults, even for an invalid address; SSE is part
+    // of the x86-64 baseline.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(ptr.cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = ptr;
 }
 
 /// Reciprocal that keeps 0 · inf out of the slab test (as `safe_inv` in the WGSL core).
@@ -734,7 +813,7 @@ fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) 
     for i in 0..LANES {
         let (a, c) = edge_crosses(tri, [p.o[0][i], p.o[1][i], p.o[2][i]]);
         e.num[i] = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
-        e.set(p, i, &c);
+        e.set::<K>(p, i, &c);
     }
     record::<K, ANY>(p, &e, &tri.n, slot);
 }
@@ -747,7 +826,7 @@ fn triangle_from_origin<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri,
     let num = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
     let mut e = Edges::new(num);
     for i in 0..LANES {
-        e.set(p, i, &c);
+        e.set::<K>(p, i, &c);
     }
     record::<K, ANY>(p, &e, &tri.n, slot);
 }
@@ -767,12 +846,14 @@ impl Edges {
         Edges { u: z, v: z, w: z, num: [num; LANES] }
     }
 
+    /// Lane `i`'s three d · cross. Fusing is safe here: a fused multiply-add negates exactly
+    /// with its operands, so a shared edge's values stay exact negations.
     #[inline(always)]
-    fn set(&mut self, p: &Packet, i: usize, c: &[[f32; 3]; 3]) {
-        let (dx, dy, dz) = (p.d[0][i], p.d[1][i], p.d[2][i]);
-        self.u[i] = dx * c[0][0] + dy * c[0][1] + dz * c[0][2];
-        self.v[i] = dx * c[1][0] + dy * c[1][1] + dz * c[1][2];
-        self.w[i] = dx * c[2][0] + dy * c[2][1] + dz * c[2][2];
+    fn set<const K: u8>(&mut self, p: &Packet, i: usize, c: &[[f32; 3]; 3]) {
+        let d = [p.d[0][i], p.d[1][i], p.d[2][i]];
+        self.u[i] = dot::<K>(d, c[0]);
+        self.v[i] = dot::<K>(d, c[1]);
+        self.w[i] = dot::<K>(d, c[2]);
     }
 }
 
@@ -784,7 +865,7 @@ fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3],
     let mut ok = [0u32; LANES];
     for i in 0..LANES {
         let (u, v, w) = (e.u[i], e.v[i], e.w[i]);
-        let det = p.d[0][i] * n[0] + p.d[1][i] * n[1] + p.d[2][i] * n[2];
+        let det = dot::<K>([p.d[0][i], p.d[1][i], p.d[2][i]], *n);
         let num = if det < 0.0 { -e.num[i] } else { e.num[i] };
         let size = det.abs();
         let inside = (u >= 0.0 && v >= 0.0 && w >= 0.0) || (u <= 0.0 && v <= 0.0 && w <= 0.0);
@@ -797,7 +878,7 @@ fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3],
     for i in 0..LANES {
         let hit = ok[i] != 0;
         let inv_sum = 1.0 / (e.u[i] + e.v[i] + e.w[i]);
-        let t = e.num[i] / (p.d[0][i] * n[0] + p.d[1][i] * n[1] + p.d[2][i] * n[2]);
+        let t = e.num[i] / dot::<K>([p.d[0][i], p.d[1][i], p.d[2][i]], *n);
         p.t[i] = if hit { t } else { p.t[i] };
         p.u[i] = if hit { e.v[i] * inv_sum } else { p.u[i] };
         p.v[i] = if hit { e.w[i] * inv_sum } else { p.v[i] };

@@ -132,7 +132,9 @@ impl RayCaster {
             return Ok(Vec::new());
         }
         let count = u32::try_from(rays.len()).map_err(|_| Error::Limit("more than 2^32 rays in one cast".into()))?;
+        let span = crate::profile::span("cast: rays to the device");
         let ray_buf = gpu.storage_init("rangesim.rays", bytemuck::cast_slice(rays), wgpu::BufferUsages::empty());
+        drop(span);
         let hit_buf = gpu.storage("rangesim.hits", count as u64 * HIT_BYTES);
         self.cast(gpu, &ray_buf, &hit_buf, count, query)?;
         let bytes = gpu.read_back(&hit_buf, 0, count as u64 * HIT_BYTES)?;

@@ -1,7 +1,12 @@
-//! `rangesim bench`: for each shipped scene, BVH build time, rays/s of the cast core for a
-//! 640×480 camera and an HDL-64E-like scan (64 × 2048 rays) on the WGSL path, the native CPU
-//! backend and the CPU reference traversal side by side, and end-to-end frames/s of `render`
-//! (ray generation, cast, post-processing, readback and file writing).
+//! `rangesim bench`: for each shipped scene and a synthetic 1M-triangle one, BVH build time,
+//! rays/s of the cast core for a 640×480 camera and an HDL-64E-like scan (64 × 2048 rays) on
+//! the WGSL path, the native CPU backend and the CPU reference traversal side by side, each
+//! sensor's frame rate on both backends, and end-to-end frames/s of `render` (ray generation,
+//! cast, post-processing, readback and file writing). `--verbose` adds where a cast and a
+//! `render` frame spend their time; `--scaling` the growth with the triangle count.
+
+pub mod scaling;
+pub mod synthetic;
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -21,8 +26,21 @@ use crate::gpu::Gpu;
 use crate::pose::Pose;
 use crate::render::{self, RenderOptions};
 
-/// Scenes measured, in order.
+/// Shipped scenes measured, in order.
 const SCENES: [&str; 2] = ["room.toml", "yard.toml"];
+/// Triangles of the synthetic scene measured after them.
+const MILLION: usize = 1_000_000;
+
+/// What `rangesim bench` runs.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BenchOptions {
+    /// One repeat instead of three (a quick look, not a measurement).
+    pub quick: bool,
+    /// Adds the stage profile of a cast and of a `render` frame.
+    pub verbose: bool,
+    /// Runs the triangle-count scaling series instead of the scene workloads.
+    pub scaling: bool,
+}
 
 /// One measured workload.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -39,6 +57,8 @@ pub struct CastFigures {
     pub cpu_mrays: f64,
     /// Mrays/s through the CPU reference traversal (BVH2, all cores).
     pub reference_mrays: f64,
+    /// Ray layout the CPU backend was given.
+    pub layout: String,
 }
 
 /// Figures of one scene.
@@ -52,8 +72,8 @@ pub struct SceneFigures {
     pub load_s: f64,
     /// BVH2 build (GPU layout and reference), s.
     pub bvh2_build_s: f64,
-    /// CWBVH build (CPU backend), s.
-    pub cwbvh_build_s: f64,
+    /// Packing for the CPU backend, s.
+    pub cpu_pack_s: f64,
     /// Cast workloads.
     pub casts: Vec<CastFigures>,
     /// `render` frames/s with the auto backend, end to end.
@@ -116,7 +136,7 @@ pub fn hdl64_rays(origin: DVec3) -> Vec<GpuRay> {
 }
 
 /// Best of `repeat` timings of `f`, after one warm-up call; returns (seconds, last result).
-fn best_of<T>(repeat: u32, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
+pub(crate) fn best_of<T>(repeat: u32, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
     let mut out = f()?;
     let mut best = f64::INFINITY;
     for _ in 0..repeat.max(1) {
@@ -152,6 +172,10 @@ fn measure(
         gpu_mrays: mrays(gs),
         cpu_mrays: mrays(cs),
         reference_mrays: mrays(rs),
+        layout: match layout {
+            Layout::Linear => "linear".into(),
+            Layout::Image { width } => format!("{width}-wide image"),
+        },
     })
 }
 
@@ -164,7 +188,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     let gpu_caster = Caster::new(gpu, accel.clone(), &scene, Backend::Gpu)?;
     let t = Instant::now();
     let cpu_caster = Caster::new(gpu, accel.clone(), &scene, Backend::Cpu)?;
-    let cwbvh_build_s = t.elapsed().as_secs_f64();
+    let cpu_pack_s = t.elapsed().as_secs_f64();
     // The first sensor's pose at frame 0 places the camera and the scanner.
     let pose =
         cfg.sensors.first().map(|s| cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&s.mount)).unwrap_or_default();
@@ -214,7 +238,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         triangles: scene.triangles.len(),
         load_s,
         bvh2_build_s: accel.stats.build_s,
-        cwbvh_build_s,
+        cpu_pack_s,
         casts,
         render_fps_auto,
         auto_backend: crate::cast::resolve(Backend::Auto, gpu).name().into(),
@@ -336,68 +360,157 @@ fn lidar_figures(
     Ok(out)
 }
 
-/// Runs the benchmark over the shipped scenes in `dir` and formats the report.
-pub fn run(dir: &Path, quick: bool) -> Result<String> {
+/// Runs the benchmark over the shipped scenes in `dir` (and the synthetic ones) and formats
+/// the report.
+pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     let gpu = Gpu::new()?;
-    let mut figures = Vec::new();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "rangesim bench — adapter: {} ({:?}), {} CPU threads, CPU kernel {}",
+        gpu.info.name,
+        gpu.info.backend,
+        rayon::current_num_threads(),
+        crate::cpu::packet::Isa::detect().name()
+    );
+    if opts.scaling {
+        let rows = scaling::run(&gpu, &scaling::SIZES, opts.quick)?;
+        let _ = writeln!(s, "\nscaling (synthetic terrain with boulders):\n{}", scaling::format(&rows));
+        let _ = write!(s, "\njson: {}", serde_json::to_string(&rows).unwrap_or_default());
+        return Ok(s);
+    }
+    let mut configs = Vec::new();
     for name in SCENES {
         let path = dir.join(name);
         if !path.is_file() {
             return Err(Error::io(&path, std::io::Error::new(std::io::ErrorKind::NotFound, "shipped scene missing")));
         }
-        figures.push(bench_scene(&gpu, &config::load(&path)?, quick)?);
+        configs.push(config::load(&path)?);
     }
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "rangesim bench — adapter: {} ({:?}), {} CPU threads",
-        gpu.info.name,
-        gpu.info.backend,
-        rayon::current_num_threads()
-    );
+    let scratch = std::env::temp_dir().join(format!("rangesim-bench-scenes-{}", std::process::id()));
+    configs.push(config::load(&scaling::write_scene(&scratch, MILLION)?)?);
+    let figures: Vec<SceneFigures> = configs.iter().map(|c| bench_scene(&gpu, c, opts.quick)).collect::<Result<_>>()?;
     for f in &figures {
-        let _ = writeln!(
-            s,
-            "\n{}: {} triangles, load {:.3} s, BVH2 build {:.3} s, CWBVH build {:.3} s",
-            f.scene, f.triangles, f.load_s, f.bvh2_build_s, f.cwbvh_build_s
-        );
-        let _ = writeln!(
-            s,
-            "  {:<16} {:>8} {:>6} {:>12} {:>12} {:>12} {:>9}",
-            "workload", "rays", "hit", "gpu Mray/s", "cpu Mray/s", "ref Mray/s", "cpu/ref"
-        );
-        for c in &f.casts {
-            let _ = writeln!(
-                s,
-                "  {:<16} {:>8} {:>5.0}% {:>12.3} {:>12.3} {:>12.3} {:>8.2}x",
-                c.workload,
-                c.rays,
-                c.hit_fraction * 100.0,
-                c.gpu_mrays,
-                c.cpu_mrays,
-                c.reference_mrays,
-                c.cpu_mrays / c.reference_mrays
-            );
-        }
-        for l in &f.lidar {
-            let _ = writeln!(
-                s,
-                "  lidar {:<22} {:>8} rays, {} backend: {:>8.3} Mray/s, {:>6.2} scans/s",
-                l.workload, l.rays, l.backend, l.mrays, l.scans_per_s
-            );
-        }
-        for (backend, pps) in &f.sonar_pings_per_s {
-            let _ = writeln!(s, "  sonar 24-ring x4096 rays x3 bounces, {backend} backend: {pps:.2} pings/s");
-        }
-        for (backend, fps) in &f.structured_light_fps {
-            let _ = writeln!(s, "  structured light 640x480 (Kinect v1), {backend} backend: {fps:.2} frames/s");
-        }
-        let _ = writeln!(
-            s,
-            "  render (scene's sensors, end to end): {:.2} frames/s with auto ({} backend), {:.2} frames/s with the gpu backend",
-            f.render_fps_auto, f.auto_backend, f.render_fps_gpu
-        );
+        format_scene(&mut s, f);
     }
+    if opts.verbose {
+        let _ = writeln!(s, "\nprofile (while profiling, every GPU pass waits for the queue: times are its own)");
+        profile_cast(&mut s, &gpu, &configs[0])?;
+        for cfg in &configs {
+            profile_render(&mut s, &gpu, cfg)?;
+        }
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
     let _ = write!(s, "\njson: {}", serde_json::to_string(&figures).unwrap_or_default());
     Ok(s)
+}
+
+/// Appends the profile table `rows` of an operation that took `total_s`.
+fn format_profile(s: &mut String, title: &str, total_s: f64, rows: &[(String, f64, u64)]) {
+    let _ = writeln!(s, "\n  {title}: {:.1} ms wall", total_s * 1e3);
+    for (stage, secs, calls) in rows {
+        let _ = writeln!(
+            s,
+            "    {stage:<44} {:>9.2} ms {calls:>6} call(s) {:>6.1}%",
+            secs * 1e3,
+            100.0 * secs / total_s.max(1e-12)
+        );
+    }
+}
+
+/// Where one cast of the scene's camera rays goes, on each backend: building, packing,
+/// upload, traversal, readback.
+fn profile_cast(s: &mut String, gpu: &Gpu, cfg: &RunConfig) -> Result<()> {
+    let scene = render::load_scene(cfg)?;
+    let pose =
+        cfg.sensors.first().map(|s| cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&s.mount)).unwrap_or_default();
+    let cam = camera_rays(&pose, 640, 480, 90.0);
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        crate::profile::enable(true);
+        let t = Instant::now();
+        let accel = Arc::new(Accel::build(&scene)?);
+        let caster = Caster::new(gpu, accel, &scene, backend)?;
+        caster.cast_host(gpu, &cam, Query::Closest, Layout::Image { width: 640 })?;
+        let total = t.elapsed().as_secs_f64();
+        crate::profile::enable(false);
+        let rows = crate::profile::take();
+        format_profile(
+            s,
+            &format!("{}: build + one 640x480 camera cast, {} backend", cfg.name, backend.name()),
+            total,
+            &rows,
+        );
+    }
+    Ok(())
+}
+
+/// Where two `render` frames of the scene's rig go (auto backend), files written.
+fn profile_render(s: &mut String, gpu: &Gpu, cfg: &RunConfig) -> Result<()> {
+    let out = std::env::temp_dir().join(format!("rangesim-bench-profile-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let opts = RenderOptions { out: out.clone(), frames: Some(2), seed: None, quiet: true, backend: Backend::Auto };
+    crate::profile::enable(true);
+    let t = Instant::now();
+    let summary = render::render_on(gpu, cfg, &opts);
+    let total = t.elapsed().as_secs_f64();
+    crate::profile::enable(false);
+    let rows = crate::profile::take();
+    let _ = std::fs::remove_dir_all(&out);
+    let summary = summary?;
+    let title = format!(
+        "{}: render of 2 frames, {} backend (load {:.1} ms, build {:.1} ms, frames {:.1} ms; file writing overlaps the next frame)",
+        cfg.name,
+        summary.backend,
+        summary.load_s * 1e3,
+        summary.build_s * 1e3,
+        summary.frames_s * 1e3
+    );
+    format_profile(s, &title, total, &rows);
+    Ok(())
+}
+
+/// Appends the figures of one scene.
+fn format_scene(s: &mut String, f: &SceneFigures) {
+    let _ = writeln!(
+        s,
+        "\n{}: {} triangles, load {:.3} s, BVH2 build {:.3} s, CPU backend packing {:.3} s",
+        f.scene, f.triangles, f.load_s, f.bvh2_build_s, f.cpu_pack_s
+    );
+    let _ = writeln!(
+        s,
+        "  {:<16} {:>8} {:>6} {:>12} {:>12} {:>12} {:>9} {:>9}",
+        "workload", "rays", "hit", "gpu Mray/s", "cpu Mray/s", "ref Mray/s", "gpu/ref", "cpu/ref"
+    );
+    for c in &f.casts {
+        let _ = writeln!(
+            s,
+            "  {:<16} {:>8} {:>5.0}% {:>12.3} {:>12.3} {:>12.3} {:>8.2}x {:>8.2}x",
+            c.workload,
+            c.rays,
+            c.hit_fraction * 100.0,
+            c.gpu_mrays,
+            c.cpu_mrays,
+            c.reference_mrays,
+            c.gpu_mrays / c.reference_mrays,
+            c.cpu_mrays / c.reference_mrays
+        );
+    }
+    for l in &f.lidar {
+        let _ = writeln!(
+            s,
+            "  lidar {:<22} {:>8} rays, {} backend: {:>8.3} Mray/s, {:>6.2} scans/s",
+            l.workload, l.rays, l.backend, l.mrays, l.scans_per_s
+        );
+    }
+    for (backend, pps) in &f.sonar_pings_per_s {
+        let _ = writeln!(s, "  sonar 24-ring x4096 rays x3 bounces, {backend} backend: {pps:.2} pings/s");
+    }
+    for (backend, fps) in &f.structured_light_fps {
+        let _ = writeln!(s, "  structured light 640x480 (Kinect v1), {backend} backend: {fps:.2} frames/s");
+    }
+    let _ = writeln!(
+        s,
+        "  render (scene's sensors, end to end): {:.2} frames/s with auto ({} backend), {:.2} frames/s with the gpu backend",
+        f.render_fps_auto, f.auto_backend, f.render_fps_gpu
+    );
 }
