@@ -751,6 +751,17 @@ fn rays_file_with_non_unit_direction() {
     assert_bad_rays(&bytes, &["ray 1", "unit"]);
 }
 
+/// A zero image width cannot shape a batch: the error names the option.
+#[test]
+fn cast_rejects_a_zero_image_width() {
+    let f = Fixture::new();
+    let rays = f.file("rays.bin", f32_bytes(&[0.0, 0.5, 0.0, 0.0, -1.0, 0.0]));
+    let out = f.path("t.bin");
+    let run = rangesim(&[&"cast", &f.path("plane.obj"), &"--rays", &rays, &"--out", &out, &"--image-width", &"0"]);
+    assert_fails(&run, &["--image-width", "at least 1"]);
+    assert!(!out.exists(), "a failed cast wrote {}", out.display());
+}
+
 /// An OBJ with no faces has nothing to cast against: the error names the OBJ.
 #[test]
 fn cast_against_an_empty_mesh() {
@@ -790,4 +801,20 @@ fn failed_render_writes_nothing_into_an_existing_out_dir() {
     assert_no_output(&out);
     let entries: Vec<_> = std::fs::read_dir(&out).unwrap().collect();
     assert!(entries.is_empty(), "a failed run created {entries:?}");
+}
+
+/// A frame file that cannot be written (its folder is taken by a file) stops the run with an
+/// error naming that file: the writer thread's failure reaches the caller, the render neither
+/// hangs nor panics, and the frame is not counted as rendered by a rerun.
+#[test]
+fn unwritable_frame_file_is_an_error_naming_it() {
+    let f = Fixture::new();
+    let scene = f.scene(&format!("{MESH}{CAMERA}[run]\nframes = 3\n"));
+    let out = f.path("out");
+    std::fs::create_dir_all(out.join("scene")).unwrap();
+    std::fs::write(out.join("scene").join("cam"), b"a file where the sensor folder goes").unwrap();
+    let run = rangesim(&[&"render", &scene, &"--out", &out, &"--backend", &"cpu"]);
+    assert_fails(&run, &["cam"]);
+    let partial: Vec<_> = files_below(&out).into_iter().filter(|p| p.extension().is_some_and(|e| e == "exr")).collect();
+    assert!(partial.is_empty(), "no frame file can exist: {partial:?}");
 }

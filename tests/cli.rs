@@ -369,7 +369,7 @@ fn wall_rays() -> (Vec<f32>, Vec<f64>) {
     (rays, want)
 }
 
-fn cast_with(backend: &str) -> Vec<f32> {
+fn cast_with(backend: &str, extra: &[&str]) -> Vec<f32> {
     let dir = tempfile::tempdir().unwrap();
     let mesh = dir.path().join("wall.obj");
     std::fs::write(&mesh, WALL_OBJ).unwrap();
@@ -377,8 +377,10 @@ fn cast_with(backend: &str) -> Vec<f32> {
     let rays_file = dir.path().join("rays.bin");
     std::fs::write(&rays_file, f32_bytes(&rays)).unwrap();
     let out = dir.path().join("t.bin");
-    let run =
-        rangesim(&[&"cast", &mesh, &"--rays", &rays_file, &"--out", &out, &"--repeat", &"2", &"--backend", &backend]);
+    let mut args: Vec<&dyn AsRef<OsStr>> =
+        vec![&"cast", &mesh, &"--rays", &rays_file, &"--out", &out, &"--repeat", &"2", &"--backend", &backend];
+    args.extend(extra.iter().map(|a| a as &dyn AsRef<OsStr>));
+    let run = rangesim(&args);
 
     let lines: Vec<&str> = run.stdout.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "{backend}: expected one JSON line:\n{}", run.stdout);
@@ -416,11 +418,16 @@ fn cast_with(backend: &str) -> Vec<f32> {
 
 #[test]
 fn cast_gpu_and_cpu_match_the_plane_and_each_other() {
-    let gpu = cast_with("gpu");
-    let cpu = cast_with("cpu");
+    let gpu = cast_with("gpu", &[]);
+    let cpu = cast_with("cpu", &[]);
+    // The same 100 rays as a 10 × 10 image (the CPU backend traces 8 × 8 tiles, cut at the
+    // edges), and as a 7-wide one (rows that do not fill a tile).
+    let tiled = cast_with("cpu", &["--image-width", "10"]);
+    let narrow = cast_with("cpu", &["--image-width", "7"]);
     for (i, (g, c)) in gpu.iter().zip(&cpu).enumerate() {
         let same = (g.is_infinite() && g == c) || (g - c).abs() <= 1e-5 * c.abs();
         assert!(same, "ray {i}: gpu {g}, cpu {c}");
+        assert!(tiled[i] == *c && narrow[i] == *c, "ray {i}: layouts differ: {c} {} {}", tiled[i], narrow[i]);
     }
 }
 

@@ -238,3 +238,25 @@ pub fn format(rows: &[ScalingRow]) -> String {
     let _ = write!(s, "(cam/hdl columns in Mrays/s; the camera looks along +x from 1.8 m, the scan from 2 m)");
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The written scene loads through its scene file with the generated triangle count, z up
+    /// as stored, and the sensors standing above the terrain.
+    #[test]
+    fn synthetic_scene_round_trips_through_the_loader() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = write_scene(dir.path(), 20_000).unwrap();
+        let cfg = config::load(&path).unwrap();
+        let scene = render::load_scene(&cfg).unwrap();
+        let mesh = synthetic::terrain_with_boulders(20_000, 1);
+        assert_eq!(scene.triangles.len(), mesh.triangle_count());
+        let (lo, hi) = scene.bounds().unwrap();
+        assert!((lo.x + synthetic::HALF_SIZE_M).abs() < 1e-3 && (hi.y - synthetic::HALF_SIZE_M).abs() < 1e-3);
+        assert!(hi.z < 10.0 && lo.z > -3.0, "z up: heights within a few metres ({lo}, {hi})");
+        assert_eq!(cfg.sensors.len(), 2);
+        assert!((cfg.sensors[0].mount.translation.z - (ground() + 1.8)).abs() < 1e-9);
+    }
+}

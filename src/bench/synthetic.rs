@@ -204,7 +204,9 @@ mod tests {
         for n in [10_000, 100_000] {
             let m = terrain_with_boulders(n, 1);
             let got = m.triangle_count();
-            assert!(got as f64 > 0.9 * n as f64 && got as f64 <= 1.01 * n as f64, "{n}: {got}");
+            // Short of the request by less than one boulder and the terrain's rounding.
+            let slack = 1280 + 2 * (n as f64).sqrt() as usize + 2;
+            assert!(got <= n && n - got < slack, "{n}: {got}");
             assert!(m.indices.iter().all(|&i| (i as usize) < m.positions.len()));
         }
     }

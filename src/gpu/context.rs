@@ -27,7 +27,13 @@ pub struct Gpu {
     pub limits: wgpu::Limits,
     /// First uncaptured device error since the last check (validation, out of memory).
     errors: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    /// Read-back staging buffers kept for reuse: a new one per read would be allocated and
+    /// zero-filled every time.
+    staging: std::sync::Mutex<Vec<wgpu::Buffer>>,
 }
+
+/// Staging buffers kept at most.
+const STAGING_KEPT: usize = 8;
 
 fn instance() -> wgpu::Instance {
     let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
@@ -123,7 +129,7 @@ impl Gpu {
                 slot.get_or_insert_with(|| e.to_string());
             }
         }));
-        Ok(Gpu { adapter, device, queue, info, limits, errors })
+        Ok(Gpu { adapter, device, queue, info, limits, errors, staging: Default::default() })
     }
 
     /// Returns the first GPU error raised since the last check, if any.
@@ -297,17 +303,15 @@ impl Gpu {
     /// Copies `size` bytes of `src` from `offset` into host memory (waits for the queue).
     pub fn read_back(&self, src: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
         let _span = crate::profile::span("gpu readback");
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("rangesim.readback"),
-            size,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        if size == 0 {
+            return Ok(Vec::new());
+        }
+        let staging = self.take_staging(size);
         let mut enc =
             self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("rangesim.readback") });
         enc.copy_buffer_to_buffer(src, offset, &staging, 0, size);
         self.queue.submit([enc.finish()]);
-        let slice = staging.slice(..);
+        let slice = staging.slice(..size);
         let (tx, rx) = mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
@@ -317,7 +321,29 @@ impl Gpu {
         self.check()?;
         let data = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("map: {e}")))?.to_vec();
         staging.unmap();
+        let mut pool = self.staging.lock().unwrap_or_else(|e| e.into_inner());
+        if pool.len() >= STAGING_KEPT {
+            pool.remove(0);
+        }
+        pool.push(staging);
         Ok(data)
+    }
+
+    /// The smallest kept staging buffer of at least `size` bytes, or a new one (sizes rounded
+    /// up to a power of two, so that reads of similar sizes share buffers).
+    fn take_staging(&self, size: u64) -> wgpu::Buffer {
+        let mut pool = self.staging.lock().unwrap_or_else(|e| e.into_inner());
+        let fit = (0..pool.len()).filter(|&i| pool[i].size() >= size).min_by_key(|&i| pool[i].size());
+        if let Some(i) = fit {
+            return pool.swap_remove(i);
+        }
+        drop(pool);
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("rangesim.readback"),
+            size: size.next_power_of_two().max(wgpu::COPY_BUFFER_ALIGNMENT),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
     }
 }
 
