@@ -379,12 +379,16 @@ impl PacketBvh {
                     continue;
                 }
                 let start = n.index[c] as usize;
+                let mut hit = false;
                 for k in start..start + count {
-                    if p.same_origin {
-                        triangle_from_origin::<K, ANY>(p, &self.tris[k], k as u32);
+                    hit |= if p.same_origin {
+                        triangle_from_origin::<K, ANY>(p, &self.tris[k], k as u32)
                     } else {
-                        triangle::<K, ANY>(p, &self.tris[k], k as u32);
-                    }
+                        triangle::<K, ANY>(p, &self.tris[k], k as u32)
+                    };
+                }
+                if hit {
+                    p.far_hi = hmax(&p.far);
                 }
                 if ANY && p.far_hi == f32::NEG_INFINITY {
                     return;
@@ -808,27 +812,27 @@ fn edge_crosses(tri: &Tri, o: [f32; 3]) -> ([f32; 3], [[f32; 3]; 3]) {
 
 /// Watertight test of triangle `slot` against every lane; records closer hits.
 #[inline(always)]
-fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) {
+fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) -> bool {
     let mut e = Edges::new(0.0);
     for i in 0..LANES {
         let (a, c) = edge_crosses(tri, [p.o[0][i], p.o[1][i], p.o[2][i]]);
         e.num[i] = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
         e.set::<K>(p, i, &c);
     }
-    record::<K, ANY>(p, &e, &tri.n, slot);
+    record::<K, ANY>(p, &e, &tri.n, slot)
 }
 
 /// As [`triangle`] for a packet from one origin: the crosses are computed once, bit-identical
 /// to the per-lane ones.
 #[inline(always)]
-fn triangle_from_origin<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) {
+fn triangle_from_origin<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) -> bool {
     let (a, c) = edge_crosses(tri, p.origin);
     let num = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
     let mut e = Edges::new(num);
     for i in 0..LANES {
         e.set::<K>(p, i, &c);
     }
-    record::<K, ANY>(p, &e, &tri.n, slot);
+    record::<K, ANY>(p, &e, &tri.n, slot)
 }
 
 /// Per lane: the edge functions d · cross and the plane distance's numerator n · (v0 − o).
@@ -859,9 +863,10 @@ impl Edges {
 
 /// The inside test on the edge functions' signs; the plane distance t = n · (v0 − o) / n · d,
 /// compared without a division (num · sign(det) against tmin · |det| and far · |det|); only a
-/// packet with a hit divides. Barycentrics are the edge functions over their sum.
+/// packet with a hit divides. Barycentrics are the edge functions over their sum. True when a
+/// lane recorded a hit (the caller then refreshes `far_hi`, which may lag: it only shrinks).
 #[inline(always)]
-fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3], slot: u32) {
+fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3], slot: u32) -> bool {
     let mut ok = [0u32; LANES];
     for i in 0..LANES {
         let (u, v, w) = (e.u[i], e.v[i], e.w[i]);
@@ -873,7 +878,7 @@ fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3],
         ok[i] = if hit { u32::MAX } else { 0 };
     }
     if lane_mask::<K>(&ok) == 0 {
-        return;
+        return false;
     }
     for i in 0..LANES {
         let hit = ok[i] != 0;
@@ -893,5 +898,5 @@ fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3],
             p.far[i]
         };
     }
-    p.far_hi = hmax(&p.far);
+    true
 }
