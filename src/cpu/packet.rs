@@ -660,7 +660,8 @@ impl Packet {
         p.origin = lo;
         p.first = lead as u32;
         for k in 0..3 {
-            p.bounds[k] = [hmin(&p.o[k]), hmax(&p.o[k]), hmin(&p.inv[k]), hmax(&p.inv[k])];
+            let (o_lo, o_hi) = if p.same_origin { (lo[k], lo[k]) } else { (hmin(&p.o[k]), hmax(&p.o[k])) };
+            p.bounds[k] = [o_lo, o_hi, hmin(&p.inv[k]), hmax(&p.inv[k])];
         }
         p.tmin_lo = hmin(&p.tmin);
         p.far_hi = hmax(&p.far);
