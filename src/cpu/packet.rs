@@ -140,6 +140,25 @@ impl Isa {
     }
 }
 
+/// An entry point compiled with `$features` that runs kernel variant `$k` (the whole task, so
+/// that everything it inlines is compiled for those features too).
+macro_rules! isa_entry {
+    ($name:ident, $features:literal, $k:expr) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        fn $name<P: Iterator<Item = [u32; LANES]>>(
+            &self,
+            rays: &[GpuRay],
+            out: &mut [MaybeUninit<GpuHit>],
+            any: bool,
+            packets: P,
+            stack: &mut [[u32; 2]],
+        ) {
+            self.run_with::<{ $k }, P>(rays, out, any, packets, stack)
+        }
+    };
+}
+
 /// The packet traversal's scene: nodes, triangles in leaf order, and their scene indices.
 pub struct PacketBvh {
     nodes: Vec<Node>,
@@ -298,31 +317,8 @@ impl PacketBvh {
         }
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma,bmi1,bmi2,popcnt")]
-    fn run_avx512<P: Iterator<Item = [u32; LANES]>>(
-        &self,
-        rays: &[GpuRay],
-        out: &mut [MaybeUninit<GpuHit>],
-        any: bool,
-        packets: P,
-        stack: &mut [[u32; 2]],
-    ) {
-        self.run_with::<AVX512, P>(rays, out, any, packets, stack)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma,bmi1,bmi2,popcnt")]
-    fn run_avx2<P: Iterator<Item = [u32; LANES]>>(
-        &self,
-        rays: &[GpuRay],
-        out: &mut [MaybeUninit<GpuHit>],
-        any: bool,
-        packets: P,
-        stack: &mut [[u32; 2]],
-    ) {
-        self.run_with::<AVX2, P>(rays, out, any, packets, stack)
-    }
+    isa_entry!(run_avx512, "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma,bmi1,bmi2,popcnt", AVX512);
+    isa_entry!(run_avx2, "avx2,fma,bmi1,bmi2,popcnt", AVX2);
 
     /// Set-up, traversal and write-out of every packet, inlined into the ISA's entry point.
     #[inline(always)]
