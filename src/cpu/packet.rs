@@ -210,22 +210,16 @@ impl PacketBvh {
             tris: huge_pages(Vec::with_capacity(bvh.primitive_indices.len())),
         };
         if bvh.nodes[0].is_leaf() {
-            // A one-leaf tree: the root leaf beside an empty box no ray enters.
+            // A one-leaf tree: both children are the root leaf (tested twice, same closest hit,
+            // as in the GPU layout).
             packer.nodes.push(Node { b: [0.0; 12], index: [0; 2], count: [0; 2], axis: 0 });
             let leaf = packer.child(0)?;
-            let mut empty = [f32::INFINITY; 6];
-            empty[3..].fill(f32::NEG_INFINITY);
-            packer.nodes[0] = pair(leaf, (empty, 0, 1), 0);
+            packer.nodes[0] = pair(leaf, leaf, 0);
         } else {
             packer.inner(0)?;
         }
         let Packer { nodes, tris, .. } = packer;
         Ok(PacketBvh { nodes, tris, material: material.to_vec(), stack: accel.stats.max_depth + 2, isa: Isa::detect() })
-    }
-
-    /// The instruction set the kernel runs with.
-    pub fn isa(&self) -> Isa {
-        self.isa
     }
 
     /// Runs the kernel with instruction set `isa` instead of the detected one (tests compare
@@ -242,11 +236,6 @@ impl PacketBvh {
         }
         self.isa = isa;
         Ok(self)
-    }
-
-    /// Bytes held: nodes, triangles and index arrays.
-    pub fn bytes(&self) -> usize {
-        self.nodes.len() * size_of::<Node>() + self.tris.len() * size_of::<Tri>() + self.material.len() * 4
     }
 
     /// Casts `rays` laid out as `layout` on all cores; the hits replace `out`'s contents.
