@@ -22,16 +22,26 @@ pub enum Query {
 }
 
 /// How the rays of a batch are laid out, so that the CPU backend can trace neighbours
-/// together (a 4 × 4 tile of an image, or consecutive rays: a lidar's firing order).
+/// together (a tile of an image or of a scan, or consecutive rays: a lidar's firing order).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Layout {
     /// No shape: packets are runs of consecutive rays.
     Linear,
-    /// Rows of `width` rays (a camera image, row-major).
+    /// Rows of `width` rays, row-major; packets are tiles `tile_width` rays wide and
+    /// 64 / `tile_width` rows tall.
     Image {
         /// Rays per row.
         width: u32,
+        /// Rays per packet row, 1 to 64.
+        tile_width: u32,
     },
+}
+
+impl Layout {
+    /// A camera image `width` pixels wide: 8 × 8 tiles.
+    pub fn image(width: u32) -> Layout {
+        Layout::Image { width, tile_width: 8 }
+    }
 }
 
 /// Which implementation casts the rays.

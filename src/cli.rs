@@ -71,9 +71,13 @@ enum Command {
         #[arg(long, default_value = "closest")]
         query: Query,
         /// The rays are a row-major image this many rays wide: the CPU backend then traces
-        /// 4 × 4 tiles together.
+        /// tiles of 64 rays together.
         #[arg(long)]
         image_width: Option<u32>,
+        /// Width of those tiles, 1 to 64 (their height is 64 / width): 8 for a camera, 4 for a
+        /// multi-beam scan given one firing column per row.
+        #[arg(long, default_value_t = 8)]
+        tile_width: u32,
     },
     /// Measure the ray-cast core and the sensor pipelines on the shipped scenes.
     Bench {
@@ -142,10 +146,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Cast { mesh, rays, out, repeat, backend, query, image_width } => {
+        Command::Cast { mesh, rays, out, repeat, backend, query, image_width, tile_width } => {
+            if !(1..=64).contains(&tile_width) {
+                bail!("--tile-width {tile_width}: must be 1 to 64");
+            }
             let layout = match image_width {
                 Some(0) => bail!("--image-width: must be at least 1"),
-                Some(width) => Layout::Image { width },
+                Some(width) => Layout::Image { width, tile_width },
                 None => Layout::Linear,
             };
             cast(&mesh, &rays, &out, repeat, backend, query, layout)

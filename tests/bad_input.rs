@@ -760,6 +760,22 @@ fn cast_rejects_a_zero_image_width() {
     let run = rangesim(&[&"cast", &f.path("plane.obj"), &"--rays", &rays, &"--out", &out, &"--image-width", &"0"]);
     assert_fails(&run, &["--image-width", "at least 1"]);
     assert!(!out.exists(), "a failed cast wrote {}", out.display());
+    for bad in ["0", "65"] {
+        let run = rangesim(&[
+            &"cast",
+            &f.path("plane.obj"),
+            &"--rays",
+            &rays,
+            &"--out",
+            &out,
+            &"--image-width",
+            &"8",
+            &"--tile-width",
+            &bad,
+        ]);
+        assert_fails(&run, &["--tile-width", bad, "1 to 64"]);
+        assert!(!out.exists(), "a failed cast wrote {}", out.display());
+    }
 }
 
 /// An OBJ with no faces has nothing to cast against: the error names the OBJ.

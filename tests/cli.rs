@@ -424,10 +424,17 @@ fn cast_gpu_and_cpu_match_the_plane_and_each_other() {
     // edges), and as a 7-wide one (rows that do not fill a tile).
     let tiled = cast_with("cpu", &["--image-width", "10"]);
     let narrow = cast_with("cpu", &["--image-width", "7"]);
+    let scan = cast_with("cpu", &["--image-width", "10", "--tile-width", "4"]);
     for (i, (g, c)) in gpu.iter().zip(&cpu).enumerate() {
         let same = (g.is_infinite() && g == c) || (g - c).abs() <= 1e-5 * c.abs();
         assert!(same, "ray {i}: gpu {g}, cpu {c}");
-        assert!(tiled[i] == *c && narrow[i] == *c, "ray {i}: layouts differ: {c} {} {}", tiled[i], narrow[i]);
+        assert!(
+            tiled[i] == *c && narrow[i] == *c && scan[i] == *c,
+            "ray {i}: layouts differ: {c} {} {} {}",
+            tiled[i],
+            narrow[i],
+            scan[i]
+        );
     }
 }
 

@@ -243,7 +243,8 @@ fn cpu_packets_in_every_layout_and_isa_match_reference() {
     let random = rays(4000, -6.0, 6.0, 12);
     let allowed = 4;
     for (label, batch, layout) in [
-        ("fan", &fan, Layout::Image { width: w }),
+        ("fan", &fan, Layout::image(w)),
+        ("fan in 3-wide tiles", &fan, Layout::Image { width: w, tile_width: 3 }),
         ("fan linear", &fan, Layout::Linear),
         ("random", &random, Layout::Linear),
     ] {

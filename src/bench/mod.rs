@@ -174,7 +174,7 @@ fn measure(
         reference_mrays: mrays(rs),
         layout: match layout {
             Layout::Linear => "linear".into(),
-            Layout::Image { width } => format!("{width}-wide image"),
+            Layout::Image { width, tile_width } => format!("{width}-wide image, tiles {tile_width} wide"),
         },
     })
 }
@@ -204,7 +204,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
             &accel,
             &scene.material,
             repeat,
-            Layout::Image { width: 640 },
+            Layout::image(640),
         )?,
         measure(
             gpu,
@@ -215,7 +215,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
             &accel,
             &scene.material,
             repeat,
-            Layout::Image { width: 64 },
+            Layout::image(64),
         )?,
     ];
     let frames = if quick { 2 } else { 5 };
@@ -430,7 +430,7 @@ fn profile_cast(s: &mut String, gpu: &Gpu, cfg: &RunConfig) -> Result<()> {
         let t = Instant::now();
         let accel = Arc::new(Accel::build(&scene)?);
         let caster = Caster::new(gpu, accel, &scene, backend)?;
-        caster.cast_host(gpu, &cam, Query::Closest, Layout::Image { width: 640 })?;
+        caster.cast_host(gpu, &cam, Query::Closest, Layout::image(640))?;
         let total = t.elapsed().as_secs_f64();
         crate::profile::enable(false);
         let rows = crate::profile::take();

@@ -141,17 +141,14 @@ fn measure(gpu: &Gpu, dir: &Path, triangles: usize, repeat: u32) -> Result<Scali
     let scan = hdl64_rays(DVec3::new(0.0, 0.0, ground() + 2.0));
     let mut out = Vec::new();
     let mrays = |rays: usize, s: f64| rays as f64 / s / 1e6;
-    let (s, _) =
-        best_of(repeat, || cpu.cast_host_into(gpu, &cam, Query::Closest, Layout::Image { width: 640 }, &mut out))?;
+    let (s, _) = best_of(repeat, || cpu.cast_host_into(gpu, &cam, Query::Closest, Layout::image(640), &mut out))?;
     let camera_cpu_mrays = mrays(cam.len(), s);
-    let (s, _) =
-        best_of(repeat, || cpu.cast_host_into(gpu, &scan, Query::Closest, Layout::Image { width: 64 }, &mut out))?;
+    let (s, _) = best_of(repeat, || cpu.cast_host_into(gpu, &scan, Query::Closest, Layout::image(64), &mut out))?;
     let hdl_cpu_mrays = mrays(scan.len(), s);
     drop(cpu);
     let (camera_gpu_mrays, gpu_note) = match Caster::new(gpu, accel.clone(), &scene, Backend::Gpu) {
         Ok(g) => {
-            let (s, _) =
-                best_of(repeat.min(1), || g.cast_host(gpu, &cam, Query::Closest, Layout::Image { width: 640 }))?;
+            let (s, _) = best_of(repeat.min(1), || g.cast_host(gpu, &cam, Query::Closest, Layout::image(640)))?;
             (Some(mrays(cam.len(), s)), None)
         }
         Err(e) => (None, Some(e.to_string())),

@@ -23,9 +23,6 @@ use crate::gpu::layout::{GpuHit, GpuRay, NO_HIT};
 
 /// Rays per packet: an 8 × 8 image tile, four 512-bit registers of f32 per quantity.
 pub const LANES: usize = 64;
-/// Width and height of a packet's image tile.
-const TILE_W: usize = 8;
-const TILE_H: usize = LANES / TILE_W;
 /// One bit per lane.
 type Mask = u64;
 /// Packets per rayon task for linear batches.
@@ -244,15 +241,16 @@ impl PacketBvh {
         out.reserve(rays.len());
         let spare = &mut out.spare_capacity_mut()[..rays.len()];
         match layout {
-            Layout::Image { width } if width as usize >= TILE_W => {
-                let w = width as usize;
-                // One task per band of TILE_H image rows: a contiguous run of the batch.
-                spare.par_chunks_mut(w * TILE_H).zip(rays.par_chunks(w * TILE_H)).for_each(|(o, r)| {
+            Layout::Image { width, tile_width } if width >= tile_width && tile_width >= 1 => {
+                let (w, tw) = (width as usize, (tile_width as usize).min(LANES));
+                let th = LANES / tw;
+                // One task per band of `th` image rows: a contiguous run of the batch.
+                spare.par_chunks_mut(w * th).zip(rays.par_chunks(w * th)).for_each(|(o, r)| {
                     let rows = r.len().div_ceil(w);
-                    let tiles = (0..w.div_ceil(TILE_W)).map(|tx| {
+                    let tiles = (0..w.div_ceil(tw)).map(|tx| {
                         std::array::from_fn(|lane| {
-                            let (x, y) = (tx * TILE_W + lane % TILE_W, lane / TILE_W);
-                            if x < w && y < rows && y * w + x < r.len() {
+                            let (x, y) = (tx * tw + lane % tw, lane / tw);
+                            if x < w && y < rows.min(th) && y * w + x < r.len() {
                                 (y * w + x) as u32
                             } else {
                                 u32::MAX

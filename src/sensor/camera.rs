@@ -301,7 +301,7 @@ impl Camera {
             let params = self.cfg.params(&ctx.pose, row, rows);
             gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
             gpu.dispatch("rangesim.camera.rays", &self.rays_pass, &bind, n);
-            ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest, Layout::Image { width: w })?;
+            ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest, Layout::image(w))?;
             gpu.dispatch("rangesim.camera.image", &self.image_pass, &bind, n);
             let bytes = gpu.read_back(&self.pixels, 0, n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64)?;
             let px: &[GpuCameraPixel] = bytemuck::cast_slice(&bytes);

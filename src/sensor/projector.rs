@@ -49,7 +49,7 @@ impl ProjectorCasts {
         shadow_pass: &wgpu::ComputePipeline,
     ) -> Result<()> {
         let gpu = ctx.gpu;
-        let layout = Layout::Image { width: self.width };
+        let layout = Layout::image(self.width);
         gpu.dispatch("rangesim.projector.rays", rays_pass, bind, self.pixels);
         ctx.caster.cast_device(gpu, &self.rays, &self.hits, self.pixels, Query::Closest, layout)?;
         gpu.dispatch("rangesim.projector.shadow_rays", shadow_pass, bind, self.pixels);
