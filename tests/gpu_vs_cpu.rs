@@ -245,6 +245,7 @@ fn cpu_packets_in_every_layout_and_isa_match_reference() {
     for (label, batch, layout) in [
         ("fan", &fan, Layout::image(w)),
         ("fan in 3-wide tiles", &fan, Layout::Image { width: w, tile_width: 3 }),
+        ("fan as one row wider than the batch", &fan, Layout::image(1_000_000_000)),
         ("fan linear", &fan, Layout::Linear),
         ("random", &random, Layout::Linear),
     ] {

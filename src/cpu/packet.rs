@@ -186,6 +186,8 @@ struct Packet {
     /// Every live lane starts at `origin`: the triangle test's crosses are shared.
     same_origin: bool,
     origin: [f32; 3],
+    /// Lanes with a ray to trace.
+    live: Mask,
     /// First lane that may still enter the current subtree.
     first: u32,
     /// Per axis, over the lanes: origin min and max, reciprocal direction min and max (the
@@ -247,7 +249,8 @@ impl PacketBvh {
                 // One task per band of `th` image rows: a contiguous run of the batch.
                 spare.par_chunks_mut(w * th).zip(rays.par_chunks(w * th)).for_each(|(o, r)| {
                     let rows = r.len().div_ceil(w);
-                    let tiles = (0..w.div_ceil(tw)).map(|tx| {
+                    // Columns past the last ray (a width beyond the batch) hold no packet.
+                    let tiles = (0..w.min(r.len()).div_ceil(tw)).map(|tx| {
                         std::array::from_fn(|lane| {
                             let (x, y) = (tx * tw + lane % tw, lane / tw);
                             if x < w && y < rows.min(th) && y * w + x < r.len() {
@@ -319,7 +322,9 @@ impl PacketBvh {
     ) {
         for index in packets {
             let mut p = Packet::new::<K>(rays, index);
-            if any {
+            if p.live == 0 {
+                // Absent or disabled rays only: all misses.
+            } else if any {
                 self.trace::<K, true>(&mut p, stack);
             } else {
                 self.trace::<K, false>(&mut p, stack);
@@ -586,6 +591,7 @@ impl Packet {
             same_signs: true,
             same_origin: true,
             origin: [0.0; 3],
+            live: 0,
             first: 0,
             bounds: [[0.0; 4]; 3],
             tmin_lo: 0.0,
@@ -641,6 +647,7 @@ impl Packet {
         p.same_signs = lane_mask::<K>(&same_s) == all;
         p.neg = [ld[0] < 0.0, ld[1] < 0.0, ld[2] < 0.0];
         p.origin = lo;
+        p.live = live;
         p.first = lead as u32;
         for k in 0..3 {
             let (o_lo, o_hi) = if p.same_origin { (lo[k], lo[k]) } else { (hmin(&p.o[k]), hmax(&p.o[k])) };
