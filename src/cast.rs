@@ -65,6 +65,8 @@ enum Imp {
 pub struct Caster {
     accel: Arc<Accel>,
     imp: Imp,
+    /// The CPU backend's hit vector for device casts, reused.
+    hits: std::sync::Mutex<Vec<GpuHit>>,
 }
 
 const HIT_BYTES: u64 = std::mem::size_of::<GpuHit>() as u64;
@@ -94,7 +96,7 @@ impl Caster {
                 Imp::Gpu(RayCaster::new(gpu, &pack::pack(&accel, material, object)?)?)
             }
         };
-        Ok(Caster { accel, imp })
+        Ok(Caster { accel, imp, hits: Default::default() })
     }
 
     /// `"gpu"` or `"cpu"`.
@@ -125,15 +127,16 @@ impl Caster {
         match &self.imp {
             Imp::Gpu(rc) => rc.cast(gpu, rays, hits, count, query),
             Imp::Cpu(cpu) => {
-                let bytes = gpu.read_back(rays, 0, count as u64 * RAY_BYTES)?;
-                let span = crate::profile::span("cast: cpu traversal");
-                let rays: std::borrow::Cow<[GpuRay]> = match bytemuck::try_cast_slice(&bytes) {
-                    Ok(r) => r.into(),
-                    Err(_) => bytemuck::pod_collect_to_vec(&bytes).into(),
-                };
-                let mut out = Vec::new();
-                cpu.cast_into(&rays, query, layout, &mut out);
-                drop(span);
+                // The rays are traced straight from the mapped read-back; the hit vector is
+                // kept between casts.
+                let mut out = self.hits.lock().unwrap_or_else(|e| e.into_inner());
+                gpu.read_back_with(rays, 0, count as u64 * RAY_BYTES, |bytes| {
+                    let _span = crate::profile::span("cast: cpu traversal");
+                    match bytemuck::try_cast_slice::<u8, GpuRay>(bytes) {
+                        Ok(rays) => cpu.cast_into(rays, query, layout, &mut out),
+                        Err(_) => cpu.cast_into(&bytemuck::pod_collect_to_vec(bytes), query, layout, &mut out),
+                    }
+                })?;
                 let _span = crate::profile::span("cast: hits to the device");
                 gpu.queue.write_buffer(hits, 0, bytemuck::cast_slice(&out));
                 Ok(())

@@ -302,9 +302,21 @@ impl Gpu {
 
     /// Copies `size` bytes of `src` from `offset` into host memory (waits for the queue).
     pub fn read_back(&self, src: &wgpu::Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
-        let _span = crate::profile::span("gpu readback");
+        self.read_back_with(src, offset, size, <[u8]>::to_vec)
+    }
+
+    /// Runs `f` on `size` bytes of `src` from `offset` while they are mapped in host memory
+    /// (waits for the queue), without copying them out.
+    pub fn read_back_with<R>(
+        &self,
+        src: &wgpu::Buffer,
+        offset: u64,
+        size: u64,
+        f: impl FnOnce(&[u8]) -> R,
+    ) -> Result<R> {
+        let span = crate::profile::span("gpu readback");
         if size == 0 {
-            return Ok(Vec::new());
+            return Ok(f(&[]));
         }
         let staging = self.take_staging(size);
         let mut enc =
@@ -319,7 +331,10 @@ impl Gpu {
         self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| Error::Gpu(format!("poll: {e}")))?;
         rx.recv().map_err(|e| Error::Gpu(format!("map: {e}")))?.map_err(|e| Error::Gpu(format!("map: {e}")))?;
         self.check()?;
-        let data = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("map: {e}")))?.to_vec();
+        let view = slice.get_mapped_range().map_err(|e| Error::Gpu(format!("map: {e}")))?;
+        drop(span);
+        let data = f(&view);
+        drop(view);
         staging.unmap();
         let mut pool = self.staging.lock().unwrap_or_else(|e| e.into_inner());
         if pool.len() >= STAGING_KEPT {
