@@ -226,10 +226,12 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         let s = render::render_on(gpu, cfg, &opts)?;
         Ok(s.rendered as f64 / s.frames_s)
     };
-    let lidar = lidar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
-    let sonar_pings_per_s = sonar_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
-    let structured_light_fps =
-        structured_light_figures(gpu, &[("gpu", &gpu_caster), ("cpu", &cpu_caster)], &scene, pose, repeat)?;
+    // One still rig (the scene's device buffers, uploaded once) for every sensor workload.
+    let still = Still::new(gpu, &scene, pose);
+    let casters = [("gpu", &gpu_caster), ("cpu", &cpu_caster)];
+    let lidar = lidar_figures(&still, &casters, repeat)?;
+    let sonar_pings_per_s = sonar_figures(&still, &casters, repeat)?;
+    let structured_light_fps = structured_light_figures(&still, &casters, repeat)?;
     let render_fps_auto = fps(Backend::Auto)?;
     let render_fps_gpu = fps(Backend::Gpu)?;
     let _ = std::fs::remove_dir_all(&out);
@@ -250,35 +252,24 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
 }
 
 /// Frames/s of a 640 × 480 Kinect v1 (both ray passes, IR, reference once, block matching).
-fn structured_light_figures(
-    gpu: &Gpu,
-    casters: &[(&str, &Caster)],
-    scene: &crate::scene::Scene,
-    pose: Pose,
-    repeat: u32,
-) -> Result<Vec<(String, f64)>> {
+fn structured_light_figures(still: &Still, casters: &[(&str, &Caster)], repeat: u32) -> Result<Vec<(String, f64)>> {
     use crate::sensor::structured_light::{StructuredLight, StructuredLightConfig};
-    let still = Still::new(gpu, scene, pose);
-    let mut sl = StructuredLight::new(gpu, StructuredLightConfig::kinect_v1())?;
-    let times = per_backend(&still, casters, repeat, |ctx| sl.render(ctx))?;
-    Ok(times.into_iter().map(|(name, s)| (name, 1.0 / s)).collect())
+    let mut sl = StructuredLight::new(still.gpu, StructuredLightConfig::kinect_v1())?;
+    Ok(per_second(per_backend(still, casters, repeat, |ctx| sl.render(ctx))?))
 }
 
 /// Pings/s of a Polaroid 24-ring (4096 rays per transducer, 3 bounces, simultaneous firing).
-fn sonar_figures(
-    gpu: &Gpu,
-    casters: &[(&str, &Caster)],
-    scene: &crate::scene::Scene,
-    pose: Pose,
-    repeat: u32,
-) -> Result<Vec<(String, f64)>> {
+fn sonar_figures(still: &Still, casters: &[(&str, &Caster)], repeat: u32) -> Result<Vec<(String, f64)>> {
     use crate::sensor::sonar::{Ring, Sonar, SonarConfig};
-    let still = Still::new(gpu, scene, pose);
     let mut cfg = SonarConfig::polaroid6500();
     cfg.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
-    let mut sonar = Sonar::new(gpu, cfg)?;
-    let times = per_backend(&still, casters, repeat, |ctx| sonar.ping(ctx))?;
-    Ok(times.into_iter().map(|(name, s)| (name, 1.0 / s)).collect())
+    let mut sonar = Sonar::new(still.gpu, cfg)?;
+    Ok(per_second(per_backend(still, casters, repeat, |ctx| sonar.ping(ctx))?))
+}
+
+/// Seconds per call by backend → calls per second.
+fn per_second(times: Vec<(String, f64)>) -> Vec<(String, f64)> {
+    times.into_iter().map(|(name, s)| (name, 1.0 / s)).collect()
 }
 
 /// A rig standing at one pose, for timing one sensor: the scene's device buffers, a trajectory
@@ -332,22 +323,15 @@ fn per_backend<T>(
 }
 
 /// HDL-64E scans with 1 and 7 sub-rays per beam from `pose`, on each caster.
-fn lidar_figures(
-    gpu: &Gpu,
-    casters: &[(&str, &Caster)],
-    scene: &crate::scene::Scene,
-    pose: Pose,
-    repeat: u32,
-) -> Result<Vec<LidarFigures>> {
+fn lidar_figures(still: &Still, casters: &[(&str, &Caster)], repeat: u32) -> Result<Vec<LidarFigures>> {
     use crate::sensor::lidar::{Lidar, LidarConfig};
-    let still = Still::new(gpu, scene, pose);
     let mut out = Vec::new();
     for subrays in [1, 7] {
         let mut lc = LidarConfig::hdl64e();
         lc.subrays = subrays;
-        let lidar = Lidar::new(gpu, lc)?;
+        let lidar = Lidar::new(still.gpu, lc)?;
         let rays = 64 * 2048 * subrays as usize;
-        for (backend, s) in per_backend(&still, casters, repeat, |ctx| lidar.scan(ctx))? {
+        for (backend, s) in per_backend(still, casters, repeat, |ctx| lidar.scan(ctx))? {
             out.push(LidarFigures {
                 workload: format!("hdl64e x{subrays} sub-rays"),
                 rays,
