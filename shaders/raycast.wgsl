@@ -12,7 +12,7 @@ struct CastParams {
 // Pipeline constant: 1 = any-hit (visibility) query, 0 = closest hit.
 override ANY_HIT: bool = false;
 
-@group(0) @binding(0) var<storage, read> bvh_nodes: array<BvhNode>;
+@group(0) @binding(0) var<storage, read> bvh_nodes: array<CwNode>;
 @group(0) @binding(1) var<storage, read> bvh_triangles: array<Triangle>;
 @group(0) @binding(2) var<storage, read> rays: array<Ray>;
 @group(0) @binding(3) var<storage, read_write> hits: array<Hit>;

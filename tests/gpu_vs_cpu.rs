@@ -204,6 +204,73 @@ fn gpu_matches_reference_in_room() {
     check_scene(&scene, &rs);
 }
 
+/// Rays along the axes (direction components exactly ±0, the wide tree's quantised boxes seen
+/// edge on) and a coherent camera fan, from a grid of points inside the room: floor, walls and
+/// furniture at grazing and normal incidence.
+#[test]
+fn gpu_matches_reference_on_axis_rays_and_camera_fan_in_room() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
+    let cfg = rangesim::config::load(&path).expect("scenes/room.toml");
+    let scene = rangesim::render::load_scene(&cfg).expect("room scene");
+    let (lo, hi) = scene.bounds().expect("bounds");
+    let axes = [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z, -Vec3::ZERO];
+    let mut rs = Vec::new();
+    for (i, k) in (0..6 * 6 * 6).enumerate() {
+        let f = Vec3::new((k % 6) as f32, (k / 6 % 6) as f32, (k / 36) as f32) / 5.0;
+        let o = lo + (hi - lo) * (0.02 + 0.96 * f);
+        // Short rays miss, so the fixture mixes hits and misses.
+        let tmax = if i % 5 == 0 { 0.05 } else { f32::INFINITY };
+        for a in &axes[..6] {
+            rs.push(GpuRay::new(o.into(), (*a).into(), 0.0, tmax));
+        }
+        for j in 0..48 {
+            let (az, el) = (j as f32 * 0.13 - 3.0, (j % 8) as f32 * 0.1 - 0.4);
+            let d = Vec3::new(az.cos() * el.cos(), el.sin(), az.sin() * el.cos());
+            rs.push(GpuRay::new(o.into(), d.into(), 0.0, tmax));
+        }
+    }
+    // Direction components of -0.0 too.
+    rs.push(GpuRay::new(((lo + hi) * 0.5).into(), axes[6].into(), 0.0, 1.0));
+    rs.push(GpuRay::new(((lo + hi) * 0.5).into(), [-0.0, -1.0, -0.0], 0.0, f32::INFINITY));
+    check_scene(&scene, &rs);
+}
+
+/// The wide tree the WGSL traversal walks holds every triangle exactly once, in leaves of one
+/// to three triangles within each node's range, and fits the traversal stack.
+#[test]
+fn wide_bvh_holds_every_triangle_once() {
+    use rangesim::accel::pack::{pack_scene, STACK_SIZE};
+    for scene in [soup(3000, 9), soup(1, 2)] {
+        let accel = Accel::build(&scene).expect("build");
+        let packed = pack_scene(&accel, &scene).expect("pack");
+        let mut prims: Vec<u32> = packed.triangles.iter().map(|t| t.prim).collect();
+        prims.sort_unstable();
+        assert_eq!(prims, (0..scene.triangles.len() as u32).collect::<Vec<_>>());
+        let mut seen = vec![0u32; packed.triangles.len()];
+        let mut inner = 0;
+        for n in &packed.nodes {
+            for c in 0..8 {
+                if n.is_child_empty(c) {
+                    continue;
+                }
+                if n.is_leaf(c) {
+                    let (first, count) = n.child_primitives(c);
+                    assert!((1..=3).contains(&count), "leaf of {count}");
+                    for k in first..first + count {
+                        seen[k as usize] += 1;
+                    }
+                } else {
+                    assert!((n.child_node_index(c) as usize) < packed.nodes.len());
+                    inner += 1;
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s == 1), "every triangle in exactly one leaf");
+        assert_eq!(inner + 1, packed.nodes.len(), "every node but the root is one node's child");
+        assert!(packed.depth < STACK_SIZE && (scene.triangles.len() < 100 || packed.depth >= 2));
+    }
+}
+
 /// A cast split into many batches (bindings at offsets) equals the same cast in one batch.
 #[test]
 fn batched_cast_equals_single_batch() {

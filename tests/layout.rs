@@ -53,17 +53,17 @@ fn core_structs_match() {
     );
     check!(
         "raycast.wgsl",
-        "BvhNode",
-        GpuBvhNode,
+        "CwNode",
+        GpuCwNode,
         [
-            ("left_min", left_min),
-            ("left_index", left_index),
-            ("left_max", left_max),
-            ("left_count", left_count),
-            ("right_min", right_min),
-            ("right_index", right_index),
-            ("right_max", right_max),
-            ("right_count", right_count),
+            ("p", p),
+            ("e_imask", e),
+            ("child_base", child_base_idx),
+            ("prim_base", primitive_base_idx),
+            ("child_meta", child_meta),
+            ("x", child_min_x),
+            ("y", child_min_y),
+            ("z", child_min_z),
         ]
     );
     check!(
@@ -128,7 +128,7 @@ fn camera_structs_match() {
 fn byte_sizes() {
     assert_eq!(size_of::<GpuRay>(), 32);
     assert_eq!(size_of::<GpuHit>(), 32);
-    assert_eq!(size_of::<GpuBvhNode>(), 64);
+    assert_eq!(size_of::<GpuCwNode>(), 80);
     assert_eq!(size_of::<GpuTriangle>(), 48);
     assert_eq!(size_of::<GpuMaterial>(), 32);
 }

@@ -1,8 +1,10 @@
-// The one BVH traversal every sensor uses (closest hit and any hit). Needs bindings named
-// `bvh_nodes: array<BvhNode>` and `bvh_triangles: array<Triangle>` in the including shader.
-// CPU twin: src/cpu/reference.rs (same BVH, same watertight triangle test).
+// The one BVH traversal every sensor uses (closest hit and any hit), over the compressed wide
+// BVH (Ylitie, Karras, Laine 2017). Needs bindings named `bvh_nodes: array<CwNode>` and
+// `bvh_triangles: array<Triangle>` in the including shader. CPU twin: src/cpu/reference.rs
+// (the BVH2 the wide tree is converted from, the same watertight triangle test).
 
-const STACK_SIZE: u32 = 64u;
+// Node groups on the stack: one per level of the wide tree (STACK_SIZE in src/accel/pack.rs).
+const STACK_SIZE: u32 = 32u;
 // Bound on node visits per ray: a corrupt BVH must not hang a driver without a watchdog.
 const MAX_VISITS: u32 = 1000000u;
 
@@ -15,17 +17,53 @@ fn safe_inv(x: f32) -> f32 {
     return 1.0 / x;
 }
 
-// Entry distance of the ray into box [lo, hi] within [tmin, tmax], or +inf.
-fn slab(o: vec3<f32>, inv: vec3<f32>, lo: vec3<f32>, hi: vec3<f32>, tmin: f32, tmax: f32) -> f32 {
-    let t0 = (lo - o) * inv;
-    let t1 = (hi - o) * inv;
-    let tn = min(t0, t1);
-    let tf = max(t0, t1);
-    let enter = max(max(tn.x, tn.y), max(tn.z, tmin));
-    // Exit pushed out by 2γ₃ (Ize 2013) so rounding never culls a box a ray touches: flat
-    // boxes (a floor) and shared faces stay hit.
-    let exit = min(min(tf.x, tf.y) * 1.0000004, min(tf.z * 1.0000004, tmax));
-    return select(f32_inf(), enter, enter <= exit);
+// Exit distances are pushed out by 2γ₃ (Ize 2013) so rounding never culls a box a ray
+// touches: flat boxes (a floor) and shared faces stay hit.
+const EXIT_PAD: f32 = 1.0000004;
+
+const BYTE_SHIFTS: vec4<u32> = vec4<u32>(0u, 8u, 16u, 24u);
+
+// The four bytes of `q`, low byte first.
+fn bytes4(q: u32) -> vec4<u32> {
+    return (vec4<u32>(q) >> BYTE_SHIFTS) & vec4<u32>(0xffu);
+}
+
+// Tests the ray against the eight child boxes of `n`. Returns the node's hit mask: for each
+// inner child hit, bit 24 + (slot ^ octant) (so the child nearest along the ray has the
+// highest bit); for each leaf hit, its unary triangle count at its triangle offset (bits 0-23).
+fn intersect_node(n: CwNode, o: vec3<f32>, inv: vec3<f32>, oct_inv4: u32, tmin: f32, tmax: f32) -> u32 {
+    let e = bitcast<vec3<f32>>(((vec3<u32>(n.e_imask) >> vec3<u32>(0u, 8u, 16u)) & vec3<u32>(0xffu)) << vec3<u32>(23u));
+    // Box planes are p + q·e; their distances along the ray q·scale + offset.
+    let scale = e * inv;
+    let offset = (n.p - o) * inv;
+    // Near and far planes per axis by the direction's sign: (children 0-3, 4-7).
+    let neg = inv < vec3<f32>(0.0);
+    let near_x = select(n.x.xy, n.x.zw, neg.x);
+    let far_x = select(n.x.zw, n.x.xy, neg.x);
+    let near_y = select(n.y.xy, n.y.zw, neg.y);
+    let far_y = select(n.y.zw, n.y.xy, neg.y);
+    let near_z = select(n.z.xy, n.z.zw, neg.z);
+    let far_z = select(n.z.zw, n.z.xy, neg.z);
+    var mask = 0u;
+    for (var h = 0u; h < 2u; h++) {
+        let meta4 = n.child_meta[h];
+        // Inner slots (24..31) have bits 3 and 4 set, leaves never: flip their order bits by
+        // the octant.
+        let inner4 = ((meta4 & (meta4 << 1u)) & 0x10101010u) >> 4u;
+        let index4 = (meta4 ^ (oct_inv4 & (inner4 * 0xffu))) & 0x1f1f1f1fu;
+        let bits4 = (meta4 >> 5u) & 0x07070707u;
+        let tn_x = vec4<f32>(bytes4(near_x[h])) * scale.x + offset.x;
+        let tn_y = vec4<f32>(bytes4(near_y[h])) * scale.y + offset.y;
+        let tn_z = vec4<f32>(bytes4(near_z[h])) * scale.z + offset.z;
+        let tf_x = vec4<f32>(bytes4(far_x[h])) * scale.x + offset.x;
+        let tf_y = vec4<f32>(bytes4(far_y[h])) * scale.y + offset.y;
+        let tf_z = vec4<f32>(bytes4(far_z[h])) * scale.z + offset.z;
+        let enter = max(max(tn_x, tn_y), max(tn_z, vec4<f32>(tmin)));
+        let exit = min(min(tf_x, tf_y) * EXIT_PAD, min(tf_z * EXIT_PAD, vec4<f32>(tmax)));
+        let child = select(vec4<u32>(0u), bytes4(bits4) << bytes4(index4), enter <= exit);
+        mask |= child.x | child.y | child.z | child.w;
+    }
+    return mask;
 }
 
 // Per-ray set-up of the watertight triangle test (Woop, Benthin, Wald 2013): axes permuted so
@@ -94,22 +132,10 @@ struct Best {
     tri: u32,
 }
 
-// Tests the leaf's triangles [first, first + count) and keeps the nearest hit.
-fn intersect_leaf(first: u32, count: u32, o: vec3<f32>, sh: RayShear, tmin: f32, best_in: Best) -> Best {
-    var best = best_in;
-    for (var i = first; i < first + count; i++) {
-        let h = intersect_triangle(o, sh, bvh_triangles[i], tmin, best.t);
-        if h.x < best.t {
-            best = Best(h.x, h.y, h.z, i);
-        }
-    }
-    return best;
-}
-
 // Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility).
 fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
     // An empty interval (disabled rays use tmax = 0; NaN fails the test too) hits nothing. The
-    // slab test must not see it: min/max return the non-NaN operand, so a NaN origin with
+    // box test must not see it: min/max return the non-NaN operand, so a NaN origin with
     // tmax = tmin would enter every box.
     if !(ray.tmax > ray.tmin) {
         return miss_hit();
@@ -118,45 +144,49 @@ fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
     let d = ray.dir;
     let inv = vec3<f32>(safe_inv(d.x), safe_inv(d.y), safe_inv(d.z));
     let sh = ray_shear(d);
+    // Octant bits, inverted, in every byte: slot ^ octant orders a node's children.
+    let oct_inv4 = select(0x04040404u, 0u, d.x < 0.0) | select(0x02020202u, 0u, d.y < 0.0) |
+        select(0x01010101u, 0u, d.z < 0.0);
     var best = Best(ray.tmax, 0.0, 0.0, NO_HIT);
-    var stack: array<u32, STACK_SIZE>;
+    var stack: array<vec2<u32>, STACK_SIZE>;
     var sp = 0u;
-    var node = 0u;
-    var done = false;
-    for (var visit = 0u; visit < MAX_VISITS && !done; visit++) {
-        let n = bvh_nodes[node];
-        let tl = slab(o, inv, n.left_min, n.left_max, ray.tmin, best.t);
-        let tr = slab(o, inv, n.right_min, n.right_max, ray.tmin, best.t);
-        var go_left = tl < f32_inf();
-        var go_right = tr < f32_inf();
-        if go_left && n.left_count > 0u {
-            go_left = false;
-            best = intersect_leaf(n.left_index, n.left_count, o, sh, ray.tmin, best);
+    // Node group: (first inner child, hit bits 24-31 | inner-slot mask 0-7); the root alone.
+    var group = vec2<u32>(0u, 0x80000000u);
+    // Triangle group: (first triangle, bit per triangle still to test).
+    var tris = vec2<u32>(0u);
+    for (var visit = 0u; visit < MAX_VISITS; visit++) {
+        if (group.y & 0xff000000u) != 0u {
+            // Visit the nearest child left in the group; keep the rest for later.
+            let bit = firstLeadingBit(group.y);
+            let slot = (bit - 24u) ^ (oct_inv4 & 0xffu);
+            let index = group.x + countOneBits(group.y & ~(0xffffffffu << slot));
+            group.y &= ~(1u << bit);
+            if (group.y & 0xff000000u) != 0u && sp < STACK_SIZE {
+                stack[sp] = group;
+                sp++;
+            }
+            let n = bvh_nodes[index];
+            let mask = intersect_node(n, o, inv, oct_inv4, ray.tmin, best.t);
+            group = vec2<u32>(n.child_base, (mask & 0xff000000u) | (n.e_imask >> 24u));
+            tris = vec2<u32>(n.prim_base, mask & 0x00ffffffu);
         }
-        if go_right && n.right_count > 0u {
-            go_right = false;
-            best = intersect_leaf(n.right_index, n.right_count, o, sh, ray.tmin, best);
+        while tris.y != 0u {
+            let k = firstLeadingBit(tris.y);
+            tris.y &= ~(1u << k);
+            let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], ray.tmin, best.t);
+            if h.x < best.t {
+                best = Best(h.x, h.y, h.z, tris.x + k);
+            }
         }
         if any_hit && best.tri != NO_HIT {
             break;
         }
-        if go_left && go_right {
-            let near_left = tl <= tr;
-            let far = select(n.left_index, n.right_index, near_left);
-            node = select(n.right_index, n.left_index, near_left);
-            if sp < STACK_SIZE {
-                stack[sp] = far;
-                sp++;
+        if (group.y & 0xff000000u) == 0u {
+            if sp == 0u {
+                break;
             }
-        } else if go_left {
-            node = n.left_index;
-        } else if go_right {
-            node = n.right_index;
-        } else if sp > 0u {
             sp--;
-            node = stack[sp];
-        } else {
-            done = true;
+            group = stack[sp];
         }
     }
     if best.tri == NO_HIT {

@@ -18,17 +18,27 @@ struct Hit {
     material: u32,
 }
 
-// Two children's boxes per node; count == 0: inner node `index`, else leaf triangles
-// [index, index + count). Rust twin: GpuBvhNode.
-struct BvhNode {
-    left_min: vec3<f32>,
-    left_index: u32,
-    left_max: vec3<f32>,
-    left_count: u32,
-    right_min: vec3<f32>,
-    right_index: u32,
-    right_max: vec3<f32>,
-    right_count: u32,
+// A compressed wide BVH node (obvhs CwBvhNode, 80 bytes; Ylitie, Karras, Laine 2017): up to
+// eight children whose boxes are quantised to 8 bits on a grid at `p` with per-axis power-of-two
+// cell sizes. Child bytes are packed four to a u32 (child 0 in the low byte). Rust twin:
+// GpuCwNode (obvhs's struct).
+struct CwNode {
+    // Grid origin (the node box's minimum), metres.
+    p: vec3<f32>,
+    // Bytes 0..2: the cell size exponents 2^(e - 127) per axis; byte 3: bit per child slot
+    // that is an inner node.
+    e_imask: u32,
+    // Index of the first inner child; the others follow in slot order.
+    child_base: u32,
+    // Index of the first triangle of this node's leaves.
+    prim_base: u32,
+    // Per slot: 0 empty; inner: 0b001 << 5 | (24 + slot); leaf: unary triangle count << 5 |
+    // offset from prim_base.
+    child_meta: vec2<u32>,
+    // Per axis: child minima (children 0-3, 4-7), then maxima, in grid cells.
+    x: vec4<u32>,
+    y: vec4<u32>,
+    z: vec4<u32>,
 }
 
 // A triangle in leaf order. Rust twin: GpuTriangle.

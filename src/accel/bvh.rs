@@ -1,5 +1,6 @@
-//! BVH build with obvhs (PLOC + reinsertion, parallel): one BVH2 for the WGSL traversal, the
-//! native CPU backend's packet traversal and the CPU reference.
+//! BVH build with obvhs (PLOC + reinsertion, parallel): one BVH2 for the native CPU backend's
+//! packet traversal and the CPU reference, from which the WGSL traversal's wide BVH is converted
+//! (src/accel/pack.rs).
 
 use std::time::{Duration, Instant};
 
@@ -72,14 +73,14 @@ impl Accel {
 /// Each triangle's box grown by 16 ulps of its largest coordinate, so that rounding in a slab
 /// test never culls a box the ray touches (flat floors have zero-thickness boxes otherwise).
 fn padded_boxes(triangles: &[Triangle]) -> Vec<Aabb> {
-    triangles
-        .iter()
-        .map(|t| {
-            let b = t.aabb();
-            let pad = 1e-6 * b.min.abs().max(b.max.abs()).max_element() + 1e-9;
-            Aabb { min: b.min - Vec3A::splat(pad), max: b.max + Vec3A::splat(pad) }
-        })
-        .collect()
+    triangles.iter().map(padded_box).collect()
+}
+
+/// One triangle's padded box (see [`padded_boxes`]).
+pub(crate) fn padded_box(t: &Triangle) -> Aabb {
+    let b = t.aabb();
+    let pad = 1e-6 * b.min.abs().max(b.max.abs()).max_element() + 1e-9;
+    Aabb { min: b.min - Vec3A::splat(pad), max: b.max + Vec3A::splat(pad) }
 }
 
 /// Deepest level of the BVH2 (iterative: deep trees must not overflow the call stack).

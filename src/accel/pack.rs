@@ -1,33 +1,49 @@
-//! Packs the obvhs BVH2 into the GPU byte layout: two-child nodes and full-f32 triangles in
-//! leaf order, built once per run.
+//! Packs the scene for the WGSL traversal: the obvhs compressed wide BVH (CWBVH: 80-byte nodes
+//! of eight child boxes quantised to 8 bits against the node's box, children stored in an order
+//! per ray octant; Ylitie, Karras and Laine 2017), converted from the run's BVH2, and full-f32
+//! triangles in its leaf order. Built once per run.
 
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::node::Bvh2Node;
+use obvhs::bvh2::Bvh2;
+use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
+use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::cwbvh::CwBvh;
+
+use crate::accel::bvh::padded_box;
 use crate::accel::Accel;
 use crate::error::{Error, Result};
-use crate::gpu::layout::{GpuBvhNode, GpuTriangle};
+use crate::gpu::layout::GpuTriangle;
 use crate::scene::Scene;
 
-/// Traversal stack entries in the WGSL core (`STACK_SIZE` in `shaders/shared/traverse.wgsl`).
-pub const STACK_SIZE: usize = 64;
+/// Traversal stack entries in the WGSL core (`STACK_SIZE` in `shaders/shared/traverse.wgsl`):
+/// one node group per level of the wide tree.
+pub const STACK_SIZE: usize = 32;
+
+/// Most triangles in one CWBVH leaf (the node format's limit).
+const CWBVH_LEAF_TRIANGLES: u32 = 3;
 
 /// The packed scene: what the GPU traversal reads.
 #[derive(Debug, Clone)]
 pub struct PackedBvh {
-    /// Nodes; index 0 is the root.
-    pub nodes: Vec<GpuBvhNode>,
+    /// CWBVH nodes, obvhs's byte layout; index 0 is the root.
+    pub nodes: Vec<CwBvhNode>,
     /// Triangles in leaf order.
     pub triangles: Vec<GpuTriangle>,
+    /// Deepest node level of the wide tree (root = 0).
+    pub depth: usize,
 }
 
 /// Packs `accel` with per-triangle materials and objects from `scene` (same triangle order).
 pub fn pack(accel: &Accel, material: &[u32], object: &[u32]) -> Result<PackedBvh> {
-    if accel.stats.max_depth >= STACK_SIZE {
+    let cwbvh = bvh2_to_cwbvh(&single_triangle_leaves(accel), CWBVH_LEAF_TRIANGLES, true, false);
+    let depth = depth(&cwbvh);
+    if depth >= STACK_SIZE {
         return Err(Error::Limit(format!(
-            "BVH depth {} exceeds the GPU traversal stack ({STACK_SIZE})",
-            accel.stats.max_depth
+            "wide BVH depth {depth} exceeds the GPU traversal stack ({STACK_SIZE} levels)"
         )));
     }
-    let bvh = &accel.bvh2;
-    let triangles = bvh
+    let triangles = cwbvh
         .primitive_indices
         .iter()
         .map(|&p| {
@@ -42,49 +58,51 @@ pub fn pack(accel: &Accel, material: &[u32], object: &[u32]) -> Result<PackedBvh
             }
         })
         .collect();
-    // Packed node k describes the two children of obvhs inner node `inner[k]`.
-    let mut packed_of = vec![u32::MAX; bvh.nodes.len()];
-    let mut inner = Vec::new();
-    for (i, n) in bvh.nodes.iter().enumerate() {
-        if !n.is_leaf() {
-            packed_of[i] = inner.len() as u32;
-            inner.push(i);
-        }
-    }
-    let child = |i: usize| {
-        let n = &bvh.nodes[i];
-        let (index, count) = if n.is_leaf() { (n.first_index, n.prim_count) } else { (packed_of[i], 0) };
-        (n.aabb.min.into(), n.aabb.max.into(), index, count)
-    };
-    let root = &bvh.nodes[0];
-    let nodes = if root.is_leaf() {
-        // A one-leaf tree: both children are the root leaf (tested twice, same closest hit).
-        vec![node(child(0), child(0))]
-    } else {
-        inner
-            .iter()
-            .map(|&i| {
-                let f = bvh.nodes[i].first_index as usize;
-                node(child(f), child(f + 1))
-            })
-            .collect()
-    };
-    Ok(PackedBvh { nodes, triangles })
+    Ok(PackedBvh { nodes: cwbvh.nodes, triangles, depth })
 }
 
-type Child = ([f32; 3], [f32; 3], u32, u32);
-
-fn node(l: Child, r: Child) -> GpuBvhNode {
-    GpuBvhNode {
-        left_min: l.0,
-        left_index: l.2,
-        left_max: l.1,
-        left_count: l.3,
-        right_min: r.0,
-        right_index: r.2,
-        right_max: r.1,
-        right_count: r.3,
+/// The run's BVH2 with every leaf of several triangles split into a balanced subtree of
+/// one-triangle leaves, as the CWBVH conversion needs: its cost model then regroups triangles
+/// into leaves of up to three. Boxes are the build's padded triangle boxes.
+fn single_triangle_leaves(accel: &Accel) -> Bvh2 {
+    let src = &accel.bvh2;
+    let mut nodes = src.nodes.clone();
+    let mut split: Vec<usize> = (0..nodes.len()).filter(|&i| nodes[i].prim_count > 1).collect();
+    while let Some(i) = split.pop() {
+        let (first, count) = (nodes[i].first_index, nodes[i].prim_count);
+        let children = nodes.len() as u32;
+        let half = count / 2;
+        for (f, c) in [(first, half), (first + half, count - half)] {
+            let aabb = (f..f + c).fold(Aabb::empty(), |b, k| {
+                b.union(&padded_box(&accel.triangles[src.primitive_indices[k as usize] as usize]))
+            });
+            nodes.push(Bvh2Node::new(aabb, c, f));
+            if c > 1 {
+                split.push(nodes.len() - 1);
+            }
+        }
+        nodes[i] = Bvh2Node::new(*nodes[i].aabb(), 0, children);
     }
+    Bvh2 {
+        nodes,
+        primitive_indices: src.primitive_indices.clone(),
+        uses_spatial_splits: src.uses_spatial_splits,
+        ..Default::default()
+    }
+}
+
+/// Deepest node level of a CWBVH (iterative).
+fn depth(cwbvh: &CwBvh) -> usize {
+    let mut max = 0;
+    let mut stack = vec![(0usize, 0usize)];
+    while let Some((i, d)) = stack.pop() {
+        let Some(n) = cwbvh.nodes.get(i) else { continue };
+        max = max.max(d);
+        for c in (0..8).filter(|&c| !n.is_leaf(c)) {
+            stack.push((n.child_node_index(c) as usize, d + 1));
+        }
+    }
+    max
 }
 
 /// Packs a whole scene (convenience for sensors and tests).

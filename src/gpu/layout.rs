@@ -57,29 +57,9 @@ impl GpuHit {
     }
 }
 
-/// A BVH2 node holding both children's boxes. WGSL twin: `BvhNode` in
-/// `shaders/shared/types.wgsl`. A child with `count == 0` is an inner node at index `index`;
-/// otherwise a leaf of `count` triangles starting at triangle `index`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuBvhNode {
-    /// Left child box minimum, metres.
-    pub left_min: [f32; 3],
-    /// Left child: node index or first triangle.
-    pub left_index: u32,
-    /// Left child box maximum, metres.
-    pub left_max: [f32; 3],
-    /// Left child: 0 for an inner node, else triangle count.
-    pub left_count: u32,
-    /// Right child box minimum, metres.
-    pub right_min: [f32; 3],
-    /// Right child: node index or first triangle.
-    pub right_index: u32,
-    /// Right child box maximum, metres.
-    pub right_max: [f32; 3],
-    /// Right child: 0 for an inner node, else triangle count.
-    pub right_count: u32,
-}
+/// A compressed wide BVH node, obvhs's 80-byte layout. WGSL twin: `CwNode` in
+/// `shaders/shared/types.wgsl`, which reads the child bytes packed four to a `u32`.
+pub type GpuCwNode = obvhs::cwbvh::node::CwBvhNode;
 
 /// A triangle in BVH leaf order, full f32. WGSL twin: `Triangle` in
 /// `shaders/shared/types.wgsl`.
