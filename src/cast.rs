@@ -125,7 +125,7 @@ impl Caster {
         layout: Layout,
     ) -> Result<()> {
         match &self.imp {
-            Imp::Gpu(rc) => rc.cast(gpu, rays, hits, count, query),
+            Imp::Gpu(rc) => rc.cast(gpu, rays, hits, count, query, layout),
             Imp::Cpu(cpu) => {
                 // The rays are traced straight from the mapped read-back; the hit vector is
                 // kept between casts.
@@ -161,7 +161,7 @@ impl Caster {
         out: &mut Vec<GpuHit>,
     ) -> Result<()> {
         match &self.imp {
-            Imp::Gpu(rc) => *out = rc.cast_host(gpu, rays, query)?,
+            Imp::Gpu(rc) => *out = rc.cast_host(gpu, rays, query, layout)?,
             Imp::Cpu(cpu) => {
                 let _span = crate::profile::span("cast: cpu traversal");
                 cpu.cast_into(rays, query, layout, out)

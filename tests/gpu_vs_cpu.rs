@@ -271,9 +271,10 @@ fn wide_bvh_holds_every_triangle_once() {
     }
 }
 
-/// A cast split into many batches (bindings at offsets) equals the same cast in one batch.
+/// A cast split into many batches (bindings at offsets) equals the same cast in one batch, and
+/// image-tiled invocation orders equal the linear one.
 #[test]
-fn batched_cast_equals_single_batch() {
+fn batched_and_tiled_casts_equal_the_single_linear_batch() {
     let scene = soup(2000, 5);
     let accel = Accel::build(&scene).expect("build");
     let packed = rangesim::accel::pack::pack_scene(&accel, &scene).expect("pack");
@@ -283,10 +284,21 @@ fn batched_cast_equals_single_batch() {
     split.set_batch_rays(1024);
     assert_eq!(split.batch_rays(), 1024);
     let rs = rays(5000, -6.0, 6.0, 6);
-    let a = whole.cast_host(gpu, &rs, Query::Closest).expect("cast");
-    let b = split.cast_host(gpu, &rs, Query::Closest).expect("cast");
+    let a = whole.cast_host(gpu, &rs, Query::Closest, Layout::Linear).expect("cast");
+    let b = split.cast_host(gpu, &rs, Query::Closest, Layout::Linear).expect("cast");
     assert_eq!(a, b);
     assert!(a.iter().filter(|h| h.is_hit()).count() > 500);
+    // Workgroups walking image tiles (cut at the right and bottom edges, a row wider than the
+    // cast, a batched cast that falls back to the linear order) cast every ray once, the same.
+    for (w, tw) in [(100, 8), (37, 8), (37, 3), (71, 64), (64, 1), (9000, 8)] {
+        let layout = Layout::Image { width: w, tile_width: tw };
+        let t = whole.cast_host(gpu, &rs, Query::Closest, layout).expect("cast");
+        assert!(t == a, "image {w} wide, tiles {tw} wide");
+        let any = whole.cast_host(gpu, &rs, Query::Any, layout).expect("cast");
+        assert!(any.iter().zip(&a).all(|(x, y)| x.is_hit() == y.is_hit()), "any-hit, image {w} wide");
+    }
+    let t = split.cast_host(gpu, &rs, Query::Closest, Layout::image(100)).expect("cast");
+    assert_eq!(t, a);
 }
 
 /// Image-shaped batches (tiles cut at the right and bottom edges) give the same hits as the

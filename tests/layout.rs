@@ -72,7 +72,12 @@ fn core_structs_match() {
         GpuTriangle,
         [("v0", v0), ("material", material), ("v1", v1), ("object", object), ("v2", v2), ("prim", prim)]
     );
-    check!("raycast.wgsl", "CastParams", GpuCastParams, [("count", count)]);
+    check!(
+        "raycast.wgsl",
+        "CastParams",
+        GpuCastParams,
+        [("count", count), ("width", width), ("tile_width", tile_width)]
+    );
     check!(
         "camera.wgsl",
         "Material",

@@ -120,8 +120,12 @@ impl From<&crate::scene::Material> for GpuMaterial {
 pub struct GpuCastParams {
     /// Rays in this batch.
     pub count: u32,
+    /// Rays per image row when the invocations walk the rays in tiles; 0: in order.
+    pub width: u32,
+    /// Tile width in rays (its height is 64 / width), when `width` > 0.
+    pub tile_width: u32,
     /// Padding to 16 bytes.
-    pub _pad: [u32; 3],
+    pub _pad: u32,
 }
 
 /// Pinhole camera. WGSL twin: `CameraParams` in `shaders/camera.wgsl`.

@@ -2,7 +2,7 @@
 //! batches that fit the device's binding and dispatch limits. Shader: `shaders/raycast.wgsl`.
 
 use crate::accel::pack::PackedBvh;
-use crate::cast::Query;
+use crate::cast::{Layout, Query};
 use crate::error::{Error, Result};
 use crate::gpu::context::{Binding, Gpu};
 use crate::gpu::layout::{GpuCastParams, GpuHit, GpuMaterial, GpuRay};
@@ -91,16 +91,38 @@ impl RayCaster {
         self.batch = (rays / 1024 * 1024).clamp(1024, self.batch);
     }
 
-    /// Casts `count` rays from device buffer `rays` into `hits` (both at offset 0).
-    pub fn cast(&self, gpu: &Gpu, rays: &wgpu::Buffer, hits: &wgpu::Buffer, count: u32, query: Query) -> Result<()> {
+    /// Casts `count` rays from device buffer `rays` into `hits` (both at offset 0). With an
+    /// image layout, and when the cast fits one batch, each workgroup takes one tile of the
+    /// image, so that neighbouring invocations trace neighbouring rays.
+    pub fn cast(
+        &self,
+        gpu: &Gpu,
+        rays: &wgpu::Buffer,
+        hits: &wgpu::Buffer,
+        count: u32,
+        query: Query,
+        layout: Layout,
+    ) -> Result<()> {
         let pipeline = match query {
             Query::Closest => &self.closest,
             Query::Any => &self.any,
         };
+        let (width, tile_width) = match layout {
+            Layout::Image { width, tile_width } if count <= self.batch && (1..=64).contains(&tile_width) => {
+                (width.min(count), tile_width)
+            }
+            _ => (0, 1),
+        };
         let mut first = 0u32;
         while first < count {
             let n = (count - first).min(self.batch);
-            let params = GpuCastParams { count: n, _pad: [0; 3] };
+            let invocations = if width == 0 {
+                n
+            } else {
+                let bands = n.div_ceil(width).div_ceil(64 / tile_width);
+                bands * width.div_ceil(tile_width) * 64
+            };
+            let params = GpuCastParams { count: n, width, tile_width, _pad: 0 };
             gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
             fn range(buf: &wgpu::Buffer, first: u32, n: u32, stride: u64) -> wgpu::BindingResource<'_> {
                 wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -120,14 +142,14 @@ impl RayCaster {
                     self.params.as_entire_binding(),
                 ],
             );
-            gpu.dispatch("rangesim.raycast", pipeline, &bind, n);
+            gpu.dispatch("rangesim.raycast", pipeline, &bind, invocations);
             first += n;
         }
         Ok(())
     }
 
     /// Casts rays from host memory and returns the hits in host memory.
-    pub fn cast_host(&self, gpu: &Gpu, rays: &[GpuRay], query: Query) -> Result<Vec<GpuHit>> {
+    pub fn cast_host(&self, gpu: &Gpu, rays: &[GpuRay], query: Query, layout: Layout) -> Result<Vec<GpuHit>> {
         if rays.is_empty() {
             return Ok(Vec::new());
         }
@@ -136,7 +158,7 @@ impl RayCaster {
         let ray_buf = gpu.storage_init("rangesim.rays", bytemuck::cast_slice(rays), wgpu::BufferUsages::empty());
         drop(span);
         let hit_buf = gpu.storage("rangesim.hits", count as u64 * HIT_BYTES);
-        self.cast(gpu, &ray_buf, &hit_buf, count, query)?;
+        self.cast(gpu, &ray_buf, &hit_buf, count, query, layout)?;
         let bytes = gpu.read_back(&hit_buf, 0, count as u64 * HIT_BYTES)?;
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
