@@ -164,6 +164,90 @@ fn backends_agree() {
     assert!(differ < g.depth.len() / 200, "{differ} pixels differ");
 }
 
+/// Block matching as the definition reads, in f64 on the CPU: for each pixel, the normalised
+/// cross-correlation of its zero-mean IR window with the reference window at every disparity;
+/// the best, the runner-up at least 2 px away, the thresholds and the parabolic sub-pixel fit
+/// on the 1/8 px grid. Returns the disparity (NaN where unmatched) per pixel.
+fn direct_matching(cfg: &StructuredLightConfig, ir: &[f32], reference: &[f32]) -> Vec<f64> {
+    let (w, h, hw) = (cfg.width as i32, cfg.height as i32, (cfg.window / 2) as i32);
+    let at = |img: &[f32], x: i32, y: i32| img[(y * w + x) as usize] as f64;
+    let window = |img: &[f32], x: i32, y: i32| -> Vec<f64> {
+        (-hw..=hw).flat_map(|dy| (-hw..=hw).map(move |dx| (dx, dy))).map(|(dx, dy)| at(img, x + dx, y + dy)).collect()
+    };
+    let mut out = vec![f64::NAN; (w * h) as usize];
+    for y in hw..h - hw {
+        for x in hw..w - hw {
+            let d_lo = cfg.disparity_min_px.max(x + hw - w + 1);
+            let d_hi = cfg.disparity_max_px.min(x - hw);
+            if d_lo > d_hi {
+                continue;
+            }
+            let a = window(ir, x, y);
+            let mean = a.iter().sum::<f64>() / a.len() as f64;
+            let a: Vec<f64> = a.iter().map(|v| v - mean).collect();
+            let norm_a = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let c: Vec<f64> = (d_lo..=d_hi)
+                .map(|d| {
+                    let r = window(reference, x - d, y);
+                    let mean_r = r.iter().sum::<f64>() / r.len() as f64;
+                    let norm_r = r.iter().map(|v| (v - mean_r).powi(2)).sum::<f64>().sqrt();
+                    a.iter().zip(&r).map(|(p, q)| p * q).sum::<f64>() / (norm_a * norm_r).max(1e-20)
+                })
+                .collect();
+            let (k, best) = c.iter().enumerate().fold((0, -2.0), |b, (k, &v)| if v > b.1 { (k, v) } else { b });
+            let second = c.iter().enumerate().filter(|(j, _)| j.abs_diff(k) >= 2).fold(-2.0f64, |m, (_, &v)| m.max(v));
+            if best < cfg.ncc_min || best - second < cfg.ncc_margin || k == 0 || k == c.len() - 1 {
+                continue;
+            }
+            let (cm, cp) = (c[k - 1], c[k + 1]);
+            let den = cm - 2.0 * best + cp;
+            let off = if den < 0.0 { (0.5 * (cm - cp) / den).clamp(-0.5, 0.5) } else { 0.0 };
+            let s = cfg.subpixel as f64;
+            out[(y * w + x) as usize] = ((d_lo + k as i32) as f64 + off).mul_add(s, 0.0).round() / s;
+        }
+    }
+    out
+}
+
+/// The GPU's matching (window sums of products per disparity, then the search per pixel,
+/// chunk by chunk of rows) against [`direct_matching`] on a scene of several depths: a box face,
+/// a slanted board and a wall. Matching in chunks of 7 rows gives the same image.
+#[test]
+fn matching_equals_direct_ncc_in_any_chunking() {
+    use rangesim::sensor::structured_light::StructuredLight;
+    let cfg = kinect_small();
+    let face = quad(Vec3::new(1.2, 0.25, 0.0), Vec3::new(0.0, 0.2, 0.0), Vec3::new(0.0, 0.0, 0.2));
+    let board = quad(Vec3::new(1.8, -0.4, 0.0), Vec3::new(0.3, 0.25, 0.0), Vec3::new(0.0, 0.0, 0.4));
+    let tris = [face, board, wall(2.6)].concat();
+    let w = world(tris, vec![0; 6], vec![material("w", 0.7)], Backend::Cpu);
+    let trajectory = rangesim::pose::Trajectory::default();
+    let ctx = frame_ctx(&w, Pose::IDENTITY, &trajectory);
+    let mut sl = StructuredLight::new(gpu(), cfg.clone()).expect("structured light");
+    let f = sl.render(&ctx).expect("render");
+    let reference = sl.reference_image(gpu()).expect("reference");
+    sl.set_chunk_rows(7);
+    let chunked = sl.render(&ctx).expect("render in chunks");
+    let same = |a: f32, b: f32| a.to_bits() == b.to_bits();
+    assert!(f.disparity.iter().zip(&chunked.disparity).all(|(a, b)| same(*a, *b)), "chunking changes the result");
+    let want = direct_matching(&cfg, &f.ir, &reference);
+    let (mut valid, mut agree, mut validity_differs) = (0, 0, 0);
+    for (&got, &want) in f.disparity.iter().zip(&want) {
+        match (got.is_nan(), want.is_nan()) {
+            (false, false) => {
+                valid += 1;
+                agree += ((got as f64 - want).abs() < 1e-6) as usize;
+            }
+            (true, true) => {}
+            _ => validity_differs += 1,
+        }
+    }
+    let n = f.disparity.len();
+    assert!(valid > n / 2, "only {valid} of {n} pixels matched");
+    // Sums in another order round differently: a near tie may flip a threshold or a 1/8 px step.
+    assert!(validity_differs <= n / 500, "{validity_differs} pixels differ in validity");
+    assert!(agree >= valid - valid / 500, "{agree} of {valid} disparities agree");
+}
+
 /// Bad input: each names the file, the key and what is allowed.
 #[test]
 fn bad_structured_light_parameters() {

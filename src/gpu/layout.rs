@@ -385,8 +385,12 @@ pub struct GpuSlParams {
     pub max_depth: f32,
     /// Sub-pixel steps per pixel (8 for 1/8 px).
     pub subpixel: f32,
+    /// First image row of the block-matching chunk being dispatched.
+    pub row0: u32,
+    /// Rows in that chunk.
+    pub rows: u32,
     /// Padding to a multiple of 16 bytes.
-    pub _pad: [u32; 5],
+    pub _pad: [u32; 3],
 }
 
 /// Light-striper parameters. WGSL twin: `StriperParams` in `shaders/light_striper.wgsl`.

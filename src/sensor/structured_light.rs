@@ -325,15 +325,21 @@ impl SensorConfig for StructuredLightConfig {
 pub struct StructuredLight {
     cfg: StructuredLightConfig,
     layout: wgpu::BindGroupLayout,
-    passes: [wgpu::ComputePipeline; 6],
+    passes: [wgpu::ComputePipeline; 7],
     params: wgpu::Buffer,
     casts: ProjectorCasts,
     pattern: wgpu::Buffer,
     ir: wgpu::Buffer,
     reference: wgpu::Buffer,
     depth: wgpu::Buffer,
+    /// Window sums of IR × reference per pixel and disparity, for `chunk_rows` rows at a time.
+    cross: wgpu::Buffer,
+    chunk_rows: u32,
     pattern_seed: Option<u64>,
 }
+
+/// Most bytes of window sums held at once: matching runs in chunks of rows that fit.
+const CROSS_BYTES: u64 = 64 << 20;
 
 /// One frame: IR image, depth, validity.
 #[derive(Debug, Clone)]
@@ -355,9 +361,13 @@ impl StructuredLight {
         use Binding::*;
         let layout = gpu.layout(
             "rangesim.structured_light",
-            &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite],
+            &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
         );
         let module = gpu.shader("structured_light.wgsl");
+        // The disparity range is at most 256 px (checked when parsing).
+        let disparities = (cfg.disparity_max_px - cfg.disparity_min_px + 1).max(1) as u64;
+        let row_bytes = cfg.width as u64 * disparities * 4;
+        let chunk_rows = (CROSS_BYTES.min(gpu.max_binding_bytes()) / row_bytes).clamp(1, cfg.height as u64) as u32;
         let p = |label: &str, entry: &str| gpu.pipeline(label, &module, entry, &layout);
         Ok(StructuredLight {
             passes: [
@@ -366,6 +376,7 @@ impl StructuredLight {
                 p("rangesim.structured_light.ir", "shade"),
                 p("rangesim.structured_light.reference", "make_reference"),
                 p("rangesim.structured_light.reference_norms", "reference_norms"),
+                p("rangesim.structured_light.correlate", "correlate"),
                 p("rangesim.structured_light.match", "match_blocks"),
             ],
             layout,
@@ -375,6 +386,8 @@ impl StructuredLight {
             ir: gpu.storage("rangesim.structured_light.ir", n * 4),
             reference: gpu.storage("rangesim.structured_light.reference", n * 16),
             depth: gpu.storage("rangesim.structured_light.depth", n * 16),
+            cross: gpu.storage("rangesim.structured_light.cross", chunk_rows as u64 * row_bytes),
+            chunk_rows,
             pattern_seed: None,
             cfg,
         })
@@ -414,8 +427,23 @@ impl StructuredLight {
             min_depth: c.min_depth_m as f32,
             max_depth: c.max_depth_m as f32,
             subpixel: c.subpixel as f32,
-            _pad: [0; 5],
+            row0: 0,
+            rows: 0,
+            _pad: [0; 3],
         }
+    }
+
+    /// Matches at most `rows` image rows per chunk (at least 1; never more than the buffer
+    /// made at creation holds), e.g. to exercise chunking on small images.
+    pub fn set_chunk_rows(&mut self, rows: u32) {
+        self.chunk_rows = rows.clamp(1, self.chunk_rows);
+    }
+
+    /// The reference image the IR image is matched against (made with the last frame's seed).
+    pub fn reference_image(&self, gpu: &Gpu) -> Result<Vec<f32>> {
+        let n = self.cfg.width as u64 * self.cfg.height as u64;
+        let r: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.reference, 0, n * 16)?);
+        Ok(r.iter().map(|p| p[0]).collect())
     }
 
     /// Renders the IR image and matches it (the pattern and reference are made once per seed).
@@ -438,9 +466,10 @@ impl StructuredLight {
                 self.ir.as_entire_binding(),
                 self.reference.as_entire_binding(),
                 self.depth.as_entire_binding(),
+                self.cross.as_entire_binding(),
             ],
         );
-        let [rays, shadow_rays, shade, reference, norms, matching] = &self.passes;
+        let [rays, shadow_rays, shade, reference, norms, correlate, matching] = &self.passes;
         if self.pattern_seed != Some(ctx.seed) {
             let pattern = self.cfg.pattern(params.seed, ctx.sensor_index);
             gpu.queue.write_buffer(&self.pattern, 0, bytemuck::cast_slice(&pattern));
@@ -450,7 +479,18 @@ impl StructuredLight {
         }
         self.casts.run(ctx, &bind, rays, shadow_rays)?;
         gpu.dispatch("rangesim.structured_light.ir", shade, &bind, n);
-        gpu.dispatch("rangesim.structured_light.match", matching, &bind, n);
+        // Matching, chunk by chunk of rows: window sums at every disparity, then the search.
+        let disparity_blocks = (self.cfg.disparity_max_px - self.cfg.disparity_min_px + 1).max(1) as u32;
+        let disparity_blocks = disparity_blocks.div_ceil(64);
+        let mut row0 = 0;
+        while row0 < self.cfg.height {
+            let rows = self.chunk_rows.min(self.cfg.height - row0);
+            let chunk = GpuSlParams { row0, rows, ..params };
+            gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&chunk));
+            gpu.dispatch("rangesim.structured_light.correlate", correlate, &bind, rows * disparity_blocks * 64);
+            gpu.dispatch("rangesim.structured_light.match", matching, &bind, rows * self.cfg.width);
+            row0 += rows;
+        }
         let ir: Vec<f32> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.ir, 0, n as u64 * 4)?);
         let d: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.depth, 0, n as u64 * 16)?);
         Ok(SlFrame {
