@@ -86,14 +86,24 @@ impl Caster {
         object: &[u32],
         backend: Backend,
     ) -> Result<Caster> {
+        let cpu = || -> Result<Imp> {
+            let _span = crate::profile::span("cpu backend: packing");
+            Ok(Imp::Cpu(PacketBvh::new(&accel, material)?))
+        };
         let imp = match resolve(backend, gpu) {
-            Backend::Cpu => {
-                let _span = crate::profile::span("cpu backend: packing");
-                Imp::Cpu(PacketBvh::new(&accel, material)?)
-            }
+            Backend::Cpu => cpu()?,
             _ => {
-                let _span = crate::profile::span("gpu backend: packing + upload");
-                Imp::Gpu(RayCaster::new(gpu, &pack::pack(&accel, material, object)?)?)
+                let span = crate::profile::span("gpu backend: packing + upload");
+                match pack::pack(&accel, material, object).and_then(|p| RayCaster::new(gpu, &p)) {
+                    Ok(rc) => Imp::Gpu(rc),
+                    // Auto: a scene the device cannot hold is cast on the CPU instead.
+                    Err(Error::Limit(why)) if backend == Backend::Auto => {
+                        drop(span);
+                        log::warn!("casting on the CPU backend: {why}");
+                        cpu()?
+                    }
+                    Err(e) => return Err(e),
+                }
             }
         };
         Ok(Caster { accel, imp, hits: Default::default() })
