@@ -155,6 +155,11 @@ impl StructuredLightConfig {
         self.fb() * (1.0 / z - 1.0 / self.reference_distance_m)
     }
 
+    /// Disparities searched per pixel (at most 256, checked when parsing).
+    pub fn disparities(&self) -> u32 {
+        (self.disparity_max_px - self.disparity_min_px + 1).max(1) as u32
+    }
+
     /// Recomputes the search range after the geometry (f, b, reference, depth range) changed.
     pub fn rescan_disparity_range(&mut self) {
         self.set_disparity_range();
@@ -364,9 +369,7 @@ impl StructuredLight {
             &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
         );
         let module = gpu.shader("structured_light.wgsl");
-        // The disparity range is at most 256 px (checked when parsing).
-        let disparities = (cfg.disparity_max_px - cfg.disparity_min_px + 1).max(1) as u64;
-        let row_bytes = cfg.width as u64 * disparities * 4;
+        let row_bytes = cfg.width as u64 * cfg.disparities() as u64 * 4;
         let chunk_rows = (CROSS_BYTES.min(gpu.max_binding_bytes()) / row_bytes).clamp(1, cfg.height as u64) as u32;
         let p = |label: &str, entry: &str| gpu.pipeline(label, &module, entry, &layout);
         Ok(StructuredLight {
@@ -480,8 +483,7 @@ impl StructuredLight {
         self.casts.run(ctx, &bind, rays, shadow_rays)?;
         gpu.dispatch("rangesim.structured_light.ir", shade, &bind, n);
         // Matching, chunk by chunk of rows: window sums at every disparity, then the search.
-        let disparity_blocks = (self.cfg.disparity_max_px - self.cfg.disparity_min_px + 1).max(1) as u32;
-        let disparity_blocks = disparity_blocks.div_ceil(64);
+        let disparity_blocks = self.cfg.disparities().div_ceil(64);
         let mut row0 = 0;
         while row0 < self.cfg.height {
             let rows = self.chunk_rows.min(self.cfg.height - row0);
