@@ -30,6 +30,10 @@ fn ray_index(i: u32) -> u32 {
     let tiles_per_row = (params.width + tw - 1u) / tw;
     let tile = i / 64u;
     let lane = i % 64u;
+    // A width that does not divide 64 leaves the last lanes of each workgroup idle.
+    if lane >= tw * (64u / tw) {
+        return NO_HIT;
+    }
     let x = (tile % tiles_per_row) * tw + lane % tw;
     let y = (tile / tiles_per_row) * (64u / tw) + lane / tw;
     if x >= params.width {

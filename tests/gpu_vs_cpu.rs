@@ -213,14 +213,14 @@ fn gpu_matches_reference_on_axis_rays_and_camera_fan_in_room() {
     let cfg = rangesim::config::load(&path).expect("scenes/room.toml");
     let scene = rangesim::render::load_scene(&cfg).expect("room scene");
     let (lo, hi) = scene.bounds().expect("bounds");
-    let axes = [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z, -Vec3::ZERO];
+    let axes = [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z];
     let mut rs = Vec::new();
     for (i, k) in (0..6 * 6 * 6).enumerate() {
         let f = Vec3::new((k % 6) as f32, (k / 6 % 6) as f32, (k / 36) as f32) / 5.0;
         let o = lo + (hi - lo) * (0.02 + 0.96 * f);
         // Short rays miss, so the fixture mixes hits and misses.
         let tmax = if i % 5 == 0 { 0.05 } else { f32::INFINITY };
-        for a in &axes[..6] {
+        for a in &axes {
             rs.push(GpuRay::new(o.into(), (*a).into(), 0.0, tmax));
         }
         for j in 0..48 {
@@ -230,7 +230,7 @@ fn gpu_matches_reference_on_axis_rays_and_camera_fan_in_room() {
         }
     }
     // Direction components of -0.0 too.
-    rs.push(GpuRay::new(((lo + hi) * 0.5).into(), axes[6].into(), 0.0, 1.0));
+    rs.push(GpuRay::new(((lo + hi) * 0.5).into(), [-0.0, -0.0, 1.0], 0.0, 1.0));
     rs.push(GpuRay::new(((lo + hi) * 0.5).into(), [-0.0, -1.0, -0.0], 0.0, f32::INFINITY));
     check_scene(&scene, &rs);
 }

@@ -8,7 +8,7 @@ const STACK_SIZE: u32 = 32u;
 // Bound on node visits per ray: a corrupt BVH must not hang a driver without a watchdog.
 const MAX_VISITS: u32 = 1000000u;
 
-// Safe reciprocal: keeps 0·inf out of the slab test.
+// Safe reciprocal: keeps 0·inf out of the child-box test.
 fn safe_inv(x: f32) -> f32 {
     let big = 1e30;
     if abs(x) < 1e-30 {
