@@ -10,39 +10,8 @@ use crate::error::{Error, Result};
 use crate::gpu::layout::{GpuHit, GpuRay};
 use crate::gpu::raycast::RayCaster;
 use crate::gpu::Gpu;
+pub use crate::rays::{Layout, Query};
 use crate::scene::Scene;
-
-/// What a cast looks for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Query {
-    /// The nearest hit in (tmin, tmax).
-    Closest,
-    /// Any hit in (tmin, tmax) (visibility / shadow rays); `t` is that hit's distance.
-    Any,
-}
-
-/// How the rays of a batch are laid out, so that the CPU backend can trace neighbours
-/// together (a tile of an image or of a scan, or consecutive rays: a lidar's firing order).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Layout {
-    /// No shape: packets are runs of consecutive rays.
-    Linear,
-    /// Rows of `width` rays, row-major; packets are tiles `tile_width` rays wide and
-    /// 64 / `tile_width` rows tall.
-    Image {
-        /// Rays per row.
-        width: u32,
-        /// Rays per packet row, 1 to 64.
-        tile_width: u32,
-    },
-}
-
-impl Layout {
-    /// A camera image `width` pixels wide: 8 × 8 tiles.
-    pub fn image(width: u32) -> Layout {
-        Layout::Image { width, tile_width: 8 }
-    }
-}
 
 /// Which implementation casts the rays.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -73,14 +42,15 @@ const HIT_BYTES: u64 = std::mem::size_of::<GpuHit>() as u64;
 const RAY_BYTES: u64 = std::mem::size_of::<GpuRay>() as u64;
 
 impl Caster {
-    /// Prepares `backend` (auto resolved against `gpu`) for `accel` built from `scene`.
-    pub fn new(gpu: &Gpu, accel: Arc<Accel>, scene: &Scene, backend: Backend) -> Result<Caster> {
+    /// Prepares `backend` (auto resolved against `gpu`) for `accel` built from `scene`; without a
+    /// device only the CPU backend can be had.
+    pub fn new(gpu: Option<&Gpu>, accel: Arc<Accel>, scene: &Scene, backend: Backend) -> Result<Caster> {
         Self::with_materials(gpu, accel, &scene.material, &scene.object, backend)
     }
 
     /// As [`Caster::new`], from per-triangle material and object indices.
     pub fn with_materials(
-        gpu: &Gpu,
+        gpu: Option<&Gpu>,
         accel: Arc<Accel>,
         material: &[u32],
         object: &[u32],
@@ -90,9 +60,19 @@ impl Caster {
             let _span = crate::profile::span("cpu backend: packing");
             Ok(Imp::Cpu(PacketBvh::new(&accel, material)?))
         };
-        let imp = match resolve(backend, gpu) {
-            Backend::Cpu => cpu()?,
-            _ => {
+        let gpu = match (resolve(backend, gpu), gpu) {
+            (Backend::Cpu, _) => None,
+            (_, Some(g)) => Some(g),
+            (_, None) => {
+                return Err(Error::NoAdapter(format!(
+                    "`--backend gpu` needs a device: {}",
+                    crate::gpu::context::NO_ADAPTER_HINT
+                )))
+            }
+        };
+        let imp = match gpu {
+            None => cpu()?,
+            Some(gpu) => {
                 let span = crate::profile::span("gpu backend: packing + upload");
                 match pack::pack(&accel, material, object).and_then(|p| RayCaster::new(gpu, &p)) {
                     Ok(rc) => Imp::Gpu(rc),
@@ -155,7 +135,7 @@ impl Caster {
     }
 
     /// Casts rays in host memory; hits in host memory.
-    pub fn cast_host(&self, gpu: &Gpu, rays: &[GpuRay], query: Query, layout: Layout) -> Result<Vec<GpuHit>> {
+    pub fn cast_host(&self, gpu: Option<&Gpu>, rays: &[GpuRay], query: Query, layout: Layout) -> Result<Vec<GpuHit>> {
         let mut out = Vec::new();
         self.cast_host_into(gpu, rays, query, layout, &mut out)?;
         Ok(out)
@@ -164,17 +144,34 @@ impl Caster {
     /// As [`Caster::cast_host`], reusing `out`'s allocation.
     pub fn cast_host_into(
         &self,
-        gpu: &Gpu,
+        gpu: Option<&Gpu>,
         rays: &[GpuRay],
         query: Query,
         layout: Layout,
         out: &mut Vec<GpuHit>,
     ) -> Result<()> {
         match &self.imp {
-            Imp::Gpu(rc) => *out = rc.cast_host(gpu, rays, query, layout)?,
+            Imp::Gpu(rc) => {
+                let gpu = gpu.ok_or_else(|| Error::Gpu("a device cast without the device".into()))?;
+                *out = rc.cast_host(gpu, rays, query, layout)?
+            }
             Imp::Cpu(cpu) => {
                 let _span = crate::profile::span("cast: cpu traversal");
                 cpu.cast_into(rays, query, layout, out)
+            }
+        }
+        Ok(())
+    }
+
+    /// Casts rays in host memory into `out` (one hit per ray).
+    pub fn cast_slice(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut [GpuHit]) -> Result<()> {
+        match &self.imp {
+            Imp::Gpu(_) => {
+                return Err(Error::Gpu("host passes cast on the CPU backend; this caster is on the device".into()))
+            }
+            Imp::Cpu(cpu) => {
+                let _span = crate::profile::span("cast: cpu traversal");
+                cpu.cast_slice(rays, query, layout, out)
             }
         }
         Ok(())
@@ -199,21 +196,10 @@ impl Backend {
 
 /// Resolves `Auto`: a real GPU casts on the GPU; a software rasteriser (lavapipe) hands the
 /// cast to the native CPU backend, which is far faster there.
-pub fn resolve(backend: Backend, gpu: &Gpu) -> Backend {
+pub fn resolve(backend: Backend, gpu: Option<&Gpu>) -> Backend {
     match backend {
-        Backend::Auto if gpu.is_software() => Backend::Cpu,
+        Backend::Auto if gpu.is_none_or(Gpu::is_software) => Backend::Cpu,
         Backend::Auto => Backend::Gpu,
         b => b,
-    }
-}
-
-impl std::str::FromStr for Query {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "closest" => Ok(Query::Closest),
-            "any" => Ok(Query::Any),
-            _ => Err(Error::config("<command line>", "query", "expected closest or any")),
-        }
     }
 }

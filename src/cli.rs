@@ -9,8 +9,8 @@ use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
 use rangesim::accel::Accel;
 use rangesim::cast::{Backend, Caster, Layout, Query};
+use rangesim::gpu::context;
 use rangesim::gpu::layout::GpuRay;
-use rangesim::gpu::{context, Gpu};
 use rangesim::render::{self, RenderOptions};
 use rangesim::{bench, config, scene};
 
@@ -242,20 +242,20 @@ fn cast(
     let object = vec![0u32; m.triangles.len()];
     let t = Instant::now();
     let accel = Arc::new(Accel::build_triangles(&m.triangles)?);
-    let gpu = Gpu::new()?;
-    let caster = Caster::with_materials(&gpu, accel.clone(), &m.material, &object, backend)?;
+    let gpu = render::open_device(backend)?;
+    let caster = Caster::with_materials(gpu.as_ref(), accel.clone(), &m.material, &object, backend)?;
     let build_s = t.elapsed().as_secs_f64();
     let mut cast_s = Vec::new();
     let mut hits = Vec::new();
     for _ in 0..repeat.max(1) {
         let t = Instant::now();
-        caster.cast_host_into(&gpu, &rays, query, layout, &mut hits)?;
+        caster.cast_host_into(gpu.as_ref(), &rays, query, layout, &mut hits)?;
         cast_s.push(t.elapsed().as_secs_f64());
     }
     let bytes: Vec<u8> = hits.iter().flat_map(|h| h.t.to_le_bytes()).collect();
     rangesim::output::atomic::write(out, &bytes)?;
     let line = serde_json::json!({
-        "adapter": gpu.info.name, "backend": caster.backend_name(), "triangles": m.triangles.len(),
+        "adapter": gpu.as_ref().map_or("none", |g| g.info.name.as_str()), "backend": caster.backend_name(), "triangles": m.triangles.len(),
         "rays": rays.len(), "build_s": build_s, "cast_s": cast_s,
     });
     println!("{line}");

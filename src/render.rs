@@ -12,8 +12,8 @@ use serde_json::json;
 use crate::accel::Accel;
 use crate::cast::{Backend, Caster};
 use crate::config::RunConfig;
+use crate::engine::{Engine, SceneBuffers};
 use crate::error::{Error, Result};
-use crate::gpu::raycast::GpuScene;
 use crate::gpu::Gpu;
 use crate::output::{self, manifest};
 use crate::pose::Pose;
@@ -34,7 +34,9 @@ pub struct RenderOptions {
     pub seed: Option<u64>,
     /// No progress bar.
     pub quiet: bool,
-    /// Cast backend.
+    /// Where the frame runs: `cpu` runs every pass natively on host memory (no device needed),
+    /// `gpu` runs every pass and the cast on the device, `auto` picks the device when it is a
+    /// real GPU.
     pub backend: Backend,
 }
 
@@ -55,6 +57,8 @@ pub struct RenderSummary {
     pub frames_s: f64,
     /// The cast backend used.
     pub backend: &'static str,
+    /// Where the passes ran: `gpu` (WGSL) or `cpu` (native twins).
+    pub passes: &'static str,
     /// The adapter used.
     pub adapter: String,
 }
@@ -78,10 +82,34 @@ fn pose_json(p: &Pose) -> serde_json::Value {
     json!({ "translation": [t.x, t.y, t.z], "rotation_deg": rpy, "quaternion_xyzw": p.quat_xyzw() })
 }
 
-/// Renders every frame of `cfg` on the adapter chosen from the environment.
+/// Renders every frame of `cfg`: natively with `--backend cpu` (no device is opened), on the
+/// adapter chosen from the environment with `gpu`; `auto` takes the adapter when it is a real
+/// GPU and renders natively on a software one (or with no adapter at all).
 pub fn render(cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
     check_options(cfg, opts)?;
-    render_on(&Gpu::new()?, cfg, opts)
+    let gpu = open_device(opts.backend)?;
+    render_on(Engine::new(gpu.as_ref()), cfg, opts)
+}
+
+/// The device `backend` runs on: none for `cpu`; for `auto`, the chosen adapter when it is a
+/// real GPU, none when it is a software rasteriser or when there is no adapter at all.
+pub fn open_device(backend: Backend) -> Result<Option<Gpu>> {
+    Ok(match backend {
+        Backend::Cpu => None,
+        Backend::Gpu => Some(Gpu::new()?),
+        Backend::Auto => match Gpu::new() {
+            Ok(g) if !g.is_software() => Some(g),
+            Ok(g) => {
+                log::info!("{} is a software rasteriser: every pass runs natively", g.info.name);
+                None
+            }
+            Err(Error::NoAdapter(_)) => {
+                log::info!("no GPU adapter: every pass runs natively");
+                None
+            }
+            Err(e) => return Err(e),
+        },
+    })
 }
 
 fn check_options(cfg: &RunConfig, opts: &RenderOptions) -> Result<()> {
@@ -94,8 +122,8 @@ fn check_options(cfg: &RunConfig, opts: &RenderOptions) -> Result<()> {
     Ok(())
 }
 
-/// Renders every frame of `cfg` on `gpu`.
-pub fn render_on(gpu: &Gpu, cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
+/// Renders every frame of `cfg` on `engine` (its cast backend from `opts.backend`).
+pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Result<RenderSummary> {
     check_options(cfg, opts)?;
     let frames = opts.frames.unwrap_or(cfg.frames);
     let seed = opts.seed.unwrap_or(cfg.seed);
@@ -103,13 +131,14 @@ pub fn render_on(gpu: &Gpu, cfg: &RunConfig, opts: &RenderOptions) -> Result<Ren
     let scene = load_scene(cfg)?;
     let load_s = t0.elapsed().as_secs_f64();
     let accel = Arc::new(Accel::build(&scene)?);
-    let caster = Caster::new(gpu, accel.clone(), &scene, opts.backend)?;
-    let gpu_scene = GpuScene::new(gpu, &scene);
-    let mut sensors: Vec<Box<dyn Sensor>> = cfg.sensors.iter().map(|s| s.config.build(gpu)).collect::<Result<_>>()?;
+    let caster = Caster::new(engine.gpu(), accel.clone(), &scene, opts.backend)?;
+    let scene_buffers = SceneBuffers::new(&engine, &scene);
+    let mut sensors: Vec<Box<dyn Sensor>> =
+        cfg.sensors.iter().map(|s| s.config.build(engine)).collect::<Result<_>>()?;
     let dir = opts.out.join(&cfg.name);
     let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed);
     let frame_pose = |i: u32| cfg.trajectory.pose_at(cfg.frame_time(i));
-    let mut doc = manifest_json(cfg, frames, seed, &caster, gpu);
+    let mut doc = manifest_json(cfg, frames, seed, &caster, &engine);
     write_run_files(&dir, &mut doc, cfg, frames)?;
 
     let bar = progress(frames, opts.quiet);
@@ -136,9 +165,9 @@ pub fn render_on(gpu: &Gpu, cfg: &RunConfig, opts: &RenderOptions) -> Result<Ren
                 let mut batch = Vec::new();
                 for (k, (spec, sensor)) in cfg.sensors.iter().zip(sensors.iter_mut()).enumerate() {
                     let ctx = FrameCtx {
-                        gpu,
+                        engine,
                         caster: &caster,
-                        scene: &gpu_scene,
+                        scene: &scene_buffers,
                         frame: i,
                         time_s: cfg.frame_time(i),
                         pose: rig.compose(&spec.mount),
@@ -174,7 +203,8 @@ pub fn render_on(gpu: &Gpu, cfg: &RunConfig, opts: &RenderOptions) -> Result<Ren
         build_s: accel.stats.build_s,
         frames_s: tf.elapsed().as_secs_f64(),
         backend: caster.backend_name(),
-        adapter: gpu.info.name.clone(),
+        passes: engine.name(),
+        adapter: engine.adapter(),
     })
 }
 
@@ -203,7 +233,7 @@ fn frame_complete(dir: &Path, cfg: &RunConfig, frame: u32) -> bool {
         .all(|s| s.config.outputs().iter().all(|suffix| output::product_path(dir, &s.name, frame, suffix).is_file()))
 }
 
-fn manifest_json(cfg: &RunConfig, frames: u32, seed: u64, caster: &Caster, gpu: &Gpu) -> serde_json::Value {
+fn manifest_json(cfg: &RunConfig, frames: u32, seed: u64, caster: &Caster, engine: &Engine) -> serde_json::Value {
     let sensors: Vec<_> = cfg
         .sensors
         .iter()
@@ -226,7 +256,7 @@ fn manifest_json(cfg: &RunConfig, frames: u32, seed: u64, caster: &Caster, gpu: 
         "tool": "rangesim", "version": env!("CARGO_PKG_VERSION"),
         "scene": cfg.name, "scene_file": cfg.path, "scene_hash": cfg.scene_hash,
         "seed": seed, "frame_count": frames, "rate_hz": cfg.rate_hz,
-        "backend": caster.backend_name(), "adapter": gpu.info.name,
+        "backend": caster.backend_name(), "passes": engine.name(), "adapter": engine.adapter(),
         "conventions": {
             "world": "right-handed, z up (REP 103)",
             "sensor_body": "x forward, y left, z up",

@@ -123,12 +123,12 @@ fn check_scene(scene: &Scene, rays: &[GpuRay]) {
     assert!(hits > rays.len() / 10 && hits < rays.len(), "fixture should mix hits ({hits}) and misses");
     let allowed = rays.len() / 1000 + 1;
     for backend in [Backend::Gpu, Backend::Cpu] {
-        let caster = Caster::new(gpu, accel.clone(), scene, backend).expect("caster");
-        let got = caster.cast_host(gpu, rays, Query::Closest, Layout::Linear).expect("cast");
+        let caster = Caster::new(Some(gpu), accel.clone(), scene, backend).expect("caster");
+        let got = caster.cast_host(Some(gpu), rays, Query::Closest, Layout::Linear).expect("cast");
         let grazing = compare(&format!("{backend:?} closest"), &scene.triangles, &got, &cpu_ref);
         assert!(grazing <= allowed, "{backend:?}: {grazing} edge disagreements (allowed {allowed})");
         // Any-hit: hit/miss agrees with closest hit; the reported hit lies within (tmin, tmax).
-        let any = caster.cast_host(gpu, rays, Query::Any, Layout::Linear).expect("cast any");
+        let any = caster.cast_host(Some(gpu), rays, Query::Any, Layout::Linear).expect("cast any");
         let mut differ = 0;
         for ((a, c), r) in any.iter().zip(&cpu_ref).zip(rays) {
             if a.is_hit() != c.is_hit() {
@@ -176,13 +176,13 @@ fn single_triangle_scene() {
     let gpu = gpu();
     let accel = Arc::new(Accel::build(&scene).expect("build"));
     for backend in [Backend::Gpu, Backend::Cpu] {
-        let caster = Caster::new(gpu, accel.clone(), &scene, backend).expect("caster");
+        let caster = Caster::new(Some(gpu), accel.clone(), &scene, backend).expect("caster");
         let rays = [
             GpuRay::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, f32::INFINITY),
             GpuRay::new([0.0; 3], [-1.0, 0.0, 0.0], 0.0, f32::INFINITY),
             GpuRay::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, 1.5),
         ];
-        let h = caster.cast_host(gpu, &rays, Query::Closest, Layout::Linear).expect("cast");
+        let h = caster.cast_host(Some(gpu), &rays, Query::Closest, Layout::Linear).expect("cast");
         assert!((h[0].t - 2.0).abs() < 1e-6 && h[0].prim == 0 && h[0].normal == [-1.0, 0.0, 0.0], "{backend:?}");
         assert!(!h[1].is_hit() && h[1].t == f32::INFINITY, "{backend:?}");
         assert!(!h[2].is_hit(), "{backend:?}: tmax 1.5 stops short of the triangle at 2 m");

@@ -20,7 +20,7 @@ fn profile_of_floor_step_and_hole() {
     striper.stripe_pitch_deg = 20.0;
     for backend in [Backend::Gpu, Backend::Cpu] {
         let w = world_of(rangesim::render::load_scene(&cfg).expect("scene"), backend);
-        let ls = LightStriper::new(gpu(), striper.clone()).expect("striper");
+        let ls = LightStriper::new(w.engine, striper.clone()).expect("striper");
         let traj = rangesim::pose::Trajectory::default();
         let f = ls.render(&frame_ctx(&w, pose, &traj)).expect("render");
         let (mut floor, mut step, mut pit) = (0, 0, 0);

@@ -201,12 +201,11 @@ fn banded_render_equals_single_band() {
     .concat();
     let w = world(tris, vec![0, 0, 1, 1], vec![material("wall", 0.5), material("box", 0.9)], Backend::Gpu);
     let cfg = CameraConfig::from_hfov(33, 23, 80.0);
-    let gpu = gpu();
     let trajectory = Trajectory::default();
     let ctx = frame_ctx(&w, Pose::IDENTITY, &trajectory);
-    let whole = Camera::new(gpu, cfg.clone());
+    let whole = Camera::new(w.engine, cfg.clone());
     assert_eq!(whole.band_rows(), 23);
-    let mut banded = Camera::new(gpu, cfg);
+    let mut banded = Camera::new(w.engine, cfg);
     banded.set_band_rows(5);
     let a = whole.render(&ctx).expect("render");
     let b = banded.render(&ctx).expect("render");

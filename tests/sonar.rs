@@ -167,7 +167,7 @@ fn average_of_three_readings() {
     );
     let mut cfg = polaroid();
     cfg.average3 = true;
-    let mut sonar = rangesim::sensor::sonar::Sonar::new(gpu(), cfg).expect("sonar");
+    let mut sonar = rangesim::sensor::sonar::Sonar::new(near.engine, cfg).expect("sonar");
     let traj = rangesim::pose::Trajectory::default();
     let poses = [0.0, 0.5, 1.0];
     let mut last = None;

@@ -222,9 +222,9 @@ fn matching_equals_direct_ncc_in_any_chunking() {
     let w = world(tris, vec![0; 6], vec![material("w", 0.7)], Backend::Cpu);
     let trajectory = rangesim::pose::Trajectory::default();
     let ctx = frame_ctx(&w, Pose::IDENTITY, &trajectory);
-    let mut sl = StructuredLight::new(gpu(), cfg.clone()).expect("structured light");
+    let mut sl = StructuredLight::new(w.engine, cfg.clone()).expect("structured light");
     let f = sl.render(&ctx).expect("render");
-    let reference = sl.reference_image(gpu()).expect("reference");
+    let reference = sl.reference_image(w.engine).expect("reference");
     sl.set_chunk_rows(7);
     let chunked = sl.render(&ctx).expect("render in chunks");
     let same = |a: f32, b: f32| a.to_bits() == b.to_bits();

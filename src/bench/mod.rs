@@ -20,6 +20,7 @@ use crate::accel::Accel;
 use crate::cast::{Backend, Caster, Layout, Query};
 use crate::config::{self, RunConfig};
 use crate::cpu::reference;
+use crate::engine::{Engine, SceneBuffers};
 use crate::error::{Error, Result};
 use crate::gpu::layout::{GpuHit, GpuRay};
 use crate::gpu::Gpu;
@@ -76,17 +77,15 @@ pub struct SceneFigures {
     pub cpu_pack_s: f64,
     /// Cast workloads.
     pub casts: Vec<CastFigures>,
-    /// `render` frames/s with the auto backend, end to end.
-    pub render_fps_auto: f64,
-    /// Backend `auto` resolved to.
-    pub auto_backend: String,
-    /// `render` frames/s with the GPU backend, end to end.
-    pub render_fps_gpu: f64,
+    /// `render` frames/s end to end (files written), by path ([`PATHS`]).
+    pub render_fps: Vec<(String, f64)>,
+    /// The path `--backend auto` takes on this machine.
+    pub auto_path: String,
     /// HDL-64E lidar scans (ray generation, casts, echoes, returns, readback).
     pub lidar: Vec<LidarFigures>,
-    /// Sonar: a 24-transducer ring fired together, 4096 rays each, 3 bounces: pings/s per backend.
+    /// Sonar: a 24-transducer ring fired together, 4096 rays each, 3 bounces: pings/s per path.
     pub sonar_pings_per_s: Vec<(String, f64)>,
-    /// Kinect v1 frames/s at 640 × 480 (camera and projector rays, IR, block matching) per backend.
+    /// Kinect v1 frames/s at 640 × 480 (camera and projector rays, IR, block matching) per path.
     pub structured_light_fps: Vec<(String, f64)>,
 }
 
@@ -97,7 +96,7 @@ pub struct LidarFigures {
     pub workload: String,
     /// Sub-rays per scan (beams × sub-rays).
     pub rays: usize,
-    /// Cast backend.
+    /// Path ([`PATHS`]).
     pub backend: String,
     /// Sub-rays per second through the whole lidar pipeline, millions.
     pub mrays: f64,
@@ -159,9 +158,9 @@ fn measure(
     layout: Layout,
 ) -> Result<CastFigures> {
     let mrays = |s: f64| rays.len() as f64 / s / 1e6;
-    let (gs, hits) = best_of(repeat, || gpu_caster.cast_host(gpu, rays, Query::Closest, layout))?;
+    let (gs, hits) = best_of(repeat, || gpu_caster.cast_host(Some(gpu), rays, Query::Closest, layout))?;
     let mut out = Vec::new();
-    let (cs, _) = best_of(repeat, || cpu_caster.cast_host_into(gpu, rays, Query::Closest, layout, &mut out))?;
+    let (cs, _) = best_of(repeat, || cpu_caster.cast_host_into(Some(gpu), rays, Query::Closest, layout, &mut out))?;
     let (rs, _) = best_of(repeat, || {
         Ok(rays.par_iter().map(|r| reference::trace(accel, material, r, Query::Closest)).collect::<Vec<GpuHit>>())
     })?;
@@ -185,9 +184,9 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     let scene = render::load_scene(cfg)?;
     let load_s = t.elapsed().as_secs_f64();
     let accel = Arc::new(Accel::build(&scene)?);
-    let gpu_caster = Caster::new(gpu, accel.clone(), &scene, Backend::Gpu)?;
+    let gpu_caster = Caster::new(Some(gpu), accel.clone(), &scene, Backend::Gpu)?;
     let t = Instant::now();
-    let cpu_caster = Caster::new(gpu, accel.clone(), &scene, Backend::Cpu)?;
+    let cpu_caster = Caster::new(None, accel.clone(), &scene, Backend::Cpu)?;
     let cpu_pack_s = t.elapsed().as_secs_f64();
     // The first sensor's pose at frame 0 places the camera and the scanner.
     let pose =
@@ -220,20 +219,28 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     ];
     let frames = if quick { 2 } else { 5 };
     let out = std::env::temp_dir().join(format!("rangesim-bench-{}", std::process::id()));
-    let fps = |backend: Backend| -> Result<f64> {
+    let fps = |engine: Engine, backend: Backend| -> Result<f64> {
         let _ = std::fs::remove_dir_all(&out);
         let opts = RenderOptions { out: out.clone(), frames: Some(frames), seed: None, quiet: true, backend };
-        let s = render::render_on(gpu, cfg, &opts)?;
+        let s = render::render_on(engine, cfg, &opts)?;
         Ok(s.rendered as f64 / s.frames_s)
     };
-    // One still rig (the scene's device buffers, uploaded once) for every sensor workload.
-    let still = Still::new(gpu, &scene, pose);
-    let casters = [("gpu", &gpu_caster), ("cpu", &cpu_caster)];
-    let lidar = lidar_figures(&still, &casters, repeat)?;
-    let sonar_pings_per_s = sonar_figures(&still, &casters, repeat)?;
-    let structured_light_fps = structured_light_figures(&still, &casters, repeat)?;
-    let render_fps_auto = fps(Backend::Auto)?;
-    let render_fps_gpu = fps(Backend::Gpu)?;
+    // One still rig per engine (the scene's buffers made once) for every sensor workload.
+    let on_gpu = Still::new(Engine::Gpu(gpu), &scene, pose);
+    let native = Still::new(Engine::Host, &scene, pose);
+    let paths = [
+        Path3 { name: PATHS[0], still: &on_gpu, caster: &gpu_caster },
+        Path3 { name: PATHS[1], still: &on_gpu, caster: &cpu_caster },
+        Path3 { name: PATHS[2], still: &native, caster: &cpu_caster },
+    ];
+    let lidar = lidar_figures(&paths, repeat)?;
+    let sonar_pings_per_s = sonar_figures(&paths, repeat)?;
+    let structured_light_fps = structured_light_figures(&paths, repeat)?;
+    let render_fps = vec![
+        (PATHS[0].to_string(), fps(Engine::Gpu(gpu), Backend::Gpu)?),
+        (PATHS[1].to_string(), fps(Engine::Gpu(gpu), Backend::Cpu)?),
+        (PATHS[2].to_string(), fps(Engine::Host, Backend::Cpu)?),
+    ];
     let _ = std::fs::remove_dir_all(&out);
     Ok(SceneFigures {
         scene: cfg.name.clone(),
@@ -242,56 +249,67 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         bvh2_build_s: accel.stats.build_s,
         cpu_pack_s,
         casts,
-        render_fps_auto,
-        auto_backend: crate::cast::resolve(Backend::Auto, gpu).name().into(),
-        render_fps_gpu,
+        render_fps,
+        auto_path: if gpu.is_software() { PATHS[2] } else { PATHS[0] }.into(),
         lidar,
         sonar_pings_per_s,
         structured_light_fps,
     })
 }
 
+/// The three ways a frame can run: every pass and the cast in WGSL; WGSL passes around the
+/// native cast (`--backend gpu` casting on the CPU backend, what a software adapter ran before
+/// the native passes); every pass native (`--backend cpu`).
+pub const PATHS: [&str; 3] = ["wgsl", "wgsl+cpu-cast", "native"];
+
+/// One path's engine, rig and caster.
+struct Path3<'a> {
+    name: &'static str,
+    still: &'a Still<'a>,
+    caster: &'a Caster,
+}
+
 /// Frames/s of a 640 × 480 Kinect v1 (both ray passes, IR, reference once, block matching).
-fn structured_light_figures(still: &Still, casters: &[(&str, &Caster)], repeat: u32) -> Result<Vec<(String, f64)>> {
+fn structured_light_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String, f64)>> {
     use crate::sensor::structured_light::{StructuredLight, StructuredLightConfig};
-    let mut sl = StructuredLight::new(still.gpu, StructuredLightConfig::kinect_v1())?;
-    Ok(per_second(per_backend(still, casters, repeat, |ctx| sl.render(ctx))?))
+    let make = |e: Engine| StructuredLight::new(e, StructuredLightConfig::kinect_v1());
+    Ok(per_second(per_path(paths, repeat, make, |sl, ctx| sl.render(ctx))?))
 }
 
 /// Pings/s of a Polaroid 24-ring (4096 rays per transducer, 3 bounces, simultaneous firing).
-fn sonar_figures(still: &Still, casters: &[(&str, &Caster)], repeat: u32) -> Result<Vec<(String, f64)>> {
+fn sonar_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String, f64)>> {
     use crate::sensor::sonar::{Ring, Sonar, SonarConfig};
     let mut cfg = SonarConfig::polaroid6500();
     cfg.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
-    let mut sonar = Sonar::new(still.gpu, cfg)?;
-    Ok(per_second(per_backend(still, casters, repeat, |ctx| sonar.ping(ctx))?))
+    let make = |e: Engine| Sonar::new(e, cfg.clone());
+    Ok(per_second(per_path(paths, repeat, make, |sonar, ctx| sonar.ping(ctx))?))
 }
 
-/// Seconds per call by backend → calls per second.
+/// Seconds per call by path → calls per second.
 fn per_second(times: Vec<(String, f64)>) -> Vec<(String, f64)> {
     times.into_iter().map(|(name, s)| (name, 1.0 / s)).collect()
 }
 
-/// A rig standing at one pose, for timing one sensor: the scene's device buffers, a trajectory
-/// that holds the pose, the frame context.
+/// A rig standing at one pose, for timing one sensor: the scene's buffers on one engine, a
+/// trajectory that holds the pose, the frame context.
 struct Still<'a> {
-    gpu: &'a Gpu,
-    scene: crate::gpu::raycast::GpuScene,
+    engine: Engine<'a>,
+    scene: SceneBuffers,
     trajectory: crate::pose::Trajectory,
     pose: Pose,
 }
 
 impl<'a> Still<'a> {
-    fn new(gpu: &'a Gpu, scene: &crate::scene::Scene, pose: Pose) -> Self {
+    fn new(engine: Engine<'a>, scene: &crate::scene::Scene, pose: Pose) -> Self {
         let trajectory = crate::pose::Trajectory { keyframes: vec![(0.0, pose)] };
-        Still { gpu, scene: crate::gpu::raycast::GpuScene::new(gpu, scene), trajectory, pose }
+        Still { engine, scene: SceneBuffers::new(&engine, scene), trajectory, pose }
     }
 
     /// Frame 0 of a sensor at the pose (as its world pose, and as the rig pose with an identity
     /// mount), seed 1.
     fn ctx<'b>(&'b self, caster: &'b Caster) -> crate::sensor::FrameCtx<'b> {
         crate::sensor::FrameCtx {
-            gpu: self.gpu,
+            engine: self.engine,
             caster,
             scene: &self.scene,
             frame: 0,
@@ -305,33 +323,35 @@ impl<'a> Still<'a> {
     }
 }
 
-/// Times `op` (best of `repeat`) on every caster; returns seconds per call by backend name.
-fn per_backend<T>(
-    still: &Still,
-    casters: &[(&str, &Caster)],
+/// Builds a sensor with `make` on every path's engine and times `op` on it (best of
+/// `repeat`); returns seconds per call by path name.
+fn per_path<S, T>(
+    paths: &[Path3],
     repeat: u32,
-    mut op: impl FnMut(&crate::sensor::FrameCtx) -> Result<T>,
+    make: impl Fn(Engine) -> Result<S>,
+    mut op: impl FnMut(&mut S, &crate::sensor::FrameCtx) -> Result<T>,
 ) -> Result<Vec<(String, f64)>> {
-    casters
+    paths
         .iter()
-        .map(|(name, caster)| {
-            let ctx = still.ctx(caster);
-            let (s, _) = best_of(repeat, || op(&ctx))?;
-            Ok((name.to_string(), s))
+        .map(|p| {
+            let mut sensor = make(p.still.engine)?;
+            let ctx = p.still.ctx(p.caster);
+            let (s, _) = best_of(repeat, || op(&mut sensor, &ctx))?;
+            Ok((p.name.to_string(), s))
         })
         .collect()
 }
 
-/// HDL-64E scans with 1 and 7 sub-rays per beam from `pose`, on each caster.
-fn lidar_figures(still: &Still, casters: &[(&str, &Caster)], repeat: u32) -> Result<Vec<LidarFigures>> {
+/// HDL-64E scans with 1 and 7 sub-rays per beam from `pose`, on each path.
+fn lidar_figures(paths: &[Path3], repeat: u32) -> Result<Vec<LidarFigures>> {
     use crate::sensor::lidar::{Lidar, LidarConfig};
     let mut out = Vec::new();
     for subrays in [1, 7] {
         let mut lc = LidarConfig::hdl64e();
         lc.subrays = subrays;
-        let lidar = Lidar::new(still.gpu, lc)?;
         let rays = 64 * 2048 * subrays as usize;
-        for (backend, s) in per_backend(still, casters, repeat, |ctx| lidar.scan(ctx))? {
+        let make = |e: Engine| Lidar::new(e, lc.clone());
+        for (backend, s) in per_path(paths, repeat, make, |lidar, ctx| lidar.scan(ctx))? {
             out.push(LidarFigures {
                 workload: format!("hdl64e x{subrays} sub-rays"),
                 rays,
@@ -413,8 +433,8 @@ fn profile_cast(s: &mut String, gpu: &Gpu, cfg: &RunConfig) -> Result<()> {
         crate::profile::enable(true);
         let t = Instant::now();
         let accel = Arc::new(Accel::build(&scene)?);
-        let caster = Caster::new(gpu, accel, &scene, backend)?;
-        caster.cast_host(gpu, &cam, Query::Closest, Layout::image(640))?;
+        let caster = Caster::new(Some(gpu), accel, &scene, backend)?;
+        caster.cast_host(Some(gpu), &cam, Query::Closest, Layout::image(640))?;
         let total = t.elapsed().as_secs_f64();
         crate::profile::enable(false);
         let rows = crate::profile::take();
@@ -428,28 +448,30 @@ fn profile_cast(s: &mut String, gpu: &Gpu, cfg: &RunConfig) -> Result<()> {
     Ok(())
 }
 
-/// Where two `render` frames of the scene's rig go (auto backend), files written.
+/// Where two `render` frames of the scene's rig go on the native path and on the WGSL passes
+/// (around the native cast), files written.
 fn profile_render(s: &mut String, gpu: &Gpu, cfg: &RunConfig) -> Result<()> {
-    let out = std::env::temp_dir().join(format!("rangesim-bench-profile-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let opts = RenderOptions { out: out.clone(), frames: Some(2), seed: None, quiet: true, backend: Backend::Auto };
-    crate::profile::enable(true);
-    let t = Instant::now();
-    let summary = render::render_on(gpu, cfg, &opts);
-    let total = t.elapsed().as_secs_f64();
-    crate::profile::enable(false);
-    let rows = crate::profile::take();
-    let _ = std::fs::remove_dir_all(&out);
-    let summary = summary?;
-    let title = format!(
-        "{}: render of 2 frames, {} backend (load {:.1} ms, build {:.1} ms, frames {:.1} ms; file writing overlaps the next frame)",
-        cfg.name,
-        summary.backend,
-        summary.load_s * 1e3,
-        summary.build_s * 1e3,
-        summary.frames_s * 1e3
-    );
-    format_profile(s, &title, total, &rows);
+    for (engine, path) in [(Engine::Host, PATHS[2]), (Engine::Gpu(gpu), PATHS[1])] {
+        let out = std::env::temp_dir().join(format!("rangesim-bench-profile-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let opts = RenderOptions { out: out.clone(), frames: Some(2), seed: None, quiet: true, backend: Backend::Cpu };
+        crate::profile::enable(true);
+        let t = Instant::now();
+        let summary = render::render_on(engine, cfg, &opts);
+        let total = t.elapsed().as_secs_f64();
+        crate::profile::enable(false);
+        let rows = crate::profile::take();
+        let _ = std::fs::remove_dir_all(&out);
+        let summary = summary?;
+        let title = format!(
+            "{}: render of 2 frames, {path} path (load {:.1} ms, build {:.1} ms, frames {:.1} ms; file writing overlaps the next frame)",
+            cfg.name,
+            summary.load_s * 1e3,
+            summary.build_s * 1e3,
+            summary.frames_s * 1e3
+        );
+        format_profile(s, &title, total, &rows);
+    }
     Ok(())
 }
 
@@ -479,22 +501,25 @@ fn format_scene(s: &mut String, f: &SceneFigures) {
             c.cpu_mrays / c.reference_mrays
         );
     }
-    for l in &f.lidar {
+    let _ = writeln!(s, "  sensor pipelines, per path ({}); native/ratio = native ÷ wgsl+cpu-cast", PATHS.join(" | "));
+    let row = |s: &mut String, what: &str, unit: &str, v: &[(String, f64)]| {
+        let get = |p: &str| v.iter().find(|(n, _)| n == p).map_or(f64::NAN, |x| x.1);
         let _ = writeln!(
             s,
-            "  lidar {:<22} {:>8} rays, {} backend: {:>8.3} Mray/s, {:>6.2} scans/s",
-            l.workload, l.rays, l.backend, l.mrays, l.scans_per_s
+            "  {what:<40} {:>9.2} {:>9.2} {:>9.2} {unit:<9} native {:>6.1}x",
+            get(PATHS[0]),
+            get(PATHS[1]),
+            get(PATHS[2]),
+            get(PATHS[2]) / get(PATHS[1])
         );
+    };
+    for subrays in [1, 7] {
+        let w = format!("hdl64e x{subrays} sub-rays");
+        let v: Vec<(String, f64)> =
+            f.lidar.iter().filter(|l| l.workload == w).map(|l| (l.backend.clone(), l.scans_per_s)).collect();
+        row(s, &format!("lidar {w}"), "scans/s", &v);
     }
-    for (backend, pps) in &f.sonar_pings_per_s {
-        let _ = writeln!(s, "  sonar 24-ring x4096 rays x3 bounces, {backend} backend: {pps:.2} pings/s");
-    }
-    for (backend, fps) in &f.structured_light_fps {
-        let _ = writeln!(s, "  structured light 640x480 (Kinect v1), {backend} backend: {fps:.2} frames/s");
-    }
-    let _ = writeln!(
-        s,
-        "  render (scene's sensors, end to end): {:.2} frames/s with auto ({} backend), {:.2} frames/s with the gpu backend",
-        f.render_fps_auto, f.auto_backend, f.render_fps_gpu
-    );
+    row(s, "sonar 24-ring x4096 rays x3 bounces", "pings/s", &f.sonar_pings_per_s);
+    row(s, "structured light 640x480 (Kinect v1)", "frames/s", &f.structured_light_fps);
+    row(s, &format!("render, end to end (auto: {})", f.auto_path), "frames/s", &f.render_fps);
 }

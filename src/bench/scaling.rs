@@ -134,21 +134,21 @@ fn measure(gpu: &Gpu, dir: &Path, triangles: usize, repeat: u32) -> Result<Scali
     let accel = Arc::new(Accel::build(&scene)?);
     let n = scene.triangles.len();
     let t = Instant::now();
-    let cpu = Caster::new(gpu, accel.clone(), &scene, Backend::Cpu)?;
+    let cpu = Caster::new(None, accel.clone(), &scene, Backend::Cpu)?;
     let cpu_pack_s = t.elapsed().as_secs_f64();
     let cam_pose = Pose { translation: DVec3::new(0.0, 0.0, ground() + 1.8), rotation: DQuat::IDENTITY };
     let cam = camera_rays(&cam_pose, 640, 480, 90.0);
     let scan = hdl64_rays(DVec3::new(0.0, 0.0, ground() + 2.0));
     let mut out = Vec::new();
     let mrays = |rays: usize, s: f64| rays as f64 / s / 1e6;
-    let (s, _) = best_of(repeat, || cpu.cast_host_into(gpu, &cam, Query::Closest, Layout::image(640), &mut out))?;
+    let (s, _) = best_of(repeat, || cpu.cast_host_into(Some(gpu), &cam, Query::Closest, Layout::image(640), &mut out))?;
     let camera_cpu_mrays = mrays(cam.len(), s);
-    let (s, _) = best_of(repeat, || cpu.cast_host_into(gpu, &scan, Query::Closest, Layout::image(64), &mut out))?;
+    let (s, _) = best_of(repeat, || cpu.cast_host_into(Some(gpu), &scan, Query::Closest, Layout::image(64), &mut out))?;
     let hdl_cpu_mrays = mrays(scan.len(), s);
     drop(cpu);
-    let (camera_gpu_mrays, gpu_note) = match Caster::new(gpu, accel.clone(), &scene, Backend::Gpu) {
+    let (camera_gpu_mrays, gpu_note) = match Caster::new(Some(gpu), accel.clone(), &scene, Backend::Gpu) {
         Ok(g) => {
-            let (s, _) = best_of(repeat.min(1), || g.cast_host(gpu, &cam, Query::Closest, Layout::image(640)))?;
+            let (s, _) = best_of(repeat.min(1), || g.cast_host(Some(gpu), &cam, Query::Closest, Layout::image(640)))?;
             (Some(mrays(cam.len(), s)), None)
         }
         Err(e) => (None, Some(e.to_string())),
@@ -159,7 +159,7 @@ fn measure(gpu: &Gpu, dir: &Path, triangles: usize, repeat: u32) -> Result<Scali
     reset_peak();
     let opts = RenderOptions { out: dir.join("out"), frames: Some(1), seed: None, quiet: true, backend: Backend::Auto };
     let t = Instant::now();
-    let summary = render::render_on(gpu, &cfg, &opts)?;
+    let summary = render::render_on(crate::engine::Engine::Host, &cfg, &opts)?;
     let render_total_s = t.elapsed().as_secs_f64();
     let peak = proc_status("VmHWM:").unwrap_or(0);
     Ok(ScalingRow {

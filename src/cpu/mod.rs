@@ -4,6 +4,7 @@
 pub mod packet;
 pub mod reference;
 pub mod rng;
+pub mod shaders;
 
 use glam::Vec3A;
 

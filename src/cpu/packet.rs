@@ -17,9 +17,9 @@ use glam::Vec3A;
 use rayon::prelude::*;
 
 use crate::accel::Accel;
-use crate::cast::{Layout, Query};
 use crate::error::{Error, Result};
 use crate::gpu::layout::{GpuHit, GpuRay, NO_HIT};
+use crate::rays::{Layout, Query};
 
 /// Rays per packet: an 8 × 8 image tile, four 512-bit registers of f32 per quantity.
 pub const LANES: usize = 64;
@@ -241,7 +241,22 @@ impl PacketBvh {
     pub fn cast_into(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut Vec<GpuHit>) {
         out.clear();
         out.reserve(rays.len());
-        let spare = &mut out.spare_capacity_mut()[..rays.len()];
+        self.cast_uninit(rays, query, layout, &mut out.spare_capacity_mut()[..rays.len()]);
+        // SAFETY: `cast_uninit` wrote all rays.len() elements.
+        unsafe { out.set_len(rays.len()) };
+    }
+
+    /// Casts `rays` into `out` (one hit per ray, `out.len() == rays.len()`).
+    pub fn cast_slice(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut [GpuHit]) {
+        assert_eq!(rays.len(), out.len(), "one hit per ray");
+        // SAFETY: MaybeUninit<GpuHit> has GpuHit's layout, and `cast_uninit` only writes whole,
+        // valid hits into it.
+        let out = unsafe { &mut *(out as *mut [GpuHit] as *mut [MaybeUninit<GpuHit>]) };
+        self.cast_uninit(rays, query, layout, out);
+    }
+
+    /// Writes every element of `spare` (`spare.len() == rays.len()`).
+    fn cast_uninit(&self, rays: &[GpuRay], query: Query, layout: Layout, spare: &mut [MaybeUninit<GpuHit>]) {
         match layout {
             Layout::Image { width, tile_width } if width >= tile_width && tile_width >= 1 => {
                 let (w, tw) = (width as usize, (tile_width as usize).min(LANES));
@@ -280,10 +295,9 @@ impl PacketBvh {
                 });
             }
         }
-        // SAFETY: every index below rays.len() belongs to exactly one packet lane of exactly one
-        // task (the chunks partition the batch; the lane maps cover each chunk), and `run`
-        // writes every lane's hit, so all rays.len() elements are initialised.
-        unsafe { out.set_len(rays.len()) };
+        // Every index below rays.len() belongs to exactly one packet lane of exactly one task
+        // (the chunks partition the batch; the lane maps cover each chunk), and `run` writes
+        // every lane's hit, so all rays.len() elements are written.
     }
 
     /// Traces the packets of one task: `packets` maps lanes to indices into `rays` / `out`.

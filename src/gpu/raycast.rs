@@ -2,37 +2,13 @@
 //! batches that fit the device's binding and dispatch limits. Shader: `shaders/raycast.wgsl`.
 
 use crate::accel::pack::PackedBvh;
-use crate::cast::{Layout, Query};
 use crate::error::{Error, Result};
 use crate::gpu::context::{Binding, Gpu};
-use crate::gpu::layout::{GpuCastParams, GpuHit, GpuMaterial, GpuRay};
-use crate::scene::Scene;
+use crate::gpu::layout::{GpuCastParams, GpuHit, GpuRay};
+use crate::rays::{Layout, Query};
 
 const RAY_BYTES: u64 = std::mem::size_of::<GpuRay>() as u64;
 const HIT_BYTES: u64 = std::mem::size_of::<GpuHit>() as u64;
-
-/// Per-scene buffers the sensor passes read: materials and the object of each triangle.
-pub struct GpuScene {
-    /// `array<Material>`, indexed by `Hit.material`.
-    pub materials: wgpu::Buffer,
-    /// `array<u32>`: object index of each triangle, indexed by `Hit.prim`.
-    pub prim_object: wgpu::Buffer,
-}
-
-impl GpuScene {
-    /// Uploads `scene`'s materials and per-triangle objects.
-    pub fn new(gpu: &Gpu, scene: &Scene) -> GpuScene {
-        let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
-        GpuScene {
-            materials: gpu.storage_init("rangesim.materials", bytemuck::cast_slice(&mats), wgpu::BufferUsages::empty()),
-            prim_object: gpu.storage_init(
-                "rangesim.prim_object",
-                bytemuck::cast_slice(&scene.object),
-                wgpu::BufferUsages::empty(),
-            ),
-        }
-    }
-}
 
 /// The WGSL traversal with the scene's BVH resident on the device.
 pub struct RayCaster {

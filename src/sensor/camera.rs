@@ -1,6 +1,7 @@
 //! Pinhole camera: depth (z along the optical axis), range (Euclidean), intensity, normals and
-//! material/object labels. Rays are made and hits turned into pixels on the GPU
-//! (`shaders/camera.wgsl`, pipelines `rangesim.camera.rays` and `rangesim.camera.image`).
+//! material/object labels. Rays are made and hits turned into pixels by two passes
+//! (`shaders/camera.wgsl` and its twin `cpu::shaders::camera`, pipelines `rangesim.camera.rays`
+//! and `rangesim.camera.image`).
 //!
 //! Images use the optical frame (REP 103 `_optical`: z forward, x right, y down); pixel centres
 //! are at +0.5. Invalid values follow REP 118: NaN = no return, +inf = beyond `max_range_m`,
@@ -25,14 +26,15 @@
 use glam::DVec3;
 use serde::Deserialize;
 
-use crate::cast::{Layout, Query};
 use crate::config::Ctx;
+use crate::cpu::shaders::camera as twin;
+use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::gpu::layout::{GpuCameraParams, GpuCameraPixel, GpuHit, GpuRay};
-use crate::gpu::Gpu;
 use crate::output::{png, ImageF32, ImageU16, Product};
 use crate::pose::Pose;
+use crate::rays::{Layout, Query};
 use crate::sensor::{FrameCtx, Sensor, SensorConfig};
 
 /// Most pixels of one camera image.
@@ -206,21 +208,21 @@ impl SensorConfig for CameraConfig {
         OUTPUTS.iter().map(|s| s.to_string()).collect()
     }
 
-    fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>> {
-        Ok(Box::new(Camera::new(gpu, self.clone())))
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(Camera::new(engine, self.clone())))
     }
 }
 
 /// A camera with its passes and band buffers (allocated once, reused every frame).
 pub struct Camera {
     cfg: CameraConfig,
-    layout: wgpu::BindGroupLayout,
-    rays_pass: wgpu::ComputePipeline,
-    image_pass: wgpu::ComputePipeline,
-    params: wgpu::Buffer,
-    rays: wgpu::Buffer,
-    hits: wgpu::Buffer,
-    pixels: wgpu::Buffer,
+    layout: BindLayout,
+    rays_pass: Pass,
+    image_pass: Pass,
+    params: Buffer,
+    rays: Buffer,
+    hits: Buffer,
+    pixels: Buffer,
     band_rows: u32,
 }
 
@@ -243,24 +245,24 @@ pub struct CameraFrame {
 
 impl Camera {
     /// Creates the passes; bands of rows keep every binding within the device's limits.
-    pub fn new(gpu: &Gpu, cfg: CameraConfig) -> Camera {
+    pub fn new(engine: Engine, cfg: CameraConfig) -> Camera {
         let stride = std::mem::size_of::<GpuRay>().max(std::mem::size_of::<GpuCameraPixel>()) as u64;
-        let max_rays = (gpu.max_binding_bytes() / stride).min(1 << 22);
+        let max_rays = (engine.max_binding_bytes() / stride).min(1 << 22);
         let band_rows = ((max_rays / cfg.width as u64).max(1) as u32).min(cfg.height);
         let n = band_rows as u64 * cfg.width as u64;
-        let layout = gpu.layout(
+        let layout = engine.layout(
             "rangesim.camera",
             &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite],
         );
-        let module = gpu.shader("camera.wgsl");
+        let module = engine.shader("camera.wgsl");
         Camera {
-            rays_pass: gpu.pipeline("rangesim.camera.rays", &module, "make_rays", &layout),
-            image_pass: gpu.pipeline("rangesim.camera.image", &module, "make_image", &layout),
+            rays_pass: engine.pass("rangesim.camera.rays", &module, "make_rays", &layout, twin::make_rays),
+            image_pass: engine.pass("rangesim.camera.image", &module, "make_image", &layout, twin::make_image),
             layout,
-            params: gpu.uniform("rangesim.camera.params", std::mem::size_of::<GpuCameraParams>() as u64),
-            rays: gpu.storage("rangesim.camera.rays", n * std::mem::size_of::<GpuRay>() as u64),
-            hits: gpu.storage("rangesim.camera.hits", n * std::mem::size_of::<GpuHit>() as u64),
-            pixels: gpu.storage("rangesim.camera.pixels", n * std::mem::size_of::<GpuCameraPixel>() as u64),
+            params: engine.uniform("rangesim.camera.params", std::mem::size_of::<GpuCameraParams>() as u64),
+            rays: engine.storage("rangesim.camera.rays", n * std::mem::size_of::<GpuRay>() as u64),
+            hits: engine.storage("rangesim.camera.hits", n * std::mem::size_of::<GpuHit>() as u64),
+            pixels: engine.storage("rangesim.camera.pixels", n * std::mem::size_of::<GpuCameraPixel>() as u64),
             band_rows,
             cfg,
         }
@@ -279,40 +281,33 @@ impl Camera {
 
     /// Renders one frame from world pose `pose` into full-resolution planes.
     pub fn render(&self, ctx: &FrameCtx) -> Result<CameraFrame> {
-        let gpu = ctx.gpu;
+        let engine = ctx.engine;
         let (w, h) = (self.cfg.width, self.cfg.height);
         let mut out = CameraFrame::default();
-        let bind = gpu.bind(
+        let bind = engine.bind(
             "rangesim.camera",
             &self.layout,
-            &[
-                self.params.as_entire_binding(),
-                self.rays.as_entire_binding(),
-                self.hits.as_entire_binding(),
-                ctx.scene.materials.as_entire_binding(),
-                ctx.scene.prim_object.as_entire_binding(),
-                self.pixels.as_entire_binding(),
-            ],
+            &[&self.params, &self.rays, &self.hits, &ctx.scene.materials, &ctx.scene.prim_object, &self.pixels],
         );
         let mut row = 0;
         while row < h {
             let rows = self.band_rows.min(h - row);
             let n = rows * w;
             let params = self.cfg.params(&ctx.pose, row, rows);
-            gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
-            gpu.dispatch("rangesim.camera.rays", &self.rays_pass, &bind, n);
-            ctx.caster.cast_device(gpu, &self.rays, &self.hits, n, Query::Closest, Layout::image(w))?;
-            gpu.dispatch("rangesim.camera.image", &self.image_pass, &bind, n);
-            let bytes = gpu.read_back(&self.pixels, 0, n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64)?;
-            let px: &[GpuCameraPixel] = bytemuck::cast_slice(&bytes);
-            for p in px {
-                out.depth.push(p.depth);
-                out.range.push(p.range);
-                out.intensity.push(p.intensity);
-                out.normal.extend_from_slice(&p.normal);
-                out.material.push(p.material.min(u16::MAX as u32) as u16);
-                out.object.push(p.object.min(u16::MAX as u32) as u16);
-            }
+            engine.write(&self.params, 0, bytemuck::bytes_of(&params));
+            engine.dispatch(&self.rays_pass, &bind, n)?;
+            engine.cast(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w))?;
+            engine.dispatch(&self.image_pass, &bind, n)?;
+            let size = n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64;
+            engine.read_back_with(&self.pixels, 0, size, |bytes| {
+                let px: &[GpuCameraPixel] = bytemuck::cast_slice(bytes);
+                out.depth.extend(px.iter().map(|p| p.depth));
+                out.range.extend(px.iter().map(|p| p.range));
+                out.intensity.extend(px.iter().map(|p| p.intensity));
+                out.normal.extend(px.iter().flat_map(|p| p.normal));
+                out.material.extend(px.iter().map(|p| p.material.min(u16::MAX as u32) as u16));
+                out.object.extend(px.iter().map(|p| p.object.min(u16::MAX as u32) as u16));
+            })?;
             row += rows;
         }
         Ok(out)

@@ -52,8 +52,8 @@ pub use pattern::Pattern;
 pub use sensor::{Lidar, Scan};
 
 use crate::config::Ctx;
+use crate::engine::Engine;
 use crate::error::Result;
-use crate::gpu::Gpu;
 use crate::sensor::{Sensor, SensorConfig};
 
 /// How range is measured.
@@ -523,7 +523,7 @@ impl SensorConfig for LidarConfig {
         }
     }
 
-    fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>> {
-        Ok(Box::new(Lidar::new(gpu, self.clone())?))
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(Lidar::new(engine, self.clone())?))
     }
 }

@@ -23,10 +23,11 @@ use glam::DVec3;
 use serde::Deserialize;
 
 use crate::config::Ctx;
+use crate::cpu::shaders::light_striper as twin;
+use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::gpu::layout::{GpuStripePoint, GpuStriperParams};
-use crate::gpu::Gpu;
 use crate::output::plot::Canvas;
 use crate::output::{png, ImageF32, Product};
 use crate::sensor::projector::ProjectorCasts;
@@ -155,20 +156,20 @@ impl SensorConfig for LightStriperConfig {
         ["image.png", "profile.csv", "profile.png"].iter().map(|s| s.to_string()).collect()
     }
 
-    fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>> {
-        Ok(Box::new(LightStriper::new(gpu, self.clone())?))
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(LightStriper::new(engine, self.clone())?))
     }
 }
 
 /// A light striper with its passes and buffers.
 pub struct LightStriper {
     cfg: LightStriperConfig,
-    layout: wgpu::BindGroupLayout,
-    passes: [wgpu::ComputePipeline; 4],
-    params: wgpu::Buffer,
+    layout: BindLayout,
+    passes: [Pass; 4],
+    params: Buffer,
     casts: ProjectorCasts,
-    image: wgpu::Buffer,
-    profile: wgpu::Buffer,
+    image: Buffer,
+    profile: Buffer,
 }
 
 /// One frame: the camera image and the stripe of every column.
@@ -182,25 +183,25 @@ pub struct StripeFrame {
 
 impl LightStriper {
     /// Builds the passes and buffers.
-    pub fn new(gpu: &Gpu, cfg: LightStriperConfig) -> Result<LightStriper> {
+    pub fn new(engine: Engine, cfg: LightStriperConfig) -> Result<LightStriper> {
         let n = cfg.width as u64 * cfg.height as u64;
         use Binding::*;
-        let layout = gpu
+        let layout = engine
             .layout("rangesim.light_striper", &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, ReadWrite, ReadWrite]);
-        let module = gpu.shader("light_striper.wgsl");
-        let p = |label: &str, entry: &str| gpu.pipeline(label, &module, entry, &layout);
+        let module = engine.shader("light_striper.wgsl");
+        let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         Ok(LightStriper {
             passes: [
-                p("rangesim.light_striper.rays", "make_rays"),
-                p("rangesim.light_striper.shadow_rays", "make_shadow_rays"),
-                p("rangesim.light_striper.image", "shade"),
-                p("rangesim.light_striper.extract", "extract"),
+                p("rangesim.light_striper.rays", "make_rays", twin::make_rays),
+                p("rangesim.light_striper.shadow_rays", "make_shadow_rays", twin::make_shadow_rays),
+                p("rangesim.light_striper.image", "shade", twin::shade),
+                p("rangesim.light_striper.extract", "extract", twin::extract),
             ],
             layout,
-            params: gpu.uniform("rangesim.light_striper.params", std::mem::size_of::<GpuStriperParams>() as u64),
-            casts: ProjectorCasts::new(gpu, "rangesim.light_striper", cfg.width, cfg.height)?,
-            image: gpu.storage("rangesim.light_striper.image", n * 4),
-            profile: gpu.storage("rangesim.light_striper.profile", cfg.width as u64 * 32),
+            params: engine.uniform("rangesim.light_striper.params", std::mem::size_of::<GpuStriperParams>() as u64),
+            casts: ProjectorCasts::new(engine, "rangesim.light_striper", cfg.width, cfg.height)?,
+            image: engine.storage("rangesim.light_striper.image", n * 4),
+            profile: engine.storage("rangesim.light_striper.profile", cfg.width as u64 * 32),
             cfg,
         })
     }
@@ -241,29 +242,29 @@ impl LightStriper {
 
     /// Renders the camera image and extracts the stripe.
     pub fn render(&self, ctx: &FrameCtx) -> Result<StripeFrame> {
-        let gpu = ctx.gpu;
+        let engine = ctx.engine;
         let n = self.cfg.width * self.cfg.height;
-        gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params(ctx)));
-        let bind = gpu.bind(
+        engine.write(&self.params, 0, bytemuck::bytes_of(&self.params(ctx)));
+        let bind = engine.bind(
             "rangesim.light_striper",
             &self.layout,
             &[
-                self.params.as_entire_binding(),
-                self.casts.rays.as_entire_binding(),
-                self.casts.hits.as_entire_binding(),
-                ctx.scene.materials.as_entire_binding(),
-                self.casts.shadows.as_entire_binding(),
-                self.casts.shadow_hits.as_entire_binding(),
-                self.image.as_entire_binding(),
-                self.profile.as_entire_binding(),
+                &self.params,
+                &self.casts.rays,
+                &self.casts.hits,
+                &ctx.scene.materials,
+                &self.casts.shadows,
+                &self.casts.shadow_hits,
+                &self.image,
+                &self.profile,
             ],
         );
         let [rays, shadow_rays, shade, extract] = &self.passes;
         self.casts.run(ctx, &bind, rays, shadow_rays)?;
-        gpu.dispatch("rangesim.light_striper.image", shade, &bind, n);
-        gpu.dispatch("rangesim.light_striper.extract", extract, &bind, self.cfg.width);
-        let image = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.image, 0, n as u64 * 4)?);
-        let profile = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.profile, 0, self.cfg.width as u64 * 32)?);
+        engine.dispatch(shade, &bind, n)?;
+        engine.dispatch(extract, &bind, self.cfg.width)?;
+        let image = bytemuck::pod_collect_to_vec(&engine.read_back(&self.image, 0, n as u64 * 4)?);
+        let profile = bytemuck::pod_collect_to_vec(&engine.read_back(&self.profile, 0, self.cfg.width as u64 * 32)?);
         Ok(StripeFrame { image, profile })
     }
 }

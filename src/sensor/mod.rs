@@ -1,6 +1,7 @@
 //! Sensors: each one makes rays, casts them through the shared [`crate::cast::Caster`], and
 //! turns hits into measurements ([`crate::output::Product`]s). A sensor is a plugin: its
-//! config parser, its GPU passes and one line in [`parse_config`].
+//! config parser, its passes (each a WGSL entry point and its Rust twin, run by the run's
+//! [`Engine`]) and one line in [`parse_config`].
 
 pub mod camera;
 pub mod lidar;
@@ -13,9 +14,8 @@ use std::fmt::Debug;
 
 use crate::cast::Caster;
 use crate::config::Ctx;
+use crate::engine::{Engine, SceneBuffers};
 use crate::error::Result;
-use crate::gpu::raycast::GpuScene;
-use crate::gpu::Gpu;
 use crate::output::Product;
 use crate::pose::{Pose, Trajectory};
 
@@ -34,18 +34,18 @@ pub trait SensorConfig: Debug + Send + Sync {
     fn files(&self) -> Vec<std::path::PathBuf> {
         Vec::new()
     }
-    /// Creates the sensor's GPU passes and buffers (once per run).
-    fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>>;
+    /// Creates the sensor's passes and buffers on `engine` (once per run).
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>>;
 }
 
 /// What a sensor sees of the run for one frame.
 pub struct FrameCtx<'a> {
-    /// The device.
-    pub gpu: &'a Gpu,
+    /// Where the passes run (the engine the sensor was built on).
+    pub engine: Engine<'a>,
     /// The cast stage.
     pub caster: &'a Caster,
-    /// Scene materials and labels on the device.
-    pub scene: &'a GpuScene,
+    /// Scene materials and labels on the engine.
+    pub scene: &'a SceneBuffers,
     /// Frame index.
     pub frame: u32,
     /// Frame time, s.

@@ -44,8 +44,8 @@ use serde::Deserialize;
 pub use ping::{Ping, Sonar};
 
 use crate::config::Ctx;
+use crate::engine::Engine;
 use crate::error::Result;
-use crate::gpu::Gpu;
 use crate::sensor::{Sensor, SensorConfig};
 
 /// Bessel function J1 (Abramowitz & Stegun 9.4.4, 9.4.6; |error| < 1e-7). WGSL twin:
@@ -451,8 +451,8 @@ impl SensorConfig for SonarConfig {
             .collect()
     }
 
-    fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>> {
-        Ok(Box::new(Sonar::new(gpu, self.clone())?))
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(Sonar::new(engine, self.clone())?))
     }
 }
 

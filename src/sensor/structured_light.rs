@@ -33,10 +33,11 @@ use serde::Deserialize;
 
 use crate::config::Ctx;
 use crate::cpu::rng::{rng_key, rng_uniform};
+use crate::cpu::shaders::structured_light as twin;
+use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::gpu::layout::GpuSlParams;
-use crate::gpu::Gpu;
 use crate::output::{png, ImageF32, ImageU16, Product};
 use crate::sensor::projector::ProjectorCasts;
 use crate::sensor::{FrameCtx, Sensor, SensorConfig};
@@ -321,24 +322,24 @@ impl SensorConfig for StructuredLightConfig {
         ["ir.png", "depth.exr", "depth_mm.png", "valid.png"].iter().map(|s| s.to_string()).collect()
     }
 
-    fn build(&self, gpu: &Gpu) -> Result<Box<dyn Sensor>> {
-        Ok(Box::new(StructuredLight::new(gpu, self.clone())?))
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(StructuredLight::new(engine, self.clone())?))
     }
 }
 
 /// A structured-light camera with its passes and buffers.
 pub struct StructuredLight {
     cfg: StructuredLightConfig,
-    layout: wgpu::BindGroupLayout,
-    passes: [wgpu::ComputePipeline; 7],
-    params: wgpu::Buffer,
+    layout: BindLayout,
+    passes: [Pass; 7],
+    params: Buffer,
     casts: ProjectorCasts,
-    pattern: wgpu::Buffer,
-    ir: wgpu::Buffer,
-    reference: wgpu::Buffer,
-    depth: wgpu::Buffer,
+    pattern: Buffer,
+    ir: Buffer,
+    reference: Buffer,
+    depth: Buffer,
     /// Window sums of IR × reference per pixel and disparity, for `chunk_rows` rows at a time.
-    cross: wgpu::Buffer,
+    cross: Buffer,
     chunk_rows: u32,
     pattern_seed: Option<u64>,
 }
@@ -361,35 +362,35 @@ pub struct SlFrame {
 
 impl StructuredLight {
     /// Builds the passes and buffers.
-    pub fn new(gpu: &Gpu, cfg: StructuredLightConfig) -> Result<StructuredLight> {
+    pub fn new(engine: Engine, cfg: StructuredLightConfig) -> Result<StructuredLight> {
         let n = cfg.width as u64 * cfg.height as u64;
         use Binding::*;
-        let layout = gpu.layout(
+        let layout = engine.layout(
             "rangesim.structured_light",
             &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
         );
-        let module = gpu.shader("structured_light.wgsl");
+        let module = engine.shader("structured_light.wgsl");
         let row_bytes = cfg.width as u64 * cfg.disparities() as u64 * 4;
-        let chunk_rows = (CROSS_BYTES.min(gpu.max_binding_bytes()) / row_bytes).clamp(1, cfg.height as u64) as u32;
-        let p = |label: &str, entry: &str| gpu.pipeline(label, &module, entry, &layout);
+        let chunk_rows = (CROSS_BYTES.min(engine.max_binding_bytes()) / row_bytes).clamp(1, cfg.height as u64) as u32;
+        let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         Ok(StructuredLight {
             passes: [
-                p("rangesim.structured_light.rays", "make_rays"),
-                p("rangesim.structured_light.shadow_rays", "make_shadow_rays"),
-                p("rangesim.structured_light.ir", "shade"),
-                p("rangesim.structured_light.reference", "make_reference"),
-                p("rangesim.structured_light.reference_norms", "reference_norms"),
-                p("rangesim.structured_light.correlate", "correlate"),
-                p("rangesim.structured_light.match", "match_blocks"),
+                p("rangesim.structured_light.rays", "make_rays", twin::make_rays),
+                p("rangesim.structured_light.shadow_rays", "make_shadow_rays", twin::make_shadow_rays),
+                p("rangesim.structured_light.ir", "shade", twin::shade),
+                p("rangesim.structured_light.reference", "make_reference", twin::make_reference),
+                p("rangesim.structured_light.reference_norms", "reference_norms", twin::reference_norms),
+                p("rangesim.structured_light.correlate", "correlate", twin::correlate),
+                p("rangesim.structured_light.match", "match_blocks", twin::match_blocks),
             ],
             layout,
-            params: gpu.uniform("rangesim.structured_light.params", std::mem::size_of::<GpuSlParams>() as u64),
-            casts: ProjectorCasts::new(gpu, "rangesim.structured_light", cfg.width, cfg.height)?,
-            pattern: gpu.storage("rangesim.structured_light.pattern", n * 4),
-            ir: gpu.storage("rangesim.structured_light.ir", n * 4),
-            reference: gpu.storage("rangesim.structured_light.reference", n * 16),
-            depth: gpu.storage("rangesim.structured_light.depth", n * 16),
-            cross: gpu.storage("rangesim.structured_light.cross", chunk_rows as u64 * row_bytes),
+            params: engine.uniform("rangesim.structured_light.params", std::mem::size_of::<GpuSlParams>() as u64),
+            casts: ProjectorCasts::new(engine, "rangesim.structured_light", cfg.width, cfg.height)?,
+            pattern: engine.storage("rangesim.structured_light.pattern", n * 4),
+            ir: engine.storage("rangesim.structured_light.ir", n * 4),
+            reference: engine.storage("rangesim.structured_light.reference", n * 16),
+            depth: engine.storage("rangesim.structured_light.depth", n * 16),
+            cross: engine.storage("rangesim.structured_light.cross", chunk_rows as u64 * row_bytes),
             chunk_rows,
             pattern_seed: None,
             cfg,
@@ -443,58 +444,58 @@ impl StructuredLight {
     }
 
     /// The reference image the IR image is matched against (made with the last frame's seed).
-    pub fn reference_image(&self, gpu: &Gpu) -> Result<Vec<f32>> {
+    pub fn reference_image(&self, engine: Engine) -> Result<Vec<f32>> {
         let n = self.cfg.width as u64 * self.cfg.height as u64;
-        let r: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.reference, 0, n * 16)?);
+        let r: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&engine.read_back(&self.reference, 0, n * 16)?);
         Ok(r.iter().map(|p| p[0]).collect())
     }
 
     /// Renders the IR image and matches it (the pattern and reference are made once per seed).
     pub fn render(&mut self, ctx: &FrameCtx) -> Result<SlFrame> {
-        let gpu = ctx.gpu;
+        let engine = ctx.engine;
         let n = self.cfg.width * self.cfg.height;
         let params = self.params(ctx);
-        gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
-        let bind = gpu.bind(
+        engine.write(&self.params, 0, bytemuck::bytes_of(&params));
+        let bind = engine.bind(
             "rangesim.structured_light",
             &self.layout,
             &[
-                self.params.as_entire_binding(),
-                self.casts.rays.as_entire_binding(),
-                self.casts.hits.as_entire_binding(),
-                ctx.scene.materials.as_entire_binding(),
-                self.casts.shadows.as_entire_binding(),
-                self.casts.shadow_hits.as_entire_binding(),
-                self.pattern.as_entire_binding(),
-                self.ir.as_entire_binding(),
-                self.reference.as_entire_binding(),
-                self.depth.as_entire_binding(),
-                self.cross.as_entire_binding(),
+                &self.params,
+                &self.casts.rays,
+                &self.casts.hits,
+                &ctx.scene.materials,
+                &self.casts.shadows,
+                &self.casts.shadow_hits,
+                &self.pattern,
+                &self.ir,
+                &self.reference,
+                &self.depth,
+                &self.cross,
             ],
         );
         let [rays, shadow_rays, shade, reference, norms, correlate, matching] = &self.passes;
         if self.pattern_seed != Some(ctx.seed) {
             let pattern = self.cfg.pattern(params.seed, ctx.sensor_index);
-            gpu.queue.write_buffer(&self.pattern, 0, bytemuck::cast_slice(&pattern));
-            gpu.dispatch("rangesim.structured_light.reference", reference, &bind, n);
-            gpu.dispatch("rangesim.structured_light.reference_norms", norms, &bind, n);
+            engine.write(&self.pattern, 0, bytemuck::cast_slice(&pattern));
+            engine.dispatch(reference, &bind, n)?;
+            engine.dispatch(norms, &bind, n)?;
             self.pattern_seed = Some(ctx.seed);
         }
         self.casts.run(ctx, &bind, rays, shadow_rays)?;
-        gpu.dispatch("rangesim.structured_light.ir", shade, &bind, n);
+        engine.dispatch(shade, &bind, n)?;
         // Matching, chunk by chunk of rows: window sums at every disparity, then the search.
         let disparity_blocks = self.cfg.disparities().div_ceil(64);
         let mut row0 = 0;
         while row0 < self.cfg.height {
             let rows = self.chunk_rows.min(self.cfg.height - row0);
             let chunk = GpuSlParams { row0, rows, ..params };
-            gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&chunk));
-            gpu.dispatch("rangesim.structured_light.correlate", correlate, &bind, rows * disparity_blocks * 64);
-            gpu.dispatch("rangesim.structured_light.match", matching, &bind, rows * self.cfg.width);
+            engine.write(&self.params, 0, bytemuck::bytes_of(&chunk));
+            engine.dispatch(correlate, &bind, rows * disparity_blocks * 64)?;
+            engine.dispatch(matching, &bind, rows * self.cfg.width)?;
             row0 += rows;
         }
-        let ir: Vec<f32> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.ir, 0, n as u64 * 4)?);
-        let d: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&gpu.read_back(&self.depth, 0, n as u64 * 16)?);
+        let ir: Vec<f32> = bytemuck::pod_collect_to_vec(&engine.read_back(&self.ir, 0, n as u64 * 4)?);
+        let d: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&engine.read_back(&self.depth, 0, n as u64 * 16)?);
         Ok(SlFrame {
             ir,
             depth: d.iter().map(|p| p[0]).collect(),

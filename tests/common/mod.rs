@@ -7,7 +7,7 @@ use std::sync::{Arc, OnceLock};
 use glam::Vec3;
 use rangesim::accel::Accel;
 use rangesim::cast::{Backend, Caster};
-use rangesim::gpu::raycast::GpuScene;
+use rangesim::engine::{Engine, SceneBuffers};
 use rangesim::gpu::Gpu;
 use rangesim::pose::{Pose, Trajectory};
 use rangesim::scene::{Material, Scene};
@@ -32,12 +32,25 @@ pub fn gpu() -> &'static Gpu {
     })
 }
 
-/// A scene, its BVH and a caster on one backend.
+/// A scene, its BVH, a caster and the engine the sensors run on: `Backend::Gpu` puts every
+/// pass and the cast on the device (WGSL), `Backend::Cpu` every pass and the cast natively.
 pub struct World {
     pub scene: Scene,
     pub accel: Arc<Accel>,
     pub caster: Caster,
-    pub gpu_scene: GpuScene,
+    pub buffers: SceneBuffers,
+    pub engine: Engine<'static>,
+}
+
+/// Both paths, for tests that must hold on each.
+pub const PATHS: [Backend; 2] = [Backend::Gpu, Backend::Cpu];
+
+/// The engine of `backend` (`Auto` is the device, as on a machine with a GPU).
+pub fn engine(backend: Backend) -> Engine<'static> {
+    match backend {
+        Backend::Cpu => Engine::Host,
+        _ => Engine::Gpu(gpu()),
+    }
 }
 
 /// A world from triangles with one material each (index into `materials`).
@@ -49,11 +62,11 @@ pub fn world(triangles: Vec<[Vec3; 3]>, material: Vec<u32>, materials: Vec<Mater
 
 /// A world from a whole scene.
 pub fn world_of(scene: Scene, backend: Backend) -> World {
-    let gpu = gpu();
+    let engine = engine(backend);
     let accel = Arc::new(Accel::build(&scene).expect("BVH build"));
-    let caster = Caster::new(gpu, accel.clone(), &scene, backend).expect("caster");
-    let gpu_scene = GpuScene::new(gpu, &scene);
-    World { scene, accel, caster, gpu_scene }
+    let caster = Caster::new(engine.gpu(), accel.clone(), &scene, backend).expect("caster");
+    let buffers = SceneBuffers::new(&engine, &scene);
+    World { scene, accel, caster, buffers, engine }
 }
 
 /// An axis-aligned rectangle as two triangles: centre `c`, spanned by `a` and `b` (half extents).
@@ -70,9 +83,9 @@ pub fn material(name: &str, rho: f32) -> Material {
 /// A frame context for frame 0 of `w`, with the sensor at world pose `pose`.
 pub fn frame_ctx<'a>(w: &'a World, pose: Pose, trajectory: &'a Trajectory) -> FrameCtx<'a> {
     FrameCtx {
-        gpu: gpu(),
+        engine: w.engine,
         caster: &w.caster,
-        scene: &w.gpu_scene,
+        scene: &w.buffers,
         frame: 0,
         time_s: 0.0,
         pose,
@@ -85,7 +98,7 @@ pub fn frame_ctx<'a>(w: &'a World, pose: Pose, trajectory: &'a Trajectory) -> Fr
 
 /// Renders one camera frame of `world` from world pose `pose`.
 pub fn render_camera(w: &World, cfg: &CameraConfig, pose: Pose) -> CameraFrame {
-    let cam = Camera::new(gpu(), cfg.clone());
+    let cam = Camera::new(w.engine, cfg.clone());
     let trajectory = Trajectory::default();
     cam.render(&frame_ctx(w, pose, &trajectory)).expect("camera render")
 }
@@ -99,7 +112,7 @@ pub fn scan_lidar(
     mount: Pose,
     seed: u64,
 ) -> rangesim::sensor::lidar::Scan {
-    let lidar = Lidar::new(gpu(), cfg.clone()).expect("lidar");
+    let lidar = Lidar::new(w.engine, cfg.clone()).expect("lidar");
     let mut ctx = frame_ctx(w, Pose::IDENTITY, trajectory);
     ctx.mount = mount;
     ctx.seed = seed;
@@ -118,7 +131,7 @@ pub fn ping_sonar(
     pose: Pose,
     seed: u64,
 ) -> rangesim::sensor::sonar::Ping {
-    let mut sonar = rangesim::sensor::sonar::Sonar::new(gpu(), cfg.clone()).expect("sonar");
+    let mut sonar = rangesim::sensor::sonar::Sonar::new(w.engine, cfg.clone()).expect("sonar");
     let trajectory = Trajectory::default();
     let mut ctx = frame_ctx(w, pose, &trajectory);
     ctx.seed = seed;
@@ -133,7 +146,7 @@ pub fn render_sl(
     seed: u64,
 ) -> rangesim::sensor::structured_light::SlFrame {
     let mut sl =
-        rangesim::sensor::structured_light::StructuredLight::new(gpu(), cfg.clone()).expect("structured light");
+        rangesim::sensor::structured_light::StructuredLight::new(w.engine, cfg.clone()).expect("structured light");
     let trajectory = Trajectory::default();
     let mut ctx = frame_ctx(w, pose, &trajectory);
     ctx.seed = seed;

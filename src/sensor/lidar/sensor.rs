@@ -1,13 +1,14 @@
 //! The lidar's GPU passes and per-frame capture: pose table, sub-rays, one cast per surface
 //! layer, echo accumulation, return formation, then images and point clouds.
 
-use crate::cast::{Layout, Query};
+use crate::cpu::shaders::lidar as twin;
+use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
 use crate::gpu::layout::{GpuHit, GpuLidarOut, GpuLidarParams, GpuPoseSample, GpuRay};
-use crate::gpu::Gpu;
 use crate::output::pointcloud::{self, Point};
 use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::rays::{Layout, Query};
 use crate::sensor::lidar::{LidarConfig, Pattern, Ranging, Returns};
 use crate::sensor::{FrameCtx, Sensor};
 
@@ -18,18 +19,18 @@ const POSE_SAMPLES: usize = 1025;
 pub struct Lidar {
     cfg: LidarConfig,
     pattern: Pattern,
-    layout: wgpu::BindGroupLayout,
-    rays_pass: wgpu::ComputePipeline,
-    accumulate_pass: wgpu::ComputePipeline,
-    returns_pass: wgpu::ComputePipeline,
-    params: wgpu::Buffer,
-    beams: wgpu::Buffer,
-    poses: wgpu::Buffer,
-    rays: wgpu::Buffer,
-    hits: wgpu::Buffer,
-    state: wgpu::Buffer,
-    echoes: wgpu::Buffer,
-    outs: wgpu::Buffer,
+    layout: BindLayout,
+    rays_pass: Pass,
+    accumulate_pass: Pass,
+    returns_pass: Pass,
+    params: Buffer,
+    beams: Buffer,
+    poses: Buffer,
+    rays: Buffer,
+    hits: Buffer,
+    state: Buffer,
+    echoes: Buffer,
+    outs: Buffer,
 }
 
 /// One scan's results per beam, in firing order.
@@ -43,43 +44,39 @@ pub struct Scan {
 
 impl Lidar {
     /// Builds the passes; fails when a scan's buffers do not fit one binding of the device.
-    pub fn new(gpu: &Gpu, cfg: LidarConfig) -> Result<Lidar> {
+    pub fn new(engine: Engine, cfg: LidarConfig) -> Result<Lidar> {
         let pattern = cfg.build_pattern();
         let sub = pattern.beams.len() as u64 * cfg.subrays as u64;
         let echo_bytes = sub * cfg.layers as u64 * 8;
         let ray_bytes = sub * std::mem::size_of::<GpuRay>() as u64;
-        if ray_bytes.max(echo_bytes) > gpu.max_binding_bytes() {
+        if ray_bytes.max(echo_bytes) > engine.max_binding_bytes() {
             return Err(Error::Limit(format!(
                 "a scan of {} beams × {} sub-rays needs {} MiB in one binding; {} allows {} MiB",
                 pattern.beams.len(),
                 cfg.subrays,
                 ray_bytes.max(echo_bytes) >> 20,
-                gpu.info.name,
-                gpu.max_binding_bytes() >> 20
+                engine.adapter(),
+                engine.max_binding_bytes() >> 20
             )));
         }
         use Binding::*;
-        let layout = gpu
+        let layout = engine
             .layout("rangesim.lidar", &[Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite]);
-        let module = gpu.shader("lidar.wgsl");
+        let module = engine.shader("lidar.wgsl");
         let pose_bytes = (POSE_SAMPLES * std::mem::size_of::<GpuPoseSample>()) as u64;
         Ok(Lidar {
-            rays_pass: gpu.pipeline("rangesim.lidar.rays", &module, "make_rays", &layout),
-            accumulate_pass: gpu.pipeline("rangesim.lidar.accumulate", &module, "accumulate", &layout),
-            returns_pass: gpu.pipeline("rangesim.lidar.returns", &module, "form_returns", &layout),
+            rays_pass: engine.pass("rangesim.lidar.rays", &module, "make_rays", &layout, twin::make_rays),
+            accumulate_pass: engine.pass("rangesim.lidar.accumulate", &module, "accumulate", &layout, twin::accumulate),
+            returns_pass: engine.pass("rangesim.lidar.returns", &module, "form_returns", &layout, twin::form_returns),
             layout,
-            params: gpu.uniform("rangesim.lidar.params", std::mem::size_of::<GpuLidarParams>() as u64),
-            beams: gpu.storage_init(
-                "rangesim.lidar.beams",
-                bytemuck::cast_slice(&pattern.beams),
-                wgpu::BufferUsages::empty(),
-            ),
-            poses: gpu.storage("rangesim.lidar.poses", pose_bytes),
-            rays: gpu.storage("rangesim.lidar.rays", ray_bytes),
-            hits: gpu.storage("rangesim.lidar.hits", sub * std::mem::size_of::<GpuHit>() as u64),
-            state: gpu.storage("rangesim.lidar.state", sub * 16),
-            echoes: gpu.storage("rangesim.lidar.echoes", echo_bytes),
-            outs: gpu
+            params: engine.uniform("rangesim.lidar.params", std::mem::size_of::<GpuLidarParams>() as u64),
+            beams: engine.storage_init("rangesim.lidar.beams", bytemuck::cast_slice(&pattern.beams)),
+            poses: engine.storage("rangesim.lidar.poses", pose_bytes),
+            rays: engine.storage("rangesim.lidar.rays", ray_bytes),
+            hits: engine.storage("rangesim.lidar.hits", sub * std::mem::size_of::<GpuHit>() as u64),
+            state: engine.storage("rangesim.lidar.state", sub * 16),
+            echoes: engine.storage("rangesim.lidar.echoes", echo_bytes),
+            outs: engine
                 .storage("rangesim.lidar.outs", pattern.beams.len() as u64 * std::mem::size_of::<GpuLidarOut>() as u64),
             pattern,
             cfg,
@@ -140,36 +137,36 @@ impl Lidar {
 
     /// Scans once: every beam's returns.
     pub fn scan(&self, ctx: &FrameCtx) -> Result<Scan> {
-        let gpu = ctx.gpu;
+        let engine = ctx.engine;
         let (table, dt) = self.pose_table(ctx);
-        gpu.queue.write_buffer(&self.poses, 0, bytemuck::cast_slice(&table));
-        let bind = gpu.bind(
+        engine.write(&self.poses, 0, bytemuck::cast_slice(&table));
+        let bind = engine.bind(
             "rangesim.lidar",
             &self.layout,
             &[
-                self.params.as_entire_binding(),
-                self.beams.as_entire_binding(),
-                self.poses.as_entire_binding(),
-                self.rays.as_entire_binding(),
-                self.hits.as_entire_binding(),
-                ctx.scene.materials.as_entire_binding(),
-                self.state.as_entire_binding(),
-                self.echoes.as_entire_binding(),
-                self.outs.as_entire_binding(),
+                &self.params,
+                &self.beams,
+                &self.poses,
+                &self.rays,
+                &self.hits,
+                &ctx.scene.materials,
+                &self.state,
+                &self.echoes,
+                &self.outs,
             ],
         );
         let beams = self.pattern.beams.len() as u32;
         let sub = beams * self.cfg.subrays;
-        let write = |layer| gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params(ctx, layer, dt)));
+        let write = |layer| engine.write(&self.params, 0, bytemuck::bytes_of(&self.params(ctx, layer, dt)));
         write(0);
-        gpu.dispatch("rangesim.lidar.rays", &self.rays_pass, &bind, sub);
+        engine.dispatch(&self.rays_pass, &bind, sub)?;
         for layer in 0..self.cfg.layers {
             write(layer);
-            ctx.caster.cast_device(gpu, &self.rays, &self.hits, sub, Query::Closest, Layout::Linear)?;
-            gpu.dispatch("rangesim.lidar.accumulate", &self.accumulate_pass, &bind, sub);
+            engine.cast(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, Layout::Linear)?;
+            engine.dispatch(&self.accumulate_pass, &bind, sub)?;
         }
-        gpu.dispatch("rangesim.lidar.returns", &self.returns_pass, &bind, beams);
-        let bytes = gpu.read_back(&self.outs, 0, beams as u64 * std::mem::size_of::<GpuLidarOut>() as u64)?;
+        engine.dispatch(&self.returns_pass, &bind, beams)?;
+        let bytes = engine.read_back(&self.outs, 0, beams as u64 * std::mem::size_of::<GpuLidarOut>() as u64)?;
         Ok(Scan { pattern: self.pattern.clone(), beams: bytemuck::pod_collect_to_vec(&bytes) })
     }
 }

@@ -4,14 +4,15 @@
 
 use glam::{DVec3, Vec3A};
 
-use crate::cast::{Layout, Query};
+use crate::cpu::shaders::sonar as twin;
+use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
 use crate::gpu::layout::{GpuHit, GpuRay, GpuSonarParams, GpuTransducer};
-use crate::gpu::Gpu;
 use crate::output::plot::Canvas;
 use crate::output::{png, ImageF32, Product};
 use crate::pose::Pose;
+use crate::rays::{Layout, Query};
 use crate::sensor::sonar::{Beam, Firing, SonarConfig};
 use crate::sensor::{FrameCtx, Sensor};
 
@@ -23,20 +24,20 @@ const HIT: u64 = std::mem::size_of::<GpuHit>() as u64;
 /// A sonar (one transducer or a ring) with its passes and buffers.
 pub struct Sonar {
     cfg: SonarConfig,
-    layout: wgpu::BindGroupLayout,
-    rays_pass: wgpu::ComputePipeline,
-    scatter_pass: wgpu::ComputePipeline,
-    bin_pass: wgpu::ComputePipeline,
-    reflect_pass: wgpu::ComputePipeline,
-    params: wgpu::Buffer,
-    transducers: wgpu::Buffer,
-    rays: wgpu::Buffer,
-    hits: wgpu::Buffer,
-    paths: wgpu::Buffer,
-    shadows: wgpu::Buffer,
-    contribs: wgpu::Buffer,
-    shadow_hits: wgpu::Buffer,
-    envelope: wgpu::Buffer,
+    layout: BindLayout,
+    rays_pass: Pass,
+    scatter_pass: Pass,
+    bin_pass: Pass,
+    reflect_pass: Pass,
+    params: Buffer,
+    transducers: Buffer,
+    rays: Buffer,
+    hits: Buffer,
+    paths: Buffer,
+    shadows: Buffer,
+    contribs: Buffer,
+    shadow_hits: Buffer,
+    envelope: Buffer,
     chunk: u32,
     bins: u32,
     energy_norm: f32,
@@ -77,41 +78,41 @@ pub struct Ping {
 impl Sonar {
     /// Builds the passes and buffers; visibility rays are processed in receiver chunks that fit
     /// one binding.
-    pub fn new(gpu: &Gpu, cfg: SonarConfig) -> Result<Sonar> {
+    pub fn new(engine: Engine, cfg: SonarConfig) -> Result<Sonar> {
         let n = cfg.count();
         let paths = n as u64 * cfg.rays as u64;
-        let max = gpu.max_binding_bytes();
+        let max = engine.max_binding_bytes();
         let chunk = ((max / (paths * RAY.max(HIT))) as u32).min(n);
         if chunk == 0 {
             return Err(Error::Limit(format!(
                 "{paths} sonar rays per ping do not fit one binding of {}",
-                gpu.info.name
+                engine.adapter()
             )));
         }
         let bins = (cfg.max_range_m / cfg.resolution_m).ceil() as u32;
         use Binding::*;
-        let layout = gpu.layout(
+        let layout = engine.layout(
             "rangesim.sonar",
             &[Uniform, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, Read, ReadWrite],
         );
-        let module = gpu.shader("sonar.wgsl");
+        let module = engine.shader("sonar.wgsl");
         let shadow_n = paths * chunk as u64;
         Ok(Sonar {
-            rays_pass: gpu.pipeline("rangesim.sonar.rays", &module, "make_rays", &layout),
-            scatter_pass: gpu.pipeline("rangesim.sonar.scatter", &module, "scatter", &layout),
-            bin_pass: gpu.pipeline("rangesim.sonar.bin", &module, "bin_echoes", &layout),
-            reflect_pass: gpu.pipeline("rangesim.sonar.reflect", &module, "reflect_paths", &layout),
+            rays_pass: engine.pass("rangesim.sonar.rays", &module, "make_rays", &layout, twin::make_rays),
+            scatter_pass: engine.pass("rangesim.sonar.scatter", &module, "scatter", &layout, twin::scatter),
+            bin_pass: engine.pass("rangesim.sonar.bin", &module, "bin_echoes", &layout, twin::bin_echoes),
+            reflect_pass: engine.pass("rangesim.sonar.reflect", &module, "reflect_paths", &layout, twin::reflect_paths),
             layout,
-            params: gpu.uniform("rangesim.sonar.params", std::mem::size_of::<GpuSonarParams>() as u64),
-            transducers: gpu
+            params: engine.uniform("rangesim.sonar.params", std::mem::size_of::<GpuSonarParams>() as u64),
+            transducers: engine
                 .storage("rangesim.sonar.transducers", n as u64 * std::mem::size_of::<GpuTransducer>() as u64),
-            rays: gpu.storage("rangesim.sonar.rays", paths * RAY),
-            hits: gpu.storage("rangesim.sonar.hits", paths * HIT),
-            paths: gpu.storage("rangesim.sonar.paths", paths * 16),
-            shadows: gpu.storage("rangesim.sonar.shadows", shadow_n * RAY),
-            contribs: gpu.storage("rangesim.sonar.contribs", shadow_n * 8),
-            shadow_hits: gpu.storage("rangesim.sonar.shadow_hits", shadow_n * HIT),
-            envelope: gpu.storage("rangesim.sonar.envelope", n as u64 * bins as u64 * 4),
+            rays: engine.storage("rangesim.sonar.rays", paths * RAY),
+            hits: engine.storage("rangesim.sonar.hits", paths * HIT),
+            paths: engine.storage("rangesim.sonar.paths", paths * 16),
+            shadows: engine.storage("rangesim.sonar.shadows", shadow_n * RAY),
+            contribs: engine.storage("rangesim.sonar.contribs", shadow_n * 8),
+            shadow_hits: engine.storage("rangesim.sonar.shadow_hits", shadow_n * HIT),
+            envelope: engine.storage("rangesim.sonar.envelope", n as u64 * bins as u64 * 4),
             chunk,
             bins,
             energy_norm: energy_norm(&cfg),
@@ -160,7 +161,7 @@ impl Sonar {
 
     /// Pings once from the sensor's world pose.
     pub fn ping(&mut self, ctx: &FrameCtx) -> Result<Ping> {
-        let gpu = ctx.gpu;
+        let engine = ctx.engine;
         let poses: Vec<Pose> = self.local_poses().iter().map(|p| ctx.pose.compose(p)).collect();
         let table: Vec<GpuTransducer> = poses
             .iter()
@@ -175,53 +176,45 @@ impl Sonar {
                 GpuTransducer { position, axis: v(DVec3::X), side: v(DVec3::Y) }
             })
             .collect();
-        gpu.queue.write_buffer(&self.transducers, 0, bytemuck::cast_slice(&table));
+        engine.write(&self.transducers, 0, bytemuck::cast_slice(&table));
         let zeros = vec![0u8; self.cfg.count() as usize * self.bins as usize * 4];
-        gpu.queue.write_buffer(&self.envelope, 0, &zeros);
-        let bind = gpu.bind(
+        engine.write(&self.envelope, 0, &zeros);
+        let bind = engine.bind(
             "rangesim.sonar",
             &self.layout,
             &[
-                self.params.as_entire_binding(),
-                self.transducers.as_entire_binding(),
-                self.rays.as_entire_binding(),
-                self.hits.as_entire_binding(),
-                ctx.scene.materials.as_entire_binding(),
-                self.paths.as_entire_binding(),
-                self.shadows.as_entire_binding(),
-                self.contribs.as_entire_binding(),
-                self.shadow_hits.as_entire_binding(),
-                self.envelope.as_entire_binding(),
+                &self.params,
+                &self.transducers,
+                &self.rays,
+                &self.hits,
+                &ctx.scene.materials,
+                &self.paths,
+                &self.shadows,
+                &self.contribs,
+                &self.shadow_hits,
+                &self.envelope,
             ],
         );
         let n = self.cfg.count();
         let paths = n * self.cfg.rays;
-        let write = |b, first, count| {
-            gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params(ctx, b, first, count)))
-        };
+        let write =
+            |b, first, count| engine.write(&self.params, 0, bytemuck::bytes_of(&self.params(ctx, b, first, count)));
         write(0, 0, self.chunk);
-        gpu.dispatch("rangesim.sonar.rays", &self.rays_pass, &bind, paths);
+        engine.dispatch(&self.rays_pass, &bind, paths)?;
         for bounce in 0..self.cfg.max_bounces {
-            ctx.caster.cast_device(gpu, &self.rays, &self.hits, paths, Query::Closest, Layout::Linear)?;
+            engine.cast(ctx.caster, &self.rays, &self.hits, paths, Query::Closest, Layout::Linear)?;
             let mut first = 0;
             while first < n {
                 let count = self.chunk.min(n - first);
                 write(bounce, first, count);
-                gpu.dispatch("rangesim.sonar.scatter", &self.scatter_pass, &bind, paths);
-                ctx.caster.cast_device(
-                    gpu,
-                    &self.shadows,
-                    &self.shadow_hits,
-                    paths * count,
-                    Query::Any,
-                    Layout::Linear,
-                )?;
-                gpu.dispatch("rangesim.sonar.bin", &self.bin_pass, &bind, paths * count);
+                engine.dispatch(&self.scatter_pass, &bind, paths)?;
+                engine.cast(ctx.caster, &self.shadows, &self.shadow_hits, paths * count, Query::Any, Layout::Linear)?;
+                engine.dispatch(&self.bin_pass, &bind, paths * count)?;
                 first += count;
             }
-            gpu.dispatch("rangesim.sonar.reflect", &self.reflect_pass, &bind, paths);
+            engine.dispatch(&self.reflect_pass, &bind, paths)?;
         }
-        let bytes = gpu.read_back(&self.envelope, 0, n as u64 * self.bins as u64 * 4)?;
+        let bytes = engine.read_back(&self.envelope, 0, n as u64 * self.bins as u64 * 4)?;
         let units: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
         let axis_distance = self.axis_distances(ctx, &poses)?;
         Ok(self.readings(poses, &units, axis_distance))
@@ -237,7 +230,7 @@ impl Sonar {
                 GpuRay::new(o.into(), d.into(), 0.0, f32::INFINITY)
             })
             .collect();
-        let hits = ctx.caster.cast_host(ctx.gpu, &rays, Query::Closest, Layout::Linear)?;
+        let hits = ctx.caster.cast_host(ctx.engine.gpu(), &rays, Query::Closest, Layout::Linear)?;
         Ok(hits.iter().map(|h| h.t as f64).collect())
     }
 

@@ -1,0 +1,377 @@
+//! One orchestration, two engines. A sensor writes its frame once, as the passes it runs:
+//! buffers, bind groups, dispatches of named passes, casts and read-backs. The engine decides
+//! where they run:
+//!
+//! - [`Engine::Gpu`] dispatches each pass's WGSL entry point on the wgpu device, and the
+//!   buffers live in device memory;
+//! - [`Engine::Host`] calls each pass's Rust twin ([`CpuShader`], in [`crate::cpu::shaders`])
+//!   on host buffers, and casts them with the native CPU backend: no device is needed at all;
+//! - [`Engine::Checked`] runs on the device and, for every dispatch, also runs the twin on
+//!   host copies of the same inputs and records where the two disagree ([`TwinCheck`]): the
+//!   test that pins each twin to its shader.
+//!
+//! A pass has one name for both: its pipeline label (`rangesim.camera.rays`), its WGSL entry
+//! point (`make_rays`) and its twin (`cpu::shaders::camera::make_rays`).
+
+mod check;
+
+use std::sync::{Mutex, MutexGuard};
+
+pub use check::{PassDiff, TwinCheck};
+
+use crate::cast::Caster;
+use crate::error::{Error, Result};
+use crate::gpu::context::Binding;
+use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay};
+use crate::gpu::Gpu;
+use crate::rays::{Layout, Query};
+use crate::scene::Scene;
+
+/// Most bytes one host binding may hold (bounds what one pass allocates).
+pub const HOST_BINDING_BYTES: u64 = 1 << 30;
+
+/// The Rust twin of a WGSL entry point: `n` invocations over the bindings of its group, in
+/// binding order (uniforms and read-only storage as [`CpuBinding::Read`]).
+pub type CpuShader = fn(n: u32, bindings: &mut [CpuBinding]);
+
+/// Where a frame's passes run.
+#[derive(Clone, Copy)]
+pub enum Engine<'g> {
+    /// WGSL on the device.
+    Gpu(&'g Gpu),
+    /// Rust twins on host memory.
+    Host,
+    /// WGSL on the device, each dispatch checked against its twin.
+    Checked(&'g Gpu, &'g TwinCheck),
+}
+
+/// A buffer of a pass group: device memory or host memory (4-byte aligned words).
+pub struct Buffer {
+    label: String,
+    size: u64,
+    imp: BufImp,
+}
+
+enum BufImp {
+    Gpu(wgpu::Buffer),
+    Host(Mutex<Vec<u32>>),
+}
+
+/// A compiled shader file (nothing on the host).
+pub struct Shader(Option<wgpu::ShaderModule>);
+
+/// The binding kinds of a group, and their device layout.
+pub struct BindLayout {
+    kinds: Vec<Binding>,
+    gpu: Option<wgpu::BindGroupLayout>,
+}
+
+/// Buffers bound to a layout for one frame.
+pub struct Group<'b> {
+    buffers: Vec<&'b Buffer>,
+    kinds: Vec<Binding>,
+    gpu: Option<wgpu::BindGroup>,
+}
+
+/// A pass: its pipeline on the device, its twin on the host.
+pub struct Pass {
+    label: &'static str,
+    cpu: CpuShader,
+    gpu: Option<wgpu::ComputePipeline>,
+}
+
+/// One binding as a twin sees it.
+pub enum CpuBinding<'a> {
+    /// A uniform or read-only storage buffer.
+    Read(&'a [u8]),
+    /// A read-write storage buffer.
+    ReadWrite(&'a mut [u8]),
+}
+
+fn whole<T: bytemuck::Pod>(bytes: &[u8]) -> &[T] {
+    let size = std::mem::size_of::<T>();
+    bytemuck::cast_slice(&bytes[..bytes.len() / size * size])
+}
+
+impl<'a> CpuBinding<'a> {
+    /// The binding's bytes.
+    pub fn bytes(&self) -> &[u8] {
+        match self {
+            CpuBinding::Read(b) => b,
+            CpuBinding::ReadWrite(b) => b,
+        }
+    }
+
+    /// The binding as an array of `T` (as many whole elements as it holds).
+    pub fn slice<T: bytemuck::Pod>(&self) -> &[T] {
+        whole(self.bytes())
+    }
+
+    /// The binding as one `T` (a uniform struct).
+    pub fn uniform<T: bytemuck::Pod>(&self) -> T {
+        bytemuck::pod_read_unaligned(&self.bytes()[..std::mem::size_of::<T>()])
+    }
+
+    /// The read-write binding as a mutable array of `T`. Panics on a read-only binding: the
+    /// twin and its layout disagree, a programming error.
+    pub fn slice_mut<T: bytemuck::Pod>(&mut self) -> &mut [T] {
+        match self {
+            CpuBinding::ReadWrite(b) => {
+                let size = std::mem::size_of::<T>();
+                let n = b.len() / size * size;
+                bytemuck::cast_slice_mut(&mut b[..n])
+            }
+            CpuBinding::Read(_) => panic!("a twin wrote to a read-only binding"),
+        }
+    }
+}
+
+impl Buffer {
+    /// Bytes the buffer holds.
+    pub fn size(&self) -> u64 {
+        self.size
+    }
+
+    /// The device buffer (panics on a host buffer: engines never mix buffers).
+    pub fn device(&self) -> &wgpu::Buffer {
+        match &self.imp {
+            BufImp::Gpu(b) => b,
+            BufImp::Host(_) => panic!("host buffer {} used on the device", self.label),
+        }
+    }
+
+    fn host(&self) -> MutexGuard<'_, Vec<u32>> {
+        match &self.imp {
+            BufImp::Host(m) => m.lock().unwrap_or_else(|e| e.into_inner()),
+            BufImp::Gpu(_) => panic!("device buffer {} used on the host", self.label),
+        }
+    }
+}
+
+impl<'g> Engine<'g> {
+    /// The engine for a run on `gpu`, or on the host without one.
+    pub fn new(gpu: Option<&'g Gpu>) -> Engine<'g> {
+        gpu.map_or(Engine::Host, Engine::Gpu)
+    }
+
+    /// The device, on the device engines.
+    pub fn gpu(&self) -> Option<&'g Gpu> {
+        match *self {
+            Engine::Gpu(g) | Engine::Checked(g, _) => Some(g),
+            Engine::Host => None,
+        }
+    }
+
+    /// `"gpu"` (WGSL passes) or `"cpu"` (native twins).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Engine::Host => "cpu",
+            _ => "gpu",
+        }
+    }
+
+    /// Most bytes one binding may span.
+    pub fn max_binding_bytes(&self) -> u64 {
+        self.gpu().map_or(HOST_BINDING_BYTES, Gpu::max_binding_bytes)
+    }
+
+    /// The name of the device, or of the native path.
+    pub fn adapter(&self) -> String {
+        self.gpu().map_or_else(|| "none (native CPU passes)".to_string(), |g| g.info.name.clone())
+    }
+
+    /// A zeroed storage buffer of `size` bytes.
+    pub fn storage(&self, label: &str, size: u64) -> Buffer {
+        match self.gpu() {
+            Some(g) => Buffer { label: label.into(), size, imp: BufImp::Gpu(g.storage(label, size)) },
+            None => Self::host_buffer(label, size),
+        }
+    }
+
+    /// A storage buffer holding `data`.
+    pub fn storage_init(&self, label: &str, data: &[u8]) -> Buffer {
+        match self.gpu() {
+            Some(g) => Buffer {
+                label: label.into(),
+                size: data.len() as u64,
+                imp: BufImp::Gpu(g.storage_init(label, data, wgpu::BufferUsages::COPY_SRC)),
+            },
+            None => {
+                let b = Self::host_buffer(label, data.len() as u64);
+                bytemuck::cast_slice_mut::<u32, u8>(&mut b.host())[..data.len()].copy_from_slice(data);
+                b
+            }
+        }
+    }
+
+    /// A uniform buffer of `size` bytes.
+    pub fn uniform(&self, label: &str, size: u64) -> Buffer {
+        match self.gpu() {
+            Some(g) => Buffer { label: label.into(), size, imp: BufImp::Gpu(g.uniform(label, size)) },
+            None => Self::host_buffer(label, size),
+        }
+    }
+
+    fn host_buffer(label: &str, size: u64) -> Buffer {
+        let words = size.div_ceil(4).max(4) as usize;
+        Buffer { label: label.into(), size, imp: BufImp::Host(Mutex::new(vec![0; words])) }
+    }
+
+    /// Writes `data` into `buf` at byte `offset` (ordered before later dispatches).
+    pub fn write(&self, buf: &Buffer, offset: u64, data: &[u8]) {
+        match &buf.imp {
+            BufImp::Gpu(b) => self.gpu().expect("device buffer on a device engine").queue.write_buffer(b, offset, data),
+            BufImp::Host(_) => {
+                let mut words = buf.host();
+                let bytes: &mut [u8] = bytemuck::cast_slice_mut(&mut words);
+                bytes[offset as usize..offset as usize + data.len()].copy_from_slice(data);
+            }
+        }
+    }
+
+    /// The shader file `name` (composed with its shared includes), compiled on the device.
+    pub fn shader(&self, name: &str) -> Shader {
+        Shader(self.gpu().map(|g| g.shader(name)))
+    }
+
+    /// A bind-group layout: `kinds[i]` is binding i.
+    pub fn layout(&self, label: &str, kinds: &[Binding]) -> BindLayout {
+        BindLayout { kinds: kinds.to_vec(), gpu: self.gpu().map(|g| g.layout(label, kinds)) }
+    }
+
+    /// The pass `label`: entry point `entry` of `shader` on the device, `cpu` on the host.
+    pub fn pass(&self, label: &'static str, shader: &Shader, entry: &str, layout: &BindLayout, cpu: CpuShader) -> Pass {
+        let gpu = match (self.gpu(), &shader.0, &layout.gpu) {
+            (Some(g), Some(module), Some(l)) => Some(g.pipeline(label, module, entry, l)),
+            _ => None,
+        };
+        Pass { label, cpu, gpu }
+    }
+
+    /// Binds `buffers[i]` at binding i of `layout`.
+    pub fn bind<'b>(&self, label: &str, layout: &BindLayout, buffers: &[&'b Buffer]) -> Group<'b> {
+        let gpu = match (self.gpu(), &layout.gpu) {
+            (Some(g), Some(l)) => {
+                let res: Vec<_> = buffers.iter().map(|b| b.device().as_entire_binding()).collect();
+                Some(g.bind(label, l, &res))
+            }
+            _ => None,
+        };
+        Group { buffers: buffers.to_vec(), kinds: layout.kinds.clone(), gpu }
+    }
+
+    /// Runs `n` invocations of `pass` over `group`.
+    pub fn dispatch(&self, pass: &Pass, group: &Group, n: u32) -> Result<()> {
+        match *self {
+            Engine::Gpu(g) => {
+                g.dispatch(pass.label, pass.gpu.as_ref().expect("pipeline on a device engine"), gpu_group(group), n);
+                Ok(())
+            }
+            Engine::Host => {
+                let _span = crate::profile::span_with("cpu pass", || pass.label.trim_start_matches("rangesim.").into());
+                host_dispatch(pass, group, n)
+            }
+            Engine::Checked(g, check) => check.dispatch(g, pass, group, n),
+        }
+    }
+
+    /// Casts `count` rays of `rays` into `hits` on `caster`.
+    pub fn cast(
+        &self,
+        caster: &Caster,
+        rays: &Buffer,
+        hits: &Buffer,
+        count: u32,
+        query: Query,
+        layout: Layout,
+    ) -> Result<()> {
+        match (&rays.imp, &hits.imp, self.gpu()) {
+            (BufImp::Gpu(r), BufImp::Gpu(h), Some(g)) => caster.cast_device(g, r, h, count, query, layout),
+            (BufImp::Host(_), BufImp::Host(_), _) => {
+                check_distinct(&[rays, hits])?;
+                let (r, mut h) = (rays.host(), hits.host());
+                let n = count as usize;
+                let rays: &[GpuRay] = &whole::<GpuRay>(bytemuck::cast_slice(&r))[..n];
+                let hits: &mut [GpuHit] = bytemuck::cast_slice_mut(&mut h[..n * std::mem::size_of::<GpuHit>() / 4]);
+                caster.cast_slice(rays, query, layout, hits)
+            }
+            _ => Err(Error::Gpu("a cast mixed device and host buffers".into())),
+        }
+    }
+
+    /// Copies `size` bytes of `buf` from `offset` out (waits for the device).
+    pub fn read_back(&self, buf: &Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
+        self.read_back_with(buf, offset, size, <[u8]>::to_vec)
+    }
+
+    /// Runs `f` on `size` bytes of `buf` from `offset` (waits for the device; no copy on the
+    /// host).
+    pub fn read_back_with<R>(&self, buf: &Buffer, offset: u64, size: u64, f: impl FnOnce(&[u8]) -> R) -> Result<R> {
+        match &buf.imp {
+            BufImp::Gpu(b) => self.gpu().expect("device buffer on a device engine").read_back_with(b, offset, size, f),
+            BufImp::Host(_) => {
+                let words = buf.host();
+                let bytes: &[u8] = bytemuck::cast_slice(&words);
+                Ok(f(&bytes[offset as usize..(offset + size) as usize]))
+            }
+        }
+    }
+
+    /// `count` elements of `T` from the start of `buf`.
+    pub fn read_vec<T: bytemuck::Pod>(&self, buf: &Buffer, count: usize) -> Result<Vec<T>> {
+        let size = (count * std::mem::size_of::<T>()) as u64;
+        self.read_back_with(buf, 0, size, bytemuck::pod_collect_to_vec)
+    }
+}
+
+fn gpu_group<'a>(group: &'a Group) -> &'a wgpu::BindGroup {
+    group.gpu.as_ref().expect("bind group on a device engine")
+}
+
+fn check_distinct(buffers: &[&Buffer]) -> Result<()> {
+    for (i, a) in buffers.iter().enumerate() {
+        if buffers[..i].iter().any(|b| std::ptr::eq(*a, *b)) {
+            return Err(Error::Gpu(format!("buffer {} is bound twice in one host pass", a.label)));
+        }
+    }
+    Ok(())
+}
+
+/// Calls the twin of `pass` on the group's host buffers.
+fn host_dispatch(pass: &Pass, group: &Group, n: u32) -> Result<()> {
+    check_distinct(&group.buffers)?;
+    let mut guards: Vec<_> = group.buffers.iter().map(|b| b.host()).collect();
+    let mut bindings: Vec<CpuBinding> = guards
+        .iter_mut()
+        .zip(&group.kinds)
+        .zip(&group.buffers)
+        .map(|((g, kind), b)| {
+            let bytes: &mut [u8] = &mut bytemuck::cast_slice_mut(&mut g[..])[..b.size as usize];
+            match kind {
+                Binding::ReadWrite => CpuBinding::ReadWrite(bytes),
+                _ => CpuBinding::Read(bytes),
+            }
+        })
+        .collect();
+    (pass.cpu)(n, &mut bindings);
+    Ok(())
+}
+
+/// Per-scene buffers the sensor passes read: materials and the object of each triangle.
+pub struct SceneBuffers {
+    /// `array<Material>`, indexed by `Hit.material`.
+    pub materials: Buffer,
+    /// `array<u32>`: object index of each triangle, indexed by `Hit.prim`.
+    pub prim_object: Buffer,
+}
+
+impl SceneBuffers {
+    /// `scene`'s materials and per-triangle objects on `engine`.
+    pub fn new(engine: &Engine, scene: &Scene) -> SceneBuffers {
+        let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
+        SceneBuffers {
+            materials: engine.storage_init("rangesim.materials", bytemuck::cast_slice(&mats)),
+            prim_object: engine.storage_init("rangesim.prim_object", bytemuck::cast_slice(&scene.object)),
+        }
+    }
+}
