@@ -1,5 +1,6 @@
 //! Camera analytic tests: scenes whose depth, range and intensity are known per pixel.
-//! Run on both cast backends (WGSL traversal on the wgpu adapter, and the native CPU backend).
+//! Run on both paths (every pass and the cast in WGSL on the wgpu adapter; every pass native
+//! with the CPU cast backend), and the camera's twins checked against its WGSL passes.
 
 mod common;
 
@@ -215,4 +216,47 @@ fn banded_render_equals_single_band() {
     );
     assert_eq!(a.material, b.material);
     assert!(a.material.contains(&2), "the box is in view");
+}
+
+/// The camera's twins against its WGSL passes on the same inputs, pass by pass, in the room
+/// with a distorted lens (Newton inversion of Brown–Conrady in both): ray directions and
+/// pixels agree to float rounding (a few ULP: lavapipe fuses multiply-adds), labels exactly.
+#[test]
+fn camera_twins_match_wgsl() {
+    let cfg =
+        rangesim::config::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml").as_path())
+            .expect("room");
+    let (w, check) = checked_world_of(rangesim::render::load_scene(&cfg).expect("scene"));
+    let mut cam = CameraConfig::from_hfov(64, 48, 100.0);
+    cam.distortion = [-0.3, 0.08, 0.001, -0.002];
+    cam.max_range_m = 6.0;
+    let pose = cfg.trajectory.pose_at(0.0).compose(&cfg.sensors[0].mount);
+    let f = render_camera(&w, &cam, pose);
+    assert!(f.depth.iter().filter(|d| d.is_finite()).count() > 1000, "the camera sees the room");
+    assert_twins(check, &[("rangesim.camera.rays", 1e-6, 1e-5, 0), ("rangesim.camera.image", 1e-6, 1e-5, 0)]);
+}
+
+/// The same frame on both paths: the native frame equals the WGSL one to float rounding, with
+/// labels equal except where a ray grazing an edge (a few ULP apart) hits the other triangle.
+#[test]
+fn camera_paths_agree_in_room() {
+    let cfg =
+        rangesim::config::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml").as_path())
+            .expect("room");
+    let scene = rangesim::render::load_scene(&cfg).expect("scene");
+    let pose = cfg.trajectory.pose_at(0.0).compose(&cfg.sensors[0].mount);
+    let mut cam = CameraConfig::from_hfov(96, 72, 90.0);
+    cam.distortion = [-0.2, 0.05, 0.0, 0.0];
+    let frames: Vec<_> = BACKENDS.iter().map(|&b| render_camera(&world_of(scene.clone(), b), &cam, pose)).collect();
+    let (g, c) = (&frames[0], &frames[1]);
+    let n = g.depth.len();
+    let differ = (0..n)
+        .filter(|&i| {
+            let close = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a - b).abs() <= 1e-6 + 1e-4 * a.abs();
+            !(close(g.depth[i], c.depth[i]) && close(g.range[i], c.range[i]) && close(g.intensity[i], c.intensity[i]))
+                || g.material[i] != c.material[i]
+                || g.object[i] != c.object[i]
+        })
+        .count();
+    assert!(differ <= n / 500, "{differ} of {n} pixels differ between the paths");
 }

@@ -7,7 +7,7 @@ use std::sync::{Arc, OnceLock};
 use glam::Vec3;
 use rangesim::accel::Accel;
 use rangesim::cast::{Backend, Caster};
-use rangesim::engine::{Engine, SceneBuffers};
+use rangesim::engine::{Engine, SceneBuffers, TwinCheck};
 use rangesim::gpu::Gpu;
 use rangesim::pose::{Pose, Trajectory};
 use rangesim::scene::{Material, Scene};
@@ -151,4 +151,47 @@ pub fn render_sl(
     let mut ctx = frame_ctx(w, pose, &trajectory);
     ctx.seed = seed;
     sl.render(&ctx).expect("render")
+}
+
+/// A world whose sensors run checked: every pass in WGSL on the device and, on host copies of
+/// the same inputs, through its Rust twin (the cast on the CPU backend). The check records how
+/// the two differ, pass by pass.
+pub fn checked_world_of(scene: Scene) -> (World, &'static TwinCheck) {
+    let check: &'static TwinCheck = Box::leak(Box::default());
+    let engine = Engine::Checked(gpu(), check);
+    let accel = Arc::new(Accel::build(&scene).expect("BVH build"));
+    let caster = Caster::new(Some(gpu()), accel.clone(), &scene, Backend::Cpu).expect("caster");
+    let buffers = SceneBuffers::new(&engine, &scene);
+    (World { scene, accel, caster, buffers, engine }, check)
+}
+
+/// Asserts that `check` saw exactly the passes of `tolerances` (label, abs, rel, outlier
+/// words per dispatch) and that every dispatch of each is within its tolerance.
+pub fn assert_twins(check: &TwinCheck, tolerances: &[(&str, f32, f32, usize)]) {
+    let seen = check.labels();
+    for label in &seen {
+        assert!(tolerances.iter().any(|t| t.0 == *label), "pass {label} was checked but has no tolerance");
+    }
+    for &(label, abs, rel, outliers) in tolerances {
+        let diffs = check.of(label);
+        assert!(!diffs.is_empty(), "pass {label} never ran (seen: {seen:?})");
+        for d in &diffs {
+            let worst: Vec<_> = d
+                .samples
+                .iter()
+                .take(8)
+                .map(|&(i, a, b)| {
+                    format!("word {i}: wgsl {a:#010x} ({}) twin {b:#010x} ({})", f32::from_bits(a), f32::from_bits(b))
+                })
+                .collect();
+            assert!(
+                d.within(abs, rel, outliers),
+                "{label} binding {}: {} of {} words differ, {} beyond |Δ| ≤ {abs} + {rel}·|x| (allowed {outliers}); first: {worst:#?}",
+                d.binding,
+                d.differing,
+                d.words,
+                d.failing(abs, rel)
+            );
+        }
+    }
 }
