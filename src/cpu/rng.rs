@@ -18,6 +18,14 @@ pub fn rng_uniform(key: u32, n: u32) -> f32 {
     (pcg_hash(key ^ pcg_hash(n.wrapping_add(0x9e3779b9))) >> 8) as f32 * (1.0 / 16777216.0)
 }
 
+/// The `n`-th standard normal number of stream `key` (Box–Muller on draws 2n, 2n+1), as
+/// `rng_normal` in the shader (equal to float rounding: `log` and `cos` are the platform's).
+pub fn rng_normal(key: u32, n: u32) -> f32 {
+    let u1 = rng_uniform(key, 2 * n).max(1.0 / 16777216.0);
+    let u2 = rng_uniform(key, 2 * n + 1);
+    (-2.0 * u1.ln()).sqrt() * (6.2831853 * u2).cos()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,1 +1,20 @@
-//! Twin of `shaders/projector.wgsl`.
+//! Twin of `shaders/shared/projector.wgsl`: the visibility ray from a camera hit toward a
+//! projector (structured light, light striper).
+
+use glam::Vec3;
+
+use super::v3;
+use crate::gpu::layout::{GpuHit, GpuRay, NO_HIT};
+
+/// The ray from the hit of `camera_ray` toward `towards`, or a disabled ray (finite origin,
+/// empty interval) on a miss; as `shadow_ray_to`.
+#[inline]
+pub fn shadow_ray_to(camera_ray: &GpuRay, h: &GpuHit, towards: Vec3) -> GpuRay {
+    if h.prim == NO_HIT {
+        return GpuRay::new(camera_ray.origin, camera_ray.dir, 0.0, 0.0);
+    }
+    let p = v3(camera_ray.origin) + v3(camera_ray.dir) * h.t;
+    let v = towards - p;
+    let dist = v.length();
+    GpuRay::new((p + v3(h.normal) * 1e-4).to_array(), (v / dist.max(1e-9)).to_array(), 0.0, dist - 2e-4)
+}
