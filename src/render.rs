@@ -130,15 +130,10 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
     let t0 = Instant::now();
     let scene = load_scene(cfg)?;
     let load_s = t0.elapsed().as_secs_f64();
-    let accel = Arc::new(Accel::build(&scene)?);
-    let caster = Caster::new(engine.gpu(), accel.clone(), &scene, opts.backend)?;
-    let scene_buffers = SceneBuffers::new(&engine, &scene);
-    let mut sensors: Vec<Box<dyn Sensor>> =
-        cfg.sensors.iter().map(|s| s.config.build(engine)).collect::<Result<_>>()?;
+    let mut rig = Rig::new(engine, cfg, &scene, opts.backend)?;
     let dir = opts.out.join(&cfg.name);
     let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed);
-    let frame_pose = |i: u32| cfg.trajectory.pose_at(cfg.frame_time(i));
-    let mut doc = manifest_json(cfg, frames, seed, &caster, &engine);
+    let mut doc = manifest_json(cfg, frames, seed, &rig.caster, &engine);
     write_run_files(&dir, &mut doc, cfg, frames)?;
 
     let bar = progress(frames, opts.quiet);
@@ -161,26 +156,11 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
                     bar.inc(1);
                     continue;
                 }
-                let rig = frame_pose(i);
-                let mut batch = Vec::new();
-                for (k, (spec, sensor)) in cfg.sensors.iter().zip(sensors.iter_mut()).enumerate() {
-                    let ctx = FrameCtx {
-                        engine,
-                        caster: &caster,
-                        scene: &scene_buffers,
-                        frame: i,
-                        time_s: cfg.frame_time(i),
-                        pose: rig.compose(&spec.mount),
-                        trajectory: &cfg.trajectory,
-                        mount: spec.mount,
-                        seed,
-                        sensor_index: k as u32,
-                    };
-                    let _span = crate::profile::span_with("sensor frame", || spec.config.kind().to_string());
-                    for p in sensor.capture(&ctx)? {
-                        batch.push((output::product_path(&dir, &spec.name, i, &p.file_suffix()), p));
-                    }
-                }
+                let batch = rig
+                    .capture(cfg, i, seed)?
+                    .into_iter()
+                    .map(|(k, p)| (output::product_path(&dir, &cfg.sensors[k].name, i, &p.file_suffix()), p))
+                    .collect();
                 if tx.send(batch).is_err() {
                     // The writer stopped on an error, which its join reports.
                     break;
@@ -200,12 +180,56 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
         rendered,
         skipped,
         load_s,
-        build_s: accel.stats.build_s,
+        build_s: rig.caster.accel().stats.build_s,
         frames_s: tf.elapsed().as_secs_f64(),
-        backend: caster.backend_name(),
+        backend: rig.caster.backend_name(),
         passes: engine.name(),
         adapter: engine.adapter(),
     })
+}
+
+/// A run's cast stage, scene buffers and sensors on one engine: captures frames in memory.
+pub struct Rig<'g> {
+    engine: Engine<'g>,
+    /// The cast stage.
+    pub caster: Caster,
+    scene_buffers: SceneBuffers,
+    sensors: Vec<Box<dyn Sensor>>,
+}
+
+impl<'g> Rig<'g> {
+    /// Builds the BVH of `scene`, the cast stage on `backend` and every sensor of `cfg` on
+    /// `engine`.
+    pub fn new(engine: Engine<'g>, cfg: &RunConfig, scene: &Scene, backend: Backend) -> Result<Rig<'g>> {
+        let accel = Arc::new(Accel::build(scene)?);
+        let caster = Caster::new(engine.gpu(), accel, scene, backend)?;
+        let scene_buffers = SceneBuffers::new(&engine, scene);
+        let sensors = cfg.sensors.iter().map(|s| s.config.build(engine)).collect::<Result<_>>()?;
+        Ok(Rig { engine, caster, scene_buffers, sensors })
+    }
+
+    /// Captures frame `i` of every sensor: (sensor index, product).
+    pub fn capture(&mut self, cfg: &RunConfig, i: u32, seed: u64) -> Result<Vec<(usize, output::Product)>> {
+        let rig = cfg.trajectory.pose_at(cfg.frame_time(i));
+        let mut out = Vec::new();
+        for (k, (spec, sensor)) in cfg.sensors.iter().zip(self.sensors.iter_mut()).enumerate() {
+            let ctx = FrameCtx {
+                engine: self.engine,
+                caster: &self.caster,
+                scene: &self.scene_buffers,
+                frame: i,
+                time_s: cfg.frame_time(i),
+                pose: rig.compose(&spec.mount),
+                trajectory: &cfg.trajectory,
+                mount: spec.mount,
+                seed,
+                sensor_index: k as u32,
+            };
+            let _span = crate::profile::span_with("sensor frame", || spec.config.kind().to_string());
+            out.extend(sensor.capture(&ctx)?.into_iter().map(|p| (k, p)));
+        }
+        Ok(out)
+    }
 }
 
 fn progress(frames: u32, quiet: bool) -> indicatif::ProgressBar {

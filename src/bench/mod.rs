@@ -7,6 +7,7 @@
 
 pub mod scaling;
 pub mod synthetic;
+pub mod writers;
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -400,6 +401,13 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     if opts.verbose {
         let _ = writeln!(s, "\nprofile (while profiling, every GPU pass waits for the queue: times are its own)");
         profile_cast(&mut s, &gpu, &configs[0])?;
+        let rows = writers::table(Engine::Gpu(&gpu), &configs[0])?;
+        let _ = writeln!(
+            s,
+            "\nwriter: every image of one {} frame, every lossless compression (one thread; * = used)",
+            configs[0].name
+        );
+        s.push_str(&writers::format(&rows));
         for cfg in &configs {
             profile_render(&mut s, &gpu, cfg)?;
         }

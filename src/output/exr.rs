@@ -1,23 +1,30 @@
 //! OpenEXR float images: 32-bit float channels, "Y" (1 channel) or "R","G","B" (3 channels).
 //!
-//! Files are ZIP-compressed (lossless, 16 scan lines per block), so every value, NaN payloads
-//! and ±Inf included, reads back bit-exact. Encoding happens in memory and the bytes go to disk
+//! Files are compressed losslessly (ZIP over 16 scan lines by default; the run's writer picks a
+//! compression per product kind, see [`crate::output::exr_compression`]), so every value, NaN
+//! payloads and ±Inf included, reads back bit-exact. Encoding happens in memory and the bytes go to disk
 //! through [`atomic::write`].
 
 use std::io::Cursor;
+use std::ops::Not;
 use std::path::Path;
 
 use exr::prelude::{
-    AnyChannel, AnyChannels, Blocks, Compression, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder,
-    ReadChannels, ReadLayers, SmallVec, WritableImage,
+    AnyChannel, AnyChannels, Blocks, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder, ReadChannels,
+    ReadLayers, SmallVec, WritableImage,
 };
 
 use super::{atomic, ImageF32};
 use crate::error::{Error, Result};
 
-/// The encoding every rangesim EXR uses.
-const ENCODING: Encoding =
-    Encoding { compression: Compression::ZIP16, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing };
+pub use exr::prelude::Compression;
+
+/// The compression of [`encode`] and [`write`] (goldens, tools): ZIP over 16 scan lines.
+pub const DEFAULT_COMPRESSION: Compression = Compression::ZIP16;
+
+/// Every lossless compression this writer offers (for the size/time table of `rangesim bench`).
+pub const LOSSLESS: [Compression; 5] =
+    [Compression::Uncompressed, Compression::RLE, Compression::ZIP1, Compression::ZIP16, Compression::PIZ];
 
 /// Channel names for a 1- or 3-channel image, in interleaving order.
 fn channel_names(channels: u32) -> Option<&'static [&'static str]> {
@@ -61,8 +68,18 @@ fn validate(path: &Path, image: &ImageF32) -> Result<&'static [&'static str]> {
     Ok(names)
 }
 
-/// Encodes `image` as an EXR file in memory; `path` only names the file in errors.
+/// Encodes `image` as a ZIP16 EXR file in memory; `path` only names the file in errors.
 pub fn encode(path: &Path, image: &ImageF32) -> Result<Vec<u8>> {
+    encode_with(path, image, DEFAULT_COMPRESSION)
+}
+
+/// Encodes `image` with `compression` (lossless only: PXR24 and B44 would lose the f32 ground
+/// truth). Blocks are compressed on the calling thread: a frame's files are already encoded in
+/// parallel, one per task.
+pub fn encode_with(path: &Path, image: &ImageF32, compression: Compression) -> Result<Vec<u8>> {
+    if compression.is_lossless_for(exr::prelude::SampleType::F32).not() {
+        return Err(Error::format(path, format!("{compression} is lossy for 32-bit floats")));
+    }
     let names = validate(path, image)?;
     let stride = names.len();
     let channels: Vec<AnyChannel<FlatSamples>> = names
@@ -76,12 +93,13 @@ pub fn encode(path: &Path, image: &ImageF32) -> Result<Vec<u8>> {
     let layer = Layer::new(
         (image.width as usize, image.height as usize),
         LayerAttributes::default(),
-        ENCODING,
+        Encoding { compression, blocks: Blocks::ScanLines, line_order: LineOrder::Increasing },
         AnyChannels::sort(SmallVec::from_vec(channels)),
     );
     let mut bytes = Vec::new();
     Image::from_layer(layer)
         .write()
+        .non_parallel()
         .to_buffered(Cursor::new(&mut bytes))
         .map_err(|e| Error::format(path, format!("EXR encoding failed: {e}")))?;
     Ok(bytes)
@@ -89,7 +107,12 @@ pub fn encode(path: &Path, image: &ImageF32) -> Result<Vec<u8>> {
 
 /// Writes `image` to `path` as a ZIP-compressed 32-bit float EXR, atomically.
 pub fn write(path: &Path, image: &ImageF32) -> Result<()> {
-    let bytes = encode(path, image)?;
+    write_with(path, image, DEFAULT_COMPRESSION)
+}
+
+/// Writes `image` to `path` with `compression`, atomically.
+pub fn write_with(path: &Path, image: &ImageF32, compression: Compression) -> Result<()> {
+    let bytes = encode_with(path, image, compression)?;
     atomic::write(path, &bytes)
 }
 

@@ -105,6 +105,22 @@ pub fn product_path(dir: &Path, sensor: &str, frame: u32, suffix: &str) -> PathB
     }
 }
 
+/// The EXR compression the run's writer uses for a product of `kind`, picked from the size/time
+/// table of `rangesim bench --verbose` (README, "Output"); lossless always. ZIP pays where the
+/// bytes are predictable (planar depth, normals, echo envelopes: 4–45× smaller); Euclidean
+/// range and intensity barely shrink under it (≤ 8 %) for 40–70 ms a 640 × 480 image, so they
+/// are stored as they are.
+pub fn exr_compression(kind: &str) -> exr::Compression {
+    match kind {
+        "range" | "range2" | "intensity" | "intensity2" | "amplitude" => exr::Compression::Uncompressed,
+        _ => exr::DEFAULT_COMPRESSION,
+    }
+}
+
+/// The PNG compression of every product (same table): the fast deflate level encodes 8–30×
+/// faster than the default for files 10–30 % larger (the 16-bit intensity image, 2.8×).
+pub const PNG_COMPRESSION: png::CompressionType = png::CompressionType::Fast;
+
 /// Encodes and writes one product to `path` atomically.
 pub fn write_product(path: &Path, product: &Product) -> Result<()> {
     let _span = crate::profile::span_with("encode + write", || {
@@ -115,9 +131,9 @@ pub fn write_product(path: &Path, product: &Product) -> Result<()> {
         }
     });
     match product {
-        Product::Exr { image, .. } => exr::write(path, image),
-        Product::Png16 { image, .. } => png::write_u16(path, image),
-        Product::PngRgb { image, .. } => png::write_rgb8(path, image),
+        Product::Exr { kind, image } => exr::write_with(path, image, exr_compression(kind)),
+        Product::Png16 { image, .. } => png::write_u16_with(path, image, PNG_COMPRESSION),
+        Product::PngRgb { image, .. } => png::write_rgb8_with(path, image, PNG_COMPRESSION),
         Product::Bytes { bytes, .. } => atomic::write(path, bytes),
     }
 }

@@ -7,7 +7,7 @@
 use std::io::Cursor;
 use std::path::Path;
 
-use image::{DynamicImage, ImageBuffer, ImageFormat, Luma, Rgb};
+use image::{DynamicImage, ImageFormat};
 
 use super::{atomic, ImageF32, ImageRgb8, ImageU16};
 use crate::error::{Error, Result};
@@ -25,32 +25,67 @@ fn size_error(path: &Path, len: usize, width: u32, height: u32, per_pixel: usize
     Error::format(path, format!("image data has {len} values, expected {width}×{height}×{per_pixel} = {expected}"))
 }
 
-/// Encodes an image buffer as PNG in memory and writes it atomically.
-fn write_png<P>(path: &Path, buf: &ImageBuffer<P, Vec<P::Subpixel>>) -> Result<()>
-where
-    P: image::Pixel + image::PixelWithColorType,
-    [P::Subpixel]: image::EncodableLayout,
-{
+pub use image::codecs::png::CompressionType;
+
+/// Every PNG compression this writer offers (for the size/time table of `rangesim bench`).
+pub const LEVELS: [CompressionType; 3] = [CompressionType::Fast, CompressionType::Default, CompressionType::Best];
+
+/// Encodes raw samples (`color` 16-bit grey or 8-bit RGB) as PNG with `compression`.
+fn encode_png(
+    path: &Path,
+    raw: &[u8],
+    width: u32,
+    height: u32,
+    color: image::ExtendedColorType,
+    compression: CompressionType,
+) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
     let mut bytes = Vec::new();
-    buf.write_to(&mut Cursor::new(&mut bytes), ImageFormat::Png)
-        .map_err(|e| Error::format(path, format!("PNG encoding failed: {e}")))?;
-    atomic::write(path, &bytes)
+    let enc = image::codecs::png::PngEncoder::new_with_quality(
+        Cursor::new(&mut bytes),
+        compression,
+        image::codecs::png::FilterType::Adaptive,
+    );
+    enc.write_image(raw, width, height, color).map_err(|e| Error::format(path, format!("PNG encoding failed: {e}")))?;
+    Ok(bytes)
 }
 
-/// Writes a 16-bit greyscale PNG atomically.
+/// Encodes a 16-bit greyscale PNG with `compression`.
+pub fn encode_u16(path: &Path, image: &ImageU16, compression: CompressionType) -> Result<Vec<u8>> {
+    if image.data.len() != image.width as usize * image.height as usize {
+        return Err(size_error(path, image.data.len(), image.width, image.height, 1));
+    }
+    // PNG stores 16-bit samples big-endian; the encoder takes them in native order.
+    let raw: &[u8] = bytemuck::cast_slice(&image.data);
+    encode_png(path, raw, image.width, image.height, image::ExtendedColorType::L16, compression)
+}
+
+/// Encodes an 8-bit RGB PNG with `compression`.
+pub fn encode_rgb8(path: &Path, image: &ImageRgb8, compression: CompressionType) -> Result<Vec<u8>> {
+    if image.data.len() != image.width as usize * image.height as usize * 3 {
+        return Err(size_error(path, image.data.len(), image.width, image.height, 3));
+    }
+    encode_png(path, &image.data, image.width, image.height, image::ExtendedColorType::Rgb8, compression)
+}
+
+/// Writes a 16-bit greyscale PNG atomically (default compression).
 pub fn write_u16(path: &Path, image: &ImageU16) -> Result<()> {
-    let len = image.data.len();
-    let buf: ImageBuffer<Luma<u16>, Vec<u16>> = ImageBuffer::from_raw(image.width, image.height, image.data.clone())
-        .ok_or_else(|| size_error(path, len, image.width, image.height, 1))?;
-    write_png(path, &buf)
+    write_u16_with(path, image, CompressionType::Default)
 }
 
-/// Writes an 8-bit RGB PNG atomically.
+/// Writes a 16-bit greyscale PNG with `compression`, atomically.
+pub fn write_u16_with(path: &Path, image: &ImageU16, compression: CompressionType) -> Result<()> {
+    atomic::write(path, &encode_u16(path, image, compression)?)
+}
+
+/// Writes an 8-bit RGB PNG atomically (default compression).
 pub fn write_rgb8(path: &Path, image: &ImageRgb8) -> Result<()> {
-    let len = image.data.len();
-    let buf: ImageBuffer<Rgb<u8>, Vec<u8>> = ImageBuffer::from_raw(image.width, image.height, image.data.clone())
-        .ok_or_else(|| size_error(path, len, image.width, image.height, 3))?;
-    write_png(path, &buf)
+    write_rgb8_with(path, image, CompressionType::Default)
+}
+
+/// Writes an 8-bit RGB PNG with `compression`, atomically.
+pub fn write_rgb8_with(path: &Path, image: &ImageRgb8, compression: CompressionType) -> Result<()> {
+    atomic::write(path, &encode_rgb8(path, image, compression)?)
 }
 
 /// Reads a 16-bit greyscale PNG (as written by [`write_u16`]).
