@@ -342,6 +342,40 @@ fn render_depth_matches_the_plane() {
     }
 }
 
+/// Without any Vulkan driver (the loader pointed at none, so wgpu finds no adapter at all),
+/// `--backend cpu` renders the floor natively and its depth matches the plane, `auto` does the
+/// same, while `--backend gpu` fails and says how to get a driver: the native path needs no
+/// device.
+#[test]
+fn render_without_any_vulkan_driver() {
+    let (dir, scene) = render_fixture();
+    let none = dir.path().join("no-driver.json");
+    let run = |backend: &str, out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_rangesim"))
+            .args([OsStr::new("render"), scene.as_os_str(), OsStr::new("--out"), out.as_os_str()])
+            .args(["--frames", "1", "-q", "--backend", backend])
+            .env("WGPU_BACKEND", "vulkan")
+            .env("VK_ICD_FILENAMES", &none)
+            .env("VK_DRIVER_FILES", &none)
+            .output()
+            .expect("the rangesim binary runs")
+    };
+    let gpu = run("gpu", &dir.path().join("gpu"));
+    let stderr = String::from_utf8_lossy(&gpu.stderr);
+    assert!(!gpu.status.success() && stderr.contains("mesa-vulkan-drivers"), "gpu without a driver: {stderr}");
+    for backend in ["cpu", "auto"] {
+        let out = dir.path().join(backend);
+        let r = run(backend, &out);
+        assert!(r.status.success(), "{backend} without a driver: {}", String::from_utf8_lossy(&r.stderr));
+        let manifest = read_json(&out.join("floor").join("manifest.json"));
+        assert_eq!(manifest["passes"], "cpu", "{backend}: {manifest}");
+        assert_eq!(manifest["backend"], "cpu");
+        let depth = rangesim::output::exr::read(&out.join("floor").join("cam").join("000000_depth.exr")).unwrap();
+        let centre = depth.data[12 * 32 + 16] as f64;
+        assert!((centre - 4.0).abs() <= 1e-5, "{backend}: centre depth {centre}, want 4");
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // cast
 //
