@@ -1,6 +1,8 @@
 //! Golden images: 64×48 camera renders of each shipped scene from its first sensor's pose at
-//! frame 0, compared with `golden/camera/<scene>_<plane>.exr` under tolerance. The WGSL
-//! traversal records/compares the goldens; the native CPU backend must match the same files.
+//! frame 0, compared with `golden/camera/<scene>_<plane>.exr` under tolerance, and each
+//! sensor's goldens of the room. The WGSL path (every pass and the cast on the device)
+//! records/compares the goldens; the native path (every pass a Rust twin, the CPU cast
+//! backend) must match the same files.
 //! Regenerate with `RANGESIM_UPDATE_GOLDEN=1 cargo test --test golden` and look at the PNGs.
 
 mod common;
@@ -35,8 +37,8 @@ fn planes(cam: &CameraConfig, f: CameraFrame) -> Vec<(&'static str, ImageF32, To
     ]
 }
 
-/// Checks `image` against golden `name`: the WGSL traversal may record it (with
-/// `RANGESIM_UPDATE_GOLDEN=1`), the CPU backend must match what is recorded.
+/// Checks `image` against golden `name`: the WGSL path may record it (with
+/// `RANGESIM_UPDATE_GOLDEN=1`), the native path must match what is recorded.
 fn record(failures: &mut Vec<String>, backend: Backend, name: &str, image: &ImageF32, tol: &Tolerance) {
     let r = match backend {
         Backend::Gpu => golden::check(name, image, tol),

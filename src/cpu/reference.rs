@@ -5,7 +5,7 @@ use glam::Vec3A;
 use obvhs::ray::{Ray, RayHit};
 
 use crate::accel::Accel;
-use crate::cast::Query;
+use crate::rays::Query;
 use crate::cpu::{facing_normal, intersect_triangle, RayShear};
 use crate::gpu::layout::{GpuHit, GpuRay};
 
