@@ -38,13 +38,13 @@ fn flat_walls_depth_and_quantisation() {
     assert!((1.0 / (full.fb() * 8.0) - 0.002874).abs() < 1e-5, "step at 1 m");
     assert!((4.0 / (full.fb() * 8.0) - 0.011494).abs() < 1e-5, "step at 2 m");
     let cfg = kinect_small();
-    for z in [1.0f32, 2.0, 3.0] {
-        let w = world(wall(z).to_vec(), vec![0, 0], vec![material("wall", 0.8)], Backend::Gpu);
+    for (backend, z) in PATHS.iter().flat_map(|&b| [1.0f32, 2.0, 3.0].map(|z| (b, z))) {
+        let w = world(wall(z).to_vec(), vec![0, 0], vec![material("wall", 0.8)], backend);
         let f = render_sl(&w, &cfg, Pose::IDENTITY, 1);
         let valid: Vec<f32> = f.depth.iter().zip(&f.valid).filter(|(_, v)| **v).map(|(d, _)| *d).collect();
-        assert!(valid.len() > f.depth.len() / 2, "z {z}: only {} valid pixels", valid.len());
+        assert!(valid.len() > f.depth.len() / 2, "{backend:?} z {z}: only {} valid pixels", valid.len());
         let m = median(valid.clone());
-        assert!((m - z).abs() < 0.01 * z, "z {z}: median {m}");
+        assert!((m - z).abs() < 0.01 * z, "{backend:?} z {z}: median {m}");
         // Every valid depth is 1/(d/fb + 1/z_ref) for a disparity d on the 1/8 px grid.
         for (&d, &disp) in f.depth.iter().zip(&f.disparity).filter(|(d, _)| d.is_finite()) {
             let q = disp * 8.0;
@@ -67,7 +67,7 @@ fn flat_walls_depth_and_quantisation() {
             let z_mid = 0.5 * (pair[0].1 + pair[1].1);
             let step = z_mid * z_mid / (cfg.fb() * 8.0);
             let gap = pair[0].1 - pair[1].1;
-            assert!((gap / step - 1.0).abs() < 0.02, "z {z}: step {gap} vs {step}");
+            assert!((gap / step - 1.0).abs() < 0.02, "{backend:?} z {z}: step {gap} vs {step}");
             adjacent += 1;
         }
         assert!(adjacent >= 1, "z {z}: no adjacent disparity levels to compare");
@@ -79,11 +79,17 @@ fn flat_walls_depth_and_quantisation() {
 /// Those pixels are invalid; there is no such band right of the box.
 #[test]
 fn projector_shadow_band_beside_a_box() {
+    for backend in PATHS {
+        shadow_band_beside_a_box(backend);
+    }
+}
+
+fn shadow_band_beside_a_box(backend: Backend) {
     let cfg = kinect_small();
     // Box face spans optical x from −0.1 to +0.1 m at 1 m (body y from +0.1 to −0.1).
     let face = quad(Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 0.1, 0.0), Vec3::new(0.0, 0.0, 0.3));
     let tris = [face, wall(2.0)].concat();
-    let w = world(tris, vec![0, 0, 0, 0], vec![material("white", 0.8)], Backend::Gpu);
+    let w = world(tris, vec![0, 0, 0, 0], vec![material("white", 0.8)], backend);
     let f = render_sl(&w, &cfg, Pose::IDENTITY, 1);
     // Under flood light (dense, large dots) the shadow is the only dark part of the wall.
     let mut flood_cfg = cfg.clone();
@@ -98,15 +104,15 @@ fn projector_shadow_band_beside_a_box() {
     let shadowed: Vec<usize> = (left_edge.saturating_sub(40)..left_edge).filter(|&x| flood.ir[px(x)] < 0.05).collect();
     assert!(
         (shadowed.len() as f64 - band).abs() <= 1.5,
-        "shadow band {} px wide ({shadowed:?}), expected {band:.1}",
+        "{backend:?}: shadow band {} px wide ({shadowed:?}), expected {band:.1}",
         shadowed.len()
     );
     // Shadowed pixels have no depth; the right side of the box has no shadow.
     let invalid_left = (left_edge - band as usize..left_edge).filter(|&x| !f.valid[px(x)]).count();
-    assert!(invalid_left as f64 >= band - 1.5, "{invalid_left} invalid pixels left of the box");
+    assert!(invalid_left as f64 >= band - 1.5, "{backend:?}: {invalid_left} invalid pixels left of the box");
     let right_edge = 94usize;
     let dark_right = (right_edge + 1..right_edge + 20).filter(|&x| flood.ir[px(x)] < 0.05).count();
-    assert!(dark_right <= 1, "no shadow on the projector's side: {dark_right}");
+    assert!(dark_right <= 1, "{backend:?}: no shadow on the projector's side: {dark_right}");
 }
 
 /// Outside the reported range (0.7–6 m) there is no valid depth: a wall at 8 m or 0.5 m is
@@ -114,11 +120,11 @@ fn projector_shadow_band_beside_a_box() {
 #[test]
 fn out_of_range_walls_are_invalid() {
     let cfg = kinect_small();
-    for z in [8.0f32, 0.5] {
-        let w = world(wall(z).to_vec(), vec![0, 0], vec![material("wall", 0.8)], Backend::Gpu);
+    for (backend, z) in PATHS.iter().flat_map(|&b| [8.0f32, 0.5].map(|z| (b, z))) {
+        let w = world(wall(z).to_vec(), vec![0, 0], vec![material("wall", 0.8)], backend);
         let f = render_sl(&w, &cfg, Pose::IDENTITY, 1);
         let valid = f.valid.iter().filter(|v| **v).count();
-        assert!(valid < f.valid.len() / 100, "z {z}: {valid} valid pixels");
+        assert!(valid < f.valid.len() / 100, "{backend:?} z {z}: {valid} valid pixels");
     }
 }
 
@@ -126,33 +132,39 @@ fn out_of_range_walls_are_invalid() {
 #[test]
 fn dark_far_walls_lose_depth() {
     let cfg = kinect_small();
-    let invalid = |rho: f32| {
-        let w = world(wall(3.5).to_vec(), vec![0, 0], vec![material("w", rho)], Backend::Gpu);
-        render_sl(&w, &cfg, Pose::IDENTITY, 1).valid.iter().filter(|v| !**v).count()
-    };
-    let (bright, dark) = (invalid(0.9), invalid(0.03));
-    assert!(dark > bright + 500, "invalid pixels: dark {dark}, bright {bright}");
+    for backend in PATHS {
+        let invalid = |rho: f32| {
+            let w = world(wall(3.5).to_vec(), vec![0, 0], vec![material("w", rho)], backend);
+            render_sl(&w, &cfg, Pose::IDENTITY, 1).valid.iter().filter(|v| !**v).count()
+        };
+        let (bright, dark) = (invalid(0.9), invalid(0.03));
+        assert!(dark > bright + 500, "{backend:?}: invalid pixels: dark {dark}, bright {bright}");
+    }
 }
 
 /// The same seed gives identical images; another seed another speckle.
 #[test]
 fn speckle_is_seeded() {
     let cfg = kinect_small();
-    let w = world(wall(1.5).to_vec(), vec![0, 0], vec![material("wall", 0.8)], Backend::Gpu);
-    let a = render_sl(&w, &cfg, Pose::IDENTITY, 3);
-    let b = render_sl(&w, &cfg, Pose::IDENTITY, 3);
-    let c = render_sl(&w, &cfg, Pose::IDENTITY, 4);
-    assert_eq!(a.ir, b.ir);
-    assert_eq!(
-        a.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-        b.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-    );
-    assert_ne!(a.ir, c.ir);
+    for backend in PATHS {
+        let w = world(wall(1.5).to_vec(), vec![0, 0], vec![material("wall", 0.8)], backend);
+        let a = render_sl(&w, &cfg, Pose::IDENTITY, 3);
+        let b = render_sl(&w, &cfg, Pose::IDENTITY, 3);
+        let c = render_sl(&w, &cfg, Pose::IDENTITY, 4);
+        assert_eq!(a.ir, b.ir);
+        assert_eq!(
+            a.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            b.depth.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        assert_ne!(a.ir, c.ir);
+    }
 }
 
-/// The CPU cast backend gives the same depth.
+/// Both paths (all WGSL; all native with the CPU cast) give the same depth on a box face in
+/// front of a wall: bit for bit except where a near tie of two correlations, a few ULP apart,
+/// falls differently (at most 1 pixel in 200, and then within 0.1 mm).
 #[test]
-fn backends_agree() {
+fn paths_agree_on_a_box_and_wall() {
     let cfg = kinect_small();
     let face = quad(Vec3::new(1.2, 0.2, 0.0), Vec3::new(0.0, 0.2, 0.0), Vec3::new(0.0, 0.0, 0.2));
     let tris = [face, wall(2.5)].concat();
@@ -209,17 +221,23 @@ fn direct_matching(cfg: &StructuredLightConfig, ir: &[f32], reference: &[f32]) -
     out
 }
 
-/// The GPU's matching (window sums of products per disparity, then the search per pixel,
+/// The shader's matching and its twin (window sums of products per disparity, then the search per pixel,
 /// chunk by chunk of rows) against [`direct_matching`] on a scene of several depths: a box face,
 /// a slanted board and a wall. Matching in chunks of 7 rows gives the same image.
 #[test]
 fn matching_equals_direct_ncc_in_any_chunking() {
+    for backend in PATHS {
+        matching_equals_direct_ncc(backend);
+    }
+}
+
+fn matching_equals_direct_ncc(backend: Backend) {
     use rangesim::sensor::structured_light::StructuredLight;
     let cfg = kinect_small();
     let face = quad(Vec3::new(1.2, 0.25, 0.0), Vec3::new(0.0, 0.2, 0.0), Vec3::new(0.0, 0.0, 0.2));
     let board = quad(Vec3::new(1.8, -0.4, 0.0), Vec3::new(0.3, 0.25, 0.0), Vec3::new(0.0, 0.0, 0.4));
     let tris = [face, board, wall(2.6)].concat();
-    let w = world(tris, vec![0; 6], vec![material("w", 0.7)], Backend::Cpu);
+    let w = world(tris, vec![0; 6], vec![material("w", 0.7)], backend);
     let trajectory = rangesim::pose::Trajectory::default();
     let ctx = frame_ctx(&w, Pose::IDENTITY, &trajectory);
     let mut sl = StructuredLight::new(w.engine, cfg.clone()).expect("structured light");
@@ -228,7 +246,10 @@ fn matching_equals_direct_ncc_in_any_chunking() {
     sl.set_chunk_rows(7);
     let chunked = sl.render(&ctx).expect("render in chunks");
     let same = |a: f32, b: f32| a.to_bits() == b.to_bits();
-    assert!(f.disparity.iter().zip(&chunked.disparity).all(|(a, b)| same(*a, *b)), "chunking changes the result");
+    assert!(
+        f.disparity.iter().zip(&chunked.disparity).all(|(a, b)| same(*a, *b)),
+        "{backend:?}: chunking changes the result"
+    );
     let want = direct_matching(&cfg, &f.ir, &reference);
     let (mut valid, mut agree, mut validity_differs) = (0, 0, 0);
     for (&got, &want) in f.disparity.iter().zip(&want) {
@@ -242,10 +263,10 @@ fn matching_equals_direct_ncc_in_any_chunking() {
         }
     }
     let n = f.disparity.len();
-    assert!(valid > n / 2, "only {valid} of {n} pixels matched");
+    assert!(valid > n / 2, "{backend:?}: only {valid} of {n} pixels matched");
     // Sums in another order round differently: a near tie may flip a threshold or a 1/8 px step.
-    assert!(validity_differs <= n / 500, "{validity_differs} pixels differ in validity");
-    assert!(agree >= valid - valid / 500, "{agree} of {valid} disparities agree");
+    assert!(validity_differs <= n / 500, "{backend:?}: {validity_differs} pixels differ in validity");
+    assert!(agree >= valid - valid / 500, "{backend:?}: {agree} of {valid} disparities agree");
 }
 
 /// Bad input: each names the file, the key and what is allowed.
@@ -277,4 +298,88 @@ fn bad_structured_light_parameters() {
         };
         assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
     }
+}
+
+/// The room scene and the pose of its Kinect at t = 0.
+fn room_kinect() -> (rangesim::scene::Scene, Pose) {
+    let cfg =
+        rangesim::config::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml").as_path())
+            .expect("room");
+    let spec = cfg.sensors.iter().find(|s| s.name == "kinect").expect("the room has a Kinect");
+    let pose = cfg.trajectory.pose_at(0.0).compose(&spec.mount);
+    (rangesim::render::load_scene(&cfg).expect("scene"), pose)
+}
+
+/// Renders the Kinect of the room on `w` at `width` × `height`, matching `chunk_rows` rows at
+/// a time.
+fn render_room(w: &World, pose: Pose, width: u32, height: u32, chunk_rows: u32) -> SlFrame {
+    use rangesim::sensor::structured_light::StructuredLight;
+    let cfg = StructuredLightConfig::kinect_v1().scaled(width, height);
+    let mut sl = StructuredLight::new(w.engine, cfg).expect("structured light");
+    sl.set_chunk_rows(chunk_rows);
+    let trajectory = rangesim::pose::Trajectory::default();
+    let mut ctx = frame_ctx(w, pose, &trajectory);
+    ctx.seed = 1;
+    sl.render(&ctx).expect("render")
+}
+
+/// Prints how each pass's dispatches compared (shown when a test fails).
+fn report(check: &rangesim::engine::TwinCheck) {
+    for d in check.diffs() {
+        if d.differing > 0 {
+            let worst = d
+                .samples
+                .iter()
+                .filter_map(|&(_, a, b)| Some((f32::from_bits(a) - f32::from_bits(b)).abs()).filter(|x| x.is_finite()))
+                .fold(0f32, f32::max);
+            eprintln!(
+                "{} binding {}: {} of {} words differ, max |Δ| {worst:e}",
+                d.label, d.binding, d.differing, d.words
+            );
+        }
+    }
+}
+
+use rangesim::sensor::structured_light::SlFrame;
+
+/// Every structured-light pass against its twin, dispatch by dispatch, on the room's Kinect at
+/// `width` × `height`, matched `chunk_rows` rows at a time. Exact, word for word, except the IR
+/// image: its noise draws go through `log` and `cos`, which lavapipe and Rust's libm round a
+/// few ULP apart (≤ 2e-7 on values of 0.02..2). The rays, the reference and its norms, the
+/// window sums and the search are the shader's arithmetic in the shader's order, so they are
+/// bit-exact (each pass runs on the device's inputs, so the IR's ULPs never reach matching).
+fn twins_match_in_room(width: u32, height: u32, chunk_rows: u32) {
+    let (scene, pose) = room_kinect();
+    let (w, check) = checked_world_of(scene);
+    let f = render_room(&w, pose, width, height, chunk_rows);
+    report(check);
+    let valid = f.valid.iter().filter(|v| **v).count();
+    assert!(valid > f.valid.len() / 8, "the Kinect sees the room: {valid} valid pixels");
+    assert_twins(
+        check,
+        &[
+            ("rangesim.structured_light.rays", 0.0, 0.0, 0),
+            ("rangesim.structured_light.shadow_rays", 0.0, 0.0, 0),
+            ("rangesim.structured_light.ir", 2e-7, 1e-6, 0),
+            ("rangesim.structured_light.reference", 0.0, 0.0, 0),
+            ("rangesim.structured_light.reference_norms", 0.0, 0.0, 0),
+            ("rangesim.structured_light.correlate", 0.0, 0.0, 0),
+            ("rangesim.structured_light.match", 0.0, 0.0, 0),
+        ],
+    );
+}
+
+/// [`twins_match_in_room`] at 160 × 120 in chunks of 37 rows (chunks start mid-image, the last
+/// is short).
+#[test]
+fn structured_light_twins_match_wgsl() {
+    twins_match_in_room(160, 120, 37);
+}
+
+/// [`twins_match_in_room`] at half the device's size, 320 × 240, in the chunks the sensor
+/// picks (the full 640 × 480 holds too, but checking copies every binding around every
+/// dispatch: half a minute on lavapipe).
+#[test]
+fn structured_light_twins_match_wgsl_half_size() {
+    twins_match_in_room(320, 240, u32::MAX);
 }

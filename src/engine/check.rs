@@ -11,7 +11,7 @@ use crate::gpu::context::Binding;
 use crate::gpu::Gpu;
 
 /// Differing words kept per binding (the count is always exact).
-const KEPT: usize = 4096;
+const KEPT: usize = 1 << 18;
 
 /// How one dispatch's read-write binding compared.
 #[derive(Debug, Clone)]

@@ -1,38 +1,488 @@
-//! Twin of `shaders/structured_light.wgsl`.
+//! Twin of `shaders/structured_light.wgsl`: camera rays, visibility rays toward the dot
+//! projector, the IR image, the reference image and its window norms, and block matching.
+//!
+//! Matching is where the time goes (every row × disparity × column × window), so its two passes
+//! are laid out for the host's vector units while keeping the shader's arithmetic: `correlate`
+//! runs one row at a time with the disparities as the vector lanes (the shader's invocations
+//! of one row), each lane summing its column and its ring of column sums in the shader's order,
+//! so the window sums are the shader's bit for bit; `match_blocks` takes the IR window
+//! statistics of a whole row with the pixels as lanes (again in the shader's order) and the
+//! correlations of one pixel with the disparities as lanes.
 
+use rayon::prelude::*;
+
+use super::projector::shadow_ray_to;
+use super::{normalize, v3, xyz};
+use crate::cpu::rng::{rng_key, rng_normal};
 use crate::engine::CpuBinding;
+use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuSlParams, NO_HIT};
 
-/// `make_rays`.
-pub fn make_rays(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of structured_light.make_rays")
+/// Disparities one search can hold, as `MAX_DISPARITIES` in the shader.
+const MAX_DISPARITIES: i32 = 256;
+
+/// Vector lanes of the matching kernels (one AVX-512 register of f32).
+const LANES: usize = 16;
+
+/// Runs `$body` compiled for AVX-512 (or AVX2) when the CPU has it, else for the baseline: the
+/// kernels are plain loops the compiler vectorises for whichever set it compiles them for. No
+/// FMA contraction happens in Rust, so every variant computes the same bits.
+macro_rules! with_isa {
+    ($name:ident ( $($arg:ident : $ty:ty),* ) $body:block) => {
+        fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn body($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+                unsafe fn avx512($($arg: $ty),*) { body($($arg),*) }
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2($($arg: $ty),*) { body($($arg),*) }
+                if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512vl")
+                    && std::is_x86_feature_detected!("avx512dq") && std::is_x86_feature_detected!("avx512bw")
+                {
+                    // SAFETY: the CPU has the features the variant is compiled for.
+                    return unsafe { avx512($($arg),*) };
+                }
+                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                    // SAFETY: as above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            body($($arg),*)
+        }
+    };
 }
 
-/// `make_shadow_rays`.
-pub fn make_shadow_rays(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of structured_light.make_shadow_rays")
+/// `make_rays`: bindings (params, rays, …).
+pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
+    let sl: GpuSlParams = b[0].uniform();
+    let count = (sl.width * sl.height) as usize;
+    let f = sl.intrinsics;
+    b[1].slice_mut::<GpuRay>()[..count].par_iter_mut().enumerate().for_each(|(i, r)| {
+        let i = i as u32;
+        let x = ((i % sl.width) as f32 + 0.5 - f[2]) / f[0];
+        let y = ((i / sl.width) as f32 + 0.5 - f[3]) / f[1];
+        let d = normalize(xyz(sl.axis_x) * x + xyz(sl.axis_y) * y + xyz(sl.axis_z));
+        *r = GpuRay::new([sl.origin[0], sl.origin[1], sl.origin[2]], d.to_array(), 0.0, f32::INFINITY);
+    });
 }
 
-/// `shade`.
-pub fn shade(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of structured_light.shade")
+/// `make_shadow_rays`: bindings (params, rays, hits, materials, shadows, …).
+pub fn make_shadow_rays(_n: u32, b: &mut [CpuBinding]) {
+    let [params, rays, hits, _, shadows, ..] = b else { panic!("structured-light group has 11 bindings") };
+    let sl: GpuSlParams = params.uniform();
+    let count = (sl.width * sl.height) as usize;
+    let (rays, hits) = (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count]);
+    let towards = xyz(sl.projector);
+    shadows.slice_mut::<GpuRay>()[..count]
+        .par_iter_mut()
+        .zip(rays.par_iter().zip(hits))
+        .for_each(|(s, (r, h))| *s = shadow_ray_to(r, h, towards));
 }
 
-/// `make_reference`.
-pub fn make_reference(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of structured_light.make_reference")
+/// WGSL's `mix(a, b, t)`: `a·(1 − t) + b·t`.
+#[inline(always)]
+fn mix(a: f32, b: f32, t: f32) -> f32 {
+    a * (1.0 - t) + b * t
 }
 
-/// `reference_norms`.
-pub fn reference_norms(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of structured_light.reference_norms")
+/// Bilinear sample of the pattern at projector pixel coordinates (u, v), as `sample_pattern`.
+#[inline]
+pub fn sample_pattern(sl: &GpuSlParams, pattern: &[f32], u: f32, v: f32) -> f32 {
+    let x = u - 0.5;
+    let y = v - 0.5;
+    if x < 0.0 || y < 0.0 || x > (sl.width - 1) as f32 || y > (sl.height - 1) as f32 {
+        return 0.0;
+    }
+    let x0 = x.floor() as u32;
+    let y0 = y.floor() as u32;
+    let x1 = (x0 + 1).min(sl.width - 1);
+    let y1 = (y0 + 1).min(sl.height - 1);
+    let fx = x - x0 as f32;
+    let fy = y - y0 as f32;
+    let w = sl.width;
+    let p = |x: u32, y: u32| pattern[(y * w + x) as usize];
+    let top = mix(p(x0, y0), p(x1, y0), fx);
+    let bottom = mix(p(x0, y1), p(x1, y1), fx);
+    mix(top, bottom, fy)
 }
 
-/// `correlate`.
-pub fn correlate(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of structured_light.correlate")
+/// The IR value of pixel `i`: pattern × reflectivity × cos / d², ambient, shot and read noise.
+#[inline]
+fn ir_pixel(
+    sl: &GpuSlParams,
+    i: u32,
+    ray: &GpuRay,
+    h: &GpuHit,
+    shadow: &GpuHit,
+    materials: &[GpuMaterial],
+    pattern: &[f32],
+) -> f32 {
+    let mut signal = 0.0;
+    if h.prim != NO_HIT && shadow.prim == NO_HIT {
+        let p = v3(ray.origin) + v3(ray.dir) * h.t;
+        let q = p - xyz(sl.projector);
+        let zp = q.dot(xyz(sl.axis_z));
+        if zp > 0.0 {
+            let f = sl.intrinsics;
+            let u = f[0] * q.dot(xyz(sl.axis_x)) / zp + f[2];
+            let v = f[1] * q.dot(xyz(sl.axis_y)) / zp + f[3];
+            let dist2 = q.dot(q);
+            let cos_p = v3(h.normal).dot(q).abs() / dist2.sqrt();
+            signal = sl.gain * sample_pattern(sl, pattern, u, v) * materials[h.material as usize].reflectivity * cos_p
+                / dist2;
+        }
+    }
+    let key = rng_key(sl.seed, sl.frame, sl.sensor, i);
+    let clean = signal + sl.ambient;
+    let noise = (sl.shot_k * clean).sqrt() * rng_normal(key, 0) + sl.read_noise * rng_normal(key, 1);
+    (clean + noise).max(0.0)
 }
 
-/// `match_blocks`.
-pub fn match_blocks(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of structured_light.match_blocks")
+/// `shade`: bindings (params, rays, hits, materials, shadows, shadow_hits, pattern, ir, …).
+pub fn shade(_n: u32, b: &mut [CpuBinding]) {
+    let [params, rays, hits, materials, _, shadow_hits, pattern, ir, ..] = b else {
+        panic!("structured-light group has 11 bindings")
+    };
+    let sl: GpuSlParams = params.uniform();
+    let count = (sl.width * sl.height) as usize;
+    let (rays, hits, shadow_hits) =
+        (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count], &shadow_hits.slice::<GpuHit>()[..count]);
+    let (materials, pattern) = (materials.slice::<GpuMaterial>(), pattern.slice::<f32>());
+    ir.slice_mut::<f32>()[..count].par_iter_mut().enumerate().for_each(|(i, out)| {
+        *out = ir_pixel(&sl, i as u32, &rays[i], &hits[i], &shadow_hits[i], materials, pattern);
+    });
+}
+
+/// `make_reference`: bindings (params, …, pattern, ir, reference, …).
+pub fn make_reference(_n: u32, b: &mut [CpuBinding]) {
+    let [params, _, _, _, _, _, pattern, _, reference, ..] = b else {
+        panic!("structured-light group has 11 bindings")
+    };
+    let sl: GpuSlParams = params.uniform();
+    let count = (sl.width * sl.height) as usize;
+    let pattern = pattern.slice::<f32>();
+    reference.slice_mut::<[f32; 4]>()[..count].par_iter_mut().enumerate().for_each(|(i, r)| {
+        let i = i as u32;
+        let u = (i % sl.width) as f32 + 0.5;
+        let v = (i / sl.width) as f32 + 0.5;
+        *r = [sample_pattern(&sl, pattern, u - sl.fb / sl.ref_z, v), 0.0, 0.0, 0.0];
+    });
+}
+
+/// `reference_norms`: bindings (params, …, reference, …). Writes the window norm and sum of
+/// every interior pixel (each invocation reads only `.x`, which no invocation writes).
+pub fn reference_norms(_n: u32, b: &mut [CpuBinding]) {
+    let sl: GpuSlParams = b[0].uniform();
+    let (w, h, hw) = (sl.width as i32, sl.height as i32, sl.half_window as i32);
+    let count = (w * h) as usize;
+    let reference = b[8].slice_mut::<[f32; 4]>();
+    let r: Vec<f32> = reference[..count].iter().map(|p| p[0]).collect();
+    let n = ((2 * hw + 1) * (2 * hw + 1)) as f32;
+    reference[..count].par_chunks_mut(w as usize).enumerate().for_each(|(y, row)| {
+        let y = y as i32;
+        if y < hw || y >= h - hw {
+            return;
+        }
+        for x in hw..w - hw {
+            let mut s = 0.0f32;
+            let mut ss = 0.0f32;
+            for dy in -hw..=hw {
+                for dx in -hw..=hw {
+                    let v = r[((y + dy) * w + x + dx) as usize];
+                    s += v;
+                    ss += v * v;
+                }
+            }
+            let p = &mut row[x as usize];
+            p[1] = (ss - s * s / n).max(0.0).sqrt();
+            p[2] = s;
+        }
+    });
+}
+
+/// Disparities searched, as `disparities()`.
+fn disparities(sl: &GpuSlParams) -> usize {
+    (sl.disp_max - sl.disp_min + 1) as usize
+}
+
+/// The reference of image rows `rows` (`.x`) mirrored and zero-padded by `pad` on each side:
+/// row `y`'s element `w − 1 + pad − c` is the reference at column `c` (0 outside the image),
+/// so the reference at column `c − d` for consecutive disparities `d` is contiguous.
+fn mirrored_reference(sl: &GpuSlParams, reference: &[[f32; 4]], rows: std::ops::Range<usize>, pad: usize) -> Vec<f32> {
+    let w = sl.width as usize;
+    let len = w + 2 * pad;
+    let mut out = vec![0f32; rows.len() * len];
+    out.par_chunks_mut(len).zip(rows).for_each(|(o, y)| {
+        for (c, r) in reference[y * w..(y + 1) * w].iter().enumerate() {
+            o[w - 1 + pad - c] = r[0];
+        }
+    });
+    out
+}
+
+with_isa!(correlate_row(
+    sl: &GpuSlParams,
+    y: usize,
+    ir: &[f32],
+    mirrored: &[f32],
+    mirrored_y0: usize,
+    pad: usize,
+    ring: &mut [f32],
+    out: &mut [f32]
+) {
+    let (w, hw) = (sl.width as usize, sl.half_window as usize);
+    let win = 2 * hw + 1;
+    let nd = disparities(sl);
+    let ndp = nd.div_ceil(LANES) * LANES;
+    let len = w + 2 * pad;
+    // Lane k of column c reads the mirrored row at w − 1 + pad − c + disp_min + k.
+    let base = (w - 1 + pad) as isize + sl.disp_min as isize;
+    for c in 0..w {
+        // Column c's products at every disparity, summed over the window's rows in order.
+        let slot = &mut ring[(c % win) * ndp..(c % win + 1) * ndp];
+        let j0 = (base - c as isize) as usize;
+        for (kb, acc_out) in slot.chunks_exact_mut(LANES).enumerate() {
+            let mut acc = [0f32; LANES];
+            for dy in 0..win {
+                let yy = y + dy - hw;
+                let a = ir[yy * w + c];
+                let m = (yy - mirrored_y0) * len + j0 + kb * LANES;
+                let r: &[f32; LANES] = mirrored[m..m + LANES].try_into().unwrap();
+                for l in 0..LANES {
+                    acc[l] += a * r[l];
+                }
+            }
+            acc_out.copy_from_slice(&acc);
+        }
+        // Column c completes the window of pixel x = c − hw.
+        if c < 2 * hw {
+            continue;
+        }
+        let x = (c - hw) as i32;
+        let k_lo = (x + hw as i32 - w as i32 + 1 - sl.disp_min).max(0);
+        let k_hi = (x - hw as i32 - sl.disp_min).min(nd as i32 - 1);
+        if k_lo > k_hi {
+            continue;
+        }
+        let dst = &mut out[x as usize * nd..(x as usize + 1) * nd];
+        for kb in 0..ndp / LANES {
+            let mut sum = [0f32; LANES];
+            for j in 0..win {
+                let r: &[f32; LANES] = ring[j * ndp + kb * LANES..j * ndp + (kb + 1) * LANES].try_into().unwrap();
+                for l in 0..LANES {
+                    sum[l] += r[l];
+                }
+            }
+            let lo = (kb * LANES).max(k_lo as usize);
+            let hi = ((kb + 1) * LANES).min(k_hi as usize + 1);
+            if lo < hi {
+                dst[lo..hi].copy_from_slice(&sum[lo - kb * LANES..hi - kb * LANES]);
+            }
+        }
+    }
+});
+
+/// `correlate`: bindings (params, …, ir, reference, depth, cross). Σ ir · reference over the
+/// window of every pixel of the chunk at every disparity. One task per row; within it the
+/// disparities are the lanes, each running the shader's invocation (column sums in the order
+/// of the window's rows, the ring of the last `win` columns summed in ring order).
+pub fn correlate(_n: u32, b: &mut [CpuBinding]) {
+    let [params, _, _, _, _, _, _, ir, reference, _, cross] = b else {
+        panic!("structured-light group has 11 bindings")
+    };
+    let sl: GpuSlParams = params.uniform();
+    let (w, h, hw) = (sl.width as usize, sl.height as usize, sl.half_window as usize);
+    let nd = disparities(&sl);
+    let ndp = nd.div_ceil(LANES) * LANES;
+    let (ir, reference) = (ir.slice::<f32>(), reference.slice::<[f32; 4]>());
+    let (row0, rows) = (sl.row0 as usize, sl.rows as usize);
+    let y0 = row0.max(hw);
+    let y1 = (row0 + rows).min(h.saturating_sub(hw));
+    if y0 >= y1 {
+        return;
+    }
+    let pad = (sl.disp_min.unsigned_abs() + sl.disp_max.unsigned_abs()) as usize + ndp + 1;
+    let mirrored = mirrored_reference(&sl, reference, y0 - hw..y1 + hw, pad);
+    let cross = cross.slice_mut::<f32>();
+    cross[(y0 - row0) * w * nd..(y1 - row0) * w * nd].par_chunks_mut(w * nd).enumerate().for_each_init(
+        || vec![0f32; (2 * hw + 1) * ndp],
+        |ring, (r, out)| correlate_row(&sl, y0 + r, ir, &mirrored, y0 - hw, pad, ring, out),
+    );
+}
+
+/// The normalised cross-correlation from a window sum, as `ncc`: with the IR window made
+/// zero-mean, Σ a'·r = Σ a·r − ā·Σr.
+#[inline(always)]
+fn ncc(cross: f32, mean_a: f32, norm_a: f32, ref_norm: f32, ref_sum: f32) -> f32 {
+    (cross - mean_a * ref_sum) / (norm_a * ref_norm).max(1e-20)
+}
+
+/// Per-row scratch of `match_blocks`.
+#[derive(Default)]
+struct MatchScratch {
+    /// IR window sum, then mean, per column.
+    mean: Vec<f32>,
+    /// Sum of squared deviations, then the norm, per column.
+    norm: Vec<f32>,
+    /// The row's reference norms and sums, mirrored (`w − 1 − x` holds column x).
+    ref_norm: Vec<f32>,
+    ref_sum: Vec<f32>,
+    /// One pixel's correlations.
+    ncc: Vec<f32>,
+}
+
+/// Largest of `v` and `init` as the shader's scan finds it (`if v > best`), over lanes.
+#[inline(always)]
+fn lane_max(v: &[f32], init: f32) -> f32 {
+    let mut acc = [init; LANES];
+    let mut chunks = v.chunks_exact(LANES);
+    for c in &mut chunks {
+        for l in 0..LANES {
+            acc[l] = if c[l] > acc[l] { c[l] } else { acc[l] };
+        }
+    }
+    let mut m = init;
+    for &x in acc.iter().chain(chunks.remainder()) {
+        m = if x > m { x } else { m };
+    }
+    m
+}
+
+with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4]], cross: &[f32], s: &mut MatchScratch, out: &mut [[f32; 4]]) {
+    let (w, h, hw) = (sl.width as i32, sl.height as i32, sl.half_window as i32);
+    let nd = disparities(sl);
+    let yi = y as i32;
+    let invalid = [f32::NAN, f32::NAN, 0.0, 0.0];
+    if yi < hw || yi >= h - hw {
+        out.fill(invalid);
+        return;
+    }
+    let (wu, hwu, win) = (w as usize, hw as usize, (2 * hw + 1) as usize);
+    // The IR window's mean and the norm of its zero-mean values, for every column at once.
+    s.mean.clear();
+    s.mean.resize(wu, 0.0);
+    s.norm.clear();
+    s.norm.resize(wu, 0.0);
+    let xs = hwu..wu - hwu;
+    for dy in 0..win {
+        let row = &ir[(y + dy - hwu) * wu..(y + dy - hwu + 1) * wu];
+        for dx in 0..win {
+            let src = &row[dx..dx + xs.len()];
+            for (m, v) in s.mean[xs.clone()].iter_mut().zip(src) {
+                *m += v;
+            }
+        }
+    }
+    let n = (win * win) as f32;
+    for m in &mut s.mean[xs.clone()] {
+        *m /= n;
+    }
+    for dy in 0..win {
+        let row = &ir[(y + dy - hwu) * wu..(y + dy - hwu + 1) * wu];
+        for dx in 0..win {
+            let src = &row[dx..dx + xs.len()];
+            for ((ss, v), m) in s.norm[xs.clone()].iter_mut().zip(src).zip(&s.mean[xs.clone()]) {
+                let a = v - m;
+                *ss += a * a;
+            }
+        }
+    }
+    for ss in &mut s.norm[xs.clone()] {
+        *ss = ss.sqrt();
+    }
+    s.ref_norm.clear();
+    s.ref_sum.clear();
+    let ref_row = &reference[y * wu..(y + 1) * wu];
+    s.ref_norm.extend(ref_row.iter().rev().map(|r| r[1]));
+    s.ref_sum.extend(ref_row.iter().rev().map(|r| r[2]));
+    for (x, o) in out.iter_mut().enumerate() {
+        let xi = x as i32;
+        let d_lo = sl.disp_min.max(xi + hw - w + 1);
+        let d_hi = sl.disp_max.min(xi - hw).min(d_lo + MAX_DISPARITIES - 1);
+        if xi < hw || xi >= w - hw || d_lo > d_hi {
+            *o = invalid;
+            continue;
+        }
+        let (mean, norm_a) = (s.mean[x], s.norm[x]);
+        let k_lo = (d_lo - sl.disp_min) as usize;
+        let count = (d_hi - d_lo + 1) as usize;
+        // Correlation at d = d_lo + j; the reference pixel y·w + x − d is mirrored index
+        // w − 1 − x + d.
+        let j0 = (w - 1 - xi + d_lo) as usize;
+        let sums = &cross[x * nd + k_lo..x * nd + k_lo + count];
+        s.ncc.clear();
+        s.ncc.extend(
+            sums.iter()
+                .zip(&s.ref_norm[j0..j0 + count])
+                .zip(&s.ref_sum[j0..j0 + count])
+                .map(|((&c, &rn), &rs)| ncc(c, mean, norm_a, rn, rs)),
+        );
+        let v = &s.ncc[..];
+        let m = lane_max(v, -2.0);
+        // The first disparity reaching the maximum (the scan keeps the first of equals).
+        let kb = if m > -2.0 { v.iter().position(|&c| c == m).unwrap_or(0) } else { 0 };
+        let best = if m > -2.0 { v[kb] } else { -2.0 };
+        let best_d = d_lo + kb as i32;
+        let second = lane_max(&v[..kb.saturating_sub(1)], -2.0).max(lane_max(v.get(kb + 2..).unwrap_or(&[]), -2.0));
+        let mut r = [f32::NAN, f32::NAN, best, 0.0];
+        // At the ends of the search range the true match may lie outside it.
+        if best < sl.ncc_min || best - second < sl.ncc_margin || best_d == d_lo || best_d == d_hi {
+            *o = r;
+            continue;
+        }
+        let (cm, cp) = (v[kb - 1], v[kb + 1]);
+        let den = cm - 2.0 * best + cp;
+        let mut off = 0.0;
+        if den < 0.0 {
+            off = (0.5 * (cm - cp) / den).clamp(-0.5, 0.5);
+        }
+        let disp = ((best_d as f32 + off) * sl.subpixel).round_ties_even() / sl.subpixel;
+        let inv_z = disp / sl.fb + 1.0 / sl.ref_z;
+        let mut z = f32::INFINITY;
+        if inv_z > 0.0 {
+            z = 1.0 / inv_z;
+        }
+        if z < sl.min_depth {
+            z = f32::NEG_INFINITY;
+        } else if z > sl.max_depth {
+            z = f32::INFINITY;
+        }
+        r = [z, disp, best, if z > -1e30 && z < 1e30 { 1.0 } else { 0.0 }];
+        *o = r;
+    }
+});
+
+/// `match_blocks`: bindings (params, …, ir, reference, depth, cross). Per pixel of the chunk:
+/// the best disparity, its runner-up at least 2 px away, the parabolic sub-pixel fit on the
+/// 1/8 px grid and the depth. One task per row.
+pub fn match_blocks(_n: u32, b: &mut [CpuBinding]) {
+    let [params, _, _, _, _, _, _, ir, reference, depth, cross] = b else {
+        panic!("structured-light group has 11 bindings")
+    };
+    let sl: GpuSlParams = params.uniform();
+    let (w, nd) = (sl.width as usize, disparities(&sl));
+    let (row0, rows) = (sl.row0 as usize, sl.rows as usize);
+    let (ir, reference, cross) = (ir.slice::<f32>(), reference.slice::<[f32; 4]>(), cross.slice::<f32>());
+    depth.slice_mut::<[f32; 4]>()[row0 * w..(row0 + rows) * w]
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each_init(MatchScratch::default, |s, (r, out)| {
+            match_row(&sl, row0 + r, ir, reference, &cross[r * w * nd..(r + 1) * w * nd], s, out)
+        });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lane maximum is the shader's scan: strict `>` from the initial value, NaN skipped.
+    #[test]
+    fn lane_max_is_the_scan() {
+        let v: Vec<f32> = (0..37).map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0).collect();
+        let scan = v.iter().fold(-2.0f32, |b, &x| if x > b { x } else { b });
+        assert_eq!(lane_max(&v, -2.0), scan);
+        assert_eq!(lane_max(&[], -2.0), -2.0);
+        assert_eq!(lane_max(&[f32::NAN, -3.0], -2.0), -2.0);
+    }
 }
