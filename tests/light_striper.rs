@@ -6,7 +6,6 @@ mod common;
 
 use common::*;
 use glam::DVec3;
-use rangesim::cast::Backend;
 use rangesim::sensor::light_striper::{LightStriper, LightStriperConfig};
 
 #[test]
@@ -18,7 +17,7 @@ fn profile_of_floor_step_and_hole() {
     let mut striper = LightStriperConfig::default();
     striper.baseline_m = 0.1;
     striper.stripe_pitch_deg = 20.0;
-    for backend in [Backend::Gpu, Backend::Cpu] {
+    for backend in PATHS {
         let w = world_of(rangesim::render::load_scene(&cfg).expect("scene"), backend);
         let ls = LightStriper::new(w.engine, striper.clone()).expect("striper");
         let traj = rangesim::pose::Trajectory::default();
@@ -69,5 +68,87 @@ fn profile_of_floor_step_and_hole() {
             assert!((p.row[0] as f64 - row).abs() < 1.0, "{backend:?} column {c}: row {} vs {row}", p.row[0]);
         }
         assert!(floor > 100 && step > 10 && pit > 5, "{backend:?}: floor {floor}, step {step}, pit {pit} columns");
+    }
+}
+
+/// The step-and-hole scene, its striper's pose and a striper configured as the scene's.
+fn step_and_hole() -> (rangesim::scene::Scene, rangesim::pose::Pose, LightStriperConfig) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/step_and_hole.toml");
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let pose = cfg.trajectory.pose_at(0.0).compose(&cfg.sensors[0].mount);
+    let mut striper = LightStriperConfig::default();
+    striper.baseline_m = 0.1;
+    striper.stripe_pitch_deg = 20.0;
+    (rangesim::render::load_scene(&cfg).expect("scene"), pose, striper)
+}
+
+fn render(
+    w: &World,
+    pose: rangesim::pose::Pose,
+    striper: &LightStriperConfig,
+) -> rangesim::sensor::light_striper::StripeFrame {
+    let ls = LightStriper::new(w.engine, striper.clone()).expect("striper");
+    let traj = rangesim::pose::Trajectory::default();
+    let mut ctx = frame_ctx(w, pose, &traj);
+    ctx.seed = 1;
+    ls.render(&ctx).expect("render")
+}
+
+/// Every light-striper pass against its twin on `scenes/step_and_hole.toml`. The rays and
+/// shadow rays are the shader's arithmetic: exact. The image goes through `exp` and the noise
+/// draw's `log` and `cos`, which lavapipe and Rust's libm round a few ULP apart (≤ 6e-8 on
+/// values up to ~1; allowed 1e-7 + 1e-6·|x|). The
+/// extraction (a scan, a 5-row centroid, the ray–plane intersection) is exact.
+#[test]
+fn light_striper_twins_match_wgsl() {
+    let (scene, pose, striper) = step_and_hole();
+    let (w, check) = checked_world_of(scene);
+    let f = render(&w, pose, &striper);
+    assert!(f.profile.iter().filter(|p| p.point[3].is_finite()).count() > 200, "the stripe is seen");
+    for d in check.diffs() {
+        if d.differing > 0 {
+            let worst = d
+                .samples
+                .iter()
+                .map(|&(_, a, b)| (f32::from_bits(a) - f32::from_bits(b)).abs())
+                .filter(|x| x.is_finite())
+                .fold(0f32, f32::max);
+            eprintln!(
+                "{} binding {}: {} of {} words differ, max |Δ| {worst:e}",
+                d.label, d.binding, d.differing, d.words
+            );
+        }
+    }
+    assert_twins(
+        check,
+        &[
+            ("rangesim.light_striper.rays", 0.0, 0.0, 0),
+            ("rangesim.light_striper.shadow_rays", 0.0, 0.0, 0),
+            ("rangesim.light_striper.image", 1e-7, 1e-6, 0),
+            ("rangesim.light_striper.extract", 0.0, 0.0, 0),
+        ],
+    );
+}
+
+/// Both paths give the same frame: the same columns have a stripe, and the image, the points,
+/// rows and peaks agree to float rounding. The two casts (WGSL and native) differ by a few ULP
+/// in t, and the image and the centroid inherit that: measured ≤ 7.2e-6 in the image, 5.3e-6 m
+/// in the points, 6.1e-5 px in the rows; allowed 2e-5, 2e-5 m and 2e-4 px.
+#[test]
+fn light_striper_paths_agree() {
+    let (scene, pose, striper) = step_and_hole();
+    let frames: Vec<_> = PATHS.iter().map(|&b| render(&world_of(scene.clone(), b), pose, &striper)).collect();
+    let (g, c) = (&frames[0], &frames[1]);
+    let worst_image = g.image.iter().zip(&c.image).map(|(a, b)| (a - b).abs()).fold(0f32, f32::max);
+    assert!(worst_image <= 2e-5, "image differs by {worst_image}");
+    for (col, (a, b)) in g.profile.iter().zip(&c.profile).enumerate() {
+        assert_eq!(a.point[3].is_finite(), b.point[3].is_finite(), "column {col}: stripe on one path only");
+        assert!((a.row[1] - b.row[1]).abs() <= 2e-5, "column {col}: peak {} vs {}", a.row[1], b.row[1]);
+        if a.point[3].is_finite() {
+            for k in 0..4 {
+                assert!((a.point[k] - b.point[k]).abs() <= 2e-5, "column {col}: point {:?} vs {:?}", a.point, b.point);
+            }
+            assert!((a.row[0] - b.row[0]).abs() <= 2e-4, "column {col}: row {} vs {}", a.row[0], b.row[0]);
+        }
     }
 }

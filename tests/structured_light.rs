@@ -161,8 +161,8 @@ fn speckle_is_seeded() {
 }
 
 /// Both paths (all WGSL; all native with the CPU cast) give the same depth on a box face in
-/// front of a wall: bit for bit except where a near tie of two correlations, a few ULP apart,
-/// falls differently (at most 1 pixel in 200, and then within 0.1 mm).
+/// front of a wall: bit for bit or within 0.1 mm, except at fewer than 1 pixel in 200 where a
+/// near tie of two correlations, a few ULP apart, falls differently.
 #[test]
 fn paths_agree_on_a_box_and_wall() {
     let cfg = kinect_small();
@@ -382,4 +382,38 @@ fn structured_light_twins_match_wgsl() {
 #[test]
 fn structured_light_twins_match_wgsl_half_size() {
     twins_match_in_room(320, 240, u32::MAX);
+}
+
+/// Both paths render the room's Kinect at 640 × 480 alike. The IR images agree within 1e-5
+/// except where the two casts (a few ULP apart) disagree on a ray grazing an edge or on a
+/// shadow ray's visibility (measured 298 pixels of 307 200; allowed 1 in 500). Matching is
+/// bit-exact on equal inputs, so the disparities, quantised to 1/8 px, differ only where those
+/// ULPs tip a near tie: a threshold, the runner-up's margin or a 1/8 px rounding (measured 27
+/// pixels differ in validity and 18 of 93 064 valid pixels in disparity; allowed 1 in 5000
+/// and 1 in 2000).
+#[test]
+fn structured_light_paths_agree_in_room() {
+    let (scene, pose) = room_kinect();
+    let frames: Vec<_> =
+        PATHS.iter().map(|&b| render_room(&world_of(scene.clone(), b), pose, 640, 480, u32::MAX)).collect();
+    let (g, c) = (&frames[0], &frames[1]);
+    let n = g.ir.len();
+    let ir_differ = g.ir.iter().zip(&c.ir).filter(|(a, b)| (*a - *b).abs() > 1e-5).count();
+    assert!(ir_differ <= n / 500, "{ir_differ} of {n} IR pixels differ by more than 1e-5");
+    let valid = g.valid.iter().filter(|v| **v).count();
+    assert!(valid > n / 4, "only {valid} of {n} pixels valid");
+    let validity = g.valid.iter().zip(&c.valid).filter(|(a, b)| a != b).count();
+    assert!(validity <= n / 5000, "{validity} of {n} pixels differ in validity");
+    let both = |a: &f32, b: &f32| !a.is_nan() && !b.is_nan();
+    let disparity = g.disparity.iter().zip(&c.disparity).filter(|(a, b)| both(a, b) && a != b).count();
+    assert!(disparity <= valid / 2000, "{disparity} of {valid} disparities differ");
+    // Equal disparities give equal depths, bit for bit.
+    for ((dg, dc), (pg, pc)) in g.depth.iter().zip(&c.depth).zip(g.disparity.iter().zip(&c.disparity)) {
+        if pg.to_bits() == pc.to_bits() {
+            assert!(
+                dg.to_bits() == dc.to_bits() || (dg.is_nan() && dc.is_nan()),
+                "depth {dg} vs {dc} at disparity {pg}"
+            );
+        }
+    }
 }
