@@ -9,7 +9,7 @@
 //! clouds (PLY, PCD, KITTI) agree bit for bit, the PCD header is what PCL reads, the distances
 //! match the cube analytically, firing times follow the scan, the range images have the
 //! rings × columns shape and hold the point distances, rings are ranked by elevation, and the
-//! manifest describes each lidar.
+//! manifest describes each lidar. Both paths (WGSL passes, native twins) write the same points.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -643,5 +643,31 @@ fn manifest_describes_the_lidars() {
         let got: Vec<f64> =
             vlp["ring_elevations_deg"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         assert_eq!(got, want, "{backend}: VLP-16 ring elevations");
+    }
+}
+
+/// The two paths write the same point clouds: the WGSL passes (`--backend gpu`) and the native
+/// twins (`--backend cpu`) give every lidar the same points in the same order, with equal ring,
+/// firing time and return index, positions within one 2 mm range quantum plus rounding (a range
+/// a few ULP from a quantum's midpoint may round either way) and intensities within 1e-5
+/// relative; at most 1 point in 200 off by a quantum.
+#[test]
+fn paths_write_the_same_point_clouds() {
+    let runs: Vec<_> = BACKENDS.iter().map(|b| render_room(b)).collect();
+    for sensor in ["sick", "vlp"] {
+        let frames: Vec<LidarFrame> =
+            runs.iter().zip(BACKENDS).map(|((_, root), b)| read_frame(root, sensor, b)).collect();
+        let (g, c) = (&frames[0].ply, &frames[1].ply);
+        assert_eq!(g.len(), c.len(), "{sensor}: point counts");
+        let mut off = 0;
+        for (i, (a, b)) in g.iter().zip(c).enumerate() {
+            assert_eq!((a.ring, a.time.to_bits(), a.ret), (b.ring, b.time.to_bits(), b.ret), "{sensor} point {i}");
+            let d = ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
+            assert!(d <= 2.1e-3, "{sensor} point {i}: {a:?} vs {b:?}");
+            off += (d > 1e-4) as usize;
+            let rel = (a.intensity - b.intensity).abs() / a.intensity.abs().max(b.intensity.abs());
+            assert!(rel <= 1e-5, "{sensor} point {i}: intensity {} vs {}", a.intensity, b.intensity);
+        }
+        assert!(off <= g.len() / 200, "{sensor}: {off} of {} points a range quantum apart", g.len());
     }
 }
