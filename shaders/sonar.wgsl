@@ -1,10 +1,13 @@
-// Sonar passes (pipelines rangesim.sonar.rays, rangesim.sonar.scatter, rangesim.sonar.bin):
-// every emitter's ping sampled by rays over its beam pattern (weighted by D²), traced through
-// specular bounces; at each hit the energy scattered back toward every receiver (a lobe around
-// the mirror direction whose width is the material's acoustic roughness) is sent along a
-// visibility ray and, if it arrives inside the receiver's listening window, binned by arrival
-// time into that receiver's echo envelope. Includes shared/types.wgsl and shared/rng.wgsl.
-// Rust side: src/sensor/sonar.rs.
+// Sonar passes (pipelines rangesim.sonar.*): every emitter's ping sampled by rays over its beam
+// pattern (weighted by D²), traced through specular bounces; at each hit the energy scattered
+// back toward every receiver (a lobe around the mirror direction whose width is the material's
+// acoustic roughness) is sent along a visibility ray and, if it arrives inside the receiver's
+// listening window, binned by arrival time into that receiver's echo envelope. Only the live
+// (path, receiver) echoes get a visibility ray: count_echoes counts them per path, scan_blocks
+// and scan_totals turn the counts into offsets (an exclusive prefix sum, in blocks of
+// SCAN_BLOCK paths), and scatter writes each path's echoes at its offset, in path then receiver
+// order. Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/sonar.rs; Rust
+// twins: src/cpu/shaders/sonar.rs.
 
 // Rust twin: GpuTransducer.
 struct Transducer {
@@ -34,7 +37,7 @@ struct SonarParams {
     absorption_db_per_m: f32,
     bounce: u32,
     energy_norm: f32,
-    _pad: u32,
+    cos_max_angle: f32,
 }
 
 @group(0) @binding(0) var<uniform> sp: SonarParams;
@@ -45,19 +48,27 @@ struct SonarParams {
 // Per path: length so far (m), energy, emitter index (as f32 bits), unused.
 @group(0) @binding(5) var<storage, read_write> paths: array<vec4<f32>>;
 // Per (path, receiver of the chunk): visibility ray toward the receiver.
+// Compacted, in path then receiver order: visibility ray of each live echo.
 @group(0) @binding(6) var<storage, read_write> shadows: array<Ray>;
-// Per (path, receiver of the chunk): energy (0 = none) and time bin (as f32 bits).
+// Compacted as `shadows`: energy of each live echo and its envelope word (receiver × bins +
+// bin, as f32 bits).
 @group(0) @binding(7) var<storage, read_write> contribs: array<vec2<f32>>;
 // Visibility results of the shadow rays.
 @group(0) @binding(8) var<storage, read> shadow_hits: array<Hit>;
 // Echo envelopes: receivers × bins, energy in units of threshold/1024.
 @group(0) @binding(9) var<storage, read_write> envelope: array<atomic<u32>>;
+// The compaction's prefix sum: per path its live echoes, then its offset in its block; per
+// block (at paths + block) its total, then its offset; at paths + blocks the live echoes of
+// the chunk.
+@group(0) @binding(10) var<storage, read_write> scan: array<u32>;
 
 const TAU: f32 = 6.2831853;
 const GOLDEN_ANGLE: f32 = 2.3999632;
 const SURFACE_OFFSET: f32 = 1e-4;
 // Fixed-point scale of the envelope: units per threshold.
 const ENVELOPE_SCALE: f32 = 1024.0;
+// Paths per block of the prefix sum.
+const SCAN_BLOCK: u32 = 256u;
 
 // Bessel J1 (Abramowitz & Stegun 9.4.4 and 9.4.6). Rust twin: sonar::bessel_j1.
 fn bessel_j1(x: f32) -> f32 {
@@ -103,8 +114,7 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     let t = transducers[e];
     // Fibonacci points on the cap θ ≤ max_angle (equal solid angle each), rotated per ping.
     let key = rng_key(sp.seed, sp.frame, sp.sensor, e);
-    let cos_max = cos(sp.max_angle);
-    let cos_t = 1.0 - (f32(k) + rng_uniform(key, k)) / f32(sp.rays) * (1.0 - cos_max);
+    let cos_t = 1.0 - (f32(k) + rng_uniform(key, k)) / f32(sp.rays) * (1.0 - sp.cos_max_angle);
     let theta = acos(clamp(cos_t, -1.0, 1.0));
     let phi = f32(k) * GOLDEN_ANGLE + TAU * rng_uniform(key, 0xffffu);
     let up = cross(t.axis.xyz, t.side.xyz);
@@ -127,67 +137,160 @@ fn back_scatter(m: Material, mirror: vec3<f32>, to_rx: vec3<f32>, cos_rx: f32, p
     return energy * m.acoustic_reflectivity * lobe * drx * drx * absorb / (path * path);
 }
 
-@compute @workgroup_size(64)
-fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = linear_index(gid, groups);
-    if i >= sp.transducers * sp.rays {
-        return;
-    }
+// A path at its hit, as the echoes toward the receivers see it; energy 0 for a path that
+// ended (a miss, or nothing left to carry).
+struct Bounce {
+    point: vec3<f32>,
+    t_emit: f32,
+    normal: vec3<f32>,
+    length: f32,
+    mirror: vec3<f32>,
+    energy: f32,
+    material: Material,
+}
+
+fn bounce_of(i: u32) -> Bounce {
     let h = hits[i];
     let r = rays[i];
     let p = paths[i];
-    let base = i * sp.rx_count;
     let alive = h.prim != NO_HIT && p.y > 0.0;
-    // Finite even for a miss (t = inf), so that disabled shadow rays have finite origins.
-    let hit_point = r.origin + r.dir * select(0.0, h.t, alive);
-    let mirror = r.dir - 2.0 * dot(r.dir, h.normal) * h.normal;
-    let e = bitcast<u32>(p.z);
-    let t_emit = transducers[e].position.w;
     var m = materials[0];
     if alive {
         m = materials[h.material];
     }
-    for (var c = 0u; c < sp.rx_count; c++) {
-        var contrib = vec2<f32>(0.0, 0.0);
-        var shadow = Ray(hit_point, 0.0, vec3<f32>(0.0, 0.0, 1.0), 0.0);
-        if alive {
-            let rx = transducers[sp.rx_first + c];
-            let v = rx.position.xyz - hit_point;
-            let dist = length(v);
-            let u = v / max(dist, 1e-6);
-            let cos_rx = dot(rx.axis.xyz, -u);
-            let path = p.x + h.t + dist;
-            let arrival = t_emit + path / sp.speed - rx.position.w;
-            let range = 0.5 * arrival * sp.speed;
-            if cos_rx > cos(sp.max_angle) && dot(u, h.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
-                let energy = back_scatter(m, mirror, u, cos_rx, path, p.y);
-                if energy > 1e-4 * sp.threshold {
-                    let bin = u32(range / sp.bin_m);
-                    contrib = vec2<f32>(energy, bitcast<f32>(bin));
-                    shadow = Ray(hit_point + h.normal * SURFACE_OFFSET, 0.0, u, dist - 2.0 * SURFACE_OFFSET);
-                }
+    let point = r.origin + r.dir * select(0.0, h.t, alive);
+    let mirror = r.dir - 2.0 * dot(r.dir, h.normal) * h.normal;
+    let t_emit = transducers[bitcast<u32>(p.z)].position.w;
+    return Bounce(point, t_emit, h.normal, p.x + h.t, mirror, select(0.0, p.y, alive), m);
+}
+
+// One echo: its energy (0: none), envelope word and visibility ray.
+struct Echo {
+    energy: f32,
+    word: u32,
+    shadow: Ray,
+}
+
+// The echo of bounce `b` at receiver rx_first + c: there is one when the hit lies inside the
+// receiver's cone, faces it, the sound arrives inside its listening window and below max
+// range, and the energy is not negligible.
+fn echo_at(b: Bounce, c: u32) -> Echo {
+    var echo = Echo(0.0, 0u, Ray(b.point, 0.0, vec3<f32>(0.0, 0.0, 1.0), 0.0));
+    let rx = transducers[sp.rx_first + c];
+    let v = rx.position.xyz - b.point;
+    let dist = length(v);
+    let u = v / max(dist, 1e-6);
+    let cos_rx = dot(rx.axis.xyz, -u);
+    let path = b.length + dist;
+    let arrival = b.t_emit + path / sp.speed - rx.position.w;
+    let range = 0.5 * arrival * sp.speed;
+    if cos_rx > sp.cos_max_angle && dot(u, b.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
+        let energy = back_scatter(b.material, b.mirror, u, cos_rx, path, b.energy);
+        let bin = u32(range / sp.bin_m);
+        if energy > 1e-4 * sp.threshold && bin < sp.bins {
+            echo.energy = energy;
+            echo.word = (sp.rx_first + c) * sp.bins + bin;
+            echo.shadow = Ray(b.point + b.normal * SURFACE_OFFSET, 0.0, u, dist - 2.0 * SURFACE_OFFSET);
+        }
+    }
+    return echo;
+}
+
+fn scan_blocks_of(paths: u32) -> u32 {
+    return (paths + SCAN_BLOCK - 1u) / SCAN_BLOCK;
+}
+
+// Live echoes of each path at the receivers of the chunk.
+@compute @workgroup_size(64)
+fn count_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sp.transducers * sp.rays {
+        return;
+    }
+    let b = bounce_of(i);
+    var live = 0u;
+    if b.energy > 0.0 {
+        for (var c = 0u; c < sp.rx_count; c++) {
+            if echo_at(b, c).energy > 0.0 {
+                live += 1u;
             }
         }
-        contribs[base + c] = contrib;
-        shadows[base + c] = shadow;
+    }
+    scan[i] = live;
+}
+
+// Per block of SCAN_BLOCK paths: each path's count becomes its offset in the block (exclusive
+// prefix sum), and the block's total is stored at paths + block.
+@compute @workgroup_size(64)
+fn scan_blocks(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let k = linear_index(gid, groups);
+    let paths = sp.transducers * sp.rays;
+    if k >= scan_blocks_of(paths) {
+        return;
+    }
+    let end = min(paths, (k + 1u) * SCAN_BLOCK);
+    var sum = 0u;
+    for (var i = k * SCAN_BLOCK; i < end; i++) {
+        let live = scan[i];
+        scan[i] = sum;
+        sum += live;
+    }
+    scan[paths + k] = sum;
+}
+
+// One invocation: the block totals become block offsets, and their sum (the chunk's live
+// echoes, read back to size the visibility cast) is stored after them.
+@compute @workgroup_size(64)
+fn scan_totals(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    if linear_index(gid, groups) > 0u {
+        return;
+    }
+    let paths = sp.transducers * sp.rays;
+    let blocks = scan_blocks_of(paths);
+    var sum = 0u;
+    for (var k = 0u; k < blocks; k++) {
+        let live = scan[paths + k];
+        scan[paths + k] = sum;
+        sum += live;
+    }
+    scan[paths + blocks] = sum;
+}
+
+// Each path's live echoes, at its offset: energy, envelope word and visibility ray.
+@compute @workgroup_size(64)
+fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    let paths = sp.transducers * sp.rays;
+    if i >= paths {
+        return;
+    }
+    let b = bounce_of(i);
+    if b.energy <= 0.0 {
+        return;
+    }
+    var slot = scan[paths + i / SCAN_BLOCK] + scan[i];
+    for (var c = 0u; c < sp.rx_count; c++) {
+        let echo = echo_at(b, c);
+        if echo.energy > 0.0 {
+            contribs[slot] = vec2<f32>(echo.energy, bitcast<f32>(echo.word));
+            shadows[slot] = echo.shadow;
+            slot += 1u;
+        }
     }
 }
 
+// Every live echo whose visibility ray reached its receiver, into the envelope.
 @compute @workgroup_size(64)
 fn bin_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = linear_index(gid, groups);
-    if i >= sp.transducers * sp.rays * sp.rx_count {
+    let paths = sp.transducers * sp.rays;
+    if i >= scan[paths + scan_blocks_of(paths)] || shadow_hits[i].prim != NO_HIT {
         return;
     }
     let c = contribs[i];
-    if c.x <= 0.0 || shadow_hits[i].prim != NO_HIT {
-        return;
-    }
-    let rx = sp.rx_first + i % sp.rx_count;
-    let bin = bitcast<u32>(c.y);
     let units = u32(min(c.x / sp.threshold * ENVELOPE_SCALE, 262144.0));
     if units > 0u {
-        atomicAdd(&envelope[rx * sp.bins + bin], units);
+        atomicAdd(&envelope[bitcast<u32>(c.y)], units);
     }
 }
 

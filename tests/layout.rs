@@ -213,6 +213,7 @@ fn sonar_structs_match() {
             ("absorption_db_per_m", absorption_db_per_m),
             ("bounce", bounce),
             ("energy_norm", energy_norm),
+            ("cos_max_angle", cos_max_angle),
         ]
     );
 }

@@ -327,8 +327,8 @@ pub struct GpuSonarParams {
     pub bounce: u32,
     /// 1 / Σ D² over one emitter's rays: each ray's share of the radiated energy.
     pub energy_norm: f32,
-    /// Padding to a multiple of 16 bytes.
-    pub _pad: u32,
+    /// cos(max_angle): the edge of the sampled cone, as a cosine.
+    pub cos_max_angle: f32,
 }
 
 /// Structured-light camera parameters. WGSL twin: `SlParams` in `shaders/structured_light.wgsl`.

@@ -1,23 +1,350 @@
-//! Twin of `shaders/sonar.wgsl`.
+//! Twin of `shaders/sonar.wgsl`: rays over each emitter's beam, the live echoes of every hit
+//! at every receiver (counted, prefix-summed and written compactly), their binning into the
+//! fixed-point envelopes, and the specular continuation of the paths.
 
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::{normalize, v3, xyz};
+use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::CpuBinding;
+use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuSonarParams, GpuTransducer, NO_HIT};
 
-/// `make_rays`.
-pub fn make_rays(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of sonar.make_rays")
+const TAU: f32 = 6.2831853;
+const GOLDEN_ANGLE: f32 = 2.3999632;
+const SURFACE_OFFSET: f32 = 1e-4;
+/// Fixed-point scale of the envelope: units per threshold.
+pub const ENVELOPE_SCALE: f32 = 1024.0;
+/// Paths per block of the prefix sum.
+pub const SCAN_BLOCK: u32 = 256;
+
+/// Bessel J1 (Abramowitz & Stegun 9.4.4 and 9.4.6), in f32 as the shader.
+#[inline]
+pub fn bessel_j1(x: f32) -> f32 {
+    let ax = x.abs();
+    if ax <= 3.0 {
+        let y = (x / 3.0) * (x / 3.0);
+        return x
+            * (0.5
+                + y * (-0.56249985
+                    + y * (0.21093573 + y * (-0.03954289 + y * (0.00443319 + y * (-0.00031761 + y * 0.00001109))))));
+    }
+    let y = 3.0 / ax;
+    let f1 = 0.79788456
+        + y * (0.00000156
+            + y * (0.01659667 + y * (0.00017105 + y * (-0.00249511 + y * (0.00113653 - y * 0.00020033)))));
+    let t1 = ax - 2.35619449
+        + y * (0.12499612
+            + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
+    x.signum() * f1 * t1.cos() / ax.sqrt()
 }
 
-/// `scatter`.
-pub fn scatter(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of sonar.scatter")
+/// Pressure directivity D(θ): the piston's 2·J1(x)/x or the cos² lobe.
+#[inline]
+pub fn directivity(sp: &GpuSonarParams, theta: f32) -> f32 {
+    if theta > sp.max_angle {
+        return 0.0;
+    }
+    if sp.beam == 1 {
+        if theta >= sp.half_angle {
+            return 0.0;
+        }
+        let c = (0.5 * 3.14159265 * theta / sp.half_angle).cos();
+        return c * c;
+    }
+    let x = sp.ka * theta.sin();
+    if x.abs() < 1e-4 {
+        return 1.0;
+    }
+    2.0 * bessel_j1(x) / x
 }
 
-/// `bin_echoes`.
-pub fn bin_echoes(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of sonar.bin_echoes")
+/// The bindings every sonar pass reads.
+struct Inputs<'a> {
+    sp: GpuSonarParams,
+    transducers: &'a [GpuTransducer],
+    rays: &'a [GpuRay],
+    hits: &'a [GpuHit],
+    materials: &'a [GpuMaterial],
+    paths: &'a [[f32; 4]],
 }
 
-/// `reflect_paths`.
-pub fn reflect_paths(_n: u32, _b: &mut [CpuBinding]) {
-    unimplemented!("twin of sonar.reflect_paths")
+impl<'a> Inputs<'a> {
+    fn new(b: &'a [CpuBinding]) -> Inputs<'a> {
+        let [params, transducers, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 11 bindings") };
+        Inputs {
+            sp: params.uniform(),
+            transducers: transducers.slice(),
+            rays: rays.slice(),
+            hits: hits.slice(),
+            materials: materials.slice(),
+            paths: paths.slice(),
+        }
+    }
+
+    fn paths_n(&self) -> usize {
+        (self.sp.transducers * self.sp.rays) as usize
+    }
+}
+
+fn scan_blocks_of(paths: usize) -> usize {
+    paths.div_ceil(SCAN_BLOCK as usize)
+}
+
+/// The ray of path `i` (emitter i / rays, Fibonacci cell i % rays) and its path record.
+#[inline]
+fn sonar_ray(sp: &GpuSonarParams, transducers: &[GpuTransducer], i: u32) -> (GpuRay, [f32; 4]) {
+    let e = i / sp.rays;
+    let k = i % sp.rays;
+    let t = &transducers[e as usize];
+    let key = rng_key(sp.seed, sp.frame, sp.sensor, e);
+    let cos_t = 1.0 - (k as f32 + rng_uniform(key, k)) / sp.rays as f32 * (1.0 - sp.cos_max_angle);
+    let theta = cos_t.clamp(-1.0, 1.0).acos();
+    let phi = k as f32 * GOLDEN_ANGLE + TAU * rng_uniform(key, 0xffff);
+    let (axis, side) = (xyz(t.axis), xyz(t.side));
+    let up = axis.cross(side);
+    let d = normalize(axis * cos_t + (side * phi.cos() + up * phi.sin()) * theta.sin());
+    let dtx = directivity(sp, theta);
+    let ray = GpuRay::new([t.position[0], t.position[1], t.position[2]], d.to_array(), 0.0, f32::INFINITY);
+    (ray, [0.0, dtx * dtx * sp.energy_norm, f32::from_bits(e), 0.0])
+}
+
+/// `make_rays`: every emitter's rays and paths.
+pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
+    let [params, transducers, rays, _, _, paths, ..] = b else { panic!("sonar group has 11 bindings") };
+    let sp: GpuSonarParams = params.uniform();
+    let transducers = transducers.slice::<GpuTransducer>();
+    let n = (sp.transducers * sp.rays) as usize;
+    rays.slice_mut::<GpuRay>()[..n]
+        .par_iter_mut()
+        .zip(&mut paths.slice_mut::<[f32; 4]>()[..n])
+        .enumerate()
+        .for_each(|(i, (r, p))| (*r, *p) = sonar_ray(&sp, transducers, i as u32));
+}
+
+/// Energy scattered from a hit toward a receiver, as `back_scatter`.
+#[inline]
+fn back_scatter(
+    sp: &GpuSonarParams,
+    m: &GpuMaterial,
+    mirror: Vec3,
+    to_rx: Vec3,
+    cos_rx: f32,
+    path: f32,
+    energy: f32,
+) -> f32 {
+    let psi = mirror.dot(to_rx).clamp(-1.0, 1.0).acos();
+    let sigma = m.acoustic_roughness.max(0.01) * 1.5707963;
+    let lobe = (-0.5 * (psi / sigma) * (psi / sigma)).exp();
+    let drx = directivity(sp, cos_rx.clamp(-1.0, 1.0).acos());
+    let absorb = 10f32.powf(-0.1 * sp.absorption_db_per_m * path);
+    energy * m.acoustic_reflectivity * lobe * drx * drx * absorb / (path * path)
+}
+
+/// A path at its hit (energy 0: the path ended), as `Bounce`.
+struct Bounce {
+    point: Vec3,
+    t_emit: f32,
+    normal: Vec3,
+    length: f32,
+    mirror: Vec3,
+    energy: f32,
+    material: GpuMaterial,
+}
+
+#[inline]
+fn bounce_of(s: &Inputs, i: usize) -> Bounce {
+    let (h, r, p) = (&s.hits[i], &s.rays[i], s.paths[i]);
+    let alive = h.prim != NO_HIT && p[1] > 0.0;
+    let material = if alive { s.materials[h.material as usize] } else { s.materials[0] };
+    let (dir, normal) = (v3(r.dir), v3(h.normal));
+    let point = v3(r.origin) + dir * if alive { h.t } else { 0.0 };
+    let mirror = dir - 2.0 * dir.dot(normal) * normal;
+    let t_emit = s.transducers[p[2].to_bits() as usize].position[3];
+    Bounce { point, t_emit, normal, length: p[0] + h.t, mirror, energy: if alive { p[1] } else { 0.0 }, material }
+}
+
+/// One echo: energy (0: none), envelope word, visibility ray.
+struct Echo {
+    energy: f32,
+    word: u32,
+    shadow: GpuRay,
+}
+
+/// The echo of bounce `b` at receiver `rx_first + c`, as `echo_at`.
+#[inline]
+fn echo_at(s: &Inputs, b: &Bounce, c: u32) -> Echo {
+    let sp = &s.sp;
+    let mut echo = Echo { energy: 0.0, word: 0, shadow: GpuRay::new(b.point.to_array(), [0.0, 0.0, 1.0], 0.0, 0.0) };
+    let rx = &s.transducers[(sp.rx_first + c) as usize];
+    let v = xyz(rx.position) - b.point;
+    let dist = v.length();
+    let u = v / dist.max(1e-6);
+    let cos_rx = xyz(rx.axis).dot(-u);
+    let path = b.length + dist;
+    let arrival = b.t_emit + path / sp.speed - rx.position[3];
+    let range = 0.5 * arrival * sp.speed;
+    if cos_rx > sp.cos_max_angle && u.dot(b.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
+        let energy = back_scatter(sp, &b.material, b.mirror, u, cos_rx, path, b.energy);
+        let bin = (range / sp.bin_m) as u32;
+        if energy > 1e-4 * sp.threshold && bin < sp.bins {
+            echo.energy = energy;
+            echo.word = (sp.rx_first + c) * sp.bins + bin;
+            echo.shadow = GpuRay::new(
+                (b.point + b.normal * SURFACE_OFFSET).to_array(),
+                u.to_array(),
+                0.0,
+                dist - 2.0 * SURFACE_OFFSET,
+            );
+        }
+    }
+    echo
+}
+
+/// `count_echoes`: live echoes of each path at the chunk's receivers.
+pub fn count_echoes(_n: u32, b: &mut [CpuBinding]) {
+    let (inputs, rest) = b.split_at_mut(10);
+    let s = Inputs::new(inputs);
+    let n = s.paths_n();
+    rest[0].slice_mut::<u32>()[..n].par_iter_mut().enumerate().for_each(|(i, live)| {
+        let b = bounce_of(&s, i);
+        *live = 0;
+        if b.energy > 0.0 {
+            for c in 0..s.sp.rx_count {
+                if echo_at(&s, &b, c).energy > 0.0 {
+                    *live += 1;
+                }
+            }
+        }
+    });
+}
+
+/// `scan_blocks`: per block, counts → offsets in the block; the block's total after the paths.
+pub fn scan_blocks(_n: u32, b: &mut [CpuBinding]) {
+    let sp: GpuSonarParams = b[0].uniform();
+    let n = (sp.transducers * sp.rays) as usize;
+    let (per_path, per_block) = b[10].slice_mut::<u32>().split_at_mut(n);
+    per_path.par_chunks_mut(SCAN_BLOCK as usize).zip(&mut per_block[..scan_blocks_of(n)]).for_each(|(block, total)| {
+        let mut sum = 0;
+        for v in block {
+            let live = *v;
+            *v = sum;
+            sum += live;
+        }
+        *total = sum;
+    });
+}
+
+/// `scan_totals`: block totals → block offsets; their sum after them.
+pub fn scan_totals(_n: u32, b: &mut [CpuBinding]) {
+    let sp: GpuSonarParams = b[0].uniform();
+    let n = (sp.transducers * sp.rays) as usize;
+    let blocks = scan_blocks_of(n);
+    let scan = &mut b[10].slice_mut::<u32>()[n..=n + blocks];
+    let mut sum = 0;
+    for v in &mut scan[..blocks] {
+        let live = *v;
+        *v = sum;
+        sum += live;
+    }
+    scan[blocks] = sum;
+}
+
+/// The live echoes of path `i`, into its own slots (`shadows`, `contribs` start at its offset).
+#[inline]
+fn scatter_path(s: &Inputs, i: usize, shadows: &mut [GpuRay], contribs: &mut [[f32; 2]]) {
+    let b = bounce_of(s, i);
+    if b.energy <= 0.0 {
+        return;
+    }
+    let mut slot = 0;
+    for c in 0..s.sp.rx_count {
+        let echo = echo_at(s, &b, c);
+        if echo.energy > 0.0 {
+            contribs[slot] = [echo.energy, f32::from_bits(echo.word)];
+            shadows[slot] = echo.shadow;
+            slot += 1;
+        }
+    }
+}
+
+/// `scatter`: every path's live echoes at its offset. Each block of paths owns the contiguous
+/// slots from its offset to the next block's, so blocks run in parallel, paths in order.
+pub fn scatter(_n: u32, b: &mut [CpuBinding]) {
+    let (inputs, rest) = b.split_at_mut(6);
+    let s = Inputs::new(inputs);
+    let [shadows, contribs, _, _, scan] = rest else { panic!("sonar group has 11 bindings") };
+    let n = s.paths_n();
+    let blocks = scan_blocks_of(n);
+    let scan = scan.slice::<u32>();
+    let (mut shadows, mut contribs) = (shadows.slice_mut::<GpuRay>(), contribs.slice_mut::<[f32; 2]>());
+    let mut parts = Vec::with_capacity(blocks);
+    for k in 0..blocks {
+        let len = (scan[n + k + 1] - scan[n + k]) as usize;
+        let (sh, rest) = std::mem::take(&mut shadows).split_at_mut(len);
+        let (co, rest_c) = std::mem::take(&mut contribs).split_at_mut(len);
+        (shadows, contribs) = (rest, rest_c);
+        parts.push((k, sh, co));
+    }
+    parts.into_par_iter().for_each(|(k, sh, co)| {
+        let first = k * SCAN_BLOCK as usize;
+        for i in first..n.min(first + SCAN_BLOCK as usize) {
+            let slot = scan[i] as usize;
+            scatter_path(&s, i, &mut sh[slot..], &mut co[slot..]);
+        }
+    });
+}
+
+/// `bin_echoes`: every echo whose visibility ray reached its receiver, into the envelope
+/// (integer atomics: the sum is the same in any order).
+pub fn bin_echoes(_n: u32, b: &mut [CpuBinding]) {
+    let [params, _, _, _, _, _, _, contribs, shadow_hits, envelope, scan] = b else {
+        panic!("sonar group has 11 bindings")
+    };
+    let sp: GpuSonarParams = params.uniform();
+    let n = (sp.transducers * sp.rays) as usize;
+    let live = scan.slice::<u32>()[n + scan_blocks_of(n)] as usize;
+    let (contribs, shadow_hits) = (&contribs.slice::<[f32; 2]>()[..live], &shadow_hits.slice::<GpuHit>()[..live]);
+    let words: &mut [u32] = envelope.slice_mut();
+    // SAFETY: AtomicU32 has the size, alignment and bit validity of u32, and `words` is
+    // borrowed exclusively for as long as `env` lives.
+    let env: &[AtomicU32] = unsafe { &*(words as *mut [u32] as *const [AtomicU32]) };
+    contribs.par_iter().zip(shadow_hits).with_min_len(4096).for_each(|(c, h)| {
+        if h.prim != NO_HIT {
+            return;
+        }
+        let units = (c[0] / sp.threshold * ENVELOPE_SCALE).min(262144.0) as u32;
+        if units > 0 {
+            env[c[1].to_bits() as usize].fetch_add(units, Ordering::Relaxed);
+        }
+    });
+}
+
+/// The continuation of path `i` along its mirror direction, as `reflect_paths`.
+#[inline]
+fn reflect_path(r: &GpuRay, h: &GpuHit, p: [f32; 4], materials: &[GpuMaterial]) -> (GpuRay, [f32; 4]) {
+    if h.prim == NO_HIT || p[1] <= 0.0 {
+        return (GpuRay::new(r.origin, r.dir, 0.0, 0.0), [p[0], 0.0, p[2], 0.0]);
+    }
+    let m = &materials[h.material as usize];
+    let (dir, normal) = (v3(r.dir), v3(h.normal));
+    let hit_point = v3(r.origin) + dir * h.t;
+    let mirror = normalize(dir - 2.0 * dir.dot(normal) * normal);
+    let ray = GpuRay::new((hit_point + normal * SURFACE_OFFSET).to_array(), mirror.to_array(), 0.0, f32::INFINITY);
+    (ray, [p[0] + h.t, p[1] * m.acoustic_reflectivity, p[2], 0.0])
+}
+
+/// `reflect_paths`: every live path continues along its mirror direction.
+pub fn reflect_paths(_n: u32, b: &mut [CpuBinding]) {
+    let [params, _, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 11 bindings") };
+    let sp: GpuSonarParams = params.uniform();
+    let n = (sp.transducers * sp.rays) as usize;
+    let (hits, materials) = (&hits.slice::<GpuHit>()[..n], materials.slice::<GpuMaterial>());
+    rays.slice_mut::<GpuRay>()[..n]
+        .par_iter_mut()
+        .zip(&mut paths.slice_mut::<[f32; 4]>()[..n])
+        .zip(hits)
+        .for_each(|((r, p), h)| (*r, *p) = reflect_path(r, h, *p, materials));
 }

@@ -26,6 +26,9 @@ pub struct Sonar {
     cfg: SonarConfig,
     layout: BindLayout,
     rays_pass: Pass,
+    count_pass: Pass,
+    scan_pass: Pass,
+    totals_pass: Pass,
     scatter_pass: Pass,
     bin_pass: Pass,
     reflect_pass: Pass,
@@ -38,10 +41,16 @@ pub struct Sonar {
     contribs: Buffer,
     shadow_hits: Buffer,
     envelope: Buffer,
+    scan: Buffer,
     chunk: u32,
     bins: u32,
     energy_norm: f32,
     history: Vec<[f64; 2]>,
+}
+
+/// Blocks of the compaction's prefix sum over `paths` (`scan_blocks_of` in the shader).
+fn scan_blocks(paths: u64) -> u64 {
+    paths.div_ceil(twin::SCAN_BLOCK as u64)
 }
 
 /// 1 / Σ D² over one emitter's equal-solid-angle rays (cell centres): each ray's share of the
@@ -77,7 +86,7 @@ pub struct Ping {
 
 impl Sonar {
     /// Builds the passes and buffers; visibility rays are processed in receiver chunks that fit
-    /// one binding.
+    /// one binding (even if every echo of the chunk were live).
     pub fn new(engine: Engine, cfg: SonarConfig) -> Result<Sonar> {
         let n = cfg.count();
         let paths = n as u64 * cfg.rays as u64;
@@ -93,12 +102,15 @@ impl Sonar {
         use Binding::*;
         let layout = engine.layout(
             "rangesim.sonar",
-            &[Uniform, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, Read, ReadWrite],
+            &[Uniform, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, Read, ReadWrite, ReadWrite],
         );
         let module = engine.shader("sonar.wgsl");
         let shadow_n = paths * chunk as u64;
         Ok(Sonar {
             rays_pass: engine.pass("rangesim.sonar.rays", &module, "make_rays", &layout, twin::make_rays),
+            count_pass: engine.pass("rangesim.sonar.count", &module, "count_echoes", &layout, twin::count_echoes),
+            scan_pass: engine.pass("rangesim.sonar.scan", &module, "scan_blocks", &layout, twin::scan_blocks),
+            totals_pass: engine.pass("rangesim.sonar.totals", &module, "scan_totals", &layout, twin::scan_totals),
             scatter_pass: engine.pass("rangesim.sonar.scatter", &module, "scatter", &layout, twin::scatter),
             bin_pass: engine.pass("rangesim.sonar.bin", &module, "bin_echoes", &layout, twin::bin_echoes),
             reflect_pass: engine.pass("rangesim.sonar.reflect", &module, "reflect_paths", &layout, twin::reflect_paths),
@@ -113,6 +125,7 @@ impl Sonar {
             contribs: engine.storage("rangesim.sonar.contribs", shadow_n * 8),
             shadow_hits: engine.storage("rangesim.sonar.shadow_hits", shadow_n * HIT),
             envelope: engine.storage("rangesim.sonar.envelope", n as u64 * bins as u64 * 4),
+            scan: engine.storage("rangesim.sonar.scan", (paths + scan_blocks(paths) + 1) * 4),
             chunk,
             bins,
             energy_norm: energy_norm(&cfg),
@@ -155,7 +168,7 @@ impl Sonar {
             absorption_db_per_m: c.absorption_db_per_m as f32,
             bounce,
             energy_norm: self.energy_norm,
-            _pad: 0,
+            cos_max_angle: c.max_angle().cos() as f32,
         }
     }
 
@@ -193,10 +206,12 @@ impl Sonar {
                 &self.contribs,
                 &self.shadow_hits,
                 &self.envelope,
+                &self.scan,
             ],
         );
         let n = self.cfg.count();
         let paths = n * self.cfg.rays;
+        let blocks = scan_blocks(paths as u64) as u32;
         let write =
             |b, first, count| engine.write(&self.params, 0, bytemuck::bytes_of(&self.params(ctx, b, first, count)));
         write(0, 0, self.chunk);
@@ -207,9 +222,21 @@ impl Sonar {
             while first < n {
                 let count = self.chunk.min(n - first);
                 write(bounce, first, count);
-                engine.dispatch(&self.scatter_pass, &bind, paths)?;
-                engine.cast(ctx.caster, &self.shadows, &self.shadow_hits, paths * count, Query::Any, Layout::Linear)?;
-                engine.dispatch(&self.bin_pass, &bind, paths * count)?;
+                // Count the live echoes, compact them, and cast and bin only those.
+                engine.dispatch(&self.count_pass, &bind, paths)?;
+                engine.dispatch(&self.scan_pass, &bind, blocks)?;
+                engine.dispatch(&self.totals_pass, &bind, 1)?;
+                let total = engine.read_back_with(
+                    &self.scan,
+                    (paths + blocks) as u64 * 4,
+                    4,
+                    bytemuck::pod_read_unaligned::<u32>,
+                )?;
+                if total > 0 {
+                    engine.dispatch(&self.scatter_pass, &bind, paths)?;
+                    engine.cast(ctx.caster, &self.shadows, &self.shadow_hits, total, Query::Any, Layout::Linear)?;
+                    engine.dispatch(&self.bin_pass, &bind, total)?;
+                }
                 first += count;
             }
             engine.dispatch(&self.reflect_pass, &bind, paths)?;
