@@ -1,6 +1,8 @@
 //! Sonar physics against geometry worked out by hand: normal incidence, foreshortening,
 //! specular miss and the longer bounced reading, roughness, crosstalk and its cure by
-//! staggered firing, the dead zone, determinism. Both cast backends.
+//! staggered firing, the dead zone, determinism; each on both paths (WGSL passes and cast,
+//! native twins and cast). The twins against the WGSL pass by pass, and the two paths' pings
+//! of the room against each other.
 
 mod common;
 
@@ -26,7 +28,7 @@ fn polaroid() -> SonarConfig {
     SonarConfig::polaroid6500()
 }
 
-const BACKENDS: [Backend; 2] = [Backend::Gpu, Backend::Cpu];
+const BACKENDS: [Backend; 2] = PATHS;
 
 /// A smooth wall facing the transducer at 2 m reads 2 m within the 1 cm resolution.
 #[test]
@@ -101,84 +103,84 @@ fn specular_miss_bounce_and_roughness() {
 /// nothing and A still reads its wall.
 #[test]
 fn crosstalk_and_staggered_firing() {
-    let w = world(
-        wall(DVec3::new(2.0, 0.0, 0.0), DVec3::NEG_X, 4.0),
-        vec![0, 0],
-        vec![acoustic("wall", 0.02)],
-        Backend::Gpu,
-    );
-    let yaw_b = (-0.8f64).atan2(2.0);
-    let mut cfg = polaroid();
-    cfg.array = Some(vec![Pose::IDENTITY, Pose::from_rpy([0.0, 0.8, 0.0], [0.0, 0.0, yaw_b])]);
-    cfg.rays = 16384;
-    let together = ping_sonar(&w, &cfg, Pose::IDENTITY, 1);
-    assert!((together.readings[0] - 2.0).abs() <= 0.0101, "A: {}", together.readings[0]);
-    let false_range = (4.0f64 + 0.16).sqrt();
-    assert!((together.readings[1] - false_range).abs() < 0.03, "B hears A: {} vs {false_range}", together.readings[1]);
-    assert!(together.readings[1] < together.axis_distance[1] - 0.05, "the false reading is short of B's wall");
-    cfg.firing = Firing::Groups;
-    cfg.groups = 2;
-    cfg.group_delay_s = 0.1;
-    let apart = ping_sonar(&w, &cfg, Pose::IDENTITY, 1);
-    assert!((apart.readings[0] - 2.0).abs() <= 0.0101);
-    assert!(apart.readings[1].is_infinite(), "staggered: B hears nothing, got {}", apart.readings[1]);
+    for backend in BACKENDS {
+        let w = world(
+            wall(DVec3::new(2.0, 0.0, 0.0), DVec3::NEG_X, 4.0),
+            vec![0, 0],
+            vec![acoustic("wall", 0.02)],
+            backend,
+        );
+        let yaw_b = (-0.8f64).atan2(2.0);
+        let mut cfg = polaroid();
+        cfg.array = Some(vec![Pose::IDENTITY, Pose::from_rpy([0.0, 0.8, 0.0], [0.0, 0.0, yaw_b])]);
+        cfg.rays = 16384;
+        let together = ping_sonar(&w, &cfg, Pose::IDENTITY, 1);
+        assert!((together.readings[0] - 2.0).abs() <= 0.0101, "{backend:?}: A: {}", together.readings[0]);
+        let false_range = (4.0f64 + 0.16).sqrt();
+        assert!(
+            (together.readings[1] - false_range).abs() < 0.03,
+            "{backend:?}: B hears A: {} vs {false_range}",
+            together.readings[1]
+        );
+        assert!(together.readings[1] < together.axis_distance[1] - 0.05, "the false reading is short of B's wall");
+        cfg.firing = Firing::Groups;
+        cfg.groups = 2;
+        cfg.group_delay_s = 0.1;
+        let apart = ping_sonar(&w, &cfg, Pose::IDENTITY, 1);
+        assert!((apart.readings[0] - 2.0).abs() <= 0.0101, "{backend:?}: A apart: {}", apart.readings[0]);
+        assert!(apart.readings[1].is_infinite(), "{backend:?}: staggered: B hears nothing, got {}", apart.readings[1]);
+    }
 }
 
 /// Dead zone: an obstacle at 0.2 m (inside the 0.41 m blanking) gives no reading at 0.2 m.
 #[test]
 fn dead_zone_hides_near_obstacles() {
-    let w = world(
-        wall(DVec3::new(0.2, 0.0, 0.0), DVec3::NEG_X, 2.0),
-        vec![0, 0],
-        vec![acoustic("wall", 0.1)],
-        Backend::Gpu,
-    );
-    let p = ping_sonar(&w, &polaroid(), Pose::IDENTITY, 1);
-    assert!(!(p.readings[0] < 0.41), "reading {} inside the dead zone", p.readings[0]);
-    assert!((p.axis_distance[0] - 0.2).abs() < 1e-5);
+    for backend in BACKENDS {
+        let w =
+            world(wall(DVec3::new(0.2, 0.0, 0.0), DVec3::NEG_X, 2.0), vec![0, 0], vec![acoustic("wall", 0.1)], backend);
+        let p = ping_sonar(&w, &polaroid(), Pose::IDENTITY, 1);
+        assert!(!(p.readings[0] < 0.41), "{backend:?}: reading {} inside the dead zone", p.readings[0]);
+        assert!((p.axis_distance[0] - 0.2).abs() < 1e-5);
+    }
 }
 
 /// The same seed gives the same envelope; readings do not depend on which rays the seed picks
 /// by more than a bin.
 #[test]
 fn pings_are_deterministic() {
-    let w = world(
-        wall(DVec3::new(3.0, 0.0, 0.0), DVec3::NEG_X, 3.0),
-        vec![0, 0],
-        vec![acoustic("wall", 0.3)],
-        Backend::Gpu,
-    );
-    let a = ping_sonar(&w, &polaroid(), Pose::IDENTITY, 5);
-    let b = ping_sonar(&w, &polaroid(), Pose::IDENTITY, 5);
-    let c = ping_sonar(&w, &polaroid(), Pose::IDENTITY, 6);
-    assert_eq!(a.envelope, b.envelope);
-    assert_ne!(a.envelope, c.envelope);
-    assert!((a.readings[0] - c.readings[0]).abs() <= 0.0101);
+    for backend in BACKENDS {
+        let w =
+            world(wall(DVec3::new(3.0, 0.0, 0.0), DVec3::NEG_X, 3.0), vec![0, 0], vec![acoustic("wall", 0.3)], backend);
+        let a = ping_sonar(&w, &polaroid(), Pose::IDENTITY, 5);
+        let b = ping_sonar(&w, &polaroid(), Pose::IDENTITY, 5);
+        let c = ping_sonar(&w, &polaroid(), Pose::IDENTITY, 6);
+        assert_eq!(a.envelope, b.envelope, "{backend:?}");
+        assert_ne!(a.envelope, c.envelope, "{backend:?}");
+        assert!((a.readings[0] - c.readings[0]).abs() <= 0.0101, "{backend:?}");
+    }
 }
 
 /// The three-reading filter averages the current and the last two readings.
 #[test]
 fn average_of_three_readings() {
-    let near = world(
-        wall(DVec3::new(2.0, 0.0, 0.0), DVec3::NEG_X, 3.0),
-        vec![0, 0],
-        vec![acoustic("wall", 0.1)],
-        Backend::Gpu,
-    );
-    let mut cfg = polaroid();
-    cfg.average3 = true;
-    let mut sonar = rangesim::sensor::sonar::Sonar::new(near.engine, cfg).expect("sonar");
-    let traj = rangesim::pose::Trajectory::default();
-    let poses = [0.0, 0.5, 1.0];
-    let mut last = None;
-    for x in poses {
-        let ctx = frame_ctx(&near, Pose::from_rpy([-x, 0.0, 0.0], [0.0; 3]), &traj);
-        last = Some(sonar.ping(&ctx).expect("ping"));
+    for backend in BACKENDS {
+        let near =
+            world(wall(DVec3::new(2.0, 0.0, 0.0), DVec3::NEG_X, 3.0), vec![0, 0], vec![acoustic("wall", 0.1)], backend);
+        let mut cfg = polaroid();
+        cfg.average3 = true;
+        let mut sonar = rangesim::sensor::sonar::Sonar::new(near.engine, cfg).expect("sonar");
+        let traj = rangesim::pose::Trajectory::default();
+        let poses = [0.0, 0.5, 1.0];
+        let mut last = None;
+        for x in poses {
+            let ctx = frame_ctx(&near, Pose::from_rpy([-x, 0.0, 0.0], [0.0; 3]), &traj);
+            last = Some(sonar.ping(&ctx).expect("ping"));
+        }
+        let p = last.expect("pinged");
+        // Raw readings 2.0, 2.5, 3.0 (m): the filter gives their mean, 2.5.
+        assert!((p.readings[0] - 3.0).abs() <= 0.0101, "{backend:?}: reading {}", p.readings[0]);
+        assert!((p.filtered[0] - 2.5).abs() <= 0.011, "{backend:?}: filtered {}", p.filtered[0]);
     }
-    let p = last.expect("pinged");
-    // Raw readings 2.0, 2.5, 3.0 (m): the filter gives their mean, 2.5.
-    assert!((p.readings[0] - 3.0).abs() <= 0.0101);
-    assert!((p.filtered[0] - 2.5).abs() <= 0.011, "filtered {}", p.filtered[0]);
 }
 
 /// Bad input: each names the file, the key and what is allowed.
@@ -210,4 +212,73 @@ fn bad_sonar_parameters() {
         };
         assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
     }
+}
+
+/// The scene of `scenes/room.toml` and its sonar's world pose at t = 0 (a ring 0.5 m above the
+/// floor near the south-west corner).
+fn room() -> (rangesim::scene::Scene, Pose) {
+    let cfg =
+        rangesim::config::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml").as_path())
+            .expect("room");
+    let spec = cfg.sensors.iter().find(|s| s.name == "sonar").expect("the room's sonar");
+    let pose = cfg.trajectory.pose_at(0.0).compose(&spec.mount);
+    (rangesim::render::load_scene(&cfg).expect("scene"), pose)
+}
+
+/// The room's sonar: a Polaroid 16-ring of radius 0.2 m, fired together (crosstalk), 3
+/// bounces, `rays` rays per transducer.
+fn room_ring(rays: u32) -> SonarConfig {
+    let mut cfg = polaroid();
+    cfg.ring = Some(rangesim::sensor::sonar::Ring { count: 16, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
+    cfg.rays = rays;
+    cfg
+}
+
+/// Every sonar pass against its WGSL, dispatch by dispatch, on the room's 16-ring (every
+/// receiver hears every emitter, three bounces). Exact (0, 0, 0): the echo counts, both
+/// prefix-sum passes (so the compacted echoes sit in the same slots), the fixed-point envelope
+/// (bins) and the reflected paths. The rays and the scattered echoes' energies use the
+/// shader's written-out sin/cos/acos/exp on both sides and agree to 1 ULP (|Δ| ≤ 1e-6 +
+/// 1e-5·|x|, no outliers): some 5 % of the transverse direction components and of the
+/// energies still differ in the last bit on lavapipe. 256 rays per transducer keep those
+/// words within what the check keeps (4096 per binding).
+#[test]
+fn sonar_twins_match_wgsl() {
+    let (scene, pose) = room();
+    let (w, check) = checked_world_of(scene);
+    let p = ping_sonar(&w, &room_ring(256), pose, 1);
+    assert!(p.readings.iter().filter(|r| r.is_finite()).count() >= 8, "the ring hears the room: {:?}", p.readings);
+    assert_twins(
+        check,
+        &[
+            ("rangesim.sonar.rays", 1e-6, 1e-5, 0),
+            ("rangesim.sonar.count", 0.0, 0.0, 0),
+            ("rangesim.sonar.scan", 0.0, 0.0, 0),
+            ("rangesim.sonar.totals", 0.0, 0.0, 0),
+            ("rangesim.sonar.scatter", 1e-6, 1e-5, 0),
+            ("rangesim.sonar.bin", 0.0, 0.0, 0),
+            ("rangesim.sonar.reflect", 0.0, 0.0, 0),
+        ],
+    );
+}
+
+/// The room's 16-ring (4096 rays, three bounces, fired together) on both paths: the same
+/// readings and echo counts, bit for bit. The envelopes are fixed point; they may differ by a
+/// few units where the WGSL and the native cast put a hit a few ULP apart (a visibility ray
+/// grazing an edge: 0.05 threshold at worst in this room), so they are compared to 0.1
+/// threshold per bin and 0.1 % of the total energy.
+#[test]
+fn sonar_paths_agree_in_room() {
+    let (scene, pose) = room();
+    let pings: Vec<_> =
+        BACKENDS.iter().map(|&b| ping_sonar(&world_of(scene.clone(), b), &room_ring(4096), pose, 1)).collect();
+    let (g, c) = (&pings[0], &pings[1]);
+    assert!(g.readings.iter().filter(|r| r.is_finite()).count() >= 8, "the ring hears the room: {:?}", g.readings);
+    assert_eq!(g.readings, c.readings, "readings");
+    assert_eq!(g.filtered, c.filtered, "filtered readings");
+    assert_eq!(g.echo_count, c.echo_count, "echo counts");
+    let worst = g.envelope.iter().zip(&c.envelope).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    let (tg, tc) = (g.envelope.iter().sum::<f32>(), c.envelope.iter().sum::<f32>());
+    assert!(worst <= 0.1, "envelope bins differ by up to {worst} thresholds");
+    assert!((tg - tc).abs() <= 1e-3 * tg, "total echo energy {tg} vs {tc}");
 }

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::{normalize, v3, xyz};
+use super::{v3, xyz};
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::CpuBinding;
 use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuSonarParams, GpuTransducer, NO_HIT};
@@ -20,12 +20,75 @@ pub const ENVELOPE_SCALE: f32 = 1024.0;
 /// Paths per block of the prefix sum.
 pub const SCAN_BLOCK: u32 = 256;
 
+/// (sin x, cos x), as `sin_cos` in the shader (Cephes' polynomials on r in [−π/4, π/4]).
+#[inline]
+pub fn sin_cos(x: f32) -> (f32, f32) {
+    let q = (x * 0.63661977 + 0.5).floor();
+    let r = ((x - q * 1.5703125) - q * 4.8375129699707031e-4) - q * 7.5497899548918821e-8;
+    let z = r * r;
+    let s = ((-1.9515295891e-4 * z + 8.3321608736e-3) * z - 1.6666654611e-1) * z * r + r;
+    let c = ((2.443315711809948e-5 * z - 1.388731625493765e-3) * z + 4.166664568298827e-2) * z * z - 0.5 * z + 1.0;
+    match q as i32 & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// asin a for |a| ≤ 0.5, as `asin_small`.
+#[inline]
+pub fn asin_small(a: f32) -> f32 {
+    let z = a * a;
+    ((((4.2163199048e-2 * z + 2.4181311049e-2) * z + 4.5470025998e-2) * z + 7.4953002686e-2) * z + 1.6666752422e-1)
+        * z
+        * a
+        + a
+}
+
+/// acos x for x in [−1, 1], as `acos_p`.
+#[inline]
+pub fn acos_p(x: f32) -> f32 {
+    if x < -0.5 {
+        return 3.14159265 - 2.0 * asin_small((0.5 * (1.0 + x)).sqrt());
+    }
+    if x > 0.5 {
+        return 2.0 * asin_small((0.5 * (1.0 - x)).sqrt());
+    }
+    1.57079633 - asin_small(x)
+}
+
+/// exp x for x ≤ 88 (0 below −86), as `exp_p`.
+#[inline]
+pub fn exp_p(x: f32) -> f32 {
+    if x < -86.0 {
+        return 0.0;
+    }
+    let n = (x.min(88.0) * 1.44269504 + 0.5).floor();
+    let r = (x - n * 0.693359375) + n * 2.12194440e-4;
+    let z = r * r;
+    let p = (((((1.9875691500e-4 * r + 1.3981999507e-3) * r + 8.3334519073e-3) * r + 4.1665795894e-2) * r
+        + 1.6666665459e-1)
+        * r
+        + 5.0000001201e-1)
+        * z
+        + r
+        + 1.0;
+    p * f32::from_bits(((n as i32 + 127) as u32) << 23)
+}
+
+/// v / |v|, as `unit`.
+#[inline(always)]
+fn unit(v: Vec3) -> Vec3 {
+    v / v.length()
+}
+
 /// Bessel J1 (Abramowitz & Stegun 9.4.4 and 9.4.6), in f32 as the shader.
 #[inline]
 pub fn bessel_j1(x: f32) -> f32 {
     let ax = x.abs();
     if ax <= 3.0 {
-        let y = (x / 3.0) * (x / 3.0);
+        let y = (x * (1.0 / 3.0)) * (x * (1.0 / 3.0));
         return x
             * (0.5
                 + y * (-0.56249985
@@ -38,7 +101,7 @@ pub fn bessel_j1(x: f32) -> f32 {
     let t1 = ax - 2.35619449
         + y * (0.12499612
             + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
-    x.signum() * f1 * t1.cos() / ax.sqrt()
+    x.signum() * f1 * sin_cos(t1).1 / ax.sqrt()
 }
 
 /// Pressure directivity D(θ): the piston's 2·J1(x)/x or the cos² lobe.
@@ -51,10 +114,10 @@ pub fn directivity(sp: &GpuSonarParams, theta: f32) -> f32 {
         if theta >= sp.half_angle {
             return 0.0;
         }
-        let c = (0.5 * 3.14159265 * theta / sp.half_angle).cos();
+        let c = sin_cos(0.5 * 3.14159265 * theta / sp.half_angle).1;
         return c * c;
     }
-    let x = sp.ka * theta.sin();
+    let x = sp.ka * sin_cos(theta).0;
     if x.abs() < 1e-4 {
         return 1.0;
     }
@@ -101,11 +164,12 @@ fn sonar_ray(sp: &GpuSonarParams, transducers: &[GpuTransducer], i: u32) -> (Gpu
     let t = &transducers[e as usize];
     let key = rng_key(sp.seed, sp.frame, sp.sensor, e);
     let cos_t = 1.0 - (k as f32 + rng_uniform(key, k)) / sp.rays as f32 * (1.0 - sp.cos_max_angle);
-    let theta = cos_t.clamp(-1.0, 1.0).acos();
+    let theta = acos_p(cos_t.clamp(-1.0, 1.0));
     let phi = k as f32 * GOLDEN_ANGLE + TAU * rng_uniform(key, 0xffff);
     let (axis, side) = (xyz(t.axis), xyz(t.side));
     let up = axis.cross(side);
-    let d = normalize(axis * cos_t + (side * phi.cos() + up * phi.sin()) * theta.sin());
+    let (sin_phi, cos_phi) = sin_cos(phi);
+    let d = unit(axis * cos_t + (side * cos_phi + up * sin_phi) * sin_cos(theta).0);
     let dtx = directivity(sp, theta);
     let ray = GpuRay::new([t.position[0], t.position[1], t.position[2]], d.to_array(), 0.0, f32::INFINITY);
     (ray, [0.0, dtx * dtx * sp.energy_norm, f32::from_bits(e), 0.0])
@@ -135,11 +199,11 @@ fn back_scatter(
     path: f32,
     energy: f32,
 ) -> f32 {
-    let psi = mirror.dot(to_rx).clamp(-1.0, 1.0).acos();
+    let psi = acos_p(mirror.dot(to_rx).clamp(-1.0, 1.0));
     let sigma = m.acoustic_roughness.max(0.01) * 1.5707963;
-    let lobe = (-0.5 * (psi / sigma) * (psi / sigma)).exp();
-    let drx = directivity(sp, cos_rx.clamp(-1.0, 1.0).acos());
-    let absorb = 10f32.powf(-0.1 * sp.absorption_db_per_m * path);
+    let lobe = exp_p(-0.5 * (psi / sigma) * (psi / sigma));
+    let drx = directivity(sp, acos_p(cos_rx.clamp(-1.0, 1.0)));
+    let absorb = exp_p(-0.23025851 * sp.absorption_db_per_m * path);
     energy * m.acoustic_reflectivity * lobe * drx * drx * absorb / (path * path)
 }
 
@@ -331,7 +395,7 @@ fn reflect_path(r: &GpuRay, h: &GpuHit, p: [f32; 4], materials: &[GpuMaterial]) 
     let m = &materials[h.material as usize];
     let (dir, normal) = (v3(r.dir), v3(h.normal));
     let hit_point = v3(r.origin) + dir * h.t;
-    let mirror = normalize(dir - 2.0 * dir.dot(normal) * normal);
+    let mirror = unit(dir - 2.0 * dir.dot(normal) * normal);
     let ray = GpuRay::new((hit_point + normal * SURFACE_OFFSET).to_array(), mirror.to_array(), 0.0, f32::INFINITY);
     (ray, [p[0] + h.t, p[1] * m.acoustic_reflectivity, p[2], 0.0])
 }
