@@ -1,10 +1,13 @@
-// Sonar passes (pipelines rangesim.sonar.rays, rangesim.sonar.scatter, rangesim.sonar.bin):
-// every emitter's ping sampled by rays over its beam pattern (weighted by D²), traced through
-// specular bounces; at each hit the energy scattered back toward every receiver (a lobe around
-// the mirror direction whose width is the material's acoustic roughness) is sent along a
-// visibility ray and, if it arrives inside the receiver's listening window, binned by arrival
-// time into that receiver's echo envelope. Includes shared/types.wgsl and shared/rng.wgsl.
-// Rust side: src/sensor/sonar.rs.
+// Sonar passes (pipelines rangesim.sonar.*): every emitter's ping sampled by rays over its beam
+// pattern (weighted by D²), traced through specular bounces; at each hit the energy scattered
+// back toward every receiver (a lobe around the mirror direction whose width is the material's
+// acoustic roughness) is sent along a visibility ray and, if it arrives inside the receiver's
+// listening window, binned by arrival time into that receiver's echo envelope. Only the live
+// (path, receiver) echoes get a visibility ray: count_echoes counts them per path, scan_blocks
+// and scan_totals turn the counts into offsets (an exclusive prefix sum, in blocks of
+// SCAN_BLOCK paths), and scatter writes each path's echoes at its offset, in path then receiver
+// order. Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/sonar.rs; Rust
+// twins: src/cpu/shaders/sonar.rs.
 
 // Rust twin: GpuTransducer.
 struct Transducer {
@@ -34,7 +37,7 @@ struct SonarParams {
     absorption_db_per_m: f32,
     bounce: u32,
     energy_norm: f32,
-    _pad: u32,
+    cos_max_angle: f32,
 }
 
 @group(0) @binding(0) var<uniform> sp: SonarParams;
@@ -45,31 +48,101 @@ struct SonarParams {
 // Per path: length so far (m), energy, emitter index (as f32 bits), unused.
 @group(0) @binding(5) var<storage, read_write> paths: array<vec4<f32>>;
 // Per (path, receiver of the chunk): visibility ray toward the receiver.
+// Compacted, in path then receiver order: visibility ray of each live echo.
 @group(0) @binding(6) var<storage, read_write> shadows: array<Ray>;
-// Per (path, receiver of the chunk): energy (0 = none) and time bin (as f32 bits).
+// Compacted as `shadows`: energy of each live echo and its envelope word (receiver × bins +
+// bin, as f32 bits).
 @group(0) @binding(7) var<storage, read_write> contribs: array<vec2<f32>>;
 // Visibility results of the shadow rays.
 @group(0) @binding(8) var<storage, read> shadow_hits: array<Hit>;
 // Echo envelopes: receivers × bins, energy in units of threshold/1024.
 @group(0) @binding(9) var<storage, read_write> envelope: array<atomic<u32>>;
+// The compaction's prefix sum: per path its live echoes, then its offset in its block; per
+// block (at paths + block) its total, then its offset; at paths + blocks the live echoes of
+// the chunk.
+@group(0) @binding(10) var<storage, read_write> scan: array<u32>;
 
 const TAU: f32 = 6.2831853;
 const GOLDEN_ANGLE: f32 = 2.3999632;
 const SURFACE_OFFSET: f32 = 1e-4;
 // Fixed-point scale of the envelope: units per threshold.
 const ENVELOPE_SCALE: f32 = 1024.0;
+// Paths per block of the prefix sum.
+const SCAN_BLOCK: u32 = 256u;
+
+// The transcendentals, written out (Cephes' single-precision polynomials) so that the device
+// and the Rust twin compute them operation for operation: the builtins differ between drivers,
+// and from Rust's, in the last bits, and that moves energies across bin and threshold edges.
+// Rust twins of the same names.
+
+// (sin x, cos x): reduced to r in [-π/4, π/4] by quadrant (Cody–Waite, π/2 in three parts).
+fn sin_cos(x: f32) -> vec2<f32> {
+    let q = floor(x * 0.63661977 + 0.5);
+    let r = ((x - q * 1.5703125) - q * 4.8375129699707031e-4) - q * 7.5497899548918821e-8;
+    let z = r * r;
+    let s = ((-1.9515295891e-4 * z + 8.3321608736e-3) * z - 1.6666654611e-1) * z * r + r;
+    let c = ((2.443315711809948e-5 * z - 1.388731625493765e-3) * z + 4.166664568298827e-2) * z * z - 0.5 * z + 1.0;
+    switch i32(q) & 3 {
+        case 0: {
+            return vec2<f32>(s, c);
+        }
+        case 1: {
+            return vec2<f32>(c, -s);
+        }
+        case 2: {
+            return vec2<f32>(-s, -c);
+        }
+        default: {
+            return vec2<f32>(-c, s);
+        }
+    }
+}
+
+// asin a for |a| ≤ 0.5.
+fn asin_small(a: f32) -> f32 {
+    let z = a * a;
+    return ((((4.2163199048e-2 * z + 2.4181311049e-2) * z + 4.5470025998e-2) * z + 7.4953002686e-2) * z + 1.6666752422e-1) * z * a + a;
+}
+
+// acos x for x in [-1, 1].
+fn acos_p(x: f32) -> f32 {
+    if x < -0.5 {
+        return 3.14159265 - 2.0 * asin_small(sqrt(0.5 * (1.0 + x)));
+    }
+    if x > 0.5 {
+        return 2.0 * asin_small(sqrt(0.5 * (1.0 - x)));
+    }
+    return 1.57079633 - asin_small(x);
+}
+
+// exp x for x ≤ 88; 0 below −86 (no denormals, which drivers may flush).
+fn exp_p(x: f32) -> f32 {
+    if x < -86.0 {
+        return 0.0;
+    }
+    let n = floor(min(x, 88.0) * 1.44269504 + 0.5);
+    let r = (x - n * 0.693359375) + n * 2.12194440e-4;
+    let z = r * r;
+    let p = (((((1.9875691500e-4 * r + 1.3981999507e-3) * r + 8.3334519073e-3) * r + 4.1665795894e-2) * r + 1.6666665459e-1) * r + 5.0000001201e-1) * z + r + 1.0;
+    return p * bitcast<f32>(u32(i32(n) + 127) << 23u);
+}
+
+// v / |v| (`normalize` is v·inversesqrt(v·v) on some drivers).
+fn unit(v: vec3<f32>) -> vec3<f32> {
+    return v / length(v);
+}
 
 // Bessel J1 (Abramowitz & Stegun 9.4.4 and 9.4.6). Rust twin: sonar::bessel_j1.
 fn bessel_j1(x: f32) -> f32 {
     let ax = abs(x);
     if ax <= 3.0 {
-        let y = (x / 3.0) * (x / 3.0);
+        let y = (x * (1.0 / 3.0)) * (x * (1.0 / 3.0));
         return x * (0.5 + y * (-0.56249985 + y * (0.21093573 + y * (-0.03954289 + y * (0.00443319 + y * (-0.00031761 + y * 0.00001109))))));
     }
     let y = 3.0 / ax;
     let f1 = 0.79788456 + y * (0.00000156 + y * (0.01659667 + y * (0.00017105 + y * (-0.00249511 + y * (0.00113653 - y * 0.00020033)))));
     let t1 = ax - 2.35619449 + y * (0.12499612 + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
-    return sign(x) * f1 * cos(t1) / sqrt(ax);
+    return sign(x) * f1 * sin_cos(t1).y / sqrt(ax);
 }
 
 // Pressure directivity D(θ): circular piston 2·J1(ka·sin θ)/(ka·sin θ), or a cos² main lobe
@@ -82,10 +155,10 @@ fn directivity(theta: f32) -> f32 {
         if theta >= sp.half_angle {
             return 0.0;
         }
-        let c = cos(0.5 * 3.14159265 * theta / sp.half_angle);
+        let c = sin_cos(0.5 * 3.14159265 * theta / sp.half_angle).y;
         return c * c;
     }
-    let x = sp.ka * sin(theta);
+    let x = sp.ka * sin_cos(theta).x;
     if abs(x) < 1e-4 {
         return 1.0;
     }
@@ -103,12 +176,12 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     let t = transducers[e];
     // Fibonacci points on the cap θ ≤ max_angle (equal solid angle each), rotated per ping.
     let key = rng_key(sp.seed, sp.frame, sp.sensor, e);
-    let cos_max = cos(sp.max_angle);
-    let cos_t = 1.0 - (f32(k) + rng_uniform(key, k)) / f32(sp.rays) * (1.0 - cos_max);
-    let theta = acos(clamp(cos_t, -1.0, 1.0));
+    let cos_t = 1.0 - (f32(k) + rng_uniform(key, k)) / f32(sp.rays) * (1.0 - sp.cos_max_angle);
+    let theta = acos_p(clamp(cos_t, -1.0, 1.0));
     let phi = f32(k) * GOLDEN_ANGLE + TAU * rng_uniform(key, 0xffffu);
     let up = cross(t.axis.xyz, t.side.xyz);
-    let d = normalize(t.axis.xyz * cos_t + (t.side.xyz * cos(phi) + up * sin(phi)) * sin(theta));
+    let sc = sin_cos(phi);
+    let d = unit(t.axis.xyz * cos_t + (t.side.xyz * sc.y + up * sc.x) * sin_cos(theta).x);
     let dtx = directivity(theta);
     // Energy share of this ray: D² over Σ D² of the emitter's equal-solid-angle cells.
     rays[i] = Ray(t.position.xyz, 0.0, d, f32_inf());
@@ -119,75 +192,169 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
 // mirror direction (width from roughness) × receive directivity² × spherical spreading over
 // the whole path × air absorption.
 fn back_scatter(m: Material, mirror: vec3<f32>, to_rx: vec3<f32>, cos_rx: f32, path: f32, energy: f32) -> f32 {
-    let psi = acos(clamp(dot(mirror, to_rx), -1.0, 1.0));
+    let psi = acos_p(clamp(dot(mirror, to_rx), -1.0, 1.0));
     let sigma = max(m.acoustic_roughness, 0.01) * 1.5707963;
-    let lobe = exp(-0.5 * (psi / sigma) * (psi / sigma));
-    let drx = directivity(acos(clamp(cos_rx, -1.0, 1.0)));
-    let absorb = pow(10.0, -0.1 * sp.absorption_db_per_m * path);
+    let lobe = exp_p(-0.5 * (psi / sigma) * (psi / sigma));
+    let drx = directivity(acos_p(clamp(cos_rx, -1.0, 1.0)));
+    // 10^(−α·L/10).
+    let absorb = exp_p(-0.23025851 * sp.absorption_db_per_m * path);
     return energy * m.acoustic_reflectivity * lobe * drx * drx * absorb / (path * path);
 }
 
-@compute @workgroup_size(64)
-fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = linear_index(gid, groups);
-    if i >= sp.transducers * sp.rays {
-        return;
-    }
+// A path at its hit, as the echoes toward the receivers see it; energy 0 for a path that
+// ended (a miss, or nothing left to carry).
+struct Bounce {
+    point: vec3<f32>,
+    t_emit: f32,
+    normal: vec3<f32>,
+    length: f32,
+    mirror: vec3<f32>,
+    energy: f32,
+    material: Material,
+}
+
+fn bounce_of(i: u32) -> Bounce {
     let h = hits[i];
     let r = rays[i];
     let p = paths[i];
-    let base = i * sp.rx_count;
     let alive = h.prim != NO_HIT && p.y > 0.0;
-    // Finite even for a miss (t = inf), so that disabled shadow rays have finite origins.
-    let hit_point = r.origin + r.dir * select(0.0, h.t, alive);
-    let mirror = r.dir - 2.0 * dot(r.dir, h.normal) * h.normal;
-    let e = bitcast<u32>(p.z);
-    let t_emit = transducers[e].position.w;
     var m = materials[0];
     if alive {
         m = materials[h.material];
     }
-    for (var c = 0u; c < sp.rx_count; c++) {
-        var contrib = vec2<f32>(0.0, 0.0);
-        var shadow = Ray(hit_point, 0.0, vec3<f32>(0.0, 0.0, 1.0), 0.0);
-        if alive {
-            let rx = transducers[sp.rx_first + c];
-            let v = rx.position.xyz - hit_point;
-            let dist = length(v);
-            let u = v / max(dist, 1e-6);
-            let cos_rx = dot(rx.axis.xyz, -u);
-            let path = p.x + h.t + dist;
-            let arrival = t_emit + path / sp.speed - rx.position.w;
-            let range = 0.5 * arrival * sp.speed;
-            if cos_rx > cos(sp.max_angle) && dot(u, h.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
-                let energy = back_scatter(m, mirror, u, cos_rx, path, p.y);
-                if energy > 1e-4 * sp.threshold {
-                    let bin = u32(range / sp.bin_m);
-                    contrib = vec2<f32>(energy, bitcast<f32>(bin));
-                    shadow = Ray(hit_point + h.normal * SURFACE_OFFSET, 0.0, u, dist - 2.0 * SURFACE_OFFSET);
-                }
+    let point = r.origin + r.dir * select(0.0, h.t, alive);
+    let mirror = r.dir - 2.0 * dot(r.dir, h.normal) * h.normal;
+    let t_emit = transducers[bitcast<u32>(p.z)].position.w;
+    return Bounce(point, t_emit, h.normal, p.x + h.t, mirror, select(0.0, p.y, alive), m);
+}
+
+// One echo: its energy (0: none), envelope word and visibility ray.
+struct Echo {
+    energy: f32,
+    word: u32,
+    shadow: Ray,
+}
+
+// The echo of bounce `b` at receiver rx_first + c: there is one when the hit lies inside the
+// receiver's cone, faces it, the sound arrives inside its listening window and below max
+// range, and the energy is not negligible.
+fn echo_at(b: Bounce, c: u32) -> Echo {
+    var echo = Echo(0.0, 0u, Ray(b.point, 0.0, vec3<f32>(0.0, 0.0, 1.0), 0.0));
+    let rx = transducers[sp.rx_first + c];
+    let v = rx.position.xyz - b.point;
+    let dist = length(v);
+    let u = v / max(dist, 1e-6);
+    let cos_rx = dot(rx.axis.xyz, -u);
+    let path = b.length + dist;
+    let arrival = b.t_emit + path / sp.speed - rx.position.w;
+    let range = 0.5 * arrival * sp.speed;
+    if cos_rx > sp.cos_max_angle && dot(u, b.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
+        let energy = back_scatter(b.material, b.mirror, u, cos_rx, path, b.energy);
+        let bin = u32(range / sp.bin_m);
+        if energy > 1e-4 * sp.threshold && bin < sp.bins {
+            echo.energy = energy;
+            echo.word = (sp.rx_first + c) * sp.bins + bin;
+            echo.shadow = Ray(b.point + b.normal * SURFACE_OFFSET, 0.0, u, dist - 2.0 * SURFACE_OFFSET);
+        }
+    }
+    return echo;
+}
+
+fn scan_blocks_of(paths: u32) -> u32 {
+    return (paths + SCAN_BLOCK - 1u) / SCAN_BLOCK;
+}
+
+// Live echoes of each path at the receivers of the chunk.
+@compute @workgroup_size(64)
+fn count_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    if i >= sp.transducers * sp.rays {
+        return;
+    }
+    let b = bounce_of(i);
+    var live = 0u;
+    if b.energy > 0.0 {
+        for (var c = 0u; c < sp.rx_count; c++) {
+            if echo_at(b, c).energy > 0.0 {
+                live += 1u;
             }
         }
-        contribs[base + c] = contrib;
-        shadows[base + c] = shadow;
+    }
+    scan[i] = live;
+}
+
+// Per block of SCAN_BLOCK paths: each path's count becomes its offset in the block (exclusive
+// prefix sum), and the block's total is stored at paths + block.
+@compute @workgroup_size(64)
+fn scan_blocks(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let k = linear_index(gid, groups);
+    let paths = sp.transducers * sp.rays;
+    if k >= scan_blocks_of(paths) {
+        return;
+    }
+    let end = min(paths, (k + 1u) * SCAN_BLOCK);
+    var sum = 0u;
+    for (var i = k * SCAN_BLOCK; i < end; i++) {
+        let live = scan[i];
+        scan[i] = sum;
+        sum += live;
+    }
+    scan[paths + k] = sum;
+}
+
+// One invocation: the block totals become block offsets, and their sum (the chunk's live
+// echoes, read back to size the visibility cast) is stored after them.
+@compute @workgroup_size(64)
+fn scan_totals(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    if linear_index(gid, groups) > 0u {
+        return;
+    }
+    let paths = sp.transducers * sp.rays;
+    let blocks = scan_blocks_of(paths);
+    var sum = 0u;
+    for (var k = 0u; k < blocks; k++) {
+        let live = scan[paths + k];
+        scan[paths + k] = sum;
+        sum += live;
+    }
+    scan[paths + blocks] = sum;
+}
+
+// Each path's live echoes, at its offset: energy, envelope word and visibility ray.
+@compute @workgroup_size(64)
+fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = linear_index(gid, groups);
+    let paths = sp.transducers * sp.rays;
+    if i >= paths {
+        return;
+    }
+    let b = bounce_of(i);
+    if b.energy <= 0.0 {
+        return;
+    }
+    var slot = scan[paths + i / SCAN_BLOCK] + scan[i];
+    for (var c = 0u; c < sp.rx_count; c++) {
+        let echo = echo_at(b, c);
+        if echo.energy > 0.0 {
+            contribs[slot] = vec2<f32>(echo.energy, bitcast<f32>(echo.word));
+            shadows[slot] = echo.shadow;
+            slot += 1u;
+        }
     }
 }
 
+// Every live echo whose visibility ray reached its receiver, into the envelope.
 @compute @workgroup_size(64)
 fn bin_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = linear_index(gid, groups);
-    if i >= sp.transducers * sp.rays * sp.rx_count {
+    let paths = sp.transducers * sp.rays;
+    if i >= scan[paths + scan_blocks_of(paths)] || shadow_hits[i].prim != NO_HIT {
         return;
     }
     let c = contribs[i];
-    if c.x <= 0.0 || shadow_hits[i].prim != NO_HIT {
-        return;
-    }
-    let rx = sp.rx_first + i % sp.rx_count;
-    let bin = bitcast<u32>(c.y);
     let units = u32(min(c.x / sp.threshold * ENVELOPE_SCALE, 262144.0));
     if units > 0u {
-        atomicAdd(&envelope[rx * sp.bins + bin], units);
+        atomicAdd(&envelope[bitcast<u32>(c.y)], units);
     }
 }
 
@@ -209,7 +376,7 @@ fn reflect_paths(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     let m = materials[h.material];
     let hit_point = r.origin + r.dir * h.t;
-    let mirror = normalize(r.dir - 2.0 * dot(r.dir, h.normal) * h.normal);
+    let mirror = unit(r.dir - 2.0 * dot(r.dir, h.normal) * h.normal);
     rays[i] = Ray(hit_point + h.normal * SURFACE_OFFSET, 0.0, mirror, f32_inf());
     paths[i] = vec4<f32>(p.x + h.t, p.y * m.acoustic_reflectivity, p.z, 0.0);
 }
