@@ -40,7 +40,8 @@ enum Command {
         /// Seed (overrides [run] seed).
         #[arg(long)]
         seed: Option<u64>,
-        /// Cast backend.
+        /// Where the frame runs: cpu = every pass native on host memory (no GPU driver needed),
+        /// gpu = every pass and the cast in WGSL on the device, auto = gpu on a real GPU, else cpu.
         #[arg(long, value_enum, default_value = "auto")]
         backend: Backend,
     },
@@ -121,10 +122,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let s = render::render(&cfg, &opts)?;
             if !cli.quiet {
                 println!(
-                    "rendered {} frame(s), skipped {} complete, in {:.2} s ({} backend on {}): {}",
+                    "rendered {} frame(s), skipped {} complete, in {:.2} s ({} passes, {} cast, on {}): {}",
                     s.rendered,
                     s.skipped,
                     s.frames_s,
+                    s.passes,
                     s.backend,
                     s.adapter,
                     s.dir.display()
