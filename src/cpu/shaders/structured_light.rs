@@ -231,8 +231,31 @@ with_isa!(correlate_row(
     ring: &mut [f32],
     out: &mut [f32]
 ) {
+    // The common windows with their loops unrolled.
+    match sl.half_window {
+        4 => correlate_row_win::<9>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
+        3 => correlate_row_win::<7>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
+        2 => correlate_row_win::<5>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
+        5 => correlate_row_win::<11>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
+        _ => correlate_row_win::<0>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
+    }
+});
+
+/// One row of `correlate` for a window `WIN` wide (0: any, from the parameters).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn correlate_row_win<const WIN: usize>(
+    sl: &GpuSlParams,
+    y: usize,
+    ir: &[f32],
+    mirrored: &[f32],
+    mirrored_y0: usize,
+    pad: usize,
+    ring: &mut [f32],
+    out: &mut [f32],
+) {
     let (w, hw) = (sl.width as usize, sl.half_window as usize);
-    let win = 2 * hw + 1;
+    let win = if WIN == 0 { 2 * hw + 1 } else { WIN };
     let nd = disparities(sl);
     let ndp = nd.div_ceil(LANES) * LANES;
     let len = w + 2 * pad;
@@ -281,7 +304,7 @@ with_isa!(correlate_row(
             }
         }
     }
-});
+}
 
 /// `correlate`: bindings (params, …, ir, reference, depth, cross). Σ ir · reference over the
 /// window of every pixel of the chunk at every disparity. One task per row; within it the
@@ -393,6 +416,7 @@ with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4
     }
     s.ref_norm.clear();
     s.ref_sum.clear();
+    s.ncc.resize(MAX_DISPARITIES as usize, 0.0);
     let ref_row = &reference[y * wu..(y + 1) * wu];
     s.ref_norm.extend(ref_row.iter().rev().map(|r| r[1]));
     s.ref_sum.extend(ref_row.iter().rev().map(|r| r[2]));
@@ -411,14 +435,12 @@ with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4
         // w − 1 − x + d.
         let j0 = (w - 1 - xi + d_lo) as usize;
         let sums = &cross[x * nd + k_lo..x * nd + k_lo + count];
-        s.ncc.clear();
-        s.ncc.extend(
-            sums.iter()
-                .zip(&s.ref_norm[j0..j0 + count])
-                .zip(&s.ref_sum[j0..j0 + count])
-                .map(|((&c, &rn), &rs)| ncc(c, mean, norm_a, rn, rs)),
-        );
-        let v = &s.ncc[..];
+        let (rn, rs) = (&s.ref_norm[j0..j0 + count], &s.ref_sum[j0..j0 + count]);
+        let v = &mut s.ncc[..count];
+        for j in 0..count {
+            v[j] = ncc(sums[j], mean, norm_a, rn[j], rs[j]);
+        }
+        let v = &s.ncc[..count];
         let m = lane_max(v, -2.0);
         // The first disparity reaching the maximum (the scan keeps the first of equals).
         let kb = if m > -2.0 { v.iter().position(|&c| c == m).unwrap_or(0) } else { 0 };
