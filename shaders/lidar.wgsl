@@ -168,8 +168,11 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     let st = state[i];
     var r = rays[i];
     if h.prim == NO_HIT || st.y <= 0.0 {
+        // Spent: the later layers' casts leave it at once (the host casts only live rays).
         echoes[e] = vec2<f32>(0.0, 0.0);
         state[i] = vec4<f32>(st.x, 0.0, st.z, 0.0);
+        r.tmax = 0.0;
+        rays[i] = r;
         return;
     }
     let range = st.x + h.t;

@@ -299,6 +299,38 @@ impl<'g> Engine<'g> {
         }
     }
 
+    /// As [`Engine::cast`] (linear layout), for rays many of which may be spent (an empty
+    /// interval, `tmax ≤ tmin`), whose hits are misses: the device casts them all (a spent ray
+    /// leaves at the root); the host casts only the live ones, as a filtered list, and writes
+    /// the misses of the others.
+    pub fn cast_live(&self, caster: &Caster, rays: &Buffer, hits: &Buffer, count: u32, query: Query) -> Result<()> {
+        use rayon::prelude::*;
+        let (BufImp::Host(_), BufImp::Host(_)) = (&rays.imp, &hits.imp) else {
+            return self.cast(caster, rays, hits, count, query, Layout::Linear);
+        };
+        check_distinct(&[rays, hits])?;
+        let (r, mut h) = (rays.host(), hits.host());
+        let n = count as usize;
+        let rays: &[GpuRay] = &whole::<GpuRay>(bytemuck::cast_slice(&r))[..n];
+        let hits: &mut [GpuHit] = bytemuck::cast_slice_mut(&mut h[..n * std::mem::size_of::<GpuHit>() / 4]);
+        let live: Vec<u32> =
+            (0..count).into_par_iter().filter(|&i| rays[i as usize].tmax > rays[i as usize].tmin).collect();
+        if live.len() * 2 > n {
+            return caster.cast_slice(rays, query, Layout::Linear, hits);
+        }
+        hits.par_iter_mut().with_min_len(4096).for_each(|h| *h = GpuHit::MISS);
+        if live.is_empty() {
+            return Ok(());
+        }
+        let list: Vec<GpuRay> = live.par_iter().map(|&i| rays[i as usize]).collect();
+        let mut out = vec![GpuHit::MISS; list.len()];
+        caster.cast_slice(&list, query, Layout::Linear, &mut out)?;
+        for (&i, hit) in live.iter().zip(out) {
+            hits[i as usize] = hit;
+        }
+        Ok(())
+    }
+
     /// Copies `size` bytes of `buf` from `offset` out (waits for the device).
     pub fn read_back(&self, buf: &Buffer, offset: u64, size: u64) -> Result<Vec<u8>> {
         self.read_back_with(buf, offset, size, <[u8]>::to_vec)

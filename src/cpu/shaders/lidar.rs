@@ -137,9 +137,11 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
 #[inline(always)]
 pub fn echo_amplitude(lp: &GpuLidarParams, m: &GpuMaterial, cos_inc: f32, range: f32, st: [f32; 4]) -> f32 {
     let cos2 = 2.0 * cos_inc * cos_inc - 1.0;
-    let lobe = cos2.max(0.0).powf(m.specular_exponent);
+    // Without a specular part the lobe adds 0·lobe = 0, and without extinction the loss is
+    // exp(0) = 1: the same values without the `pow` and `exp`.
+    let lobe = if m.specularity == 0.0 { 0.0 } else { cos2.max(0.0).powf(m.specular_exponent) };
     let angular = (1.0 - m.specularity) * cos_inc + m.specularity * lobe;
-    let loss = (-2.0 * lp.extinction * range).exp();
+    let loss = if lp.extinction == 0.0 { 1.0 } else { (-2.0 * lp.extinction * range).exp() };
     st[2] * st[1] * st[1] * m.reflectivity * angular * loss / (range * range)
 }
 
@@ -157,6 +159,7 @@ fn accumulate_one(
     if h.prim == NO_HIT || s[1] <= 0.0 {
         *echo = [0.0, 0.0];
         *st = [s[0], 0.0, s[2], 0.0];
+        r.tmax = 0.0;
         return;
     }
     let range = s[0] + h.t;

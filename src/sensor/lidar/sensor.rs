@@ -162,7 +162,12 @@ impl Lidar {
         engine.dispatch(&self.rays_pass, &bind, sub)?;
         for layer in 0..self.cfg.layers {
             write(layer);
-            engine.cast(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, Layout::Linear)?;
+            if layer == 0 {
+                engine.cast(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, Layout::Linear)?;
+            } else {
+                // Only the sub-rays that passed a transmissive surface continue.
+                engine.cast_live(ctx.caster, &self.rays, &self.hits, sub, Query::Closest)?;
+            }
             engine.dispatch(&self.accumulate_pass, &bind, sub)?;
         }
         engine.dispatch(&self.returns_pass, &bind, beams)?;
