@@ -420,10 +420,13 @@ fn cast_with(backend: &str, extra: &[&str]) -> Vec<f32> {
     assert_eq!(lines.len(), 1, "{backend}: expected one JSON line:\n{}", run.stdout);
     let v: Value = serde_json::from_str(lines[0]).unwrap_or_else(|e| panic!("{backend}: {e}: {}", lines[0]));
     let adapter = v["adapter"].as_str().expect("adapter");
-    assert!(!adapter.is_empty());
-    if let Some(want) = expected_adapter() {
+    if backend == "cpu" {
+        // The CPU backend opens no device.
+        assert_eq!(adapter, "none");
+    } else if let Some(want) = expected_adapter() {
         assert!(adapter.to_lowercase().contains(&want.to_lowercase()), "adapter {adapter:?}, want {want:?}");
     }
+    assert!(!adapter.is_empty());
     assert_eq!(v["backend"], backend);
     assert_eq!(v["triangles"], 2);
     assert!(v["build_s"].as_f64().is_some_and(|s| s >= 0.0), "build_s: {v}");
