@@ -3,9 +3,10 @@
 // back toward every receiver (a lobe around the mirror direction whose width is the material's
 // acoustic roughness) is sent along a visibility ray and, if it arrives inside the receiver's
 // listening window, binned by arrival time into that receiver's echo envelope. Only the live
-// (path, receiver) echoes get a visibility ray: count_echoes counts them per path, scan_blocks
-// and scan_totals turn the counts into offsets (an exclusive prefix sum, in blocks of
-// SCAN_BLOCK paths), and scatter writes each path's echoes at its offset, in path then receiver
+// (path, receiver) echoes get a visibility ray: count_echoes counts them per path (and marks
+// them, one bit per receiver of the chunk: chunks have at most 32 receivers), scan_blocks and
+// scan_totals turn the counts into offsets (an exclusive prefix sum, in blocks of SCAN_BLOCK
+// paths), and scatter writes each path's marked echoes at its offset, in path then receiver
 // order. Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/sonar.rs; Rust
 // twins: src/cpu/shaders/sonar.rs.
 
@@ -59,7 +60,7 @@ struct SonarParams {
 @group(0) @binding(9) var<storage, read_write> envelope: array<atomic<u32>>;
 // The compaction's prefix sum: per path its live echoes, then its offset in its block; per
 // block (at paths + block) its total, then its offset; at paths + blocks the live echoes of
-// the chunk.
+// the chunk; then per path (at paths + blocks + 1 + path) the bit mask of its live echoes.
 @group(0) @binding(10) var<storage, read_write> scan: array<u32>;
 
 const TAU: f32 = 6.2831853;
@@ -272,15 +273,16 @@ fn count_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         return;
     }
     let b = bounce_of(i);
-    var live = 0u;
+    var mask = 0u;
     if b.energy > 0.0 {
         for (var c = 0u; c < sp.rx_count; c++) {
             if echo_at(b, c).energy > 0.0 {
-                live += 1u;
+                mask |= 1u << c;
             }
         }
     }
-    scan[i] = live;
+    scan[i] = countOneBits(mask);
+    scan[i + sp.transducers * sp.rays + scan_blocks_of(sp.transducers * sp.rays) + 1u] = mask;
 }
 
 // Per block of SCAN_BLOCK paths: each path's count becomes its offset in the block (exclusive
@@ -320,7 +322,7 @@ fn scan_totals(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     scan[paths + blocks] = sum;
 }
 
-// Each path's live echoes, at its offset: energy, envelope word and visibility ray.
+// Each path's marked echoes, at its offset: energy, envelope word and visibility ray.
 @compute @workgroup_size(64)
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = linear_index(gid, groups);
@@ -328,18 +330,18 @@ fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     if i >= paths {
         return;
     }
-    let b = bounce_of(i);
-    if b.energy <= 0.0 {
+    var mask = scan[paths + scan_blocks_of(paths) + 1u + i];
+    if mask == 0u {
         return;
     }
+    let b = bounce_of(i);
     var slot = scan[paths + i / SCAN_BLOCK] + scan[i];
-    for (var c = 0u; c < sp.rx_count; c++) {
-        let echo = echo_at(b, c);
-        if echo.energy > 0.0 {
-            contribs[slot] = vec2<f32>(echo.energy, bitcast<f32>(echo.word));
-            shadows[slot] = echo.shadow;
-            slot += 1u;
-        }
+    while mask != 0u {
+        let echo = echo_at(b, firstTrailingBit(mask));
+        contribs[slot] = vec2<f32>(echo.energy, bitcast<f32>(echo.word));
+        shadows[slot] = echo.shadow;
+        slot += 1u;
+        mask &= mask - 1u;
     }
 }
 

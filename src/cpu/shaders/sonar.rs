@@ -267,21 +267,24 @@ fn echo_at(s: &Inputs, b: &Bounce, c: u32) -> Echo {
     echo
 }
 
-/// `count_echoes`: live echoes of each path at the chunk's receivers.
+/// `count_echoes`: live echoes of each path at the chunk's receivers, and their bit mask.
 pub fn count_echoes(_n: u32, b: &mut [CpuBinding]) {
     let (inputs, rest) = b.split_at_mut(10);
     let s = Inputs::new(inputs);
     let n = s.paths_n();
-    rest[0].slice_mut::<u32>()[..n].par_iter_mut().enumerate().for_each(|(i, live)| {
+    let (counts, rest) = rest[0].slice_mut::<u32>().split_at_mut(n);
+    let masks = &mut rest[scan_blocks_of(n) + 1..][..n];
+    counts.par_iter_mut().zip(masks).enumerate().for_each(|(i, (live, mask))| {
         let b = bounce_of(&s, i);
-        *live = 0;
+        *mask = 0;
         if b.energy > 0.0 {
             for c in 0..s.sp.rx_count {
                 if echo_at(&s, &b, c).energy > 0.0 {
-                    *live += 1;
+                    *mask |= 1 << c;
                 }
             }
         }
+        *live = mask.count_ones();
     });
 }
 
@@ -316,21 +319,21 @@ pub fn scan_totals(_n: u32, b: &mut [CpuBinding]) {
     scan[blocks] = sum;
 }
 
-/// The live echoes of path `i`, into its own slots (`shadows`, `contribs` start at its offset).
+/// The marked echoes of path `i`, into its own slots (`shadows`, `contribs` start at its
+/// offset).
 #[inline]
-fn scatter_path(s: &Inputs, i: usize, shadows: &mut [GpuRay], contribs: &mut [[f32; 2]]) {
-    let b = bounce_of(s, i);
-    if b.energy <= 0.0 {
+fn scatter_path(s: &Inputs, i: usize, mut mask: u32, shadows: &mut [GpuRay], contribs: &mut [[f32; 2]]) {
+    if mask == 0 {
         return;
     }
+    let b = bounce_of(s, i);
     let mut slot = 0;
-    for c in 0..s.sp.rx_count {
-        let echo = echo_at(s, &b, c);
-        if echo.energy > 0.0 {
-            contribs[slot] = [echo.energy, f32::from_bits(echo.word)];
-            shadows[slot] = echo.shadow;
-            slot += 1;
-        }
+    while mask != 0 {
+        let echo = echo_at(s, &b, mask.trailing_zeros());
+        contribs[slot] = [echo.energy, f32::from_bits(echo.word)];
+        shadows[slot] = echo.shadow;
+        slot += 1;
+        mask &= mask - 1;
     }
 }
 
@@ -356,7 +359,7 @@ pub fn scatter(_n: u32, b: &mut [CpuBinding]) {
         let first = k * SCAN_BLOCK as usize;
         for i in first..n.min(first + SCAN_BLOCK as usize) {
             let slot = scan[i] as usize;
-            scatter_path(&s, i, &mut sh[slot..], &mut co[slot..]);
+            scatter_path(&s, i, scan[n + blocks + 1 + i], &mut sh[slot..], &mut co[slot..]);
         }
     });
 }

@@ -91,7 +91,8 @@ impl Sonar {
         let n = cfg.count();
         let paths = n as u64 * cfg.rays as u64;
         let max = engine.max_binding_bytes();
-        let chunk = ((max / (paths * RAY.max(HIT))) as u32).min(n);
+        // At most 32 receivers a chunk: the live echoes of a path are one u32 of bits.
+        let chunk = ((max / (paths * RAY.max(HIT))) as u32).min(n).min(32);
         if chunk == 0 {
             return Err(Error::Limit(format!(
                 "{paths} sonar rays per ping do not fit one binding of {}",
@@ -125,7 +126,7 @@ impl Sonar {
             contribs: engine.storage("rangesim.sonar.contribs", shadow_n * 8),
             shadow_hits: engine.storage("rangesim.sonar.shadow_hits", shadow_n * HIT),
             envelope: engine.storage("rangesim.sonar.envelope", n as u64 * bins as u64 * 4),
-            scan: engine.storage("rangesim.sonar.scan", (paths + scan_blocks(paths) + 1) * 4),
+            scan: engine.storage("rangesim.sonar.scan", (2 * paths + scan_blocks(paths) + 1) * 4),
             chunk,
             bins,
             energy_norm: energy_norm(&cfg),
