@@ -3,8 +3,9 @@
 // back toward every receiver (a lobe around the mirror direction whose width is the material's
 // acoustic roughness) is sent along a visibility ray and, if it arrives inside the receiver's
 // listening window, binned by arrival time into that receiver's echo envelope. Only the live
-// (path, receiver) echoes get a visibility ray: count_echoes counts them per path (and marks
-// them, one bit per receiver of the chunk: chunks have at most 32 receivers), scan_blocks and
+// (path, receiver) echoes get a visibility ray: count_echoes counts them per path (marks them,
+// one bit per receiver of the chunk: chunks have at most 32 receivers, and keeps their energy),
+// scan_blocks and
 // scan_totals turn the counts into offsets (an exclusive prefix sum, in blocks of SCAN_BLOCK
 // paths), and scatter writes each path's marked echoes at its offset, in path then receiver
 // order. Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/sonar.rs; Rust
@@ -62,6 +63,9 @@ struct SonarParams {
 // block (at paths + block) its total, then its offset; at paths + blocks the live echoes of
 // the chunk; then per path (at paths + blocks + 1 + path) the bit mask of its live echoes.
 @group(0) @binding(10) var<storage, read_write> scan: array<u32>;
+// Per (path, receiver of the chunk): energy and envelope word (as f32 bits) of a live echo,
+// written where count_echoes marks one (the other slots are stale).
+@group(0) @binding(11) var<storage, read_write> echoes: array<vec2<f32>>;
 
 const TAU: f32 = 6.2831853;
 const GOLDEN_ANGLE: f32 = 2.3999632;
@@ -229,33 +233,44 @@ fn bounce_of(i: u32) -> Bounce {
     return Bounce(point, t_emit, h.normal, p.x + h.t, mirror, select(0.0, p.y, alive), m);
 }
 
-// One echo: its energy (0: none), envelope word and visibility ray.
+// One echo: its energy (0: none) and envelope word.
 struct Echo {
     energy: f32,
     word: u32,
-    shadow: Ray,
+}
+
+// The visibility ray from bounce `b` to receiver rx_first + c.
+fn shadow_to(b: Bounce, c: u32) -> Ray {
+    let v = transducers[sp.rx_first + c].position.xyz - b.point;
+    let dist = length(v);
+    return Ray(b.point + b.normal * SURFACE_OFFSET, 0.0, v / max(dist, 1e-6), dist - 2.0 * SURFACE_OFFSET);
 }
 
 // The echo of bounce `b` at receiver rx_first + c: there is one when the hit lies inside the
 // receiver's cone, faces it, the sound arrives inside its listening window and below max
 // range, and the energy is not negligible.
 fn echo_at(b: Bounce, c: u32) -> Echo {
-    var echo = Echo(0.0, 0u, Ray(b.point, 0.0, vec3<f32>(0.0, 0.0, 1.0), 0.0));
+    var echo = Echo(0.0, 0u);
     let rx = transducers[sp.rx_first + c];
     let v = rx.position.xyz - b.point;
+    // Inside the receiver's cone (cos θ > cos_max_angle ≥ 0), tested without a root or a
+    // division: most receivers of a ring are not.
+    let along = -dot(rx.axis.xyz, v);
+    if along <= 0.0 || along * along <= sp.cos_max_angle * sp.cos_max_angle * dot(v, v) {
+        return echo;
+    }
     let dist = length(v);
     let u = v / max(dist, 1e-6);
     let cos_rx = dot(rx.axis.xyz, -u);
     let path = b.length + dist;
     let arrival = b.t_emit + path / sp.speed - rx.position.w;
     let range = 0.5 * arrival * sp.speed;
-    if cos_rx > sp.cos_max_angle && dot(u, b.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
+    if dot(u, b.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
         let energy = back_scatter(b.material, b.mirror, u, cos_rx, path, b.energy);
         let bin = u32(range / sp.bin_m);
         if energy > 1e-4 * sp.threshold && bin < sp.bins {
             echo.energy = energy;
             echo.word = (sp.rx_first + c) * sp.bins + bin;
-            echo.shadow = Ray(b.point + b.normal * SURFACE_OFFSET, 0.0, u, dist - 2.0 * SURFACE_OFFSET);
         }
     }
     return echo;
@@ -276,8 +291,10 @@ fn count_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     var mask = 0u;
     if b.energy > 0.0 {
         for (var c = 0u; c < sp.rx_count; c++) {
-            if echo_at(b, c).energy > 0.0 {
+            let echo = echo_at(b, c);
+            if echo.energy > 0.0 {
                 mask |= 1u << c;
+                echoes[i * sp.rx_count + c] = vec2<f32>(echo.energy, bitcast<f32>(echo.word));
             }
         }
     }
@@ -322,7 +339,7 @@ fn scan_totals(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     scan[paths + blocks] = sum;
 }
 
-// Each path's marked echoes, at its offset: energy, envelope word and visibility ray.
+// Each path's marked echoes, at its offset: energy and envelope word, and visibility ray.
 @compute @workgroup_size(64)
 fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = linear_index(gid, groups);
@@ -337,9 +354,9 @@ fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     let b = bounce_of(i);
     var slot = scan[paths + i / SCAN_BLOCK] + scan[i];
     while mask != 0u {
-        let echo = echo_at(b, firstTrailingBit(mask));
-        contribs[slot] = vec2<f32>(echo.energy, bitcast<f32>(echo.word));
-        shadows[slot] = echo.shadow;
+        let c = firstTrailingBit(mask);
+        contribs[slot] = echoes[i * sp.rx_count + c];
+        shadows[slot] = shadow_to(b, c);
         slot += 1u;
         mask &= mask - 1u;
     }

@@ -235,13 +235,15 @@ fn room_ring(rays: u32) -> SonarConfig {
 }
 
 /// Every sonar pass against its WGSL, dispatch by dispatch, on the room's 16-ring (every
-/// receiver hears every emitter, three bounces). Exact (0, 0, 0): the echo counts, both
-/// prefix-sum passes (so the compacted echoes sit in the same slots), the fixed-point envelope
-/// (bins) and the reflected paths. The rays and the scattered echoes' energies use the
-/// shader's written-out sin/cos/acos/exp on both sides and agree to 1 ULP (|Δ| ≤ 1e-6 +
-/// 1e-5·|x|, no outliers): some 5 % of the transverse direction components and of the
-/// energies still differ in the last bit on lavapipe. 256 rays per transducer keep those
-/// words within what the check keeps (4096 per binding).
+/// receiver hears every emitter, three bounces). Exact (0, 0, 0): both prefix-sum passes (so
+/// the compacted echoes sit in the same slots), the compacted scatter (visibility rays and
+/// echoes), the fixed-point envelope (bins) and the reflected paths. The rays and the echo
+/// energies that `count_echoes` keeps use the shader's written-out sin/cos/acos/exp on both
+/// sides and agree to 1 ULP (|Δ| ≤ 1e-6 + 1e-5·|x|, no outliers): some 5 % of the transverse
+/// direction components and of the energies still differ in the last bit on lavapipe. The
+/// per-path counts in that pass are small integers (denormal bit patterns), which the
+/// tolerance never accepts when they differ: they are exact. 256 rays per transducer keep the
+/// 1-ULP words within what the check keeps (4096 per binding).
 #[test]
 fn sonar_twins_match_wgsl() {
     let (scene, pose) = room();
@@ -252,10 +254,10 @@ fn sonar_twins_match_wgsl() {
         check,
         &[
             ("rangesim.sonar.rays", 1e-6, 1e-5, 0),
-            ("rangesim.sonar.count", 0.0, 0.0, 0),
+            ("rangesim.sonar.count", 1e-6, 1e-5, 0),
             ("rangesim.sonar.scan", 0.0, 0.0, 0),
             ("rangesim.sonar.totals", 0.0, 0.0, 0),
-            ("rangesim.sonar.scatter", 1e-6, 1e-5, 0),
+            ("rangesim.sonar.scatter", 0.0, 0.0, 0),
             ("rangesim.sonar.bin", 0.0, 0.0, 0),
             ("rangesim.sonar.reflect", 0.0, 0.0, 0),
         ],

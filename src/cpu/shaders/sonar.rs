@@ -136,7 +136,7 @@ struct Inputs<'a> {
 
 impl<'a> Inputs<'a> {
     fn new(b: &'a [CpuBinding]) -> Inputs<'a> {
-        let [params, transducers, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 11 bindings") };
+        let [params, transducers, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 12 bindings") };
         Inputs {
             sp: params.uniform(),
             transducers: transducers.slice(),
@@ -177,7 +177,7 @@ fn sonar_ray(sp: &GpuSonarParams, transducers: &[GpuTransducer], i: u32) -> (Gpu
 
 /// `make_rays`: every emitter's rays and paths.
 pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
-    let [params, transducers, rays, _, _, paths, ..] = b else { panic!("sonar group has 11 bindings") };
+    let [params, transducers, rays, _, _, paths, ..] = b else { panic!("sonar group has 12 bindings") };
     let sp: GpuSonarParams = params.uniform();
     let transducers = transducers.slice::<GpuTransducer>();
     let n = (sp.transducers * sp.rays) as usize;
@@ -230,38 +230,44 @@ fn bounce_of(s: &Inputs, i: usize) -> Bounce {
     Bounce { point, t_emit, normal, length: p[0] + h.t, mirror, energy: if alive { p[1] } else { 0.0 }, material }
 }
 
-/// One echo: energy (0: none), envelope word, visibility ray.
+/// One echo: energy (0: none) and envelope word.
 struct Echo {
     energy: f32,
     word: u32,
-    shadow: GpuRay,
+}
+
+/// The visibility ray from bounce `b` to receiver `rx_first + c`, as `shadow_to`.
+#[inline]
+fn shadow_to(s: &Inputs, b: &Bounce, c: u32) -> GpuRay {
+    let v = xyz(s.transducers[(s.sp.rx_first + c) as usize].position) - b.point;
+    let dist = v.length();
+    let u = v / dist.max(1e-6);
+    GpuRay::new((b.point + b.normal * SURFACE_OFFSET).to_array(), u.to_array(), 0.0, dist - 2.0 * SURFACE_OFFSET)
 }
 
 /// The echo of bounce `b` at receiver `rx_first + c`, as `echo_at`.
 #[inline]
 fn echo_at(s: &Inputs, b: &Bounce, c: u32) -> Echo {
     let sp = &s.sp;
-    let mut echo = Echo { energy: 0.0, word: 0, shadow: GpuRay::new(b.point.to_array(), [0.0, 0.0, 1.0], 0.0, 0.0) };
+    let mut echo = Echo { energy: 0.0, word: 0 };
     let rx = &s.transducers[(sp.rx_first + c) as usize];
     let v = xyz(rx.position) - b.point;
+    let along = -xyz(rx.axis).dot(v);
+    if along <= 0.0 || along * along <= sp.cos_max_angle * sp.cos_max_angle * v.dot(v) {
+        return echo;
+    }
     let dist = v.length();
     let u = v / dist.max(1e-6);
     let cos_rx = xyz(rx.axis).dot(-u);
     let path = b.length + dist;
     let arrival = b.t_emit + path / sp.speed - rx.position[3];
     let range = 0.5 * arrival * sp.speed;
-    if cos_rx > sp.cos_max_angle && u.dot(b.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
+    if u.dot(b.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
         let energy = back_scatter(sp, &b.material, b.mirror, u, cos_rx, path, b.energy);
         let bin = (range / sp.bin_m) as u32;
         if energy > 1e-4 * sp.threshold && bin < sp.bins {
             echo.energy = energy;
             echo.word = (sp.rx_first + c) * sp.bins + bin;
-            echo.shadow = GpuRay::new(
-                (b.point + b.normal * SURFACE_OFFSET).to_array(),
-                u.to_array(),
-                0.0,
-                dist - 2.0 * SURFACE_OFFSET,
-            );
         }
     }
     echo
@@ -271,21 +277,28 @@ fn echo_at(s: &Inputs, b: &Bounce, c: u32) -> Echo {
 pub fn count_echoes(_n: u32, b: &mut [CpuBinding]) {
     let (inputs, rest) = b.split_at_mut(10);
     let s = Inputs::new(inputs);
+    let [scan, echoes] = rest else { panic!("sonar group has 12 bindings") };
     let n = s.paths_n();
-    let (counts, rest) = rest[0].slice_mut::<u32>().split_at_mut(n);
+    let (counts, rest) = scan.slice_mut::<u32>().split_at_mut(n);
     let masks = &mut rest[scan_blocks_of(n) + 1..][..n];
-    counts.par_iter_mut().zip(masks).enumerate().for_each(|(i, (live, mask))| {
-        let b = bounce_of(&s, i);
-        *mask = 0;
-        if b.energy > 0.0 {
-            for c in 0..s.sp.rx_count {
-                if echo_at(&s, &b, c).energy > 0.0 {
-                    *mask |= 1 << c;
+    let rx = s.sp.rx_count as usize;
+    let echoes = &mut echoes.slice_mut::<[f32; 2]>()[..n * rx];
+    counts.par_iter_mut().zip(masks).zip(echoes.par_chunks_mut(rx)).enumerate().for_each(
+        |(i, ((live, mask), echoes))| {
+            let b = bounce_of(&s, i);
+            *mask = 0;
+            if b.energy > 0.0 {
+                for c in 0..s.sp.rx_count {
+                    let echo = echo_at(&s, &b, c);
+                    if echo.energy > 0.0 {
+                        *mask |= 1 << c;
+                        echoes[c as usize] = [echo.energy, f32::from_bits(echo.word)];
+                    }
                 }
             }
-        }
-        *live = mask.count_ones();
-    });
+            *live = mask.count_ones();
+        },
+    );
 }
 
 /// `scan_blocks`: per block, counts → offsets in the block; the block's total after the paths.
@@ -322,16 +335,23 @@ pub fn scan_totals(_n: u32, b: &mut [CpuBinding]) {
 /// The marked echoes of path `i`, into its own slots (`shadows`, `contribs` start at its
 /// offset).
 #[inline]
-fn scatter_path(s: &Inputs, i: usize, mut mask: u32, shadows: &mut [GpuRay], contribs: &mut [[f32; 2]]) {
+fn scatter_path(
+    s: &Inputs,
+    i: usize,
+    mut mask: u32,
+    echoes: &[[f32; 2]],
+    shadows: &mut [GpuRay],
+    contribs: &mut [[f32; 2]],
+) {
     if mask == 0 {
         return;
     }
     let b = bounce_of(s, i);
     let mut slot = 0;
     while mask != 0 {
-        let echo = echo_at(s, &b, mask.trailing_zeros());
-        contribs[slot] = [echo.energy, f32::from_bits(echo.word)];
-        shadows[slot] = echo.shadow;
+        let c = mask.trailing_zeros();
+        contribs[slot] = echoes[i * s.sp.rx_count as usize + c as usize];
+        shadows[slot] = shadow_to(s, &b, c);
         slot += 1;
         mask &= mask - 1;
     }
@@ -342,7 +362,8 @@ fn scatter_path(s: &Inputs, i: usize, mut mask: u32, shadows: &mut [GpuRay], con
 pub fn scatter(_n: u32, b: &mut [CpuBinding]) {
     let (inputs, rest) = b.split_at_mut(6);
     let s = Inputs::new(inputs);
-    let [shadows, contribs, _, _, scan] = rest else { panic!("sonar group has 11 bindings") };
+    let [shadows, contribs, _, _, scan, echoes] = rest else { panic!("sonar group has 12 bindings") };
+    let echoes = echoes.slice::<[f32; 2]>();
     let n = s.paths_n();
     let blocks = scan_blocks_of(n);
     let scan = scan.slice::<u32>();
@@ -359,7 +380,7 @@ pub fn scatter(_n: u32, b: &mut [CpuBinding]) {
         let first = k * SCAN_BLOCK as usize;
         for i in first..n.min(first + SCAN_BLOCK as usize) {
             let slot = scan[i] as usize;
-            scatter_path(&s, i, scan[n + blocks + 1 + i], &mut sh[slot..], &mut co[slot..]);
+            scatter_path(&s, i, scan[n + blocks + 1 + i], echoes, &mut sh[slot..], &mut co[slot..]);
         }
     });
 }
@@ -367,8 +388,8 @@ pub fn scatter(_n: u32, b: &mut [CpuBinding]) {
 /// `bin_echoes`: every echo whose visibility ray reached its receiver, into the envelope
 /// (integer atomics: the sum is the same in any order).
 pub fn bin_echoes(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, _, _, contribs, shadow_hits, envelope, scan] = b else {
-        panic!("sonar group has 11 bindings")
+    let [params, _, _, _, _, _, _, contribs, shadow_hits, envelope, scan, _] = b else {
+        panic!("sonar group has 12 bindings")
     };
     let sp: GpuSonarParams = params.uniform();
     let n = (sp.transducers * sp.rays) as usize;
@@ -405,7 +426,7 @@ fn reflect_path(r: &GpuRay, h: &GpuHit, p: [f32; 4], materials: &[GpuMaterial]) 
 
 /// `reflect_paths`: every live path continues along its mirror direction.
 pub fn reflect_paths(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 11 bindings") };
+    let [params, _, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 12 bindings") };
     let sp: GpuSonarParams = params.uniform();
     let n = (sp.transducers * sp.rays) as usize;
     let (hits, materials) = (&hits.slice::<GpuHit>()[..n], materials.slice::<GpuMaterial>());

@@ -42,6 +42,7 @@ pub struct Sonar {
     shadow_hits: Buffer,
     envelope: Buffer,
     scan: Buffer,
+    echoes: Buffer,
     chunk: u32,
     bins: u32,
     energy_norm: f32,
@@ -103,7 +104,10 @@ impl Sonar {
         use Binding::*;
         let layout = engine.layout(
             "rangesim.sonar",
-            &[Uniform, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, Read, ReadWrite, ReadWrite],
+            &[
+                Uniform, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, Read, ReadWrite, ReadWrite,
+                ReadWrite,
+            ],
         );
         let module = engine.shader("sonar.wgsl");
         let shadow_n = paths * chunk as u64;
@@ -127,6 +131,7 @@ impl Sonar {
             shadow_hits: engine.storage("rangesim.sonar.shadow_hits", shadow_n * HIT),
             envelope: engine.storage("rangesim.sonar.envelope", n as u64 * bins as u64 * 4),
             scan: engine.storage("rangesim.sonar.scan", (2 * paths + scan_blocks(paths) + 1) * 4),
+            echoes: engine.storage("rangesim.sonar.echoes", shadow_n * 8),
             chunk,
             bins,
             energy_norm: energy_norm(&cfg),
@@ -208,6 +213,7 @@ impl Sonar {
                 &self.shadow_hits,
                 &self.envelope,
                 &self.scan,
+                &self.echoes,
             ],
         );
         let n = self.cfg.count();
