@@ -47,47 +47,29 @@ pub fn table(engine: Engine, cfg: &crate::config::RunConfig) -> Result<Vec<Write
     let mut rows = Vec::new();
     for (k, p) in &products {
         let name = format!("{}/{}", cfg.sensors[*k].name, p.file_suffix());
+        let mut push = |product: &str, compression: String, (ms, len): (f64, usize), chosen: bool| {
+            rows.push(WriterRow { product: product.into(), compression, ms, kib: len as f64 / 1024.0, chosen });
+        };
         match p {
             Product::Exr { kind, image } => {
                 let label = format!("{name} {}x{}x{}", image.width, image.height, image.channels);
                 for c in exr::LOSSLESS {
-                    let (ms, len) = best_ms(|| Ok(exr::encode_with(path, image, c)?.len()))?;
-                    let chosen = output::exr_compression(kind) == c;
-                    rows.push(WriterRow {
-                        product: label.clone(),
-                        compression: format!("{c}"),
-                        ms,
-                        kib: len as f64 / 1024.0,
-                        chosen,
-                    });
+                    let t = best_ms(|| Ok(exr::encode_with(path, image, c)?.len()))?;
+                    push(&label, format!("{c}"), t, output::exr_compression(kind) == c);
                 }
             }
             Product::Png16 { image, .. } => {
                 let label = format!("{name} {}x{} u16", image.width, image.height);
                 for c in png::LEVELS {
-                    let (ms, len) = best_ms(|| Ok(png::encode_u16(path, image, c)?.len()))?;
-                    let chosen = output::PNG_COMPRESSION == c;
-                    rows.push(WriterRow {
-                        product: label.clone(),
-                        compression: format!("png {c:?}"),
-                        ms,
-                        kib: len as f64 / 1024.0,
-                        chosen,
-                    });
+                    let t = best_ms(|| Ok(png::encode_u16(path, image, c)?.len()))?;
+                    push(&label, format!("png {c:?}"), t, output::PNG_COMPRESSION == c);
                 }
             }
             Product::PngRgb { image, .. } => {
                 let label = format!("{name} {}x{} rgb8", image.width, image.height);
                 for c in png::LEVELS {
-                    let (ms, len) = best_ms(|| Ok(png::encode_rgb8(path, image, c)?.len()))?;
-                    let chosen = output::PNG_COMPRESSION == c;
-                    rows.push(WriterRow {
-                        product: label.clone(),
-                        compression: format!("png {c:?}"),
-                        ms,
-                        kib: len as f64 / 1024.0,
-                        chosen,
-                    });
+                    let t = best_ms(|| Ok(png::encode_rgb8(path, image, c)?.len()))?;
+                    push(&label, format!("png {c:?}"), t, output::PNG_COMPRESSION == c);
                 }
             }
             Product::Bytes { .. } => {}
