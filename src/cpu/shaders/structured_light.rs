@@ -299,8 +299,13 @@ fn correlate_row_win<const WIN: usize>(
             }
             let lo = (kb * LANES).max(k_lo as usize);
             let hi = ((kb + 1) * LANES).min(k_hi as usize + 1);
-            if lo < hi {
-                dst[lo..hi].copy_from_slice(&sum[lo - kb * LANES..hi - kb * LANES]);
+            if lo == kb * LANES && hi == lo + LANES {
+                let d: &mut [f32; LANES] = (&mut dst[lo..lo + LANES]).try_into().unwrap();
+                *d = sum;
+            } else {
+                for k in lo..hi {
+                    dst[k] = sum[k - kb * LANES];
+                }
             }
         }
     }
@@ -355,21 +360,86 @@ struct MatchScratch {
     ncc: Vec<f32>,
 }
 
-/// Largest of `v` and `init` as the shader's scan finds it (`if v > best`), over lanes.
+/// `f` folded over the lanes pairwise (for an associative, commutative `f`).
 #[inline(always)]
-fn lane_max(v: &[f32], init: f32) -> f32 {
-    let mut acc = [init; LANES];
-    let mut chunks = v.chunks_exact(LANES);
-    for c in &mut chunks {
+fn tree<T: Copy>(mut a: [T; LANES], f: impl Fn(T, T) -> T) -> T {
+    let mut half = LANES / 2;
+    while half > 0 {
+        for l in 0..half {
+            a[l] = f(a[l], a[l + half]);
+        }
+        half /= 2;
+    }
+    a[0]
+}
+
+/// The shader's search over the correlations of one pixel, `ncc(sums[j], mean, norm_a,
+/// ref_norm[j], ref_sum[j])` for j in 0..count (stored in `v`, which holds at least `count`
+/// rounded up to LANES): the first index of the largest (`if v > best` from −2), that value
+/// (−2 at index 0 when none beats it) and the largest at least 2 indices away.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn search(
+    count: usize,
+    sums: &[f32],
+    mean: f32,
+    norm_a: f32,
+    ref_norm: &[f32],
+    ref_sum: &[f32],
+    v: &mut [f32],
+) -> (usize, f32, f32) {
+    let (sums, ref_norm, ref_sum) = (&sums[..count], &ref_norm[..count], &ref_sum[..count]);
+    let v = &mut v[..count.div_ceil(LANES) * LANES];
+    // One pass over the disparities, LANES at a time: the correlations, and per lane the
+    // largest (strict `>` from −2, as the scan) with its first index. Lanes past the range
+    // hold −2, which never beats the initial −2.
+    let mut lane_best = [-2f32; LANES];
+    let mut lane_k = [0u32; LANES];
+    for (cb, out) in v.chunks_exact_mut(LANES).enumerate() {
+        let j0 = cb * LANES;
+        let mut c = [-2f32; LANES];
+        if j0 + LANES <= count {
+            let s: &[f32; LANES] = sums[j0..j0 + LANES].try_into().unwrap();
+            let rn: &[f32; LANES] = ref_norm[j0..j0 + LANES].try_into().unwrap();
+            let rs: &[f32; LANES] = ref_sum[j0..j0 + LANES].try_into().unwrap();
+            for l in 0..LANES {
+                c[l] = ncc(s[l], mean, norm_a, rn[l], rs[l]);
+            }
+        } else {
+            for l in 0..count - j0 {
+                c[l] = ncc(sums[j0 + l], mean, norm_a, ref_norm[j0 + l], ref_sum[j0 + l]);
+            }
+        }
+        out.copy_from_slice(&c);
+        for l in 0..LANES {
+            let better = c[l] > lane_best[l];
+            lane_best[l] = if better { c[l] } else { lane_best[l] };
+            lane_k[l] = if better { (j0 + l) as u32 } else { lane_k[l] };
+        }
+    }
+    // The scan keeps the first index reaching the maximum: the least among the lanes holding
+    // it. The lanes never hold NaN (strict `>` from −2), so the reductions may go in any order.
+    let m = tree(lane_best, |a, b| if b > a { b } else { a });
+    let mut kb = 0usize;
+    if m > -2.0 {
+        let k: [u32; LANES] = std::array::from_fn(|l| if lane_best[l] == m { lane_k[l] } else { u32::MAX });
+        kb = tree(k, u32::min) as usize;
+    }
+    let best = if m > -2.0 { v[kb] } else { -2.0 };
+    // The runner-up at least 2 indices away: the largest with kb − 1..=kb + 1 set to −2.
+    let near = kb.saturating_sub(1)..(kb + 2).min(v.len());
+    let mut saved = [0f32; 3];
+    saved[..near.len()].copy_from_slice(&v[near.clone()]);
+    v[near.clone()].fill(-2.0);
+    let mut acc = [-2f32; LANES];
+    for c in v.chunks_exact(LANES) {
         for l in 0..LANES {
             acc[l] = if c[l] > acc[l] { c[l] } else { acc[l] };
         }
     }
-    let mut m = init;
-    for &x in acc.iter().chain(chunks.remainder()) {
-        m = if x > m { x } else { m };
-    }
-    m
+    v[near.clone()].copy_from_slice(&saved[..near.len()]);
+    let second = tree(acc, |a, b| if b > a { b } else { a });
+    (kb, best, second)
 }
 
 with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4]], cross: &[f32], s: &mut MatchScratch, out: &mut [[f32; 4]]) {
@@ -416,7 +486,7 @@ with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4
     }
     s.ref_norm.clear();
     s.ref_sum.clear();
-    s.ncc.resize(MAX_DISPARITIES as usize, 0.0);
+    s.ncc.resize(MAX_DISPARITIES as usize + LANES, 0.0);
     let ref_row = &reference[y * wu..(y + 1) * wu];
     s.ref_norm.extend(ref_row.iter().rev().map(|r| r[1]));
     s.ref_sum.extend(ref_row.iter().rev().map(|r| r[2]));
@@ -436,17 +506,10 @@ with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4
         let j0 = (w - 1 - xi + d_lo) as usize;
         let sums = &cross[x * nd + k_lo..x * nd + k_lo + count];
         let (rn, rs) = (&s.ref_norm[j0..j0 + count], &s.ref_sum[j0..j0 + count]);
-        let v = &mut s.ncc[..count];
-        for j in 0..count {
-            v[j] = ncc(sums[j], mean, norm_a, rn[j], rs[j]);
-        }
-        let v = &s.ncc[..count];
-        let m = lane_max(v, -2.0);
-        // The first disparity reaching the maximum (the scan keeps the first of equals).
-        let kb = if m > -2.0 { v.iter().position(|&c| c == m).unwrap_or(0) } else { 0 };
-        let best = if m > -2.0 { v[kb] } else { -2.0 };
+        let (kb, best, second) =
+            search(count, sums, mean, norm_a, rn, rs, &mut s.ncc);
         let best_d = d_lo + kb as i32;
-        let second = lane_max(&v[..kb.saturating_sub(1)], -2.0).max(lane_max(v.get(kb + 2..).unwrap_or(&[]), -2.0));
+        let v = &s.ncc;
         let mut r = [f32::NAN, f32::NAN, best, 0.0];
         // At the ends of the search range the true match may lie outside it.
         if best < sl.ncc_min || best - second < sl.ncc_margin || best_d == d_lo || best_d == d_hi {
@@ -498,13 +561,38 @@ pub fn match_blocks(_n: u32, b: &mut [CpuBinding]) {
 mod tests {
     use super::*;
 
-    /// The lane maximum is the shader's scan: strict `>` from the initial value, NaN skipped.
+    /// The search is the shader's two scans: strict `>` from −2 (first of equals), NaN
+    /// skipped, the runner-up at least 2 indices away.
     #[test]
-    fn lane_max_is_the_scan() {
-        let v: Vec<f32> = (0..37).map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0).collect();
-        let scan = v.iter().fold(-2.0f32, |b, &x| if x > b { x } else { b });
-        assert_eq!(lane_max(&v, -2.0), scan);
-        assert_eq!(lane_max(&[], -2.0), -2.0);
-        assert_eq!(lane_max(&[f32::NAN, -3.0], -2.0), -2.0);
+    fn search_is_the_scan() {
+        let scan = |v: &[f32]| {
+            let (mut best, mut kb) = (-2f32, 0usize);
+            for (k, &x) in v.iter().enumerate() {
+                if x > best {
+                    best = x;
+                    kb = k;
+                }
+            }
+            let mut second = -2f32;
+            for (k, &x) in v.iter().enumerate() {
+                if (k as i32 - kb as i32).abs() >= 2 && x > second {
+                    second = x;
+                }
+            }
+            (kb, best, second)
+        };
+        let mut cases: Vec<Vec<f32>> = vec![vec![], vec![-3.0], vec![f32::NAN, -3.0, 0.5], vec![0.25; 40]];
+        for n in [1, 2, 3, 15, 16, 17, 33, 61, 256] {
+            cases.push((0..n).map(|i| ((i * 7919 + n) % 23) as f32 / 11.0 - 1.0).collect());
+        }
+        let mut v = vec![0f32; 256 + LANES];
+        for c in &cases {
+            let (ones, zeros) = (vec![1f32; c.len()], vec![0f32; c.len()]);
+            assert_eq!(search(c.len(), c, 0.0, 1.0, &ones, &zeros, &mut v), scan(c), "{c:?}");
+            assert_eq!(
+                &v[..c.len()].iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                &c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            );
+        }
     }
 }
