@@ -494,14 +494,12 @@ impl StructuredLight {
             engine.dispatch(matching, &bind, rows * self.cfg.width)?;
             row0 += rows;
         }
-        let ir: Vec<f32> = bytemuck::pod_collect_to_vec(&engine.read_back(&self.ir, 0, n as u64 * 4)?);
-        let d: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&engine.read_back(&self.depth, 0, n as u64 * 16)?);
-        Ok(SlFrame {
-            ir,
-            depth: d.iter().map(|p| p[0]).collect(),
-            disparity: d.iter().map(|p| p[1]).collect(),
-            valid: d.iter().map(|p| p[3] > 0.5).collect(),
-        })
+        let ir: Vec<f32> = engine.read_vec(&self.ir, n as usize)?;
+        let (depth, disparity, valid) = engine.read_back_with(&self.depth, 0, n as u64 * 16, |bytes| {
+            let d: &[[f32; 4]] = bytemuck::cast_slice(bytes);
+            (d.iter().map(|p| p[0]).collect(), d.iter().map(|p| p[1]).collect(), d.iter().map(|p| p[3] > 0.5).collect())
+        })?;
+        Ok(SlFrame { ir, depth, disparity, valid })
     }
 }
 
