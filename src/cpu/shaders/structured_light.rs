@@ -306,6 +306,14 @@ fn mirrored_reference(sl: &GpuSlParams, reference: &[[f32; 4]], rows: std::ops::
     out
 }
 
+/// Blocks of lanes `correlate` sums side by side.
+const GROUP: usize = 4;
+
+/// Disparities a `correlate` ring slot holds: `nd` rounded up to whole groups of blocks.
+fn ring_lanes(nd: usize) -> usize {
+    nd.div_ceil(GROUP * LANES) * GROUP * LANES
+}
+
 with_isa!(correlate_row(
     sl: &GpuSlParams,
     y: usize,
@@ -342,26 +350,28 @@ fn correlate_row_win<const WIN: usize>(
     let (w, hw) = (sl.width as usize, sl.half_window as usize);
     let win = if WIN == 0 { 2 * hw + 1 } else { WIN };
     let nd = disparities(sl);
-    let ndp = nd.div_ceil(LANES) * LANES;
+    let ndp = ring_lanes(nd);
     let len = w + 2 * pad;
     // Lane k of column c reads the mirrored row at w − 1 + pad − c + disp_min + k.
     let base = (w - 1 + pad) as isize + sl.disp_min as isize;
     for c in 0..w {
-        // Column c's products at every disparity, summed over the window's rows in order.
+        // Column c's products at every disparity, summed over the window's rows in order;
+        // GROUP blocks of lanes at a time, so that their sums are independent chains.
         let slot = &mut ring[(c % win) * ndp..(c % win + 1) * ndp];
         let j0 = (base - c as isize) as usize;
-        for (kb, acc_out) in slot.chunks_exact_mut(LANES).enumerate() {
-            let mut acc = [0f32; LANES];
+        for (g, acc_out) in slot.chunks_exact_mut(GROUP * LANES).enumerate() {
+            let mut acc = [0f32; GROUP * LANES];
             for dy in 0..win {
                 let yy = y + dy - hw;
                 let a = ir[yy * w + c];
-                let m = (yy - mirrored_y0) * len + j0 + kb * LANES;
-                let r: &[f32; LANES] = mirrored[m..m + LANES].try_into().unwrap();
-                for l in 0..LANES {
+                let m = (yy - mirrored_y0) * len + j0 + g * GROUP * LANES;
+                let r: &[f32; GROUP * LANES] = mirrored[m..m + GROUP * LANES].try_into().unwrap();
+                for l in 0..GROUP * LANES {
                     acc[l] += a * r[l];
                 }
             }
-            acc_out.copy_from_slice(&acc);
+            let acc_out: &mut [f32; GROUP * LANES] = acc_out.try_into().unwrap();
+            *acc_out = acc;
         }
         // Column c completes the window of pixel x = c − hw.
         if c < 2 * hw {
@@ -374,22 +384,26 @@ fn correlate_row_win<const WIN: usize>(
             continue;
         }
         let dst = &mut out[x as usize * nd..(x as usize + 1) * nd];
-        for kb in 0..ndp / LANES {
-            let mut sum = [0f32; LANES];
+        for g in 0..ndp / (GROUP * LANES) {
+            let mut sum = [0f32; GROUP * LANES];
             for j in 0..win {
-                let r: &[f32; LANES] = ring[j * ndp + kb * LANES..j * ndp + (kb + 1) * LANES].try_into().unwrap();
-                for l in 0..LANES {
+                let o = j * ndp + g * GROUP * LANES;
+                let r: &[f32; GROUP * LANES] = ring[o..o + GROUP * LANES].try_into().unwrap();
+                for l in 0..GROUP * LANES {
                     sum[l] += r[l];
                 }
             }
-            let lo = (kb * LANES).max(k_lo as usize);
-            let hi = ((kb + 1) * LANES).min(k_hi as usize + 1);
-            if lo == kb * LANES && hi == lo + LANES {
-                let d: &mut [f32; LANES] = (&mut dst[lo..lo + LANES]).try_into().unwrap();
-                *d = sum;
-            } else {
-                for k in lo..hi {
-                    dst[k] = sum[k - kb * LANES];
+            for (bl, sum) in sum.chunks_exact(LANES).enumerate() {
+                let kb = g * GROUP + bl;
+                let lo = (kb * LANES).max(k_lo as usize);
+                let hi = ((kb + 1) * LANES).min(k_hi as usize + 1);
+                if lo == kb * LANES && hi == lo + LANES {
+                    let d: &mut [f32; LANES] = (&mut dst[lo..lo + LANES]).try_into().unwrap();
+                    d.copy_from_slice(sum);
+                } else {
+                    for k in lo..hi {
+                        dst[k] = sum[k - kb * LANES];
+                    }
                 }
             }
         }
@@ -407,7 +421,7 @@ pub fn correlate(_n: u32, b: &mut [CpuBinding]) {
     let sl: GpuSlParams = params.uniform();
     let (w, h, hw) = (sl.width as usize, sl.height as usize, sl.half_window as usize);
     let nd = disparities(&sl);
-    let ndp = nd.div_ceil(LANES) * LANES;
+    let ndp = ring_lanes(nd);
     let (ir, reference) = (ir.slice::<f32>(), reference.slice::<[f32; 4]>());
     let (row0, rows) = (sl.row0 as usize, sl.rows as usize);
     let y0 = row0.max(hw);
