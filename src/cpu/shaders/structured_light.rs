@@ -13,7 +13,7 @@ use rayon::prelude::*;
 
 use super::projector::shadow_ray_to;
 use super::{normalize, v3, xyz};
-use crate::cpu::rng::{rng_key, rng_normal};
+use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::CpuBinding;
 use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuSlParams, NO_HIT};
 
@@ -107,11 +107,10 @@ pub fn sample_pattern(sl: &GpuSlParams, pattern: &[f32], u: f32, v: f32) -> f32 
     mix(top, bottom, fy)
 }
 
-/// The IR value of pixel `i`: pattern × reflectivity × cos / d², ambient, shot and read noise.
+/// The IR signal of a pixel before ambient and noise: pattern × reflectivity × cos / d².
 #[inline]
-fn ir_pixel(
+fn signal(
     sl: &GpuSlParams,
-    i: u32,
     ray: &GpuRay,
     h: &GpuHit,
     shadow: &GpuHit,
@@ -133,13 +132,98 @@ fn ir_pixel(
                 / dist2;
         }
     }
-    let key = rng_key(sl.seed, sl.frame, sl.sensor, i);
-    let clean = signal + sl.ambient;
-    let noise = (sl.shot_k * clean).sqrt() * rng_normal(key, 0) + sl.read_noise * rng_normal(key, 1);
-    (clean + noise).max(0.0)
+    signal
 }
 
+/// ln x for x in [2⁻²⁴, 1] (Cephes' `logf`: a polynomial on the mantissa in [√½, √2)), branch
+/// free so a loop over lanes vectorises; within 2 ulp of the exact value.
+#[inline(always)]
+fn ln_unit(x: f32) -> f32 {
+    let bits = x.to_bits();
+    let e = ((bits >> 23) & 0xff) as i32 - 126;
+    let m0 = f32::from_bits((bits & 0x007f_ffff) | 0x3f00_0000);
+    let small = m0 < std::f32::consts::FRAC_1_SQRT_2;
+    let e = if small { e - 1 } else { e };
+    let m = if small { m0 + m0 - 1.0 } else { m0 - 1.0 };
+    let z = m * m;
+    let mut y = 7.037_683_6e-2;
+    for c in [-1.151_461e-1, 1.167_699_9e-1, -1.242_014_1e-1, 1.424_932_3e-1, -1.666_805_8e-1, 2.000_071_5e-1] {
+        y = y * m + c;
+    }
+    y = (y * m + -2.499_999_4e-1) * m + 3.333_333_1e-1;
+    y = y * m * z;
+    let fe = e as f32;
+    y += -2.121_944_4e-4 * fe;
+    y += -0.5 * z;
+    (m + y) + 0.693_359_4 * fe
+}
+
+/// cos t for t in [0, 2π] (Cephes' `cosf`: octant reduction, sine or cosine polynomial),
+/// branch free; within 1e-7 of the exact value.
+#[inline(always)]
+fn cos_turn(t: f32) -> f32 {
+    // The even octant index nearest above t·4/π.
+    let j = ((t * 1.273_239_5) as i32 + 1) & !1;
+    let y = j as f32;
+    let x = ((t - y * 0.785_156_25) - y * 2.418_756_5e-4) - y * 3.774_895e-8;
+    let j = j & 7;
+    let neg = (j > 3) != ((j & 3) > 1);
+    let z = x * x;
+    let sin = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * x + x;
+    let cos = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
+    let r = if (j & 3) == 1 || (j & 3) == 2 { sin } else { cos };
+    if neg {
+        -r
+    } else {
+        r
+    }
+}
+
+/// `rng_normal(key[l], n)` for every lane, with the polynomial `ln` and `cos` above in place
+/// of the platform's (the same draws; the value differs by float rounding).
+#[inline(always)]
+fn rng_normal_lanes(key: &[u32; LANES], n: u32) -> [f32; LANES] {
+    let mut out = [0f32; LANES];
+    for l in 0..LANES {
+        let u1 = rng_uniform(key[l], 2 * n).max(1.0 / 16777216.0);
+        let u2 = rng_uniform(key[l], 2 * n + 1);
+        out[l] = (-2.0 * ln_unit(u1)).sqrt() * cos_turn(6.283_185_3 * u2);
+    }
+    out
+}
+
+/// Pixels per task of `shade`.
+const SHADE_BLOCK: usize = 16 * LANES;
+
+with_isa!(shade_block(
+    sl: &GpuSlParams,
+    i0: usize,
+    rays: &[GpuRay],
+    hits: &[GpuHit],
+    shadow_hits: &[GpuHit],
+    materials: &[GpuMaterial],
+    pattern: &[f32],
+    out: &mut [f32]
+) {
+    for (cb, o) in out.chunks_mut(LANES).enumerate() {
+        let i = i0 + cb * LANES;
+        let mut clean = [0f32; LANES];
+        for (l, c) in clean[..o.len()].iter_mut().enumerate() {
+            *c = signal(sl, &rays[i + l], &hits[i + l], &shadow_hits[i + l], materials, pattern) + sl.ambient;
+        }
+        let key: [u32; LANES] = std::array::from_fn(|l| rng_key(sl.seed, sl.frame, sl.sensor, (i + l) as u32));
+        let (n0, n1) = (rng_normal_lanes(&key, 0), rng_normal_lanes(&key, 1));
+        let mut v = [0f32; LANES];
+        for l in 0..LANES {
+            let noise = (sl.shot_k * clean[l]).sqrt() * n0[l] + sl.read_noise * n1[l];
+            v[l] = (clean[l] + noise).max(0.0);
+        }
+        o.copy_from_slice(&v[..o.len()]);
+    }
+});
+
 /// `shade`: bindings (params, rays, hits, materials, shadows, shadow_hits, pattern, ir, …).
+/// The signal per pixel as the shader, the noise LANES pixels at a time.
 pub fn shade(_n: u32, b: &mut [CpuBinding]) {
     let [params, rays, hits, materials, _, shadow_hits, pattern, ir, ..] = b else {
         panic!("structured-light group has 11 bindings")
@@ -149,9 +233,10 @@ pub fn shade(_n: u32, b: &mut [CpuBinding]) {
     let (rays, hits, shadow_hits) =
         (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count], &shadow_hits.slice::<GpuHit>()[..count]);
     let (materials, pattern) = (materials.slice::<GpuMaterial>(), pattern.slice::<f32>());
-    ir.slice_mut::<f32>()[..count].par_iter_mut().enumerate().for_each(|(i, out)| {
-        *out = ir_pixel(&sl, i as u32, &rays[i], &hits[i], &shadow_hits[i], materials, pattern);
-    });
+    ir.slice_mut::<f32>()[..count]
+        .par_chunks_mut(SHADE_BLOCK)
+        .enumerate()
+        .for_each(|(c, out)| shade_block(&sl, c * SHADE_BLOCK, rays, hits, shadow_hits, materials, pattern, out));
 }
 
 /// `make_reference`: bindings (params, …, pattern, ir, reference, …).
@@ -221,6 +306,14 @@ fn mirrored_reference(sl: &GpuSlParams, reference: &[[f32; 4]], rows: std::ops::
     out
 }
 
+/// Blocks of lanes `correlate` sums side by side.
+const GROUP: usize = 4;
+
+/// Disparities a `correlate` ring slot holds: `nd` rounded up to whole groups of blocks.
+fn ring_lanes(nd: usize) -> usize {
+    nd.div_ceil(GROUP * LANES) * GROUP * LANES
+}
+
 with_isa!(correlate_row(
     sl: &GpuSlParams,
     y: usize,
@@ -257,26 +350,28 @@ fn correlate_row_win<const WIN: usize>(
     let (w, hw) = (sl.width as usize, sl.half_window as usize);
     let win = if WIN == 0 { 2 * hw + 1 } else { WIN };
     let nd = disparities(sl);
-    let ndp = nd.div_ceil(LANES) * LANES;
+    let ndp = ring_lanes(nd);
     let len = w + 2 * pad;
     // Lane k of column c reads the mirrored row at w − 1 + pad − c + disp_min + k.
     let base = (w - 1 + pad) as isize + sl.disp_min as isize;
     for c in 0..w {
-        // Column c's products at every disparity, summed over the window's rows in order.
+        // Column c's products at every disparity, summed over the window's rows in order;
+        // GROUP blocks of lanes at a time, so that their sums are independent chains.
         let slot = &mut ring[(c % win) * ndp..(c % win + 1) * ndp];
         let j0 = (base - c as isize) as usize;
-        for (kb, acc_out) in slot.chunks_exact_mut(LANES).enumerate() {
-            let mut acc = [0f32; LANES];
+        for (g, acc_out) in slot.chunks_exact_mut(GROUP * LANES).enumerate() {
+            let mut acc = [0f32; GROUP * LANES];
             for dy in 0..win {
                 let yy = y + dy - hw;
                 let a = ir[yy * w + c];
-                let m = (yy - mirrored_y0) * len + j0 + kb * LANES;
-                let r: &[f32; LANES] = mirrored[m..m + LANES].try_into().unwrap();
-                for l in 0..LANES {
+                let m = (yy - mirrored_y0) * len + j0 + g * GROUP * LANES;
+                let r: &[f32; GROUP * LANES] = mirrored[m..m + GROUP * LANES].try_into().unwrap();
+                for l in 0..GROUP * LANES {
                     acc[l] += a * r[l];
                 }
             }
-            acc_out.copy_from_slice(&acc);
+            let acc_out: &mut [f32; GROUP * LANES] = acc_out.try_into().unwrap();
+            *acc_out = acc;
         }
         // Column c completes the window of pixel x = c − hw.
         if c < 2 * hw {
@@ -289,18 +384,27 @@ fn correlate_row_win<const WIN: usize>(
             continue;
         }
         let dst = &mut out[x as usize * nd..(x as usize + 1) * nd];
-        for kb in 0..ndp / LANES {
-            let mut sum = [0f32; LANES];
+        for g in 0..ndp / (GROUP * LANES) {
+            let mut sum = [0f32; GROUP * LANES];
             for j in 0..win {
-                let r: &[f32; LANES] = ring[j * ndp + kb * LANES..j * ndp + (kb + 1) * LANES].try_into().unwrap();
-                for l in 0..LANES {
+                let o = j * ndp + g * GROUP * LANES;
+                let r: &[f32; GROUP * LANES] = ring[o..o + GROUP * LANES].try_into().unwrap();
+                for l in 0..GROUP * LANES {
                     sum[l] += r[l];
                 }
             }
-            let lo = (kb * LANES).max(k_lo as usize);
-            let hi = ((kb + 1) * LANES).min(k_hi as usize + 1);
-            if lo < hi {
-                dst[lo..hi].copy_from_slice(&sum[lo - kb * LANES..hi - kb * LANES]);
+            for (bl, sum) in sum.chunks_exact(LANES).enumerate() {
+                let kb = g * GROUP + bl;
+                let lo = (kb * LANES).max(k_lo as usize);
+                let hi = ((kb + 1) * LANES).min(k_hi as usize + 1);
+                if lo == kb * LANES && hi == lo + LANES {
+                    let d: &mut [f32; LANES] = (&mut dst[lo..lo + LANES]).try_into().unwrap();
+                    d.copy_from_slice(sum);
+                } else {
+                    for k in lo..hi {
+                        dst[k] = sum[k - kb * LANES];
+                    }
+                }
             }
         }
     }
@@ -317,7 +421,7 @@ pub fn correlate(_n: u32, b: &mut [CpuBinding]) {
     let sl: GpuSlParams = params.uniform();
     let (w, h, hw) = (sl.width as usize, sl.height as usize, sl.half_window as usize);
     let nd = disparities(&sl);
-    let ndp = nd.div_ceil(LANES) * LANES;
+    let ndp = ring_lanes(nd);
     let (ir, reference) = (ir.slice::<f32>(), reference.slice::<[f32; 4]>());
     let (row0, rows) = (sl.row0 as usize, sl.rows as usize);
     let y0 = row0.max(hw);
@@ -355,21 +459,86 @@ struct MatchScratch {
     ncc: Vec<f32>,
 }
 
-/// Largest of `v` and `init` as the shader's scan finds it (`if v > best`), over lanes.
+/// `f` folded over the lanes pairwise (for an associative, commutative `f`).
 #[inline(always)]
-fn lane_max(v: &[f32], init: f32) -> f32 {
-    let mut acc = [init; LANES];
-    let mut chunks = v.chunks_exact(LANES);
-    for c in &mut chunks {
+fn tree<T: Copy>(mut a: [T; LANES], f: impl Fn(T, T) -> T) -> T {
+    let mut half = LANES / 2;
+    while half > 0 {
+        for l in 0..half {
+            a[l] = f(a[l], a[l + half]);
+        }
+        half /= 2;
+    }
+    a[0]
+}
+
+/// The shader's search over the correlations of one pixel, `ncc(sums[j], mean, norm_a,
+/// ref_norm[j], ref_sum[j])` for j in 0..count (stored in `v`, which holds at least `count`
+/// rounded up to LANES): the first index of the largest (`if v > best` from −2), that value
+/// (−2 at index 0 when none beats it) and the largest at least 2 indices away.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn search(
+    count: usize,
+    sums: &[f32],
+    mean: f32,
+    norm_a: f32,
+    ref_norm: &[f32],
+    ref_sum: &[f32],
+    v: &mut [f32],
+) -> (usize, f32, f32) {
+    let (sums, ref_norm, ref_sum) = (&sums[..count], &ref_norm[..count], &ref_sum[..count]);
+    let v = &mut v[..count.div_ceil(LANES) * LANES];
+    // One pass over the disparities, LANES at a time: the correlations, and per lane the
+    // largest (strict `>` from −2, as the scan) with its first index. Lanes past the range
+    // hold −2, which never beats the initial −2.
+    let mut lane_best = [-2f32; LANES];
+    let mut lane_k = [0u32; LANES];
+    for (cb, out) in v.chunks_exact_mut(LANES).enumerate() {
+        let j0 = cb * LANES;
+        let mut c = [-2f32; LANES];
+        if j0 + LANES <= count {
+            let s: &[f32; LANES] = sums[j0..j0 + LANES].try_into().unwrap();
+            let rn: &[f32; LANES] = ref_norm[j0..j0 + LANES].try_into().unwrap();
+            let rs: &[f32; LANES] = ref_sum[j0..j0 + LANES].try_into().unwrap();
+            for l in 0..LANES {
+                c[l] = ncc(s[l], mean, norm_a, rn[l], rs[l]);
+            }
+        } else {
+            for l in 0..count - j0 {
+                c[l] = ncc(sums[j0 + l], mean, norm_a, ref_norm[j0 + l], ref_sum[j0 + l]);
+            }
+        }
+        out.copy_from_slice(&c);
+        for l in 0..LANES {
+            let better = c[l] > lane_best[l];
+            lane_best[l] = if better { c[l] } else { lane_best[l] };
+            lane_k[l] = if better { (j0 + l) as u32 } else { lane_k[l] };
+        }
+    }
+    // The scan keeps the first index reaching the maximum: the least among the lanes holding
+    // it. The lanes never hold NaN (strict `>` from −2), so the reductions may go in any order.
+    let m = tree(lane_best, |a, b| if b > a { b } else { a });
+    let mut kb = 0usize;
+    if m > -2.0 {
+        let k: [u32; LANES] = std::array::from_fn(|l| if lane_best[l] == m { lane_k[l] } else { u32::MAX });
+        kb = tree(k, u32::min) as usize;
+    }
+    let best = if m > -2.0 { v[kb] } else { -2.0 };
+    // The runner-up at least 2 indices away: the largest with kb − 1..=kb + 1 set to −2.
+    let near = kb.saturating_sub(1)..(kb + 2).min(v.len());
+    let mut saved = [0f32; 3];
+    saved[..near.len()].copy_from_slice(&v[near.clone()]);
+    v[near.clone()].fill(-2.0);
+    let mut acc = [-2f32; LANES];
+    for c in v.chunks_exact(LANES) {
         for l in 0..LANES {
             acc[l] = if c[l] > acc[l] { c[l] } else { acc[l] };
         }
     }
-    let mut m = init;
-    for &x in acc.iter().chain(chunks.remainder()) {
-        m = if x > m { x } else { m };
-    }
-    m
+    v[near.clone()].copy_from_slice(&saved[..near.len()]);
+    let second = tree(acc, |a, b| if b > a { b } else { a });
+    (kb, best, second)
 }
 
 with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4]], cross: &[f32], s: &mut MatchScratch, out: &mut [[f32; 4]]) {
@@ -416,7 +585,7 @@ with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4
     }
     s.ref_norm.clear();
     s.ref_sum.clear();
-    s.ncc.resize(MAX_DISPARITIES as usize, 0.0);
+    s.ncc.resize(MAX_DISPARITIES as usize + LANES, 0.0);
     let ref_row = &reference[y * wu..(y + 1) * wu];
     s.ref_norm.extend(ref_row.iter().rev().map(|r| r[1]));
     s.ref_sum.extend(ref_row.iter().rev().map(|r| r[2]));
@@ -436,17 +605,10 @@ with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4
         let j0 = (w - 1 - xi + d_lo) as usize;
         let sums = &cross[x * nd + k_lo..x * nd + k_lo + count];
         let (rn, rs) = (&s.ref_norm[j0..j0 + count], &s.ref_sum[j0..j0 + count]);
-        let v = &mut s.ncc[..count];
-        for j in 0..count {
-            v[j] = ncc(sums[j], mean, norm_a, rn[j], rs[j]);
-        }
-        let v = &s.ncc[..count];
-        let m = lane_max(v, -2.0);
-        // The first disparity reaching the maximum (the scan keeps the first of equals).
-        let kb = if m > -2.0 { v.iter().position(|&c| c == m).unwrap_or(0) } else { 0 };
-        let best = if m > -2.0 { v[kb] } else { -2.0 };
+        let (kb, best, second) =
+            search(count, sums, mean, norm_a, rn, rs, &mut s.ncc);
         let best_d = d_lo + kb as i32;
-        let second = lane_max(&v[..kb.saturating_sub(1)], -2.0).max(lane_max(v.get(kb + 2..).unwrap_or(&[]), -2.0));
+        let v = &s.ncc;
         let mut r = [f32::NAN, f32::NAN, best, 0.0];
         // At the ends of the search range the true match may lie outside it.
         if best < sl.ncc_min || best - second < sl.ncc_margin || best_d == d_lo || best_d == d_hi {
@@ -498,13 +660,66 @@ pub fn match_blocks(_n: u32, b: &mut [CpuBinding]) {
 mod tests {
     use super::*;
 
-    /// The lane maximum is the shader's scan: strict `>` from the initial value, NaN skipped.
+    /// The search is the shader's two scans: strict `>` from −2 (first of equals), NaN
+    /// skipped, the runner-up at least 2 indices away.
     #[test]
-    fn lane_max_is_the_scan() {
-        let v: Vec<f32> = (0..37).map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0).collect();
-        let scan = v.iter().fold(-2.0f32, |b, &x| if x > b { x } else { b });
-        assert_eq!(lane_max(&v, -2.0), scan);
-        assert_eq!(lane_max(&[], -2.0), -2.0);
-        assert_eq!(lane_max(&[f32::NAN, -3.0], -2.0), -2.0);
+    fn search_is_the_scan() {
+        let scan = |v: &[f32]| {
+            let (mut best, mut kb) = (-2f32, 0usize);
+            for (k, &x) in v.iter().enumerate() {
+                if x > best {
+                    best = x;
+                    kb = k;
+                }
+            }
+            let mut second = -2f32;
+            for (k, &x) in v.iter().enumerate() {
+                if (k as i32 - kb as i32).abs() >= 2 && x > second {
+                    second = x;
+                }
+            }
+            (kb, best, second)
+        };
+        let mut cases: Vec<Vec<f32>> = vec![vec![], vec![-3.0], vec![f32::NAN, -3.0, 0.5], vec![0.25; 40]];
+        for n in [1, 2, 3, 15, 16, 17, 33, 61, 256] {
+            cases.push((0..n).map(|i| ((i * 7919 + n) % 23) as f32 / 11.0 - 1.0).collect());
+        }
+        let mut v = vec![0f32; 256 + LANES];
+        for c in &cases {
+            let (ones, zeros) = (vec![1f32; c.len()], vec![0f32; c.len()]);
+            assert_eq!(search(c.len(), c, 0.0, 1.0, &ones, &zeros, &mut v), scan(c), "{c:?}");
+            assert_eq!(
+                &v[..c.len()].iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                &c.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            );
+        }
+    }
+
+    /// The polynomial `ln` and `cos` over every value the draws give (u = k / 2²⁴, sampled):
+    /// within 2 ulp and 1e-7 of the exact values; the normal draws within 5e-7 of
+    /// `rng_normal` (libm), far inside the IR pass's tolerance once scaled by the noise σ.
+    #[test]
+    fn noise_polynomials_are_accurate() {
+        let (mut ln_ulp, mut cos_err, mut normal_err) = (0f64, 0f64, 0f64);
+        for k in (1..1u32 << 24).step_by(61) {
+            let u = k as f32 / 16777216.0;
+            let exact = (u as f64).ln();
+            let ulp = f32::from_bits((exact.abs() as f32).to_bits() + 1) as f64 - exact.abs() as f32 as f64;
+            ln_ulp = ln_ulp.max((ln_unit(u) as f64 - exact).abs() / ulp);
+            let t = 6.283_185_3 * u;
+            cos_err = cos_err.max((cos_turn(t) as f64 - (t as f64).cos()).abs());
+        }
+        for i in 0..100_000u32 {
+            let key = [rng_key(7, 1, 0, i); LANES];
+            for n in 0..2 {
+                normal_err = normal_err
+                    .max((rng_normal_lanes(&key, n)[0] - crate::cpu::rng::rng_normal(key[0], n)).abs() as f64);
+            }
+        }
+        eprintln!("ln {ln_ulp:.2} ulp, cos {cos_err:.2e}, normal {normal_err:.2e}");
+        assert!(
+            ln_ulp <= 2.0 && cos_err <= 1e-7 && normal_err <= 5e-7,
+            "ln {ln_ulp} ulp, cos {cos_err}, normal {normal_err}"
+        );
     }
 }
