@@ -135,6 +135,20 @@ impl Lidar {
         (table, dt as f32)
     }
 
+    /// How the sub-rays lie for the cast: a rotating head fires its lasers column by column,
+    /// so a scan is an image one column (its beams × sub-rays) wide, and the CPU backend traces
+    /// tiles of 8 neighbouring beams in 8 neighbouring columns together (far more coherent than
+    /// one column's fan from the ground to the sky). Other patterns cast in firing order.
+    fn cast_layout(&self) -> Layout {
+        let (beams, columns) = (self.pattern.beams.len() as u32, self.pattern.columns.max(1));
+        let width = beams / columns * self.cfg.subrays;
+        if beams % columns == 0 && width >= 8 && width <= 4096 {
+            Layout::Image { width, tile_width: 8 }
+        } else {
+            Layout::Linear
+        }
+    }
+
     /// Scans once: every beam's returns.
     pub fn scan(&self, ctx: &FrameCtx) -> Result<Scan> {
         let engine = ctx.engine;
@@ -163,7 +177,7 @@ impl Lidar {
         for layer in 0..self.cfg.layers {
             write(layer);
             if layer == 0 {
-                engine.cast(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, Layout::Linear)?;
+                engine.cast(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, self.cast_layout())?;
             } else {
                 // Only the sub-rays that passed a transmissive surface continue.
                 engine.cast_live(ctx.caster, &self.rays, &self.hits, sub, Query::Closest)?;
