@@ -36,7 +36,8 @@ struct CameraPixel {
 
 // Inverts Brown–Conrady (k1, k2, p1, p2; OpenCV convention): distorted normalised
 // coordinates → undistorted, by Newton's method with the analytic Jacobian (converges
-// wherever the lens model is monotonic, including strong wide-angle barrel distortion).
+// wherever the lens model is monotonic, including strong wide-angle barrel distortion), at most
+// 12 steps, stopping once a step is below a few ULP.
 fn undistort(xd: vec2<f32>, k: vec4<f32>) -> vec2<f32> {
     var p = xd;
     for (var it = 0; it < 12; it++) {
@@ -57,7 +58,12 @@ fn undistort(xd: vec2<f32>, k: vec4<f32>) -> vec2<f32> {
         if abs(det) < 1e-12 {
             break;
         }
-        p -= vec2<f32>(d * f.x - b * f.y, -c * f.x + a * f.y) / det;
+        let step = vec2<f32>(d * f.x - b * f.y, -c * f.x + a * f.y) / det;
+        p -= step;
+        // Converged: Newton's step is below a few ULP of the coordinates.
+        if max(abs(step.x), abs(step.y)) <= 1e-7 * (1.0 + max(abs(p.x), abs(p.y))) {
+            break;
+        }
     }
     return p;
 }

@@ -8,7 +8,8 @@ use super::{normalize, v3, xyz};
 use crate::engine::CpuBinding;
 use crate::gpu::layout::{GpuCameraParams, GpuCameraPixel, GpuHit, GpuMaterial, GpuRay, NO_HIT};
 
-/// Inverts Brown–Conrady (k1, k2, p1, p2) by Newton's method, as `undistort` in the shader.
+/// Inverts Brown–Conrady (k1, k2, p1, p2) by Newton's method, as `undistort` in the shader
+/// (at most 12 steps, stopping once a step is below a few ULP).
 pub fn undistort(xd: Vec2, k: Vec4) -> Vec2 {
     let mut p = xd;
     for _ in 0..12 {
@@ -28,7 +29,11 @@ pub fn undistort(xd: Vec2, k: Vec4) -> Vec2 {
         if det.abs() < 1e-12 {
             break;
         }
-        p -= Vec2::new(d * f.x - b * f.y, -c * f.x + a * f.y) / det;
+        let step = Vec2::new(d * f.x - b * f.y, -c * f.x + a * f.y) / det;
+        p -= step;
+        if step.x.abs().max(step.y.abs()) <= 1e-7 * (1.0 + p.x.abs().max(p.y.abs())) {
+            break;
+        }
     }
     p
 }
