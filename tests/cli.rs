@@ -345,7 +345,7 @@ fn render_depth_matches_the_plane() {
 /// Without any Vulkan driver (the loader pointed at none, so wgpu finds no adapter at all),
 /// `--backend cpu` renders the floor natively and its depth matches the plane, `auto` does the
 /// same, while `--backend gpu` fails and says how to get a driver: the native path needs no
-/// device.
+/// device. The room rig renders too, every sensor's files written.
 #[test]
 fn render_without_any_vulkan_driver() {
     let (dir, scene) = render_fixture();
@@ -373,6 +373,27 @@ fn render_without_any_vulkan_driver() {
         let depth = rangesim::output::exr::read(&out.join("floor").join("cam").join("000000_depth.exr")).unwrap();
         let centre = depth.data[12 * 32 + 16] as f64;
         assert!((centre - 4.0).abs() <= 1e-5, "{backend}: centre depth {centre}, want 4");
+    }
+    // The shipped room rig, every sensor, natively without a driver: each sensor's files.
+    let room = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
+    let out = dir.path().join("room");
+    let r = Command::new(env!("CARGO_BIN_EXE_rangesim"))
+        .args([OsStr::new("render"), room.as_os_str(), OsStr::new("--out"), out.as_os_str()])
+        .args(["--frames", "1", "-q", "--backend", "cpu"])
+        .env("WGPU_BACKEND", "vulkan")
+        .env("VK_ICD_FILENAMES", &none)
+        .env("VK_DRIVER_FILES", &none)
+        .output()
+        .expect("the rangesim binary runs");
+    assert!(r.status.success(), "room without a driver: {}", String::from_utf8_lossy(&r.stderr));
+    let manifest = read_json(&out.join("room").join("manifest.json"));
+    for sensor in manifest["sensors"].as_array().expect("sensors") {
+        let name = sensor["name"].as_str().expect("name");
+        for file in sensor["files"].as_array().expect("files") {
+            let suffix = file.as_str().expect("file");
+            let path = rangesim::output::product_path(&out.join("room"), name, 0, suffix);
+            assert!(path.is_file(), "room without a driver: {} missing", path.display());
+        }
     }
 }
 
