@@ -1,5 +1,5 @@
 //! Lidar scan patterns: which beams fire, in which direction and when, and where each lands in
-//! the range image. Built once per run on the CPU (a table), turned into rays on the GPU.
+//! the range image. Built once per run on the CPU (a table), turned into rays by the ray pass.
 
 use std::path::Path;
 

@@ -1,4 +1,4 @@
-//! The lidar's GPU passes and per-frame capture: pose table, sub-rays, one cast per surface
+//! The lidar's passes (WGSL or their twins) and per-frame capture: pose table, sub-rays, one cast per surface
 //! layer, echo accumulation, return formation, then images and point clouds.
 
 use crate::cpu::shaders::lidar as twin;

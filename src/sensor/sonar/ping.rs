@@ -1,4 +1,4 @@
-//! The sonar's GPU passes and per-frame ping: transducers placed on the rig, rays over each
+//! The sonar's passes (WGSL or their twins) and per-frame ping: transducers placed on the rig, rays over each
 //! beam, bounces, back-scatter to every receiver with visibility, echo envelopes, readings,
 //! and the files (readings, envelopes, polar plot).
 
