@@ -288,12 +288,7 @@ impl<'g> Engine<'g> {
         match (&rays.imp, &hits.imp, self.gpu()) {
             (BufImp::Gpu(r), BufImp::Gpu(h), Some(g)) => caster.cast_device(g, r, h, count, query, layout),
             (BufImp::Host(_), BufImp::Host(_), _) => {
-                check_distinct(&[rays, hits])?;
-                let (r, mut h) = (rays.host(), hits.host());
-                let n = count as usize;
-                let rays: &[GpuRay] = &whole::<GpuRay>(bytemuck::cast_slice(&r))[..n];
-                let hits: &mut [GpuHit] = bytemuck::cast_slice_mut(&mut h[..n * std::mem::size_of::<GpuHit>() / 4]);
-                caster.cast_slice(rays, query, layout, hits)
+                host_rays_hits(rays, hits, count, |rays, hits| caster.cast_slice(rays, query, layout, hits))
             }
             _ => Err(Error::Gpu("a cast mixed device and host buffers".into())),
         }
@@ -304,15 +299,16 @@ impl<'g> Engine<'g> {
     /// leaves at the root); the host casts only the live ones, as a filtered list, and writes
     /// the misses of the others.
     pub fn cast_live(&self, caster: &Caster, rays: &Buffer, hits: &Buffer, count: u32, query: Query) -> Result<()> {
-        use rayon::prelude::*;
         let (BufImp::Host(_), BufImp::Host(_)) = (&rays.imp, &hits.imp) else {
             return self.cast(caster, rays, hits, count, query, Layout::Linear);
         };
-        check_distinct(&[rays, hits])?;
-        let (r, mut h) = (rays.host(), hits.host());
-        let n = count as usize;
-        let rays: &[GpuRay] = &whole::<GpuRay>(bytemuck::cast_slice(&r))[..n];
-        let hits: &mut [GpuHit] = bytemuck::cast_slice_mut(&mut h[..n * std::mem::size_of::<GpuHit>() / 4]);
+        host_rays_hits(rays, hits, count, |rays, hits| Self::cast_live_slices(caster, rays, hits, query))
+    }
+
+    /// The host side of [`Engine::cast_live`].
+    fn cast_live_slices(caster: &Caster, rays: &[GpuRay], hits: &mut [GpuHit], query: Query) -> Result<()> {
+        use rayon::prelude::*;
+        let (n, count) = (rays.len(), rays.len() as u32);
         let live: Vec<u32> =
             (0..count).into_par_iter().filter(|&i| rays[i as usize].tmax > rays[i as usize].tmin).collect();
         if live.len() * 2 > n {
@@ -367,6 +363,21 @@ fn check_distinct(buffers: &[&Buffer]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Runs `f` on the first `count` rays of host buffer `rays` and their hits in `hits`.
+fn host_rays_hits(
+    rays: &Buffer,
+    hits: &Buffer,
+    count: u32,
+    f: impl FnOnce(&[GpuRay], &mut [GpuHit]) -> Result<()>,
+) -> Result<()> {
+    check_distinct(&[rays, hits])?;
+    let (r, mut h) = (rays.host(), hits.host());
+    let n = count as usize;
+    let rays: &[GpuRay] = &whole::<GpuRay>(bytemuck::cast_slice(&r))[..n];
+    let hits: &mut [GpuHit] = bytemuck::cast_slice_mut(&mut h[..n * std::mem::size_of::<GpuHit>() / 4]);
+    f(rays, hits)
 }
 
 /// Calls the twin of `pass` on the group's host buffers.

@@ -5,7 +5,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::projector::shadow_ray_to;
+use super::projector::make_shadow_rays_toward;
 use super::{normalize, v3, xyz};
 use crate::cpu::rng::{rng_key, rng_normal};
 use crate::engine::CpuBinding;
@@ -32,15 +32,8 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
 
 /// `make_shadow_rays`: bindings (params, rays, hits, materials, shadows, …).
 pub fn make_shadow_rays(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, hits, _, shadows, ..] = b else { panic!("light-striper group has 8 bindings") };
-    let lsp: GpuStriperParams = params.uniform();
-    let count = (lsp.width * lsp.height) as usize;
-    let (rays, hits) = (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count]);
-    let towards = xyz(lsp.projector);
-    shadows.slice_mut::<GpuRay>()[..count]
-        .par_iter_mut()
-        .zip(rays.par_iter().zip(hits))
-        .for_each(|(s, (r, h))| *s = shadow_ray_to(r, h, towards));
+    let lsp: GpuStriperParams = b[0].uniform();
+    make_shadow_rays_toward(b, (lsp.width * lsp.height) as usize, xyz(lsp.projector));
 }
 
 /// The image value of pixel `i`: the light sheet (Gaussian across it) on the lit surface, the

@@ -11,7 +11,7 @@
 
 use rayon::prelude::*;
 
-use super::projector::shadow_ray_to;
+use super::projector::make_shadow_rays_toward;
 use super::{normalize, v3, xyz};
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::CpuBinding;
@@ -69,15 +69,8 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
 
 /// `make_shadow_rays`: bindings (params, rays, hits, materials, shadows, …).
 pub fn make_shadow_rays(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, hits, _, shadows, ..] = b else { panic!("structured-light group has 11 bindings") };
-    let sl: GpuSlParams = params.uniform();
-    let count = (sl.width * sl.height) as usize;
-    let (rays, hits) = (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count]);
-    let towards = xyz(sl.projector);
-    shadows.slice_mut::<GpuRay>()[..count]
-        .par_iter_mut()
-        .zip(rays.par_iter().zip(hits))
-        .for_each(|(s, (r, h))| *s = shadow_ray_to(r, h, towards));
+    let sl: GpuSlParams = b[0].uniform();
+    make_shadow_rays_toward(b, (sl.width * sl.height) as usize, xyz(sl.projector));
 }
 
 /// WGSL's `mix(a, b, t)`: `a·(1 − t) + b·t`.
