@@ -5,7 +5,7 @@
 
 use std::sync::Mutex;
 
-use super::{gpu_group, Buffer, CpuBinding, Group, Pass};
+use super::{gpu_group, run_twin, Buffer, Group, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::gpu::Gpu;
@@ -91,23 +91,9 @@ impl TwinCheck {
         };
         let mut inputs: Vec<Vec<u32>> = group.buffers.iter().map(|b| read(b)).collect::<Result<_>>()?;
         gpu.dispatch(pass.label, pass.gpu.as_ref().expect("pipeline on a device engine"), gpu_group(group), n);
-        let mut bindings: Vec<CpuBinding> = inputs
-            .iter_mut()
-            .zip(&group.kinds)
-            .zip(&group.buffers)
-            .map(|((words, kind), b)| {
-                let bytes: &mut [u8] = bytemuck::cast_slice_mut(&mut words[..]);
-                let bytes = &mut bytes[..b.size as usize];
-                match kind {
-                    Binding::ReadWrite => CpuBinding::ReadWrite(bytes),
-                    _ => CpuBinding::Read(bytes),
-                }
-            })
-            .collect();
-        (pass.cpu)(n, &mut bindings);
-        drop(bindings);
+        run_twin(pass, group, inputs.iter_mut().map(|w| &mut w[..]), n);
         let mut diffs = Vec::new();
-        for (i, ((twin, kind), b)) in inputs.iter().zip(&group.kinds).zip(&group.buffers).enumerate() {
+        for (i, ((twin, kind), b)) in inputs.iter().zip(group.kinds).zip(&group.buffers).enumerate() {
             if !matches!(kind, Binding::ReadWrite) {
                 continue;
             }

@@ -69,7 +69,7 @@ pub struct BindLayout {
 /// Buffers bound to a layout for one frame.
 pub struct Group<'b> {
     buffers: Vec<&'b Buffer>,
-    kinds: Vec<Binding>,
+    kinds: &'b [Binding],
     gpu: Option<wgpu::BindGroup>,
 }
 
@@ -249,7 +249,7 @@ impl<'g> Engine<'g> {
     }
 
     /// Binds `buffers[i]` at binding i of `layout`.
-    pub fn bind<'b>(&self, label: &str, layout: &BindLayout, buffers: &[&'b Buffer]) -> Group<'b> {
+    pub fn bind<'b>(&self, label: &str, layout: &'b BindLayout, buffers: &[&'b Buffer]) -> Group<'b> {
         let gpu = match (self.gpu(), &layout.gpu) {
             (Some(g), Some(l)) => {
                 let res: Vec<_> = buffers.iter().map(|b| b.device().as_entire_binding()).collect();
@@ -257,7 +257,7 @@ impl<'g> Engine<'g> {
             }
             _ => None,
         };
-        Group { buffers: buffers.to_vec(), kinds: layout.kinds.clone(), gpu }
+        Group { buffers: buffers.to_vec(), kinds: &layout.kinds, gpu }
     }
 
     /// Runs `n` invocations of `pass` over `group`.
@@ -384,12 +384,18 @@ fn host_rays_hits(
 fn host_dispatch(pass: &Pass, group: &Group, n: u32) -> Result<()> {
     check_distinct(&group.buffers)?;
     let mut guards: Vec<_> = group.buffers.iter().map(|b| b.host()).collect();
-    let mut bindings: Vec<CpuBinding> = guards
-        .iter_mut()
-        .zip(&group.kinds)
+    run_twin(pass, group, guards.iter_mut().map(|g| &mut g[..]), n);
+    Ok(())
+}
+
+/// Calls the twin of `pass` with `words[i]` (host words holding buffer i of `group`) at
+/// binding i, read-only unless the layout says read-write.
+fn run_twin<'a>(pass: &Pass, group: &Group, words: impl Iterator<Item = &'a mut [u32]>, n: u32) {
+    let mut bindings: Vec<CpuBinding> = words
+        .zip(group.kinds)
         .zip(&group.buffers)
-        .map(|((g, kind), b)| {
-            let bytes: &mut [u8] = &mut bytemuck::cast_slice_mut(&mut g[..])[..b.size as usize];
+        .map(|((w, kind), b)| {
+            let bytes: &mut [u8] = &mut bytemuck::cast_slice_mut(w)[..b.size as usize];
             match kind {
                 Binding::ReadWrite => CpuBinding::ReadWrite(bytes),
                 _ => CpuBinding::Read(bytes),
@@ -397,7 +403,6 @@ fn host_dispatch(pass: &Pass, group: &Group, n: u32) -> Result<()> {
         })
         .collect();
     (pass.cpu)(n, &mut bindings);
-    Ok(())
 }
 
 /// Per-scene buffers the sensor passes read: materials and the object of each triangle.
