@@ -48,8 +48,9 @@ use crate::engine::Engine;
 use crate::error::Result;
 use crate::sensor::{Sensor, SensorConfig};
 
-/// Bessel function J1 (Abramowitz & Stegun 9.4.4, 9.4.6; |error| < 1e-7). WGSL twin:
-/// `bessel_j1` in `shaders/sonar.wgsl`.
+/// Bessel function J1 (Abramowitz & Stegun 9.4.4, 9.4.6; |error| < 1e-7) in f64, for the
+/// host's beam set-up (energy normalisation, lobe limits). The f32 one the passes use is
+/// `bessel_j1` in `shaders/sonar.wgsl` and its twin `cpu::shaders::sonar::bessel_j1`.
 pub fn bessel_j1(x: f64) -> f64 {
     let ax = x.abs();
     if ax <= 3.0 {
