@@ -1,10 +1,15 @@
-//! The native CPU cast backend: coherent packets of 16 rays traverse a two-child BVH together
+//! The native CPU cast backend: coherent packets of 64 rays traverse a two-child BVH together
 //! (Wald, Slusallek, Benthin, Wagner 2001), one SIMD lane per ray, on all cores.
 //!
-//! Every node visit tests both child boxes against all 16 rays in a handful of 16-wide
-//! instructions, so a camera tile or a lidar's neighbouring beams share the whole walk. The
-//! kernel is written once over `[f32; 16]` lanes and compiled three times, for AVX-512, for
-//! AVX2 + FMA and for the baseline ISA; the best one this CPU runs is chosen at start-up.
+//! A packet is an 8 × 8 image tile, four groups of 16 lanes (4 × 4 blocks), one 512-bit
+//! register of f32 per group and quantity. At an inner node the packet goes down as soon as
+//! its first live lane enters a child, and interval arithmetic over the lanes culls a child
+//! none can enter, so a camera tile or a lidar's neighbouring beams share the whole walk. At a
+//! leaf, every lane's entry is tested and the triangles only on the groups holding a lane that
+//! enters: far away, where a tile spreads over many small triangles, a leaf costs one group's
+//! tests rather than four. The kernel is written once over lane arrays and compiled three
+//! times, for AVX-512, for AVX2 + FMA and for the baseline ISA; the best one this CPU runs is
+//! chosen at start-up.
 //!
 //! The triangle test is watertight like the WGSL one: the three edge functions are Plücker
 //! products d · ((p − o) × (q − o)), and a shared edge gives its two triangles exactly negated
@@ -35,38 +40,62 @@ const BASE: u8 = 0;
 const AVX2: u8 = 1;
 const AVX512: u8 = 2;
 
-/// Bit per lane of `ok` (all ones or zero per lane): one mask instruction per 16 lanes on
+/// Lanes per group: one 512-bit register of f32. The kernel works on a packet's groups one at a
+/// time and skips those with no lane in play, so a packet that fans out at the leaves (a wide
+/// tile far away, a scan's far beams) pays for the groups its rays are in, not for all four.
+const GROUP: usize = 16;
+/// Groups per packet.
+const GROUPS: usize = LANES / GROUP;
+
+/// The non-empty groups of `m`, in lane order.
+#[inline(always)]
+fn groups(m: Mask) -> impl Iterator<Item = usize> {
+    (0..GROUPS).filter(move |&g| (m >> (GROUP * g)) as u16 != 0)
+}
+
+/// Bit per lane of one group's `ok` (all ones or zero per lane): one mask instruction on
 /// AVX-512, sign moves elsewhere. Inlined into the variant's entry point, which enables the
 /// features.
 #[inline(always)]
-fn lane_mask<const K: u8>(ok: &[u32; LANES]) -> Mask {
+fn group_mask<const K: u8>(ok: &[u32; GROUP]) -> Mask {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::*;
-        let mut m: Mask = 0;
-        for (c, chunk) in ok.chunks_exact(16).enumerate() {
-            let ptr = chunk.as_ptr();
-            // SAFETY: the loads stay inside `chunk`'s 16 lanes (unaligned loads); the AVX-512
-            // and AVX2 forms run only inside entry points that enable those features (K says
-            // which), and SSE is part of the x86-64 baseline.
-            let bits = unsafe {
-                if K == AVX512 {
-                    _mm512_movepi32_mask(_mm512_loadu_si512(ptr.cast())) as Mask
-                } else if K == AVX2 {
-                    let lo = _mm256_movemask_ps(_mm256_loadu_ps(ptr.cast())) as Mask;
-                    let hi = _mm256_movemask_ps(_mm256_loadu_ps(ptr.add(8).cast())) as Mask;
-                    lo | hi << 8
-                } else {
-                    let q = |k: usize| _mm_movemask_ps(_mm_loadu_ps(ptr.add(4 * k).cast())) as Mask;
-                    q(0) | q(1) << 4 | q(2) << 8 | q(3) << 12
-                }
-            };
-            m |= bits << (16 * c);
+        let ptr = ok.as_ptr();
+        // SAFETY: the loads stay inside `ok`'s 16 lanes (unaligned loads); the AVX-512 and AVX2
+        // forms run only inside entry points that enable those features (K says which), and
+        // SSE is part of the x86-64 baseline.
+        unsafe {
+            if K == AVX512 {
+                _mm512_movepi32_mask(_mm512_loadu_si512(ptr.cast())) as Mask
+            } else if K == AVX2 {
+                let lo = _mm256_movemask_ps(_mm256_loadu_ps(ptr.cast())) as Mask;
+                let hi = _mm256_movemask_ps(_mm256_loadu_ps(ptr.add(8).cast())) as Mask;
+                lo | hi << 8
+            } else {
+                let q = |k: usize| _mm_movemask_ps(_mm_loadu_ps(ptr.add(4 * k).cast())) as Mask;
+                q(0) | q(1) << 4 | q(2) << 8 | q(3) << 12
+            }
         }
-        m
     }
     #[cfg(not(target_arch = "x86_64"))]
     ok.iter().enumerate().fold(0, |m, (i, &v)| m | ((v & 1) as Mask) << i)
+}
+
+/// Group `g` of a packet-wide array.
+#[inline(always)]
+fn group<T>(a: &[T; LANES], g: usize) -> &[T; GROUP] {
+    a[GROUP * g..][..GROUP].try_into().expect("a group is GROUP lanes")
+}
+
+/// Bit per lane of `ok`, all groups.
+#[inline(always)]
+fn lane_mask<const K: u8>(ok: &[u32; LANES]) -> Mask {
+    let mut m = 0;
+    for g in 0..GROUPS {
+        m |= group_mask::<K>(group(ok, g)) << (GROUP * g);
+    }
+    m
 }
 
 /// Two child boxes and their references, 64 bytes (one cache line).
@@ -83,8 +112,9 @@ struct Node {
     axis: u32,
 }
 
-/// A triangle in leaf order, 64 bytes: vertices, the unnormalised normal (v1 − v0) × (v2 − v0),
-/// the unit normal and the scene index.
+/// A triangle in leaf order, 64 bytes: vertices, the unit normal of (v1 − v0) × (v2 − v0) (the
+/// plane of the distance test and the hit's normal), the scene index and the material, so that
+/// a hit's record reads no other line.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 struct Tri {
@@ -92,8 +122,16 @@ struct Tri {
     b: [f32; 3],
     c: [f32; 3],
     n: [f32; 3],
-    unit: [f32; 3],
     prim: u32,
+    material: u32,
+}
+
+impl Tri {
+    /// Scene triangle `prim`, of material `material`.
+    fn new(t: &obvhs::triangle::Triangle, prim: u32, material: u32) -> Tri {
+        let n = (t.v1 - t.v0).cross(t.v2 - t.v0).normalize_or_zero();
+        Tri { a: t.v0.into(), b: t.v1.into(), c: t.v2.into(), n: n.into(), prim, material }
+    }
 }
 
 /// Instruction sets the kernel is compiled for.
@@ -160,7 +198,6 @@ macro_rules! isa_entry {
 pub struct PacketBvh {
     nodes: Vec<Node>,
     tris: Vec<Tri>,
-    material: Vec<u32>,
     stack: usize,
     isa: Isa,
 }
@@ -203,11 +240,8 @@ impl PacketBvh {
     pub fn new(accel: &Accel, material: &[u32]) -> Result<PacketBvh> {
         let bvh = &accel.bvh2;
         let inner = bvh.nodes.iter().filter(|n| !n.is_leaf()).count().max(1);
-        let mut packer = Packer {
-            accel,
-            nodes: huge_pages(Vec::with_capacity(inner)),
-            tris: huge_pages(Vec::with_capacity(bvh.primitive_indices.len())),
-        };
+        let mut packer =
+            Packer { accel, nodes: huge_pages(Vec::with_capacity(inner)), order: Vec::with_capacity(bvh.primitive_indices.len()) };
         if bvh.nodes[0].is_leaf() {
             // A one-leaf tree: both children are the root leaf (tested twice, same closest hit,
             // as in the GPU layout).
@@ -217,8 +251,14 @@ impl PacketBvh {
         } else {
             packer.inner(0)?;
         }
-        let Packer { nodes, tris, .. } = packer;
-        Ok(PacketBvh { nodes, tris, material: material.to_vec(), stack: accel.stats.max_depth + 2, isa: Isa::detect() })
+        let Packer { nodes, order, .. } = packer;
+        // The triangles in leaf order, written on all cores (as are their pages' first touches).
+        let mut tris = huge_pages(Vec::with_capacity(order.len()));
+        order
+            .par_iter()
+            .map(|&p| Tri::new(&accel.triangles[p as usize], p, material.get(p as usize).copied().unwrap_or(0)))
+            .collect_into_vec(&mut tris);
+        Ok(PacketBvh { nodes, tris, stack: accel.stats.max_depth + 2, isa: Isa::detect() })
     }
 
     /// Runs the kernel with instruction set `isa` instead of the detected one (tests compare
@@ -267,7 +307,8 @@ impl PacketBvh {
                     // Columns past the last ray (a width beyond the batch) hold no packet.
                     let tiles = (0..w.min(r.len()).div_ceil(tw)).map(|tx| {
                         std::array::from_fn(|lane| {
-                            let (x, y) = (tx * tw + lane % tw, lane / tw);
+                            let (x, y) = tile_lane(tw, lane);
+                            let x = tx * tw + x;
                             if x < w && y < rows.min(th) && y * w + x < r.len() {
                                 (y * w + x) as u32
                             } else {
@@ -373,20 +414,25 @@ impl PacketBvh {
             let mut inner = 0;
             for c in [order, 1 - order] {
                 let b = &n.b[6 * c..6 * c + 6];
-                let Some(first) = p.enters::<K>(b, cur[1]) else { continue };
                 let count = n.count[c] as usize;
                 if count == 0 {
+                    let Some(first) = p.enters::<K>(b, cur[1]) else { continue };
                     next[inner] = [n.index[c], first];
                     inner += 1;
+                    continue;
+                }
+                // A leaf: its triangles are tested on the groups that hold a lane entering it.
+                let entering = p.entering::<K>(b, cur[1]);
+                if entering == 0 {
                     continue;
                 }
                 let start = n.index[c] as usize;
                 let mut hit = false;
                 for k in start..start + count {
                     hit |= if p.same_origin {
-                        triangle_from_origin::<K, ANY>(p, &self.tris[k], k as u32)
+                        triangle_from_origin::<K, ANY>(p, &self.tris[k], k as u32, entering)
                     } else {
-                        triangle::<K, ANY>(p, &self.tris[k], k as u32)
+                        triangle::<K, ANY>(p, &self.tris[k], k as u32, entering)
                     };
                 }
                 if hit {
@@ -423,7 +469,7 @@ impl PacketBvh {
         }
         let tri = &self.tris[slot as usize];
         let prim = tri.prim;
-        let n = Vec3A::from(tri.unit);
+        let n = Vec3A::from(tri.n);
         let d = Vec3A::new(p.d[0][lane], p.d[1][lane], p.d[2][lane]);
         let n = if n.dot(d) > 0.0 { -n } else { n };
         GpuHit {
@@ -432,8 +478,24 @@ impl PacketBvh {
             u: p.u[lane],
             v: p.v[lane],
             normal: n.into(),
-            material: self.material.get(prim as usize).copied().unwrap_or(0),
+            material: tri.material,
         }
+    }
+}
+
+/// Column and row of `lane` in a tile `width` lanes wide. Where the tile divides into 4 × 4
+/// blocks, each group of 16 lanes is one block (row-major block order), so that a leaf met by
+/// a corner of the tile costs one group's tests; otherwise the lanes run row by row.
+#[inline(always)]
+fn tile_lane(width: usize, lane: usize) -> (usize, usize) {
+    const SIDE: usize = 4;
+    let height = LANES / width;
+    if width % SIDE == 0 && height % SIDE == 0 {
+        let (g, l) = (lane / GROUP, lane % GROUP);
+        let blocks = width / SIDE;
+        ((g % blocks) * SIDE + l % SIDE, (g / blocks) * SIDE + l / SIDE)
+    } else {
+        (lane % width, lane / width)
     }
 }
 
@@ -445,7 +507,8 @@ type Child = ([f32; 6], u32, u16);
 struct Packer<'a> {
     accel: &'a Accel,
     nodes: Vec<Node>,
-    tris: Vec<Tri>,
+    /// Scene index of each triangle slot, in leaf order.
+    order: Vec<u32>,
 }
 
 impl Packer<'_> {
@@ -475,20 +538,9 @@ impl Packer<'_> {
         }
         let count = u16::try_from(n.prim_count)
             .map_err(|_| Error::Limit(format!("a BVH leaf holds {} triangles: at most 65535", n.prim_count)))?;
-        let first = self.tris.len() as u32;
+        let first = self.order.len() as u32;
         let range = n.first_index as usize..(n.first_index + n.prim_count) as usize;
-        for &p in &self.accel.bvh2.primitive_indices[range] {
-            let t = &self.accel.triangles[p as usize];
-            let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
-            self.tris.push(Tri {
-                a: t.v0.into(),
-                b: t.v1.into(),
-                c: t.v2.into(),
-                n: n.into(),
-                unit: n.normalize_or_zero().into(),
-                prim: p,
-            });
-        }
+        self.order.extend_from_slice(&self.accel.bvh2.primitive_indices[range]);
         Ok((b, first, count))
     }
 }
@@ -690,12 +742,20 @@ impl Packet {
         if enter <= min(exit, self.far[f]) {
             return Some(first);
         }
-        if self.same_signs && self.misses_all(b) {
-            return None;
-        }
-        let all = if self.same_signs { slab_ordered::<K>(self, b) } else { slab::<K>(self, b) };
-        let m = all & (Mask::MAX << f);
+        let m = self.entering::<K>(b, first);
         (m != 0).then(|| m.trailing_zeros())
+    }
+
+    /// The lanes from `first` on that enter box `b`: the packet's interval bounds may cull it
+    /// for every lane at once; otherwise the groups from `first`'s on are tested lane by lane.
+    #[inline(always)]
+    fn entering<const K: u8>(&self, b: &[f32], first: u32) -> Mask {
+        if self.same_signs && self.misses_all(b) {
+            return 0;
+        }
+        let from = Mask::MAX << first;
+        let all = if self.same_signs { slab_ordered::<K>(self, b, from) } else { slab::<K>(self, b, from) };
+        all & from
     }
 
     /// Interval arithmetic over the lanes (signs agree): true when no lane can enter `b`.
@@ -753,12 +813,24 @@ fn reduce(v: &Fx, op: impl Fn(f32, f32) -> f32) -> f32 {
     a[0]
 }
 
-/// Bit per lane: does the ray enter box `b` (lo.xyz, hi.xyz) within (tmin, far)? The exit is
-/// pushed out by 2γ₃ (Ize 2013) so rounding never culls a box a ray touches.
+/// Bit per lane of the groups holding a lane of `lanes`: does the ray enter box `b` (lo.xyz,
+/// hi.xyz) within (tmin, far)? The exit is pushed out by 2γ₃ (Ize 2013) so rounding never
+/// culls a box a ray touches.
 #[inline(always)]
-fn slab<const K: u8>(p: &Packet, b: &[f32]) -> Mask {
-    let mut ok = [0u32; LANES];
-    for i in 0..LANES {
+fn slab<const K: u8>(p: &Packet, b: &[f32], lanes: Mask) -> Mask {
+    let mut m = 0;
+    for g in groups(lanes) {
+        m |= slab_group::<K>(p, b, g) << (GROUP * g);
+    }
+    m
+}
+
+/// [`slab`] on group `g`.
+#[inline(always)]
+fn slab_group<const K: u8>(p: &Packet, b: &[f32], g: usize) -> Mask {
+    let mut ok = [0u32; GROUP];
+    for j in 0..GROUP {
+        let i = GROUP * g + j;
         let plane = |k: usize, v: f32| {
             if K > BASE {
                 v.mul_add(p.inv[k][i], -p.oinv[k][i])
@@ -772,20 +844,23 @@ fn slab<const K: u8>(p: &Packet, b: &[f32]) -> Mask {
         let enter = max(max(min(x0, x1), min(y0, y1)), max(min(z0, z1), p.tmin[i]));
         let exit = min(min(max(x0, x1), max(y0, y1)), max(z0, z1)) * 1.000_000_4;
         let exit = min(exit, p.far[i]);
-        ok[i] = if enter <= exit { u32::MAX } else { 0 };
+        ok[j] = if enter <= exit { u32::MAX } else { 0 };
     }
-    lane_mask::<K>(&ok)
+    group_mask::<K>(&ok)
 }
 
 /// As [`slab`] for a packet whose directions share their signs: near and far planes are
 /// known per axis, so no per-lane min/max sorts them.
 #[inline(always)]
-fn slab_ordered<const K: u8>(p: &Packet, b: &[f32]) -> Mask {
+fn slab_ordered<const K: u8>(p: &Packet, b: &[f32], lanes: Mask) -> Mask {
     let near = |k: usize| if p.neg[k] { b[k + 3] } else { b[k] };
     let far = |k: usize| if p.neg[k] { b[k] } else { b[k + 3] };
     let (n, f) = ([near(0), near(1), near(2)], [far(0), far(1), far(2)]);
-    let mut ok = [0u32; LANES];
-    for i in 0..LANES {
+    let mut m = 0;
+    for g in groups(lanes) {
+        let mut ok = [0u32; GROUP];
+        for j in 0..GROUP {
+            let i = GROUP * g + j;
         let plane = |k: usize, v: f32| {
             if K > BASE {
                 v.mul_add(p.inv[k][i], -p.oinv[k][i])
@@ -793,12 +868,14 @@ fn slab_ordered<const K: u8>(p: &Packet, b: &[f32]) -> Mask {
                 v * p.inv[k][i] - p.oinv[k][i]
             }
         };
-        let enter = max(max(plane(0, n[0]), plane(1, n[1])), max(plane(2, n[2]), p.tmin[i]));
-        let exit = min(min(plane(0, f[0]), plane(1, f[1])), plane(2, f[2])) * 1.000_000_4;
-        let exit = min(exit, p.far[i]);
-        ok[i] = if enter <= exit { u32::MAX } else { 0 };
+            let enter = max(max(plane(0, n[0]), plane(1, n[1])), max(plane(2, n[2]), p.tmin[i]));
+            let exit = min(min(plane(0, f[0]), plane(1, f[1])), plane(2, f[2])) * 1.000_000_4;
+            let exit = min(exit, p.far[i]);
+            ok[j] = if enter <= exit { u32::MAX } else { 0 };
+        }
+        m |= group_mask::<K>(&ok) << (GROUP * g);
     }
-    lane_mask::<K>(&ok)
+    m
 }
 
 /// The vertices relative to an origin and the three edge crosses: u for edge (b, c) (weight
@@ -815,83 +892,97 @@ fn edge_crosses(tri: &Tri, o: [f32; 3]) -> ([f32; 3], [[f32; 3]; 3]) {
     ([ax, ay, az], [bc, ca, ab])
 }
 
-/// Watertight test of triangle `slot` against every lane; records closer hits.
+/// Watertight test of triangle `slot` against the lanes of `lanes`' groups; records closer hits.
 #[inline(always)]
-fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) -> bool {
-    let mut e = Edges::new(0.0);
-    for i in 0..LANES {
-        let (a, c) = edge_crosses(tri, [p.o[0][i], p.o[1][i], p.o[2][i]]);
-        e.num[i] = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
-        e.set::<K>(p, i, &c);
+fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32, lanes: Mask) -> bool {
+    let mut hit = false;
+    for g in groups(lanes) {
+        let mut e = Edges::new(0.0);
+        for j in 0..GROUP {
+            let i = GROUP * g + j;
+            let (a, c) = edge_crosses(tri, [p.o[0][i], p.o[1][i], p.o[2][i]]);
+            e.num[j] = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
+            e.set::<K>(p, i, j, &c);
+        }
+        hit |= record::<K, ANY>(p, &e, &tri.n, slot, g);
     }
-    record::<K, ANY>(p, &e, &tri.n, slot)
+    hit
 }
 
 /// As [`triangle`] for a packet from one origin: the crosses are computed once, bit-identical
 /// to the per-lane ones.
 #[inline(always)]
-fn triangle_from_origin<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32) -> bool {
+fn triangle_from_origin<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32, lanes: Mask) -> bool {
     let (a, c) = edge_crosses(tri, p.origin);
     let num = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
-    let mut e = Edges::new(num);
-    for i in 0..LANES {
-        e.set::<K>(p, i, &c);
+    let mut hit = false;
+    for g in groups(lanes) {
+        let mut e = Edges::new(num);
+        for j in 0..GROUP {
+            e.set::<K>(p, GROUP * g + j, j, &c);
+        }
+        hit |= record::<K, ANY>(p, &e, &tri.n, slot, g);
     }
-    record::<K, ANY>(p, &e, &tri.n, slot)
+    hit
 }
 
-/// Per lane: the edge functions d · cross and the plane distance's numerator n · (v0 − o).
+/// Per lane of a group: the edge functions d · cross and the plane distance's numerator
+/// n · (v0 − o).
 struct Edges {
-    u: Fx,
-    v: Fx,
-    w: Fx,
-    num: Fx,
+    u: [f32; GROUP],
+    v: [f32; GROUP],
+    w: [f32; GROUP],
+    num: [f32; GROUP],
 }
 
 impl Edges {
     #[inline(always)]
     fn new(num: f32) -> Edges {
-        let z = [0.0; LANES];
-        Edges { u: z, v: z, w: z, num: [num; LANES] }
+        let z = [0.0; GROUP];
+        Edges { u: z, v: z, w: z, num: [num; GROUP] }
     }
 
-    /// Lane `i`'s three d · cross. Fusing is safe here: a fused multiply-add negates exactly
-    /// with its operands, so a shared edge's values stay exact negations.
+    /// Packet lane `i`'s three d · cross, stored at group lane `j`. Fusing is safe here: a
+    /// fused multiply-add negates exactly with its operands, so a shared edge's values stay
+    /// exact negations.
     #[inline(always)]
-    fn set<const K: u8>(&mut self, p: &Packet, i: usize, c: &[[f32; 3]; 3]) {
+    fn set<const K: u8>(&mut self, p: &Packet, i: usize, j: usize, c: &[[f32; 3]; 3]) {
         let d = [p.d[0][i], p.d[1][i], p.d[2][i]];
-        self.u[i] = dot::<K>(d, c[0]);
-        self.v[i] = dot::<K>(d, c[1]);
-        self.w[i] = dot::<K>(d, c[2]);
+        self.u[j] = dot::<K>(d, c[0]);
+        self.v[j] = dot::<K>(d, c[1]);
+        self.w[j] = dot::<K>(d, c[2]);
     }
 }
 
-/// The inside test on the edge functions' signs; the plane distance t = n · (v0 − o) / n · d,
-/// compared without a division (num · sign(det) against tmin · |det| and far · |det|); only a
-/// packet with a hit divides. Barycentrics are the edge functions over their sum. True when a
-/// lane recorded a hit (the caller then refreshes `far_hi`, which may lag: it only shrinks).
+/// The inside test on the edge functions' signs for group `g`; the plane distance t =
+/// n · (v0 − o) / n · d, compared without a division (num · sign(det) against tmin · |det| and
+/// far · |det|); only a group with a hit divides. Barycentrics are the edge functions over
+/// their sum. True when a lane recorded a hit (the caller then refreshes `far_hi`, which may
+/// lag: it only shrinks).
 #[inline(always)]
-fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3], slot: u32) -> bool {
-    let mut ok = [0u32; LANES];
-    for i in 0..LANES {
-        let (u, v, w) = (e.u[i], e.v[i], e.w[i]);
+fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3], slot: u32, g: usize) -> bool {
+    let mut ok = [0u32; GROUP];
+    for j in 0..GROUP {
+        let i = GROUP * g + j;
+        let (u, v, w) = (e.u[j], e.v[j], e.w[j]);
         let det = dot::<K>([p.d[0][i], p.d[1][i], p.d[2][i]], *n);
-        let num = if det < 0.0 { -e.num[i] } else { e.num[i] };
+        let num = if det < 0.0 { -e.num[j] } else { e.num[j] };
         let size = det.abs();
         let inside = (u >= 0.0 && v >= 0.0 && w >= 0.0) || (u <= 0.0 && v <= 0.0 && w <= 0.0);
         let hit = inside & (u + v + w != 0.0) & (det != 0.0) & (num > p.tmin[i] * size) & (num < p.far[i] * size);
-        ok[i] = if hit { u32::MAX } else { 0 };
+        ok[j] = if hit { u32::MAX } else { 0 };
     }
-    if lane_mask::<K>(&ok) == 0 {
+    if group_mask::<K>(&ok) == 0 {
         return false;
     }
-    for i in 0..LANES {
-        let hit = ok[i] != 0;
-        let inv_sum = 1.0 / (e.u[i] + e.v[i] + e.w[i]);
-        let t = e.num[i] / dot::<K>([p.d[0][i], p.d[1][i], p.d[2][i]], *n);
+    for j in 0..GROUP {
+        let i = GROUP * g + j;
+        let hit = ok[j] != 0;
+        let inv_sum = 1.0 / (e.u[j] + e.v[j] + e.w[j]);
+        let t = e.num[j] / dot::<K>([p.d[0][i], p.d[1][i], p.d[2][i]], *n);
         p.t[i] = if hit { t } else { p.t[i] };
-        p.u[i] = if hit { e.v[i] * inv_sum } else { p.u[i] };
-        p.v[i] = if hit { e.w[i] * inv_sum } else { p.v[i] };
+        p.u[i] = if hit { e.v[j] * inv_sum } else { p.u[i] };
+        p.v[i] = if hit { e.w[j] * inv_sum } else { p.v[i] };
         p.prim[i] = if hit { slot } else { p.prim[i] };
         p.far[i] = if hit {
             if ANY {
