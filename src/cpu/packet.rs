@@ -302,19 +302,32 @@ impl PacketBvh {
                 let (w, tw) = (width as usize, (tile_width as usize).min(LANES));
                 let th = LANES / tw;
                 // One task per band of `th` image rows: a contiguous run of the batch.
+                // Each lane's column and row in its tile, and its offset from the tile's corner
+                // (`u32::MAX` for the lanes past a tile of `tw` × `th`, when `tw` does not
+                // divide the packet).
+                let place: [(usize, usize); LANES] = std::array::from_fn(|lane| tile_lane(tw, lane));
+                let offset: [u32; LANES] = std::array::from_fn(|lane| match place[lane] {
+                    (x, y) if y < th => (y * w + x) as u32,
+                    _ => u32::MAX,
+                });
                 spare.par_chunks_mut(w * th).zip(rays.par_chunks(w * th)).for_each(|(o, r)| {
-                    let rows = r.len().div_ceil(w);
+                    let full = r.len() == w * th;
                     // Columns past the last ray (a width beyond the batch) hold no packet.
                     let tiles = (0..w.min(r.len()).div_ceil(tw)).map(|tx| {
-                        std::array::from_fn(|lane| {
-                            let (x, y) = tile_lane(tw, lane);
-                            let x = tx * tw + x;
-                            if x < w && y < rows.min(th) && y * w + x < r.len() {
-                                (y * w + x) as u32
-                            } else {
-                                u32::MAX
-                            }
-                        })
+                        let corner = (tx * tw) as u32;
+                        if full && (tx + 1) * tw <= w {
+                            offset.map(|d| d.saturating_add(corner))
+                        } else {
+                            // A tile at the right edge or in the last, short band.
+                            std::array::from_fn(|lane| {
+                                let (x, y) = (tx * tw + place[lane].0, place[lane].1);
+                                if x < w && y < th && y * w + x < r.len() {
+                                    (y * w + x) as u32
+                                } else {
+                                    u32::MAX
+                                }
+                            })
+                        }
                     });
                     self.run(r, o, query, tiles);
                 });
@@ -375,19 +388,20 @@ impl PacketBvh {
         packets: P,
         stack: &mut [[u32; 2]],
     ) {
+        let p = &mut Packet::empty();
         for index in packets {
-            let mut p = Packet::new::<K>(rays, index);
+            p.load::<K>(rays, index);
             if p.live == 0 {
                 // Absent or disabled rays only: all misses.
             } else if any {
-                self.trace::<K, true>(&mut p, stack);
+                self.trace::<K, true>(p, stack);
             } else {
-                self.trace::<K, false>(&mut p, stack);
+                self.trace::<K, false>(p, stack);
             }
             for lane in 0..LANES {
                 let i = p.index[lane];
                 if i != u32::MAX {
-                    out[i as usize].write(self.hit(&p, lane));
+                    out[i as usize].write(self.hit(p, lane));
                 }
             }
         }
@@ -636,12 +650,11 @@ fn max(a: f32, b: f32) -> f32 {
 }
 
 impl Packet {
-    /// Gathers the rays at `index` (`u32::MAX`: empty lane). Lanes with an empty or NaN
-    /// interval, or a non-finite ray, never enter a box.
+    /// A packet with no live lane, for [`Packet::load`] to fill.
     #[inline(always)]
-    fn new<const K: u8>(rays: &[GpuRay], index: [u32; LANES]) -> Packet {
+    fn empty() -> Packet {
         let z = [0.0f32; LANES];
-        let mut p = Packet {
+        Packet {
             o: [z; 3],
             d: [z; 3],
             inv: [z; 3],
@@ -652,7 +665,7 @@ impl Packet {
             u: z,
             v: z,
             prim: [NO_HIT; LANES],
-            index,
+            index: [u32::MAX; LANES],
             neg: [false; 3],
             same_signs: true,
             same_origin: true,
@@ -662,7 +675,19 @@ impl Packet {
             bounds: [[0.0; 4]; 3],
             tmin_lo: 0.0,
             far_hi: f32::NEG_INFINITY,
-        };
+        }
+    }
+
+    /// Gathers the rays at `index` (`u32::MAX`: empty lane) in place of the previous packet's.
+    /// Lanes with an empty or NaN interval, or a non-finite ray, never enter a box. Only what
+    /// the traversal reads before writing is reset: a lane's `t`, `u` and `v` are read only
+    /// once it has a hit (`prim`), which writes them.
+    #[inline(always)]
+    fn load<const K: u8>(&mut self, rays: &[GpuRay], index: [u32; LANES]) {
+        let p = self;
+        p.index = index;
+        p.prim = [NO_HIT; LANES];
+        p.live = 0;
         // Gather (an absent lane reads as an empty interval), then everything else lane-wise.
         let mut tmax = [f32::NEG_INFINITY; LANES];
         for lane in 0..LANES {
@@ -682,7 +707,7 @@ impl Packet {
         }
         let live = lane_mask::<K>(&ok);
         if live == 0 {
-            return p;
+            return;
         }
         // Dead lanes take the first live lane's ray with an empty interval, so that they agree
         // with the packet's origin and signs and never enter a box.
@@ -721,7 +746,6 @@ impl Packet {
         }
         p.tmin_lo = hmin(&p.tmin);
         p.far_hi = hmax(&p.far);
-        p
     }
 }
 
