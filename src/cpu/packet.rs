@@ -241,7 +241,7 @@ impl PacketBvh {
         let bvh = &accel.bvh2;
         let inner = bvh.nodes.iter().filter(|n| !n.is_leaf()).count().max(1);
         let mut packer =
-            Packer { accel, nodes: huge_pages(Vec::with_capacity(inner)), order: Vec::with_capacity(bvh.primitive_indices.len()) };
+            Packer { accel, nodes: Vec::with_capacity(inner), order: Vec::with_capacity(bvh.primitive_indices.len()) };
         if bvh.nodes[0].is_leaf() {
             // A one-leaf tree: both children are the root leaf (tested twice, same closest hit,
             // as in the GPU layout).
@@ -253,7 +253,7 @@ impl PacketBvh {
         }
         let Packer { nodes, order, .. } = packer;
         // The triangles in leaf order, written on all cores (as are their pages' first touches).
-        let mut tris = huge_pages(Vec::with_capacity(order.len()));
+        let mut tris = Vec::with_capacity(order.len());
         order
             .par_iter()
             .map(|&p| Tri::new(&accel.triangles[p as usize], p, material.get(p as usize).copied().unwrap_or(0)))
@@ -583,27 +583,6 @@ fn dot<const K: u8>(a: [f32; 3], b: [f32; 3]) -> f32 {
     } else {
         a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
     }
-}
-
-/// Asks the kernel to back `v`'s (still untouched) allocation with transparent huge pages:
-/// a traversal of a scene of millions of triangles jumps across hundreds of megabytes, and
-/// 4 KiB pages then cost a TLB miss on nearly every node.
-fn huge_pages<T>(v: Vec<T>) -> Vec<T> {
-    #[cfg(target_os = "linux")]
-    {
-        const PAGE: usize = 4096;
-        let start = (v.as_ptr() as usize).next_multiple_of(PAGE);
-        let end = (v.as_ptr() as usize + v.capacity() * size_of::<T>()) / PAGE * PAGE;
-        if end > start {
-            // SAFETY: the range lies inside `v`'s allocation, which this function owns; the
-            // advice only changes how its pages are backed (its contents are unaffected), and a
-            // refusal (no THP support) is harmless, so the result is ignored.
-            unsafe {
-                libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
-            }
-        }
-    }
-    v
 }
 
 /// Asks for the cache line at `ptr` (a hint: never faults, whatever the address).
