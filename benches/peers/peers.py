@@ -299,7 +299,27 @@ def load_rays(path):
 # Peers, each in its own worker process
 # --------------------------------------------------------------------------------------------
 
-class MitsubaPeer:
+class Peer:
+    """What both peers share: the scenes the casts use, and throwaway builds for timing. A
+    peer's `build(**files)` returns (scene, times)."""
+
+    def load(self, mesh, **kw):
+        """Builds the scene that the casts use."""
+        self.scenes[mesh], times = self.build(**kw)
+        return times
+
+    def rebuild(self, mesh, **kw):
+        """A throwaway build of the same mesh, for the round's build time."""
+        scene, times = self.build(**kw)
+        del scene
+        self.settle()
+        return times
+
+    def settle(self):
+        """Waits for work a dropped scene left behind (none by default)."""
+
+
+class MitsubaPeer(Peer):
     """Mitsuba 3, variant llvm_ad_rgb: Dr.Jit's LLVM backend, the scene an Embree 3 BVH (the
     wheel bundles libembree3)."""
 
@@ -342,17 +362,8 @@ class MitsubaPeer:
         t2 = time.perf_counter()
         return scene, {"parse_s": t1 - t0, "build_s": t2 - t1}
 
-    def load(self, mesh, **kw):
-        """Builds the scene that the casts use."""
-        self.scenes[mesh], times = self.build(**kw)
-        return times
-
-    def rebuild(self, mesh, **kw):
-        """A throwaway build of the same mesh, for the round's build time."""
-        scene, times = self.build(**kw)
-        del scene
+    def settle(self):
         self.dr.sync_thread()
-        return times
 
     def prepare(self, key, rays):
         """Copies the rays into Dr.Jit arrays and evaluates them, so no cast times the copy."""
@@ -387,7 +398,7 @@ class MitsubaPeer:
         return np.asarray(self.last[key].numpy(), np.float32)
 
 
-class Open3DPeer:
+class Open3DPeer(Peer):
     """Open3D's RaycastingScene, one triangle geometry (the wheel links Embree 4 in)."""
 
     def __init__(self, threads):
@@ -411,17 +422,6 @@ class Open3DPeer:
         scene.cast_rays(self.one_ray, nthreads=self.threads)
         t1 = time.perf_counter()
         return scene, {"build_s": t1 - t0}
-
-    def load(self, mesh, **kw):
-        """Builds the scene that the casts use."""
-        self.scenes[mesh], times = self.build(**kw)
-        return times
-
-    def rebuild(self, mesh, **kw):
-        """A throwaway build of the same mesh, for the round's build time."""
-        scene, times = self.build(**kw)
-        del scene
-        return times
 
     def prepare(self, key, rays):
         """The rays as an N x 6 float32 tensor, made once, outside every timed region."""
