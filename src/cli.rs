@@ -75,8 +75,8 @@ enum Command {
         /// tiles of 64 rays together.
         #[arg(long)]
         image_width: Option<u32>,
-        /// Width of those tiles, 1 to 64 (their height is 64 / width): 8 for a camera, 4 for a
-        /// multi-beam scan given one firing column per row.
+        /// Width of those tiles, 1 to 64 (their height is 64 / width): 8 for a camera, and for
+        /// a multi-beam scan given one firing column per row (as the lidar sensors cast theirs).
         #[arg(long, default_value_t = 8)]
         tile_width: u32,
     },
