@@ -5,11 +5,11 @@
 use std::time::{Duration, Instant};
 
 use glam::Vec3A;
-use rayon::prelude::*;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::scene::Scene;

@@ -486,14 +486,7 @@ impl PacketBvh {
         let n = Vec3A::from(tri.n);
         let d = Vec3A::new(p.d[0][lane], p.d[1][lane], p.d[2][lane]);
         let n = if n.dot(d) > 0.0 { -n } else { n };
-        GpuHit {
-            t: p.t[lane],
-            prim,
-            u: p.u[lane],
-            v: p.v[lane],
-            normal: n.into(),
-            material: tri.material,
-        }
+        GpuHit { t: p.t[lane], prim, u: p.u[lane], v: p.v[lane], normal: n.into(), material: tri.material }
     }
 }
 
@@ -864,13 +857,13 @@ fn slab_ordered<const K: u8>(p: &Packet, b: &[f32], lanes: Mask) -> Mask {
         let mut ok = [0u32; GROUP];
         for j in 0..GROUP {
             let i = GROUP * g + j;
-        let plane = |k: usize, v: f32| {
-            if K > BASE {
-                v.mul_add(p.inv[k][i], -p.oinv[k][i])
-            } else {
-                v * p.inv[k][i] - p.oinv[k][i]
-            }
-        };
+            let plane = |k: usize, v: f32| {
+                if K > BASE {
+                    v.mul_add(p.inv[k][i], -p.oinv[k][i])
+                } else {
+                    v * p.inv[k][i] - p.oinv[k][i]
+                }
+            };
             let enter = max(max(plane(0, n[0]), plane(1, n[1])), max(plane(2, n[2]), p.tmin[i]));
             let exit = min(min(plane(0, f[0]), plane(1, f[1])), plane(2, f[2])) * 1.000_000_4;
             let exit = min(exit, p.far[i]);
