@@ -307,39 +307,32 @@ fn ring_lanes(nd: usize) -> usize {
     nd.div_ceil(GROUP * LANES) * GROUP * LANES
 }
 
-with_isa!(correlate_row(
-    sl: &GpuSlParams,
-    y: usize,
-    ir: &[f32],
-    mirrored: &[f32],
+/// What every row of one `correlate` call reads: the parameters, the IR image, and the
+/// mirrored reference rows from `mirrored_y0` on, padded by `pad` on each side.
+#[derive(Clone, Copy)]
+struct CorrelateInput<'a> {
+    sl: &'a GpuSlParams,
+    ir: &'a [f32],
+    mirrored: &'a [f32],
     mirrored_y0: usize,
     pad: usize,
-    ring: &mut [f32],
-    out: &mut [f32]
-) {
+}
+
+with_isa!(correlate_row(input: &CorrelateInput<'_>, y: usize, ring: &mut [f32], out: &mut [f32]) {
     // The common windows with their loops unrolled.
-    match sl.half_window {
-        4 => correlate_row_win::<9>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
-        3 => correlate_row_win::<7>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
-        2 => correlate_row_win::<5>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
-        5 => correlate_row_win::<11>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
-        _ => correlate_row_win::<0>(sl, y, ir, mirrored, mirrored_y0, pad, ring, out),
+    match input.sl.half_window {
+        4 => correlate_row_win::<9>(input, y, ring, out),
+        3 => correlate_row_win::<7>(input, y, ring, out),
+        2 => correlate_row_win::<5>(input, y, ring, out),
+        5 => correlate_row_win::<11>(input, y, ring, out),
+        _ => correlate_row_win::<0>(input, y, ring, out),
     }
 });
 
-/// One row of `correlate` for a window `WIN` wide (0: any, from the parameters).
+/// One row (`y`) of `correlate` for a window `WIN` wide (0: any, from the parameters).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn correlate_row_win<const WIN: usize>(
-    sl: &GpuSlParams,
-    y: usize,
-    ir: &[f32],
-    mirrored: &[f32],
-    mirrored_y0: usize,
-    pad: usize,
-    ring: &mut [f32],
-    out: &mut [f32],
-) {
+fn correlate_row_win<const WIN: usize>(input: &CorrelateInput<'_>, y: usize, ring: &mut [f32], out: &mut [f32]) {
+    let CorrelateInput { sl, ir, mirrored, mirrored_y0, pad } = *input;
     let (w, hw) = (sl.width as usize, sl.half_window as usize);
     let win = if WIN == 0 { 2 * hw + 1 } else { WIN };
     let nd = disparities(sl);
@@ -424,11 +417,12 @@ pub fn correlate(_n: u32, b: &mut [CpuBinding]) {
     }
     let pad = (sl.disp_min.unsigned_abs() + sl.disp_max.unsigned_abs()) as usize + ndp + 1;
     let mirrored = mirrored_reference(&sl, reference, y0 - hw..y1 + hw, pad);
+    let input = CorrelateInput { sl: &sl, ir, mirrored: &mirrored, mirrored_y0: y0 - hw, pad };
     let cross = cross.slice_mut::<f32>();
-    cross[(y0 - row0) * w * nd..(y1 - row0) * w * nd].par_chunks_mut(w * nd).enumerate().for_each_init(
-        || vec![0f32; (2 * hw + 1) * ndp],
-        |ring, (r, out)| correlate_row(&sl, y0 + r, ir, &mirrored, y0 - hw, pad, ring, out),
-    );
+    cross[(y0 - row0) * w * nd..(y1 - row0) * w * nd]
+        .par_chunks_mut(w * nd)
+        .enumerate()
+        .for_each_init(|| vec![0f32; (2 * hw + 1) * ndp], |ring, (r, out)| correlate_row(&input, y0 + r, ring, out));
 }
 
 /// The normalised cross-correlation from a window sum, as `ncc`: with the IR window made
