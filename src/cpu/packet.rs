@@ -754,6 +754,17 @@ impl Packet {
         all & from
     }
 
+    /// Lane `i`'s distance to the plane at `v` across axis `k`, (v − o) · inv, fused on the
+    /// variants with FMA.
+    #[inline(always)]
+    fn plane<const K: u8>(&self, k: usize, i: usize, v: f32) -> f32 {
+        if K > BASE {
+            v.mul_add(self.inv[k][i], -self.oinv[k][i])
+        } else {
+            v * self.inv[k][i] - self.oinv[k][i]
+        }
+    }
+
     /// Interval arithmetic over the lanes (signs agree): true when no lane can enter `b`.
     #[inline(always)]
     fn misses_all(&self, b: &[f32]) -> bool {
@@ -827,13 +838,7 @@ fn slab_group<const K: u8>(p: &Packet, b: &[f32], g: usize) -> Mask {
     let mut ok = [0u32; GROUP];
     for j in 0..GROUP {
         let i = GROUP * g + j;
-        let plane = |k: usize, v: f32| {
-            if K > BASE {
-                v.mul_add(p.inv[k][i], -p.oinv[k][i])
-            } else {
-                v * p.inv[k][i] - p.oinv[k][i]
-            }
-        };
+        let plane = |k: usize, v: f32| p.plane::<K>(k, i, v);
         let (x0, x1) = (plane(0, b[0]), plane(0, b[3]));
         let (y0, y1) = (plane(1, b[1]), plane(1, b[4]));
         let (z0, z1) = (plane(2, b[2]), plane(2, b[5]));
@@ -857,13 +862,7 @@ fn slab_ordered<const K: u8>(p: &Packet, b: &[f32], lanes: Mask) -> Mask {
         let mut ok = [0u32; GROUP];
         for j in 0..GROUP {
             let i = GROUP * g + j;
-            let plane = |k: usize, v: f32| {
-                if K > BASE {
-                    v.mul_add(p.inv[k][i], -p.oinv[k][i])
-                } else {
-                    v * p.inv[k][i] - p.oinv[k][i]
-                }
-            };
+            let plane = |k: usize, v: f32| p.plane::<K>(k, i, v);
             let enter = max(max(plane(0, n[0]), plane(1, n[1])), max(plane(2, n[2]), p.tmin[i]));
             let exit = min(min(plane(0, f[0]), plane(1, f[1])), plane(2, f[2])) * 1.000_000_4;
             let exit = min(exit, p.far[i]);
