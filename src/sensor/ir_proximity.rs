@@ -84,6 +84,7 @@
 //! `readings.json` (the same, null for inf, with the sensor's parameters). Bag: `/<name>/range`,
 //! one `sensor_msgs/Range` (INFRARED) per transducer in frame `<name>_<i>`.
 
+mod casts;
 mod curve;
 mod sensor;
 

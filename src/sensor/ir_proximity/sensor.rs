@@ -4,6 +4,7 @@
 
 use glam::DVec3;
 
+use super::casts::ReceiverCasts;
 use super::{fold_seed, IrProximityConfig};
 use crate::bag::{msgs, RangeSpec};
 use crate::cpu::shaders::ir_proximity as twin;
@@ -14,7 +15,6 @@ use crate::gpu::layout::{GpuIrParams, GpuIrReading, GpuIrTransducer};
 use crate::output::Product;
 use crate::pose::Pose;
 use crate::sensor::ir_proximity::Curve;
-use crate::sensor::projector::ProjectorCasts;
 use crate::sensor::{Capture, FrameCtx, Sensor};
 
 /// One transducer's reading of a frame.
@@ -43,7 +43,7 @@ pub struct IrProximity {
     layout: BindLayout,
     passes: [Pass; 3],
     params: Buffer,
-    casts: ProjectorCasts,
+    casts: ReceiverCasts,
     transducers: Buffer,
     curve_buf: Buffer,
     readings: Buffer,
@@ -68,7 +68,7 @@ impl IrProximity {
             ],
             layout,
             params: engine.uniform("rangesim.ir_proximity.params", std::mem::size_of::<GpuIrParams>() as u64),
-            casts: ProjectorCasts::new(engine, "rangesim.ir_proximity", cfg.rays, n)?,
+            casts: ReceiverCasts::new(engine, "rangesim.ir_proximity", cfg.rays, n)?,
             transducers: engine
                 .storage("rangesim.ir_proximity.transducers", n as u64 * std::mem::size_of::<GpuIrTransducer>() as u64),
             curve_buf: engine.storage_init("rangesim.ir_proximity.curve", bytemuck::cast_slice(&points)),
