@@ -1,8 +1,8 @@
-// Light-striper passes (pipelines rangesim.light_striper.*): camera rays, visibility rays toward
-// the stripe projector, the camera image of the light sheet (Gaussian across the sheet, its
+// Light-striper passes (pipelines rangesim.light_striper.*): camera rays (cast through glass
+// by shaders/projector.wgsl), the camera image of the light sheet (Gaussian across the sheet, its
 // width the laser's divergence combined with the pixel footprint), and per column the stripe's
 // sub-pixel row and its triangulation with the light plane. Includes shared/types.wgsl and
-// shared/rng.wgsl and shared/projector.wgsl. Rust side: src/sensor/light_striper.rs.
+// shared/rng.wgsl. Rust side: src/sensor/light_striper.rs.
 
 // Rust twin: GpuStriperParams.
 struct StriperParams {
@@ -38,12 +38,13 @@ struct StripePoint {
 
 @group(0) @binding(0) var<uniform> lsp: StriperParams;
 @group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
-@group(0) @binding(2) var<storage, read> hits: array<Hit>;
+// The casts' products (src/sensor/projector.rs): the surface each camera path ends on (through
+// glass), and the transmission along the camera path (x) and toward the projector (y).
+@group(0) @binding(2) var<storage, read> surface: array<Hit>;
 @group(0) @binding(3) var<storage, read> materials: array<Material>;
-@group(0) @binding(4) var<storage, read_write> shadows: array<Ray>;
-@group(0) @binding(5) var<storage, read> shadow_hits: array<Hit>;
-@group(0) @binding(6) var<storage, read_write> image: array<f32>;
-@group(0) @binding(7) var<storage, read_write> profile: array<StripePoint>;
+@group(0) @binding(4) var<storage, read> throughput: array<vec2<f32>>;
+@group(0) @binding(5) var<storage, read_write> image: array<f32>;
+@group(0) @binding(6) var<storage, read_write> profile: array<StripePoint>;
 
 fn camera_dir(u: f32, v: f32) -> vec3<f32> {
     let f = lsp.intrinsics;
@@ -61,23 +62,15 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
 }
 
 @compute @workgroup_size(64)
-fn make_shadow_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = linear_index(gid, groups);
-    if i >= lsp.width * lsp.height {
-        return;
-    }
-    shadows[i] = shadow_ray_to(rays[i], hits[i], lsp.projector.xyz);
-}
-
-@compute @workgroup_size(64)
 fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = linear_index(gid, groups);
     if i >= lsp.width * lsp.height {
         return;
     }
-    let h = hits[i];
+    let h = surface[i];
+    let tp = throughput[i];
     var signal = 0.0;
-    if h.prim != NO_HIT && shadow_hits[i].prim == NO_HIT {
+    if h.prim != NO_HIT && tp.y > 0.0 {
         let p = rays[i].origin + rays[i].dir * h.t;
         let q = p - lsp.projector.xyz;
         let dist = length(q);
@@ -88,7 +81,7 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         let footprint = h.t / lsp.intrinsics.y * abs(dot(lsp.plane.xyz, normalize(rays[i].dir - h.normal * dot(rays[i].dir, h.normal)))) / cos_cam;
         let sigma = sqrt((lsp.sheet_sigma * dist) * (lsp.sheet_sigma * dist) + 0.25 * footprint * footprint);
         let cos_p = abs(dot(h.normal, q)) / dist;
-        signal = lsp.gain * materials[h.material].reflectivity * cos_p / (dist * dist) * exp(-0.5 * (off / sigma) * (off / sigma));
+        signal = lsp.gain * materials[h.material].reflectivity * cos_p / (dist * dist) * exp(-0.5 * (off / sigma) * (off / sigma)) * (tp.x * tp.y);
     }
     let key = rng_key(lsp.seed, lsp.frame, lsp.sensor, i);
     image[i] = max(signal + lsp.ambient + lsp.read_noise * rng_normal(key, 0u), 0.0);

@@ -1,10 +1,10 @@
-// Structured-light depth camera passes (pipelines rangesim.structured_light.*): camera rays,
-// visibility rays toward the dot projector, the IR image (pattern × reflectivity × cos / d² +
-// ambient + shot and read noise), the reference image (the pattern on a plane at ref_z), and
-// block matching (9 × 9 normalised cross-correlation along the horizontal epipolar line, from
+// Structured-light depth camera passes (pipelines rangesim.structured_light.*): camera rays
+// (cast through glass by shaders/projector.wgsl), the IR image (pattern × reflectivity × cos /
+// d² × the transmission of both paths + ambient + shot and read noise), the reference image
+// (the pattern on a plane at ref_z), and block matching (9 × 9 normalised cross-correlation along the horizontal epipolar line, from
 // window sums of products per disparity; parabolic sub-pixel refinement quantised to 1/8 px,
 // depth from disparity).
-// Includes shared/types.wgsl, shared/rng.wgsl and shared/projector.wgsl. Rust side: src/sensor/structured_light.rs.
+// Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/structured_light.rs.
 
 // Rust twin: GpuSlParams.
 struct SlParams {
@@ -43,21 +43,22 @@ struct SlParams {
 
 @group(0) @binding(0) var<uniform> sl: SlParams;
 @group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
-@group(0) @binding(2) var<storage, read> hits: array<Hit>;
+// The casts' products (src/sensor/projector.rs): the surface each camera path ends on (through
+// glass), and the transmission along the camera path (x) and toward the projector (y).
+@group(0) @binding(2) var<storage, read> surface: array<Hit>;
 @group(0) @binding(3) var<storage, read> materials: array<Material>;
-@group(0) @binding(4) var<storage, read_write> shadows: array<Ray>;
-@group(0) @binding(5) var<storage, read> shadow_hits: array<Hit>;
+@group(0) @binding(4) var<storage, read> throughput: array<vec2<f32>>;
 // The projected pattern, projector pixels (same size as the image), row-major.
-@group(0) @binding(6) var<storage, read> pattern: array<f32>;
+@group(0) @binding(5) var<storage, read> pattern: array<f32>;
 // The IR image.
-@group(0) @binding(7) var<storage, read_write> ir: array<f32>;
+@group(0) @binding(6) var<storage, read_write> ir: array<f32>;
 // The reference image (the pattern seen on the plane at ref_z): value, the norm √Σ(r − r̄)²
 // and the sum Σr of the window centred on the pixel; w unused.
-@group(0) @binding(8) var<storage, read_write> reference: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> reference: array<vec4<f32>>;
 // Per pixel: depth (m, REP 118), disparity (px), best correlation, valid (1/0).
-@group(0) @binding(9) var<storage, read_write> depth: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> depth: array<vec4<f32>>;
 // Per pixel of the chunk and disparity (disparity fastest): Σ ir · reference over the window.
-@group(0) @binding(10) var<storage, read_write> cross: array<f32>;
+@group(0) @binding(9) var<storage, read_write> cross: array<f32>;
 
 @compute @workgroup_size(64)
 fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -70,15 +71,6 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     let y = (f32(i / sl.width) + 0.5 - f.w) / f.y;
     let d = normalize(sl.axis_x.xyz * x + sl.axis_y.xyz * y + sl.axis_z.xyz);
     rays[i] = Ray(sl.origin.xyz, 0.0, d, f32_inf());
-}
-
-@compute @workgroup_size(64)
-fn make_shadow_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = linear_index(gid, groups);
-    if i >= sl.width * sl.height {
-        return;
-    }
-    shadows[i] = shadow_ray_to(rays[i], hits[i], sl.projector.xyz);
 }
 
 // Bilinear sample of the pattern at projector pixel coordinates (u, v) (centres at +0.5);
@@ -106,9 +98,10 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     if i >= sl.width * sl.height {
         return;
     }
-    let h = hits[i];
+    let h = surface[i];
+    let tp = throughput[i];
     var signal = 0.0;
-    if h.prim != NO_HIT && shadow_hits[i].prim == NO_HIT {
+    if h.prim != NO_HIT && tp.y > 0.0 {
         let p = rays[i].origin + rays[i].dir * h.t;
         let q = p - sl.projector.xyz;
         let zp = dot(q, sl.axis_z.xyz);
@@ -118,7 +111,7 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
             let v = f.y * dot(q, sl.axis_y.xyz) / zp + f.w;
             let dist2 = dot(q, q);
             let cos_p = abs(dot(h.normal, q)) / sqrt(dist2);
-            signal = sl.gain * sample_pattern(u, v) * materials[h.material].reflectivity * cos_p / dist2;
+            signal = sl.gain * sample_pattern(u, v) * materials[h.material].reflectivity * cos_p / dist2 * (tp.x * tp.y);
         }
     }
     let key = rng_key(sl.seed, sl.frame, sl.sensor, i);

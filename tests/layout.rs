@@ -255,6 +255,16 @@ fn structured_light_structs_match() {
 }
 
 #[test]
+fn projector_structs_match() {
+    check!(
+        "projector.wgsl",
+        "ProjectorParams",
+        GpuProjectorParams,
+        [("projector", projector), ("pixels", pixels), ("layer", layer), ("layers", layers)]
+    );
+}
+
+#[test]
 fn light_striper_structs_match() {
     check!(
         "light_striper.wgsl",

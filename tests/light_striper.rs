@@ -110,7 +110,9 @@ fn light_striper_twins_match_wgsl() {
         check,
         &[
             ("rangesim.light_striper.rays", 0.0, 0.0, 0),
-            ("rangesim.light_striper.shadow_rays", 0.0, 0.0, 0),
+            ("rangesim.projector.camera_layer", 0.0, 0.0, 0),
+            ("rangesim.projector.shadow_rays", 0.0, 0.0, 0),
+            ("rangesim.projector.shadow_layer", 0.0, 0.0, 0),
             ("rangesim.light_striper.image", 1e-7, 1e-6, 0),
             ("rangesim.light_striper.extract", 0.0, 0.0, 0),
         ],
@@ -137,5 +139,93 @@ fn light_striper_paths_agree() {
             }
             assert!((a.row[0] - b.row[0]).abs() <= 2e-4, "column {col}: row {} vs {}", a.row[0], b.row[0]);
         }
+    }
+}
+
+/// A floor (ρ = 0.8) and, 0.7 m ahead of the striper of `scenes/step_and_hole.toml` (camera
+/// at 0.8 m pitched 20° down, projector 10 cm above it, light plane 40° below the horizon), a
+/// vertical glass pane (T = 0.9, ρ = 0.08) across the whole view. The light plane meets the
+/// floor 1.10 m ahead and the pane at 0.335 m height; both the sheet and the camera's view of
+/// the floor pass the pane. With the default layers every column's stripe lies on the floor
+/// (height within 5 mm of 0) and its peak, ambient subtracted, is T² = 0.81 of the bare
+/// floor's (averaged over the columns, within 3 %); with `layers = 1` the sheet stops at the
+/// pane: the stripe, where bright enough, is at the pane's 0.335 m.
+#[test]
+fn stripe_seen_through_a_glass_pane() {
+    let pose = rangesim::pose::Pose::from_rpy([0.0, 0.0, 0.8], [0.0, 20f64.to_radians(), 0.0]);
+    let mut striper = LightStriperConfig::default();
+    striper.baseline_m = 0.1;
+    striper.stripe_pitch_deg = 20.0;
+    let floor = quad(glam::Vec3::ZERO, glam::Vec3::new(5.0, 0.0, 0.0), glam::Vec3::new(0.0, 5.0, 0.0));
+    let pane = quad(glam::Vec3::new(0.7, 0.0, 1.0), glam::Vec3::new(0.0, 3.0, 0.0), glam::Vec3::new(0.0, 0.0, 1.0));
+    let glass = rangesim::scene::Material { transmission: 0.9, ..material("glass", 0.08) };
+    let heights = |f: &rangesim::sensor::light_striper::StripeFrame| -> Vec<(f64, f64)> {
+        f.profile
+            .iter()
+            .filter(|p| p.point[3].is_finite())
+            .map(|p| {
+                let w = pose.transform_point(DVec3::new(p.point[0] as f64, p.point[1] as f64, p.point[2] as f64));
+                (w.z, p.row[1] as f64 - striper.ambient)
+            })
+            .collect()
+    };
+    for backend in PATHS {
+        let bare = world(floor.to_vec(), vec![0, 0], vec![material("floor", 0.8)], backend);
+        let glazed =
+            world([floor, pane].concat(), vec![0, 0, 1, 1], vec![material("floor", 0.8), glass.clone()], backend);
+        let (b, g) = (heights(&render(&bare, pose, &striper)), heights(&render(&glazed, pose, &striper)));
+        let worst = g.iter().map(|p| p.0.abs()).fold(0.0, f64::max);
+        let peak = |v: &[(f64, f64)]| v.iter().map(|p| p.1).sum::<f64>() / v.len() as f64;
+        let ratio = peak(&g) / peak(&b);
+        eprintln!(
+            "{backend:?}: {} columns through the pane (bare {}), worst height {worst:.4} m, peak ratio {ratio:.4}",
+            g.len(),
+            b.len()
+        );
+        assert!(
+            g.len() == striper.width as usize && b.len() == g.len(),
+            "{backend:?}: {} and {} columns",
+            g.len(),
+            b.len()
+        );
+        assert!(worst < 0.005, "{backend:?}: a stripe point {worst} m off the floor");
+        assert!((ratio / 0.81 - 1.0).abs() < 0.03, "{backend:?}: peak ratio {ratio} vs T² = 0.81");
+        let mut first = striper.clone();
+        first.layers = 1;
+        let on_pane = heights(&render(&glazed, pose, &first));
+        eprintln!(
+            "{backend:?} layers = 1: {} columns, heights {:?}",
+            on_pane.len(),
+            on_pane.iter().take(3).collect::<Vec<_>>()
+        );
+        assert!(
+            on_pane.len() > g.len() / 2,
+            "{backend:?} layers = 1: the stripe on the pane in {} columns",
+            on_pane.len()
+        );
+        assert!(on_pane.iter().all(|p| (p.0 - 0.335).abs() < 0.01), "{backend:?} layers = 1: not on the pane");
+    }
+}
+
+/// `layers` outside 1..3 is refused, naming the file, the key and the allowed range.
+#[test]
+fn bad_light_striper_layers() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
+    for keys in ["layers = 0", "layers = 4"] {
+        let scene = dir.path().join("scene.toml");
+        std::fs::write(
+            &scene,
+            format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"light_striper\"\n{keys}\n"),
+        )
+        .expect("toml");
+        let msg = match rangesim::config::load(&scene) {
+            Ok(_) => panic!("{keys}: accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            msg.contains("scene.toml") && msg.contains("sensor[0].layers") && msg.contains("1 to 3"),
+            "{keys}: {msg}"
+        );
     }
 }

@@ -8,7 +8,7 @@ use common::*;
 use glam::Vec3;
 use rangesim::cast::Backend;
 use rangesim::pose::Pose;
-use rangesim::sensor::structured_light::StructuredLightConfig;
+use rangesim::sensor::structured_light::{SlFrame, StructuredLightConfig};
 
 /// A wall facing the sensor (which looks along +x) at distance `x`, 40 m square.
 fn wall(x: f32) -> [[Vec3; 3]; 2] {
@@ -284,6 +284,8 @@ fn bad_structured_light_parameters() {
         ("width = 8", "sensor[0].width", "16 to 4096"),
         ("dot_density = 0", "sensor[0].dot_density", "0.0001"),
         ("fx = 500\nhfov_deg = 60", "sensor[0].fx", "not both"),
+        ("layers = 0", "sensor[0].layers", "1 to 3"),
+        ("layers = 4", "sensor[0].layers", "1 to 3"),
     ];
     for (keys, key, allowed) in cases {
         let scene = dir.path().join("scene.toml");
@@ -297,6 +299,81 @@ fn bad_structured_light_parameters() {
             Err(e) => e.to_string(),
         };
         assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
+    }
+}
+
+/// Glass of transmission T = 0.9 (reflectivity 0.08, as the room's).
+fn glass() -> rangesim::scene::Material {
+    rangesim::scene::Material { transmission: 0.9, ..material("glass", 0.08) }
+}
+
+/// Valid depths of a frame.
+fn valid_depths(f: &SlFrame) -> Vec<f32> {
+    f.depth.iter().zip(&f.valid).filter(|(_, v)| **v).map(|(d, _)| *d).collect()
+}
+
+/// The share of `depths` within `k` depth steps Δz = z²/(f·b)/8 of `z`.
+fn share_within(depths: &[f32], z: f64, k: f64, fb: f64) -> f64 {
+    let step = z * z / (fb * 8.0);
+    depths.iter().filter(|&&d| (d as f64 - z).abs() <= k * step).count() as f64 / depths.len().max(1) as f64
+}
+
+/// A glass pane (T = 0.9) at 1.5 m before a matte wall (ρ = 0.8) at 2.5 m, filling the view.
+/// Near-infrared passes the glass: with the default layers the Kinect reads the wall. The depth
+/// step there is Δz = z²/(f·b)/8 = 2.5²/43.5/8 = 18.0 mm (the full Kinect's too: f·b = 580 ·
+/// 0.075 = 43.5 px·m); the matcher's sub-pixel fit spreads a bare wall over ±3 steps (measured
+/// 70.9 % within one step, 99.97 % within three). Behind the pane: the median within 1 % of
+/// 2.5 m, at least 99 % of the valid pixels within three steps (54 mm), and within 3 points of
+/// the bare wall's share within one step. The IR signal (ambient subtracted, averaged over the
+/// image) is T² = 0.81 of the bare wall's (the pattern crosses the pane on its way out, the
+/// light back on its way in; the same surface points and pattern, so only the noise differs),
+/// within 2 %. With `layers = 1` the path stops at the pane as before: median within 1 % of
+/// 1.5 m (measured 1.5065), 99 % within three of its 6.5 mm steps.
+#[test]
+fn kinect_sees_through_a_glass_pane() {
+    let cfg = kinect_small();
+    let fb = cfg.fb();
+    let pane = quad(Vec3::new(1.5, 0.0, 0.0), Vec3::new(0.0, 20.0, 0.0), Vec3::new(0.0, 0.0, 20.0));
+    let tris = [pane, wall(2.5)].concat();
+    let materials = vec![glass(), material("wall", 0.8)];
+    let signal = |f: &SlFrame| f.ir.iter().map(|&v| v as f64 - cfg.ambient).sum::<f64>() / f.ir.len() as f64;
+    for backend in PATHS {
+        let w = world(tris.clone(), vec![0, 0, 1, 1], materials.clone(), backend);
+        let f = render_sl(&w, &cfg, Pose::IDENTITY, 1);
+        let bare = world(wall(2.5).to_vec(), vec![0, 0], vec![material("wall", 0.8)], backend);
+        let b = render_sl(&bare, &cfg, Pose::IDENTITY, 1);
+        let (d, db) = (valid_depths(&f), valid_depths(&b));
+        let (one, three, one_bare) =
+            (share_within(&d, 2.5, 1.0, fb), share_within(&d, 2.5, 3.0, fb), share_within(&db, 2.5, 1.0, fb));
+        let ratio = signal(&f) / signal(&b);
+        eprintln!(
+            "{backend:?} through the pane: {} valid (bare {}), median {}, {:.2} % within one step (bare {:.2} %), {:.2} % within three; IR ratio {ratio:.4}",
+            d.len(),
+            db.len(),
+            median(d.clone()),
+            100.0 * one,
+            100.0 * one_bare,
+            100.0 * three
+        );
+        assert!(d.len() > f.depth.len() / 2, "{backend:?}: only {} valid pixels through the pane", d.len());
+        assert!((median(d.clone()) - 2.5).abs() < 0.025, "{backend:?}: median {}", median(d.clone()));
+        assert!(three >= 0.99, "{backend:?}: {:.2} % of the valid pixels read the wall", 100.0 * three);
+        assert!((one - one_bare).abs() < 0.03, "{backend:?}: {one} within a step vs {one_bare} on the bare wall");
+        assert!((ratio / 0.81 - 1.0).abs() < 0.02, "{backend:?}: IR ratio {ratio} vs T² = 0.81");
+        let mut first = cfg.clone();
+        first.layers = 1;
+        let f = render_sl(&w, &first, Pose::IDENTITY, 1);
+        let d = valid_depths(&f);
+        let three = share_within(&d, 1.5, 3.0, fb);
+        eprintln!(
+            "{backend:?} layers = 1: {} valid, median {}, {:.2} % within three steps of 1.5 m",
+            d.len(),
+            median(d.clone()),
+            100.0 * three
+        );
+        assert!(d.len() > f.depth.len() / 2, "{backend:?} layers = 1: only {} valid pixels on the pane", d.len());
+        assert!((median(d.clone()) - 1.5).abs() < 0.015, "{backend:?} layers = 1: median {}", median(d.clone()));
+        assert!(three >= 0.99, "{backend:?} layers = 1: {:.2} % of the valid pixels read the pane", 100.0 * three);
     }
 }
 
@@ -323,8 +400,6 @@ fn render_room(w: &World, pose: Pose, width: u32, height: u32, chunk_rows: u32) 
     sl.render(&ctx).expect("render")
 }
 
-use rangesim::sensor::structured_light::SlFrame;
-
 /// Every structured-light pass against its twin, dispatch by dispatch, on the room's Kinect at
 /// `width` × `height`, matched `chunk_rows` rows at a time. Exact, word for word, except the IR
 /// image: its noise draws go through `log` and `cos`, which lavapipe and Rust's libm round a
@@ -342,7 +417,9 @@ fn twins_match_in_room(width: u32, height: u32, chunk_rows: u32) {
         check,
         &[
             ("rangesim.structured_light.rays", 0.0, 0.0, 0),
-            ("rangesim.structured_light.shadow_rays", 0.0, 0.0, 0),
+            ("rangesim.projector.camera_layer", 0.0, 0.0, 0),
+            ("rangesim.projector.shadow_rays", 0.0, 0.0, 0),
+            ("rangesim.projector.shadow_layer", 0.0, 0.0, 0),
             ("rangesim.structured_light.ir", 2e-7, 1e-6, 0),
             ("rangesim.structured_light.reference", 0.0, 0.0, 0),
             ("rangesim.structured_light.reference_norms", 0.0, 0.0, 0),

@@ -393,6 +393,22 @@ pub struct GpuSlParams {
     pub _pad: [u32; 3],
 }
 
+/// Parameters of the projector casts. WGSL twin: `ProjectorParams` in `shaders/projector.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuProjectorParams {
+    /// Projector centre (world, m); w unused.
+    pub projector: [f32; 4],
+    /// Camera rays (pixels).
+    pub pixels: u32,
+    /// The layer just cast (0 for the first surface).
+    pub layer: u32,
+    /// Surfaces a path meets at most (1: it stops at the first).
+    pub layers: u32,
+    /// Padding to a multiple of 16 bytes.
+    pub _pad: u32,
+}
+
 /// Light-striper parameters. WGSL twin: `StriperParams` in `shaders/light_striper.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]

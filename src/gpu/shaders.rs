@@ -39,12 +39,17 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource {
         name: "structured_light.wgsl",
         body: include_str!("../../shaders/structured_light.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl"],
+        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
+    },
+    ShaderSource {
+        name: "projector.wgsl",
+        body: include_str!("../../shaders/projector.wgsl"),
+        includes: &["shared/types.wgsl", "shared/projector.wgsl"],
     },
     ShaderSource {
         name: "light_striper.wgsl",
         body: include_str!("../../shaders/light_striper.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl"],
+        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
     },
     ShaderSource {
         name: "ir_proximity.wgsl",

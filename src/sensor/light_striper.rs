@@ -1,7 +1,10 @@
 //! Light striper: a laser line projector above a camera casts a plane of light; the camera image
 //! of the stripe gives, column by column, where the plane meets the scene (triangulation). A
 //! flat floor gives a straight continuous profile, an obstacle lifts it, a hole (negative
-//! obstacle) drops it or breaks it. All per-pixel and per-column work runs in WGSL
+//! obstacle) drops it or breaks it. The camera path and the path to the projector continue
+//! through transmissive surfaces for up to `layers` surfaces ([`ProjectorCasts`]): the stripe on
+//! a wall behind a pane is seen, attenuated by T² (T the pane's `transmission`); the pane's own
+//! diffuse reflection of the sheet is not added. All per-pixel and per-column work runs in WGSL
 //! (`shaders/light_striper.wgsl`, `rangesim.light_striper.*`).
 //!
 //! | key | unit | default | allowed |
@@ -14,6 +17,7 @@
 //! | `gain` | – | 1 | stripe brightness on a white surface facing it at 1 m |
 //! | `ambient`, `read_noise` | – | 0.01, 0.003 | ≥ 0 |
 //! | `threshold` | – | 0.05 | least stripe peak brightness |
+//! | `layers` | – | 3 | 1..3 surfaces per path, glass included (a slab pane is two); 1: stops at the first |
 //!
 //! Files per frame: `image.png` (16-bit camera image), `profile.csv` (column, sub-pixel row,
 //! x y z in the sensor body frame, range from the camera; empty fields where the column has no
@@ -31,7 +35,7 @@ use crate::gpu::layout::{GpuStripePoint, GpuStriperParams};
 use crate::output::plot::{self, Canvas};
 use crate::output::{png, ImageF32, Product};
 use crate::pose::Pose;
-use crate::sensor::projector::ProjectorCasts;
+use crate::sensor::projector::{ProjectorCasts, MAX_LAYERS};
 use crate::sensor::{Capture, FrameCtx, Sensor, SensorConfig};
 
 #[derive(Debug, Default, Deserialize)]
@@ -48,6 +52,7 @@ struct StriperKeys {
     ambient: Option<f64>,
     read_noise: Option<f64>,
     threshold: Option<f64>,
+    layers: Option<u32>,
 }
 
 /// Validated light-striper parameters (see the module doc).
@@ -64,6 +69,7 @@ pub struct LightStriperConfig {
     pub ambient: f64,
     pub read_noise: f64,
     pub threshold: f64,
+    pub layers: u32,
 }
 
 impl Default for LightStriperConfig {
@@ -79,6 +85,7 @@ impl Default for LightStriperConfig {
             ambient: 0.01,
             read_noise: 0.003,
             threshold: 0.05,
+            layers: 3,
         }
     }
 }
@@ -120,6 +127,7 @@ impl LightStriperConfig {
         ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
         ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
         ctx.set(&mut c.threshold, k.threshold, "threshold", 0.0, 1e6)?;
+        ctx.set(&mut c.layers, k.layers, "layers", 1.0, MAX_LAYERS as f64)?;
         Ok(c)
     }
 
@@ -143,6 +151,7 @@ impl SensorConfig for LightStriperConfig {
             "baseline_m": self.baseline_m, "projector": "above the camera (body +z)",
             "stripe_pitch_deg": self.stripe_pitch_deg, "sheet_mrad": self.sheet_mrad, "gain": self.gain,
             "ambient": self.ambient, "read_noise": self.read_noise, "threshold": self.threshold,
+            "layers": self.layers,
         })
     }
 
@@ -159,7 +168,7 @@ impl SensorConfig for LightStriperConfig {
 pub struct LightStriper {
     cfg: LightStriperConfig,
     layout: BindLayout,
-    passes: [Pass; 4],
+    passes: [Pass; 3],
     params: Buffer,
     casts: ProjectorCasts,
     image: Buffer,
@@ -180,20 +189,19 @@ impl LightStriper {
     pub fn new(engine: Engine, cfg: LightStriperConfig) -> Result<LightStriper> {
         let n = cfg.width as u64 * cfg.height as u64;
         use Binding::*;
-        let layout = engine
-            .layout("rangesim.light_striper", &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, ReadWrite, ReadWrite]);
+        let layout =
+            engine.layout("rangesim.light_striper", &[Uniform, ReadWrite, Read, Read, Read, ReadWrite, ReadWrite]);
         let module = engine.shader("light_striper.wgsl");
         let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         Ok(LightStriper {
             passes: [
                 p("rangesim.light_striper.rays", "make_rays", twin::make_rays),
-                p("rangesim.light_striper.shadow_rays", "make_shadow_rays", twin::make_shadow_rays),
                 p("rangesim.light_striper.image", "shade", twin::shade),
                 p("rangesim.light_striper.extract", "extract", twin::extract),
             ],
             layout,
             params: engine.uniform("rangesim.light_striper.params", std::mem::size_of::<GpuStriperParams>() as u64),
-            casts: ProjectorCasts::new(engine, "rangesim.light_striper", cfg.width, cfg.height)?,
+            casts: ProjectorCasts::new(engine, "rangesim.light_striper", cfg.width, cfg.height, cfg.layers)?,
             image: engine.storage("rangesim.light_striper.image", n * 4),
             profile: engine.storage("rangesim.light_striper.profile", cfg.width as u64 * 32),
             cfg,
@@ -238,11 +246,12 @@ impl LightStriper {
     pub fn render(&self, ctx: &FrameCtx) -> Result<StripeFrame> {
         let engine = ctx.engine;
         let n = self.cfg.width * self.cfg.height;
-        engine.write(&self.params, 0, bytemuck::bytes_of(&self.params(ctx)));
+        let params = self.params(ctx);
+        engine.write(&self.params, 0, bytemuck::bytes_of(&params));
         let bind =
             self.casts.bind(ctx, "rangesim.light_striper", &self.layout, &self.params, &[&self.image, &self.profile]);
-        let [rays, shadow_rays, shade, extract] = &self.passes;
-        self.casts.run(ctx, &bind, rays, shadow_rays)?;
+        let [rays, shade, extract] = &self.passes;
+        self.casts.run(ctx, &bind, rays, Some(glam::Vec3::from_slice(&params.projector[..3])))?;
         engine.dispatch(shade, &bind, n)?;
         engine.dispatch(extract, &bind, self.cfg.width)?;
         let image = bytemuck::pod_collect_to_vec(&engine.read_back(&self.image, 0, n as u64 * 4)?);

@@ -1,6 +1,10 @@
 //! Structured-light depth camera (Kinect v1 style): a pseudo-random dot projector beside an
 //! IR camera. Per pixel the camera ray is cast, then a visibility ray toward the projector:
-//! points the projector cannot see stay dark (the shadow band beside every object). Depth comes
+//! points the projector cannot see stay dark (the shadow band beside every object). Both paths
+//! continue through transmissive surfaces (near-infrared passes clear glass) for up to `layers`
+//! surfaces ([`ProjectorCasts`]): a wall behind a pane is seen and matched, its IR signal
+//! attenuated by T² (T the pane's `transmission`, once each way). The pane's own weak diffuse
+//! reflection of the pattern is not added. Depth comes
 //! from block matching the IR image against the reference image (the pattern on a plane at a
 //! known distance) along the horizontal epipolar line, refined to sub-pixel and quantised to
 //! 1/8 px, so the depth step grows as z²/(f·b)/8 (2.9 mm at 1 m, 11.5 mm at 2 m for the Kinect).
@@ -24,6 +28,7 @@
 //! | `ambient` | – | 0.02 | ambient IR |
 //! | `read_noise`, `shot_k` | – | 0.005, 0.001 | read-noise σ; shot noise σ² = shot_k·signal |
 //! | `ncc_min`, `ncc_margin` | – | 0.7, 0.05 | least correlation; least lead over the runner-up |
+//! | `layers` | – | 3 | 1..3 surfaces per path, glass included (a slab pane is two); 1: stops at the first |
 //!
 //! Files per frame: `ir.png` (16-bit, IR 0..1), `depth.exr` (metres, REP 118: NaN no match,
 //! +inf beyond, −inf nearer than the reported range), `depth_mm.png` (16-bit millimetres,
@@ -40,7 +45,7 @@ use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::gpu::layout::GpuSlParams;
 use crate::output::{png, ImageF32, ImageU16, Product};
-use crate::sensor::projector::ProjectorCasts;
+use crate::sensor::projector::{ProjectorCasts, MAX_LAYERS};
 use crate::sensor::{Capture, FrameCtx, Sensor, SensorConfig};
 
 #[derive(Debug, Default, Deserialize)]
@@ -70,6 +75,7 @@ struct SlKeys {
     shot_k: Option<f64>,
     ncc_min: Option<f64>,
     ncc_margin: Option<f64>,
+    layers: Option<u32>,
 }
 
 /// Validated structured-light parameters (see the module doc).
@@ -98,6 +104,7 @@ pub struct StructuredLightConfig {
     pub shot_k: f64,
     pub ncc_min: f64,
     pub ncc_margin: f64,
+    pub layers: u32,
 }
 
 impl StructuredLightConfig {
@@ -132,6 +139,7 @@ impl StructuredLightConfig {
             shot_k: 0.001,
             ncc_min: 0.7,
             ncc_margin: 0.05,
+            layers: 3,
         };
         c.set_disparity_range();
         c
@@ -238,6 +246,7 @@ impl StructuredLightConfig {
         ctx.set(&mut c.shot_k, k.shot_k, "shot_k", 0.0, 10.0)?;
         ctx.set(&mut c.ncc_min, k.ncc_min, "ncc_min", -1.0, 1.0)?;
         ctx.set(&mut c.ncc_margin, k.ncc_margin, "ncc_margin", 0.0, 2.0)?;
+        ctx.set(&mut c.layers, k.layers, "layers", 1.0, MAX_LAYERS as f64)?;
         c.set_disparity_range();
         if let Some(d) = k.disparity_min_px {
             c.disparity_min_px = d;
@@ -304,7 +313,7 @@ impl SensorConfig for StructuredLightConfig {
             "depth_step_at_1m_m": 1.0 / (self.fb() * self.subpixel as f64),
             "dot_density": self.dot_density, "dot_size_px": self.dot_size_px, "gain": self.gain,
             "ambient": self.ambient, "read_noise": self.read_noise, "shot_k": self.shot_k,
-            "ncc_min": self.ncc_min, "ncc_margin": self.ncc_margin,
+            "ncc_min": self.ncc_min, "ncc_margin": self.ncc_margin, "layers": self.layers,
             "frame": "optical (z forward, x right, y down)",
         })
     }
@@ -326,7 +335,7 @@ impl SensorConfig for StructuredLightConfig {
 pub struct StructuredLight {
     cfg: StructuredLightConfig,
     layout: BindLayout,
-    passes: [Pass; 7],
+    passes: [Pass; 6],
     params: Buffer,
     casts: ProjectorCasts,
     pattern: Buffer,
@@ -362,7 +371,7 @@ impl StructuredLight {
         use Binding::*;
         let layout = engine.layout(
             "rangesim.structured_light",
-            &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
+            &[Uniform, ReadWrite, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
         );
         let module = engine.shader("structured_light.wgsl");
         let row_bytes = cfg.width as u64 * cfg.disparities() as u64 * 4;
@@ -371,7 +380,6 @@ impl StructuredLight {
         Ok(StructuredLight {
             passes: [
                 p("rangesim.structured_light.rays", "make_rays", twin::make_rays),
-                p("rangesim.structured_light.shadow_rays", "make_shadow_rays", twin::make_shadow_rays),
                 p("rangesim.structured_light.ir", "shade", twin::shade),
                 p("rangesim.structured_light.reference", "make_reference", twin::make_reference),
                 p("rangesim.structured_light.reference_norms", "reference_norms", twin::reference_norms),
@@ -380,7 +388,7 @@ impl StructuredLight {
             ],
             layout,
             params: engine.uniform("rangesim.structured_light.params", std::mem::size_of::<GpuSlParams>() as u64),
-            casts: ProjectorCasts::new(engine, "rangesim.structured_light", cfg.width, cfg.height)?,
+            casts: ProjectorCasts::new(engine, "rangesim.structured_light", cfg.width, cfg.height, cfg.layers)?,
             pattern: engine.storage("rangesim.structured_light.pattern", n * 4),
             ir: engine.storage("rangesim.structured_light.ir", n * 4),
             reference: engine.storage("rangesim.structured_light.reference", n * 16),
@@ -458,7 +466,7 @@ impl StructuredLight {
             &self.params,
             &[&self.pattern, &self.ir, &self.reference, &self.depth, &self.cross],
         );
-        let [rays, shadow_rays, shade, reference, norms, correlate, matching] = &self.passes;
+        let [rays, shade, reference, norms, correlate, matching] = &self.passes;
         if self.pattern_seed != Some(ctx.seed) {
             let pattern = self.cfg.pattern(params.seed, ctx.sensor_index);
             engine.write(&self.pattern, 0, bytemuck::cast_slice(&pattern));
@@ -466,7 +474,8 @@ impl StructuredLight {
             engine.dispatch(norms, &bind, n)?;
             self.pattern_seed = Some(ctx.seed);
         }
-        self.casts.run(ctx, &bind, rays, shadow_rays)?;
+        let projector = glam::Vec3::from_slice(&params.projector[..3]);
+        self.casts.run(ctx, &bind, rays, Some(projector))?;
         engine.dispatch(shade, &bind, n)?;
         // Matching, chunk by chunk of rows: window sums at every disparity, then the search.
         let disparity_blocks = self.cfg.disparities().div_ceil(64);

@@ -1,11 +1,9 @@
-//! Twin of `shaders/light_striper.wgsl`: camera rays, visibility rays toward the stripe
-//! projector, the camera image of the light sheet, and per column the stripe's sub-pixel row
+//! Twin of `shaders/light_striper.wgsl`: camera rays, the camera image of the light sheet, and per column the stripe's sub-pixel row
 //! triangulated with the light plane.
 
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::projector::make_shadow_rays_toward;
 use super::{normalize, v3, xyz};
 use crate::cpu::rng::{rng_key, rng_normal};
 use crate::engine::CpuBinding;
@@ -30,12 +28,6 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
     });
 }
 
-/// `make_shadow_rays`: bindings (params, rays, hits, materials, shadows, …).
-pub fn make_shadow_rays(_n: u32, b: &mut [CpuBinding]) {
-    let lsp: GpuStriperParams = b[0].uniform();
-    make_shadow_rays_toward(b, (lsp.width * lsp.height) as usize, xyz(lsp.projector));
-}
-
 /// The image value of pixel `i`: the light sheet (Gaussian across it) on the lit surface, the
 /// ambient light and read noise.
 #[inline]
@@ -44,11 +36,11 @@ fn image_pixel(
     i: u32,
     ray: &GpuRay,
     h: &GpuHit,
-    shadow: &GpuHit,
+    tp: [f32; 2],
     materials: &[GpuMaterial],
 ) -> f32 {
     let mut signal = 0.0;
-    if h.prim != NO_HIT && shadow.prim == NO_HIT {
+    if h.prim != NO_HIT && tp[1] > 0.0 {
         let (dir, n) = (v3(ray.dir), v3(h.normal));
         let p = v3(ray.origin) + dir * h.t;
         let q = p - xyz(lsp.projector);
@@ -60,24 +52,28 @@ fn image_pixel(
         let sigma = ((lsp.sheet_sigma * dist) * (lsp.sheet_sigma * dist) + 0.25 * footprint * footprint).sqrt();
         let cos_p = n.dot(q).abs() / dist;
         signal = lsp.gain * materials[h.material as usize].reflectivity * cos_p / (dist * dist)
-            * (-0.5 * (off / sigma) * (off / sigma)).exp();
+            * (-0.5 * (off / sigma) * (off / sigma)).exp()
+            * (tp[0] * tp[1]);
     }
     let key = rng_key(lsp.seed, lsp.frame, lsp.sensor, i);
     (signal + lsp.ambient + lsp.read_noise * rng_normal(key, 0)).max(0.0)
 }
 
-/// `shade`: bindings (params, rays, hits, materials, shadows, shadow_hits, image, …).
+/// `shade`: bindings (params, rays, surface, materials, throughput, image, …).
 pub fn shade(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, hits, materials, _, shadow_hits, image, ..] = b else {
-        panic!("light-striper group has 8 bindings")
+    let [params, rays, surface, materials, throughput, image, ..] = b else {
+        panic!("light-striper group has 7 bindings")
     };
     let lsp: GpuStriperParams = params.uniform();
     let count = (lsp.width * lsp.height) as usize;
-    let (rays, hits, shadow_hits) =
-        (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count], &shadow_hits.slice::<GpuHit>()[..count]);
+    let (rays, surface, throughput) = (
+        &rays.slice::<GpuRay>()[..count],
+        &surface.slice::<GpuHit>()[..count],
+        &throughput.slice::<[f32; 2]>()[..count],
+    );
     let materials = materials.slice::<GpuMaterial>();
     image.slice_mut::<f32>()[..count].par_iter_mut().enumerate().for_each(|(i, out)| {
-        *out = image_pixel(&lsp, i as u32, &rays[i], &hits[i], &shadow_hits[i], materials);
+        *out = image_pixel(&lsp, i as u32, &rays[i], &surface[i], throughput[i], materials);
     });
 }
 
@@ -125,7 +121,7 @@ fn stripe_point(lsp: &GpuStriperParams, image: &[f32], c: u32) -> GpuStripePoint
 
 /// `extract`: bindings (params, …, image, profile). One invocation per column.
 pub fn extract(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, _, image, profile] = b else { panic!("light-striper group has 8 bindings") };
+    let [params, _, _, _, _, image, profile] = b else { panic!("light-striper group has 7 bindings") };
     let lsp: GpuStriperParams = params.uniform();
     let image = image.slice::<f32>();
     profile.slice_mut::<GpuStripePoint>()[..lsp.width as usize]

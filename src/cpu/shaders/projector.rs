@@ -1,12 +1,16 @@
-//! Twin of `shaders/shared/projector.wgsl`: the visibility ray from a camera hit toward a
-//! projector (structured light, light striper).
+//! Twin of `shaders/shared/projector.wgsl` (the visibility ray from a camera hit toward a
+//! projector: structured light, light striper, IR proximity, time of flight) and of
+//! `shaders/projector.wgsl` (the projector casts' passes through transmissive surfaces).
 
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::v3;
+use super::{v3, xyz};
 use crate::engine::CpuBinding;
-use crate::gpu::layout::{GpuHit, GpuRay, NO_HIT};
+use crate::gpu::layout::{GpuHit, GpuMaterial, GpuProjectorParams, GpuRay, NO_HIT};
+
+/// Step past a transmissive surface before continuing, m (`PASS_THROUGH`).
+pub const PASS_THROUGH: f32 = 1e-4;
 
 /// The ray from the hit of `camera_ray` toward `towards`, or a disabled ray (finite origin,
 /// empty interval) on a miss; as `shadow_ray_to`.
@@ -21,14 +25,89 @@ pub fn shadow_ray_to(camera_ray: &GpuRay, h: &GpuHit, towards: Vec3) -> GpuRay {
     GpuRay::new((p + v3(h.normal) * 1e-4).to_array(), (v / dist.max(1e-9)).to_array(), 0.0, dist - 2e-4)
 }
 
-/// The body of both projector sensors' `make_shadow_rays`: the shadow ray of each of the first
-/// `count` camera rays (binding 1) and hits (binding 2) toward `towards`, into binding 4, as
-/// `ProjectorCasts` binds them.
-pub fn make_shadow_rays_toward(b: &mut [CpuBinding], count: usize, towards: Vec3) {
-    let [_, rays, hits, _, shadows, ..] = b else { panic!("a projector group binds shadows at 4") };
-    let (rays, hits) = (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count]);
+/// `camera_layer`: bindings (params, rays, hits, materials, surface, throughput, …). A
+/// transmissive hit with layers to go multiplies the camera throughput and moves `tmin` past
+/// it; any other hit or a miss is the surface and spends the ray.
+pub fn camera_layer(_n: u32, b: &mut [CpuBinding]) {
+    let [params, rays, hits, materials, surface, throughput, ..] = b else { panic!("projector group has 8 bindings") };
+    let pp: GpuProjectorParams = params.uniform();
+    let count = pp.pixels as usize;
+    let (hits, materials) = (&hits.slice::<GpuHit>()[..count], materials.slice::<GpuMaterial>());
+    rays.slice_mut::<GpuRay>()[..count]
+        .par_iter_mut()
+        .zip(surface.slice_mut::<GpuHit>()[..count].par_iter_mut())
+        .zip(throughput.slice_mut::<[f32; 2]>()[..count].par_iter_mut())
+        .zip(hits.par_iter())
+        .for_each(|(((r, s), tp), h)| {
+            if r.tmax <= r.tmin {
+                if pp.layer == 0 {
+                    *s = GpuHit::MISS;
+                    *tp = [1.0, 0.0];
+                }
+                return;
+            }
+            let t = if pp.layer > 0 { tp[0] } else { 1.0 };
+            if h.prim != NO_HIT {
+                let m = &materials[h.material as usize];
+                if m.transmission > 0.0 && pp.layer + 1 < pp.layers {
+                    *tp = [t * m.transmission, 0.0];
+                    r.tmin = h.t + PASS_THROUGH;
+                    return;
+                }
+                *s = *h;
+                *tp = [t, 1.0];
+            } else {
+                *s = *h;
+                *tp = [t, 0.0];
+            }
+            r.tmax = 0.0;
+        });
+}
+
+/// `shadow_rays`: bindings (params, rays, …, surface, …, shadows at 6). The ray from each
+/// pixel's surface toward the projector.
+pub fn shadow_rays(_n: u32, b: &mut [CpuBinding]) {
+    let [params, rays, _, _, surface, _, shadows, ..] = b else { panic!("projector group has 8 bindings") };
+    let pp: GpuProjectorParams = params.uniform();
+    let count = pp.pixels as usize;
+    let (rays, surface) = (&rays.slice::<GpuRay>()[..count], &surface.slice::<GpuHit>()[..count]);
+    let towards = xyz(pp.projector);
     shadows.slice_mut::<GpuRay>()[..count]
         .par_iter_mut()
-        .zip(rays.par_iter().zip(hits))
+        .zip(rays.par_iter().zip(surface))
         .for_each(|(s, (r, h))| *s = shadow_ray_to(r, h, towards));
+}
+
+/// `shadow_layer`: bindings (params, …, materials, _, throughput, shadows, shadow_hits). A miss
+/// leaves the surface lit; a transmissive hit with layers to go multiplies the projector
+/// throughput and continues; any other hit shadows the surface.
+pub fn shadow_layer(_n: u32, b: &mut [CpuBinding]) {
+    let [params, _, _, materials, _, throughput, shadows, shadow_hits] = b else {
+        panic!("projector group has 8 bindings")
+    };
+    let pp: GpuProjectorParams = params.uniform();
+    let count = pp.pixels as usize;
+    let (hits, materials) = (&shadow_hits.slice::<GpuHit>()[..count], materials.slice::<GpuMaterial>());
+    shadows.slice_mut::<GpuRay>()[..count]
+        .par_iter_mut()
+        .zip(throughput.slice_mut::<[f32; 2]>()[..count].par_iter_mut())
+        .zip(hits.par_iter())
+        .for_each(|((s, tp), h)| {
+            if s.tmax <= s.tmin {
+                return;
+            }
+            if h.prim != NO_HIT {
+                // The last layer may be cast as an any-hit query: only whether it hit counts.
+                if pp.layer + 1 < pp.layers {
+                    let m = &materials[h.material as usize];
+                    if m.transmission > 0.0 {
+                        tp[1] *= m.transmission;
+                        s.tmin = h.t + PASS_THROUGH;
+                        return;
+                    }
+                }
+                tp[1] = 0.0;
+            }
+            s.tmax = 0.0;
+        });
 }

@@ -1,5 +1,4 @@
-//! Twin of `shaders/structured_light.wgsl`: camera rays, visibility rays toward the dot
-//! projector, the IR image, the reference image and its window norms, and block matching.
+//! Twin of `shaders/structured_light.wgsl`: camera rays, the IR image, the reference image and its window norms, and block matching.
 //!
 //! Matching is where the time goes (every row × disparity × column × window), so its two passes
 //! are laid out for the host's vector units while keeping the shader's arithmetic: `correlate`
@@ -11,7 +10,6 @@
 
 use rayon::prelude::*;
 
-use super::projector::make_shadow_rays_toward;
 use super::{normalize, v3, xyz};
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::CpuBinding;
@@ -67,12 +65,6 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
     });
 }
 
-/// `make_shadow_rays`: bindings (params, rays, hits, materials, shadows, …).
-pub fn make_shadow_rays(_n: u32, b: &mut [CpuBinding]) {
-    let sl: GpuSlParams = b[0].uniform();
-    make_shadow_rays_toward(b, (sl.width * sl.height) as usize, xyz(sl.projector));
-}
-
 /// WGSL's `mix(a, b, t)`: `a·(1 − t) + b·t`.
 #[inline(always)]
 fn mix(a: f32, b: f32, t: f32) -> f32 {
@@ -100,18 +92,12 @@ pub fn sample_pattern(sl: &GpuSlParams, pattern: &[f32], u: f32, v: f32) -> f32 
     mix(top, bottom, fy)
 }
 
-/// The IR signal of a pixel before ambient and noise: pattern × reflectivity × cos / d².
+/// The IR signal of a pixel before ambient and noise: pattern × reflectivity × cos / d² × the
+/// transmission of both paths (`tp`).
 #[inline]
-fn signal(
-    sl: &GpuSlParams,
-    ray: &GpuRay,
-    h: &GpuHit,
-    shadow: &GpuHit,
-    materials: &[GpuMaterial],
-    pattern: &[f32],
-) -> f32 {
+fn signal(sl: &GpuSlParams, ray: &GpuRay, h: &GpuHit, tp: [f32; 2], materials: &[GpuMaterial], pattern: &[f32]) -> f32 {
     let mut signal = 0.0;
-    if h.prim != NO_HIT && shadow.prim == NO_HIT {
+    if h.prim != NO_HIT && tp[1] > 0.0 {
         let p = v3(ray.origin) + v3(ray.dir) * h.t;
         let q = p - xyz(sl.projector);
         let zp = q.dot(xyz(sl.axis_z));
@@ -122,7 +108,8 @@ fn signal(
             let dist2 = q.dot(q);
             let cos_p = v3(h.normal).dot(q).abs() / dist2.sqrt();
             signal = sl.gain * sample_pattern(sl, pattern, u, v) * materials[h.material as usize].reflectivity * cos_p
-                / dist2;
+                / dist2
+                * (tp[0] * tp[1]);
         }
     }
     signal
@@ -192,8 +179,8 @@ with_isa!(shade_block(
     sl: &GpuSlParams,
     i0: usize,
     rays: &[GpuRay],
-    hits: &[GpuHit],
-    shadow_hits: &[GpuHit],
+    surface: &[GpuHit],
+    throughput: &[[f32; 2]],
     materials: &[GpuMaterial],
     pattern: &[f32],
     out: &mut [f32]
@@ -202,7 +189,7 @@ with_isa!(shade_block(
         let i = i0 + cb * LANES;
         let mut clean = [0f32; LANES];
         for (l, c) in clean[..o.len()].iter_mut().enumerate() {
-            *c = signal(sl, &rays[i + l], &hits[i + l], &shadow_hits[i + l], materials, pattern) + sl.ambient;
+            *c = signal(sl, &rays[i + l], &surface[i + l], throughput[i + l], materials, pattern) + sl.ambient;
         }
         let key: [u32; LANES] = std::array::from_fn(|l| rng_key(sl.seed, sl.frame, sl.sensor, (i + l) as u32));
         let (n0, n1) = (rng_normal_lanes(&key, 0), rng_normal_lanes(&key, 1));
@@ -215,28 +202,29 @@ with_isa!(shade_block(
     }
 });
 
-/// `shade`: bindings (params, rays, hits, materials, shadows, shadow_hits, pattern, ir, …).
-/// The signal per pixel as the shader, the noise LANES pixels at a time.
+/// `shade`: bindings (params, rays, surface, materials, throughput, pattern, ir, …). The signal
+/// per pixel as the shader, the noise LANES pixels at a time.
 pub fn shade(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, hits, materials, _, shadow_hits, pattern, ir, ..] = b else {
-        panic!("structured-light group has 11 bindings")
+    let [params, rays, surface, materials, throughput, pattern, ir, ..] = b else {
+        panic!("structured-light group has 10 bindings")
     };
     let sl: GpuSlParams = params.uniform();
     let count = (sl.width * sl.height) as usize;
-    let (rays, hits, shadow_hits) =
-        (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count], &shadow_hits.slice::<GpuHit>()[..count]);
+    let (rays, surface, throughput) = (
+        &rays.slice::<GpuRay>()[..count],
+        &surface.slice::<GpuHit>()[..count],
+        &throughput.slice::<[f32; 2]>()[..count],
+    );
     let (materials, pattern) = (materials.slice::<GpuMaterial>(), pattern.slice::<f32>());
     ir.slice_mut::<f32>()[..count]
         .par_chunks_mut(SHADE_BLOCK)
         .enumerate()
-        .for_each(|(c, out)| shade_block(&sl, c * SHADE_BLOCK, rays, hits, shadow_hits, materials, pattern, out));
+        .for_each(|(c, out)| shade_block(&sl, c * SHADE_BLOCK, rays, surface, throughput, materials, pattern, out));
 }
 
 /// `make_reference`: bindings (params, …, pattern, ir, reference, …).
 pub fn make_reference(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, _, pattern, _, reference, ..] = b else {
-        panic!("structured-light group has 11 bindings")
-    };
+    let [params, _, _, _, _, pattern, _, reference, ..] = b else { panic!("structured-light group has 10 bindings") };
     let sl: GpuSlParams = params.uniform();
     let count = (sl.width * sl.height) as usize;
     let pattern = pattern.slice::<f32>();
@@ -254,7 +242,7 @@ pub fn reference_norms(_n: u32, b: &mut [CpuBinding]) {
     let sl: GpuSlParams = b[0].uniform();
     let (w, h, hw) = (sl.width as i32, sl.height as i32, sl.half_window as i32);
     let count = (w * h) as usize;
-    let reference = b[8].slice_mut::<[f32; 4]>();
+    let reference = b[7].slice_mut::<[f32; 4]>();
     let r: Vec<f32> = reference[..count].iter().map(|p| p[0]).collect();
     let n = ((2 * hw + 1) * (2 * hw + 1)) as f32;
     reference[..count].par_chunks_mut(w as usize).enumerate().for_each(|(y, row)| {
@@ -401,9 +389,7 @@ fn correlate_row_win<const WIN: usize>(input: &CorrelateInput<'_>, y: usize, rin
 /// disparities are the lanes, each running the shader's invocation (column sums in the order
 /// of the window's rows, the ring of the last `win` columns summed in ring order).
 pub fn correlate(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, _, _, ir, reference, _, cross] = b else {
-        panic!("structured-light group has 11 bindings")
-    };
+    let [params, _, _, _, _, _, ir, reference, _, cross] = b else { panic!("structured-light group has 10 bindings") };
     let sl: GpuSlParams = params.uniform();
     let (w, h, hw) = (sl.width as usize, sl.height as usize, sl.half_window as usize);
     let nd = disparities(&sl);
@@ -628,8 +614,8 @@ with_isa!(match_row(sl: &GpuSlParams, y: usize, ir: &[f32], reference: &[[f32; 4
 /// the best disparity, its runner-up at least 2 px away, the parabolic sub-pixel fit on the
 /// 1/8 px grid and the depth. One task per row.
 pub fn match_blocks(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, _, _, ir, reference, depth, cross] = b else {
-        panic!("structured-light group has 11 bindings")
+    let [params, _, _, _, _, _, ir, reference, depth, cross] = b else {
+        panic!("structured-light group has 10 bindings")
     };
     let sl: GpuSlParams = params.uniform();
     let (w, nd) = (sl.width as usize, disparities(&sl));
