@@ -233,23 +233,41 @@ fn structured_light_structs_match() {
             ("intrinsics", intrinsics),
             ("width", width),
             ("height", height),
-            ("half_window", half_window),
             ("seed", seed),
             ("frame", frame),
             ("sensor", sensor),
-            ("disp_min", disp_min),
-            ("disp_max", disp_max),
             ("fb", fb),
             ("ref_z", ref_z),
             ("gain", gain),
             ("ambient", ambient),
             ("read_noise", read_noise),
             ("shot_k", shot_k),
+        ]
+    );
+}
+
+#[test]
+fn block_match_structs_match() {
+    check!(
+        "block_match.wgsl",
+        "MatchParams",
+        GpuMatchParams,
+        [
+            ("width", width),
+            ("height", height),
+            ("half_window", half_window),
+            ("row0", row0),
+            ("rows", rows),
+            ("disp_min", disp_min),
+            ("disp_max", disp_max),
+            ("subpixel", subpixel),
+            ("fb", fb),
+            ("inv_ref_z", inv_ref_z),
             ("ncc_min", ncc_min),
             ("ncc_margin", ncc_margin),
             ("min_depth", min_depth),
             ("max_depth", max_depth),
-            ("subpixel", subpixel),
+            ("texture_min", texture_min),
         ]
     );
 }

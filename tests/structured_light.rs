@@ -422,9 +422,9 @@ fn twins_match_in_room(width: u32, height: u32, chunk_rows: u32) {
             ("rangesim.projector.shadow_layer", 0.0, 0.0, 0),
             ("rangesim.structured_light.ir", 2e-7, 1e-6, 0),
             ("rangesim.structured_light.reference", 0.0, 0.0, 0),
-            ("rangesim.structured_light.reference_norms", 0.0, 0.0, 0),
-            ("rangesim.structured_light.correlate", 0.0, 0.0, 0),
-            ("rangesim.structured_light.match", 0.0, 0.0, 0),
+            ("rangesim.block_match.norms", 0.0, 0.0, 0),
+            ("rangesim.block_match.correlate", 0.0, 0.0, 0),
+            ("rangesim.block_match.match", 0.0, 0.0, 0),
         ],
     );
 }

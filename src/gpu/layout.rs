@@ -351,18 +351,12 @@ pub struct GpuSlParams {
     pub width: u32,
     /// Image height, px.
     pub height: u32,
-    /// Half the matching window (4 for 9 × 9).
-    pub half_window: u32,
     /// Seed of the run.
     pub seed: u32,
     /// Frame index.
     pub frame: u32,
     /// Sensor index in the rig.
     pub sensor: u32,
-    /// Smallest disparity searched (px, relative to the reference plane).
-    pub disp_min: i32,
-    /// Largest disparity searched (px).
-    pub disp_max: i32,
     /// f·b, px·m.
     pub fb: f32,
     /// Distance of the reference plane, m.
@@ -375,6 +369,34 @@ pub struct GpuSlParams {
     pub read_noise: f32,
     /// Shot noise: σ² = shot_k · signal.
     pub shot_k: f32,
+    /// Padding to a multiple of 16 bytes.
+    pub _pad: u32,
+}
+
+/// Block-matching parameters. WGSL twin: `MatchParams` in `shaders/block_match.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuMatchParams {
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+    /// Half the matching window (4 for 9 × 9).
+    pub half_window: u32,
+    /// First image row of the chunk being dispatched.
+    pub row0: u32,
+    /// Rows in that chunk.
+    pub rows: u32,
+    /// Smallest disparity searched, px (image x matches reference column x − d).
+    pub disp_min: i32,
+    /// Largest disparity searched, px.
+    pub disp_max: i32,
+    /// Sub-pixel steps per pixel (8 for 1/8 px).
+    pub subpixel: f32,
+    /// f·b, px·m (signed: 1/z = d/fb + inv_ref_z).
+    pub fb: f32,
+    /// 1 / the reference distance, 1/m (0: the reference is at infinity, as a stereo pair's).
+    pub inv_ref_z: f32,
     /// Least normalised cross-correlation of a valid match.
     pub ncc_min: f32,
     /// Least margin between the best and the second-best (non-adjacent) correlation.
@@ -383,14 +405,10 @@ pub struct GpuSlParams {
     pub min_depth: f32,
     /// Farthest reported depth, m.
     pub max_depth: f32,
-    /// Sub-pixel steps per pixel (8 for 1/8 px).
-    pub subpixel: f32,
-    /// First image row of the block-matching chunk being dispatched.
-    pub row0: u32,
-    /// Rows in that chunk.
-    pub rows: u32,
+    /// Least standard deviation of the image's window (0: no check).
+    pub texture_min: f32,
     /// Padding to a multiple of 16 bytes.
-    pub _pad: [u32; 3],
+    pub _pad: u32,
 }
 
 /// Parameters of the projector casts. WGSL twin: `ProjectorParams` in `shaders/projector.wgsl`.

@@ -42,6 +42,11 @@ pub const SHADERS: &[ShaderSource] = &[
         includes: &["shared/types.wgsl", "shared/rng.wgsl"],
     },
     ShaderSource {
+        name: "block_match.wgsl",
+        body: include_str!("../../shaders/block_match.wgsl"),
+        includes: &["shared/types.wgsl"],
+    },
+    ShaderSource {
         name: "projector.wgsl",
         body: include_str!("../../shaders/projector.wgsl"),
         includes: &["shared/types.wgsl", "shared/projector.wgsl"],

@@ -3,6 +3,7 @@
 //! config parser, its passes (each a WGSL entry point and its Rust twin, run by the run's
 //! [`Engine`]) and one line in [`parse_config`].
 
+pub mod block_match;
 pub mod camera;
 pub mod ir_proximity;
 pub mod lidar;

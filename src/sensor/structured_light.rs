@@ -9,7 +9,8 @@
 //! known distance) along the horizontal epipolar line, refined to sub-pixel and quantised to
 //! 1/8 px, so the depth step grows as z²/(f·b)/8 (2.9 mm at 1 m, 11.5 mm at 2 m for the Kinect).
 //! All per-pixel passes run in WGSL (`shaders/structured_light.wgsl`,
-//! `rangesim.structured_light.*`); the casts go through the shared stage.
+//! `rangesim.structured_light.*`); the casts go through the shared stage, the matching through
+//! [`BlockMatcher`].
 //!
 //! | key | unit | default (`kinect_v1`) | allowed |
 //! |---|---|---|---|
@@ -45,6 +46,7 @@ use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::gpu::layout::GpuSlParams;
 use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::sensor::block_match::{BlockMatchConfig, BlockMatcher, MAX_DISPARITIES};
 use crate::sensor::projector::{ProjectorCasts, MAX_LAYERS};
 use crate::sensor::{Capture, FrameCtx, Sensor, SensorConfig};
 
@@ -176,6 +178,26 @@ impl StructuredLightConfig {
         (self.disparity_max_px - self.disparity_min_px + 1).max(1) as u32
     }
 
+    /// The matcher of the IR image against the reference: 1/z = d/(f·b) + 1/z_ref, no texture
+    /// threshold (the dots are the texture).
+    pub fn block_match(&self) -> BlockMatchConfig {
+        BlockMatchConfig {
+            width: self.width,
+            height: self.height,
+            window: self.window,
+            subpixel: self.subpixel,
+            disp_min: self.disparity_min_px,
+            disp_max: self.disparity_max_px,
+            ncc_min: self.ncc_min as f32,
+            ncc_margin: self.ncc_margin as f32,
+            texture_min: 0.0,
+            fb: self.fb() as f32,
+            inv_ref_z: 1.0 / self.reference_distance_m as f32,
+            min_depth: self.min_depth_m as f32,
+            max_depth: self.max_depth_m as f32,
+        }
+    }
+
     /// Recomputes the search range after the geometry (f, b, reference, depth range) changed.
     pub fn rescan_disparity_range(&mut self) {
         self.set_disparity_range();
@@ -254,10 +276,13 @@ impl StructuredLightConfig {
         if let Some(d) = k.disparity_max_px {
             c.disparity_max_px = d;
         }
-        if c.disparity_max_px - c.disparity_min_px >= 256 {
+        if c.disparity_max_px - c.disparity_min_px >= MAX_DISPARITIES {
             return Err(ctx.err(
                 "disparity_max_px",
-                format!("the disparity range {}..{} px is wider than 256 px", c.disparity_min_px, c.disparity_max_px),
+                format!(
+                    "the disparity range {}..{} px is wider than {MAX_DISPARITIES} px",
+                    c.disparity_min_px, c.disparity_max_px
+                ),
             ));
         }
         if c.disparity_min_px >= c.disparity_max_px {
@@ -335,21 +360,15 @@ impl SensorConfig for StructuredLightConfig {
 pub struct StructuredLight {
     cfg: StructuredLightConfig,
     layout: BindLayout,
-    passes: [Pass; 6],
+    passes: [Pass; 3],
     params: Buffer,
     casts: ProjectorCasts,
     pattern: Buffer,
     ir: Buffer,
     reference: Buffer,
-    depth: Buffer,
-    /// Window sums of IR × reference per pixel and disparity, for `chunk_rows` rows at a time.
-    cross: Buffer,
-    chunk_rows: u32,
+    matcher: BlockMatcher,
     pattern_seed: Option<u64>,
 }
-
-/// Most bytes of window sums held at once: matching runs in chunks of rows that fit.
-const CROSS_BYTES: u64 = 64 << 20;
 
 /// One frame: IR image, depth, validity.
 #[derive(Debug, Clone)]
@@ -369,32 +388,23 @@ impl StructuredLight {
     pub fn new(engine: Engine, cfg: StructuredLightConfig) -> Result<StructuredLight> {
         let n = cfg.width as u64 * cfg.height as u64;
         use Binding::*;
-        let layout = engine.layout(
-            "rangesim.structured_light",
-            &[Uniform, ReadWrite, Read, Read, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite],
-        );
+        let layout = engine
+            .layout("rangesim.structured_light", &[Uniform, ReadWrite, Read, Read, Read, Read, ReadWrite, ReadWrite]);
         let module = engine.shader("structured_light.wgsl");
-        let row_bytes = cfg.width as u64 * cfg.disparities() as u64 * 4;
-        let chunk_rows = (CROSS_BYTES.min(engine.max_binding_bytes()) / row_bytes).clamp(1, cfg.height as u64) as u32;
         let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         Ok(StructuredLight {
             passes: [
                 p("rangesim.structured_light.rays", "make_rays", twin::make_rays),
                 p("rangesim.structured_light.ir", "shade", twin::shade),
                 p("rangesim.structured_light.reference", "make_reference", twin::make_reference),
-                p("rangesim.structured_light.reference_norms", "reference_norms", twin::reference_norms),
-                p("rangesim.structured_light.correlate", "correlate", twin::correlate),
-                p("rangesim.structured_light.match", "match_blocks", twin::match_blocks),
             ],
             layout,
             params: engine.uniform("rangesim.structured_light.params", std::mem::size_of::<GpuSlParams>() as u64),
             casts: ProjectorCasts::new(engine, "rangesim.structured_light", cfg.width, cfg.height, cfg.layers)?,
             pattern: engine.storage("rangesim.structured_light.pattern", n * 4),
             ir: engine.storage("rangesim.structured_light.ir", n * 4),
-            reference: engine.storage("rangesim.structured_light.reference", n * 16),
-            depth: engine.storage("rangesim.structured_light.depth", n * 16),
-            cross: engine.storage("rangesim.structured_light.cross", chunk_rows as u64 * row_bytes),
-            chunk_rows,
+            reference: engine.storage("rangesim.structured_light.reference", n * 4),
+            matcher: BlockMatcher::new(engine, cfg.block_match())?,
             pattern_seed: None,
             cfg,
         })
@@ -417,40 +427,29 @@ impl StructuredLight {
             intrinsics: [c.fx as f32, c.fy as f32, c.cx as f32, c.cy as f32],
             width: c.width,
             height: c.height,
-            half_window: c.window / 2,
             seed: (ctx.seed ^ (ctx.seed >> 32)) as u32,
             frame: ctx.frame,
             sensor: ctx.sensor_index,
-            disp_min: c.disparity_min_px,
-            disp_max: c.disparity_max_px,
             fb: c.fb() as f32,
             ref_z: c.reference_distance_m as f32,
             gain: c.gain as f32,
             ambient: c.ambient as f32,
             read_noise: c.read_noise as f32,
             shot_k: c.shot_k as f32,
-            ncc_min: c.ncc_min as f32,
-            ncc_margin: c.ncc_margin as f32,
-            min_depth: c.min_depth_m as f32,
-            max_depth: c.max_depth_m as f32,
-            subpixel: c.subpixel as f32,
-            row0: 0,
-            rows: 0,
-            _pad: [0; 3],
+            _pad: 0,
         }
     }
 
     /// Matches at most `rows` image rows per chunk (at least 1; never more than the buffer
     /// made at creation holds), e.g. to exercise chunking on small images.
     pub fn set_chunk_rows(&mut self, rows: u32) {
-        self.chunk_rows = rows.clamp(1, self.chunk_rows);
+        self.matcher.set_chunk_rows(rows);
     }
 
     /// The reference image the IR image is matched against (made with the last frame's seed).
     pub fn reference_image(&self, engine: Engine) -> Result<Vec<f32>> {
         let n = self.cfg.width as u64 * self.cfg.height as u64;
-        let r: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&engine.read_back(&self.reference, 0, n * 16)?);
-        Ok(r.iter().map(|p| p[0]).collect())
+        engine.read_vec(&self.reference, n as usize)
     }
 
     /// Renders the IR image and matches it (the pattern and reference are made once per seed).
@@ -464,35 +463,23 @@ impl StructuredLight {
             "rangesim.structured_light",
             &self.layout,
             &self.params,
-            &[&self.pattern, &self.ir, &self.reference, &self.depth, &self.cross],
+            &[&self.pattern, &self.ir, &self.reference],
         );
-        let [rays, shade, reference, norms, correlate, matching] = &self.passes;
+        let [rays, shade, reference] = &self.passes;
         if self.pattern_seed != Some(ctx.seed) {
             let pattern = self.cfg.pattern(params.seed, ctx.sensor_index);
             engine.write(&self.pattern, 0, bytemuck::cast_slice(&pattern));
             engine.dispatch(reference, &bind, n)?;
-            engine.dispatch(norms, &bind, n)?;
+            self.matcher.set_reference(engine, &self.reference)?;
             self.pattern_seed = Some(ctx.seed);
         }
         let projector = glam::Vec3::from_slice(&params.projector[..3]);
         self.casts.run(ctx, &bind, rays, Some(projector))?;
         engine.dispatch(shade, &bind, n)?;
-        // Matching, chunk by chunk of rows: window sums at every disparity, then the search.
-        let disparity_blocks = self.cfg.disparities().div_ceil(64);
-        let mut row0 = 0;
-        while row0 < self.cfg.height {
-            let rows = self.chunk_rows.min(self.cfg.height - row0);
-            let chunk = GpuSlParams { row0, rows, ..params };
-            engine.write(&self.params, 0, bytemuck::bytes_of(&chunk));
-            engine.dispatch(correlate, &bind, rows * disparity_blocks * 64)?;
-            engine.dispatch(matching, &bind, rows * self.cfg.width)?;
-            row0 += rows;
-        }
+        self.matcher.run(engine, &self.ir)?;
         let ir: Vec<f32> = engine.read_vec(&self.ir, n as usize)?;
-        let (depth, disparity, valid) = engine.read_back_with(&self.depth, 0, n as u64 * 16, |bytes| {
-            let d: &[[f32; 4]] = bytemuck::cast_slice(bytes);
-            (d.iter().map(|p| p[0]).collect(), d.iter().map(|p| p[1]).collect(), d.iter().map(|p| p[3] > 0.5).collect())
-        })?;
+        let m = self.matcher.read(engine)?;
+        let (depth, disparity, valid) = (m.depth, m.disparity, m.valid);
         Ok(SlFrame { ir, depth, disparity, valid })
     }
 }

@@ -3,6 +3,40 @@
 //! binding order. Each reads like its shader: the loop body is one invocation, run in parallel
 //! over rays, pixels or rows with rayon.
 
+/// Vector lanes of the matching and IR kernels (one AVX-512 register of f32).
+pub(crate) const LANES: usize = 16;
+
+/// Runs `$body` compiled for AVX-512 (or AVX2) when the CPU has it, else for the baseline: the
+/// kernels are plain loops the compiler vectorises for whichever set it compiles them for. No
+/// FMA contraction happens in Rust, so every variant computes the same bits.
+macro_rules! with_isa {
+    ($name:ident ( $($arg:ident : $ty:ty),* ) $body:block) => {
+        fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn body($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,avx2,fma")]
+                unsafe fn avx512($($arg: $ty),*) { body($($arg),*) }
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2($($arg: $ty),*) { body($($arg),*) }
+                if std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("avx512vl")
+                    && std::is_x86_feature_detected!("avx512dq") && std::is_x86_feature_detected!("avx512bw")
+                {
+                    // SAFETY: the CPU has the features the variant is compiled for.
+                    return unsafe { avx512($($arg),*) };
+                }
+                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                    // SAFETY: as above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            body($($arg),*)
+        }
+    };
+}
+
+pub mod block_match;
 pub mod camera;
 pub mod ir_proximity;
 pub mod lidar;
