@@ -65,7 +65,7 @@ impl BlockMatchConfig {
     /// Checks the window, the sub-pixel steps and the search range.
     fn check(&self) -> Result<()> {
         let bad = |m: String| Err(Error::Limit(format!("block matching: {m}")));
-        if self.window < 3 || self.window > 31 || self.window % 2 == 0 {
+        if !(3..=31).contains(&self.window) || self.window.is_multiple_of(2) {
             return bad(format!("window {} is not allowed: an odd size from 3 to 31", self.window));
         }
         if !(1..=64).contains(&self.subpixel) {
