@@ -217,8 +217,13 @@ fn info(file: &Path) -> anyhow::Result<()> {
             log::warn!("{}: {w}", file.display());
         }
         let n = m.triangles.len();
-        let s =
-            scene::Scene { triangles: m.triangles, material: m.material, object: vec![0; n], materials: m.materials };
+        let s = scene::Scene {
+            triangles: m.triangles,
+            material: m.material,
+            object: vec![0; n],
+            materials: m.materials,
+            uv: m.uv,
+        };
         (s, Vec::new())
     };
     if scene.triangles.is_empty() {

@@ -13,6 +13,10 @@
 //! [material."Glass"]            # overrides by material name
 //! reflectivity = 0.1
 //! transmission = 0.9
+//! [material."Wall"]             # the camera's texture: "image" (default with a glTF base-colour
+//! texture = "noise"             # texture), "noise" (value noise of the hit point) or "none"
+//! texture_scale_m = 0.01        # noise cell size, m, > 0 (default 0.01)
+//! texture_contrast = 0.5        # noise contrast 0..1 (default 0.5): tex = 1 + c·(2n − 1)
 //! [[sensor]]
 //! name = "front"
 //! kind = "camera"               # the sensor's own keys follow (see its module doc)
@@ -381,7 +385,7 @@ fn parse_materials(ctx: &Ctx, v: Option<toml::Value>) -> Result<BTreeMap<String,
             let c = ctx.at(&format!("material.{name:?}"));
             let o: MaterialOverride = c.parse(v)?;
             if let Some((field, allowed)) = o.invalid_field() {
-                return Err(c.err(field, format!("out of range: allowed {allowed}")));
+                return Err(c.err(field, format!("invalid value; allowed: {allowed}")));
             }
             Ok((name, o))
         })

@@ -371,6 +371,34 @@ fn material_reflectivity_above_one() {
 }
 
 #[test]
+fn material_texture_unknown() {
+    let f = Fixture::new();
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[material.\"Wall\"]\ntexture = \"marble\"\n"));
+    assert_names(&msg, &["Wall", "texture", "marble", "image", "noise", "none"]);
+}
+
+#[test]
+fn material_texture_scale_zero() {
+    let f = Fixture::new();
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[material.\"Wall\"]\ntexture = \"noise\"\ntexture_scale_m = 0\n"));
+    assert_names(&msg, &["Wall", "texture_scale_m", "> 0"]);
+}
+
+#[test]
+fn material_texture_contrast_above_one() {
+    let f = Fixture::new();
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[material.\"Wall\"]\ntexture = \"noise\"\ntexture_contrast = 1.5\n"));
+    assert_names(&msg, &["Wall", "texture_contrast", "0 to 1"]);
+}
+
+#[test]
+fn material_texture_scale_without_noise() {
+    let f = Fixture::new();
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[material.\"Wall\"]\ntexture_scale_m = 0.02\n"));
+    assert_names(&msg, &["Wall", "texture_scale_m", "texture = \"noise\""]);
+}
+
+#[test]
 fn scale_zero() {
     let f = Fixture::new();
     let msg = f.load_err(&format!("{MESH}scale = 0\n{CAMERA}"));

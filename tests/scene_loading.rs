@@ -1,6 +1,8 @@
 //! Mesh loading (glTF, GLB, OBJ): geometry, node transforms, primitive modes, materials, and
 //! every kind of bad input, on fixtures built in a temporary directory by the tests themselves.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
@@ -360,7 +362,8 @@ fn materials_map_base_colour_transmission_and_blend() {
 
 /// A 2×1 sRGB texture, one white and one black texel: linear luminances 1 and 0, mean 0.5,
 /// so white base colour × texture → reflectivity 0.5. A texture whose image file is missing
-/// counts as luminance 1 with a warning.
+/// counts as luminance 1 with a warning. The textured primitive has no TEXCOORD_0: a warning
+/// that it is sampled at uv (0, 0).
 #[test]
 fn base_colour_texture_luminance_and_missing_texture() {
     let dir = tempfile::tempdir().unwrap();
@@ -387,8 +390,9 @@ fn base_colour_texture_luminance_and_missing_texture() {
     let mat = |i: usize| &mesh.materials[mesh.material[i] as usize];
     assert!(approx(mat(0).reflectivity, 0.5), "{}", mat(0).reflectivity);
     assert!(approx(mat(1).reflectivity, 0.4706), "{}", mat(1).reflectivity);
-    assert_eq!(mesh.warnings.len(), 1, "{:?}", mesh.warnings);
-    assert!(mesh.warnings[0].contains("missing.png"), "{:?}", mesh.warnings);
+    assert_eq!(mesh.warnings.len(), 2, "{:?}", mesh.warnings);
+    assert!(mesh.warnings[0].contains("TEXCOORD"), "{:?}", mesh.warnings);
+    assert!(mesh.warnings[1].contains("missing.png"), "{:?}", mesh.warnings);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -651,4 +655,61 @@ fn mirrored_node_keeps_front_faces() {
     assert_tri(&mesh.triangles[0], [[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]);
     let t = &mesh.triangles[0];
     assert!((t[1] - t[0]).cross(t[2] - t[0]).z > 0.0);
+}
+
+/// A glTF base-colour texture: the loader keeps each triangle's UVs (corner order), decodes the
+/// image to linear luminance normalised to a mean of 1 (white and black: luminance 1 and 0,
+/// mean 0.5, texels 2 and 0) with the sampler's wrap modes, and ρ = lum(base colour) × 0.5.
+/// `texture = "none"` keeps ρ and drops the texture and the UVs; `texture = "noise"` replaces
+/// it with the default noise; the mean ρ is unchanged either way.
+#[test]
+fn base_colour_texture_and_overrides() {
+    use rangesim::scene::{MaterialOverride, SurfaceTexture, TextureChoice, Wrap};
+    let dir = tempfile::tempdir().unwrap();
+    let corners = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let uv = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    let rgb = [255, 255, 255, 0, 0, 0];
+    let path = common::write_textured_quad(dir.path(), "tile", corners, uv, [0.5; 4], (2, 1, &rgb), [33071, 33648]);
+    let s = common::scene_of(std::slice::from_ref(&path), &Default::default());
+    assert_eq!(s.uv, vec![[uv[0], uv[1], uv[2]], [uv[0], uv[2], uv[3]]]);
+    assert!((s.materials[0].reflectivity - 0.25).abs() < 1e-6, "ρ = {}", s.materials[0].reflectivity);
+    let SurfaceTexture::Image(t) = &s.materials[0].texture else { panic!("no image texture: {:?}", s.materials[0]) };
+    assert_eq!((t.width, t.height, t.wrap_s, t.wrap_t), (2, 1, Wrap::Clamp, Wrap::Mirror));
+    assert_eq!(t.texels, vec![2.0, 0.0]);
+
+    let with = |choice| {
+        let o = MaterialOverride { texture: Some(choice), ..Default::default() };
+        common::scene_of(std::slice::from_ref(&path), &[("tile".to_string(), o)].into())
+    };
+    let none = with(TextureChoice::None);
+    assert_eq!(none.materials[0].texture, SurfaceTexture::None);
+    assert!(none.uv.is_empty(), "no image texture, no UVs");
+    assert_eq!(none.materials[0].reflectivity, s.materials[0].reflectivity);
+    let noise = with(TextureChoice::Noise);
+    assert_eq!(noise.materials[0].texture, SurfaceTexture::Noise { scale_m: 0.01, contrast: 0.5 });
+    assert_eq!(noise.materials[0].reflectivity, s.materials[0].reflectivity);
+    let image = with(TextureChoice::Image);
+    assert_eq!(image.materials[0].texture, s.materials[0].texture);
+}
+
+/// Textures beyond the texel budget are halved (2 × 2 box average, edges repeated) until they
+/// fit, with a warning, and stay normalised: a 5 × 3 texture in a budget of 6 texels becomes
+/// 3 × 2 with mean 1.
+#[test]
+fn oversized_textures_are_halved() {
+    use rangesim::scene::texture::fit_textures;
+    use rangesim::scene::{LumaTexture, SurfaceTexture, Wrap};
+    let texels: Vec<f32> = (0..15).map(|i| 1.0 + i as f32).collect();
+    let big = LumaTexture::normalised(5, 3, texels, Wrap::Repeat, Wrap::Repeat).unwrap();
+    let mut a = SurfaceTexture::Image(std::sync::Arc::new(big));
+    let mut b = a.clone();
+    let warnings = fit_textures(&mut [&mut a, &mut b], 6);
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(warnings[0].contains("5×3") && warnings[0].contains("3×2"), "{warnings:?}");
+    for t in [&a, &b] {
+        let SurfaceTexture::Image(t) = t else { panic!() };
+        assert_eq!((t.width, t.height), (3, 2));
+        let mean = t.texels.iter().sum::<f32>() / 6.0;
+        assert!((mean - 1.0).abs() < 1e-6, "mean {mean}");
+    }
 }

@@ -12,12 +12,14 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 use std::rc::Rc;
+use std::sync::Arc;
 
 use glam::{Mat4, Quat, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 
 use crate::error::{Error, Result};
+use crate::scene::texture::{decode_luminance, LumaTexture, SurfaceTexture, Wrap};
 use crate::scene::{is_usable_triangle, LoadedMesh, Material};
 
 /// Loads a `.gltf` or `.glb` file: every triangle of the default scene, node transforms applied.
@@ -177,10 +179,12 @@ fn node_label(node: &gltf::Node) -> String {
     }
 }
 
-/// One primitive, decoded once per mesh: triangles in the mesh's frame and a material slot.
+/// One primitive, decoded once per mesh: triangles in the mesh's frame, a material slot and,
+/// when that material has an image texture, each corner's texture coordinates.
 struct DecodedPrimitive {
     triangles: Vec<[Vec3; 3]>,
     material: u32,
+    uv: Option<Vec<[[f32; 2]; 3]>>,
 }
 
 /// Things skipped while loading, turned into one warning string each.
@@ -191,6 +195,7 @@ struct Skipped {
     unusable_triangles: usize,
     leftover_indices: usize,
     textures: Vec<String>,
+    no_texcoord: usize,
 }
 
 impl Skipped {
@@ -209,6 +214,12 @@ impl Skipped {
         }
         if self.leftover_indices > 0 {
             w.push(format!("ignored {} trailing indices that do not make a whole triangle", self.leftover_indices));
+        }
+        if self.no_texcoord > 0 {
+            w.push(format!(
+                "{} textured primitives have no TEXCOORD set for their texture; sampled at uv (0, 0)",
+                self.no_texcoord
+            ));
         }
         if !self.textures.is_empty() {
             w.push(format!(
@@ -229,7 +240,7 @@ struct Loader<'a> {
     buffers: &'a [Vec<u8>],
     meshes: HashMap<usize, Rc<Vec<DecodedPrimitive>>>,
     material_slots: HashMap<Option<usize>, u32>,
-    image_luminance: HashMap<usize, f32>,
+    textures: HashMap<usize, (f32, Option<Arc<LumaTexture>>)>,
     skipped: Skipped,
     out: LoadedMesh,
 }
@@ -243,7 +254,7 @@ impl<'a> Loader<'a> {
             buffers,
             meshes: HashMap::new(),
             material_slots: HashMap::new(),
-            image_luminance: HashMap::new(),
+            textures: HashMap::new(),
             skipped: Skipped::default(),
             out: LoadedMesh::default(),
         }
@@ -320,14 +331,23 @@ impl<'a> Loader<'a> {
         };
         let mirrored = world.determinant() < 0.0;
         for prim in prims.iter() {
-            for tri in &prim.triangles {
+            let with_uv = prim.uv.is_some() || !self.out.uv.is_empty();
+            if with_uv {
+                self.out.uv.resize(self.out.triangles.len(), [[0.0; 2]; 3]);
+            }
+            for (k, tri) in prim.triangles.iter().enumerate() {
                 let mut t = tri.map(|v| world.transform_point3(v));
+                let mut uv = prim.uv.as_ref().map_or([[0.0; 2]; 3], |uv| uv[k]);
                 if mirrored {
                     t.swap(1, 2);
+                    uv.swap(1, 2);
                 }
                 if is_usable_triangle(&t) {
                     self.out.triangles.push(t);
                     self.out.material.push(prim.material);
+                    if with_uv {
+                        self.out.uv.push(uv);
+                    }
                 } else {
                     self.skipped.unusable_triangles += 1;
                 }
@@ -363,7 +383,58 @@ impl<'a> Loader<'a> {
         self.skipped.leftover_indices += leftover;
         let triangles = corners.iter().map(|c| c.map(|i| positions[i as usize])).collect();
         let material = self.material_slot(&prim.material());
-        Ok(Some(DecodedPrimitive { triangles, material }))
+        let uv = match &self.out.materials[material as usize].texture {
+            SurfaceTexture::Image(_) => {
+                let set = prim.material().pbr_metallic_roughness().base_color_texture().map_or(0, |t| t.tex_coord());
+                match self.read_tex_coords(prim, set, positions.len(), ctx)? {
+                    Some(uv) => Some(corners.iter().map(|c| c.map(|i| uv[i as usize])).collect()),
+                    None => {
+                        self.skipped.no_texcoord += 1;
+                        Some(vec![[[0.0; 2]; 3]; corners.len()])
+                    }
+                }
+            }
+            _ => None,
+        };
+        Ok(Some(DecodedPrimitive { triangles, material, uv }))
+    }
+
+    /// TEXCOORD_`set` as f32 pairs (normalised integers converted), bounds-checked and with at
+    /// least one pair per vertex; `None` when the attribute is absent.
+    fn read_tex_coords(
+        &self,
+        prim: &gltf::Primitive<'a>,
+        set: u32,
+        n_vertices: usize,
+        ctx: &str,
+    ) -> Result<Option<Vec<[f32; 2]>>> {
+        let Some(acc) = prim.get(&Semantic::TexCoords(set)) else {
+            return Ok(None);
+        };
+        let size = match (acc.data_type(), acc.dimensions()) {
+            (DataType::F32, Dimensions::Vec2) => 8,
+            (DataType::U16, Dimensions::Vec2) if acc.normalized() => 4,
+            (DataType::U8, Dimensions::Vec2) if acc.normalized() => 2,
+            (t, d) => {
+                let msg = format!(
+                    "{ctx}: TEXCOORD_{set} must be VEC2 of FLOAT or normalised UNSIGNED_BYTE/SHORT, found {d:?} of {t:?}"
+                );
+                return Err(self.err(msg));
+            }
+        };
+        self.check_accessor(&acc, size).map_err(|m| self.err(format!("{ctx}: TEXCOORD_{set} {m}")))?;
+        if acc.count() < n_vertices {
+            let msg = format!("{ctx}: TEXCOORD_{set} has {} entries for {n_vertices} vertices", acc.count());
+            return Err(self.err(msg));
+        }
+        let reader = prim.reader(self.buffer_data());
+        let iter =
+            reader.read_tex_coords(set).ok_or_else(|| self.err(format!("{ctx}: TEXCOORD_{set} cannot be read")))?;
+        let uv: Vec<[f32; 2]> = iter.into_f32().collect();
+        if uv.iter().flatten().any(|c| !c.is_finite()) {
+            return Err(self.err(format!("{ctx}: TEXCOORD_{set} contains a non-finite value")));
+        }
+        Ok(Some(uv))
     }
 
     /// Slice accessor for gltf's reader: buffer bytes by buffer index.
@@ -485,9 +556,9 @@ impl<'a> Loader<'a> {
     fn convert_material(&mut self, mat: &gltf::Material, index: usize) -> Material {
         let pbr = mat.pbr_metallic_roughness();
         let color = pbr.base_color_factor();
-        let texture_luminance = match pbr.base_color_texture() {
-            Some(info) => self.texture_luminance(info.texture().source().index()),
-            None => 1.0,
+        let (texture_luminance, texture) = match pbr.base_color_texture() {
+            Some(info) => self.texture(&info.texture()),
+            None => (1.0, None),
         };
         let transmission = match mat.transmission() {
             Some(t) => t.transmission_factor(),
@@ -497,23 +568,39 @@ impl<'a> Loader<'a> {
         // Unnamed materials are named after the file, so two files' `material_0` stay apart.
         let stem = self.path.file_stem().map_or("mesh".into(), |s| s.to_string_lossy());
         let name = mat.name().map_or_else(|| format!("{stem}:material_{index}"), str::to_owned);
-        Material::from_pbr(&name, color, texture_luminance, pbr.metallic_factor(), pbr.roughness_factor(), transmission)
+        let mut m = Material::from_pbr(
+            &name,
+            color,
+            texture_luminance,
+            pbr.metallic_factor(),
+            pbr.roughness_factor(),
+            transmission,
+        );
+        m.texture = texture.map_or(SurfaceTexture::None, SurfaceTexture::Image);
+        m
     }
 
-    /// Mean linear luminance of an image (cached); 1.0 with a warning when it cannot be loaded.
-    fn texture_luminance(&mut self, image: usize) -> f32 {
-        if let Some(&l) = self.image_luminance.get(&image) {
-            return l;
+    /// A base-colour texture (cached by texture): its image's mean linear luminance and the
+    /// image normalised to a mean of 1 with the sampler's wrap modes (`None` for a black
+    /// image); luminance 1.0 and no texture, with a warning, when the image cannot be loaded.
+    fn texture(&mut self, texture: &gltf::Texture) -> (f32, Option<Arc<LumaTexture>>) {
+        if let Some(t) = self.textures.get(&texture.index()) {
+            return t.clone();
         }
-        let l = match self.image_bytes(image).and_then(|b| mean_luminance(&b)) {
-            Ok(l) => l,
+        let image = texture.source().index();
+        let t = match self.image_bytes(image).and_then(|b| decode_luminance(&b)) {
+            Ok((w, h, texels, mean)) => {
+                let sampler = texture.sampler();
+                let (s, t) = (Wrap::from(sampler.wrap_s()), Wrap::from(sampler.wrap_t()));
+                (mean, LumaTexture::normalised(w, h, texels, s, t).map(Arc::new))
+            }
             Err(e) => {
                 self.skipped.textures.push(format!("image {image}: {e}"));
-                1.0
+                (1.0, None)
             }
         };
-        self.image_luminance.insert(image, l);
-        l
+        self.textures.insert(texture.index(), t.clone());
+        t
     }
 
     /// The encoded bytes of an image, from its bufferView or URI.
@@ -550,22 +637,4 @@ fn triangle_corners(mode: Mode, idx: &[u32]) -> (Vec<[u32; 3]>, usize) {
         Mode::TriangleFan => ((0..n.saturating_sub(2)).map(|i| [idx[i + 1], idx[i + 2], idx[0]]).collect(), 0),
         _ => (Vec::new(), 0),
     }
-}
-
-/// Mean Rec. 709 luminance of an encoded image, texels decoded from sRGB to linear.
-fn mean_luminance(encoded: &[u8]) -> std::result::Result<f32, String> {
-    let img = image::load_from_memory(encoded).map_err(|e| e.to_string())?.to_rgb32f();
-    let n = img.pixels().len();
-    if n == 0 {
-        return Err("the image is empty".into());
-    }
-    let lin = |c: f32| {
-        if c <= 0.04045 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        }
-    };
-    let sum: f64 = img.pixels().map(|p| f64::from(0.2126 * lin(p[0]) + 0.7152 * lin(p[1]) + 0.0722 * lin(p[2]))).sum();
-    Ok((sum / n as f64) as f32)
 }

@@ -1,5 +1,7 @@
 //! Sensor materials: what each sensor needs to know about a surface, and how glTF/MTL map to it.
 
+use crate::scene::texture::SurfaceTexture;
+
 /// A surface as the sensors see it. All values are dimensionless.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Material {
@@ -17,6 +19,9 @@ pub struct Material {
     pub acoustic_reflectivity: f32,
     /// Acoustic roughness, 0 (mirror) .. 1 (fully diffuse): width of the back-scatter lobe.
     pub acoustic_roughness: f32,
+    /// What the camera sees across the surface (mean 1, so `reflectivity` stays the mean).
+    #[serde(skip)]
+    pub texture: SurfaceTexture,
 }
 
 impl Default for Material {
@@ -29,6 +34,7 @@ impl Default for Material {
             transmission: 0.0,
             acoustic_reflectivity: 0.9,
             acoustic_roughness: 0.1,
+            texture: SurfaceTexture::None,
         }
     }
 }
@@ -61,6 +67,7 @@ impl Material {
             transmission: transmission.clamp(0.0, 1.0),
             acoustic_reflectivity: 0.9,
             acoustic_roughness: (0.05 + 0.5 * roughness).clamp(0.0, 1.0),
+            texture: SurfaceTexture::None,
         }
     }
 }
@@ -81,7 +88,31 @@ pub struct MaterialOverride {
     pub acoustic_reflectivity: Option<f32>,
     /// Acoustic roughness, 0..1.
     pub acoustic_roughness: Option<f32>,
+    /// The camera's texture: `"image"` (the glTF base-colour texture, the default when there
+    /// is one), `"noise"` (procedural) or `"none"` (uniform ρ).
+    pub texture: Option<TextureChoice>,
+    /// Noise lattice cell size, m, > 0 (default 0.01); only with `texture = "noise"`.
+    pub texture_scale_m: Option<f32>,
+    /// Noise contrast, 0..1 (default 0.5); only with `texture = "noise"`.
+    pub texture_contrast: Option<f32>,
 }
+
+/// The `texture` key of a material override.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TextureChoice {
+    /// Keep the mesh file's base-colour texture.
+    Image,
+    /// Procedural value noise of the world-space hit point.
+    Noise,
+    /// No texture: the camera sees the mean ρ everywhere.
+    None,
+}
+
+/// Default noise cell size, m.
+pub const DEFAULT_TEXTURE_SCALE_M: f32 = 0.01;
+/// Default noise contrast.
+pub const DEFAULT_TEXTURE_CONTRAST: f32 = 0.5;
 
 impl MaterialOverride {
     /// Writes every set field into `m`.
@@ -97,6 +128,16 @@ impl MaterialOverride {
         set(&mut m.transmission, self.transmission);
         set(&mut m.acoustic_reflectivity, self.acoustic_reflectivity);
         set(&mut m.acoustic_roughness, self.acoustic_roughness);
+        match self.texture {
+            Some(TextureChoice::None) => m.texture = SurfaceTexture::None,
+            Some(TextureChoice::Noise) => {
+                m.texture = SurfaceTexture::Noise {
+                    scale_m: self.texture_scale_m.unwrap_or(DEFAULT_TEXTURE_SCALE_M),
+                    contrast: self.texture_contrast.unwrap_or(DEFAULT_TEXTURE_CONTRAST),
+                }
+            }
+            Some(TextureChoice::Image) | None => {}
+        }
     }
 
     /// Checks ranges; returns (field, allowed range) of the first bad value.
@@ -119,6 +160,19 @@ impl MaterialOverride {
         }
         if unit(self.acoustic_roughness) {
             return Some(("acoustic_roughness", "0 to 1"));
+        }
+        let noise = self.texture == Some(TextureChoice::Noise);
+        if self.texture_scale_m.is_some_and(|v| !(v > 0.0 && v.is_finite() && v <= 1e3)) {
+            return Some(("texture_scale_m", "a cell size in metres > 0 and ≤ 1000"));
+        }
+        if self.texture_scale_m.is_some() && !noise {
+            return Some(("texture_scale_m", "only with texture = \"noise\""));
+        }
+        if unit(self.texture_contrast) {
+            return Some(("texture_contrast", "0 to 1"));
+        }
+        if self.texture_contrast.is_some() && !noise {
+            return Some(("texture_contrast", "only with texture = \"noise\""));
         }
         None
     }

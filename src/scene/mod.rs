@@ -8,12 +8,14 @@
 pub mod gltf;
 pub mod material;
 pub mod obj;
+pub mod texture;
 
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
 
-pub use material::{Material, MaterialOverride};
+pub use material::{Material, MaterialOverride, TextureChoice};
+pub use texture::{LumaTexture, SurfaceTexture, Wrap};
 
 use crate::error::{Error, Result};
 
@@ -26,6 +28,9 @@ pub struct LoadedMesh {
     pub material: Vec<u32>,
     /// Materials referenced by this file (a default one is added when primitives have none).
     pub materials: Vec<Material>,
+    /// Base-colour texture coordinates of each triangle's corners: empty when no material of
+    /// the file has an image texture, else one entry per triangle (zeros where untextured).
+    pub uv: Vec<[[f32; 2]; 3]>,
     /// Things skipped while loading (degenerate triangles, unsupported primitive modes, missing
     /// textures…), each with a count: worth one warning each, not fatal.
     pub warnings: Vec<String>,
@@ -67,6 +72,10 @@ pub struct Scene {
     pub object: Vec<u32>,
     /// Sensor materials, after overrides.
     pub materials: Vec<Material>,
+    /// Base-colour texture coordinates of each triangle's corners (glTF convention: origin at
+    /// the image's top left): empty when no material has an image texture, else one entry per
+    /// triangle (zeros where the triangle's material has none), so untextured scenes pay nothing.
+    pub uv: Vec<[[f32; 2]; 3]>,
 }
 
 impl Scene {
@@ -125,7 +134,11 @@ pub fn assemble(
             })
             .collect();
         let m = placement.transform * placement.up.to_z_up();
-        for (tri, mat) in mesh.triangles.iter().zip(&mesh.material) {
+        let with_uv = !mesh.uv.is_empty() || !scene.uv.is_empty();
+        if with_uv {
+            scene.uv.resize(scene.triangles.len(), [[0.0; 2]; 3]);
+        }
+        for (k, (tri, mat)) in mesh.triangles.iter().zip(&mesh.material).enumerate() {
             let world = tri.map(|v| m.transform_point3(v));
             if !world.iter().all(|v| v.is_finite()) {
                 return Err(Error::format(
@@ -136,12 +149,26 @@ pub fn assemble(
             scene.triangles.push(world);
             scene.material.push(remap[*mat as usize]);
             scene.object.push(object as u32);
+            if with_uv {
+                scene.uv.push(mesh.uv.get(k).copied().unwrap_or_default());
+            }
         }
     }
     for mat in &mut scene.materials {
         if let Some(o) = overrides.get(&mat.name) {
+            if o.texture == Some(TextureChoice::Image) && !matches!(mat.texture, SurfaceTexture::Image(_)) {
+                warnings.push(format!(
+                    "material {:?}: texture = \"image\", but it has no base colour texture; it stays uniform",
+                    mat.name
+                ));
+            }
             o.apply(mat);
         }
+    }
+    let mut textures: Vec<&mut SurfaceTexture> = scene.materials.iter_mut().map(|m| &mut m.texture).collect();
+    warnings.extend(texture::fit_textures(&mut textures, texture::MAX_TEXELS));
+    if !scene.materials.iter().any(|m| matches!(m.texture, SurfaceTexture::Image(_))) {
+        scene.uv = Vec::new();
     }
     Ok((scene, warnings))
 }

@@ -7,6 +7,9 @@
 //! are dropped (ray casting needs only positions), face vertices keep only their position index,
 //! and those indices and the positions are checked here, with line numbers. MTL colour lines
 //! are normalised the same way.
+//!
+//! Textures: `map_Kd` is not read, so OBJ materials are uniform for the camera; a scene file's
+//! `texture = "noise"` override still gives them a procedural texture.
 
 use std::cell::RefCell;
 use std::path::Path;

@@ -56,7 +56,8 @@ pub fn engine(backend: Backend) -> Engine<'static> {
 /// A world from triangles with one material each (index into `materials`).
 pub fn world(triangles: Vec<[Vec3; 3]>, material: Vec<u32>, materials: Vec<Material>, backend: Backend) -> World {
     let n = triangles.len();
-    let scene = Scene { triangles, material, object: (0..n as u32).map(|i| i / 2).collect(), materials };
+    let scene =
+        Scene { triangles, material, object: (0..n as u32).map(|i| i / 2).collect(), materials, uv: Vec::new() };
     world_of(scene, backend)
 }
 
@@ -228,4 +229,70 @@ pub fn render_tof(
     let mut ctx = frame_ctx(w, pose, &trajectory);
     ctx.seed = seed;
     tof.render(&ctx).expect("render")
+}
+
+/// Writes `dir/name.gltf` (with `name.bin` and `name.png` beside it): one square, z up, of
+/// corners `corners` (counter-clockwise) with texture coordinates `uv`, whose material
+/// `name` has base colour factor `base` and the RGB texture `rgb` (`width` × `height`, rows
+/// from the top) under a sampler with glTF wrap modes `wrap` (10497 REPEAT, 33071
+/// CLAMP_TO_EDGE, 33648 MIRRORED_REPEAT).
+pub fn write_textured_quad(
+    dir: &std::path::Path,
+    name: &str,
+    corners: [[f32; 3]; 4],
+    uv: [[f32; 2]; 4],
+    base: [f32; 4],
+    (width, height, rgb): (u32, u32, &[u8]),
+    wrap: [u32; 2],
+) -> std::path::PathBuf {
+    let img = image::RgbImage::from_raw(width, height, rgb.to_vec()).expect("texels fill the image");
+    img.save(dir.join(format!("{name}.png"))).expect("write png");
+    let mut bin: Vec<u8> = corners.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
+    bin.extend(uv.iter().flatten().flat_map(|f| f.to_le_bytes()));
+    bin.extend([0u16, 1, 2, 0, 2, 3].iter().flat_map(|i| i.to_le_bytes()));
+    std::fs::write(dir.join(format!("{name}.bin")), &bin).expect("write bin");
+    let lo: Vec<f32> = (0..3).map(|k| corners.iter().map(|c| c[k]).fold(f32::MAX, f32::min)).collect();
+    let hi: Vec<f32> = (0..3).map(|k| corners.iter().map(|c| c[k]).fold(f32::MIN, f32::max)).collect();
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+        "materials": [{"name": name, "pbrMetallicRoughness": {
+            "baseColorFactor": base, "baseColorTexture": {"index": 0}, "metallicFactor": 0.0, "roughnessFactor": 1.0}}],
+        "textures": [{"source": 0, "sampler": 0}],
+        "samplers": [{"wrapS": wrap[0], "wrapT": wrap[1]}],
+        "images": [{"uri": format!("{name}.png")}],
+        "buffers": [{"uri": format!("{name}.bin"), "byteLength": bin.len()}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 48, "byteLength": 32},
+            {"buffer": 0, "byteOffset": 80, "byteLength": 12},
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3", "min": lo, "max": hi},
+            {"bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2"},
+            {"bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR"},
+        ],
+    });
+    let path = dir.join(format!("{name}.gltf"));
+    std::fs::write(&path, serde_json::to_string(&doc).expect("json")).expect("write gltf");
+    path
+}
+
+/// The scene of mesh files `paths` (z up, in place), with the given material overrides.
+pub fn scene_of(
+    paths: &[std::path::PathBuf],
+    overrides: &std::collections::BTreeMap<String, rangesim::scene::MaterialOverride>,
+) -> Scene {
+    let placements: Vec<_> = paths
+        .iter()
+        .map(|p| rangesim::scene::MeshPlacement {
+            path: p.clone(),
+            up: rangesim::scene::UpAxis::Z,
+            transform: glam::Mat4::IDENTITY,
+        })
+        .collect();
+    rangesim::scene::assemble(&placements, overrides).expect("scene").0
 }
