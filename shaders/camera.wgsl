@@ -1,6 +1,7 @@
 // Pinhole camera passes (pipeline labels rangesim.camera.rays, rangesim.camera.image):
 // ray generation with Brown–Conrady distortion, and hits → depth, range, intensity, normal,
-// labels. Includes shared/types.wgsl. Rust side: src/sensor/camera.rs.
+// labels; intensity = albedo·|cos θ|/r² with albedo ρ·tex (shared/texture.wgsl). Includes
+// shared/types.wgsl, shared/rng.wgsl and shared/texture.wgsl. Rust side: src/sensor/camera.rs.
 
 // Rust twin: GpuCameraParams.
 struct CameraParams {
@@ -33,6 +34,9 @@ struct CameraPixel {
 @group(0) @binding(3) var<storage, read> materials: array<Material>;
 @group(0) @binding(4) var<storage, read> prim_object: array<u32>;
 @group(0) @binding(5) var<storage, read_write> pixels: array<CameraPixel>;
+@group(0) @binding(6) var<storage, read> textures: array<Texture>;
+@group(0) @binding(7) var<storage, read> texels: array<f32>;
+@group(0) @binding(8) var<storage, read> prim_uv: array<vec2<f32>>;
 
 // Inverts Brown–Conrady (k1, k2, p1, p2; OpenCV convention): distorted normalised
 // coordinates → undistorted, by Newton's method with the analytic Jacobian (converges
@@ -106,13 +110,14 @@ fn make_image(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         pixels[i] = CameraPixel(f32_nan(), f32_nan(), 0.0, 0u, vec3<f32>(0.0), 0u);
         return;
     }
-    let d = rays[i].dir;
+    let ray = rays[i];
+    let d = ray.dir;
     let range = h.t;
     let depth = h.t * dot(d, cam.axis_z.xyz);
     let in_range = range >= cam.min_range && range <= cam.max_range;
     let cos_inc = abs(dot(h.normal, d));
-    let refl = materials[h.material].reflectivity;
-    let intensity = select(0.0, refl * cos_inc / (range * range), in_range);
+    let rho = albedo(h, ray.origin + h.t * d);
+    let intensity = select(0.0, rho * cos_inc / (range * range), in_range);
     let n = vec3<f32>(dot(h.normal, cam.axis_x.xyz), dot(h.normal, cam.axis_y.xyz), dot(h.normal, cam.axis_z.xyz));
     pixels[i] = CameraPixel(classify(depth), classify(range), intensity, h.material + 1u, n, prim_object[h.prim] + 1u);
 }

@@ -89,6 +89,22 @@ fn core_structs_match() {
             ("transmission", transmission),
             ("acoustic_reflectivity", acoustic_reflectivity),
             ("acoustic_roughness", acoustic_roughness),
+            ("texture", texture),
+        ]
+    );
+    check!(
+        "camera.wgsl",
+        "Texture",
+        GpuTexture,
+        [
+            ("kind", kind),
+            ("width", width),
+            ("height", height),
+            ("offset", offset),
+            ("wrap_s", wrap_s),
+            ("wrap_t", wrap_t),
+            ("scale", scale),
+            ("contrast", contrast),
         ]
     );
 }
@@ -136,6 +152,7 @@ fn byte_sizes() {
     assert_eq!(size_of::<GpuCwNode>(), 80);
     assert_eq!(size_of::<GpuTriangle>(), 48);
     assert_eq!(size_of::<GpuMaterial>(), 32);
+    assert_eq!(size_of::<GpuTexture>(), 32);
 }
 
 #[test]

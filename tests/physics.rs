@@ -260,3 +260,193 @@ fn camera_paths_agree_in_room() {
         .count();
     assert!(differ <= n / 500, "{differ} of {n} pixels differ between the paths");
 }
+
+/// Linear value of an 8-bit sRGB component.
+fn srgb(c: u8) -> f64 {
+    let c = c as f64 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// A 3 × 2 RGB texture (rows from the top) with distinct texels and its Rec. 709 linear
+/// luminance per texel.
+const TEXTURE_RGB: [u8; 18] = [255, 0, 0, 0, 255, 0, 40, 80, 200, 255, 255, 255, 128, 128, 128, 10, 20, 30];
+
+fn texture_luminance() -> Vec<f64> {
+    TEXTURE_RGB.chunks(3).map(|p| 0.2126 * srgb(p[0]) + 0.7152 * srgb(p[1]) + 0.0722 * srgb(p[2])).collect()
+}
+
+/// Texel index `i` of an axis of `n` texels under glTF wrap mode `mode`, on the unbounded
+/// lattice (no reduction of the coordinate first, unlike the shader).
+fn wrap_ref(i: i64, n: i64, mode: u32) -> usize {
+    (match mode {
+        33071 => i.clamp(0, n - 1),
+        33648 => {
+            let k = i.rem_euclid(2 * n);
+            if k < n {
+                k
+            } else {
+                2 * n - 1 - k
+            }
+        }
+        _ => i.rem_euclid(n),
+    }) as usize
+}
+
+/// Bilinear sample of texels `t` (w × h, rows from the top) at (u, v): texel centres at
+/// ((i + 0.5)/w, (j + 0.5)/h).
+fn bilinear_ref(t: &[f64], w: i64, h: i64, u: f64, v: f64, wrap: [u32; 2]) -> f64 {
+    let (x, y) = (u * w as f64 - 0.5, v * h as f64 - 0.5);
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let at = |i: i64, j: i64| t[wrap_ref(j, h, wrap[1]) * w as usize + wrap_ref(i, w, wrap[0])];
+    let (i, j) = (x0 as i64, y0 as i64);
+    (at(i, j) * (1.0 - fx) + at(i + 1, j) * fx) * (1.0 - fy) + (at(i, j + 1) * (1.0 - fx) + at(i + 1, j + 1) * fx) * fy
+}
+
+/// A glTF square at x = 2 m that exactly fills a 96 × 64 camera of 20° horizontal field of view
+/// looking along +x, with the 3 × 2 texture spanning `uv_lo`..`uv_hi` (u left to right, v top
+/// to bottom in the image). Pixel (px, py) then sees u = u_lo + (u_hi − u_lo)·(px + 0.5)/96 and
+/// likewise v; with s = |(x_u, y_u, 1)|, r = 2·s and cos θ = 1/s, its intensity is
+/// ρ·tex(u, v)·cos θ/r², where tex is the bilinear sample of the texels' linear luminance
+/// ÷ their mean and ρ = lum(base colour) × that mean.
+fn textured_quad(
+    dir: &std::path::Path,
+    uv_lo: [f32; 2],
+    uv_hi: [f32; 2],
+    wrap: [u32; 2],
+) -> (rangesim::scene::Scene, CameraConfig) {
+    let cfg = CameraConfig::from_hfov(96, 64, 20.0);
+    let d = 2.0f64;
+    let (ay, az) = ((d * 48.0 / cfg.fx) as f32, (d * 32.0 / cfg.fy) as f32);
+    let corners = [[2.0, ay, az], [2.0, -ay, az], [2.0, -ay, -az], [2.0, ay, -az]];
+    let uv = [uv_lo, [uv_hi[0], uv_lo[1]], uv_hi, [uv_lo[0], uv_hi[1]]];
+    let path = write_textured_quad(dir, "poster", corners, uv, [0.8, 0.9, 0.7, 1.0], (3, 2, &TEXTURE_RGB), wrap);
+    (scene_of(&[path], &Default::default()), cfg)
+}
+
+/// Checks every pixel of `f` against ρ·tex(u, v)·cos θ/r² (see [`textured_quad`]) within
+/// 1e-4 relative; returns the mean over the image of intensity ÷ (cos θ/r²), i.e. of ρ·tex.
+fn check_textured_pixels(
+    f: &rangesim::sensor::camera::CameraFrame,
+    cfg: &CameraConfig,
+    uv_lo: [f32; 2],
+    uv_hi: [f32; 2],
+    wrap: [u32; 2],
+    what: &str,
+) -> f64 {
+    let lum = texture_luminance();
+    let mean = lum.iter().sum::<f64>() / lum.len() as f64;
+    let t: Vec<f64> = lum.iter().map(|l| l / mean).collect();
+    let rho = (0.2126 * 0.8 + 0.7152 * 0.9 + 0.0722 * 0.7) * mean;
+    let (w, h) = (cfg.width as f64, cfg.height as f64);
+    let mut sum = 0.0;
+    for py in 0..cfg.height {
+        for px in 0..cfg.width {
+            let i = (py * cfg.width + px) as usize;
+            let u = uv_lo[0] as f64 + (uv_hi[0] - uv_lo[0]) as f64 * (px as f64 + 0.5) / w;
+            let v = uv_lo[1] as f64 + (uv_hi[1] - uv_lo[1]) as f64 * (py as f64 + 0.5) / h;
+            let (x, y) = ((px as f64 + 0.5 - cfg.cx) / cfg.fx, (py as f64 + 0.5 - cfg.cy) / cfg.fy);
+            let s = (1.0 + x * x + y * y).sqrt();
+            let (r, cos) = (2.0 * s, 1.0 / s);
+            let want = rho * bilinear_ref(&t, 3, 2, u, v, wrap) * cos / (r * r);
+            let got = f.intensity[i] as f64;
+            assert!((got - want).abs() <= 1e-4 * want, "{what}: pixel ({px}, {py}) at uv ({u}, {v}): {got} vs {want}");
+            sum += got / (cos / (r * r));
+        }
+    }
+    sum / (w * h) / rho
+}
+
+/// The camera samples a glTF base-colour texture at the hit's UV: a tiled (REPEAT) 3 × 2
+/// texture, two periods each way, on both paths; the image's mean of ρ·tex is ρ (the texture
+/// is normalised to a mean of 1) within 0.5 %.
+#[test]
+fn camera_samples_base_colour_texture() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (lo, hi, wrap) = ([0.0, 0.0], [2.0, 2.0], [10497, 10497]);
+    let (scene, cfg) = textured_quad(dir.path(), lo, hi, wrap);
+    assert_eq!(scene.uv.len(), 2, "one uv triple per triangle");
+    for backend in BACKENDS {
+        let f = render_camera(&world_of(scene.clone(), backend), &cfg, Pose::IDENTITY);
+        let mean = check_textured_pixels(&f, &cfg, lo, hi, wrap, &format!("{backend:?} repeat"));
+        assert!((mean - 1.0).abs() < 5e-3, "{backend:?}: mean of ρ·tex / ρ = {mean}");
+    }
+}
+
+/// Mirrored repeat along u and clamp to edge along v, with UVs from (−1, −0.5) to (1.5, 1.5),
+/// on both paths and with the twin checked against the WGSL pass.
+#[test]
+fn camera_texture_wrap_modes_and_twin() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (lo, hi, wrap) = ([-1.0, -0.5], [1.5, 1.5], [33648, 33071]);
+    let (scene, cfg) = textured_quad(dir.path(), lo, hi, wrap);
+    for backend in BACKENDS {
+        let f = render_camera(&world_of(scene.clone(), backend), &cfg, Pose::IDENTITY);
+        check_textured_pixels(&f, &cfg, lo, hi, wrap, &format!("{backend:?} mirror/clamp"));
+    }
+    let (w, check) = checked_world_of(scene);
+    let f = render_camera(&w, &cfg, Pose::IDENTITY);
+    check_textured_pixels(&f, &cfg, lo, hi, wrap, "checked");
+    assert_twins(check, &[("rangesim.camera.rays", 1e-6, 1e-5, 0), ("rangesim.camera.image", 1e-6, 1e-5, 0)]);
+}
+
+/// A wall at x = 1 m with value noise of 1 cm cells and contrast 0.5, seen head-on over 60°
+/// (about 115 × 115 cells). Per pixel tex = intensity·r²/(ρ·cos θ), cos θ = depth/range.
+///
+/// Expected statistics: n = Σ w_c(f)·X_c over the cell's 8 corners, X_c uniform on [0, 1)
+/// (variance 1/12), weights the products of (1 − s, s) per axis with s = 3f² − 2f³. Then
+/// E[n] = 1/2 and Var[n | f] = (1/12)·Π_axes((1 − s)² + s²). On the wall x/scale is a lattice
+/// plane (s_x ∈ {0, 1}: factor 1); along y and z f is uniform, E[(1 − s)² + s²] = 1 − 2·E[s]
+/// + 2·E[s²] = 1 − 1 + 2·13/35 = 26/35. So σ_n = (26/35)/√12 = 0.2144 and, with
+/// tex = 1 + c·(2n − 1), mean tex = 1 and σ_tex = 2c·σ_n = 0.2144 at c = 0.5.
+/// Checked: mean within 2 % of 1, σ within 10 % of 0.2144; both paths; the twin against WGSL.
+/// Without a texture the same wall is ρ·cos θ/r² exactly (σ = 0 after removing cos θ/r²).
+#[test]
+fn camera_noise_texture_statistics() {
+    use rangesim::scene::SurfaceTexture;
+    let rho = 0.6f32;
+    let tris = quad(Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 3.0, 0.0), Vec3::new(0.0, 0.0, 3.0)).to_vec();
+    let mut noisy = material("wall", rho);
+    noisy.texture = SurfaceTexture::Noise { scale_m: 0.01, contrast: 0.5 };
+    let cfg = CameraConfig::from_hfov(400, 400, 60.0);
+    let sigma_expected = (26.0 / 35.0) / 12f64.sqrt();
+    for backend in BACKENDS {
+        let f = render_camera(&world(tris.clone(), vec![0, 0], vec![noisy.clone()], backend), &cfg, Pose::IDENTITY);
+        let tex: Vec<f64> = (0..f.intensity.len())
+            .map(|i| {
+                let (r, cos) = (f.range[i] as f64, (f.depth[i] / f.range[i]) as f64);
+                f.intensity[i] as f64 * r * r / (rho as f64 * cos)
+            })
+            .collect();
+        let n = tex.len() as f64;
+        let mean = tex.iter().sum::<f64>() / n;
+        let sigma = (tex.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / n).sqrt();
+        eprintln!("{backend:?}: noise tex mean {mean:.4}, σ {sigma:.4} (expected 1, {sigma_expected:.4})");
+        assert!((mean - 1.0).abs() < 0.02, "{backend:?}: mean tex {mean}");
+        assert!(
+            sigma > 0.1 && (sigma / sigma_expected - 1.0).abs() < 0.1,
+            "{backend:?}: σ {sigma} vs {sigma_expected}"
+        );
+
+        let plain =
+            render_camera(&world(tris.clone(), vec![0, 0], vec![material("wall", rho)], backend), &cfg, Pose::IDENTITY);
+        for i in 0..plain.intensity.len() {
+            let (r, cos) = (plain.range[i], plain.depth[i] / plain.range[i]);
+            let want = rho * cos / (r * r);
+            assert!((plain.intensity[i] - want).abs() <= 1e-5 * want, "{backend:?} untextured pixel {i}");
+        }
+    }
+    let (w, check) = checked_world_of(rangesim::scene::Scene {
+        triangles: tris,
+        material: vec![0, 0],
+        object: vec![0, 0],
+        materials: vec![noisy],
+        uv: Vec::new(),
+    });
+    render_camera(&w, &CameraConfig::from_hfov(128, 96, 60.0), Pose::IDENTITY);
+    assert_twins(check, &[("rangesim.camera.rays", 1e-6, 1e-5, 0), ("rangesim.camera.image", 1e-6, 1e-5, 0)]);
+}

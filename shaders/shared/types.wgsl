@@ -59,8 +59,12 @@ struct Material {
     transmission: f32,
     acoustic_reflectivity: f32,
     acoustic_roughness: f32,
-    _pad: vec2<f32>,
+    // Index into `textures` (shared/texture.wgsl), or NO_TEXTURE.
+    texture: u32,
+    _pad: f32,
 }
+
+const NO_TEXTURE: u32 = 0xffffffffu;
 
 const NO_HIT: u32 = 0xffffffffu;
 

@@ -15,17 +15,20 @@
 
 mod check;
 
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use bytemuck::Zeroable;
 
 pub use check::{PassDiff, TwinCheck};
 
 use crate::cast::Caster;
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
-use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay};
+
+use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuTexture, TEXTURE_IMAGE, TEXTURE_NOISE};
 use crate::gpu::Gpu;
 use crate::rays::{Layout, Query};
-use crate::scene::Scene;
+use crate::scene::{LumaTexture, Scene, SurfaceTexture};
 
 /// Most bytes one host binding may hold (bounds what one pass allocates).
 pub const HOST_BINDING_BYTES: u64 = 1 << 30;
@@ -405,21 +408,84 @@ fn run_twin<'a>(pass: &Pass, group: &Group, words: impl Iterator<Item = &'a mut 
     (pass.cpu)(n, &mut bindings);
 }
 
-/// Per-scene buffers the sensor passes read: materials and the object of each triangle.
+/// Per-scene buffers the sensor passes read: materials, the object of each triangle, and the
+/// camera's textures (`shaders/shared/texture.wgsl`). Each is at least one element long (a
+/// binding cannot be empty), so a scene without textures pays a few bytes.
 pub struct SceneBuffers {
     /// `array<Material>`, indexed by `Hit.material`.
     pub materials: Buffer,
     /// `array<u32>`: object index of each triangle, indexed by `Hit.prim`.
     pub prim_object: Buffer,
+    /// `array<Texture>`, indexed by `Material.texture`.
+    pub textures: Buffer,
+    /// `array<f32>`: every image texture's texels, row by row (`Texture.offset`).
+    pub texels: Buffer,
+    /// `array<vec2<f32>>`: three texture coordinates per triangle (`3·Hit.prim + corner`);
+    /// one zero pair when no material has an image texture.
+    pub prim_uv: Buffer,
 }
 
 impl SceneBuffers {
-    /// `scene`'s materials and per-triangle objects on `engine`.
+    /// `scene`'s materials, per-triangle objects and textures on `engine`.
     pub fn new(engine: &Engine, scene: &Scene) -> SceneBuffers {
-        let mats: Vec<GpuMaterial> = scene.materials.iter().map(GpuMaterial::from).collect();
+        let (mats, textures, texels) = texture_tables(scene);
+        let uv: Vec<[f32; 2]> = scene.uv.iter().flatten().copied().collect();
+        let or_one = |v: &[u8], n: usize| if v.is_empty() { vec![0u8; n] } else { v.to_vec() };
         SceneBuffers {
             materials: engine.storage_init("rangesim.materials", bytemuck::cast_slice(&mats)),
             prim_object: engine.storage_init("rangesim.prim_object", bytemuck::cast_slice(&scene.object)),
+            textures: engine.storage_init(
+                "rangesim.textures",
+                &or_one(bytemuck::cast_slice(&textures), std::mem::size_of::<GpuTexture>()),
+            ),
+            texels: engine.storage_init("rangesim.texels", &or_one(bytemuck::cast_slice(&texels), 4)),
+            prim_uv: engine.storage_init("rangesim.prim_uv", &or_one(bytemuck::cast_slice(&uv), 8)),
         }
     }
+}
+
+/// The GPU materials with their texture indices, the texture table and the texels of every
+/// image (each image once, however many materials share it).
+pub fn texture_tables(scene: &Scene) -> (Vec<GpuMaterial>, Vec<GpuTexture>, Vec<f32>) {
+    let mut textures: Vec<GpuTexture> = Vec::new();
+    let mut texels: Vec<f32> = Vec::new();
+    let mut images: Vec<(&Arc<LumaTexture>, u32)> = Vec::new();
+    let mats = scene
+        .materials
+        .iter()
+        .map(|m| {
+            let mut g = GpuMaterial::from(m);
+            let t = match &m.texture {
+                SurfaceTexture::None => return g,
+                SurfaceTexture::Noise { scale_m, contrast } => {
+                    GpuTexture { kind: TEXTURE_NOISE, scale: *scale_m, contrast: *contrast, ..GpuTexture::zeroed() }
+                }
+                SurfaceTexture::Image(img) => {
+                    let offset = match images.iter().find(|(p, _)| Arc::ptr_eq(p, img)) {
+                        Some(&(_, o)) => o,
+                        None => {
+                            let o = texels.len() as u32;
+                            texels.extend_from_slice(&img.texels);
+                            images.push((img, o));
+                            o
+                        }
+                    };
+                    GpuTexture {
+                        kind: TEXTURE_IMAGE,
+                        width: img.width,
+                        height: img.height,
+                        offset,
+                        wrap_s: img.wrap_s as u32,
+                        wrap_t: img.wrap_t as u32,
+                        scale: 0.0,
+                        contrast: 0.0,
+                    }
+                }
+            };
+            g.texture = textures.len() as u32;
+            textures.push(t);
+            g
+        })
+        .collect();
+    (mats, textures, texels)
 }

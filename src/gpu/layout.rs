@@ -96,8 +96,39 @@ pub struct GpuMaterial {
     pub acoustic_reflectivity: f32,
     /// Acoustic roughness, 0..1.
     pub acoustic_roughness: f32,
+    /// Index into the scene's `textures`, or [`NO_TEXTURE`] (uniform ρ).
+    pub texture: u32,
     /// Padding to 32 bytes.
-    pub _pad: [f32; 2],
+    pub _pad: f32,
+}
+
+/// `GpuMaterial::texture` of an untextured material.
+pub const NO_TEXTURE: u32 = u32::MAX;
+/// `GpuTexture::kind` of a luminance image sampled at the hit's UV.
+pub const TEXTURE_IMAGE: u32 = 1;
+/// `GpuTexture::kind` of value noise of the world-space hit point.
+pub const TEXTURE_NOISE: u32 = 2;
+
+/// A material's texture. WGSL twin: `Texture` in `shaders/shared/texture.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuTexture {
+    /// [`TEXTURE_IMAGE`] or [`TEXTURE_NOISE`].
+    pub kind: u32,
+    /// Image width, texels (0 for noise).
+    pub width: u32,
+    /// Image height, texels (0 for noise).
+    pub height: u32,
+    /// Index of the image's first texel in `texels` (row 0 at the top).
+    pub offset: u32,
+    /// Wrap along u: 0 repeat, 1 clamp to edge, 2 mirrored repeat ([`crate::scene::Wrap`]).
+    pub wrap_s: u32,
+    /// Wrap along v, as `wrap_s`.
+    pub wrap_t: u32,
+    /// Noise lattice cell size, m.
+    pub scale: f32,
+    /// Noise contrast, 0..1.
+    pub contrast: f32,
 }
 
 impl From<&crate::scene::Material> for GpuMaterial {
@@ -109,7 +140,8 @@ impl From<&crate::scene::Material> for GpuMaterial {
             transmission: m.transmission,
             acoustic_reflectivity: m.acoustic_reflectivity,
             acoustic_roughness: m.acoustic_roughness,
-            _pad: [0.0; 2],
+            texture: NO_TEXTURE,
+            _pad: 0.0,
         }
     }
 }

@@ -2,11 +2,12 @@
 //! embedded in the binary, and validated with naga.
 
 /// Shared files, in include order.
-const SHARED: [(&str, &str); 4] = [
+const SHARED: [(&str, &str); 5] = [
     ("shared/types.wgsl", include_str!("../../shaders/shared/types.wgsl")),
     ("shared/rng.wgsl", include_str!("../../shaders/shared/rng.wgsl")),
     ("shared/traverse.wgsl", include_str!("../../shaders/shared/traverse.wgsl")),
     ("shared/projector.wgsl", include_str!("../../shaders/shared/projector.wgsl")),
+    ("shared/texture.wgsl", include_str!("../../shaders/shared/texture.wgsl")),
 ];
 
 /// A top-level shader: name and which shared files it includes.
@@ -69,7 +70,7 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource {
         name: "camera.wgsl",
         body: include_str!("../../shaders/camera.wgsl"),
-        includes: &["shared/types.wgsl"],
+        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/texture.wgsl"],
     },
 ];
 

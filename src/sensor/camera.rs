@@ -17,7 +17,11 @@
 //! | `min_range_m` | m | 0 | ≥ 0 |
 //! | `max_range_m` | m | 100 | > `min_range_m` |
 //!
-//! Intensity is ρ·|cos θ|·(1 m / r)²: a white Lambertian wall facing the camera at 1 m is 1.
+//! Intensity is albedo·|cos θ|·(1 m / r)²: a white, untextured Lambertian wall facing the
+//! camera at 1 m is 1. The albedo is ρ·tex (`shaders/shared/texture.wgsl`): the material's
+//! mean reflectivity ρ times its texture, normalised to a mean of 1: the glTF base-colour
+//! texture's linear luminance sampled bilinearly at the hit's UV (the sampler's wrap modes
+//! honoured), or value noise (`[material."X"] texture = "noise"`); tex = 1 when untextured.
 //! Files per frame: `depth.exr`, `depth_mm.png` (16-bit millimetres, 0 = invalid),
 //! `range.exr`, `intensity.exr`, `intensity.png` (16-bit, 0..1 → 0..65535), `normal.exr`
 //! (optical frame), `material.png` and `object.png` (16-bit, index + 1, 0 = no hit),
@@ -263,7 +267,17 @@ impl Camera {
         let n = band_rows as u64 * cfg.width as u64;
         let layout = engine.layout(
             "rangesim.camera",
-            &[Binding::Uniform, Binding::ReadWrite, Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite],
+            &[
+                Binding::Uniform,
+                Binding::ReadWrite,
+                Binding::Read,
+                Binding::Read,
+                Binding::Read,
+                Binding::ReadWrite,
+                Binding::Read,
+                Binding::Read,
+                Binding::Read,
+            ],
         );
         let module = engine.shader("camera.wgsl");
         Camera {
@@ -298,7 +312,17 @@ impl Camera {
         let bind = engine.bind(
             "rangesim.camera",
             &self.layout,
-            &[&self.params, &self.rays, &self.hits, &ctx.scene.materials, &ctx.scene.prim_object, &self.pixels],
+            &[
+                &self.params,
+                &self.rays,
+                &self.hits,
+                &ctx.scene.materials,
+                &ctx.scene.prim_object,
+                &self.pixels,
+                &ctx.scene.textures,
+                &ctx.scene.texels,
+                &ctx.scene.prim_uv,
+            ],
         );
         let mut row = 0;
         while row < h {

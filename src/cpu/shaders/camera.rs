@@ -1,9 +1,10 @@
 //! Twin of `shaders/camera.wgsl`: camera rays with Brown–Conrady distortion, and hits →
-//! depth, range, intensity, normal and labels.
+//! depth, range, intensity (albedo from [`super::texture`]), normal and labels.
 
 use glam::{Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 
+use super::texture::{albedo, TextureData};
 use super::{normalize, v3, xyz};
 use crate::engine::CpuBinding;
 use crate::gpu::layout::{GpuCameraParams, GpuCameraPixel, GpuHit, GpuMaterial, GpuRay, NO_HIT};
@@ -78,6 +79,7 @@ pub fn camera_pixel(
     h: &GpuHit,
     materials: &[GpuMaterial],
     prim_object: &[u32],
+    tex: &TextureData,
 ) -> GpuCameraPixel {
     if h.prim == NO_HIT {
         return GpuCameraPixel {
@@ -95,8 +97,8 @@ pub fn camera_pixel(
     let in_range = range >= cam.min_range && range <= cam.max_range;
     let normal = v3(h.normal);
     let cos_inc = normal.dot(d).abs();
-    let refl = materials[h.material as usize].reflectivity;
-    let intensity = if in_range { refl * cos_inc / (range * range) } else { 0.0 };
+    let rho = albedo(tex, materials, h, v3(ray.origin) + h.t * d);
+    let intensity = if in_range { rho * cos_inc / (range * range) } else { 0.0 };
     let n = Vec3::new(normal.dot(xyz(cam.axis_x)), normal.dot(xyz(cam.axis_y)), normal.dot(xyz(cam.axis_z)));
     GpuCameraPixel {
         depth: classify(cam, depth),
@@ -108,9 +110,13 @@ pub fn camera_pixel(
     }
 }
 
-/// `make_image`: bindings (params, rays, hits, materials, prim_object, pixels).
+/// `make_image`: bindings (params, rays, hits, materials, prim_object, pixels, textures,
+/// texels, prim_uv).
 pub fn make_image(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, hits, materials, prim_object, pixels] = b else { panic!("camera group has 6 bindings") };
+    let [params, rays, hits, materials, prim_object, pixels, textures, texels, prim_uv] = b else {
+        panic!("camera group has 9 bindings")
+    };
+    let tex = TextureData::from_bindings(textures, texels, prim_uv);
     let cam: GpuCameraParams = params.uniform();
     let count = (cam.band[1] * cam.width) as usize;
     let (rays, hits) = (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count]);
@@ -118,5 +124,5 @@ pub fn make_image(_n: u32, b: &mut [CpuBinding]) {
     pixels.slice_mut::<GpuCameraPixel>()[..count]
         .par_iter_mut()
         .zip(rays.par_iter().zip(hits))
-        .for_each(|(p, (r, h))| *p = camera_pixel(&cam, r, h, materials, prim_object));
+        .for_each(|(p, (r, h))| *p = camera_pixel(&cam, r, h, materials, prim_object, &tex));
 }

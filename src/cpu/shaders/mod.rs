@@ -44,6 +44,7 @@ pub mod light_striper;
 pub mod projector;
 pub mod sonar;
 pub mod structured_light;
+pub mod texture;
 pub mod tof;
 
 use glam::Vec3;
