@@ -53,25 +53,6 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     rays[i] = Ray(sl.origin.xyz, 0.0, d, f32_inf());
 }
 
-// Bilinear sample of the pattern at projector pixel coordinates (u, v) (centres at +0.5);
-// 0 outside the projector's image.
-fn sample_pattern(u: f32, v: f32) -> f32 {
-    let x = u - 0.5;
-    let y = v - 0.5;
-    if x < 0.0 || y < 0.0 || x > f32(sl.width - 1u) || y > f32(sl.height - 1u) {
-        return 0.0;
-    }
-    let x0 = u32(floor(x));
-    let y0 = u32(floor(y));
-    let x1 = min(x0 + 1u, sl.width - 1u);
-    let y1 = min(y0 + 1u, sl.height - 1u);
-    let fx = x - f32(x0);
-    let fy = y - f32(y0);
-    let top = mix(pattern[y0 * sl.width + x0], pattern[y0 * sl.width + x1], fx);
-    let bottom = mix(pattern[y1 * sl.width + x0], pattern[y1 * sl.width + x1], fx);
-    return mix(top, bottom, fy);
-}
-
 @compute @workgroup_size(64)
 fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = linear_index(gid, groups);
@@ -91,7 +72,7 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
             let v = f.y * dot(q, sl.axis_y.xyz) / zp + f.w;
             let dist2 = dot(q, q);
             let cos_p = abs(dot(h.normal, q)) / sqrt(dist2);
-            signal = sl.gain * sample_pattern(u, v) * materials[h.material].reflectivity * cos_p / dist2 * (tp.x * tp.y);
+            signal = sl.gain * sample_pattern(u, v, sl.width, sl.height) * materials[h.material].reflectivity * cos_p / dist2 * (tp.x * tp.y);
         }
     }
     let key = rng_key(sl.seed, sl.frame, sl.sensor, i);
@@ -110,5 +91,5 @@ fn make_reference(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
     }
     let u = f32(i % sl.width) + 0.5;
     let v = f32(i / sl.width) + 0.5;
-    reference[i] = sample_pattern(u - sl.fb / sl.ref_z, v);
+    reference[i] = sample_pattern(u - sl.fb / sl.ref_z, v, sl.width, sl.height);
 }

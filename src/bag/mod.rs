@@ -242,6 +242,17 @@ pub fn xyz_cloud(header: Header, points: impl Iterator<Item = [f32; 3]>) -> msgs
     point_cloud(header, &[("x", 0, msgs::FLOAT32), ("y", 4, msgs::FLOAT32), ("z", 8, msgs::FLOAT32)], 12, data)
 }
 
+/// The cloud of a depth image's finite pixels back-projected through `k` (z along the optical
+/// axis), in the image's optical frame.
+pub fn depth_cloud(header: Header, depth: &ImageF32, k: &Intrinsics) -> msgs::PointCloud2 {
+    let points = depth.data.iter().enumerate().map(|(i, &z)| {
+        let (u, v) = ((i as u32 % depth.width) as f64 + 0.5, (i as u32 / depth.width) as f64 + 0.5);
+        let z = z as f64;
+        [((u - k.cx) / k.fx * z) as f32, ((v - k.cy) / k.fy * z) as f32, z as f32]
+    });
+    xyz_cloud(header, points)
+}
+
 /// A sensor's frames for `/tf_static`: its name, its mount on the rig, and its own child frames
 /// (name, pose in the sensor's frame).
 pub type SensorFrames = (String, Pose, Vec<(String, Pose)>);

@@ -2,12 +2,13 @@
 //! embedded in the binary, and validated with naga.
 
 /// Shared files, in include order.
-const SHARED: [(&str, &str); 5] = [
+const SHARED: [(&str, &str); 6] = [
     ("shared/types.wgsl", include_str!("../../shaders/shared/types.wgsl")),
     ("shared/rng.wgsl", include_str!("../../shaders/shared/rng.wgsl")),
     ("shared/traverse.wgsl", include_str!("../../shaders/shared/traverse.wgsl")),
     ("shared/projector.wgsl", include_str!("../../shaders/shared/projector.wgsl")),
     ("shared/texture.wgsl", include_str!("../../shaders/shared/texture.wgsl")),
+    ("shared/pattern.wgsl", include_str!("../../shaders/shared/pattern.wgsl")),
 ];
 
 /// A top-level shader: name and which shared files it includes.
@@ -40,7 +41,7 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource {
         name: "structured_light.wgsl",
         body: include_str!("../../shaders/structured_light.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
+        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/pattern.wgsl"],
     },
     ShaderSource {
         name: "block_match.wgsl",

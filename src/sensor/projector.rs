@@ -21,6 +21,7 @@
 
 use glam::Vec3;
 
+use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::cpu::shaders::projector as twin;
 use crate::engine::{BindLayout, Buffer, Engine, Group, Pass};
 use crate::error::{Error, Result};
@@ -163,4 +164,29 @@ impl ProjectorCasts {
         }
         Ok(())
     }
+}
+
+/// A projected dot pattern of `width` × `height` projector pixels (row-major): `density` dots
+/// per pixel at seeded uniform positions, each a Gaussian of FWHM `dot_size_px`, clamped to 1.
+pub fn dot_pattern(width: u32, height: u32, density: f64, dot_size_px: f64, seed: u32, sensor: u32) -> Vec<f32> {
+    let (w, h) = (width as usize, height as usize);
+    let mut p = vec![0f32; w * h];
+    let dots = (density * (w * h) as f64).round() as u32;
+    let key = rng_key(seed, 0, sensor, 0x5eed);
+    let sigma = dot_size_px / 2.3548;
+    let reach = (3.0 * sigma).ceil() as i64;
+    for k in 0..dots {
+        let x = rng_uniform(key, 2 * k) as f64 * w as f64;
+        let y = rng_uniform(key, 2 * k + 1) as f64 * h as f64;
+        for py in (y as i64 - reach).max(0)..=(y as i64 + reach).min(h as i64 - 1) {
+            for px in (x as i64 - reach).max(0)..=(x as i64 + reach).min(w as i64 - 1) {
+                let dx = px as f64 + 0.5 - x;
+                let dy = py as f64 + 0.5 - y;
+                let v = (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp();
+                let cell = &mut p[py as usize * w + px as usize];
+                *cell = (*cell + v as f32).min(1.0);
+            }
+        }
+    }
+    p
 }

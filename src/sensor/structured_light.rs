@@ -39,7 +39,6 @@ use serde::Deserialize;
 
 use crate::bag;
 use crate::config::Ctx;
-use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::cpu::shaders::structured_light as twin;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
@@ -47,7 +46,7 @@ use crate::gpu::context::Binding;
 use crate::gpu::layout::GpuSlParams;
 use crate::output::{png, ImageF32, ImageU16, Product};
 use crate::sensor::block_match::{BlockMatchConfig, BlockMatcher, MAX_DISPARITIES};
-use crate::sensor::projector::{ProjectorCasts, MAX_LAYERS};
+use crate::sensor::projector::{dot_pattern, ProjectorCasts, MAX_LAYERS};
 use crate::sensor::{Capture, FrameCtx, Sensor, SensorConfig};
 
 #[derive(Debug, Default, Deserialize)]
@@ -297,29 +296,9 @@ impl StructuredLightConfig {
         Ok(c)
     }
 
-    /// The projected dot pattern (projector pixels, row-major): `dot_density` dots per pixel at
-    /// seeded uniform positions, each a Gaussian of FWHM `dot_size_px`, clamped to 1.
+    /// The projected dot pattern: [`dot_pattern`] at the camera's size.
     pub fn pattern(&self, seed: u32, sensor: u32) -> Vec<f32> {
-        let (w, h) = (self.width as usize, self.height as usize);
-        let mut p = vec![0f32; w * h];
-        let dots = (self.dot_density * (w * h) as f64).round() as u32;
-        let key = rng_key(seed, 0, sensor, 0x5eed);
-        let sigma = self.dot_size_px / 2.3548;
-        let reach = (3.0 * sigma).ceil() as i64;
-        for k in 0..dots {
-            let x = rng_uniform(key, 2 * k) as f64 * w as f64;
-            let y = rng_uniform(key, 2 * k + 1) as f64 * h as f64;
-            for py in (y as i64 - reach).max(0)..=(y as i64 + reach).min(h as i64 - 1) {
-                for px in (x as i64 - reach).max(0)..=(x as i64 + reach).min(w as i64 - 1) {
-                    let dx = px as f64 + 0.5 - x;
-                    let dy = py as f64 + 0.5 - y;
-                    let v = (-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp();
-                    let cell = &mut p[py as usize * w + px as usize];
-                    *cell = (*cell + v as f32).min(1.0);
-                }
-            }
-        }
-        p
+        dot_pattern(self.width, self.height, self.dot_density, self.dot_size_px, seed, sensor)
     }
 }
 
@@ -501,13 +480,7 @@ impl Sensor for StructuredLight {
             topics.push("depth/image_raw", &bag::image_u16(topics.header("_optical"), &depth_mm, "16UC1"));
             topics.push("depth/camera_info", &info);
             topics.push("ir/image_raw", &bag::image_u16(topics.header("_optical"), &ir, "mono16"));
-            let k = &self.cfg;
-            let points = depth.data.iter().enumerate().map(|(i, &z)| {
-                let (u, v) = ((i as u32 % width) as f64 + 0.5, (i as u32 / width) as f64 + 0.5);
-                let z = z as f64;
-                [((u - k.cx) / k.fx * z) as f32, ((v - k.cy) / k.fy * z) as f32, z as f32]
-            });
-            topics.push("points", &bag::xyz_cloud(topics.header("_optical"), points));
+            topics.push("points", &bag::depth_cloud(topics.header("_optical"), &depth, &self.cfg.intrinsics()));
         }
         let products = vec![
             Product::Png16 { kind: "ir".into(), image: ir },

@@ -623,12 +623,7 @@ impl Sensor for Tof {
             topics.push("depth/camera_info", &info);
             let ir = png::to_u16_scaled(&amplitude, 1.0);
             topics.push("ir/image_raw", &bag::image_u16(topics.header("_optical"), &ir, "mono16"));
-            let points = depth.data.iter().enumerate().map(|(i, &z)| {
-                let (u, v) = ((i as u32 % width) as f64 + 0.5, (i as u32 / width) as f64 + 0.5);
-                let z = z as f64;
-                [((u - k.cx) / k.fx * z) as f32, ((v - k.cy) / k.fy * z) as f32, z as f32]
-            });
-            topics.push("points", &bag::xyz_cloud(topics.header("_optical"), points));
+            topics.push("points", &bag::depth_cloud(topics.header("_optical"), &depth, &k.intrinsics()));
         }
         let products = vec![
             Product::PngRgb { kind: "depth".into(), image: preview },

@@ -111,3 +111,30 @@ pub fn shadow_layer(_n: u32, b: &mut [CpuBinding]) {
             s.tmax = 0.0;
         });
 }
+
+/// WGSL's `mix(a, b, t)`: `a·(1 − t) + b·t`.
+#[inline(always)]
+fn mix(a: f32, b: f32, t: f32) -> f32 {
+    a * (1.0 - t) + b * t
+}
+
+/// Bilinear sample of the `width` × `height` pattern at projector pixel coordinates (u, v), as
+/// `sample_pattern` in `shaders/shared/pattern.wgsl`.
+#[inline]
+pub fn sample_pattern(pattern: &[f32], width: u32, height: u32, u: f32, v: f32) -> f32 {
+    let x = u - 0.5;
+    let y = v - 0.5;
+    if x < 0.0 || y < 0.0 || x > (width - 1) as f32 || y > (height - 1) as f32 {
+        return 0.0;
+    }
+    let x0 = x.floor() as u32;
+    let y0 = y.floor() as u32;
+    let x1 = (x0 + 1).min(width - 1);
+    let y1 = (y0 + 1).min(height - 1);
+    let fx = x - x0 as f32;
+    let fy = y - y0 as f32;
+    let p = |x: u32, y: u32| pattern[(y * width + x) as usize];
+    let top = mix(p(x0, y0), p(x1, y0), fx);
+    let bottom = mix(p(x0, y1), p(x1, y1), fx);
+    mix(top, bottom, fy)
+}

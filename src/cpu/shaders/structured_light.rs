@@ -4,6 +4,7 @@
 
 use rayon::prelude::*;
 
+use super::projector::sample_pattern;
 use super::{normalize, v3, xyz, LANES};
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::CpuBinding;
@@ -23,33 +24,6 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
     });
 }
 
-/// WGSL's `mix(a, b, t)`: `a·(1 − t) + b·t`.
-#[inline(always)]
-fn mix(a: f32, b: f32, t: f32) -> f32 {
-    a * (1.0 - t) + b * t
-}
-
-/// Bilinear sample of the pattern at projector pixel coordinates (u, v), as `sample_pattern`.
-#[inline]
-pub fn sample_pattern(sl: &GpuSlParams, pattern: &[f32], u: f32, v: f32) -> f32 {
-    let x = u - 0.5;
-    let y = v - 0.5;
-    if x < 0.0 || y < 0.0 || x > (sl.width - 1) as f32 || y > (sl.height - 1) as f32 {
-        return 0.0;
-    }
-    let x0 = x.floor() as u32;
-    let y0 = y.floor() as u32;
-    let x1 = (x0 + 1).min(sl.width - 1);
-    let y1 = (y0 + 1).min(sl.height - 1);
-    let fx = x - x0 as f32;
-    let fy = y - y0 as f32;
-    let w = sl.width;
-    let p = |x: u32, y: u32| pattern[(y * w + x) as usize];
-    let top = mix(p(x0, y0), p(x1, y0), fx);
-    let bottom = mix(p(x0, y1), p(x1, y1), fx);
-    mix(top, bottom, fy)
-}
-
 /// The IR signal of a pixel before ambient and noise: pattern × reflectivity × cos / d² × the
 /// transmission of both paths (`tp`).
 #[inline]
@@ -65,7 +39,10 @@ fn signal(sl: &GpuSlParams, ray: &GpuRay, h: &GpuHit, tp: [f32; 2], materials: &
             let v = f[1] * q.dot(xyz(sl.axis_y)) / zp + f[3];
             let dist2 = q.dot(q);
             let cos_p = v3(h.normal).dot(q).abs() / dist2.sqrt();
-            signal = sl.gain * sample_pattern(sl, pattern, u, v) * materials[h.material as usize].reflectivity * cos_p
+            signal = sl.gain
+                * sample_pattern(pattern, sl.width, sl.height, u, v)
+                * materials[h.material as usize].reflectivity
+                * cos_p
                 / dist2
                 * (tp[0] * tp[1]);
         }
@@ -190,7 +167,7 @@ pub fn make_reference(_n: u32, b: &mut [CpuBinding]) {
         let i = i as u32;
         let u = (i % sl.width) as f32 + 0.5;
         let v = (i / sl.width) as f32 + 0.5;
-        *r = sample_pattern(&sl, pattern, u - sl.fb / sl.ref_z, v);
+        *r = sample_pattern(pattern, sl.width, sl.height, u - sl.fb / sl.ref_z, v);
     });
 }
 
