@@ -413,3 +413,32 @@ fn tof_structs_match() {
         ]
     );
 }
+
+#[test]
+fn stereo_structs_match() {
+    check!(
+        "stereo.wgsl",
+        "StereoParams",
+        GpuStereoParams,
+        [
+            ("axis_x", axis_x),
+            ("axis_y", axis_y),
+            ("axis_z", axis_z),
+            ("origin", origin),
+            ("projector", projector),
+            ("intrinsics", intrinsics),
+            ("width", width),
+            ("height", height),
+            ("camera", camera),
+            ("projector_on", projector_on),
+            ("seed", seed),
+            ("frame", frame),
+            ("sensor", sensor),
+            ("ambient", ambient),
+            ("gain", gain),
+            ("read_noise", read_noise),
+            ("shot_k", shot_k),
+            ("lr_max", lr_max),
+        ]
+    );
+}

@@ -91,6 +91,21 @@ pub struct SceneFigures {
     /// Kinect v2 time-of-flight frames/s at 512 × 424 (2 × 2 sub-rays, glass layers, 4
     /// multipath samples, taps, unwrapping) per path.
     pub tof_fps: Vec<(String, f64)>,
+    /// Stereo pairs (both cameras' rays through glass, images, two block matches, the
+    /// left-right check) frames/s per path: the D435 at 848 × 480 with its projector, and the
+    /// passive generic pair at 1280 × 720.
+    pub stereo_fps: Vec<StereoFigures>,
+}
+
+/// One stereo workload on one path.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct StereoFigures {
+    /// The preset.
+    pub preset: String,
+    /// Path name ([`PATHS`]).
+    pub backend: String,
+    /// Frames per second.
+    pub fps: f64,
 }
 
 /// One lidar workload.
@@ -241,6 +256,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     let sonar_pings_per_s = sonar_figures(&paths, repeat)?;
     let structured_light_fps = structured_light_figures(&paths, repeat)?;
     let tof_fps = tof_figures(&paths, repeat)?;
+    let stereo_fps = stereo_figures(&paths, repeat)?;
     let render_fps = vec![
         (PATHS[0].to_string(), fps(Engine::Gpu(gpu), Backend::Gpu)?),
         (PATHS[1].to_string(), fps(Engine::Gpu(gpu), Backend::Cpu)?),
@@ -260,6 +276,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         sonar_pings_per_s,
         structured_light_fps,
         tof_fps,
+        stereo_fps,
     })
 }
 
@@ -288,6 +305,19 @@ fn tof_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String, f64)>> {
     use crate::sensor::tof::{Tof, TofConfig};
     let make = |e: Engine| Tof::new(e, TofConfig::kinect_v2());
     Ok(per_second(per_path(paths, repeat, make, |tof, ctx| tof.render(ctx))?))
+}
+
+/// Frames/s of the two stereo presets (`realsense_d435` with its projector, `generic` passive).
+fn stereo_figures(paths: &[Path3], repeat: u32) -> Result<Vec<StereoFigures>> {
+    use crate::sensor::stereo::{Stereo, StereoConfig};
+    let mut out = Vec::new();
+    for cfg in [StereoConfig::realsense_d435(), StereoConfig::generic()] {
+        let make = |e: Engine| Stereo::new(e, cfg.clone());
+        for (backend, fps) in per_second(per_path(paths, repeat, make, |s, ctx| s.render(ctx))?) {
+            out.push(StereoFigures { preset: cfg.preset.clone(), backend, fps });
+        }
+    }
+    Ok(out)
 }
 
 /// Pings/s of a Polaroid 24-ring (4096 rays per transducer, 3 bounces, simultaneous firing).
@@ -545,5 +575,12 @@ fn format_scene(s: &mut String, f: &SceneFigures) {
     row(s, "sonar 24-ring x4096 rays x3 bounces", "pings/s", &f.sonar_pings_per_s);
     row(s, "structured light 640x480 (Kinect v1)", "frames/s", &f.structured_light_fps);
     row(s, "time of flight 512x424 (Kinect v2)", "frames/s", &f.tof_fps);
+    for (preset, what) in
+        [("realsense_d435", "stereo 848x480 (D435, projector)"), ("generic", "stereo 1280x720 (generic, passive)")]
+    {
+        let v: Vec<(String, f64)> =
+            f.stereo_fps.iter().filter(|r| r.preset == preset).map(|r| (r.backend.clone(), r.fps)).collect();
+        row(s, what, "frames/s", &v);
+    }
     row(s, &format!("render, end to end (auto: {})", f.auto_path), "frames/s", &f.render_fps);
 }

@@ -69,6 +69,11 @@ pub const SHADERS: &[ShaderSource] = &[
         includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl"],
     },
     ShaderSource {
+        name: "stereo.wgsl",
+        body: include_str!("../../shaders/stereo.wgsl"),
+        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/pattern.wgsl", "shared/texture.wgsl"],
+    },
+    ShaderSource {
         name: "camera.wgsl",
         body: include_str!("../../shaders/camera.wgsl"),
         includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/texture.wgsl"],

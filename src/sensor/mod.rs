@@ -11,6 +11,7 @@ pub mod light_striper;
 pub mod odometry;
 pub mod projector;
 pub mod sonar;
+pub mod stereo;
 pub mod structured_light;
 pub mod tof;
 pub mod transducers;
@@ -27,7 +28,7 @@ use crate::pose::{Pose, Trajectory};
 
 /// Every `kind` the scene file accepts.
 pub const KINDS: &[&str] =
-    &["camera", "lidar", "sonar", "structured_light", "tof", "light_striper", "ir_proximity", "odometry"];
+    &["camera", "lidar", "sonar", "structured_light", "tof", "stereo", "light_striper", "ir_proximity", "odometry"];
 
 /// A sensor's validated configuration (parsed before any GPU work, so bad input fails fast).
 pub trait SensorConfig: Debug + Send + Sync {
@@ -146,6 +147,7 @@ pub fn parse_config(kind: &str, table: toml::Table, ctx: &Ctx) -> Result<Box<dyn
         "sonar" => Ok(Box::new(sonar::SonarConfig::parse(table, ctx)?)),
         "structured_light" => Ok(Box::new(structured_light::StructuredLightConfig::parse(table, ctx)?)),
         "tof" => Ok(Box::new(tof::TofConfig::parse(table, ctx)?)),
+        "stereo" => Ok(Box::new(stereo::StereoConfig::parse(table, ctx)?)),
         "light_striper" => Ok(Box::new(light_striper::LightStriperConfig::parse(table, ctx)?)),
         "ir_proximity" => Ok(Box::new(ir_proximity::IrProximityConfig::parse(table, ctx)?)),
         "odometry" => Ok(Box::new(odometry::OdometryConfig::parse(table, ctx)?)),

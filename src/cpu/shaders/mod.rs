@@ -43,6 +43,7 @@ pub mod lidar;
 pub mod light_striper;
 pub mod projector;
 pub mod sonar;
+pub mod stereo;
 pub mod structured_light;
 pub mod texture;
 pub mod tof;

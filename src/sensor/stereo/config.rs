@@ -1,0 +1,365 @@
+//! The stereo pair's parameters: presets, scene-file keys and their checks (the table is in the
+//! module doc of [`crate::sensor::stereo`]).
+
+use serde::Deserialize;
+
+use crate::bag::Intrinsics;
+use crate::config::Ctx;
+use crate::error::Result;
+use crate::sensor::block_match::BlockMatchConfig;
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StereoKeys {
+    preset: Option<String>,
+    width: Option<u32>,
+    height: Option<u32>,
+    fx: Option<f64>,
+    hfov_deg: Option<f64>,
+    fy: Option<f64>,
+    cx: Option<f64>,
+    cy: Option<f64>,
+    baseline_m: Option<f64>,
+    min_depth_m: Option<f64>,
+    max_depth_m: Option<f64>,
+    window: Option<u32>,
+    subpixel: Option<u32>,
+    disparity_min_px: Option<i32>,
+    disparity_max_px: Option<i32>,
+    ncc_min: Option<f64>,
+    ncc_margin: Option<f64>,
+    texture_min: Option<f64>,
+    lr_max_px: Option<f64>,
+    ambient: Option<f64>,
+    read_noise: Option<f64>,
+    shot_k: Option<f64>,
+    projector: Option<bool>,
+    projector_offset_m: Option<f64>,
+    dot_density: Option<f64>,
+    dot_size_px: Option<f64>,
+    gain: Option<f64>,
+    layers: Option<u32>,
+}
+
+/// Validated stereo parameters (see the module doc of [`crate::sensor::stereo`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StereoConfig {
+    /// The preset the values started from.
+    pub preset: String,
+    /// Both cameras' pinhole model (rectified: the same intrinsics, no distortion).
+    pub width: u32,
+    /// Image rows.
+    pub height: u32,
+    /// Focal length, px.
+    pub fx: f64,
+    /// Vertical focal length, px.
+    pub fy: f64,
+    /// Principal point, px (pixel centres at +0.5).
+    pub cx: f64,
+    /// Principal point row, px.
+    pub cy: f64,
+    /// Distance from the left camera to the right one along image right (optical +x), m.
+    pub baseline_m: f64,
+    /// Reported depth range, m.
+    pub min_depth_m: f64,
+    /// Farthest reported depth, m.
+    pub max_depth_m: f64,
+    /// Matching window, px (odd).
+    pub window: u32,
+    /// Disparity steps per pixel the sub-pixel fit is quantised to.
+    pub subpixel: u32,
+    /// Disparities searched, px (left pixel x matches right pixel x − d).
+    pub disparity_min_px: i32,
+    /// Largest disparity searched, px.
+    pub disparity_max_px: i32,
+    /// Least normalised cross-correlation of a match.
+    pub ncc_min: f64,
+    /// Least lead of the best correlation over the runner-up (two or more pixels away).
+    pub ncc_margin: f64,
+    /// Least standard deviation of the left window (image units): weaker texture is invalid.
+    pub texture_min: f64,
+    /// Largest disagreement of the left-to-right and right-to-left disparities, px.
+    pub lr_max_px: f64,
+    /// Image value of a white Lambertian surface in the ambient light.
+    pub ambient: f64,
+    /// Read-noise σ, image units.
+    pub read_noise: f64,
+    /// Shot noise: σ² = shot_k · signal.
+    pub shot_k: f64,
+    /// Whether the dot projector is on (active stereo).
+    pub projector: bool,
+    /// The projector's place from the left camera along image right, m.
+    pub projector_offset_m: f64,
+    /// Dots per projector pixel.
+    pub dot_density: f64,
+    /// Dot full width at half maximum, projector px.
+    pub dot_size_px: f64,
+    /// Image value of a white wall facing the projector at 1 m under a full dot.
+    pub gain: f64,
+    /// Surfaces per camera ray and per projector ray (continuation through glass).
+    pub layers: u32,
+}
+
+impl StereoConfig {
+    /// A passive pair: 1280 × 720, 70° horizontal field of view (fx 914 px), 12 cm baseline,
+    /// 0.5–20 m.
+    pub fn generic() -> StereoConfig {
+        let mut c = StereoConfig {
+            preset: "generic".into(),
+            width: 1280,
+            height: 720,
+            fx: 0.0,
+            fy: 0.0,
+            cx: 640.0,
+            cy: 360.0,
+            baseline_m: 0.12,
+            min_depth_m: 0.5,
+            max_depth_m: 20.0,
+            window: 9,
+            subpixel: 16,
+            disparity_min_px: 0,
+            disparity_max_px: 0,
+            ncc_min: 0.6,
+            ncc_margin: 0.02,
+            texture_min: 0.004,
+            lr_max_px: 1.0,
+            ambient: 0.5,
+            read_noise: 0.002,
+            shot_k: 0.0002,
+            projector: false,
+            projector_offset_m: 0.06,
+            dot_density: 0.1,
+            dot_size_px: 1.5,
+            gain: 1.0,
+            layers: 3,
+        };
+        c.set_hfov(70.0);
+        c.set_disparity_range();
+        c
+    }
+
+    /// Intel RealSense D435: 848 × 480, 87° horizontal (fx 446.8 px, square pixels: 56.5°
+    /// vertical against the datasheet's 58°), 50 mm baseline, the IR dot projector on, 0.2–10 m.
+    pub fn realsense_d435() -> StereoConfig {
+        let mut c = StereoConfig {
+            preset: "realsense_d435".into(),
+            width: 848,
+            height: 480,
+            cx: 424.0,
+            cy: 240.0,
+            baseline_m: 0.05,
+            min_depth_m: 0.2,
+            max_depth_m: 10.0,
+            window: 7,
+            ambient: 0.05,
+            projector: true,
+            projector_offset_m: 0.025,
+            dot_density: 0.15,
+            dot_size_px: 1.5,
+            gain: 0.5,
+            ..Self::generic()
+        };
+        c.set_hfov(87.0);
+        c.set_disparity_range();
+        c
+    }
+
+    /// The preset called `name`.
+    pub fn preset(name: &str) -> Option<StereoConfig> {
+        match name {
+            "generic" => Some(Self::generic()),
+            "realsense_d435" => Some(Self::realsense_d435()),
+            _ => None,
+        }
+    }
+
+    /// The same pair at a reduced resolution (intrinsics scaled), e.g. for tests.
+    pub fn scaled(&self, width: u32, height: u32) -> StereoConfig {
+        let (sx, sy) = (width as f64 / self.width as f64, height as f64 / self.height as f64);
+        let mut c = StereoConfig {
+            width,
+            height,
+            fx: self.fx * sx,
+            fy: self.fy * sx,
+            cx: self.cx * sx,
+            cy: self.cy * sy,
+            ..self.clone()
+        };
+        c.set_disparity_range();
+        c
+    }
+
+    fn set_hfov(&mut self, hfov_deg: f64) {
+        self.fx = self.width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
+        self.fy = self.fx;
+    }
+
+    /// The pinhole model of either camera.
+    pub fn intrinsics(&self) -> Intrinsics {
+        let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
+        Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
+    }
+
+    /// f·b, px·m.
+    pub fn fb(&self) -> f64 {
+        self.fx * self.baseline_m
+    }
+
+    /// Disparity (px) of a surface at depth z: f·b / z.
+    pub fn disparity(&self, z: f64) -> f64 {
+        self.fb() / z
+    }
+
+    /// Depth noise (m) at depth z for disparity noise σ_d (px): σ_z = z²/(f·b)·σ_d.
+    pub fn sigma_depth(&self, z: f64, sigma_d: f64) -> f64 {
+        z * z / self.fb() * sigma_d
+    }
+
+    /// Recomputes the search range after the geometry (f, b, depth range) changed.
+    pub fn rescan_disparity_range(&mut self) {
+        self.set_disparity_range();
+    }
+
+    /// Search range from the reported depth range, two pixels wider on each side (never below 0).
+    fn set_disparity_range(&mut self) {
+        self.disparity_min_px = (self.disparity(self.max_depth_m).floor() as i32 - 2).max(0);
+        self.disparity_max_px = self.disparity(self.min_depth_m).ceil() as i32 + 2;
+    }
+
+    /// The matcher of image `a` against image `b`: left to right with `right_to_left` false
+    /// (d in min..max), right to left with it true (d in −max..−min).
+    pub fn block_match(&self, right_to_left: bool) -> BlockMatchConfig {
+        let (lo, hi) = (self.disparity_min_px, self.disparity_max_px);
+        let (disp_min, disp_max) = if right_to_left { (-hi, -lo) } else { (lo, hi) };
+        BlockMatchConfig {
+            width: self.width,
+            height: self.height,
+            window: self.window,
+            subpixel: self.subpixel,
+            disp_min,
+            disp_max,
+            ncc_min: self.ncc_min as f32,
+            ncc_margin: self.ncc_margin as f32,
+            texture_min: self.texture_min as f32,
+            fb: if right_to_left { -self.fb() } else { self.fb() } as f32,
+            inv_ref_z: 0.0,
+            min_depth: self.min_depth_m as f32,
+            max_depth: self.max_depth_m as f32,
+        }
+    }
+
+    /// Parses and validates the keys of a `[[sensor]]` table.
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<StereoConfig> {
+        let k: StereoKeys = ctx.parse(toml::Value::Table(table))?;
+        let mut c = match k.preset.as_deref() {
+            None => Self::generic(),
+            Some(p) => Self::preset(p).ok_or_else(|| {
+                ctx.err("preset", format!("unknown preset {p:?}; expected generic or realsense_d435"))
+            })?,
+        };
+        let (w0, h0) = (c.width, c.height);
+        ctx.set(&mut c.width, k.width, "width", 16.0, 4096.0)?;
+        ctx.set(&mut c.height, k.height, "height", 16.0, 4096.0)?;
+        if (c.width, c.height) != (w0, h0) {
+            let base = Self::preset(&c.preset).expect("a known preset");
+            c = base.scaled(c.width, c.height);
+        }
+        match (k.fx, k.hfov_deg) {
+            (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
+            (Some(fx), None) => {
+                ctx.range("fx", fx, 1e-3, 1e6)?;
+                c.fx = fx;
+                c.fy = fx;
+            }
+            (None, Some(h)) => {
+                if !(h > 0.0 && h < 180.0) {
+                    return Err(ctx.err("hfov_deg", format!("{h} is out of range: allowed 0 < hfov_deg < 180")));
+                }
+                c.set_hfov(h);
+            }
+            (None, None) => {}
+        }
+        ctx.set(&mut c.fy, k.fy, "fy", 1e-3, 1e6)?;
+        ctx.set(&mut c.cx, k.cx, "cx", -1e5, 1e5)?;
+        ctx.set(&mut c.cy, k.cy, "cy", -1e5, 1e5)?;
+        if let Some(b) = k.baseline_m {
+            if !(b.is_finite() && b > 0.0 && b <= 10.0) {
+                return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 10")));
+            }
+            c.baseline_m = b;
+        }
+        ctx.set(&mut c.min_depth_m, k.min_depth_m, "min_depth_m", 0.01, 1e4)?;
+        ctx.set(&mut c.max_depth_m, k.max_depth_m, "max_depth_m", 0.01, 1e4)?;
+        if c.max_depth_m <= c.min_depth_m {
+            return Err(ctx.err("max_depth_m", format!("{} must be > min_depth_m ({})", c.max_depth_m, c.min_depth_m)));
+        }
+        if let Some(w) = k.window {
+            if !(3..=31).contains(&w) || w % 2 == 0 {
+                return Err(ctx.err("window", format!("{w} is not allowed: an odd size from 3 to 31")));
+            }
+            c.window = w;
+        }
+        ctx.set(&mut c.subpixel, k.subpixel, "subpixel", 1.0, 64.0)?;
+        ctx.set(&mut c.ncc_min, k.ncc_min, "ncc_min", -1.0, 1.0)?;
+        ctx.set(&mut c.ncc_margin, k.ncc_margin, "ncc_margin", 0.0, 2.0)?;
+        ctx.set(&mut c.texture_min, k.texture_min, "texture_min", 0.0, 1e3)?;
+        ctx.set(&mut c.lr_max_px, k.lr_max_px, "lr_max_px", 0.0, 1e3)?;
+        ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
+        ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
+        ctx.set(&mut c.shot_k, k.shot_k, "shot_k", 0.0, 10.0)?;
+        if let Some(p) = k.projector {
+            c.projector = p;
+        }
+        ctx.set(&mut c.projector_offset_m, k.projector_offset_m, "projector_offset_m", -10.0, 10.0)?;
+        ctx.set(&mut c.dot_density, k.dot_density, "dot_density", 1e-4, 1.0)?;
+        ctx.set(&mut c.dot_size_px, k.dot_size_px, "dot_size_px", 0.3, 10.0)?;
+        ctx.set(&mut c.gain, k.gain, "gain", 0.0, 1e6)?;
+        if let Some(l) = k.layers {
+            if !(1..=3).contains(&l) {
+                return Err(ctx.err("layers", format!("{l} is out of range: allowed 1 to 3")));
+            }
+            c.layers = l;
+        }
+        c.set_disparity_range();
+        if let Some(d) = k.disparity_min_px {
+            c.disparity_min_px = d;
+        }
+        if let Some(d) = k.disparity_max_px {
+            c.disparity_max_px = d;
+        }
+        if c.disparity_min_px < 0 {
+            return Err(ctx.err(
+                "disparity_min_px",
+                format!(
+                    "{} is below 0: a rectified pair sees every surface at a positive disparity",
+                    c.disparity_min_px
+                ),
+            ));
+        }
+        if c.disparity_max_px - c.disparity_min_px >= 256 {
+            return Err(ctx.err(
+                "disparity_max_px",
+                format!(
+                    "the disparity range {}..{} px is wider than 256 px: raise min_depth_m or disparity_min_px",
+                    c.disparity_min_px, c.disparity_max_px
+                ),
+            ));
+        }
+        if c.disparity_min_px >= c.disparity_max_px {
+            return Err(ctx.err(
+                "disparity_max_px",
+                format!(
+                    "the disparity range {}..{} px is empty: it needs min < max",
+                    c.disparity_min_px, c.disparity_max_px
+                ),
+            ));
+        }
+        if c.disparity_max_px as i64 + c.window as i64 >= c.width as i64 {
+            return Err(ctx.err(
+                "disparity_max_px",
+                format!("{} px plus the window is not narrower than the image ({} px)", c.disparity_max_px, c.width),
+            ));
+        }
+        Ok(c)
+    }
+}
