@@ -418,7 +418,7 @@ fn paths_agree_in_the_room() {
 }
 
 /// Every time-of-flight pass against its twin, dispatch by dispatch, in the room (Kinect v2 at
-/// 80 × 66, 2 × 2 sub-rays, 2 layers through the glass, 4 multipath samples). Tolerances:
+/// 80 × 66, 2 × 2 sub-rays, 3 layers through the glass, 4 multipath samples). Tolerances:
 /// - `rays` (rays, state, acc, surface): exact; the shader's arithmetic in its order (the
 ///   sub-pixel position, the rotation, a division by the length).
 /// - `accumulate`: the phasors go through `cos` and `sin` of phases up to 2π, which lavapipe

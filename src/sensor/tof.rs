@@ -18,7 +18,7 @@
 //! | `min_confidence` | – | 0.5 | 0..1: least agreement of the frequencies |
 //! | `subpixel_samples` | – | 2 | 1..4: n × n sub-rays over each pixel's footprint |
 //! | `multipath_rays` | – | 4 | 0..64 one-bounce samples per pixel (0: no multipath) |
-//! | `layers` | – | 2 | 1..3 surfaces per sub-ray (continuation through glass) |
+//! | `layers` | – | 3 | 1..3 surfaces per sub-ray, glass included (a slab pane is two); 1: stops at the first |
 //! | `min_range_m`, `max_range_m` | m | 0.5, 4.5; 0.2, 7.0 | 0 ≤ min < max ≤ 10 000 (distance along the ray) |
 //!
 //! Physics, per pixel and modulation frequency f (c the speed of light, d the one-way
@@ -173,7 +173,7 @@ impl TofConfig {
             min_confidence: 0.5,
             subpixel_samples: 2,
             multipath_rays: 4,
-            layers: 2,
+            layers: 3,
             min_range_m: 0.5,
             max_range_m: 4.5,
         }
