@@ -211,3 +211,43 @@ fn room_tof() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Stereo goldens of `scenes/depth_cameras.toml` (the room with noise textures): its D435
+/// (`d435`, projector on) at 212 × 120 and its passive pair (`stereo`) at 320 × 180, at their
+/// mounts: left image, depth and validity.
+#[test]
+fn depth_cameras_stereo() {
+    use rangesim::sensor::stereo::StereoConfig;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/depth_cameras.toml");
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let mut failures = Vec::new();
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let w = world_of(rangesim::render::load_scene(&cfg).expect("scene"), backend);
+        for (name, pair) in [
+            ("d435", StereoConfig::realsense_d435().scaled(212, 120)),
+            ("stereo", StereoConfig::generic().scaled(320, 180)),
+        ] {
+            let spec = cfg.sensors.iter().find(|s| s.name == name).expect("the stereo pairs of depth_cameras.toml");
+            let pose = cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&spec.mount);
+            let f = render_stereo(&w, &pair, pose, cfg.seed);
+            let valid = f.valid.iter().filter(|v| **v).count();
+            assert!(valid > f.valid.len() / 4, "{backend:?} {name}: only {valid} valid pixels");
+            let img = |data: Vec<f32>| ImageF32 { width: pair.width, height: pair.height, channels: 1, data };
+            // Near ties may flip a sub-pixel step, a threshold or the left-right check.
+            let outliers = (pair.width * pair.height / 50) as usize;
+            let planes = [
+                ("left", img(f.left.clone()), Tolerance { abs: 1e-4, rel: 1e-3, max_outliers: outliers }),
+                ("depth", img(f.depth.clone()), Tolerance { abs: 1e-3, rel: 0.01, max_outliers: outliers }),
+                (
+                    "valid",
+                    img(f.valid.iter().map(|&v| v as u8 as f32).collect()),
+                    Tolerance { abs: 0.0, rel: 0.0, max_outliers: outliers },
+                ),
+            ];
+            for (plane, image, tol) in planes {
+                record(&mut failures, backend, &format!("stereo/depth_cameras_{name}_{plane}"), &image, &tol);
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -7,9 +7,9 @@ mod common;
 
 use common::*;
 use glam::Vec3;
-use rangesim::pose::{Pose, Trajectory};
+use rangesim::pose::Pose;
 use rangesim::scene::{Material, Scene};
-use rangesim::sensor::stereo::{Stereo, StereoConfig, StereoFrame};
+use rangesim::sensor::stereo::{StereoConfig, StereoFrame};
 
 /// A wall facing the sensor (which looks along +x) at distance `x`, 40 m square.
 fn wall(x: f32) -> [[Vec3; 3]; 2] {
@@ -39,11 +39,7 @@ fn d435_small() -> StereoConfig {
 }
 
 fn render(w: &World, cfg: &StereoConfig, seed: u64) -> StereoFrame {
-    let mut s = Stereo::new(w.engine, cfg.clone()).expect("stereo pair");
-    let trajectory = Trajectory::default();
-    let mut ctx = frame_ctx(w, Pose::IDENTITY, &trajectory);
-    ctx.seed = seed;
-    s.render(&ctx).expect("render")
+    render_stereo(w, cfg, Pose::IDENTITY, seed)
 }
 
 /// The pixels at least `margin` from every image border.

@@ -17,6 +17,8 @@ Products per sensor kind, named as the files are (`<frame>_<product>.<ext>`):
 - sonar: range (float32 1 x N: the filtered readings, +inf no echo), echo (float32 N x bins,
   the envelopes), ranges (per transducer: angle, reading, true distance, echo count);
 - structured_light: ir, depth_mm (uint16), depth (float32), valid (bool);
+- tof: depth, amplitude (float32), depth_mm, confidence (uint16);
+- stereo: left, right, depth_mm (uint16), disparity, depth (float32), valid (bool);
 - light_striper: image (uint16), profile (float32 rows: column, row, x, y, z, range);
 - ir_proximity: voltage, distance (+inf out of range or no reading), true_depth, signal,
   measured_at (float64, one per transducer), readings (the same with the sensor's parameters).

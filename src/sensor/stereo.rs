@@ -19,12 +19,12 @@
 //! | `ncc_min`, `ncc_margin` | – | 0.6, 0.02 | least correlation; least lead over the runner-up |
 //! | `texture_min` | – | 0.004 | least standard deviation of the left window (image units) |
 //! | `lr_max_px` | px | 1 | largest left-right disagreement |
-//! | `ambient` | – | 0.5; 0.05 | image value of a white Lambertian surface in the ambient light |
+//! | `ambient` | – | 0.5; 0.1 | image value of a white Lambertian surface in the ambient light |
 //! | `read_noise`, `shot_k` | – | 0.002, 0.0002 | read-noise σ; shot noise σ² = shot_k·signal |
 //! | `projector` | – | false; true | the dot projector on or off |
 //! | `projector_offset_m` | m | 0.06; 0.025 | its place from the left camera along image right |
 //! | `dot_density`, `dot_size_px` | – | 0.1, 1.5; 0.15, 1.5 | as the structured-light camera's |
-//! | `gain` | – | 1; 0.5 | image value of a white wall facing the projector at 1 m under a full dot |
+//! | `gain` | – | 1; 2 | image value of a white wall facing the projector at 1 m under a full dot |
 //! | `layers` | – | 3 | 1..3 surfaces per camera and projector path, glass included (a slab pane is two); 1: stops at the first |
 //!
 //! Physics, per pixel of each camera: the ray's first opaque surface p (passing up to
@@ -49,8 +49,8 @@
 //! Noise draws are keyed on (seed, frame, sensor index, camera·pixels + pixel). Files per
 //! frame: `left.png`, `right.png` (16-bit, 0..1 → 0..65535), `disparity.exr` (px, NaN
 //! invalid), `depth.exr` (z of the left camera, m, REP 118: NaN invalid, +inf beyond and −inf
-//! nearer than the reported range), `depth_mm.png` (16-bit millimetres, 0 invalid) and
-//! `valid.png` (65535 valid, 0 invalid). With a bag: `/<name>/left/image_raw` and
+//! nearer than the reported range), `depth_mm.png` (16-bit millimetres, 0 invalid), `depth.png`
+//! (false-colour preview with a colour bar) and `valid.png` (65535 valid, 0 invalid). With a bag: `/<name>/left/image_raw` and
 //! `/<name>/right/image_raw` (mono16), their `camera_info` (the right's projection carries
 //! Tx = −fx·b), `/<name>/depth/image_raw` (16UC1 mm) with its `camera_info`, and
 //! `/<name>/points` (the valid pixels in the left optical frame).
@@ -73,7 +73,8 @@ use crate::sensor::block_match::BlockMatcher;
 use crate::sensor::projector::{dot_pattern, ProjectorCasts};
 use crate::sensor::{Capture, FrameCtx, Sensor, SensorConfig};
 
-const OUTPUTS: [&str; 6] = ["left.png", "right.png", "disparity.exr", "depth.exr", "depth_mm.png", "valid.png"];
+const OUTPUTS: [&str; 7] =
+    ["left.png", "right.png", "disparity.exr", "depth.exr", "depth_mm.png", "depth.png", "valid.png"];
 
 impl SensorConfig for StereoConfig {
     fn kind(&self) -> &'static str {
@@ -293,6 +294,9 @@ impl Sensor for Stereo {
         let img = |data| ImageF32 { width, height, channels: 1, data };
         let depth = img(f.depth);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
+        let (near, far) = (self.cfg.min_depth_m as f32, self.cfg.max_depth_m as f32);
+        let far = depth.data.iter().copied().filter(|z| z.is_finite()).fold(near, f32::max).min(far);
+        let preview = png::depth_preview_with_bar(&depth, near, far.max(near + 0.1), "depth, m");
         let left = png::to_u16_scaled(&img(f.left), 65535.0);
         let right = png::to_u16_scaled(&img(f.right), 65535.0);
         let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };
@@ -315,6 +319,7 @@ impl Sensor for Stereo {
             Product::Png16 { kind: "right".into(), image: right },
             Product::Exr { kind: "disparity".into(), image: img(f.disparity) },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
+            Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Png16 { kind: "valid".into(), image: valid },
             Product::Exr { kind: "depth".into(), image: depth },
         ];

@@ -296,3 +296,17 @@ pub fn scene_of(
         .collect();
     rangesim::scene::assemble(&placements, overrides).expect("scene").0
 }
+
+/// Renders one stereo frame of `w` from sensor world pose `pose`.
+pub fn render_stereo(
+    w: &World,
+    cfg: &rangesim::sensor::stereo::StereoConfig,
+    pose: Pose,
+    seed: u64,
+) -> rangesim::sensor::stereo::StereoFrame {
+    let mut s = rangesim::sensor::stereo::Stereo::new(w.engine, cfg.clone()).expect("stereo pair");
+    let trajectory = Trajectory::default();
+    let mut ctx = frame_ctx(w, pose, &trajectory);
+    ctx.seed = seed;
+    s.render(&ctx).expect("render")
+}

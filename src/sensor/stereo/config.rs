@@ -151,12 +151,12 @@ impl StereoConfig {
             min_depth_m: 0.2,
             max_depth_m: 10.0,
             window: 7,
-            ambient: 0.05,
+            ambient: 0.1,
             projector: true,
             projector_offset_m: 0.025,
             dot_density: 0.15,
             dot_size_px: 1.5,
-            gain: 0.5,
+            gain: 2.0,
             ..Self::generic()
         };
         c.set_hfov(87.0);
