@@ -71,6 +71,21 @@ name = "ir"
 kind = "ir_proximity"
 translation = [0.8, 0.8, 0.4]
 ring = {{ count = {IRS}, radius_m = 0.1 }}
+[[sensor]]
+name = "tof"
+kind = "tof"
+translation = [0.8, 0.8, 1.1]
+rotation_deg = [0.0, 0.0, 30.0]
+width = 32
+height = 24
+[[sensor]]
+name = "pair"
+kind = "stereo"
+preset = "realsense_d435"
+translation = [0.8, 0.8, 1.2]
+rotation_deg = [0.0, 0.0, 30.0]
+width = 96
+height = 54
 [trajectory]
 rate_hz = 10.0
 [[trajectory.keyframe]]
@@ -177,6 +192,17 @@ fn bag_of_every_sensor_kind_matches_the_files() {
         ("/kinect/points", "sensor_msgs/msg/PointCloud2", f),
         ("/striper/profile", "sensor_msgs/msg/PointCloud2", f),
         ("/ir/range", "sensor_msgs/msg/Range", f * IRS),
+        ("/tof/depth/image_raw", "sensor_msgs/msg/Image", f),
+        ("/tof/depth/camera_info", "sensor_msgs/msg/CameraInfo", f),
+        ("/tof/ir/image_raw", "sensor_msgs/msg/Image", f),
+        ("/tof/points", "sensor_msgs/msg/PointCloud2", f),
+        ("/pair/left/image_raw", "sensor_msgs/msg/Image", f),
+        ("/pair/left/camera_info", "sensor_msgs/msg/CameraInfo", f),
+        ("/pair/right/image_raw", "sensor_msgs/msg/Image", f),
+        ("/pair/right/camera_info", "sensor_msgs/msg/CameraInfo", f),
+        ("/pair/depth/image_raw", "sensor_msgs/msg/Image", f),
+        ("/pair/depth/camera_info", "sensor_msgs/msg/CameraInfo", f),
+        ("/pair/points", "sensor_msgs/msg/PointCloud2", f),
     ]
     .into_iter()
     .map(|(t, k, n)| ((t.to_string(), k.to_string()), n))
@@ -197,11 +223,18 @@ fn bag_of_every_sensor_kind_matches_the_files() {
     let tf: msgs::TfMessage = one(&messages, "/tf_static", 0);
     let pairs: Vec<(String, String)> =
         tf.transforms.iter().map(|t| (t.header.frame_id.clone(), t.child_frame_id.clone())).collect();
-    for name in ["front", "top", "planar", "sonar", "kinect", "striper", "ir"] {
+    for name in ["front", "top", "planar", "sonar", "kinect", "striper", "ir", "tof", "pair"] {
         assert!(pairs.contains(&("base_link".into(), name.into())), "{name} in {pairs:?}");
     }
     assert!(pairs.contains(&("front".into(), "front_optical".into())));
     assert!(pairs.contains(&("kinect".into(), "kinect_optical".into())));
+    assert!(pairs.contains(&("tof".into(), "tof_optical".into())));
+    assert!(pairs.contains(&("pair".into(), "pair_left_optical".into())));
+    // The right camera 50 mm along the left's image right: body −y.
+    let right = tf.transforms.iter().find(|t| t.child_frame_id == "pair_right_optical").unwrap();
+    assert_eq!(right.header.frame_id, "pair");
+    let r = &right.transform.translation;
+    assert!(r.x.abs() < 1e-12 && (r.y + 0.05).abs() < 1e-12 && r.z.abs() < 1e-12, "{r:?}");
     for i in 0..SONARS {
         assert!(pairs.contains(&("sonar".into(), format!("sonar_{i}"))));
     }
@@ -305,6 +338,30 @@ fn bag_of_every_sensor_kind_matches_the_files() {
         let (u, v) = ((i % 64) as f32 + 0.5, (i / 64) as f32 + 0.5);
         assert_eq!(at(8), z);
         assert!((at(0) - (u - 32.0) / 58.0 * z).abs() < 1e-5 && (at(4) - (v - 24.0) / 58.0 * z).abs() < 1e-5);
+
+        // Stereo pair: both images and the depth as their PNGs, the rectified pair's camera
+        // infos (the right's projection Tx = −fx·b), the valid depth's cloud.
+        for (topic, suffix, encoding, frame_id) in [
+            ("/pair/left/image_raw", "left.png", "mono16", "pair_left_optical"),
+            ("/pair/right/image_raw", "right.png", "mono16", "pair_right_optical"),
+            ("/pair/depth/image_raw", "depth_mm.png", "16UC1", "pair_left_optical"),
+        ] {
+            let img: msgs::Image = one(&messages, topic, frame);
+            assert_eq!((img.encoding.as_str(), img.step, img.header.frame_id.as_str()), (encoding, 192, frame_id));
+            let px: Vec<u16> = img.data.chunks_exact(2).map(|b| u16::from_le_bytes([b[0], b[1]])).collect();
+            assert_eq!(px, png16(&file("pair", suffix)), "{topic}");
+        }
+        let pair = rangesim::sensor::stereo::StereoConfig::realsense_d435().scaled(96, 54);
+        let left: msgs::CameraInfo = one(&messages, "/pair/left/camera_info", frame);
+        let right: msgs::CameraInfo = one(&messages, "/pair/right/camera_info", frame);
+        assert_eq!((left.k[0], left.k[2], left.p[3]), (pair.fx, pair.cx - 0.5, 0.0));
+        assert!((right.p[3] + pair.fx * 0.05).abs() < 1e-12, "Tx {}", right.p[3]);
+        assert_eq!((right.k, right.header.frame_id.as_str()), (left.k, "pair_right_optical"));
+        let depth = exr::read(&file("pair", "depth.exr")).unwrap();
+        let cloud: msgs::PointCloud2 = one(&messages, "/pair/points", frame);
+        let valid = depth.data.iter().filter(|z| z.is_finite()).count();
+        assert!(valid > 0);
+        assert_eq!(cloud.width as usize, valid);
 
         // Light striper: the profile's points (the CSV's x y z, to its printed precision).
         let cloud: msgs::PointCloud2 = one(&messages, "/striper/profile", frame);
