@@ -237,3 +237,65 @@ def test_bad_input_raises(tmp_path):
         rangesim.cast(tri, [[0, 1, 2]], ray, [[0, 0, 0]])
     with pytest.raises(ValueError, match="query"):
         rangesim.cast(tri, [[0, 1, 2]], ray, down, query="furthest")
+
+
+def test_depth_cameras_products_and_their_bag(tmp_path):
+    """A stereo pair and a time-of-flight camera from Python: the arrays' shapes and dtypes, and
+    the same pixels in the bag the run writes (decoded by rosbags), the right camera's Tx."""
+    from rosbags.highlevel import AnyReader
+
+    text = f"""
+name = "depth"
+[[mesh]]
+path = "{ROOT / 'scenes/room.glb'}"
+up = "y"
+[material."Wall"]
+texture = "noise"
+texture_scale_m = 0.02
+[[sensor]]
+name = "d435"
+kind = "stereo"
+preset = "realsense_d435"
+width = 212
+height = 120
+translation = [0.8, 0.8, 1.2]
+rotation_deg = [0.0, 0.0, 30.0]
+[[sensor]]
+name = "tof"
+kind = "tof"
+width = 64
+height = 53
+translation = [0.8, 0.8, 1.1]
+rotation_deg = [0.0, 0.0, 30.0]
+[run]
+frames = 1
+"""
+    (tmp_path / "depth.toml").write_text(text)
+    scene = rangesim.Scene(tmp_path / "depth.toml", backend="cpu")
+    frame = scene.render(0)
+    d435, tof = frame["d435"], frame["tof"]
+    for key, dtype in [("left", np.uint16), ("right", np.uint16), ("depth_mm", np.uint16), ("disparity", np.float32),
+                       ("depth", np.float32), ("valid", np.bool_)]:
+        assert d435[key].dtype == dtype and d435[key].shape == (120, 212), key
+    for key, dtype in [("depth", np.float32), ("amplitude", np.float32), ("depth_mm", np.uint16),
+                       ("confidence", np.uint16)]:
+        assert tof[key].dtype == dtype and tof[key].shape == (53, 64), key
+    valid = d435["valid"]
+    assert valid.mean() > 0.3
+    assert np.all(np.isfinite(d435["depth"][valid])) and np.all(np.isnan(d435["disparity"][~valid]))
+    # z = f·b / d wherever a pixel is valid.
+    fb = 212 / 2 / np.tan(np.radians(87 / 2)) * 0.05
+    np.testing.assert_allclose(d435["depth"][valid], fb / d435["disparity"][valid], rtol=1e-5)
+    run = Path(scene.write(tmp_path / "out", bag=True))
+    bag = {}
+    with AnyReader([run / "bag"]) as reader:
+        for conn, t, raw in reader.messages():
+            bag.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    for topic, got in [("/d435/left/image_raw", d435["left"]), ("/d435/right/image_raw", d435["right"]),
+                       ("/d435/depth/image_raw", d435["depth_mm"]), ("/tof/depth/image_raw", tof["depth_mm"])]:
+        msg = bag[topic][0]
+        want = np.frombuffer(msg.data.tobytes(), "<u2").reshape(msg.height, msg.width)
+        np.testing.assert_array_equal(got, want, err_msg=topic)
+    right = bag["/d435/right/camera_info"][0]
+    assert right.header.frame_id == "d435_right_optical"
+    assert abs(right.p[3] + fb) < 1e-9 and bag["/d435/left/camera_info"][0].p[3] == 0.0
