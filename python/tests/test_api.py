@@ -282,7 +282,9 @@ frames = 1
         assert tof[key].dtype == dtype and tof[key].shape == (53, 64), key
     valid = d435["valid"]
     assert valid.mean() > 0.3
-    assert np.all(np.isfinite(d435["depth"][valid])) and np.all(np.isnan(d435["disparity"][~valid]))
+    # No match: NaN in both; a match outside the reported range keeps its disparity, its depth ±inf.
+    assert np.all(np.isfinite(d435["depth"][valid]))
+    np.testing.assert_array_equal(np.isnan(d435["depth"]), np.isnan(d435["disparity"]))
     # z = f·b / d wherever a pixel is valid.
     fb = 212 / 2 / np.tan(np.radians(87 / 2)) * 0.05
     np.testing.assert_allclose(d435["depth"][valid], fb / d435["disparity"][valid], rtol=1e-5)

@@ -47,13 +47,14 @@
 //! disparity error σ_d gives σ_z = z²/(f·b)·σ_d.
 //!
 //! Noise draws are keyed on (seed, frame, sensor index, camera·pixels + pixel). Files per
-//! frame: `left.png`, `right.png` (16-bit, 0..1 → 0..65535), `disparity.exr` (px, NaN
-//! invalid), `depth.exr` (z of the left camera, m, REP 118: NaN invalid, +inf beyond and −inf
-//! nearer than the reported range), `depth_mm.png` (16-bit millimetres, 0 invalid), `depth.png`
-//! (false-colour preview with a colour bar) and `valid.png` (65535 valid, 0 invalid). With a bag: `/<name>/left/image_raw` and
-//! `/<name>/right/image_raw` (mono16), their `camera_info` (the right's projection carries
-//! Tx = −fx·b), `/<name>/depth/image_raw` (16UC1 mm) with its `camera_info`, and
-//! `/<name>/points` (the valid pixels in the left optical frame).
+//! frame: `left.png`, `right.png` (16-bit, 0..1 → 0..65535), `disparity.exr` (px, NaN where
+//! nothing matched; a match outside the reported range keeps its disparity), `depth.exr` (z of
+//! the left camera, m, REP 118: NaN invalid, +inf beyond and −inf nearer than the reported
+//! range), `depth_mm.png` (16-bit millimetres, 0 invalid), `depth.png` (false-colour preview
+//! with a colour bar) and `valid.png` (65535 valid, 0 invalid). With a bag:
+//! `/<name>/left/image_raw` and `/<name>/right/image_raw` (mono16), their `camera_info` (the
+//! right's projection carries Tx = −fx·b), `/<name>/depth/image_raw` (16UC1 mm) with its
+//! `camera_info`, and `/<name>/points` (the valid pixels in the left optical frame).
 
 mod config;
 
@@ -138,7 +139,7 @@ pub struct StereoFrame {
     pub right: Vec<f32>,
     /// Left depth, m (REP 118).
     pub depth: Vec<f32>,
-    /// Left disparity, px (NaN invalid).
+    /// Left disparity, px (NaN where nothing matched).
     pub disparity: Vec<f32>,
     /// Best correlation per left pixel.
     pub score: Vec<f32>,
