@@ -61,11 +61,7 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if i >= sp.width * sp.height {
         return;
     }
-    let f = sp.intrinsics;
-    let x = (f32(i % sp.width) + 0.5 - f.z) / f.x;
-    let y = (f32(i / sp.width) + 0.5 - f.w) / f.y;
-    let d = normalize(sp.axis_x.xyz * x + sp.axis_y.xyz * y + sp.axis_z.xyz);
-    rays[i] = Ray(sp.origin.xyz, 0.0, d, f32_inf());
+    rays[i] = pinhole_ray(i, sp.width, sp.intrinsics, sp.origin.xyz, sp.axis_x.xyz, sp.axis_y.xyz, sp.axis_z.xyz);
 }
 
 // The projector's light at world point p with normal n: gain × pattern × cos / d² (the pattern

@@ -46,11 +46,7 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if i >= sl.width * sl.height {
         return;
     }
-    let f = sl.intrinsics;
-    let x = (f32(i % sl.width) + 0.5 - f.z) / f.x;
-    let y = (f32(i / sl.width) + 0.5 - f.w) / f.y;
-    let d = normalize(sl.axis_x.xyz * x + sl.axis_y.xyz * y + sl.axis_z.xyz);
-    rays[i] = Ray(sl.origin.xyz, 0.0, d, f32_inf());
+    rays[i] = pinhole_ray(i, sl.width, sl.intrinsics, sl.origin.xyz, sl.axis_x.xyz, sl.axis_y.xyz, sl.axis_z.xyz);
 }
 
 @compute @workgroup_size(64)

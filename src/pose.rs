@@ -48,6 +48,15 @@ impl Pose {
         Pose { translation: -(r * self.translation), rotation: r }
     }
 
+    /// The world directions of a camera's optical axes at this (body) pose, as shader vec4s
+    /// (w 0): image right (body −y), image down (body −z), forward (body x).
+    pub fn optical_axes(&self) -> [[f32; 4]; 3] {
+        [DVec3::NEG_Y, DVec3::NEG_Z, DVec3::X].map(|v| {
+            let w = self.rotation * v;
+            [w.x as f32, w.y as f32, w.z as f32, 0.0]
+        })
+    }
+
     /// Transforms a point from body to parent coordinates.
     pub fn transform_point(&self, p: DVec3) -> DVec3 {
         self.translation + self.rotation * p

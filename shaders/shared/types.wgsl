@@ -80,6 +80,15 @@ fn f32_nan() -> f32 {
     return bitcast<f32>(0x7fc00000u);
 }
 
+// The ray of pixel i of a distortion-free pinhole camera `width` px wide at `origin`:
+// intrinsics f = (fx, fy, cx, cy), pixel centres at +0.5, optical axes ax (right), ay (down),
+// az (forward) in the world. Rust twin: cpu::shaders::pinhole_ray.
+fn pinhole_ray(i: u32, width: u32, f: vec4<f32>, origin: vec3<f32>, ax: vec3<f32>, ay: vec3<f32>, az: vec3<f32>) -> Ray {
+    let x = (f32(i % width) + 0.5 - f.z) / f.x;
+    let y = (f32(i / width) + 0.5 - f.w) / f.y;
+    return Ray(origin, 0.0, normalize(ax * x + ay * y + az), f32_inf());
+}
+
 // Index of an invocation of a 2-D dispatch of 64-wide groups (x first): see Gpu::groups.
 fn linear_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
     return gid.x + gid.y * groups.x * 64u;

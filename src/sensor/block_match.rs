@@ -56,6 +56,21 @@ pub struct BlockMatchConfig {
     pub max_depth: f32,
 }
 
+/// Checks a scene file's disparity search `min..=max` (key `disparity_max_px`): not empty and
+/// fewer than [`MAX_DISPARITIES`] values; `hint` (e.g. what to change) ends the message.
+pub fn check_search(ctx: &crate::config::Ctx, min: i32, max: i32, hint: &str) -> Result<()> {
+    if max - min >= MAX_DISPARITIES {
+        let msg = format!("the disparity range {min}..{max} px is wider than {MAX_DISPARITIES} px{hint}");
+        return Err(ctx.err("disparity_max_px", msg));
+    }
+    if min >= max {
+        return Err(
+            ctx.err("disparity_max_px", format!("the disparity range {min}..{max} px is empty: it needs min < max"))
+        );
+    }
+    Ok(())
+}
+
 impl BlockMatchConfig {
     /// Disparities searched per pixel.
     pub fn disparities(&self) -> u32 {

@@ -27,7 +27,6 @@
 //! (optical frame), `material.png` and `object.png` (16-bit, index + 1, 0 = no hit),
 //! `depth.png` (false-colour preview, red near, blue far, with a colour bar in metres below).
 
-use glam::DVec3;
 use serde::Deserialize;
 
 use crate::bag;
@@ -165,16 +164,13 @@ impl CameraConfig {
     }
 
     fn params(&self, pose: &Pose, first_row: u32, rows: u32) -> GpuCameraParams {
-        let axis = |v: DVec3| {
-            let w = pose.rotation * v;
-            [w.x as f32, w.y as f32, w.z as f32, 0.0]
-        };
+        let [axis_x, axis_y, axis_z] = pose.optical_axes();
         let o = pose.translation;
         let d = self.distortion;
         GpuCameraParams {
-            axis_x: axis(DVec3::NEG_Y),
-            axis_y: axis(DVec3::NEG_Z),
-            axis_z: axis(DVec3::X),
+            axis_x,
+            axis_y,
+            axis_z,
             origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
             intrinsics: [self.fx as f32, self.fy as f32, self.cx as f32, self.cy as f32],
             distortion: [d[0] as f32, d[1] as f32, d[2] as f32, d[3] as f32],

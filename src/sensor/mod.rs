@@ -9,6 +9,7 @@ pub mod ir_proximity;
 pub mod lidar;
 pub mod light_striper;
 pub mod odometry;
+pub mod pinhole;
 pub mod projector;
 pub mod sonar;
 pub mod stereo;

@@ -189,18 +189,15 @@ impl Stereo {
 
     fn params(&self, ctx: &FrameCtx, camera: u32) -> GpuStereoParams {
         let c = &self.cfg;
-        let axis = |v: DVec3| {
-            let w = ctx.pose.rotation * v;
-            [w.x as f32, w.y as f32, w.z as f32, 0.0]
-        };
+        let [axis_x, axis_y, axis_z] = ctx.pose.optical_axes();
         let along = |x: f64| {
             let p = ctx.pose.transform_point(DVec3::new(0.0, -x, 0.0));
             [p.x as f32, p.y as f32, p.z as f32, 0.0]
         };
         GpuStereoParams {
-            axis_x: axis(DVec3::NEG_Y),
-            axis_y: axis(DVec3::NEG_Z),
-            axis_z: axis(DVec3::X),
+            axis_x,
+            axis_y,
+            axis_z,
             origin: along(camera as f64 * c.baseline_m),
             projector: along(c.projector_offset_m),
             intrinsics: [c.fx as f32, c.fy as f32, c.cx as f32, c.cy as f32],

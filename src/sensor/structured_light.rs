@@ -45,7 +45,8 @@ use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::gpu::layout::GpuSlParams;
 use crate::output::{png, ImageF32, ImageU16, Product};
-use crate::sensor::block_match::{BlockMatchConfig, BlockMatcher, MAX_DISPARITIES};
+use crate::sensor::block_match::{check_search, BlockMatchConfig, BlockMatcher};
+use crate::sensor::pinhole::PinholeKeys;
 use crate::sensor::projector::{dot_pattern, ProjectorCasts, MAX_LAYERS};
 use crate::sensor::{Capture, FrameCtx, Sensor, SensorConfig};
 
@@ -221,25 +222,8 @@ impl StructuredLightConfig {
         if (c.width, c.height) != (w0, h0) {
             c = Self::kinect_v1().scaled(c.width, c.height);
         }
-        match (k.fx, k.hfov_deg) {
-            (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
-            (Some(fx), None) => {
-                ctx.range("fx", fx, 1e-3, 1e6)?;
-                c.fx = fx;
-                c.fy = fx;
-            }
-            (None, Some(h)) => {
-                if !(h > 0.0 && h < 180.0) {
-                    return Err(ctx.err("hfov_deg", format!("{h} is out of range: allowed 0 < hfov_deg < 180")));
-                }
-                c.fx = c.width as f64 / 2.0 / (h.to_radians() / 2.0).tan();
-                c.fy = c.fx;
-            }
-            (None, None) => {}
-        }
-        ctx.set(&mut c.fy, k.fy, "fy", 1e-3, 1e6)?;
-        ctx.set(&mut c.cx, k.cx, "cx", -1e5, 1e5)?;
-        ctx.set(&mut c.cy, k.cy, "cy", -1e5, 1e5)?;
+        let pinhole = PinholeKeys { fx: k.fx, hfov_deg: k.hfov_deg, fy: k.fy, cx: k.cx, cy: k.cy };
+        pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
         if let Some(b) = k.baseline_m {
             if !(b.is_finite() && b > 0.0 && b <= 1.0) {
                 return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 1")));
@@ -275,24 +259,7 @@ impl StructuredLightConfig {
         if let Some(d) = k.disparity_max_px {
             c.disparity_max_px = d;
         }
-        if c.disparity_max_px - c.disparity_min_px >= MAX_DISPARITIES {
-            return Err(ctx.err(
-                "disparity_max_px",
-                format!(
-                    "the disparity range {}..{} px is wider than {MAX_DISPARITIES} px",
-                    c.disparity_min_px, c.disparity_max_px
-                ),
-            ));
-        }
-        if c.disparity_min_px >= c.disparity_max_px {
-            return Err(ctx.err(
-                "disparity_max_px",
-                format!(
-                    "the disparity range {}..{} px is empty: it needs min < max",
-                    c.disparity_min_px, c.disparity_max_px
-                ),
-            ));
-        }
+        check_search(ctx, c.disparity_min_px, c.disparity_max_px, "")?;
         Ok(c)
     }
 
@@ -391,16 +358,13 @@ impl StructuredLight {
 
     fn params(&self, ctx: &FrameCtx) -> GpuSlParams {
         let c = &self.cfg;
-        let axis = |v: glam::DVec3| {
-            let w = ctx.pose.rotation * v;
-            [w.x as f32, w.y as f32, w.z as f32, 0.0]
-        };
+        let [axis_x, axis_y, axis_z] = ctx.pose.optical_axes();
         let o = ctx.pose.translation;
         let p = ctx.pose.transform_point(glam::DVec3::new(0.0, -c.baseline_m, 0.0));
         GpuSlParams {
-            axis_x: axis(glam::DVec3::NEG_Y),
-            axis_y: axis(glam::DVec3::NEG_Z),
-            axis_z: axis(glam::DVec3::X),
+            axis_x,
+            axis_y,
+            axis_z,
             origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
             projector: [p.x as f32, p.y as f32, p.z as f32, 0.0],
             intrinsics: [c.fx as f32, c.fy as f32, c.cx as f32, c.cy as f32],

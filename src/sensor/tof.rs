@@ -72,6 +72,7 @@ use crate::gpu::context::Binding;
 use crate::gpu::layout::{GpuHit, GpuRay, GpuTofParams, GpuTofPixel};
 use crate::output::{png, ImageF32, Product};
 use crate::rays::{Layout, Query};
+use crate::sensor::pinhole::{focal, PinholeKeys};
 use crate::sensor::{Capture, FrameCtx, Sensor, SensorConfig};
 
 /// Speed of light, m/s.
@@ -134,11 +135,6 @@ pub struct TofConfig {
     pub layers: u32,
     pub min_range_m: f64,
     pub max_range_m: f64,
-}
-
-/// Focal length (px) of a `width`-px image with horizontal field of view `hfov_deg`.
-fn focal(width: u32, hfov_deg: f64) -> f64 {
-    width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan()
 }
 
 /// Greatest common divisor.
@@ -279,24 +275,8 @@ impl TofConfig {
         if (w, h) != (c.width, c.height) {
             c = preset.scaled(w, h);
         }
-        match (k.fx, k.hfov_deg) {
-            (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
-            (Some(fx), None) => {
-                ctx.range("fx", fx, 1e-3, 1e6)?;
-                (c.fx, c.fy) = (fx, fx);
-            }
-            (None, Some(hfov)) => {
-                if !(hfov > 0.0 && hfov < 180.0) {
-                    return Err(ctx.err("hfov_deg", format!("{hfov} is out of range: allowed 0 < hfov_deg < 180")));
-                }
-                c.fx = focal(c.width, hfov);
-                c.fy = c.fx;
-            }
-            (None, None) => {}
-        }
-        ctx.set(&mut c.fy, k.fy, "fy", 1e-3, 1e6)?;
-        ctx.set(&mut c.cx, k.cx, "cx", -1e5, 1e5)?;
-        ctx.set(&mut c.cy, k.cy, "cy", -1e5, 1e5)?;
+        let pinhole = PinholeKeys { fx: k.fx, hfov_deg: k.hfov_deg, fy: k.fy, cx: k.cx, cy: k.cy };
+        pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
         if let Some(fs) = k.frequencies_hz {
             if fs.is_empty() || fs.len() > MAX_FREQS {
                 return Err(
@@ -352,10 +332,7 @@ impl TofConfig {
 
     /// The parameters of one dispatch (surface layer `layer`) for sensor world pose `pose`.
     fn params(&self, ctx: &FrameCtx, layer: u32) -> GpuTofParams {
-        let axis = |v: glam::DVec3| {
-            let w = ctx.pose.rotation * v;
-            [w.x as f32, w.y as f32, w.z as f32, 0.0]
-        };
+        let [axis_x, axis_y, axis_z] = ctx.pose.optical_axes();
         let o = ctx.pose.translation;
         let mut frequencies = [0.0f32; 4];
         for (dst, f) in frequencies.iter_mut().zip(&self.frequencies_hz) {
@@ -363,9 +340,9 @@ impl TofConfig {
         }
         let t = self.integration_ms;
         GpuTofParams {
-            axis_x: axis(glam::DVec3::NEG_Y),
-            axis_y: axis(glam::DVec3::NEG_Z),
-            axis_z: axis(glam::DVec3::X),
+            axis_x,
+            axis_y,
+            axis_z,
             origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
             intrinsics: [self.fx as f32, self.fy as f32, self.cx as f32, self.cy as f32],
             frequencies,

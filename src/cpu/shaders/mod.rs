@@ -50,6 +50,8 @@ pub mod tof;
 
 use glam::Vec3;
 
+use crate::gpu::layout::GpuRay;
+
 /// `v.xyz` of a WGSL `vec4<f32>`.
 #[inline(always)]
 pub fn xyz(v: [f32; 4]) -> Vec3 {
@@ -60,6 +62,17 @@ pub fn xyz(v: [f32; 4]) -> Vec3 {
 #[inline(always)]
 pub fn v3(v: [f32; 3]) -> Vec3 {
     Vec3::from_array(v)
+}
+
+/// The ray of pixel `i` of a distortion-free pinhole camera `width` px wide at `origin`, as
+/// `pinhole_ray` in `shaders/shared/types.wgsl`: intrinsics `f` = (fx, fy, cx, cy), optical axes
+/// `axes` (right, down, forward; world, w unused).
+#[inline]
+pub fn pinhole_ray(i: u32, width: u32, f: [f32; 4], origin: [f32; 4], axes: [[f32; 4]; 3]) -> GpuRay {
+    let x = ((i % width) as f32 + 0.5 - f[2]) / f[0];
+    let y = ((i / width) as f32 + 0.5 - f[3]) / f[1];
+    let d = normalize(xyz(axes[0]) * x + xyz(axes[1]) * y + xyz(axes[2]));
+    GpuRay::new([origin[0], origin[1], origin[2]], d.to_array(), 0.0, f32::INFINITY)
 }
 
 /// WGSL's `normalize` (v / |v|).

@@ -5,7 +5,7 @@ use rayon::prelude::*;
 
 use super::projector::sample_pattern;
 use super::texture::{albedo, TextureData};
-use super::{normalize, v3, xyz};
+use super::{pinhole_ray, v3, xyz};
 use crate::cpu::rng::{rng_key, rng_normal};
 use crate::engine::CpuBinding;
 use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuStereoParams, NO_HIT};
@@ -14,14 +14,11 @@ use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuStereoParams, NO_HIT};
 pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
     let sp: GpuStereoParams = b[0].uniform();
     let count = (sp.width * sp.height) as usize;
-    let f = sp.intrinsics;
-    b[1].slice_mut::<GpuRay>()[..count].par_iter_mut().enumerate().for_each(|(i, r)| {
-        let i = i as u32;
-        let x = ((i % sp.width) as f32 + 0.5 - f[2]) / f[0];
-        let y = ((i / sp.width) as f32 + 0.5 - f[3]) / f[1];
-        let d = normalize(xyz(sp.axis_x) * x + xyz(sp.axis_y) * y + xyz(sp.axis_z));
-        *r = GpuRay::new([sp.origin[0], sp.origin[1], sp.origin[2]], d.to_array(), 0.0, f32::INFINITY);
-    });
+    let axes = [sp.axis_x, sp.axis_y, sp.axis_z];
+    b[1].slice_mut::<GpuRay>()[..count]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, r)| *r = pinhole_ray(i as u32, sp.width, sp.intrinsics, sp.origin, axes));
 }
 
 /// The projector's light at `p` with normal `n`, as `projector_light`.

@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use super::projector::sample_pattern;
-use super::{normalize, v3, xyz, LANES};
+use super::{pinhole_ray, v3, xyz, LANES};
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::CpuBinding;
 use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuSlParams, NO_HIT};
@@ -14,14 +14,11 @@ use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuSlParams, NO_HIT};
 pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
     let sl: GpuSlParams = b[0].uniform();
     let count = (sl.width * sl.height) as usize;
-    let f = sl.intrinsics;
-    b[1].slice_mut::<GpuRay>()[..count].par_iter_mut().enumerate().for_each(|(i, r)| {
-        let i = i as u32;
-        let x = ((i % sl.width) as f32 + 0.5 - f[2]) / f[0];
-        let y = ((i / sl.width) as f32 + 0.5 - f[3]) / f[1];
-        let d = normalize(xyz(sl.axis_x) * x + xyz(sl.axis_y) * y + xyz(sl.axis_z));
-        *r = GpuRay::new([sl.origin[0], sl.origin[1], sl.origin[2]], d.to_array(), 0.0, f32::INFINITY);
-    });
+    let axes = [sl.axis_x, sl.axis_y, sl.axis_z];
+    b[1].slice_mut::<GpuRay>()[..count]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, r)| *r = pinhole_ray(i as u32, sl.width, sl.intrinsics, sl.origin, axes));
 }
 
 /// The IR signal of a pixel before ambient and noise: pattern × reflectivity × cos / d² × the

@@ -6,7 +6,8 @@ use serde::Deserialize;
 use crate::bag::Intrinsics;
 use crate::config::Ctx;
 use crate::error::Result;
-use crate::sensor::block_match::BlockMatchConfig;
+use crate::sensor::block_match::{check_search, BlockMatchConfig};
+use crate::sensor::pinhole::{focal, PinholeKeys};
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -190,7 +191,7 @@ impl StereoConfig {
     }
 
     fn set_hfov(&mut self, hfov_deg: f64) {
-        self.fx = self.width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
+        self.fx = focal(self.width, hfov_deg);
         self.fy = self.fx;
     }
 
@@ -264,24 +265,8 @@ impl StereoConfig {
             let base = Self::preset(&c.preset).expect("a known preset");
             c = base.scaled(c.width, c.height);
         }
-        match (k.fx, k.hfov_deg) {
-            (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
-            (Some(fx), None) => {
-                ctx.range("fx", fx, 1e-3, 1e6)?;
-                c.fx = fx;
-                c.fy = fx;
-            }
-            (None, Some(h)) => {
-                if !(h > 0.0 && h < 180.0) {
-                    return Err(ctx.err("hfov_deg", format!("{h} is out of range: allowed 0 < hfov_deg < 180")));
-                }
-                c.set_hfov(h);
-            }
-            (None, None) => {}
-        }
-        ctx.set(&mut c.fy, k.fy, "fy", 1e-3, 1e6)?;
-        ctx.set(&mut c.cx, k.cx, "cx", -1e5, 1e5)?;
-        ctx.set(&mut c.cy, k.cy, "cy", -1e5, 1e5)?;
+        let pinhole = PinholeKeys { fx: k.fx, hfov_deg: k.hfov_deg, fy: k.fy, cx: k.cx, cy: k.cy };
+        pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
         if let Some(b) = k.baseline_m {
             if !(b.is_finite() && b > 0.0 && b <= 10.0) {
                 return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 10")));
@@ -336,24 +321,7 @@ impl StereoConfig {
                 ),
             ));
         }
-        if c.disparity_max_px - c.disparity_min_px >= 256 {
-            return Err(ctx.err(
-                "disparity_max_px",
-                format!(
-                    "the disparity range {}..{} px is wider than 256 px: raise min_depth_m or disparity_min_px",
-                    c.disparity_min_px, c.disparity_max_px
-                ),
-            ));
-        }
-        if c.disparity_min_px >= c.disparity_max_px {
-            return Err(ctx.err(
-                "disparity_max_px",
-                format!(
-                    "the disparity range {}..{} px is empty: it needs min < max",
-                    c.disparity_min_px, c.disparity_max_px
-                ),
-            ));
-        }
+        check_search(ctx, c.disparity_min_px, c.disparity_max_px, ": raise min_depth_m or disparity_min_px")?;
         if c.disparity_max_px as i64 + c.window as i64 >= c.width as i64 {
             return Err(ctx.err(
                 "disparity_max_px",
