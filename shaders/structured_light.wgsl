@@ -39,6 +39,10 @@ struct SlParams {
 @group(0) @binding(6) var<storage, read_write> ir: array<f32>;
 // The reference image: the pattern seen on the plane at ref_z.
 @group(0) @binding(7) var<storage, read_write> reference: array<f32>;
+// The scene's textures (shared/texture.wgsl): the IR image sees the albedo ρ·tex.
+@group(0) @binding(8) var<storage, read> textures: array<Texture>;
+@group(0) @binding(9) var<storage, read> texels: array<f32>;
+@group(0) @binding(10) var<storage, read> prim_uv: array<vec2<f32>>;
 
 @compute @workgroup_size(64)
 fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -68,7 +72,7 @@ fn shade(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
             let v = f.y * dot(q, sl.axis_y.xyz) / zp + f.w;
             let dist2 = dot(q, q);
             let cos_p = abs(dot(h.normal, q)) / sqrt(dist2);
-            signal = sl.gain * sample_pattern(u, v, sl.width, sl.height) * materials[h.material].reflectivity * cos_p / dist2 * (tp.x * tp.y);
+            signal = sl.gain * sample_pattern(u, v, sl.width, sl.height) * albedo(h, p) * cos_p / dist2 * (tp.x * tp.y);
         }
     }
     let key = rng_key(sl.seed, sl.frame, sl.sensor, i);

@@ -61,7 +61,7 @@ struct TofPixel {
 // Per sub-ray, ACC_STRIDE entries: its phasor (electrons) at each frequency, then
 // (Σ amplitudes: the light's own offset, unused).
 @group(0) @binding(5) var<storage, read_write> acc: array<vec2<f32>>;
-// Per sub-ray, two entries: the point its path ended on with w = throughput × reflectivity
+// Per sub-ray, two entries: the point its path ended on with w = throughput × albedo
 // (0: no surface), and that surface's normal (facing the camera side; w unused).
 @group(0) @binding(6) var<storage, read_write> surface: array<vec4<f32>>;
 // Per pixel and multipath sample (pixel · multipath_rays + j): the bounce ray and its hit.
@@ -71,6 +71,10 @@ struct TofPixel {
 @group(0) @binding(9) var<storage, read_write> lights: array<Ray>;
 @group(0) @binding(10) var<storage, read> light_hits: array<Hit>;
 @group(0) @binding(11) var<storage, read_write> pixels: array<TofPixel>;
+// The scene's textures (shared/texture.wgsl): surfaces return light by their albedo ρ·tex.
+@group(0) @binding(12) var<storage, read> textures: array<Texture>;
+@group(0) @binding(13) var<storage, read> texels: array<f32>;
+@group(0) @binding(14) var<storage, read> prim_uv: array<vec2<f32>>;
 
 const SPEED_OF_LIGHT: f32 = 299792458.0;
 const TAU: f32 = 6.2831853;
@@ -132,14 +136,14 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     surface[2u * i + 1u] = vec4<f32>(0.0);
 }
 
-// Electrons of a surface's return to one sub-ray: gain × reflectivity × (Lambertian cos +
+// Electrons of a surface's return to one sub-ray: gain × albedo ρ × (Lambertian cos +
 // specular lobe toward the camera) / r², × T² of the panes passed, ÷ the n² sub-rays.
-fn direct_amplitude(m: Material, cos_inc: f32, range: f32, st: vec4<f32>) -> f32 {
+fn direct_amplitude(m: Material, rho: f32, cos_inc: f32, range: f32, st: vec4<f32>) -> f32 {
     let cos2 = 2.0 * cos_inc * cos_inc - 1.0;
     let lobe = pow(max(cos2, 0.0), m.specular_exponent);
     let angular = (1.0 - m.specularity) * cos_inc + m.specularity * lobe;
     let footprint = f32(tp.samples * tp.samples);
-    return tp.gain * st.y * st.y * m.reflectivity * angular / (range * range) / footprint;
+    return tp.gain * st.y * st.y * rho * angular / (range * range) / footprint;
 }
 
 // Phase of one-way distance d at frequency f: 4π f d / c, in [0, 2π).
@@ -165,7 +169,8 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     }
     let range = st.x + h.t;
     let m = materials[h.material];
-    let a = direct_amplitude(m, abs(dot(h.normal, r.dir)), range, st);
+    let rho = albedo(h, r.origin + r.dir * h.t);
+    let a = direct_amplitude(m, rho, abs(dot(h.normal, r.dir)), range, st);
     for (var f = 0u; f < min(tp.freq_count, MAX_FREQS); f++) {
         let phi = phase_of(f, range);
         acc[i * ACC_STRIDE + f] += a * vec2<f32>(cos(phi), sin(phi));
@@ -177,7 +182,7 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         state[i] = vec4<f32>(range + PASS_THROUGH, st.y * m.transmission, 0.0, 0.0);
     } else {
         // The path ends here: the surface its multipath samples start from.
-        surface[2u * i] = vec4<f32>(r.origin + r.dir * h.t, st.y * m.reflectivity);
+        surface[2u * i] = vec4<f32>(r.origin + r.dir * h.t, st.y * rho);
         surface[2u * i + 1u] = vec4<f32>(h.normal, 0.0);
         r.tmax = 0.0;
         rays[i] = r;
@@ -294,7 +299,7 @@ fn resolve(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
         let dq = length(to_cam);
         let cos_q = abs(dot(h.normal, to_cam)) / dq;
         let path = dq + h.t + length(p.xyz - tp.origin.xyz);
-        let a = tp.gain * p.w * materials[h.material].reflectivity * cos_q / (dq * dq) / f32(m);
+        let a = tp.gain * p.w * albedo(h, q) * cos_q / (dq * dq) / f32(m);
         for (var f = 0u; f < nf; f++) {
             let phi = phase_of(f, 0.5 * path);
             ph[f] += a * vec2<f32>(cos(phi), sin(phi));

@@ -477,3 +477,30 @@ fn structured_light_paths_agree_in_room() {
         }
     }
 }
+
+/// The IR image sees the albedo ρ·tex: without noise or ambient light, a wall with procedural
+/// noise (2 cm cells, contrast 0.5) is, pixel by pixel, tex times the plain wall's IR, so the
+/// ratio over the lit pixels has mean 1 and the texture's spread σ = 0.2144 (smoothstep value
+/// noise on a lattice plane, as derived in the camera's texture test).
+#[test]
+fn ir_follows_the_texture() {
+    let mut cfg = kinect_small();
+    (cfg.ambient, cfg.read_noise, cfg.shot_k) = (0.0, 0.0, 0.0);
+    for backend in PATHS {
+        let ir = |m: rangesim::scene::Material| {
+            let w = world(wall(1.5).to_vec(), vec![0, 0], vec![m], backend);
+            render_sl(&w, &cfg, Pose::IDENTITY, 1).ir
+        };
+        let mut textured = material("wall", 0.8);
+        textured.texture = rangesim::scene::texture::SurfaceTexture::Noise { scale_m: 0.02, contrast: 0.5 };
+        let (plain, tex) = (ir(material("wall", 0.8)), ir(textured));
+        let ratio: Vec<f64> =
+            plain.iter().zip(&tex).filter(|(p, _)| **p > 0.05).map(|(&p, &t)| t as f64 / p as f64).collect();
+        assert!(ratio.len() > 1000, "{backend:?}: {} lit pixels", ratio.len());
+        let m = ratio.iter().sum::<f64>() / ratio.len() as f64;
+        let s = (ratio.iter().map(|r| (r - m) * (r - m)).sum::<f64>() / (ratio.len() - 1) as f64).sqrt();
+        eprintln!("{backend:?}: IR ratio over {} lit pixels: mean {m:.4}, σ {s:.4} (texture: 1, 0.2144)", ratio.len());
+        assert!((m - 1.0).abs() < 0.03, "{backend:?}: mean ratio {m}");
+        assert!((s / 0.2144 - 1.0).abs() < 0.15, "{backend:?}: σ of the ratio {s}");
+    }
+}

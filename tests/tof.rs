@@ -527,3 +527,28 @@ fn bad_tof_parameters() {
         assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
     }
 }
+
+/// A wall with procedural noise (2 cm cells, contrast 0.5) returns light by its albedo ρ·tex:
+/// pixel by pixel the amplitude is tex times the plain wall's, so the ratio has mean 1 and the
+/// spread of the texture, σ = 2c·(26/35)/√12 = 0.2144 for smoothstep value noise sampled on a
+/// lattice plane (the camera's texture test derives it). Noise is made negligible (gain 1e9
+/// e⁻/ms, no ambient or read noise), one sub-ray per pixel.
+#[test]
+fn amplitude_follows_the_texture() {
+    let mut cfg = narrow(TofConfig::generic(), 96, 72, 60.0);
+    (cfg.gain, cfg.ambient, cfg.read_noise, cfg.full_well) = (1e9, 0.0, 0.0, 1e15);
+    for backend in PATHS {
+        let amplitude = |m: Material| {
+            let w = world(wall(2.0).to_vec(), vec![0, 0], vec![m], backend);
+            render_tof(&w, &cfg, Pose::IDENTITY, 1).amplitude
+        };
+        let mut textured = material("wall", 0.8);
+        textured.texture = rangesim::scene::texture::SurfaceTexture::Noise { scale_m: 0.02, contrast: 0.5 };
+        let (plain, tex) = (amplitude(material("wall", 0.8)), amplitude(textured));
+        let ratio: Vec<f64> = plain.iter().zip(&tex).map(|(&p, &t)| t as f64 / p as f64).collect();
+        let (m, s) = (mean(&ratio), std_dev(&ratio));
+        eprintln!("{backend:?}: amplitude ratio mean {m:.4}, σ {s:.4} (texture: 1, 0.2144)");
+        assert!((m - 1.0).abs() < 0.03, "{backend:?}: mean ratio {m}");
+        assert!((s / 0.2144 - 1.0).abs() < 0.15, "{backend:?}: σ of the ratio {s}");
+    }
+}

@@ -41,7 +41,7 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource {
         name: "structured_light.wgsl",
         body: include_str!("../../shaders/structured_light.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/pattern.wgsl"],
+        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/pattern.wgsl", "shared/texture.wgsl"],
     },
     ShaderSource {
         name: "block_match.wgsl",
@@ -66,7 +66,7 @@ pub const SHADERS: &[ShaderSource] = &[
     ShaderSource {
         name: "tof.wgsl",
         body: include_str!("../../shaders/tof.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl"],
+        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl", "shared/texture.wgsl"],
     },
     ShaderSource {
         name: "stereo.wgsl",

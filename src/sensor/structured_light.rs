@@ -4,8 +4,9 @@
 //! continue through transmissive surfaces (near-infrared passes clear glass) for up to `layers`
 //! surfaces ([`ProjectorCasts`]): a wall behind a pane is seen and matched, its IR signal
 //! attenuated by T² (T the pane's `transmission`, once each way). The pane's own weak diffuse
-//! reflection of the pattern is not added. Depth comes
-//! from block matching the IR image against the reference image (the pattern on a plane at a
+//! reflection of the pattern is not added. The IR signal is gain × pattern × albedo × cos/d²,
+//! the albedo ρ·tex being the material's reflectivity times its texture (mean 1, as the
+//! camera's). Depth comes from block matching the IR image against the reference image (the pattern on a plane at a
 //! known distance) along the horizontal epipolar line, refined to sub-pixel and quantised to
 //! 1/8 px, so the depth step grows as z²/(f·b)/8 (2.9 mm at 1 m, 11.5 mm at 2 m for the Kinect).
 //! All per-pixel passes run in WGSL (`shaders/structured_light.wgsl`,
@@ -334,8 +335,10 @@ impl StructuredLight {
     pub fn new(engine: Engine, cfg: StructuredLightConfig) -> Result<StructuredLight> {
         let n = cfg.width as u64 * cfg.height as u64;
         use Binding::*;
-        let layout = engine
-            .layout("rangesim.structured_light", &[Uniform, ReadWrite, Read, Read, Read, Read, ReadWrite, ReadWrite]);
+        let layout = engine.layout(
+            "rangesim.structured_light",
+            &[Uniform, ReadWrite, Read, Read, Read, Read, ReadWrite, ReadWrite, Read, Read, Read],
+        );
         let module = engine.shader("structured_light.wgsl");
         let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         Ok(StructuredLight {
@@ -406,7 +409,7 @@ impl StructuredLight {
             "rangesim.structured_light",
             &self.layout,
             &self.params,
-            &[&self.pattern, &self.ir, &self.reference],
+            &[&self.pattern, &self.ir, &self.reference, &ctx.scene.textures, &ctx.scene.texels, &ctx.scene.prim_uv],
         );
         let [rays, shade, reference] = &self.passes;
         if self.pattern_seed != Some(ctx.seed) {

@@ -24,7 +24,7 @@
 //! Physics, per pixel and modulation frequency f (c the speed of light, d the one-way
 //! distance: the emitter sits at the camera centre and floods the camera's field of view):
 //! - a surface at distance r returns a = G·t·ρ·((1 − s)·cos θ + s·max(cos 2θ, 0)^k)/r² · T²
-//!   electrons of amplitude (G the gain, t the integration time, ρ the reflectivity, s and k
+//!   electrons of amplitude (G the gain, t the integration time, ρ the albedo (reflectivity × texture), s and k
 //!   its specularity and exponent, θ the incidence angle, T the transmission of every pane the
 //!   ray passed: the camera ray continues through transmissive surfaces and each surface met
 //!   adds its own phasor), with phase φ = 4π·f·d/c. The n × n sub-rays of a pixel each carry
@@ -475,7 +475,7 @@ impl Tof {
             "rangesim.tof",
             &[
                 Uniform, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, ReadWrite, Read, ReadWrite, Read,
-                ReadWrite,
+                ReadWrite, Read, Read, Read,
             ],
         );
         let module = engine.shader("tof.wgsl");
@@ -534,6 +534,9 @@ impl Tof {
                 &self.lights,
                 &self.light_hits,
                 &self.pixels,
+                &ctx.scene.textures,
+                &ctx.scene.texels,
+                &ctx.scene.prim_uv,
             ],
         );
         let [rays, accumulate, bounce_rays, visibility_rays, resolve] = &self.passes;

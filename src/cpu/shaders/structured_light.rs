@@ -5,6 +5,7 @@
 use rayon::prelude::*;
 
 use super::projector::sample_pattern;
+use super::texture::{albedo, TextureData};
 use super::{pinhole_ray, v3, xyz, LANES};
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::CpuBinding;
@@ -24,7 +25,15 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
 /// The IR signal of a pixel before ambient and noise: pattern × reflectivity × cos / d² × the
 /// transmission of both paths (`tp`).
 #[inline]
-fn signal(sl: &GpuSlParams, ray: &GpuRay, h: &GpuHit, tp: [f32; 2], materials: &[GpuMaterial], pattern: &[f32]) -> f32 {
+fn signal(
+    sl: &GpuSlParams,
+    ray: &GpuRay,
+    h: &GpuHit,
+    tp: [f32; 2],
+    materials: &[GpuMaterial],
+    pattern: &[f32],
+    tex: &TextureData,
+) -> f32 {
     let mut signal = 0.0;
     if h.prim != NO_HIT && tp[1] > 0.0 {
         let p = v3(ray.origin) + v3(ray.dir) * h.t;
@@ -36,12 +45,10 @@ fn signal(sl: &GpuSlParams, ray: &GpuRay, h: &GpuHit, tp: [f32; 2], materials: &
             let v = f[1] * q.dot(xyz(sl.axis_y)) / zp + f[3];
             let dist2 = q.dot(q);
             let cos_p = v3(h.normal).dot(q).abs() / dist2.sqrt();
-            signal = sl.gain
-                * sample_pattern(pattern, sl.width, sl.height, u, v)
-                * materials[h.material as usize].reflectivity
-                * cos_p
-                / dist2
-                * (tp[0] * tp[1]);
+            signal =
+                sl.gain * sample_pattern(pattern, sl.width, sl.height, u, v) * albedo(tex, materials, h, p) * cos_p
+                    / dist2
+                    * (tp[0] * tp[1]);
         }
     }
     signal
@@ -115,13 +122,14 @@ with_isa!(shade_block(
     throughput: &[[f32; 2]],
     materials: &[GpuMaterial],
     pattern: &[f32],
+    tex: &TextureData,
     out: &mut [f32]
 ) {
     for (cb, o) in out.chunks_mut(LANES).enumerate() {
         let i = i0 + cb * LANES;
         let mut clean = [0f32; LANES];
         for (l, c) in clean[..o.len()].iter_mut().enumerate() {
-            *c = signal(sl, &rays[i + l], &surface[i + l], throughput[i + l], materials, pattern) + sl.ambient;
+            *c = signal(sl, &rays[i + l], &surface[i + l], throughput[i + l], materials, pattern, tex) + sl.ambient;
         }
         let key: [u32; LANES] = std::array::from_fn(|l| rng_key(sl.seed, sl.frame, sl.sensor, (i + l) as u32));
         let (n0, n1) = (rng_normal_lanes(&key, 0), rng_normal_lanes(&key, 1));
@@ -137,8 +145,8 @@ with_isa!(shade_block(
 /// `shade`: bindings (params, rays, surface, materials, throughput, pattern, ir, …). The signal
 /// per pixel as the shader, the noise LANES pixels at a time.
 pub fn shade(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, surface, materials, throughput, pattern, ir, ..] = b else {
-        panic!("structured-light group has 8 bindings")
+    let [params, rays, surface, materials, throughput, pattern, ir, _, textures, texels, prim_uv] = b else {
+        panic!("structured-light group has 11 bindings")
     };
     let sl: GpuSlParams = params.uniform();
     let count = (sl.width * sl.height) as usize;
@@ -148,15 +156,15 @@ pub fn shade(_n: u32, b: &mut [CpuBinding]) {
         &throughput.slice::<[f32; 2]>()[..count],
     );
     let (materials, pattern) = (materials.slice::<GpuMaterial>(), pattern.slice::<f32>());
-    ir.slice_mut::<f32>()[..count]
-        .par_chunks_mut(SHADE_BLOCK)
-        .enumerate()
-        .for_each(|(c, out)| shade_block(&sl, c * SHADE_BLOCK, rays, surface, throughput, materials, pattern, out));
+    let tex = TextureData::from_bindings(textures, texels, prim_uv);
+    ir.slice_mut::<f32>()[..count].par_chunks_mut(SHADE_BLOCK).enumerate().for_each(|(c, out)| {
+        shade_block(&sl, c * SHADE_BLOCK, rays, surface, throughput, materials, pattern, &tex, out)
+    });
 }
 
 /// `make_reference`: bindings (params, …, pattern, ir, reference).
 pub fn make_reference(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, pattern, _, reference] = b else { panic!("structured-light group has 8 bindings") };
+    let [params, _, _, _, _, pattern, _, reference, ..] = b else { panic!("structured-light group has 11 bindings") };
     let sl: GpuSlParams = params.uniform();
     let count = (sl.width * sl.height) as usize;
     let pattern = pattern.slice::<f32>();

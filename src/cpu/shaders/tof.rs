@@ -6,6 +6,7 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
 use super::projector::shadow_ray_to;
+use super::texture::{albedo, TextureData};
 use super::{normalize, v3, xyz};
 use crate::cpu::rng::{rng_key, rng_normal, rng_uniform};
 use crate::engine::CpuBinding;
@@ -69,7 +70,7 @@ fn phase_of(tp: &GpuTofParams, f: usize, d: f32) -> f32 {
 
 /// `make_rays`: bindings (params, rays, hits, materials, state, acc, surface, …).
 pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, _, _, state, acc, surface, ..] = b else { panic!("tof group has 12 bindings") };
+    let [params, rays, _, _, state, acc, surface, ..] = b else { panic!("tof group has 15 bindings") };
     let tp: GpuTofParams = params.uniform();
     let count = sub_ray_count(&tp);
     let (n, f) = (tp.samples, tp.intrinsics);
@@ -87,15 +88,15 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
     surface.slice_mut::<[f32; 4]>()[..2 * count].fill([0.0; 4]);
 }
 
-/// As `direct_amplitude`: gain × reflectivity × (Lambertian + specular lobe) / r² × T², per
+/// As `direct_amplitude`: gain × albedo `rho` × (Lambertian + specular lobe) / r² × T², per
 /// sub-ray. Without a specular part the lobe adds 0·lobe = 0: the same value without `pow`.
 #[inline(always)]
-fn direct_amplitude(tp: &GpuTofParams, m: &GpuMaterial, cos_inc: f32, range: f32, st: [f32; 4]) -> f32 {
+fn direct_amplitude(tp: &GpuTofParams, m: &GpuMaterial, rho: f32, cos_inc: f32, range: f32, st: [f32; 4]) -> f32 {
     let cos2 = 2.0 * cos_inc * cos_inc - 1.0;
     let lobe = if m.specularity == 0.0 { 0.0 } else { cos2.max(0.0).powf(m.specular_exponent) };
     let angular = (1.0 - m.specularity) * cos_inc + m.specularity * lobe;
     let footprint = (tp.samples * tp.samples) as f32;
-    tp.gain * st[1] * st[1] * m.reflectivity * angular / (range * range) / footprint
+    tp.gain * st[1] * st[1] * rho * angular / (range * range) / footprint
 }
 
 /// One invocation of `accumulate`: sub-ray `r`'s hit `h` into its phasors `acc`, its state,
@@ -105,6 +106,7 @@ fn direct_amplitude(tp: &GpuTofParams, m: &GpuMaterial, cos_inc: f32, range: f32
 fn accumulate_one(
     tp: &GpuTofParams,
     materials: &[GpuMaterial],
+    tex: &TextureData,
     h: &GpuHit,
     r: &mut GpuRay,
     st: &mut [f32; 4],
@@ -120,7 +122,8 @@ fn accumulate_one(
     let range = s[0] + h.t;
     let m = &materials[h.material as usize];
     let d = v3(r.dir);
-    let a = direct_amplitude(tp, m, v3(h.normal).dot(d).abs(), range, s);
+    let rho = albedo(tex, materials, h, v3(r.origin) + d * h.t);
+    let a = direct_amplitude(tp, m, rho, v3(h.normal).dot(d).abs(), range, s);
     for (f, p) in acc.iter_mut().enumerate().take((tp.freq_count as usize).min(MAX_FREQS)) {
         let phi = phase_of(tp, f, range);
         *p = (Vec2::from_array(*p) + a * Vec2::new(phi.cos(), phi.sin())).to_array();
@@ -131,7 +134,7 @@ fn accumulate_one(
         *st = [range + PASS_THROUGH, s[1] * m.transmission, 0.0, 0.0];
     } else {
         let p = v3(r.origin) + d * h.t;
-        surface[0] = [p.x, p.y, p.z, s[1] * m.reflectivity];
+        surface[0] = [p.x, p.y, p.z, s[1] * rho];
         surface[1] = [h.normal[0], h.normal[1], h.normal[2], 0.0];
         r.tmax = 0.0;
         *st = [range, 0.0, 0.0, 0.0];
@@ -140,7 +143,10 @@ fn accumulate_one(
 
 /// `accumulate`: bindings (params, rays, hits, materials, state, acc, surface, …).
 pub fn accumulate(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, hits, materials, state, acc, surface, ..] = b else { panic!("tof group has 12 bindings") };
+    let [params, rays, hits, materials, state, acc, surface, _, _, _, _, _, textures, texels, prim_uv] = b else {
+        panic!("tof group has 15 bindings")
+    };
+    let tex = TextureData::from_bindings(textures, texels, prim_uv);
     let tp: GpuTofParams = params.uniform();
     let count = sub_ray_count(&tp);
     let (hits, materials) = (&hits.slice::<GpuHit>()[..count], materials.slice::<GpuMaterial>());
@@ -154,7 +160,7 @@ pub fn accumulate(_n: u32, b: &mut [CpuBinding]) {
         .zip(surface.par_chunks_mut(2))
         .zip(hits.par_iter())
         .with_min_len(1024)
-        .for_each(|((((r, st), a), s), h)| accumulate_one(&tp, materials, h, r, st, a, s));
+        .for_each(|((((r, st), a), s), h)| accumulate_one(&tp, materials, &tex, h, r, st, a, s));
 }
 
 /// As `sample_sub_ray`: the sub-ray of `pixel` that multipath sample `j` starts from.
@@ -181,7 +187,7 @@ pub fn cosine_direction(nrm: Vec3, u1: f32, u2: f32) -> Vec3 {
 
 /// `make_bounce_rays`: bindings (params, …, surface, bounces, …).
 pub fn make_bounce_rays(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, _, surface, bounces, ..] = b else { panic!("tof group has 12 bindings") };
+    let [params, _, _, _, _, _, surface, bounces, ..] = b else { panic!("tof group has 15 bindings") };
     let tp: GpuTofParams = params.uniform();
     let m = tp.multipath_rays;
     let count = (tp.width * tp.height * m) as usize;
@@ -206,7 +212,7 @@ pub fn make_bounce_rays(_n: u32, b: &mut [CpuBinding]) {
 
 /// `make_visibility_rays`: bindings (params, …, bounces, bounce_hits, lights, …).
 pub fn make_visibility_rays(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, _, _, bounces, bounce_hits, lights, ..] = b else { panic!("tof group has 12 bindings") };
+    let [params, _, _, _, _, _, _, bounces, bounce_hits, lights, ..] = b else { panic!("tof group has 15 bindings") };
     let tp: GpuTofParams = params.uniform();
     let count = (tp.width * tp.height * tp.multipath_rays) as usize;
     let (bounces, bounce_hits) = (&bounces.slice::<GpuRay>()[..count], &bounce_hits.slice::<GpuHit>()[..count]);
@@ -235,6 +241,7 @@ fn lit(tp: &GpuTofParams, q: Vec3) -> bool {
 /// What `resolve` reads besides the parameters.
 struct ResolveInput<'a> {
     materials: &'a [GpuMaterial],
+    tex: TextureData<'a>,
     acc: &'a [[f32; 2]],
     surface: &'a [[f32; 4]],
     bounces: &'a [GpuRay],
@@ -276,7 +283,7 @@ fn resolve_pixel(tp: &GpuTofParams, inp: &ResolveInput, i: u32) -> GpuTofPixel {
         let dq = to_cam.length();
         let cos_q = v3(h.normal).dot(to_cam).abs() / dq;
         let path = dq + h.t + (xyz(p) - origin).length();
-        let a = tp.gain * p[3] * inp.materials[h.material as usize].reflectivity * cos_q / (dq * dq) / m as f32;
+        let a = tp.gain * p[3] * albedo(&inp.tex, inp.materials, h, q) * cos_q / (dq * dq) / m as f32;
         for (f, v) in ph.iter_mut().enumerate().take(nf) {
             let phi = phase_of(tp, f, 0.5 * path);
             *v += a * Vec2::new(phi.cos(), phi.sin());
@@ -363,14 +370,17 @@ fn resolve_pixel(tp: &GpuTofParams, inp: &ResolveInput, i: u32) -> GpuTofPixel {
 }
 
 /// `resolve`: bindings (params, rays, hits, materials, state, acc, surface, bounces,
-/// bounce_hits, lights, light_hits, pixels).
+/// bounce_hits, lights, light_hits, pixels, textures, texels, prim_uv).
 pub fn resolve(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, materials, _, acc, surface, bounces, bounce_hits, _, light_hits, pixels] = b else {
-        panic!("tof group has 12 bindings")
+    let [params, _, _, materials, _, acc, surface, bounces, bounce_hits, _, light_hits, pixels, textures, texels, prim_uv] =
+        b
+    else {
+        panic!("tof group has 15 bindings")
     };
     let tp: GpuTofParams = params.uniform();
     let inp = ResolveInput {
         materials: materials.slice(),
+        tex: TextureData::from_bindings(textures, texels, prim_uv),
         acc: acc.slice(),
         surface: surface.slice(),
         bounces: bounces.slice(),
