@@ -1,6 +1,10 @@
 //! CPU twins of the GPU code: the reference traversal used by tests, the native CPU cast
 //! backend, and the hash RNG.
 
+// The twins write the shaders' float literals digit for digit (6.2831853, 1.5707964…), so that
+// both paths round the same constants.
+#![allow(clippy::approx_constant)]
+
 pub mod packet;
 pub mod reference;
 pub mod rng;

@@ -673,7 +673,8 @@ impl Packet {
         }
         let mut ok = [0u32; LANES];
         for i in 0..LANES {
-            // x − x is 0 exactly when x is finite.
+            // x − x is 0 exactly when x is finite (branch free, unlike is_finite on each).
+            #[allow(clippy::eq_op)]
             let finite = (0..3).all(|k| p.o[k][i] - p.o[k][i] == 0.0 && p.d[k][i] - p.d[k][i] == 0.0);
             ok[i] = if finite && tmax[i] > p.tmin[i] { u32::MAX } else { 0 };
         }
