@@ -219,6 +219,17 @@ pub fn with_colour_bar(preview: &ImageRgb8, min: f32, max: f32, caption: &str) -
     c.into_image()
 }
 
+/// The largest finite value of `v`, or `fallback` when there is none above 0: the far end of
+/// a preview's scale.
+pub fn finite_max(v: &[f32], fallback: f32) -> f32 {
+    let m = v.iter().copied().filter(|x| x.is_finite()).fold(0.0f32, f32::max);
+    if m > 0.0 {
+        m
+    } else {
+        fallback
+    }
+}
+
 /// [`depth_preview`] with its colour bar below ([`with_colour_bar`]): the data pixels 1:1 at
 /// the top left, the bar from `min` to `max` in metres and the non-finite colours under them.
 pub fn depth_preview_with_bar(image: &ImageF32, min: f32, max: f32, caption: &str) -> ImageRgb8 {

@@ -357,7 +357,7 @@ impl Sensor for Camera {
         let preview = png::depth_preview_with_bar(
             &depth,
             self.cfg.min_range_m as f32,
-            self.cfg.max_range_m.min(finite_max(&depth.data) as f64) as f32,
+            self.cfg.max_range_m.min(png::finite_max(&depth.data, 1.0) as f64) as f32,
             "depth, m",
         );
         let mut topics = ctx.topics();
@@ -378,15 +378,5 @@ impl Sensor for Camera {
             Product::Png16 { kind: "object".into(), image: labels(f.object) },
         ];
         Ok(Capture { products, messages: topics.messages })
-    }
-}
-
-/// Largest finite value (1 when there is none): the far end of a preview's colour scale.
-fn finite_max(v: &[f32]) -> f32 {
-    let m = v.iter().copied().filter(|x| x.is_finite()).fold(0.0f32, f32::max);
-    if m > 0.0 {
-        m
-    } else {
-        1.0
     }
 }

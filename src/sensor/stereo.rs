@@ -293,8 +293,9 @@ impl Sensor for Stereo {
         let depth = img(f.depth);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let (near, far) = (self.cfg.min_depth_m as f32, self.cfg.max_depth_m as f32);
-        let far = depth.data.iter().copied().filter(|z| z.is_finite()).fold(near, f32::max).min(far);
-        let preview = png::depth_preview_with_bar(&depth, near, far.max(near + 0.1), "depth, m");
+        // Finite depths are at least `near` (nearer ones are −inf).
+        let far = png::finite_max(&depth.data, near).min(far).max(near + 0.1);
+        let preview = png::depth_preview_with_bar(&depth, near, far, "depth, m");
         let left = png::to_u16_scaled(&img(f.left), 65535.0);
         let right = png::to_u16_scaled(&img(f.right), 65535.0);
         let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };

@@ -571,16 +571,6 @@ impl Tof {
     }
 }
 
-/// Largest finite value of `v` (`fallback` when there is none or it is not above 0).
-fn finite_max(v: &[f32], fallback: f32) -> f32 {
-    let m = v.iter().copied().filter(|x| x.is_finite()).fold(0.0f32, f32::max);
-    if m > 0.0 {
-        m
-    } else {
-        fallback
-    }
-}
-
 impl Sensor for Tof {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
@@ -590,9 +580,9 @@ impl Sensor for Tof {
         let depth = img(f.depth);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let near = k.min_range_m as f32;
-        let preview = png::depth_preview_with_bar(&depth, near, finite_max(&depth.data, near + 1.0), "depth, m");
+        let preview = png::depth_preview_with_bar(&depth, near, png::finite_max(&depth.data, near + 1.0), "depth, m");
         let amplitude = img(f.amplitude);
-        let brightest = finite_max(&amplitude.data, 1.0);
+        let brightest = png::finite_max(&amplitude.data, 1.0);
         let confidence = png::to_u16_scaled(&img(f.confidence), 65535.0);
         let mut topics = ctx.topics();
         if ctx.bag {
