@@ -133,6 +133,19 @@ pub struct MatchFrame {
     pub valid: Vec<bool>,
 }
 
+impl MatchFrame {
+    /// A match from its per-pixel `vec4`s (depth, disparity, NCC, valid 1/0), as
+    /// [`BlockMatcher::output`] and passes that refine it lay them out.
+    pub fn from_pixels(px: &[[f32; 4]]) -> MatchFrame {
+        MatchFrame {
+            depth: px.iter().map(|p| p[0]).collect(),
+            disparity: px.iter().map(|p| p[1]).collect(),
+            score: px.iter().map(|p| p[2]).collect(),
+            valid: px.iter().map(|p| p[3] > 0.5).collect(),
+        }
+    }
+}
+
 /// A block matcher with its passes and buffers.
 pub struct BlockMatcher {
     cfg: BlockMatchConfig,
@@ -224,15 +237,7 @@ impl BlockMatcher {
     /// Reads [`BlockMatcher::output`] back (waits for the device).
     pub fn read(&self, engine: Engine) -> Result<MatchFrame> {
         let n = self.cfg.width as u64 * self.cfg.height as u64;
-        engine.read_back_with(&self.output, 0, n * 16, |bytes| {
-            let d: &[[f32; 4]] = bytemuck::cast_slice(bytes);
-            MatchFrame {
-                depth: d.iter().map(|p| p[0]).collect(),
-                disparity: d.iter().map(|p| p[1]).collect(),
-                score: d.iter().map(|p| p[2]).collect(),
-                valid: d.iter().map(|p| p[3] > 0.5).collect(),
-            }
-        })
+        engine.read_back_with(&self.output, 0, n * 16, |bytes| MatchFrame::from_pixels(bytemuck::cast_slice(bytes)))
     }
 
     /// Matches at most `rows` image rows per chunk (at least 1; never more than the buffer

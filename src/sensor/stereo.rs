@@ -70,7 +70,7 @@ use crate::gpu::context::Binding;
 use crate::gpu::layout::GpuStereoParams;
 use crate::output::{png, ImageF32, ImageU16, Product};
 use crate::pose::Pose;
-use crate::sensor::block_match::BlockMatcher;
+use crate::sensor::block_match::{BlockMatcher, MatchFrame};
 use crate::sensor::projector::{dot_pattern, ProjectorCasts};
 use crate::sensor::{Capture, FrameCtx, Sensor, SensorConfig};
 
@@ -269,19 +269,13 @@ impl Stereo {
         left_right.run(engine, &self.images[0])?;
         right_left.set_reference(engine, &self.images[0])?;
         right_left.run(engine, &self.images[1])?;
-        engine.write(&self.params, 0, bytemuck::bytes_of(&self.params(ctx, 0)));
+        // The check reads only what both cameras' parameters share (size, lr_max).
         engine.dispatch(lr_check, &groups[0], n)?;
         let left: Vec<f32> = engine.read_vec(&self.images[0], n as usize)?;
         let right: Vec<f32> = engine.read_vec(&self.images[1], n as usize)?;
-        let m: Vec<[f32; 4]> = engine.read_vec(&self.result, n as usize)?;
-        Ok(StereoFrame {
-            left,
-            right,
-            depth: m.iter().map(|p| p[0]).collect(),
-            disparity: m.iter().map(|p| p[1]).collect(),
-            score: m.iter().map(|p| p[2]).collect(),
-            valid: m.iter().map(|p| p[3] > 0.5).collect(),
-        })
+        let px: Vec<[f32; 4]> = engine.read_vec(&self.result, n as usize)?;
+        let MatchFrame { depth, disparity, score, valid } = MatchFrame::from_pixels(&px);
+        Ok(StereoFrame { left, right, depth, disparity, score, valid })
     }
 }
 
