@@ -155,8 +155,7 @@ fn echo_amplitude(m: Material, cos_inc: f32, range: f32, st: vec4<f32>) -> f32 {
     let angular = (1.0 - m.specularity) * cos_inc + m.specularity * lobe;
     let loss = exp(-2.0 * lp.extinction * range);
     let a = st.z * st.y * st.y * m.reflectivity * angular * loss / (range * range);
-    // WGSL lets a device flush subnormals to zero: both paths do, so they agree.
-    return select(a, 0.0, a < 1.17549435e-38);
+    return flush_subnormal(a);
 }
 
 @compute @workgroup_size(64)

@@ -137,13 +137,14 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
 }
 
 // Electrons of a surface's return to one sub-ray: gain × albedo ρ × (Lambertian cos +
-// specular lobe toward the camera) / r², × T² of the panes passed, ÷ the n² sub-rays.
+// specular lobe toward the camera) / r², × T² of the panes passed, ÷ the n² sub-rays; 0 below
+// the smallest normal float (a glancing glossy pane's lobe gets there).
 fn direct_amplitude(m: Material, rho: f32, cos_inc: f32, range: f32, st: vec4<f32>) -> f32 {
     let cos2 = 2.0 * cos_inc * cos_inc - 1.0;
     let lobe = pow(max(cos2, 0.0), m.specular_exponent);
     let angular = (1.0 - m.specularity) * cos_inc + m.specularity * lobe;
     let footprint = f32(tp.samples * tp.samples);
-    return tp.gain * st.y * st.y * rho * angular / (range * range) / footprint;
+    return flush_subnormal(tp.gain * st.y * st.y * rho * angular / (range * range) / footprint);
 }
 
 // Phase of one-way distance d at frequency f: 4π f d / c, in [0, 2π).

@@ -80,6 +80,13 @@ fn f32_nan() -> f32 {
     return bitcast<f32>(0x7fc00000u);
 }
 
+// x, or 0 when |x| is below the smallest normal float. WGSL lets a device flush subnormals to
+// zero, so a pass whose products can get that small flushes them on both paths and they agree.
+// Rust twin: cpu::shaders::flush_subnormal.
+fn flush_subnormal(x: f32) -> f32 {
+    return select(x, 0.0, abs(x) < 1.17549435e-38);
+}
+
 // The ray of pixel i of a distortion-free pinhole camera `width` px wide at `origin`:
 // intrinsics f = (fx, fy, cx, cy), pixel centres at +0.5, optical axes ax (right), ay (down),
 // az (forward) in the world. Rust twin: cpu::shaders::pinhole_ray.

@@ -5,7 +5,7 @@
 use glam::{Vec2, Vec3, Vec4};
 use rayon::prelude::*;
 
-use super::{normalize, v3};
+use super::{flush_subnormal, normalize, v3};
 use crate::cpu::rng::{rng_key, rng_normal, rng_uniform};
 use crate::engine::CpuBinding;
 use crate::gpu::layout::{
@@ -144,12 +144,7 @@ pub fn echo_amplitude(lp: &GpuLidarParams, m: &GpuMaterial, cos_inc: f32, range:
     let angular = (1.0 - m.specularity) * cos_inc + m.specularity * lobe;
     let loss = if lp.extinction == 0.0 { 1.0 } else { (-2.0 * lp.extinction * range).exp() };
     let a = st[2] * st[1] * st[1] * m.reflectivity * angular * loss / (range * range);
-    // A device may flush subnormals to zero (WGSL allows it); both paths do.
-    if a < f32::MIN_POSITIVE {
-        0.0
-    } else {
-        a
-    }
+    flush_subnormal(a)
 }
 
 /// One invocation of `accumulate`: the echo of sub-ray `r`'s hit `h`, and its continuation.

@@ -75,6 +75,17 @@ pub fn pinhole_ray(i: u32, width: u32, f: [f32; 4], origin: [f32; 4], axes: [[f3
     GpuRay::new([origin[0], origin[1], origin[2]], d.to_array(), 0.0, f32::INFINITY)
 }
 
+/// `x`, or 0 when |x| is below the smallest normal float, as `flush_subnormal` in
+/// `shaders/shared/types.wgsl` (a device may flush subnormals; both paths do).
+#[inline(always)]
+pub fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE {
+        0.0
+    } else {
+        x
+    }
+}
+
 /// WGSL's `normalize` (v / |v|).
 #[inline(always)]
 pub fn normalize(v: Vec3) -> Vec3 {

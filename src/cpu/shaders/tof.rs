@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::projector::shadow_ray_to;
 use super::texture::{albedo, TextureData};
-use super::{normalize, v3, xyz};
+use super::{flush_subnormal, normalize, v3, xyz};
 use crate::cpu::rng::{rng_key, rng_normal, rng_uniform};
 use crate::engine::CpuBinding;
 use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuTofParams, GpuTofPixel, NO_HIT};
@@ -89,14 +89,15 @@ pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
 }
 
 /// As `direct_amplitude`: gain × albedo `rho` × (Lambertian + specular lobe) / r² × T², per
-/// sub-ray. Without a specular part the lobe adds 0·lobe = 0: the same value without `pow`.
+/// sub-ray, 0 below the smallest normal float. Without a specular part the lobe adds 0·lobe = 0:
+/// the same value without `pow`.
 #[inline(always)]
 fn direct_amplitude(tp: &GpuTofParams, m: &GpuMaterial, rho: f32, cos_inc: f32, range: f32, st: [f32; 4]) -> f32 {
     let cos2 = 2.0 * cos_inc * cos_inc - 1.0;
     let lobe = if m.specularity == 0.0 { 0.0 } else { cos2.max(0.0).powf(m.specular_exponent) };
     let angular = (1.0 - m.specularity) * cos_inc + m.specularity * lobe;
     let footprint = (tp.samples * tp.samples) as f32;
-    tp.gain * st[1] * st[1] * rho * angular / (range * range) / footprint
+    flush_subnormal(tp.gain * st[1] * st[1] * rho * angular / (range * range) / footprint)
 }
 
 /// One invocation of `accumulate`: sub-ray `r`'s hit `h` into its phasors `acc`, its state,
