@@ -333,8 +333,6 @@ fn ir_proximity_paths_agree() {
 /// Bad input: each names the file, the key and what is allowed.
 #[test]
 fn bad_ir_parameters() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
     let cases = [
         ("preset = \"gp2d12\"", "sensor[0].preset", "sharp_gp2y0a21yk or sharp_gp2y0a02yk"),
         ("curve = [[0.1, 2.0]]", "sensor[0].curve", "2 to 255"),
@@ -352,19 +350,7 @@ fn bad_ir_parameters() {
         ("phase_s = 0.05", "sensor[0].phase_s", "phase_s < period_s"),
         ("period_s = 0", "sensor[0].period_s", "0.0001 to 10"),
     ];
-    for (keys, key, allowed) in cases {
-        let scene = dir.path().join("scene.toml");
-        std::fs::write(
-            &scene,
-            format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"ir_proximity\"\n{keys}\n"),
-        )
-        .expect("toml");
-        let msg = match rangesim::config::load(&scene) {
-            Ok(_) => panic!("{keys}: accepted"),
-            Err(e) => e.to_string(),
-        };
-        assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
-    }
+    assert_bad_sensor_keys("ir_proximity", &cases);
 }
 
 /// A scene's `curve` replaces the preset's points (and keeps the fold-back point at 0 m), and

@@ -210,22 +210,8 @@ fn stripe_seen_through_a_glass_pane() {
 /// `layers` outside 1..3 is refused, naming the file, the key and the allowed range.
 #[test]
 fn bad_light_striper_layers() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
-    for keys in ["layers = 0", "layers = 4"] {
-        let scene = dir.path().join("scene.toml");
-        std::fs::write(
-            &scene,
-            format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"light_striper\"\n{keys}\n"),
-        )
-        .expect("toml");
-        let msg = match rangesim::config::load(&scene) {
-            Ok(_) => panic!("{keys}: accepted"),
-            Err(e) => e.to_string(),
-        };
-        assert!(
-            msg.contains("scene.toml") && msg.contains("sensor[0].layers") && msg.contains("1 to 3"),
-            "{keys}: {msg}"
-        );
-    }
+    assert_bad_sensor_keys(
+        "light_striper",
+        &[("layers = 0", "sensor[0].layers", "1 to 3"), ("layers = 4", "sensor[0].layers", "1 to 3")],
+    );
 }

@@ -186,8 +186,6 @@ fn average_of_three_readings() {
 /// Bad input: each names the file, the key and what is allowed.
 #[test]
 fn bad_sonar_parameters() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
     let cases = [
         ("rays = 0", "sensor[0].rays", "1 to 65536"),
         ("radius_m = -0.01", "sensor[0].radius_m", "0.0001"),
@@ -202,16 +200,7 @@ fn bad_sonar_parameters() {
         ("ring = { count = 4 }\narray = [{ translation = [0, 0, 0] }]", "sensor[0].array", "not both"),
         ("array = [{ translaton = [0, 0, 0] }]", "sensor[0].array[0].translaton", "translation"),
     ];
-    for (keys, key, allowed) in cases {
-        let scene = dir.path().join("scene.toml");
-        std::fs::write(&scene, format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"sonar\"\n{keys}\n"))
-            .expect("toml");
-        let msg = match rangesim::config::load(&scene) {
-            Ok(_) => panic!("{keys}: accepted"),
-            Err(e) => e.to_string(),
-        };
-        assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
-    }
+    assert_bad_sensor_keys("sonar", &cases);
 }
 
 /// The scene of `scenes/room.toml` and its sonar's world pose at t = 0 (a ring 0.5 m above the

@@ -53,15 +53,6 @@ fn interior(cfg: &StereoConfig, margin: u32) -> impl Iterator<Item = usize> + '_
         .map(|i| i as usize)
 }
 
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
-}
-
-fn std(v: &[f64]) -> f64 {
-    let m = mean(v);
-    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-}
-
 /// A textured wall at the depths where the true disparity is 24.25, 12.25 and 8.25 px (the same
 /// sub-pixel phase, so the sub-pixel fit's bias is the same), its texture cell scaled with the
 /// depth to 1.5 px: every depth then shows the matcher the same image statistics, so σ_d is the
@@ -82,7 +73,7 @@ fn textured_wall_depth_noise_grows_as_z_squared() {
             let share = valid.len() as f64 / px.len() as f64;
             let dd: Vec<f64> = valid.iter().map(|&i| f.disparity[i] as f64 - d_true).collect();
             let dz: Vec<f64> = valid.iter().map(|&i| f.depth[i] as f64 - z).collect();
-            let (s_d, s_z) = (std(&dd), std(&dz));
+            let (s_d, s_z) = (std_dev(&dd), std_dev(&dz));
             let predicted = cfg.sigma_depth(z, s_d);
             eprintln!(
                 "{backend:?} z {z:.3} m (d {d_true} px): {:.1}% valid, disparity bias {:+.4} px, σ_d {s_d:.4} px, \
@@ -134,7 +125,7 @@ fn plain_wall_is_valid_under_the_projector() {
             "{backend:?}: {:.1}% valid, mean error {:+.2} mm, σ_z {:.2} mm",
             100.0 * share,
             1e3 * mean(&dz),
-            1e3 * std(&dz)
+            1e3 * std_dev(&dz)
         );
         assert!(share > 0.9, "{backend:?}: {:.1}% valid under the projector", 100.0 * share);
         assert!(mean(&dz).abs() < 0.01, "{backend:?}: mean depth error {} m", mean(&dz));
@@ -324,8 +315,6 @@ fn presets_have_the_datasheet_geometry() {
 /// Bad input: each names the file, the key and what is allowed.
 #[test]
 fn bad_stereo_parameters() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
     let cases = [
         ("preset = \"zed\"", "sensor[0].preset", "generic or realsense_d435"),
         ("baseline_m = 0", "sensor[0].baseline_m", "0 < baseline_m"),
@@ -340,14 +329,5 @@ fn bad_stereo_parameters() {
         ("texture_min = -1", "sensor[0].texture_min", "0 to"),
         ("fx = 500\nhfov_deg = 60", "sensor[0].fx", "not both"),
     ];
-    for (keys, key, allowed) in cases {
-        let scene = dir.path().join("scene.toml");
-        std::fs::write(&scene, format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"stereo\"\n{keys}\n"))
-            .expect("toml");
-        let msg = match rangesim::config::load(&scene) {
-            Ok(_) => panic!("{keys}: accepted"),
-            Err(e) => e.to_string(),
-        };
-        assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
-    }
+    assert_bad_sensor_keys("stereo", &cases);
 }

@@ -272,8 +272,6 @@ fn matching_equals_direct_ncc(backend: Backend) {
 /// Bad input: each names the file, the key and what is allowed.
 #[test]
 fn bad_structured_light_parameters() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
     let cases = [
         ("baseline_m = 0", "sensor[0].baseline_m", "0 < baseline_m"),
         ("window = 8", "sensor[0].window", "odd size from 3 to 31"),
@@ -287,19 +285,7 @@ fn bad_structured_light_parameters() {
         ("layers = 0", "sensor[0].layers", "1 to 3"),
         ("layers = 4", "sensor[0].layers", "1 to 3"),
     ];
-    for (keys, key, allowed) in cases {
-        let scene = dir.path().join("scene.toml");
-        std::fs::write(
-            &scene,
-            format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"structured_light\"\n{keys}\n"),
-        )
-        .expect("toml");
-        let msg = match rangesim::config::load(&scene) {
-            Ok(_) => panic!("{keys}: accepted"),
-            Err(e) => e.to_string(),
-        };
-        assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
-    }
+    assert_bad_sensor_keys("structured_light", &cases);
 }
 
 /// Glass of transmission T = 0.9 (reflectivity 0.08, as the room's).
@@ -377,16 +363,6 @@ fn kinect_sees_through_a_glass_pane() {
     }
 }
 
-/// The room scene and the pose of its Kinect at t = 0.
-fn room_kinect() -> (rangesim::scene::Scene, Pose) {
-    let cfg =
-        rangesim::config::load(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml").as_path())
-            .expect("room");
-    let spec = cfg.sensors.iter().find(|s| s.name == "kinect").expect("the room has a Kinect");
-    let pose = cfg.trajectory.pose_at(0.0).compose(&spec.mount);
-    (rangesim::render::load_scene(&cfg).expect("scene"), pose)
-}
-
 /// Renders the Kinect of the room on `w` at `width` × `height`, matching `chunk_rows` rows at
 /// a time.
 fn render_room(w: &World, pose: Pose, width: u32, height: u32, chunk_rows: u32) -> SlFrame {
@@ -400,14 +376,15 @@ fn render_room(w: &World, pose: Pose, width: u32, height: u32, chunk_rows: u32) 
     sl.render(&ctx).expect("render")
 }
 
-/// Every structured-light pass against its twin, dispatch by dispatch, on the room's Kinect at
-/// `width` × `height`, matched `chunk_rows` rows at a time. Exact, word for word, except the IR
+/// Every structured-light pass against its twin, dispatch by dispatch, on the Kinect of
+/// `scenes/depth_cameras.toml` (the room with noise textures, so the IR's albedo samples them)
+/// at `width` × `height`, matched `chunk_rows` rows at a time. Exact, word for word, except the IR
 /// image: its noise draws go through `log` and `cos`, which lavapipe and Rust's libm round a
 /// few ULP apart (≤ 2e-7 on values of 0.02..2). The rays, the reference and its norms, the
 /// window sums and the search are the shader's arithmetic in the shader's order, so they are
 /// bit-exact (each pass runs on the device's inputs, so the IR's ULPs never reach matching).
 fn twins_match_in_room(width: u32, height: u32, chunk_rows: u32) {
-    let (scene, pose) = room_kinect();
+    let (scene, pose) = shipped_scene("depth_cameras.toml", "kinect");
     let (w, check) = checked_world_of(scene);
     let f = render_room(&w, pose, width, height, chunk_rows);
     report_twins(check);
@@ -453,7 +430,7 @@ fn structured_light_twins_match_wgsl_half_size() {
 /// and 1 in 2000).
 #[test]
 fn structured_light_paths_agree_in_room() {
-    let (scene, pose) = room_kinect();
+    let (scene, pose) = shipped_scene("room.toml", "kinect");
     let frames: Vec<_> =
         PATHS.iter().map(|&b| render_room(&world_of(scene.clone(), b), pose, 640, 480, u32::MAX)).collect();
     let (g, c) = (&frames[0], &frames[1]);
@@ -497,8 +474,7 @@ fn ir_follows_the_texture() {
         let ratio: Vec<f64> =
             plain.iter().zip(&tex).filter(|(p, _)| **p > 0.05).map(|(&p, &t)| t as f64 / p as f64).collect();
         assert!(ratio.len() > 1000, "{backend:?}: {} lit pixels", ratio.len());
-        let m = ratio.iter().sum::<f64>() / ratio.len() as f64;
-        let s = (ratio.iter().map(|r| (r - m) * (r - m)).sum::<f64>() / (ratio.len() - 1) as f64).sqrt();
+        let (m, s) = (mean(&ratio), std_dev(&ratio));
         eprintln!("{backend:?}: IR ratio over {} lit pixels: mean {m:.4}, σ {s:.4} (texture: 1, 0.2144)", ratio.len());
         assert!((m - 1.0).abs() < 0.03, "{backend:?}: mean ratio {m}");
         assert!((s / 0.2144 - 1.0).abs() < 0.15, "{backend:?}: σ of the ratio {s}");

@@ -39,15 +39,6 @@ fn norm(cfg: &TofConfig, i: usize) -> f64 {
     (ox * ox + oy * oy + 1.0).sqrt()
 }
 
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
-}
-
-fn std_dev(v: &[f64]) -> f64 {
-    let m = mean(v);
-    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-}
-
 fn valid_count(f: &TofFrame) -> usize {
     (0..f.status.len()).filter(|&i| f.valid(i)).count()
 }
@@ -387,15 +378,6 @@ fn noise_is_seeded() {
     }
 }
 
-/// The room scene and the world pose of a camera at the Kinect's mount at t = 0.
-fn room() -> (rangesim::scene::Scene, Pose) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
-    let cfg = rangesim::config::load(&path).expect("room");
-    let spec = cfg.sensors.iter().find(|s| s.name == "kinect").expect("the room has a Kinect");
-    let pose = cfg.trajectory.pose_at(0.0).compose(&spec.mount);
-    (rangesim::render::load_scene(&cfg).expect("scene"), pose)
-}
-
 /// Both paths (every pass in WGSL with the WGSL cast; every pass native with the CPU cast)
 /// render the room through the Kinect v2 at 128 × 106 (2 × 2 sub-rays, glass layers, 4
 /// multipath samples) alike: depths within 0.1 mm except where the two casts, a few ULP apart,
@@ -403,7 +385,7 @@ fn room() -> (rangesim::scene::Scene, Pose) {
 /// 100 pixels: measured in the commit's test output), and the same validity but for as many.
 #[test]
 fn paths_agree_in_the_room() {
-    let (scene, pose) = room();
+    let (scene, pose) = shipped_scene("room.toml", "kinect");
     let cfg = TofConfig::kinect_v2().scaled(128, 106);
     let frames: Vec<TofFrame> = PATHS.iter().map(|&b| render_tof(&world_of(scene.clone(), b), &cfg, pose, 1)).collect();
     let (g, c) = (&frames[0], &frames[1]);
@@ -417,13 +399,17 @@ fn paths_agree_in_the_room() {
     assert!(depth <= n / 100, "{depth} of {n} depths differ");
 }
 
-/// Every time-of-flight pass against its twin, dispatch by dispatch, in the room (Kinect v2 at
+/// Every time-of-flight pass against its twin, dispatch by dispatch, in `scenes/depth_cameras.toml`
+/// (the room with noise textures, which its albedo samples; Kinect v2 at
 /// 80 × 66, 2 × 2 sub-rays, 3 layers through the glass, 4 multipath samples). Tolerances:
 /// - `rays` (rays, state, acc, surface): exact; the shader's arithmetic in its order (the
 ///   sub-pixel position, the rotation, a division by the length).
 /// - `accumulate`: the phasors go through `cos` and `sin` of phases up to 2π, which lavapipe
 ///   and Rust's libm round a few ULP apart (|Δ| ≤ 1e-6 of amplitudes up to ~1e4 e⁻, so 0.01 e⁻
 ///   + 1e-5 relative); the continued origins may go through a multiply-add lavapipe fuses.
+///   Amplitudes below the smallest normal float are 0 on both paths, but a phasor component
+///   (amplitude × cos or sin) of a faint glancing return off a glossy pane can still land
+///   there, which lavapipe flushes: two words a dispatch allowed (one seen).
 /// - `bounce_rays`: the directions go through `sqrt`, `cos` and `sin` (1e-6).
 /// - `visibility_rays`: the shared `shadow_ray_to`; the directions through a length (1e-6).
 /// - `resolve`: the noise draws go through `log` and `cos`, the multipath phasors through
@@ -431,22 +417,18 @@ fn paths_agree_in_the_room() {
 ///   amplitudes within 1e-5; a near tie may tip a status or a threshold: a few words allowed.
 #[test]
 fn tof_twins_match_wgsl() {
-    let (scene, pose) = room();
+    let (scene, pose) = shipped_scene("depth_cameras.toml", "tof");
     let (w, check) = checked_world_of(scene);
     let cfg = TofConfig::kinect_v2().scaled(80, 66);
     let f = render_tof(&w, &cfg, pose, 1);
     let valid = valid_count(&f);
     assert!(valid > f.status.len() / 2, "the camera sees the room: {valid} valid pixels");
-    for d in check.diffs() {
-        if d.differing > 0 {
-            eprintln!("{} binding {}: {} of {} words differ", d.label, d.binding, d.differing, d.words);
-        }
-    }
+    report_twins(check);
     assert_twins(
         check,
         &[
             ("rangesim.tof.rays", 0.0, 0.0, 0),
-            ("rangesim.tof.accumulate", 0.01, 1e-5, 0),
+            ("rangesim.tof.accumulate", 0.01, 1e-5, 2),
             ("rangesim.tof.bounce_rays", 1e-6, 1e-6, 0),
             ("rangesim.tof.visibility_rays", 1e-6, 1e-6, 0),
             ("rangesim.tof.resolve", 1e-4, 1e-5, 4),
@@ -498,8 +480,6 @@ fn capture_writes_its_outputs_and_topics() {
 /// Bad input: each names the file, the key and what is allowed.
 #[test]
 fn bad_tof_parameters() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
     let cases = [
         ("preset = \"kinect_v3\"", "sensor[0].preset", "kinect_v2 or generic"),
         ("frequencies_hz = []", "sensor[0].frequencies_hz", "allowed 1 to 4"),
@@ -516,16 +496,7 @@ fn bad_tof_parameters() {
         ("min_range_m = 3\nmax_range_m = 2", "sensor[0].max_range_m", "min_range_m"),
         ("integration_ms = 0", "sensor[0].integration_ms", "0.001"),
     ];
-    for (keys, key, allowed) in cases {
-        let scene = dir.path().join("scene.toml");
-        std::fs::write(&scene, format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"tof\"\n{keys}\n"))
-            .expect("toml");
-        let msg = match rangesim::config::load(&scene) {
-            Ok(_) => panic!("{keys}: accepted"),
-            Err(e) => e.to_string(),
-        };
-        assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
-    }
+    assert_bad_sensor_keys("tof", &cases);
 }
 
 /// A wall with procedural noise (2 cm cells, contrast 0.5) returns light by its albedo ρ·tex:

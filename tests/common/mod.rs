@@ -310,3 +310,40 @@ pub fn render_stereo(
     ctx.seed = seed;
     s.render(&ctx).expect("render")
 }
+
+/// Asserts that each `(keys, key, allowed)` case, as the keys of a `kind` sensor in a scene
+/// file, is refused with an error that names the file, the key path and what is allowed.
+pub fn assert_bad_sensor_keys(kind: &str, cases: &[(&str, &str, &str)]) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    std::fs::write(dir.path().join("plane.obj"), "v -1 0 -1\nv 1 0 -1\nv 1 0 1\nf 1 2 3\n").expect("obj");
+    let scene = dir.path().join("scene.toml");
+    for (keys, key, allowed) in cases {
+        std::fs::write(&scene, format!("[[mesh]]\npath = \"plane.obj\"\n[[sensor]]\nkind = \"{kind}\"\n{keys}\n"))
+            .expect("toml");
+        let msg = match rangesim::config::load(&scene) {
+            Ok(_) => panic!("{keys}: accepted"),
+            Err(e) => e.to_string(),
+        };
+        assert!(msg.contains("scene.toml") && msg.contains(key) && msg.contains(allowed), "{keys}: {msg}");
+    }
+}
+
+/// The mean of `v`.
+pub fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// The sample standard deviation of `v` (n − 1).
+pub fn std_dev(v: &[f64]) -> f64 {
+    let m = mean(v);
+    (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+/// A shipped scene (`scenes/<file>`) and the world pose of its sensor `sensor` at t = 0.
+pub fn shipped_scene(file: &str, sensor: &str) -> (Scene, Pose) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(file);
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let spec = cfg.sensors.iter().find(|s| s.name == sensor).unwrap_or_else(|| panic!("{file} has no {sensor}"));
+    let pose = cfg.trajectory.pose_at(0.0).compose(&spec.mount);
+    (rangesim::render::load_scene(&cfg).expect("scene"), pose)
+}
