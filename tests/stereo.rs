@@ -104,6 +104,7 @@ fn plain_wall_is_invalid_without_the_projector() {
         let w = world(wall(1.0).to_vec(), vec![0, 0], vec![material("wall", 0.8)], backend);
         let f = render(&w, &cfg, 1);
         let valid = f.valid.iter().filter(|v| **v).count();
+        eprintln!("{backend:?}: {valid} of {} pixels valid on a plain wall", f.valid.len());
         assert!(valid * 1000 < f.valid.len(), "{backend:?}: {valid} valid pixels on a plain wall");
     }
 }
@@ -222,6 +223,7 @@ fn passive_pair_sees_through_glass() {
         one.layers = 1;
         let stopped = render(&with, &one, 2);
         let valid = px.iter().filter(|&&i| stopped.valid[i]).count();
+        eprintln!("{backend:?}: {valid} of {} valid with layers = 1", px.len());
         assert!(valid * 100 < px.len(), "{backend:?}: {valid} valid with layers = 1");
     }
 }
