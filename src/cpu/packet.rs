@@ -98,18 +98,58 @@ fn lane_mask<const K: u8>(ok: &[u32; LANES]) -> Mask {
     m
 }
 
-/// Two child boxes and their references, 64 bytes (one cache line).
+/// Children per node: the packet's interval bounds are tested on all of them at once.
+const WIDTH: usize = 8;
+
+/// Up to eight child boxes, structure of arrays (one vector operation takes a bound of all
+/// eight), and their references: 256 bytes, four cache lines.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 struct Node {
-    /// lo.xyz, hi.xyz of child 0, then of child 1.
-    b: [f32; 12],
+    /// Per axis, the children's lower bounds.
+    lo: [[f32; WIDTH]; 3],
+    /// Per axis, the children's upper bounds.
+    hi: [[f32; WIDTH]; 3],
     /// Per child: node index (inner child) or first triangle (leaf child).
-    index: [u32; 2],
+    index: [u32; WIDTH],
     /// Per child: triangle count, 0 for an inner child.
-    count: [u16; 2],
-    /// Axis along which child 0's centre lies below child 1's: rays going up it visit 0 first.
-    axis: u32,
+    count: [u16; WIDTH],
+    /// Bit per child slot in use.
+    used: u32,
+}
+
+impl Node {
+    /// A node with no child.
+    const EMPTY: Node = Node {
+        lo: [[f32::INFINITY; WIDTH]; 3],
+        hi: [[f32::NEG_INFINITY; WIDTH]; 3],
+        index: [0; WIDTH],
+        count: [0; WIDTH],
+        used: 0,
+    };
+
+    /// Child `c`'s box: lo.xyz, hi.xyz.
+    #[inline(always)]
+    fn child_box(&self, c: usize) -> [f32; 6] {
+        [self.lo[0][c], self.lo[1][c], self.lo[2][c], self.hi[0][c], self.hi[1][c], self.hi[2][c]]
+    }
+}
+
+/// A subtree or leaf still to visit: the lanes that may enter it (a leaf's are exact, an
+/// inner node's are those from its first entering lane on) and the packet's lower bound on
+/// their entry distance, by which it is culled once every lane has a closer hit.
+#[derive(Debug, Clone, Copy)]
+struct Item {
+    lanes: Mask,
+    /// Node index (inner) or first triangle (leaf).
+    index: u32,
+    /// Triangle count, 0 for an inner node.
+    count: u32,
+    dist: f32,
+}
+
+impl Item {
+    const ROOT: Item = Item { lanes: 0, index: 0, count: 0, dist: f32::NEG_INFINITY };
 }
 
 /// A triangle in leaf order, 64 bytes: vertices, the unit normal of (v1 − v0) × (v2 − v0) (the
@@ -187,7 +227,7 @@ macro_rules! isa_entry {
             out: &mut [MaybeUninit<GpuHit>],
             any: bool,
             packets: P,
-            stack: &mut [[u32; 2]],
+            stack: &mut [Item],
         ) {
             self.run_with::<{ $k }, P>(rays, out, any, packets, stack)
         }
@@ -218,6 +258,8 @@ struct Packet {
     /// Ray index in the batch per lane; `u32::MAX` for an empty lane.
     index: [u32; LANES],
     neg: [bool; 3],
+    /// Per axis: some live lane's direction has the other sign than `neg`'s.
+    mixed: [bool; 3],
     /// Every live lane's direction has the signs `neg`: the slab test picks planes up front.
     same_signs: bool,
     /// Every live lane starts at `origin`: the triangle test's crosses are shared.
@@ -243,11 +285,10 @@ impl PacketBvh {
         let mut packer =
             Packer { accel, nodes: Vec::with_capacity(inner), order: Vec::with_capacity(bvh.primitive_indices.len()) };
         if bvh.nodes[0].is_leaf() {
-            // A one-leaf tree: both children are the root leaf (tested twice, same closest hit,
-            // as in the GPU layout).
-            packer.nodes.push(Node { b: [0.0; 12], index: [0; 2], count: [0; 2], axis: 0 });
+            // A one-leaf tree: a root whose only child is the leaf.
+            packer.nodes.push(Node::EMPTY);
             let leaf = packer.child(0)?;
-            packer.nodes[0] = pair(leaf, leaf, 0);
+            packer.set(0, 0, leaf);
         } else {
             packer.inner(0)?;
         }
@@ -258,7 +299,9 @@ impl PacketBvh {
             .par_iter()
             .map(|&p| Tri::new(&accel.triangles[p as usize], p, material.get(p as usize).copied().unwrap_or(0)))
             .collect_into_vec(&mut tris);
-        Ok(PacketBvh { nodes, tris, stack: accel.stats.max_depth + 2, isa: Isa::detect() })
+        // Each level down pushes at most WIDTH − 1 items and pops one.
+        let stack = WIDTH * (accel.stats.max_depth + 2);
+        Ok(PacketBvh { nodes, tris, stack, isa: Isa::detect() })
     }
 
     /// Runs the kernel with instruction set `isa` instead of the detected one (tests compare
@@ -362,7 +405,7 @@ impl PacketBvh {
         query: Query,
         packets: P,
     ) {
-        let mut stack = vec![[0u32; 2]; self.stack];
+        let mut stack = vec![Item::ROOT; self.stack];
         let any = query == Query::Any;
         match self.isa {
             #[cfg(target_arch = "x86_64")]
@@ -386,7 +429,7 @@ impl PacketBvh {
         out: &mut [MaybeUninit<GpuHit>],
         any: bool,
         packets: P,
-        stack: &mut [[u32; 2]],
+        stack: &mut [Item],
     ) {
         let p = &mut Packet::empty();
         for index in packets {
@@ -407,68 +450,81 @@ impl PacketBvh {
         }
     }
 
-    /// The traversal: children in the packet's direction order, leaves tested as met, inner
-    /// children pushed. `FMA` fuses the slab products; `ANY` retires a lane at its first hit.
+    /// The traversal: at an inner node the packet's interval bounds cull the children no lane
+    /// can enter, all eight at once; each remaining child is entered when its first lane does,
+    /// or else when any later lane does, and the entered ones are visited nearest bound first.
+    /// Leaves test their triangles on the groups holding an entering lane. `ANY` retires a lane
+    /// at its first hit.
     #[inline(always)]
-    fn trace<const K: u8, const ANY: bool>(&self, p: &mut Packet, stack: &mut [[u32; 2]]) {
+    fn trace<const K: u8, const ANY: bool>(&self, p: &mut Packet, stack: &mut [Item]) {
         let mut sp = 0usize;
-        let mut cur = [0u32, p.first];
+        let mut cur = Item { lanes: Mask::MAX << p.first, ..Item::ROOT };
         loop {
-            let n = &self.nodes[cur[0] as usize];
-            // The children's lines are fetched while their boxes are tested.
-            for c in 0..2 {
-                let i = n.index[c] as usize;
-                match n.count[c] {
-                    0 => prefetch(self.nodes.as_ptr().wrapping_add(i)),
-                    k => (0..k as usize).for_each(|j| prefetch(self.tris.as_ptr().wrapping_add(i + j))),
-                }
-            }
-            let order = p.neg[n.axis as usize] as usize;
-            let mut next = [[0u32; 2]; 2];
-            let mut inner = 0;
-            for c in [order, 1 - order] {
-                let b = &n.b[6 * c..6 * c + 6];
-                let count = n.count[c] as usize;
-                if count == 0 {
-                    let Some(first) = p.enters::<K>(b, cur[1]) else { continue };
-                    next[inner] = [n.index[c], first];
-                    inner += 1;
-                    continue;
-                }
-                // A leaf: its triangles are tested on the groups that hold a lane entering it.
-                let entering = p.entering::<K>(b, cur[1]);
-                if entering == 0 {
-                    continue;
-                }
-                let start = n.index[c] as usize;
-                let mut hit = false;
-                for k in start..start + count {
-                    hit |= if p.same_origin {
-                        triangle_from_origin::<K, ANY>(p, &self.tris[k], k as u32, entering)
+            if cur.count == 0 {
+                let n = &self.nodes[cur.index as usize];
+                let (enter, mut candidates) = p.frustum(n);
+                let first = cur.lanes.trailing_zeros();
+                // The entered children, nearest bound last.
+                let mut found = [Item::ROOT; WIDTH];
+                let mut k = 0;
+                while candidates != 0 {
+                    let c = candidates.trailing_zeros() as usize;
+                    candidates &= candidates - 1;
+                    let b = n.child_box(c);
+                    let (index, count) = (n.index[c], n.count[c] as u32);
+                    let lanes = if count == 0 {
+                        let Some(f) = p.enters::<K>(&b, first) else { continue };
+                        prefetch_lines(self.nodes.as_ptr().wrapping_add(index as usize), 4);
+                        Mask::MAX << f
                     } else {
-                        triangle::<K, ANY>(p, &self.tris[k], k as u32, entering)
+                        let m = p.entering::<K>(&b, first);
+                        if m == 0 {
+                            continue;
+                        }
+                        prefetch_lines(self.tris.as_ptr().wrapping_add(index as usize), count as usize);
+                        m
+                    };
+                    let item = Item { lanes, index, count, dist: enter[c] };
+                    let mut j = k;
+                    while j > 0 && found[j - 1].dist < item.dist {
+                        found[j] = found[j - 1];
+                        j -= 1;
+                    }
+                    found[j] = item;
+                    k += 1;
+                }
+                if k > 0 {
+                    stack[sp..sp + k - 1].copy_from_slice(&found[..k - 1]);
+                    sp += k - 1;
+                    cur = found[k - 1];
+                    continue;
+                }
+            } else {
+                let start = cur.index as usize;
+                let mut hit = false;
+                for s in start..start + cur.count as usize {
+                    hit |= if p.same_origin {
+                        triangle_from_origin::<K, ANY>(p, &self.tris[s], s as u32, cur.lanes)
+                    } else {
+                        triangle::<K, ANY>(p, &self.tris[s], s as u32, cur.lanes)
                     };
                 }
                 if hit {
                     p.far_hi = hmax(&p.far);
-                }
-                if ANY && p.far_hi == f32::NEG_INFINITY {
-                    return;
-                }
-            }
-            match inner {
-                2 => {
-                    stack[sp] = next[1];
-                    sp += 1;
-                    cur = next[0];
-                }
-                1 => cur = next[0],
-                _ => {
-                    if sp == 0 {
+                    if ANY && p.far_hi == f32::NEG_INFINITY {
                         return;
                     }
-                    sp -= 1;
-                    cur = stack[sp];
+                }
+            }
+            // The nearest item not yet behind every lane's closest hit.
+            loop {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                cur = stack[sp];
+                if !beyond(cur.dist, p.far_hi) {
+                    break;
                 }
             }
         }
@@ -509,8 +565,8 @@ fn tile_lane(width: usize, lane: usize) -> (usize, usize) {
 /// A packed child: its box (lo.xyz, hi.xyz), node index or first triangle, triangle count.
 type Child = ([f32; 6], u32, u16);
 
-/// Re-packs the obvhs BVH2 depth first: a subtree's nodes and its leaves' triangles lie
-/// together in memory, the lower child (along the node's axis) first.
+/// Re-packs the obvhs BVH2 as an eight-wide tree, depth first: a subtree's nodes and its
+/// leaves' triangles lie together in memory.
 struct Packer<'a> {
     accel: &'a Accel,
     nodes: Vec<Node>,
@@ -524,16 +580,44 @@ impl Packer<'_> {
         [a.min.x, a.min.y, a.min.z, a.max.x, a.max.y, a.max.z]
     }
 
-    /// Packs obvhs inner node `i` at the next free slot; returns the slot.
+    /// Packs obvhs inner node `i` at the next free slot; returns the slot. Its children are
+    /// the BVH2 subtree's frontier grown from `i`'s two by opening the inner child of largest
+    /// surface area until there are eight or only leaves (the usual collapse of a binary tree
+    /// into a wide one).
     fn inner(&mut self, i: usize) -> Result<u32> {
         let slot = self.nodes.len();
-        self.nodes.push(Node { b: [0.0; 12], index: [0; 2], count: [0; 2], axis: 0 });
-        let f = self.accel.bvh2.nodes[i].first_index as usize;
-        let (axis, swap) = split_axis(&self.aabb(f), &self.aabb(f + 1));
-        let (lo, hi) = if swap { (f + 1, f) } else { (f, f + 1) };
-        let (c0, c1) = (self.child(lo)?, self.child(hi)?);
-        self.nodes[slot] = pair(c0, c1, axis);
+        self.nodes.push(Node::EMPTY);
+        let bvh = &self.accel.bvh2.nodes;
+        let f = bvh[i].first_index as usize;
+        let mut kids = vec![f, f + 1];
+        while kids.len() < WIDTH {
+            let open = kids
+                .iter()
+                .enumerate()
+                .filter(|&(_, &k)| !bvh[k].is_leaf())
+                .max_by(|a, b| bvh[*a.1].aabb.half_area().total_cmp(&bvh[*b.1].aabb.half_area()));
+            let Some((j, &k)) = open else { break };
+            let g = bvh[k].first_index as usize;
+            kids[j] = g;
+            kids.insert(j + 1, g + 1);
+        }
+        for (c, k) in kids.into_iter().enumerate() {
+            let child = self.child(k)?;
+            self.set(slot, c, child);
+        }
         Ok(slot as u32)
+    }
+
+    /// Writes `child` into slot `c` of node `slot`.
+    fn set(&mut self, slot: usize, c: usize, (b, index, count): Child) {
+        let n = &mut self.nodes[slot];
+        for k in 0..3 {
+            n.lo[k][c] = b[k];
+            n.hi[k][c] = b[k + 3];
+        }
+        n.index[c] = index;
+        n.count[c] = count;
+        n.used |= 1 << c;
     }
 
     /// Packs obvhs node `i` as a child: a leaf's triangles are appended, an inner node packed.
@@ -550,22 +634,6 @@ impl Packer<'_> {
         self.order.extend_from_slice(&self.accel.bvh2.primitive_indices[range]);
         Ok((b, first, count))
     }
-}
-
-/// The axis along which two boxes' centres differ most, and whether `b0` lies above `b1` on it.
-fn split_axis(b0: &[f32; 6], b1: &[f32; 6]) -> (usize, bool) {
-    let centre = |b: &[f32; 6], k: usize| b[k] + b[k + 3];
-    let spread = |k: usize| (centre(b1, k) - centre(b0, k)).abs();
-    let axis = (0..3).fold(0, |best, k| if spread(k) > spread(best) { k } else { best });
-    (axis, centre(b0, axis) > centre(b1, axis))
-}
-
-/// A node of two children, `c0` the lower along `axis`.
-fn pair(c0: Child, c1: Child, axis: usize) -> Node {
-    let mut b = [0.0; 12];
-    b[..6].copy_from_slice(&c0.0);
-    b[6..].copy_from_slice(&c1.0);
-    Node { b, index: [c0.1, c1.1], count: [c0.2, c1.2], axis: axis as u32 }
 }
 
 /// a · b, fused on the variants with FMA.
@@ -589,6 +657,21 @@ fn prefetch<T>(ptr: *const T) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = ptr;
+}
+
+/// Asks for `lines` cache lines of `T` from `ptr` on (64-byte `T`s or wider).
+#[inline(always)]
+fn prefetch_lines<T>(ptr: *const T, lines: usize) {
+    for j in 0..lines {
+        prefetch(ptr.cast::<u8>().wrapping_add(64 * j));
+    }
+}
+
+/// Whether a subtree whose entry is bounded below by `dist` lies beyond `far` (every lane's
+/// closest hit), with the interval cull's margin.
+#[inline(always)]
+fn beyond(dist: f32, far: f32) -> bool {
+    dist - far > 1e-5 * (dist.abs() + far.abs()) + 1e-12
 }
 
 /// Reciprocal that keeps 0 · inf out of the slab test (as `safe_inv` in the WGSL core).
@@ -639,6 +722,7 @@ impl Packet {
             prim: [NO_HIT; LANES],
             index: [u32::MAX; LANES],
             neg: [false; 3],
+            mixed: [false; 3],
             same_signs: true,
             same_origin: true,
             origin: [0.0; 3],
@@ -687,10 +771,11 @@ impl Packet {
         let lead = live.trailing_zeros() as usize;
         let lo = [p.o[0][lead], p.o[1][lead], p.o[2][lead]];
         let ld = [p.d[0][lead], p.d[1][lead], p.d[2][lead]];
-        let (mut same_o, mut same_s) = ([0u32; LANES], [0u32; LANES]);
+        let mut same_o = [0u32; LANES];
+        let mut same_s = [[0u32; LANES]; 3];
         for i in 0..LANES {
             let alive = ok[i] != 0;
-            let mut same = (true, true);
+            let mut same = true;
             for k in 0..3 {
                 let o = if alive { p.o[k][i] } else { lo[k] };
                 let d = if alive { p.d[k][i] } else { ld[k] };
@@ -699,16 +784,17 @@ impl Packet {
                 p.d[k][i] = d;
                 p.inv[k][i] = inv;
                 p.oinv[k][i] = o * inv;
-                same = (same.0 & (o == lo[k]), same.1 & ((d < 0.0) == (ld[k] < 0.0)));
+                same &= o == lo[k];
+                same_s[k][i] = if (d < 0.0) == (ld[k] < 0.0) { u32::MAX } else { 0 };
             }
             p.tmin[i] = if alive { p.tmin[i] } else { 0.0 };
             p.far[i] = if alive { tmax[i] } else { f32::NEG_INFINITY };
-            same_o[i] = if same.0 { u32::MAX } else { 0 };
-            same_s[i] = if same.1 { u32::MAX } else { 0 };
+            same_o[i] = if same { u32::MAX } else { 0 };
         }
         let all = Mask::MAX >> (Mask::BITS as usize - LANES);
         p.same_origin = lane_mask::<K>(&same_o) == all;
-        p.same_signs = lane_mask::<K>(&same_s) == all;
+        p.mixed = std::array::from_fn(|k| lane_mask::<K>(&same_s[k]) != all);
+        p.same_signs = p.mixed == [false; 3];
         p.neg = [ld[0] < 0.0, ld[1] < 0.0, ld[2] < 0.0];
         p.origin = lo;
         p.live = live;
@@ -743,13 +829,9 @@ impl Packet {
         (m != 0).then(|| m.trailing_zeros())
     }
 
-    /// The lanes from `first` on that enter box `b`: the packet's interval bounds may cull it
-    /// for every lane at once; otherwise the groups from `first`'s on are tested lane by lane.
+    /// The lanes from `first` on that enter box `b`, tested group by group.
     #[inline(always)]
     fn entering<const K: u8>(&self, b: &[f32], first: u32) -> Mask {
-        if self.same_signs && self.misses_all(b) {
-            return 0;
-        }
         let from = Mask::MAX << first;
         let all = if self.same_signs { slab_ordered::<K>(self, b, from) } else { slab::<K>(self, b, from) };
         all & from
@@ -766,33 +848,43 @@ impl Packet {
         }
     }
 
-    /// Interval arithmetic over the lanes (signs agree): true when no lane can enter `b`.
+    /// Interval arithmetic over the lanes, on all of `n`'s children at once: per child, a
+    /// lower bound on any lane's entry distance, and the bit set of the children some lane may
+    /// enter. An axis on which the lanes' signs differ bounds nothing.
     #[inline(always)]
-    fn misses_all(&self, b: &[f32]) -> bool {
-        let mut enter = self.tmin_lo;
-        let mut exit = self.far_hi;
+    fn frustum(&self, n: &Node) -> ([f32; WIDTH], u32) {
+        let mut enter = [self.tmin_lo; WIDTH];
+        let mut exit = [self.far_hi; WIDTH];
         for k in 0..3 {
+            if self.mixed[k] {
+                continue;
+            }
             let [o_lo, o_hi, i_lo, i_hi] = self.bounds[k];
-            let (near, far) = if self.neg[k] { (b[k + 3], b[k]) } else { (b[k], b[k + 3]) };
-            // Entry: smallest (near − o) · inv; exit: largest (far − o) · inv.
-            let (n_lo, n_hi) = (near - o_hi, near - o_lo);
-            let (f_lo, f_hi) = (far - o_hi, far - o_lo);
-            let (tn, tf) = if self.neg[k] {
-                (
-                    if n_hi >= 0.0 { n_hi * i_lo } else { n_hi * i_hi },
-                    if f_lo < 0.0 { f_lo * i_lo } else { f_lo * i_hi },
-                )
+            // Entry: smallest (near − o) · inv over the lanes; exit: largest (far − o) · inv.
+            if self.neg[k] {
+                for c in 0..WIDTH {
+                    let (near, far) = (n.hi[k][c] - o_lo, n.lo[k][c] - o_hi);
+                    let tn = near * if near >= 0.0 { i_lo } else { i_hi };
+                    let tf = far * if far < 0.0 { i_lo } else { i_hi };
+                    enter[c] = max(enter[c], tn);
+                    exit[c] = min(exit[c], tf);
+                }
             } else {
-                (
-                    if n_lo >= 0.0 { n_lo * i_lo } else { n_lo * i_hi },
-                    if f_hi >= 0.0 { f_hi * i_hi } else { f_hi * i_lo },
-                )
-            };
-            enter = max(enter, tn);
-            exit = min(exit, tf);
+                for c in 0..WIDTH {
+                    let (near, far) = (n.lo[k][c] - o_hi, n.hi[k][c] - o_lo);
+                    let tn = near * if near >= 0.0 { i_lo } else { i_hi };
+                    let tf = far * if far >= 0.0 { i_hi } else { i_lo };
+                    enter[c] = max(enter[c], tn);
+                    exit[c] = min(exit[c], tf);
+                }
+            }
         }
-        // A margin well above the lanes' rounding keeps the cull conservative.
-        enter - exit > 1e-5 * (enter.abs() + exit.abs()) + 1e-12
+        let mut m = 0;
+        for c in 0..WIDTH {
+            // A margin well above the lanes' rounding keeps the cull conservative.
+            m |= (!beyond(enter[c], exit[c]) as u32) << c;
+        }
+        (enter, m & n.used)
     }
 }
 
