@@ -335,7 +335,10 @@ fn cpu_packets_in_every_layout_and_isa_match_reference() {
         let want_any: Vec<GpuHit> =
             batch.iter().map(|r| reference::trace(&accel, &scene.material, r, Query::Any)).collect();
         assert!(want.iter().filter(|h| h.is_hit()).count() > batch.len() / 10, "{label}: too few hits");
-        for isa in [Isa::Avx512, Isa::Avx2, Isa::Baseline] {
+        // The AVX-512 kernel (which loads and stores rows of four records by transposes) and
+        // the AVX2 one do the same arithmetic: every field of every hit agrees bit for bit.
+        let mut avx2_hits: Option<Vec<GpuHit>> = None;
+        for isa in [Isa::Avx2, Isa::Avx512, Isa::Baseline] {
             let Ok(bvh) = PacketBvh::new(&accel, &scene.material).expect("pack").with_isa(isa) else {
                 assert_ne!(isa, Isa::detect(), "the detected kernel must run");
                 continue;
@@ -343,6 +346,14 @@ fn cpu_packets_in_every_layout_and_isa_match_reference() {
             let mut got = Vec::new();
             bvh.cast_into(batch, Query::Closest, layout, &mut got);
             assert_eq!(got.len(), batch.len());
+            match (isa, &avx2_hits) {
+                (Isa::Avx2, _) => avx2_hits = Some(got.clone()),
+                (Isa::Avx512, Some(h)) => {
+                    let differ = got.iter().zip(h).filter(|(a, b)| bytemuck::bytes_of(*a) != bytemuck::bytes_of(*b));
+                    assert_eq!(differ.count(), 0, "{label}: AVX-512 and AVX2 hits differ");
+                }
+                _ => {}
+            }
             let grazing = compare(&format!("{label} {isa:?}"), &scene.triangles, &got, &want);
             assert!(grazing <= allowed, "{label} {isa:?}: {grazing} edge disagreements");
             bvh.cast_into(batch, Query::Any, layout, &mut got);
