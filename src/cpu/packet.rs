@@ -1084,10 +1084,12 @@ impl Edges {
 #[inline(always)]
 fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3], slot: u32, g: usize) -> bool {
     let mut ok = [0u32; GROUP];
+    let mut dets = [0.0f32; GROUP];
     for j in 0..GROUP {
         let i = GROUP * g + j;
         let (u, v, w) = (e.u[j], e.v[j], e.w[j]);
         let det = dot::<K>([p.d[0][i], p.d[1][i], p.d[2][i]], *n);
+        dets[j] = det;
         let num = if det < 0.0 { -e.num[j] } else { e.num[j] };
         let size = det.abs();
         let inside = (u >= 0.0 && v >= 0.0 && w >= 0.0) || (u <= 0.0 && v <= 0.0 && w <= 0.0);
@@ -1101,7 +1103,7 @@ fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3],
         let i = GROUP * g + j;
         let hit = ok[j] != 0;
         let inv_sum = 1.0 / (e.u[j] + e.v[j] + e.w[j]);
-        let t = e.num[j] / dot::<K>([p.d[0][i], p.d[1][i], p.d[2][i]], *n);
+        let t = e.num[j] / dets[j];
         p.t[i] = if hit { t } else { p.t[i] };
         p.u[i] = if hit { e.v[j] * inv_sum } else { p.u[i] };
         p.v[i] = if hit { e.w[j] * inv_sum } else { p.v[i] };
