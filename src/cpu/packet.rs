@@ -1,15 +1,21 @@
-//! The native CPU cast backend: coherent packets of 64 rays traverse a two-child BVH together
-//! (Wald, Slusallek, Benthin, Wagner 2001), one SIMD lane per ray, on all cores.
+//! The native CPU cast backend: coherent packets of 64 rays traverse an eight-wide BVH
+//! together (Wald, Slusallek, Benthin, Wagner 2001), one SIMD lane per ray, on all cores.
 //!
 //! A packet is an 8 × 8 image tile, four groups of 16 lanes (4 × 4 blocks), one 512-bit
-//! register of f32 per group and quantity. At an inner node the packet goes down as soon as
-//! its first live lane enters a child, and interval arithmetic over the lanes culls a child
-//! none can enter, so a camera tile or a lidar's neighbouring beams share the whole walk. At a
-//! leaf, every lane's entry is tested and the triangles only on the groups holding a lane that
-//! enters: far away, where a tile spreads over many small triangles, a leaf costs one group's
-//! tests rather than four. The kernel is written once over lane arrays and compiled three
-//! times, for AVX-512, for AVX2 + FMA and for the baseline ISA; the best one this CPU runs is
-//! chosen at start-up.
+//! register of f32 per group and quantity. The tree is the run's BVH2 collapsed to nodes of up
+//! to eight children, their boxes stored axis by axis. At an inner node, interval arithmetic
+//! over the lanes (the packet's frustum, as in Embree's coherent path) bounds every child's
+//! entry at once and culls those no lane can enter; a remaining child is entered as soon as the
+//! first live lane enters it, else when any later lane does. The entered children are visited
+//! nearest bound first, and a child whose bound lies beyond every lane's closest hit is dropped
+//! when it comes off the stack. So a camera tile or a lidar's neighbouring beams share the
+//! whole walk. At a leaf, every lane's entry is tested and the triangles only on the groups
+//! holding a lane that enters: far away, where a tile spreads over many small triangles, a
+//! leaf costs one group's tests rather than four. The kernel is written once over lane arrays
+//! and compiled three times, for AVX-512, for AVX2 + FMA and for the baseline ISA; the best one
+//! this CPU runs is chosen at start-up. On AVX-512, a packet whose rows of four lanes are four
+//! consecutive rays (an image tile's block rows, a run of a linear batch) loads its rays and
+//! stores its hits as whole 32-byte records, through permute transposes.
 //!
 //! The triangle test is watertight like the WGSL one: the three edge functions are Plücker
 //! products d · ((p − o) × (q − o)), and a shared edge gives its two triangles exactly negated
