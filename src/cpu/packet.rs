@@ -453,7 +453,7 @@ impl PacketBvh {
             #[cfg(target_arch = "x86_64")]
             if K == AVX512 && p.rows && out.len() == rays.len() {
                 // SAFETY: as for the gather in `load`, with `out` as long as `rays`.
-                unsafe { wide::scatter_rows(self, p, out) };
+                unsafe { transpose::scatter_rows(self, p, out) };
                 continue;
             }
             for lane in 0..LANES {
@@ -767,7 +767,7 @@ impl Packet {
         if K == AVX512 && p.rows {
             // SAFETY: `rows` checked that each row of four lanes indexes four consecutive rays
             // of `rays`; the AVX-512 variant runs only inside its entry point.
-            unsafe { wide::gather_rows(p, rays, &mut tmax) };
+            unsafe { transpose::gather_rows(p, rays, &mut tmax) };
         }
         for lane in 0..LANES {
             if K == AVX512 && p.rows {
@@ -1131,7 +1131,7 @@ fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3],
 /// 16 lanes are four rows of four consecutive records, eight 64-byte loads or stores, and 24
 /// two-source permutes turn them into the eight fields' registers or back.
 #[cfg(target_arch = "x86_64")]
-mod wide {
+mod transpose {
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
 
