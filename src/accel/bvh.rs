@@ -1,25 +1,21 @@
-//! BVH build with obvhs (PLOC + reinsertion, parallel): one BVH2 for the native CPU backend's
-//! packet traversal and the CPU reference, from which the WGSL traversal's wide BVH is converted
-//! (src/accel/pack.rs).
+//! BVH build: one BVH2 (obvhs's node layout), built by binned SAH on all cores
+//! (src/accel/sah.rs), for the native CPU backend's packet traversal and the CPU reference, and
+//! from which the WGSL traversal's wide BVH is converted (src/accel/pack.rs).
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use glam::Vec3A;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::triangle::Triangle;
-use obvhs::BvhBuildParams;
 use rayon::prelude::*;
 
+use crate::accel::sah;
 use crate::error::{Error, Result};
 use crate::scene::Scene;
 
 /// Most triangles in one BVH2 leaf: small leaves keep the GPU's per-lane loops short.
 pub const MAX_LEAF_TRIANGLES: u32 = 4;
-
-/// Share of the nodes obvhs reconsiders for reinsertion before the leaf collapse (its medium
-/// preset takes 0.05).
-const REINSERTION_BATCH_RATIO: f32 = 0.02;
 
 /// Build figures for `rangesim info` and the bench.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
@@ -64,27 +60,18 @@ impl Accel {
             .map(|t| Triangle { v0: Vec3A::from(t[0]), v1: Vec3A::from(t[1]), v2: Vec3A::from(t[2]) })
             .collect();
         let start = Instant::now();
-        let mut params = BvhBuildParams::medium_build();
-        params.max_prims_per_leaf = MAX_LEAF_TRIANGLES;
-        // A lighter first reinsertion pass: on a 1M-triangle terrain it saves a third of the
-        // build for 2 % more SAH cost (the pass after the collapse still runs).
-        params.reinsertion_batch_ratio = REINSERTION_BATCH_RATIO;
-        let mut core = Duration::ZERO;
-        let bvh2 = obvhs::bvh2::builder::build_bvh2(&padded_boxes(&triangles), params, &mut core);
+        let mut bvh2 = sah::build(triangles.len(), |i| padded_box(&triangles[i]), MAX_LEAF_TRIANGLES);
         let build_s = start.elapsed().as_secs_f64();
-        let stats =
-            BuildStats { triangles: triangles.len(), nodes: bvh2.nodes.len(), max_depth: depth(&bvh2), build_s };
+        let max_depth = depth(&bvh2);
+        // obvhs sizes its traversal stacks (the CPU reference's) from this.
+        bvh2.max_depth = bvh2.max_depth.max(max_depth + 1);
+        let stats = BuildStats { triangles: triangles.len(), nodes: bvh2.nodes.len(), max_depth, build_s };
         Ok(Accel { triangles, bvh2, stats })
     }
 }
 
-/// Each triangle's box grown by 16 ulps of its largest coordinate, so that rounding in a slab
+/// A triangle's box grown by 16 ulps of its largest coordinate, so that rounding in a slab
 /// test never culls a box the ray touches (flat floors have zero-thickness boxes otherwise).
-fn padded_boxes(triangles: &[Triangle]) -> Vec<Aabb> {
-    triangles.par_iter().map(padded_box).collect()
-}
-
-/// One triangle's padded box (see [`padded_boxes`]).
 pub(crate) fn padded_box(t: &Triangle) -> Aabb {
     let b = t.aabb();
     let pad = 1e-6 * b.min.abs().max(b.max.abs()).max_element() + 1e-9;

@@ -2,5 +2,6 @@
 
 pub mod bvh;
 pub mod pack;
+pub mod sah;
 
 pub use bvh::{Accel, BuildStats};

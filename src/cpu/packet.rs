@@ -604,19 +604,21 @@ impl Packer<'_> {
         self.nodes.push(Node::EMPTY);
         let bvh = &self.accel.bvh2.nodes;
         let f = bvh[i].first_index as usize;
-        let mut kids = vec![f, f + 1];
-        while kids.len() < WIDTH {
-            let open = kids
+        let (mut kids, mut n) = ([0usize; WIDTH], 2);
+        (kids[0], kids[1]) = (f, f + 1);
+        while n < WIDTH {
+            let open = kids[..n]
                 .iter()
                 .enumerate()
                 .filter(|&(_, &k)| !bvh[k].is_leaf())
                 .max_by(|a, b| bvh[*a.1].aabb.half_area().total_cmp(&bvh[*b.1].aabb.half_area()));
             let Some((j, &k)) = open else { break };
             let g = bvh[k].first_index as usize;
-            kids[j] = g;
-            kids.insert(j + 1, g + 1);
+            kids.copy_within(j + 1..n, j + 2);
+            (kids[j], kids[j + 1]) = (g, g + 1);
+            n += 1;
         }
-        for (c, k) in kids.into_iter().enumerate() {
+        for (c, &k) in kids[..n].iter().enumerate() {
             let child = self.child(k)?;
             self.set(slot, c, child);
         }
