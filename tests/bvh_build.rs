@@ -3,6 +3,9 @@
 //! the same tree whatever the thread count, sound on degenerate input, and no worse by the
 //! surface area heuristic than obvhs's PLOC with reinsertion.
 
+mod common;
+
+use common::shipped;
 use glam::Vec3A;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
@@ -131,9 +134,7 @@ fn binned_sah_tree_is_valid_on_degenerate_input() {
 /// reinsertion and the same leaf limit (the builder the run used before).
 #[test]
 fn binned_sah_cost_is_no_worse_than_ploc_on_the_room() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
-    let cfg = rangesim::config::load(&path).expect("scenes/room.toml");
-    let scene = rangesim::render::load_scene(&cfg).expect("room scene");
+    let scene = shipped("room.toml");
     let tris: Vec<Triangle> =
         scene.triangles.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
     let binned = build(&tris);

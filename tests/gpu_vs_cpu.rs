@@ -194,9 +194,7 @@ fn single_triangle_scene() {
 /// The shipped room, rays from inside it.
 #[test]
 fn gpu_matches_reference_in_room() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
-    let cfg = rangesim::config::load(&path).expect("scenes/room.toml");
-    let scene = rangesim::render::load_scene(&cfg).expect("room scene");
+    let scene = shipped("room.toml");
     let (lo, hi) = scene.bounds().expect("bounds");
     let mut rs = rays(20_000, 0.0, 1.0, 3);
     for r in &mut rs {
@@ -211,9 +209,7 @@ fn gpu_matches_reference_in_room() {
 /// furniture at grazing and normal incidence.
 #[test]
 fn gpu_matches_reference_on_axis_rays_and_camera_fan_in_room() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/room.toml");
-    let cfg = rangesim::config::load(&path).expect("scenes/room.toml");
-    let scene = rangesim::render::load_scene(&cfg).expect("room scene");
+    let scene = shipped("room.toml");
     let (lo, hi) = scene.bounds().expect("bounds");
     let axes = [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z];
     let mut rs = Vec::new();

@@ -347,3 +347,10 @@ pub fn shipped_scene(file: &str, sensor: &str) -> (Scene, Pose) {
     let pose = cfg.trajectory.pose_at(0.0).compose(&spec.mount);
     (rangesim::render::load_scene(&cfg).expect("scene"), pose)
 }
+
+/// A shipped scene (`scenes/<file>`), as a run loads it.
+pub fn shipped(file: &str) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(file);
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    rangesim::render::load_scene(&cfg).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
