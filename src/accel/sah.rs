@@ -224,35 +224,39 @@ pub fn build(count: usize, bounds_of: impl Fn(usize) -> Aabb + Sync, max_leaf: u
             Ref { lo: b.min.extend(f32::from_bits(i as u32)), hi: b.max.extend(0.0) }
         })
         .collect_into_vec(&mut refs);
-    let bounds = refs
-        .par_chunks(PARALLEL_BINNING)
-        .map(|c| {
-            c.iter().fold(Bounds::EMPTY, |mut a, r| {
-                a.grow(r.lo, r.hi);
-                a
-            })
-        })
-        .reduce(|| Bounds::EMPTY, Bounds::union);
+    let bounds = enclose(&refs, corners);
     let mut scratch: Vec<Ref> = bytemuck::zeroed_vec(count);
     let mut primitive_indices = vec![0u32; count];
     let top = top(&mut refs, &mut scratch, &mut primitive_indices, 0, bounds, max_leaf.max(1) as usize);
     Bvh2 { nodes: flatten(top), primitive_indices, ..Default::default() }
 }
 
-/// The box of `refs`' centroids (twice the centroids), on all cores when they are many.
-fn centroids(refs: &[Ref]) -> Bounds {
-    let of = |refs: &[Ref]| {
+/// The box holding `of` (a box's corners) of every primitive, on all cores when they are
+/// many.
+fn enclose(refs: &[Ref], of: impl Fn(&Ref) -> (Vec4, Vec4) + Sync) -> Bounds {
+    let serial = |refs: &[Ref]| {
         refs.iter().fold(Bounds::EMPTY, |mut a, r| {
-            let c = r.centroid2();
-            a.grow(c, c);
+            let (lo, hi) = of(r);
+            a.grow(lo, hi);
             a
         })
     };
     if refs.len() >= 2 * PARALLEL_BINNING {
-        refs.par_chunks(PARALLEL_BINNING).map(of).reduce(|| Bounds::EMPTY, Bounds::union)
+        refs.par_chunks(PARALLEL_BINNING).map(serial).reduce(|| Bounds::EMPTY, Bounds::union)
     } else {
-        of(refs)
+        serial(refs)
     }
+}
+
+/// A primitive's box.
+fn corners(r: &Ref) -> (Vec4, Vec4) {
+    (r.lo, r.hi)
+}
+
+/// A primitive's centroid (twice it) as a point box.
+fn centroid(r: &Ref) -> (Vec4, Vec4) {
+    let c = r.centroid2();
+    (c, c)
 }
 
 /// How a node ends: a leaf, or a split after the first `n_left` primitives, which the split
@@ -269,7 +273,7 @@ fn split(src: &[Ref], dst: &mut [Ref], bounds: &Bounds, max_leaf: usize) -> Spli
     if n == 1 {
         return Split::Leaf;
     }
-    let c = centroids(src);
+    let c = enclose(src, centroid);
     let (best, slabs) = match n {
         ..=16 => binned::<4>(src, &c),
         ..=128 => binned::<8>(src, &c),
@@ -288,13 +292,7 @@ fn split(src: &[Ref], dst: &mut [Ref], bounds: &Bounds, max_leaf: usize) -> Spli
         None => {
             dst.copy_from_slice(src);
             let n_left = n / 2;
-            let of = |refs: &[Ref]| {
-                refs.iter().fold(Bounds::EMPTY, |mut a, r| {
-                    a.grow(r.lo, r.hi);
-                    a
-                })
-            };
-            Split::At { left: of(&src[..n_left]), right: of(&src[n_left..]), n_left }
+            Split::At { left: enclose(&src[..n_left], corners), right: enclose(&src[n_left..], corners), n_left }
         }
     }
 }
