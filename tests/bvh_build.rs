@@ -36,8 +36,12 @@ fn soup(n: usize, seed: u32) -> Vec<Triangle> {
         .collect()
 }
 
-fn build(tris: &[Triangle]) -> Bvh2 {
-    sah::build(tris.len(), |i| tris[i].aabb(), MAX_LEAF)
+/// The binned tree of `tris`, validated, and its depth (which must be the one the builder
+/// reports).
+fn build(tris: &[Triangle]) -> (Bvh2, usize) {
+    let (bvh, depth) = sah::build(tris.len(), |i| tris[i].aabb(), MAX_LEAF);
+    assert_eq!(validate(&bvh, tris), depth, "{} triangles: the depth the builder reports", tris.len());
+    (bvh, depth)
 }
 
 fn contains(outer: &Aabb, inner: &Aabb) -> bool {
@@ -88,8 +92,7 @@ fn sah_cost(bvh: &Bvh2) -> f64 {
 fn binned_sah_tree_is_valid_on_soups_and_a_single_triangle() {
     for (n, seed) in [(1, 1), (2, 2), (5, 3), (3000, 4), (40_000, 5)] {
         let tris = soup(n, seed);
-        let bvh = build(&tris);
-        let depth = validate(&bvh, &tris);
+        let (_, depth) = build(&tris);
         assert!(n < 1000 || depth < 64, "{n} triangles: depth {depth}");
     }
 }
@@ -101,23 +104,21 @@ fn binned_sah_tree_is_the_same_on_any_thread_count() {
     let tris = soup(150_000, 6);
     let on = |threads| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
-        pool.install(|| build(&tris))
+        pool.install(|| build(&tris).0)
     };
     let (one, four) = (on(1), on(4));
-    validate(&one, &tris);
     assert_eq!(bytemuck::cast_slice::<_, u8>(&one.nodes), bytemuck::cast_slice::<_, u8>(&four.nodes));
     assert_eq!(one.primitive_indices, four.primitive_indices);
 }
 
-/// Coincident triangles (no centroid spread: split by count), and triangles whose sizes and
-/// places grow geometrically (each split peels off the largest: a tree as deep as the input
-/// is long, built without recursion).
+/// Coincident triangles (no centroid spread: split by count), and 3000 triangles whose sizes
+/// and places grow geometrically (by 2 % each, over 25 orders of magnitude: most slabs of a
+/// node are empty and one holds nearly everything), which must still make a shallow tree.
 #[test]
 fn binned_sah_tree_is_valid_on_degenerate_input() {
     let t = Triangle { v0: Vec3A::ZERO, v1: Vec3A::X, v2: Vec3A::Y };
     let same = vec![t; 1000];
-    let bvh = build(&same);
-    let depth = validate(&bvh, &same);
+    let (_, depth) = build(&same);
     assert!(depth <= 10, "1000 coincident triangles split by count: depth {depth}");
 
     let grow: Vec<Triangle> = (0..3000)
@@ -126,8 +127,8 @@ fn binned_sah_tree_is_valid_on_degenerate_input() {
             Triangle { v0: Vec3A::splat(s), v1: Vec3A::new(2.0 * s, s, s), v2: Vec3A::new(s, 2.0 * s, s) }
         })
         .collect();
-    let bvh = build(&grow);
-    validate(&bvh, &grow);
+    let (_, depth) = build(&grow);
+    assert!(depth < 64, "3000 geometrically growing triangles: depth {depth}");
 }
 
 /// On the shipped room, the binned tree's SAH cost is no higher than that of obvhs's PLOC with
@@ -137,8 +138,7 @@ fn binned_sah_cost_is_no_worse_than_ploc_on_the_room() {
     let scene = shipped("room.toml");
     let tris: Vec<Triangle> =
         scene.triangles.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
-    let binned = build(&tris);
-    validate(&binned, &tris);
+    let (binned, _) = build(&tris);
     let boxes: Vec<Aabb> = tris.iter().map(Triangle::aabb).collect();
     let mut params = obvhs::BvhBuildParams::medium_build();
     params.max_prims_per_leaf = MAX_LEAF;

@@ -60,9 +60,8 @@ impl Accel {
             .map(|t| Triangle { v0: Vec3A::from(t[0]), v1: Vec3A::from(t[1]), v2: Vec3A::from(t[2]) })
             .collect();
         let start = Instant::now();
-        let mut bvh2 = sah::build(triangles.len(), |i| padded_box(&triangles[i]), MAX_LEAF_TRIANGLES);
+        let (mut bvh2, max_depth) = sah::build(triangles.len(), |i| padded_box(&triangles[i]), MAX_LEAF_TRIANGLES);
         let build_s = start.elapsed().as_secs_f64();
-        let max_depth = depth(&bvh2);
         // obvhs sizes its traversal stacks (the CPU reference's) from this.
         bvh2.max_depth = bvh2.max_depth.max(max_depth + 1);
         let stats = BuildStats { triangles: triangles.len(), nodes: bvh2.nodes.len(), max_depth, build_s };
@@ -76,22 +75,4 @@ pub(crate) fn padded_box(t: &Triangle) -> Aabb {
     let b = t.aabb();
     let pad = 1e-6 * b.min.abs().max(b.max.abs()).max_element() + 1e-9;
     Aabb { min: b.min - Vec3A::splat(pad), max: b.max + Vec3A::splat(pad) }
-}
-
-/// Deepest level of the BVH2 (iterative: deep trees must not overflow the call stack).
-fn depth(bvh: &Bvh2) -> usize {
-    if bvh.nodes.is_empty() {
-        return 0;
-    }
-    let mut max = 0;
-    let mut stack = vec![(0usize, 0usize)];
-    while let Some((i, d)) = stack.pop() {
-        let n = &bvh.nodes[i];
-        max = max.max(d);
-        if !n.is_leaf() {
-            stack.push((n.first_index as usize, d + 1));
-            stack.push((n.first_index as usize + 1, d + 1));
-        }
-    }
-    max
 }

@@ -213,9 +213,10 @@ impl<const B: usize> Bins<B> {
     }
 }
 
-/// Builds the BVH2 of `count` primitives whose boxes `bounds_of` gives (by scene index).
-/// `max_leaf` is the most primitives in one leaf. Needs at least one primitive.
-pub fn build(count: usize, bounds_of: impl Fn(usize) -> Aabb + Sync, max_leaf: u32) -> Bvh2 {
+/// Builds the BVH2 of `count` primitives whose boxes `bounds_of` gives (by scene index), and
+/// returns it with its depth (the deepest leaf's level, the root's being 0). `max_leaf` is
+/// the most primitives in one leaf. Needs at least one primitive.
+pub fn build(count: usize, bounds_of: impl Fn(usize) -> Aabb + Sync, max_leaf: u32) -> (Bvh2, usize) {
     let mut refs: Vec<Ref> = Vec::with_capacity(count);
     (0..count)
         .into_par_iter()
@@ -227,8 +228,8 @@ pub fn build(count: usize, bounds_of: impl Fn(usize) -> Aabb + Sync, max_leaf: u
     let bounds = enclose(&refs, corners);
     let mut scratch: Vec<Ref> = bytemuck::zeroed_vec(count);
     let mut primitive_indices = vec![0u32; count];
-    let top = top(&mut refs, &mut scratch, &mut primitive_indices, 0, bounds, max_leaf.max(1) as usize);
-    Bvh2 { nodes: flatten(top), primitive_indices, ..Default::default() }
+    let (top, depth) = top(&mut refs, &mut scratch, &mut primitive_indices, 0, bounds, max_leaf.max(1) as usize);
+    (Bvh2 { nodes: flatten(top), primitive_indices, ..Default::default() }, depth)
 }
 
 /// The box holding `of` (a box's corners) of every primitive, on all cores when they are
@@ -340,19 +341,30 @@ enum Top {
 }
 
 /// Builds the subtree of the primitives in `src` (`dst` is scratch of the same length, and
-/// `prims` their slots in `primitive_indices`, which start at `first`).
-fn top(src: &mut [Ref], dst: &mut [Ref], prims: &mut [u32], first: usize, bounds: Bounds, max_leaf: usize) -> Top {
+/// `prims` their slots in `primitive_indices`, which start at `first`); returns it with its
+/// depth.
+fn top(
+    src: &mut [Ref],
+    dst: &mut [Ref],
+    prims: &mut [u32],
+    first: usize,
+    bounds: Bounds,
+    max_leaf: usize,
+) -> (Top, usize) {
     let (n_left, left, right) = match split(src, dst, &bounds, max_leaf) {
         Split::At { left, right, n_left } if n_left.min(src.len() - n_left) >= TASK_MIN => (n_left, left, right),
-        root => return Top::Block(serial(src, dst, prims, first, bounds, root, max_leaf)),
+        root => {
+            let (nodes, depth) = serial(src, dst, prims, first, bounds, root, max_leaf);
+            return (Top::Block(nodes), depth);
+        }
     };
     // The children's primitives are in `dst` now; `src` is their scratch.
     let (ls, rs) = src.split_at_mut(n_left);
     let (ld, rd) = dst.split_at_mut(n_left);
     let (lp, rp) = prims.split_at_mut(n_left);
-    let (l, r) =
+    let ((l, dl), (r, dr)) =
         rayon::join(|| top(ld, ls, lp, first, left, max_leaf), || top(rd, rs, rp, first + n_left, right, max_leaf));
-    Top::Inner { bounds, kids: Box::new([l, r]) }
+    (Top::Inner { bounds, kids: Box::new([l, r]) }, 1 + dl.max(dr))
 }
 
 /// Lays `top` out as one node list: the root at 0, every inner node's children side by side
@@ -414,7 +426,8 @@ fn moved(n: &Bvh2Node, shift: u32) -> Bvh2Node {
 }
 
 /// [`top`] on this thread, from an explicit stack (a degenerate scene can make the tree as
-/// deep as it has primitives); `root` is the split already decided for `bounds`.
+/// deep as it has primitives); `root` is the split already decided for `bounds`. Returns the
+/// block and its depth.
 fn serial(
     a: &mut [Ref],
     b: &mut [Ref],
@@ -423,13 +436,15 @@ fn serial(
     bounds: Bounds,
     root: Split,
     max_leaf: usize,
-) -> Vec<Bvh2Node> {
+) -> (Vec<Bvh2Node>, usize) {
     let mut nodes = Vec::with_capacity(a.len());
     nodes.push(Bvh2Node::new(bounds.aabb(), 0, 0));
-    // (slot, start, end, box, whether the range's primitives are in `b`).
-    let mut stack = vec![(0usize, 0usize, a.len(), bounds, false)];
+    // (slot, start, end, box, whether the range's primitives are in `b`, level).
+    let mut stack = vec![(0usize, 0usize, a.len(), bounds, false, 0usize)];
     let mut root = Some(root);
-    while let Some((slot, start, end, bounds, in_b)) = stack.pop() {
+    let mut depth = 0;
+    while let Some((slot, start, end, bounds, in_b, level)) = stack.pop() {
+        depth = depth.max(level);
         let (src, dst) =
             if in_b { (&mut b[start..end], &mut a[start..end]) } else { (&mut a[start..end], &mut b[start..end]) };
         let decided = match root.take() {
@@ -448,10 +463,10 @@ fn serial(
                 nodes[slot] = Bvh2Node::new(bounds.aabb(), 0, child as u32);
                 nodes.push(Bvh2Node::new(left.aabb(), 0, 0));
                 nodes.push(Bvh2Node::new(right.aabb(), 0, 0));
-                stack.push((child + 1, start + n_left, end, right, !in_b));
-                stack.push((child, start, start + n_left, left, !in_b));
+                stack.push((child + 1, start + n_left, end, right, !in_b, level + 1));
+                stack.push((child, start, start + n_left, left, !in_b, level + 1));
             }
         }
     }
-    nodes
+    (nodes, depth)
 }
