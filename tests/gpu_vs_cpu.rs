@@ -342,6 +342,21 @@ fn cpu_packets_in_every_layout_and_isa_match_reference() {
             let mut got = Vec::new();
             bvh.cast_into(batch, Query::Closest, layout, &mut got);
             assert_eq!(got.len(), batch.len());
+            // Loading rays and storing hits by whole-record transposes (rows of four
+            // consecutive rays) or lane by lane: every field of every hit the same, bit for bit.
+            let lanes =
+                PacketBvh::new(&accel, &scene.material).expect("pack").with_isa(isa).expect("runs").lane_by_lane();
+            let cast = |bvh: &PacketBvh, query| {
+                let mut hits = Vec::new();
+                bvh.cast_into(batch, query, layout, &mut hits);
+                hits
+            };
+            for query in [Query::Closest, Query::Any] {
+                let (hits, by_lane) = (cast(&bvh, query), cast(&lanes, query));
+                let differ =
+                    hits.iter().zip(&by_lane).filter(|(a, b)| bytemuck::bytes_of(*a) != bytemuck::bytes_of(*b));
+                assert_eq!(differ.count(), 0, "{label} {isa:?} {query:?}: transposed and lane-by-lane hits differ");
+            }
             match (isa, &avx2_hits) {
                 (Isa::Avx2, _) => avx2_hits = Some(got.clone()),
                 (Isa::Avx512, Some(h)) => {

@@ -88,6 +88,35 @@ fn group_mask<const K: u8>(ok: &[u32; GROUP]) -> Mask {
     ok.iter().enumerate().fold(0, |m, (i, &v)| m | ((v & 1) as Mask) << i)
 }
 
+/// Lanes `at..at + GROUP` of `dst` take `new` where `mask` is all ones: a blend and a whole
+/// store. Written as a select of `dst` on itself, it would compile to a masked store, which
+/// some CPUs (AMD's Zen 3) run many times slower.
+#[inline(always)]
+fn update<const K: u8>(dst: &mut [u32; LANES], at: usize, new: &[u32; GROUP], mask: &[u32; GROUP]) {
+    let dst: &mut [u32; GROUP] = (&mut dst[at..at + GROUP]).try_into().expect("a group is GROUP lanes");
+    #[cfg(target_arch = "x86_64")]
+    if K > BASE {
+        use std::arch::x86_64::*;
+        // SAFETY: the loads and stores stay inside the 16 lanes of `dst`, `new` and `mask`
+        // (unaligned); AVX runs only inside entry points that enable it (K says which).
+        unsafe {
+            for h in [0, 8] {
+                let m = _mm256_loadu_ps(mask.as_ptr().add(h).cast());
+                let (old, new) =
+                    (_mm256_loadu_ps(dst.as_ptr().add(h).cast()), _mm256_loadu_ps(new.as_ptr().add(h).cast()));
+                // Volatile, or the compiler folds the blend back into a masked store (as a
+                // [u32; 8], whose alignment `dst` has; `__m256` asks for 32 bytes).
+                let lanes = std::mem::transmute::<__m256, [u32; 8]>(_mm256_blendv_ps(old, new, m));
+                std::ptr::write_volatile(dst.as_mut_ptr().add(h).cast::<[u32; 8]>(), lanes);
+            }
+        }
+        return;
+    }
+    for j in 0..GROUP {
+        dst[j] = new[j] & mask[j] | dst[j] & !mask[j];
+    }
+}
+
 /// Group `g` of a packet-wide array.
 #[inline(always)]
 fn group<T>(a: &[T; LANES], g: usize) -> &[T; GROUP] {
@@ -246,10 +275,24 @@ pub struct PacketBvh {
     tris: Vec<Tri>,
     stack: usize,
     isa: Isa,
+    /// Packets whose rows are runs of consecutive rays load and store whole records by SIMD
+    /// transposes (AVX2, AVX-512); false: lane by lane (tests pin the transposes to it).
+    records: bool,
+}
+
+/// A packet's rays as gathered, structure of arrays, before the dead lanes are set aside.
+struct Gathered {
+    o: [Fx; 3],
+    d: [Fx; 3],
+    tmin: Fx,
+    tmax: Fx,
 }
 
 /// The rays of one packet in structure-of-arrays form, and their best hits so far.
 struct Packet {
+    /// The rays as loaded (kept apart from `o`, `d` and `tmin`: writing those from themselves
+    /// would compile to masked stores).
+    raw: Gathered,
     o: [Fx; 3],
     d: [Fx; 3],
     inv: [Fx; 3],
@@ -274,7 +317,7 @@ struct Packet {
     /// Lanes with a ray to trace.
     live: Mask,
     /// Each row of four lanes holds four consecutive rays of the batch (an image tile's block
-    /// rows, a linear batch): AVX-512 loads and stores them as whole records.
+    /// rows, a linear batch): AVX2 and AVX-512 load and store them as whole records.
     rows: bool,
     /// First lane that may still enter the current subtree.
     first: u32,
@@ -310,7 +353,7 @@ impl PacketBvh {
             .collect_into_vec(&mut tris);
         // Each level down pushes at most WIDTH − 1 items and pops one.
         let stack = WIDTH * (accel.stats.max_depth + 2);
-        Ok(PacketBvh { nodes, tris, stack, isa: Isa::detect() })
+        Ok(PacketBvh { nodes, tris, stack, isa: Isa::detect(), records: true })
     }
 
     /// Runs the kernel with instruction set `isa` instead of the detected one (tests compare
@@ -327,6 +370,13 @@ impl PacketBvh {
         }
         self.isa = isa;
         Ok(self)
+    }
+
+    /// Loads rays and stores hits lane by lane, never by whole-record transposes: the same
+    /// hits, bit for bit (tests compare the two).
+    pub fn lane_by_lane(mut self) -> PacketBvh {
+        self.records = false;
+        self
     }
 
     /// Casts `rays` laid out as `layout` on all cores; the hits replace `out`'s contents.
@@ -442,7 +492,7 @@ impl PacketBvh {
     ) {
         let p = &mut Packet::empty();
         for index in packets {
-            p.load::<K>(rays, index);
+            p.load::<K>(rays, index, self.records);
             if p.live == 0 {
                 // Absent or disabled rays only: all misses.
             } else if any {
@@ -451,9 +501,15 @@ impl PacketBvh {
                 self.trace::<K, false>(p, stack);
             }
             #[cfg(target_arch = "x86_64")]
-            if K == AVX512 && p.rows && out.len() == rays.len() {
+            if K > BASE && p.rows && out.len() == rays.len() {
                 // SAFETY: as for the gather in `load`, with `out` as long as `rays`.
-                unsafe { transpose::scatter_rows(self, p, out) };
+                unsafe {
+                    if K == AVX512 {
+                        transpose::scatter_rows(self, p, out)
+                    } else {
+                        transpose::avx2::scatter_rows(self, p, out)
+                    }
+                };
                 continue;
             }
             for lane in 0..LANES {
@@ -691,6 +747,12 @@ fn beyond(dist: f32, far: f32) -> bool {
     dist - far > 1e-5 * (dist.abs() + far.abs()) + 1e-12
 }
 
+/// `a` where `mask` is all ones, `b` where it is zero: a bit select, free of branches.
+#[inline(always)]
+fn pick(mask: u32, a: f32, b: f32) -> f32 {
+    f32::from_bits(a.to_bits() & mask | b.to_bits() & !mask)
+}
+
 /// Reciprocal that keeps 0 · inf out of the slab test (as `safe_inv` in the WGSL core).
 #[inline(always)]
 fn safe_inv(x: f32) -> f32 {
@@ -727,6 +789,7 @@ impl Packet {
     fn empty() -> Packet {
         let z = [0.0f32; LANES];
         Packet {
+            raw: Gathered { o: [z; 3], d: [z; 3], tmin: z, tmax: z },
             o: [z; 3],
             d: [z; 3],
             inv: [z; 3],
@@ -757,38 +820,48 @@ impl Packet {
     /// the traversal reads before writing is reset: a lane's `t`, `u` and `v` are read only
     /// once it has a hit (`prim`), which writes them.
     #[inline(always)]
-    fn load<const K: u8>(&mut self, rays: &[GpuRay], index: [u32; LANES]) {
+    fn load<const K: u8>(&mut self, rays: &[GpuRay], index: [u32; LANES], records: bool) {
         let p = self;
         p.index = index;
         p.prim = [NO_HIT; LANES];
         p.live = 0;
         // Gather (an absent lane reads as an empty interval), then everything else lane-wise.
-        let mut tmax = [f32::NEG_INFINITY; LANES];
-        p.rows = rows_of_four(&index, rays.len());
+        p.rows = records && rows_of_four(&index, rays.len());
         #[cfg(target_arch = "x86_64")]
-        if K == AVX512 && p.rows {
+        if K > BASE && p.rows {
             // SAFETY: `rows` checked that each row of four lanes indexes four consecutive rays
-            // of `rays`; the AVX-512 variant runs only inside its entry point.
-            unsafe { transpose::gather_rows(p, rays, &mut tmax) };
+            // of `rays`; each variant runs only inside its entry point, which enables its ISA.
+            unsafe {
+                if K == AVX512 {
+                    transpose::gather_rows(&index, rays, &mut p.raw)
+                } else {
+                    transpose::avx2::gather_rows(&index, rays, &mut p.raw)
+                }
+            };
         }
-        for lane in 0..LANES {
-            if K == AVX512 && p.rows {
-                break;
+        let raw = &mut p.raw;
+        if !(K > BASE && p.rows) {
+            raw.tmax = [f32::NEG_INFINITY; LANES];
+            for lane in 0..LANES {
+                let Some(r) = rays.get(index[lane] as usize) else { continue };
+                for k in 0..3 {
+                    raw.o[k][lane] = r.origin[k];
+                    raw.d[k][lane] = r.dir[k];
+                }
+                raw.tmin[lane] = r.tmin;
+                raw.tmax[lane] = r.tmax;
             }
-            let Some(r) = rays.get(index[lane] as usize) else { continue };
-            for k in 0..3 {
-                p.o[k][lane] = r.origin[k];
-                p.d[k][lane] = r.dir[k];
-            }
-            p.tmin[lane] = r.tmin;
-            tmax[lane] = r.tmax;
         }
+        // From here on every lane takes the same steps: selects, not branches (which the
+        // vectorizer would turn into masked loads and stores, slow on some CPUs).
+        let raw = &p.raw;
         let mut ok = [0u32; LANES];
         for i in 0..LANES {
-            // x − x is 0 exactly when x is finite (branch free, unlike is_finite on each).
+            // x − x is 0 exactly when x is finite.
             #[allow(clippy::eq_op)]
-            let finite = (0..3).all(|k| p.o[k][i] - p.o[k][i] == 0.0 && p.d[k][i] - p.d[k][i] == 0.0);
-            ok[i] = if finite && tmax[i] > p.tmin[i] { u32::MAX } else { 0 };
+            let finite =
+                (0..3).fold(true, |f, k| f & (raw.o[k][i] - raw.o[k][i] == 0.0) & (raw.d[k][i] - raw.d[k][i] == 0.0));
+            ok[i] = if finite & (raw.tmax[i] > raw.tmin[i]) { u32::MAX } else { 0 };
         }
         let live = lane_mask::<K>(&ok);
         if live == 0 {
@@ -797,27 +870,26 @@ impl Packet {
         // Dead lanes take the first live lane's ray with an empty interval, so that they agree
         // with the packet's origin and signs and never enter a box.
         let lead = live.trailing_zeros() as usize;
-        let lo = [p.o[0][lead], p.o[1][lead], p.o[2][lead]];
-        let ld = [p.d[0][lead], p.d[1][lead], p.d[2][lead]];
-        let mut same_o = [0u32; LANES];
+        let lo = [raw.o[0][lead], raw.o[1][lead], raw.o[2][lead]];
+        let ld = [raw.d[0][lead], raw.d[1][lead], raw.d[2][lead]];
+        let mut same_o = [u32::MAX; LANES];
         let mut same_s = [[0u32; LANES]; 3];
-        for i in 0..LANES {
-            let alive = ok[i] != 0;
-            let mut same = true;
-            for k in 0..3 {
-                let o = if alive { p.o[k][i] } else { lo[k] };
-                let d = if alive { p.d[k][i] } else { ld[k] };
+        for k in 0..3 {
+            for i in 0..LANES {
+                let o = pick(ok[i], raw.o[k][i], lo[k]);
+                let d = pick(ok[i], raw.d[k][i], ld[k]);
                 let inv = safe_inv(d);
                 p.o[k][i] = o;
                 p.d[k][i] = d;
                 p.inv[k][i] = inv;
                 p.oinv[k][i] = o * inv;
-                same &= o == lo[k];
+                same_o[i] &= if o == lo[k] { u32::MAX } else { 0 };
                 same_s[k][i] = if (d < 0.0) == (ld[k] < 0.0) { u32::MAX } else { 0 };
             }
-            p.tmin[i] = if alive { p.tmin[i] } else { 0.0 };
-            p.far[i] = if alive { tmax[i] } else { f32::NEG_INFINITY };
-            same_o[i] = if same { u32::MAX } else { 0 };
+        }
+        for i in 0..LANES {
+            p.tmin[i] = pick(ok[i], raw.tmin[i], 0.0);
+            p.far[i] = pick(ok[i], raw.tmax[i], f32::NEG_INFINITY);
         }
         let all = Mask::MAX >> (Mask::BITS as usize - LANES);
         p.same_origin = lane_mask::<K>(&same_o) == all;
@@ -1107,25 +1179,21 @@ fn record<const K: u8, const ANY: bool>(p: &mut Packet, e: &Edges, n: &[f32; 3],
     if group_mask::<K>(&ok) == 0 {
         return false;
     }
+    let (mut t, mut u, mut v) = ([0.0; GROUP], [0.0; GROUP], [0.0; GROUP]);
     for j in 0..GROUP {
-        let i = GROUP * g + j;
-        let hit = ok[j] != 0;
         let inv_sum = 1.0 / (e.u[j] + e.v[j] + e.w[j]);
-        let t = e.num[j] / dets[j];
-        p.t[i] = if hit { t } else { p.t[i] };
-        p.u[i] = if hit { e.v[j] * inv_sum } else { p.u[i] };
-        p.v[i] = if hit { e.w[j] * inv_sum } else { p.v[i] };
-        p.prim[i] = if hit { slot } else { p.prim[i] };
-        p.far[i] = if hit {
-            if ANY {
-                f32::NEG_INFINITY
-            } else {
-                t
-            }
-        } else {
-            p.far[i]
-        };
+        t[j] = e.num[j] / dets[j];
+        u[j] = e.v[j] * inv_sum;
+        v[j] = e.w[j] * inv_sum;
     }
+    let at = GROUP * g;
+    let bits = |a: &[f32; GROUP]| *bytemuck::cast_ref::<_, [u32; GROUP]>(a);
+    update::<K>(bytemuck::cast_mut(&mut p.t), at, &bits(&t), &ok);
+    update::<K>(bytemuck::cast_mut(&mut p.u), at, &bits(&u), &ok);
+    update::<K>(bytemuck::cast_mut(&mut p.v), at, &bits(&v), &ok);
+    let far = if ANY { [f32::NEG_INFINITY; GROUP] } else { t };
+    update::<K>(bytemuck::cast_mut(&mut p.far), at, &bits(&far), &ok);
+    update::<K>(&mut p.prim, at, &[slot; GROUP], &ok);
     true
 }
 
@@ -1137,7 +1205,7 @@ mod transpose {
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
 
-    use super::{Packet, PacketBvh, GROUP, GROUPS, NO_HIT};
+    use super::{Gathered, Packet, PacketBvh, GROUP, GROUPS, LANES, NO_HIT};
     use crate::gpu::layout::{GpuHit, GpuRay};
 
     /// Permute indices, per step and output half, of the records-to-fields transpose. A
@@ -1260,26 +1328,26 @@ mod transpose {
     /// Each row of four lanes must index four consecutive rays of `rays`, and the CPU must run
     /// AVX-512 F.
     #[inline(always)]
-    pub(super) unsafe fn gather_rows(p: &mut Packet, rays: &[GpuRay], tmax: &mut [f32; 64]) {
+    pub(super) unsafe fn gather_rows(index: &[u32; LANES], rays: &[GpuRay], raw: &mut Gathered) {
         let base = rays.as_ptr().cast::<f32>();
         for g in 0..GROUPS {
             let mut rec = [_mm512_setzero_ps(); 8];
             for r in 0..4 {
-                let start = p.index[GROUP * g + 4 * r] as usize;
+                let start = index[GROUP * g + 4 * r] as usize;
                 rec[2 * r] = _mm512_loadu_ps(base.add(8 * start));
                 rec[2 * r + 1] = _mm512_loadu_ps(base.add(8 * start + 16));
             }
             let f = to_fields(rec);
             let at = GROUP * g;
             let put = |dst: &mut [f32; 64], v: __m512| _mm512_storeu_ps(dst[at..].as_mut_ptr(), v);
-            put(&mut p.o[0], f[0]);
-            put(&mut p.o[1], f[1]);
-            put(&mut p.o[2], f[2]);
-            put(&mut p.tmin, f[3]);
-            put(&mut p.d[0], f[4]);
-            put(&mut p.d[1], f[5]);
-            put(&mut p.d[2], f[6]);
-            put(tmax, f[7]);
+            put(&mut raw.o[0], f[0]);
+            put(&mut raw.o[1], f[1]);
+            put(&mut raw.o[2], f[2]);
+            put(&mut raw.tmin, f[3]);
+            put(&mut raw.d[0], f[4]);
+            put(&mut raw.d[1], f[5]);
+            put(&mut raw.d[2], f[6]);
+            put(&mut raw.tmax, f[7]);
         }
     }
 
@@ -1330,6 +1398,138 @@ mod transpose {
                 let start = p.index[at + 4 * r] as usize;
                 _mm512_storeu_ps(base.add(8 * start), rec[2 * r]);
                 _mm512_storeu_ps(base.add(8 * start + 16), rec[2 * r + 1]);
+            }
+        }
+    }
+
+    /// AVX2 transposes: half a group, eight lanes, is two rows of four consecutive records:
+    /// eight 32-byte loads or stores, and one 8 × 8 transpose (24 shuffles) turns them into the
+    /// eight fields' registers or back.
+    pub(super) mod avx2 {
+        use std::arch::x86_64::*;
+        use std::mem::MaybeUninit;
+
+        use super::super::{Gathered, Packet, PacketBvh, Tri, LANES, NO_HIT};
+        use crate::gpu::layout::{GpuHit, GpuRay};
+
+        /// Lanes per register.
+        const HALF: usize = 8;
+
+        /// What a miss reads in place of its triangle: a zero normal, no scene triangle and no
+        /// material, the fields of [`GpuHit::MISS`].
+        static MISS: Tri = Tri { a: [0.0; 3], b: [0.0; 3], c: [0.0; 3], n: [0.0; 3], prim: NO_HIT, material: NO_HIT };
+
+        /// Element f of row j becomes element j of row f (its own inverse).
+        #[inline(always)]
+        unsafe fn transpose(r: [__m256; 8]) -> [__m256; 8] {
+            let lo = |a: usize| _mm256_unpacklo_ps(r[a], r[a + 1]);
+            let hi = |a: usize| _mm256_unpackhi_ps(r[a], r[a + 1]);
+            let t = [lo(0), hi(0), lo(2), hi(2), lo(4), hi(4), lo(6), hi(6)];
+            // Per 128-bit half: fields 0–3 (then 4–7) of rows 0–3 (s[0..4]) and rows 4–7.
+            let s = |a: usize, b: usize, upper: bool| {
+                if upper {
+                    _mm256_shuffle_ps::<0xEE>(t[a], t[b])
+                } else {
+                    _mm256_shuffle_ps::<0x44>(t[a], t[b])
+                }
+            };
+            let s = [
+                s(0, 2, false),
+                s(0, 2, true),
+                s(1, 3, false),
+                s(1, 3, true),
+                s(4, 6, false),
+                s(4, 6, true),
+                s(5, 7, false),
+                s(5, 7, true),
+            ];
+            // Loops rather than `array::from_fn`, whose body would not be compiled for AVX.
+            let mut f = [_mm256_setzero_ps(); 8];
+            for k in 0..4 {
+                f[k] = _mm256_permute2f128_ps::<0x20>(s[k], s[k + 4]);
+                f[k + 4] = _mm256_permute2f128_ps::<0x31>(s[k], s[k + 4]);
+            }
+            f
+        }
+
+        /// Batch index of each record of half group `h`: its two rows of four.
+        #[inline(always)]
+        fn records(index: &[u32; LANES], h: usize) -> [usize; 8] {
+            let at = HALF * h;
+            let mut i = [0; 8];
+            for (j, i) in i.iter_mut().enumerate() {
+                *i = index[at + 4 * (j / 4)] as usize + j % 4;
+            }
+            i
+        }
+
+        /// Loads the packet's rays (origin, tmin, direction, tmax) by rows of four records.
+        ///
+        /// # Safety
+        /// Each row of four lanes must index four consecutive rays of `rays`, and the CPU must
+        /// run AVX2.
+        #[inline(always)]
+        pub(in crate::cpu::packet) unsafe fn gather_rows(index: &[u32; LANES], rays: &[GpuRay], raw: &mut Gathered) {
+            let base = rays.as_ptr().cast::<f32>();
+            for h in 0..LANES / HALF {
+                let at = HALF * h;
+                let mut rec = [_mm256_setzero_ps(); 8];
+                for (r, i) in rec.iter_mut().zip(records(index, h)) {
+                    *r = _mm256_loadu_ps(base.add(8 * i));
+                }
+                let f = transpose(rec);
+                let put = |dst: &mut [f32; LANES], v: __m256| _mm256_storeu_ps(dst[at..].as_mut_ptr(), v);
+                put(&mut raw.o[0], f[0]);
+                put(&mut raw.o[1], f[1]);
+                put(&mut raw.o[2], f[2]);
+                put(&mut raw.tmin, f[3]);
+                put(&mut raw.d[0], f[4]);
+                put(&mut raw.d[1], f[5]);
+                put(&mut raw.d[2], f[6]);
+                put(&mut raw.tmax, f[7]);
+            }
+        }
+
+        /// Writes the packet's hit records by rows of four, as the AVX-512 form does: each
+        /// lane's triangle record's second half (normal, scene triangle, material) is loaded
+        /// whole and transposed into fields.
+        ///
+        /// # Safety
+        /// As [`gather_rows`], with `out` indexed like the rays.
+        #[inline(always)]
+        pub(in crate::cpu::packet) unsafe fn scatter_rows(
+            bvh: &PacketBvh,
+            p: &Packet,
+            out: &mut [MaybeUninit<GpuHit>],
+        ) {
+            let base = out.as_mut_ptr().cast::<f32>();
+            let load = |a: &[f32; LANES], at: usize| _mm256_loadu_ps(a[at..].as_ptr());
+            for h in 0..LANES / HALF {
+                let at = HALF * h;
+                // Dwords 8–15 of each record: c.z, the normal, prim, material, padding.
+                let mut rec = [_mm256_setzero_ps(); 8];
+                for (j, r) in rec.iter_mut().enumerate() {
+                    let slot = p.prim[at + j];
+                    let t = if slot == NO_HIT { &MISS } else { bvh.tris.get_unchecked(slot as usize) };
+                    *r = _mm256_loadu_ps((t as *const Tri).cast::<f32>().add(8));
+                }
+                let tri = transpose(rec);
+                let (n, prim, material) = ([tri[1], tri[2], tri[3]], tri[4], tri[5]);
+                let slot = _mm256_loadu_si256(p.prim[at..].as_ptr().cast());
+                let miss = _mm256_castsi256_ps(_mm256_cmpeq_epi32(slot, _mm256_set1_epi32(NO_HIT as i32)));
+                let d = [load(&p.d[0], at), load(&p.d[1], at), load(&p.d[2], at)];
+                // Unfused, in glam's order, so that the turn agrees with `PacketBvh::hit` bit for bit.
+                let xy = _mm256_add_ps(_mm256_mul_ps(n[0], d[0]), _mm256_mul_ps(n[1], d[1]));
+                let dot = _mm256_add_ps(xy, _mm256_mul_ps(n[2], d[2]));
+                let facing = _mm256_cmp_ps::<_CMP_GT_OQ>(dot, _mm256_setzero_ps());
+                let flip = |v: __m256| _mm256_xor_ps(v, _mm256_and_ps(facing, _mm256_set1_ps(-0.0)));
+                let t = _mm256_blendv_ps(load(&p.t, at), _mm256_set1_ps(f32::INFINITY), miss);
+                let u = _mm256_andnot_ps(miss, load(&p.u, at));
+                let v = _mm256_andnot_ps(miss, load(&p.v, at));
+                let rec = transpose([t, prim, u, v, flip(n[0]), flip(n[1]), flip(n[2]), material]);
+                for (j, &i) in records(&p.index, h).iter().enumerate() {
+                    _mm256_storeu_ps(base.add(8 * i), rec[j]);
+                }
             }
         }
     }
