@@ -288,6 +288,15 @@ struct Gathered {
     tmax: Fx,
 }
 
+impl Gathered {
+    /// The fields in the order of a ray record: origin, tmin, direction, tmax.
+    #[inline(always)]
+    fn fields(&mut self) -> [&mut Fx; 8] {
+        let Gathered { o: [ox, oy, oz], d: [dx, dy, dz], tmin, tmax } = self;
+        [ox, oy, oz, tmin, dx, dy, dz, tmax]
+    }
+}
+
 /// The rays of one packet in structure-of-arrays form, and their best hits so far.
 struct Packet {
     /// The rays as loaded (kept apart from `o`, `d` and `tmin`: writing those from themselves
@@ -1339,15 +1348,9 @@ mod transpose {
             }
             let f = to_fields(rec);
             let at = GROUP * g;
-            let put = |dst: &mut [f32; 64], v: __m512| _mm512_storeu_ps(dst[at..].as_mut_ptr(), v);
-            put(&mut raw.o[0], f[0]);
-            put(&mut raw.o[1], f[1]);
-            put(&mut raw.o[2], f[2]);
-            put(&mut raw.tmin, f[3]);
-            put(&mut raw.d[0], f[4]);
-            put(&mut raw.d[1], f[5]);
-            put(&mut raw.d[2], f[6]);
-            put(&mut raw.tmax, f[7]);
+            for (dst, v) in raw.fields().into_iter().zip(f) {
+                _mm512_storeu_ps(dst[at..].as_mut_ptr(), v);
+            }
         }
     }
 
@@ -1478,15 +1481,9 @@ mod transpose {
                     *r = _mm256_loadu_ps(base.add(8 * i));
                 }
                 let f = transpose(rec);
-                let put = |dst: &mut [f32; LANES], v: __m256| _mm256_storeu_ps(dst[at..].as_mut_ptr(), v);
-                put(&mut raw.o[0], f[0]);
-                put(&mut raw.o[1], f[1]);
-                put(&mut raw.o[2], f[2]);
-                put(&mut raw.tmin, f[3]);
-                put(&mut raw.d[0], f[4]);
-                put(&mut raw.d[1], f[5]);
-                put(&mut raw.d[2], f[6]);
-                put(&mut raw.tmax, f[7]);
+                for (dst, v) in raw.fields().into_iter().zip(f) {
+                    _mm256_storeu_ps(dst[at..].as_mut_ptr(), v);
+                }
             }
         }
 
