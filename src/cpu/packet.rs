@@ -13,9 +13,9 @@
 //! holding a lane that enters: far away, where a tile spreads over many small triangles, a
 //! leaf costs one group's tests rather than four. The kernel is written once over lane arrays
 //! and compiled three times, for AVX-512, for AVX2 + FMA and for the baseline ISA; the best one
-//! this CPU runs is chosen at start-up. On AVX-512, a packet whose rows of four lanes are four
-//! consecutive rays (an image tile's block rows, a run of a linear batch) loads its rays and
-//! stores its hits as whole 32-byte records, through permute transposes.
+//! this CPU runs is chosen at start-up. On AVX2 and AVX-512, a packet whose rows of four lanes
+//! are four consecutive rays (an image tile's block rows, a run of a linear batch) loads its
+//! rays and stores its hits as whole 32-byte records, through transposes.
 //!
 //! The triangle test is watertight like the WGSL one: the three edge functions are Plücker
 //! products d · ((p − o) × (q − o)), and a shared edge gives its two triangles exactly negated
