@@ -60,10 +60,8 @@ impl Accel {
             .map(|t| Triangle { v0: Vec3A::from(t[0]), v1: Vec3A::from(t[1]), v2: Vec3A::from(t[2]) })
             .collect();
         let start = Instant::now();
-        let (mut bvh2, max_depth) = sah::build(triangles.len(), |i| padded_box(&triangles[i]), MAX_LEAF_TRIANGLES);
+        let (bvh2, max_depth) = sah::build(triangles.len(), |i| padded_box(&triangles[i]), MAX_LEAF_TRIANGLES);
         let build_s = start.elapsed().as_secs_f64();
-        // obvhs sizes its traversal stacks (the CPU reference's) from this.
-        bvh2.max_depth = bvh2.max_depth.max(max_depth + 1);
         let stats = BuildStats { triangles: triangles.len(), nodes: bvh2.nodes.len(), max_depth, build_s };
         Ok(Accel { triangles, bvh2, stats })
     }

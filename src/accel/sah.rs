@@ -13,7 +13,7 @@
 use glam::{Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
-use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -214,7 +214,8 @@ impl<const B: usize> Bins<B> {
 }
 
 /// Builds the BVH2 of `count` primitives whose boxes `bounds_of` gives (by scene index), and
-/// returns it with its depth (the deepest leaf's level, the root's being 0). `max_leaf` is
+/// returns it with its depth (the deepest leaf's level, the root's being 0; `Bvh2::max_depth`,
+/// obvhs's stack size, is set above it). `max_leaf` is
 /// the most primitives in one leaf. Needs at least one primitive.
 pub fn build(count: usize, bounds_of: impl Fn(usize) -> Aabb + Sync, max_leaf: u32) -> (Bvh2, usize) {
     let mut refs: Vec<Ref> = Vec::with_capacity(count);
@@ -229,7 +230,9 @@ pub fn build(count: usize, bounds_of: impl Fn(usize) -> Aabb + Sync, max_leaf: u
     let mut scratch: Vec<Ref> = bytemuck::zeroed_vec(count);
     let mut primitive_indices = vec![0u32; count];
     let (top, depth) = top(&mut refs, &mut scratch, &mut primitive_indices, 0, bounds, max_leaf.max(1) as usize);
-    (Bvh2 { nodes: flatten(top), primitive_indices, ..Default::default() }, depth)
+    // obvhs sizes its traversal stacks from `max_depth`: deeper than the tree.
+    let max_depth = DEFAULT_MAX_STACK_DEPTH.max(depth + 1);
+    (Bvh2 { nodes: flatten(top), primitive_indices, max_depth, ..Default::default() }, depth)
 }
 
 /// The box holding `of` (a box's corners) of every primitive, on all cores when they are
