@@ -339,18 +339,21 @@ pub fn std_dev(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
 }
 
+/// A shipped scene file's configuration (`scenes/<file>`).
+fn shipped_config(file: &str) -> rangesim::config::RunConfig {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(file);
+    rangesim::config::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// A shipped scene (`scenes/<file>`) and the world pose of its sensor `sensor` at t = 0.
 pub fn shipped_scene(file: &str, sensor: &str) -> (Scene, Pose) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(file);
-    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let cfg = shipped_config(file);
     let spec = cfg.sensors.iter().find(|s| s.name == sensor).unwrap_or_else(|| panic!("{file} has no {sensor}"));
     let pose = cfg.trajectory.pose_at(0.0).compose(&spec.mount);
-    (rangesim::render::load_scene(&cfg).expect("scene"), pose)
+    (rangesim::render::load_scene(&cfg).unwrap_or_else(|e| panic!("{file}: {e}")), pose)
 }
 
 /// A shipped scene (`scenes/<file>`), as a run loads it.
 pub fn shipped(file: &str) -> Scene {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(file);
-    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    rangesim::render::load_scene(&cfg).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    rangesim::render::load_scene(&shipped_config(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
 }
