@@ -89,8 +89,8 @@ fn group_mask<const K: u8>(ok: &[u32; GROUP]) -> Mask {
 }
 
 /// Lanes `at..at + GROUP` of `dst` take `new` where `mask` is all ones: a blend and a whole
-/// store. Written as a select of `dst` on itself, it would compile to a masked store, which
-/// some CPUs (AMD's Zen 3) run many times slower.
+/// store. Written as a select of `dst` on itself, it would compile to a masked store, slow on
+/// AMD's Zen 3 (the hit updates' masked stores took 13–24 % of a cast there).
 #[inline(always)]
 fn update<const K: u8>(dst: &mut [u32; LANES], at: usize, new: &[u32; GROUP], mask: &[u32; GROUP]) {
     let dst: &mut [u32; GROUP] = (&mut dst[at..at + GROUP]).try_into().expect("a group is GROUP lanes");
@@ -113,7 +113,7 @@ fn update<const K: u8>(dst: &mut [u32; LANES], at: usize, new: &[u32; GROUP], ma
         return;
     }
     for j in 0..GROUP {
-        dst[j] = new[j] & mask[j] | dst[j] & !mask[j];
+        dst[j] = select(mask[j], new[j], dst[j]);
     }
 }
 
@@ -326,7 +326,8 @@ struct Packet {
     /// Lanes with a ray to trace.
     live: Mask,
     /// Each row of four lanes holds four consecutive rays of the batch (an image tile's block
-    /// rows, a linear batch): AVX2 and AVX-512 load and store them as whole records.
+    /// rows, a linear batch), and the kernel (AVX2, AVX-512) loads and stores them as whole
+    /// records.
     rows: bool,
     /// First lane that may still enter the current subtree.
     first: u32,
@@ -510,15 +511,9 @@ impl PacketBvh {
                 self.trace::<K, false>(p, stack);
             }
             #[cfg(target_arch = "x86_64")]
-            if K > BASE && p.rows && out.len() == rays.len() {
+            if p.rows && out.len() == rays.len() {
                 // SAFETY: as for the gather in `load`, with `out` as long as `rays`.
-                unsafe {
-                    if K == AVX512 {
-                        transpose::scatter_rows(self, p, out)
-                    } else {
-                        transpose::avx2::scatter_rows(self, p, out)
-                    }
-                };
+                unsafe { transpose::scatter::<K>(self, p, out) };
                 continue;
             }
             for lane in 0..LANES {
@@ -756,10 +751,16 @@ fn beyond(dist: f32, far: f32) -> bool {
     dist - far > 1e-5 * (dist.abs() + far.abs()) + 1e-12
 }
 
-/// `a` where `mask` is all ones, `b` where it is zero: a bit select, free of branches.
+/// `a`'s bits where `mask`'s are set, `b`'s elsewhere: free of branches.
+#[inline(always)]
+fn select(mask: u32, a: u32, b: u32) -> u32 {
+    a & mask | b & !mask
+}
+
+/// `a` where `mask` is all ones, `b` where it is zero.
 #[inline(always)]
 fn pick(mask: u32, a: f32, b: f32) -> f32 {
-    f32::from_bits(a.to_bits() & mask | b.to_bits() & !mask)
+    f32::from_bits(select(mask, a.to_bits(), b.to_bits()))
 }
 
 /// Reciprocal that keeps 0 · inf out of the slab test (as `safe_inv` in the WGSL core).
@@ -835,21 +836,15 @@ impl Packet {
         p.prim = [NO_HIT; LANES];
         p.live = 0;
         // Gather (an absent lane reads as an empty interval), then everything else lane-wise.
-        p.rows = records && rows_of_four(&index, rays.len());
+        p.rows = K > BASE && records && rows_of_four(&index, rays.len());
         #[cfg(target_arch = "x86_64")]
-        if K > BASE && p.rows {
+        if p.rows {
             // SAFETY: `rows` checked that each row of four lanes indexes four consecutive rays
             // of `rays`; each variant runs only inside its entry point, which enables its ISA.
-            unsafe {
-                if K == AVX512 {
-                    transpose::gather_rows(&index, rays, &mut p.raw)
-                } else {
-                    transpose::avx2::gather_rows(&index, rays, &mut p.raw)
-                }
-            };
+            unsafe { transpose::gather::<K>(&index, rays, &mut p.raw) };
         }
         let raw = &mut p.raw;
-        if !(K > BASE && p.rows) {
+        if !p.rows {
             raw.tmax = [f32::NEG_INFINITY; LANES];
             for lane in 0..LANES {
                 let Some(r) = rays.get(index[lane] as usize) else { continue };
@@ -1214,7 +1209,7 @@ mod transpose {
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
 
-    use super::{Gathered, Packet, PacketBvh, GROUP, GROUPS, LANES, NO_HIT};
+    use super::{Gathered, Packet, PacketBvh, AVX512, GROUP, GROUPS, LANES, NO_HIT};
     use crate::gpu::layout::{GpuHit, GpuRay};
 
     /// Permute indices, per step and output half, of the records-to-fields transpose. A
@@ -1282,6 +1277,32 @@ mod transpose {
         [[forward(1, 0), forward(1, 1)], [forward(2, 0), forward(2, 1)], [forward(3, 0), forward(3, 1)]];
     const I: [[[i32; 16]; 2]; 3] =
         [[inverse(1, 0), inverse(1, 1)], [inverse(2, 0), inverse(2, 1)], [inverse(3, 0), inverse(3, 1)]];
+
+    /// [`gather_rows`] of kernel variant `K` (AVX2 or AVX-512).
+    ///
+    /// # Safety
+    /// As [`gather_rows`], on a CPU that runs variant `K`.
+    #[inline(always)]
+    pub(super) unsafe fn gather<const K: u8>(index: &[u32; LANES], rays: &[GpuRay], raw: &mut Gathered) {
+        if K == AVX512 {
+            gather_rows(index, rays, raw)
+        } else {
+            avx2::gather_rows(index, rays, raw)
+        }
+    }
+
+    /// [`scatter_rows`] of kernel variant `K` (AVX2 or AVX-512).
+    ///
+    /// # Safety
+    /// As [`scatter_rows`], on a CPU that runs variant `K`.
+    #[inline(always)]
+    pub(super) unsafe fn scatter<const K: u8>(bvh: &PacketBvh, p: &Packet, out: &mut [MaybeUninit<GpuHit>]) {
+        if K == AVX512 {
+            scatter_rows(bvh, p, out)
+        } else {
+            avx2::scatter_rows(bvh, p, out)
+        }
+    }
 
     #[inline(always)]
     unsafe fn idx(v: &[i32; 16]) -> __m512i {
