@@ -7,9 +7,9 @@ use std::sync::Arc;
 use crate::accel::{pack, Accel};
 use crate::cpu::packet::PacketBvh;
 use crate::error::{Error, Result};
-use crate::gpu::layout::{GpuHit, GpuRay};
 use crate::gpu::raycast::RayCaster;
 use crate::gpu::Gpu;
+use crate::layout::{GpuHit, GpuRay};
 pub use crate::rays::{Layout, Query};
 use crate::scene::Scene;
 

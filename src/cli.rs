@@ -10,7 +10,7 @@ use clap::{Parser, Subcommand};
 use rangesim::accel::Accel;
 use rangesim::cast::{Backend, Caster, Layout, Query};
 use rangesim::gpu::context;
-use rangesim::gpu::layout::GpuRay;
+use rangesim::layout::GpuRay;
 use rangesim::render::{self, RenderOptions};
 use rangesim::shard::Shard;
 use rangesim::{bench, config, scene};

@@ -14,6 +14,8 @@ pub mod cpu;
 pub mod engine;
 pub mod error;
 pub mod gpu;
+pub mod keys;
+pub mod layout;
 pub mod merge;
 pub mod output;
 pub mod pose;

@@ -146,7 +146,7 @@ pub fn merge(dir: &Path) -> Result<MergeSummary> {
     manifest::write_tum_poses(&dir.join("poses.txt"), &poses)?;
     let sensors = doc["sensors"].as_array().cloned().unwrap_or_default();
     let series = sensors.iter().map(|s| {
-        let list: Vec<crate::sensor::Series> = serde_json::from_value(s["series"].clone()).unwrap_or_default();
+        let list: Vec<crate::output::Series> = serde_json::from_value(s["series"].clone()).unwrap_or_default();
         (s["name"].as_str().unwrap_or_default(), list)
     });
     crate::render::write_series(dir, series, count)?;

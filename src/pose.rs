@@ -6,6 +6,9 @@ use glam::{DQuat, DVec3, EulerRot};
 
 use crate::error::{Error, Result};
 
+/// Largest coordinate accepted in a pose, m: far beyond any scene, well within f32.
+pub const MAX_COORDINATE_M: f64 = 1e7;
+
 /// A rigid transform: rotate, then translate. Maps body coordinates to the parent frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
@@ -139,8 +142,8 @@ impl Trajectory {
                     return Err(format!("{at}: time {} does not increase (previous {prev})", v[0]));
                 }
             }
-            if v[1..4].iter().any(|c| c.abs() > crate::config::MAX_COORDINATE_M) {
-                return Err(format!("{at}: coordinates must be within ±{} m", crate::config::MAX_COORDINATE_M));
+            if v[1..4].iter().any(|c| c.abs() > MAX_COORDINATE_M) {
+                return Err(format!("{at}: coordinates must be within ±{} m", MAX_COORDINATE_M));
             }
             let q = DQuat::from_xyzw(v[4], v[5], v[6], v[7]);
             if (q.length() - 1.0).abs() > 0.01 {

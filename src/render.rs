@@ -21,7 +21,7 @@ use crate::gpu::Gpu;
 use crate::output::{self, manifest};
 use crate::pose::Pose;
 use crate::scene::{self, Scene};
-use crate::sensor::{Capture, FrameCtx, Sensor};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor};
 use crate::shard::Shard;
 
 /// Frames whose files may wait for the writer thread.
@@ -235,10 +235,10 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
     })
 }
 
-/// Writes each sensor's run files ([`crate::sensor::Series`]) from its frames `0..frames`.
+/// Writes each sensor's run files ([`crate::output::Series`]) from its frames `0..frames`.
 pub fn write_series<'a>(
     dir: &Path,
-    sensors: impl Iterator<Item = (&'a str, Vec<crate::sensor::Series>)>,
+    sensors: impl Iterator<Item = (&'a str, Vec<crate::output::Series>)>,
     frames: u32,
 ) -> Result<()> {
     for (name, series) in sensors {

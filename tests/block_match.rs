@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use rangesim::engine::{Engine, TwinCheck};
-use rangesim::sensor::block_match::{BlockMatchConfig, BlockMatcher, MatchFrame};
+use rangesim::sensor::shared::block_match::{BlockMatchConfig, BlockMatcher, MatchFrame};
 
 const W: u32 = 120;
 const H: u32 = 40;

@@ -13,7 +13,7 @@ use rangesim::accel::Accel;
 use rangesim::cast::{Backend, Caster, Layout, Query};
 use rangesim::cpu::reference;
 use rangesim::cpu::rng::{rng_key, rng_uniform};
-use rangesim::gpu::layout::{GpuHit, GpuRay};
+use rangesim::layout::{GpuHit, GpuRay};
 use rangesim::scene::Scene;
 
 /// Deterministic uniform numbers for fixtures.

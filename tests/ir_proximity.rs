@@ -13,7 +13,7 @@ use rangesim::cast::Backend;
 use rangesim::pose::{Pose, Trajectory};
 use rangesim::scene::{Material, Scene};
 use rangesim::sensor::ir_proximity::{IrProximity, IrProximityConfig, Reading};
-use rangesim::sensor::transducers::Ring;
+use rangesim::sensor::shared::transducers::Ring;
 
 /// A material of reflectivity `rho`, specularity `s` and specular exponent `m`.
 fn ir_material(name: &str, rho: f32, s: f32, m: f32) -> Material {

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use rangesim::pose::{Pose, Trajectory};
 use rangesim::sensor::odometry::{Counting, OdomFrame, Odometry, OdometryConfig, Planar};
-use rangesim::sensor::SensorConfig;
+use rangesim::sensor::plugin::SensorConfig;
 
 /// A base with no noise (α = 0) and the generic wheels: r = 5 cm, track 0.3 m, 1024 lines.
 fn exact() -> OdometryConfig {

@@ -349,7 +349,7 @@ fn glass_before_a_wall_reads_the_wall() {
 /// 4.5 m (a 0.8 wall at 5 m: out of range), and a white wall at 1 m is valid everywhere.
 #[test]
 fn saturation_dark_walls_and_range_are_invalid() {
-    use rangesim::cpu::shaders::tof::{LOW_AMPLITUDE, OUT_OF_RANGE, SATURATED};
+    use rangesim::sensor::tof::twin::{LOW_AMPLITUDE, OUT_OF_RANGE, SATURATED};
     let single = narrow(TofConfig::generic(), 32, 24, 20.0);
     let kinect = narrow(TofConfig::kinect_v2(), 32, 24, 20.0);
     for backend in PATHS {
@@ -441,7 +441,7 @@ fn tof_twins_match_wgsl() {
 /// uint16 arrays); the bag has the Kinect-style topics.
 #[test]
 fn capture_writes_its_outputs_and_topics() {
-    use rangesim::sensor::SensorConfig;
+    use rangesim::sensor::plugin::SensorConfig;
     let cfg = TofConfig::generic().scaled(32, 24);
     let w = world(wall(2.0).to_vec(), vec![0, 0], vec![material("wall", 0.8)], Backend::Cpu);
     let mut tof = cfg.build(w.engine).expect("build");

@@ -15,8 +15,8 @@ use rangesim::cast::{Backend, Caster, Layout, Query};
 use rangesim::config::RunConfig;
 use rangesim::engine::Engine;
 use rangesim::error::Error;
-use rangesim::gpu::layout::GpuRay;
 use rangesim::gpu::Gpu;
+use rangesim::layout::GpuRay;
 use rangesim::output::{pointcloud, Product};
 use rangesim::render::{self, RenderOptions, Rig};
 

@@ -13,7 +13,7 @@ use obvhs::cwbvh::CwBvh;
 use crate::accel::bvh::padded_box;
 use crate::accel::Accel;
 use crate::error::{Error, Result};
-use crate::gpu::layout::GpuTriangle;
+use crate::layout::GpuTriangle;
 use crate::scene::Scene;
 
 /// Traversal stack entries in the WGSL core (`STACK_SIZE` in `shaders/shared/traverse.wgsl`):

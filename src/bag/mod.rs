@@ -1,7 +1,7 @@
 //! ROS 2 bags: `render --bag` writes the run as a rosbag2 folder (`metadata.yaml` and
 //! `bag_0.mcap`, storage `mcap`, serialization `cdr`) that `ros2 bag`, RViz and Foxglove open.
 //!
-//! Each sensor turns its frame into messages beside its files ([`crate::sensor::Capture`]);
+//! Each sensor turns its frame into messages beside its files ([`crate::sensor::plugin::Capture`]);
 //! this module holds what they share: the message types ([`msgs`]), stamps, the common
 //! messages (images, camera info, point clouds) and the writer ([`write`]).
 //!

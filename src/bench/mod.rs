@@ -23,8 +23,8 @@ use crate::config::{self, RunConfig};
 use crate::cpu::reference;
 use crate::engine::{Engine, SceneBuffers};
 use crate::error::{Error, Result};
-use crate::gpu::layout::{GpuHit, GpuRay};
 use crate::gpu::Gpu;
+use crate::layout::{GpuHit, GpuRay};
 use crate::pose::Pose;
 use crate::render::{self, RenderOptions};
 
@@ -351,8 +351,8 @@ impl<'a> Still<'a> {
 
     /// Frame 0 of a sensor at the pose (as its world pose, and as the rig pose with an identity
     /// mount), seed 1.
-    fn ctx<'b>(&'b self, caster: &'b Caster) -> crate::sensor::FrameCtx<'b> {
-        crate::sensor::FrameCtx {
+    fn ctx<'b>(&'b self, caster: &'b Caster) -> crate::sensor::plugin::FrameCtx<'b> {
+        crate::sensor::plugin::FrameCtx {
             engine: self.engine,
             caster,
             scene: &self.scene,
@@ -375,7 +375,7 @@ fn per_path<S, T>(
     paths: &[Path3],
     repeat: u32,
     make: impl Fn(Engine) -> Result<S>,
-    mut op: impl FnMut(&mut S, &crate::sensor::FrameCtx) -> Result<T>,
+    mut op: impl FnMut(&mut S, &crate::sensor::plugin::FrameCtx) -> Result<T>,
 ) -> Result<Vec<(String, f64)>> {
     paths
         .iter()

@@ -8,7 +8,6 @@
 pub mod packet;
 pub mod reference;
 pub mod rng;
-pub mod shaders;
 
 use glam::Vec3A;
 

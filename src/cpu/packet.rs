@@ -29,7 +29,7 @@ use rayon::prelude::*;
 
 use crate::accel::Accel;
 use crate::error::{Error, Result};
-use crate::gpu::layout::{GpuHit, GpuRay, NO_HIT};
+use crate::layout::{GpuHit, GpuRay, NO_HIT};
 use crate::rays::{Layout, Query};
 
 /// Rays per packet: an 8 × 8 image tile, four 512-bit registers of f32 per quantity.
@@ -1210,7 +1210,7 @@ mod transpose {
     use std::mem::MaybeUninit;
 
     use super::{Gathered, Packet, PacketBvh, AVX512, GROUP, GROUPS, LANES, NO_HIT};
-    use crate::gpu::layout::{GpuHit, GpuRay};
+    use crate::layout::{GpuHit, GpuRay};
 
     /// Permute indices, per step and output half, of the records-to-fields transpose. A
     /// lane j of a group is row j / 4, column j % 4; a record has eight fields.
@@ -1434,7 +1434,7 @@ mod transpose {
         use std::mem::MaybeUninit;
 
         use super::super::{Gathered, Packet, PacketBvh, Tri, LANES, NO_HIT};
-        use crate::gpu::layout::{GpuHit, GpuRay};
+        use crate::layout::{GpuHit, GpuRay};
 
         /// Lanes per register.
         const HALF: usize = 8;

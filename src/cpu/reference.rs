@@ -6,7 +6,7 @@ use obvhs::ray::{Ray, RayHit};
 
 use crate::accel::Accel;
 use crate::cpu::{facing_normal, intersect_triangle, RayShear};
-use crate::gpu::layout::{GpuHit, GpuRay};
+use crate::layout::{GpuHit, GpuRay};
 use crate::rays::Query;
 
 /// Casts one ray through `accel`'s BVH2 (the tree the GPU traverses) with the shader's triangle

@@ -25,8 +25,9 @@ use crate::cast::Caster;
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
 
-use crate::gpu::layout::{GpuHit, GpuMaterial, GpuRay, GpuTexture, TEXTURE_IMAGE, TEXTURE_NOISE};
+use crate::gpu::shaders::ShaderSource;
 use crate::gpu::Gpu;
+use crate::layout::{GpuHit, GpuMaterial, GpuRay, GpuTexture, TEXTURE_IMAGE, TEXTURE_NOISE};
 use crate::rays::{Layout, Query};
 use crate::scene::{LumaTexture, Scene, SurfaceTexture};
 
@@ -233,8 +234,8 @@ impl<'g> Engine<'g> {
     }
 
     /// The shader file `name` (composed with its shared includes), compiled on the device.
-    pub fn shader(&self, name: &str) -> Shader {
-        Shader(self.gpu().map(|g| g.shader(name)))
+    pub fn shader(&self, source: &ShaderSource) -> Shader {
+        Shader(self.gpu().map(|g| g.shader(source)))
     }
 
     /// A bind-group layout: `kinds[i]` is binding i.

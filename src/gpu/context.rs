@@ -264,10 +264,10 @@ impl Gpu {
     }
 
     /// The shader module of `name` (composed with its shared includes).
-    pub fn shader(&self, name: &str) -> wgpu::ShaderModule {
+    pub fn shader(&self, source: &crate::gpu::shaders::ShaderSource) -> wgpu::ShaderModule {
         self.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(name),
-            source: wgpu::ShaderSource::Wgsl(crate::gpu::shaders::source(name).into()),
+            label: Some(source.name),
+            source: wgpu::ShaderSource::Wgsl(crate::gpu::shaders::source(source).into()),
         })
     }
 

@@ -2,7 +2,6 @@
 //! mirrored structs ([`layout`]) and the one ray-cast core ([`raycast`]).
 
 pub mod context;
-pub mod layout;
 pub mod raycast;
 pub mod shaders;
 

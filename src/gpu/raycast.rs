@@ -4,11 +4,19 @@
 use crate::accel::pack::PackedBvh;
 use crate::error::{Error, Result};
 use crate::gpu::context::{Binding, Gpu};
-use crate::gpu::layout::{GpuCastParams, GpuHit, GpuRay};
+use crate::gpu::shaders::{ShaderSource, TRAVERSE, TYPES};
+use crate::layout::{GpuCastParams, GpuHit, GpuRay};
 use crate::rays::{Layout, Query};
 
 const RAY_BYTES: u64 = std::mem::size_of::<GpuRay>() as u64;
 const HIT_BYTES: u64 = std::mem::size_of::<GpuHit>() as u64;
+
+/// The cast core's shader: the CWBVH traversal over a batch of rays.
+pub const SHADER: ShaderSource = ShaderSource {
+    name: "raycast.wgsl",
+    body: include_str!("../../shaders/raycast.wgsl"),
+    includes: &[&TYPES, &TRAVERSE],
+};
 
 /// The WGSL traversal with the scene's BVH resident on the device.
 pub struct RayCaster {
@@ -42,7 +50,7 @@ impl RayCaster {
             "rangesim.raycast",
             &[Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite, Binding::Uniform],
         );
-        let module = gpu.shader("raycast.wgsl");
+        let module = gpu.shader(&SHADER);
         // Rays per batch: what one binding holds, a multiple of 1024 so offsets stay aligned.
         let batch = ((max / HIT_BYTES.max(RAY_BYTES)).min(1 << 22) as u32 / 1024 * 1024).max(1024);
         Ok(RayCaster {

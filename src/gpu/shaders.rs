@@ -1,102 +1,50 @@
-//! WGSL sources, composed by concatenating `shaders/shared/` files in front of each shader,
-//! embedded in the binary, and validated with naga.
+//! WGSL sources: each shader is its own text with the files it includes concatenated in front,
+//! embedded in the binary, and validated with naga. The cast core's files live in `shaders/`
+//! (types, the hash RNG, the traversal, the cast); a sensor's shader lives in its folder beside
+//! its Rust twin and names the includes it needs.
 
-/// Shared files, in include order.
-const SHARED: [(&str, &str); 6] = [
-    ("shared/types.wgsl", include_str!("../../shaders/shared/types.wgsl")),
-    ("shared/rng.wgsl", include_str!("../../shaders/shared/rng.wgsl")),
-    ("shared/traverse.wgsl", include_str!("../../shaders/shared/traverse.wgsl")),
-    ("shared/projector.wgsl", include_str!("../../shaders/shared/projector.wgsl")),
-    ("shared/texture.wgsl", include_str!("../../shaders/shared/texture.wgsl")),
-    ("shared/pattern.wgsl", include_str!("../../shaders/shared/pattern.wgsl")),
-];
+/// A WGSL file that shaders include (concatenated in front of a shader's own text).
+#[derive(Debug)]
+pub struct Include {
+    /// Its name, for messages.
+    pub name: &'static str,
+    /// Its text.
+    pub text: &'static str,
+}
 
-/// A top-level shader: name and which shared files it includes.
+/// The records every pass shares (`Ray`, `Hit`, `Material`…), twins in [`crate::layout`].
+pub const TYPES: Include = Include { name: "types.wgsl", text: include_str!("../../shaders/types.wgsl") };
+/// The hash RNG, twin [`crate::cpu::rng`].
+pub const RNG: Include = Include { name: "rng.wgsl", text: include_str!("../../shaders/rng.wgsl") };
+/// The CWBVH traversal of the cast core.
+pub const TRAVERSE: Include = Include { name: "traverse.wgsl", text: include_str!("../../shaders/traverse.wgsl") };
+
+/// A top-level shader: its name, its own text, and the files it includes, in order.
+#[derive(Debug)]
 pub struct ShaderSource {
-    /// File name under `shaders/`.
+    /// Its file name (the shader module's label).
     pub name: &'static str,
     /// Its own source text.
     pub body: &'static str,
-    /// Shared files it includes (by name).
-    pub includes: &'static [&'static str],
+    /// The files in front of it, in include order.
+    pub includes: &'static [&'static Include],
 }
 
-/// Every top-level shader of the project.
-pub const SHADERS: &[ShaderSource] = &[
-    ShaderSource {
-        name: "raycast.wgsl",
-        body: include_str!("../../shaders/raycast.wgsl"),
-        includes: &["shared/types.wgsl", "shared/traverse.wgsl"],
-    },
-    ShaderSource {
-        name: "lidar.wgsl",
-        body: include_str!("../../shaders/lidar.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
-    },
-    ShaderSource {
-        name: "sonar.wgsl",
-        body: include_str!("../../shaders/sonar.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
-    },
-    ShaderSource {
-        name: "structured_light.wgsl",
-        body: include_str!("../../shaders/structured_light.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/pattern.wgsl", "shared/texture.wgsl"],
-    },
-    ShaderSource {
-        name: "block_match.wgsl",
-        body: include_str!("../../shaders/block_match.wgsl"),
-        includes: &["shared/types.wgsl"],
-    },
-    ShaderSource {
-        name: "projector.wgsl",
-        body: include_str!("../../shaders/projector.wgsl"),
-        includes: &["shared/types.wgsl", "shared/projector.wgsl"],
-    },
-    ShaderSource {
-        name: "light_striper.wgsl",
-        body: include_str!("../../shaders/light_striper.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl"],
-    },
-    ShaderSource {
-        name: "ir_proximity.wgsl",
-        body: include_str!("../../shaders/ir_proximity.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl"],
-    },
-    ShaderSource {
-        name: "tof.wgsl",
-        body: include_str!("../../shaders/tof.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/projector.wgsl", "shared/texture.wgsl"],
-    },
-    ShaderSource {
-        name: "stereo.wgsl",
-        body: include_str!("../../shaders/stereo.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/pattern.wgsl", "shared/texture.wgsl"],
-    },
-    ShaderSource {
-        name: "camera.wgsl",
-        body: include_str!("../../shaders/camera.wgsl"),
-        includes: &["shared/types.wgsl", "shared/rng.wgsl", "shared/texture.wgsl"],
-    },
-];
-
-/// The composed source of shader `name` (shared includes first).
-pub fn source(name: &str) -> String {
-    let shader =
-        SHADERS.iter().find(|s| s.name == name).unwrap_or_else(|| panic!("unknown shader {name}: add it to SHADERS"));
+/// The composed source of `shader` (its includes first).
+pub fn source(shader: &ShaderSource) -> String {
     let mut out = String::new();
     for inc in shader.includes {
-        let (_, text) = SHARED.iter().find(|(n, _)| n == inc).expect("shared include listed in SHARED");
-        out.push_str(text);
+        out.push_str(inc.text);
         out.push('\n');
     }
     out.push_str(shader.body);
     out
 }
 
-/// Parses and validates `name` with naga; the module, or naga's rendered message.
-pub fn validate(name: &str) -> crate::Result<naga::Module> {
-    let src = source(name);
+/// Parses and validates `shader` with naga; the module, or naga's rendered message.
+pub fn validate(shader: &ShaderSource) -> crate::Result<naga::Module> {
+    let src = source(shader);
+    let name = shader.name;
     let module = naga::front::wgsl::parse_str(&src)
         .map_err(|e| crate::Error::Shader { name: name.into(), message: e.emit_to_string(&src) })?;
     naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
@@ -104,3 +52,40 @@ pub fn validate(name: &str) -> crate::Result<naga::Module> {
         .map_err(|e| crate::Error::Shader { name: name.into(), message: e.emit_to_string(&src) })?;
     Ok(module)
 }
+
+/// (size, [(member, offset)]) of the WGSL struct `name` in `shader`, by naga's layouter.
+#[cfg(test)]
+pub(crate) fn wgsl_layout(shader: &ShaderSource, name: &str) -> (u32, Vec<(String, u32)>) {
+    let module = validate(shader).expect("valid shader");
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).expect("layout");
+    for (_, ty) in module.types.iter() {
+        if ty.name.as_deref() == Some(name) {
+            if let naga::TypeInner::Struct { members, span } = &ty.inner {
+                let m = members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect();
+                return (*span, m);
+            }
+        }
+    }
+    panic!("struct {name} not found in {}", shader.name);
+}
+
+/// Asserts that the Rust mirror `$rust` has the size and member offsets of WGSL struct `$wgsl`
+/// in `$shader`: `check_layout!(&SHADER, "LidarBeam", GpuLidarBeam, [("ring", ring), …])`.
+#[cfg(test)]
+macro_rules! check_layout {
+    ($shader:expr, $wgsl:expr, $rust:ty, [$(($wname:expr, $field:ident)),* $(,)?]) => {{
+        let (span, members) = $crate::gpu::shaders::wgsl_layout($shader, $wgsl);
+        assert_eq!(span as usize, std::mem::size_of::<$rust>(), "size of {} vs {}", $wgsl, stringify!($rust));
+        $(
+            let off = members
+                .iter()
+                .find(|(n, _)| n == $wname)
+                .unwrap_or_else(|| panic!("{}.{} missing", $wgsl, $wname))
+                .1;
+            assert_eq!(off as usize, std::mem::offset_of!($rust, $field), "offset of {}.{}", $wgsl, $wname);
+        )*
+    }};
+}
+#[cfg(test)]
+pub(crate) use check_layout;

@@ -141,7 +141,7 @@ pub fn write_product(path: &Path, product: &Product) -> Result<()> {
 /// Writes the run file of `series` for sensor `sensor` in run folder `dir` from its frames
 /// `0..frames`: the header, then each frame file's lines after its first (streamed, written
 /// under a temporary name and renamed into place).
-pub fn assemble_series(dir: &Path, sensor: &str, series: &crate::sensor::Series, frames: u32) -> Result<()> {
+pub fn assemble_series(dir: &Path, sensor: &str, series: &crate::output::Series, frames: u32) -> Result<()> {
     use std::io::Write as _;
     let target = dir.join(sensor).join(&series.file);
     atomic::write_with(&target, |w| {
@@ -156,4 +156,16 @@ pub fn assemble_series(dir: &Path, sensor: &str, series: &crate::sensor::Series,
         }
         Ok(())
     })
+}
+
+/// A file of the whole run beside a sensor's frames: a header line, then the lines after the
+/// first of every frame's file `<frame>_<from>`, in frame order.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Series {
+    /// The run's file name, in the sensor's folder.
+    pub file: String,
+    /// The per-frame file suffix it is assembled from.
+    pub from: String,
+    /// Its first line.
+    pub header: String,
 }

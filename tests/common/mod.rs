@@ -13,7 +13,7 @@ use rangesim::pose::{Pose, Trajectory};
 use rangesim::scene::{Material, Scene};
 use rangesim::sensor::camera::{Camera, CameraConfig, CameraFrame};
 use rangesim::sensor::lidar::{Lidar, LidarConfig};
-use rangesim::sensor::FrameCtx;
+use rangesim::sensor::plugin::FrameCtx;
 
 /// The test binary's device. Panics (fails the test) when no adapter opens, or when
 /// `RANGESIM_EXPECT_ADAPTER` is set and the adapter's name does not contain it.

@@ -4,9 +4,9 @@
 
 use crate::engine::{BindLayout, Buffer, Engine, Group, Pass};
 use crate::error::{Error, Result};
-use crate::gpu::layout::{GpuHit, GpuRay};
+use crate::layout::{GpuHit, GpuRay};
 use crate::rays::{Layout, Query};
-use crate::sensor::FrameCtx;
+use crate::sensor::plugin::FrameCtx;
 
 /// Emitter rays and their hits, and visibility rays toward the receivers and theirs.
 pub struct ReceiverCasts {

@@ -5,17 +5,17 @@
 use glam::DVec3;
 
 use super::casts::ReceiverCasts;
+use super::twin;
 use super::{fold_seed, IrProximityConfig};
 use crate::bag::{msgs, RangeSpec};
-use crate::cpu::shaders::ir_proximity as twin;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
-use crate::gpu::layout::{GpuIrParams, GpuIrReading, GpuIrTransducer};
 use crate::output::Product;
 use crate::pose::Pose;
+use crate::sensor::ir_proximity::layout::{GpuIrParams, GpuIrReading, GpuIrTransducer};
 use crate::sensor::ir_proximity::Curve;
-use crate::sensor::{Capture, FrameCtx, Sensor};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor};
 
 /// One transducer's reading of a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,7 +56,7 @@ impl IrProximity {
         use Binding::*;
         let layout = engine
             .layout("rangesim.ir_proximity", &[Uniform, ReadWrite, Read, Read, ReadWrite, Read, Read, Read, ReadWrite]);
-        let module = engine.shader("ir_proximity.wgsl");
+        let module = engine.shader(&super::layout::SHADER);
         let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         let curve = cfg.curve();
         let points: Vec<[f32; 2]> = curve.points.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::gpu::layout::GpuLidarBeam;
+use crate::sensor::lidar::layout::GpuLidarBeam;
 
 /// A scan pattern: beams in firing order and the range-image shape.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,19 +1,20 @@
 //! The lidar's passes (WGSL or their twins) and per-frame capture: pose table, sub-rays, one cast per surface
 //! layer, echo accumulation, return formation, then images and point clouds.
 
+use super::twin;
 use crate::bag::{self, msgs};
-use crate::cpu::shaders::lidar as twin;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
-use crate::gpu::layout::{GpuHit, GpuLidarOut, GpuLidarParams, GpuPoseSample, GpuRay};
+use crate::layout::{GpuHit, GpuRay};
 use crate::output::plot::{Canvas, GLYPH_PX};
 use crate::output::pointcloud::{self, Point};
 use crate::output::{png, ImageF32, ImageRgb8, ImageU16, Product};
 use crate::rays::{Layout, Query};
+use crate::sensor::lidar::layout::{GpuLidarOut, GpuLidarParams, GpuPoseSample};
 use crate::sensor::lidar::PatternSpec;
 use crate::sensor::lidar::{LidarConfig, Pattern, Ranging, Returns};
-use crate::sensor::{Capture, FrameCtx, Sensor};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor};
 
 /// Pose samples over a scan (motion distortion is interpolated between them).
 const POSE_SAMPLES: usize = 1025;
@@ -65,7 +66,7 @@ impl Lidar {
         use Binding::*;
         let layout = engine
             .layout("rangesim.lidar", &[Uniform, Read, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite]);
-        let module = engine.shader("lidar.wgsl");
+        let module = engine.shader(&super::layout::SHADER);
         let pose_bytes = (POSE_SAMPLES * std::mem::size_of::<GpuPoseSample>()) as u64;
         Ok(Lidar {
             rays_pass: engine.pass("rangesim.lidar.rays", &module, "make_rays", &layout, twin::make_rays),

@@ -4,18 +4,19 @@
 
 use glam::{DVec3, Vec3A};
 
+use super::twin;
 use crate::bag::msgs;
-use crate::cpu::shaders::sonar as twin;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
-use crate::gpu::layout::{GpuHit, GpuRay, GpuSonarParams, GpuTransducer};
+use crate::layout::{GpuHit, GpuRay};
 use crate::output::plot::{self, Canvas, Entry, Mark, GLYPH_PX};
 use crate::output::{png, ImageF32, Product};
 use crate::pose::Pose;
 use crate::rays::{Layout, Query};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor};
+use crate::sensor::sonar::layout::{GpuSonarParams, GpuTransducer};
 use crate::sensor::sonar::{Beam, Firing, SonarConfig};
-use crate::sensor::{Capture, FrameCtx, Sensor};
 
 /// Envelope units per threshold (`ENVELOPE_SCALE` in `shaders/sonar.wgsl`).
 const ENVELOPE_SCALE: f64 = 1024.0;
@@ -110,7 +111,7 @@ impl Sonar {
                 ReadWrite,
             ],
         );
-        let module = engine.shader("sonar.wgsl");
+        let module = engine.shader(&super::layout::SHADER);
         let shadow_n = paths * chunk as u64;
         Ok(Sonar {
             rays_pass: engine.pass("rangesim.sonar.rays", &module, "make_rays", &layout, twin::make_rays),

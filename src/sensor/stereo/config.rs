@@ -4,10 +4,10 @@
 use serde::Deserialize;
 
 use crate::bag::Intrinsics;
-use crate::config::Ctx;
 use crate::error::Result;
-use crate::sensor::block_match::{check_search, BlockMatchConfig};
-use crate::sensor::pinhole::{focal, PinholeKeys};
+use crate::keys::Ctx;
+use crate::sensor::shared::block_match::{check_search, BlockMatchConfig};
+use crate::sensor::shared::pinhole::{focal, PinholeKeys};
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,0 +1,237 @@
+//! Rust mirrors of the WGSL structs (twins in `shaders/shared/types.wgsl` and the sensor
+//! shaders). Sizes and member offsets are checked against naga's reflection in
+//! `tests/layout.rs`.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Miss marker for [`GpuHit::prim`] and [`GpuHit::material`].
+pub const NO_HIT: u32 = u32::MAX;
+
+/// A ray. WGSL twin: `Ray` in `shaders/shared/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuRay {
+    /// Origin, metres (world frame).
+    pub origin: [f32; 3],
+    /// Hits nearer than this are ignored, metres.
+    pub tmin: f32,
+    /// Unit direction.
+    pub dir: [f32; 3],
+    /// Hits at or beyond this are ignored, metres (may be +inf).
+    pub tmax: f32,
+}
+
+impl GpuRay {
+    /// A ray from `origin` along unit `dir`, hits accepted in (tmin, tmax).
+    pub fn new(origin: [f32; 3], dir: [f32; 3], tmin: f32, tmax: f32) -> Self {
+        GpuRay { origin, tmin, dir, tmax }
+    }
+}
+
+/// A hit. WGSL twin: `Hit` in `shaders/shared/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuHit {
+    /// Distance along the ray, metres; +inf on a miss.
+    pub t: f32,
+    /// Triangle index in scene order; [`NO_HIT`] on a miss.
+    pub prim: u32,
+    /// Barycentric coordinate of v1.
+    pub u: f32,
+    /// Barycentric coordinate of v2.
+    pub v: f32,
+    /// Unit geometric normal, turned to face the ray origin (zero on a miss).
+    pub normal: [f32; 3],
+    /// Material index; [`NO_HIT`] on a miss.
+    pub material: u32,
+}
+
+impl GpuHit {
+    /// The miss record.
+    pub const MISS: GpuHit =
+        GpuHit { t: f32::INFINITY, prim: NO_HIT, u: 0.0, v: 0.0, normal: [0.0; 3], material: NO_HIT };
+
+    /// True when the ray hit something.
+    pub fn is_hit(&self) -> bool {
+        self.prim != NO_HIT
+    }
+}
+
+/// A compressed wide BVH node, obvhs's 80-byte layout. WGSL twin: `CwNode` in
+/// `shaders/shared/types.wgsl`, which reads the child bytes packed four to a `u32`.
+pub type GpuCwNode = obvhs::cwbvh::node::CwBvhNode;
+
+/// A triangle in BVH leaf order, full f32. WGSL twin: `Triangle` in
+/// `shaders/shared/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuTriangle {
+    /// Vertex 0, metres.
+    pub v0: [f32; 3],
+    /// Material index.
+    pub material: u32,
+    /// Vertex 1, metres.
+    pub v1: [f32; 3],
+    /// Object index (scene `[[mesh]]` entry).
+    pub object: u32,
+    /// Vertex 2, metres.
+    pub v2: [f32; 3],
+    /// Triangle index in scene order (reported as `Hit.prim`).
+    pub prim: u32,
+}
+
+/// A sensor material. WGSL twin: `Material` in `shaders/shared/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuMaterial {
+    /// Diffuse IR reflectivity, 0..1.
+    pub reflectivity: f32,
+    /// Specular fraction, 0..1.
+    pub specularity: f32,
+    /// Specular (Phong) exponent.
+    pub specular_exponent: f32,
+    /// Transmission, 0..1.
+    pub transmission: f32,
+    /// Acoustic reflectivity, 0..1.
+    pub acoustic_reflectivity: f32,
+    /// Acoustic roughness, 0..1.
+    pub acoustic_roughness: f32,
+    /// Index into the scene's `textures`, or [`NO_TEXTURE`] (uniform ρ).
+    pub texture: u32,
+    /// Padding to 32 bytes.
+    pub _pad: f32,
+}
+
+/// `GpuMaterial::texture` of an untextured material.
+pub const NO_TEXTURE: u32 = u32::MAX;
+/// `GpuTexture::kind` of a luminance image sampled at the hit's UV.
+pub const TEXTURE_IMAGE: u32 = 1;
+/// `GpuTexture::kind` of value noise of the world-space hit point.
+pub const TEXTURE_NOISE: u32 = 2;
+
+/// A material's texture. WGSL twin: `Texture` in `shaders/shared/texture.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuTexture {
+    /// [`TEXTURE_IMAGE`] or [`TEXTURE_NOISE`].
+    pub kind: u32,
+    /// Image width, texels (0 for noise).
+    pub width: u32,
+    /// Image height, texels (0 for noise).
+    pub height: u32,
+    /// Index of the image's first texel in `texels` (row 0 at the top).
+    pub offset: u32,
+    /// Wrap along u: 0 repeat, 1 clamp to edge, 2 mirrored repeat ([`crate::scene::Wrap`]).
+    pub wrap_s: u32,
+    /// Wrap along v, as `wrap_s`.
+    pub wrap_t: u32,
+    /// Noise lattice cell size, m.
+    pub scale: f32,
+    /// Noise contrast, 0..1.
+    pub contrast: f32,
+}
+
+impl From<&crate::scene::Material> for GpuMaterial {
+    fn from(m: &crate::scene::Material) -> Self {
+        GpuMaterial {
+            reflectivity: m.reflectivity,
+            specularity: m.specularity,
+            specular_exponent: m.specular_exponent,
+            transmission: m.transmission,
+            acoustic_reflectivity: m.acoustic_reflectivity,
+            acoustic_roughness: m.acoustic_roughness,
+            texture: NO_TEXTURE,
+            _pad: 0.0,
+        }
+    }
+}
+
+/// Parameters of one cast dispatch. WGSL twin: `CastParams` in `shaders/raycast.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuCastParams {
+    /// Rays in this batch.
+    pub count: u32,
+    /// Rays per image row when the invocations walk the rays in tiles; 0: in order.
+    pub width: u32,
+    /// Tile width in rays (its height is 64 / width), when `width` > 0.
+    pub tile_width: u32,
+    /// Padding to 16 bytes.
+    pub _pad: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use std::mem::size_of;
+
+    use super::*;
+    use crate::gpu::shaders::check_layout;
+
+    #[test]
+    fn core_structs_match() {
+        check_layout!(
+            &crate::gpu::raycast::SHADER,
+            "Ray",
+            GpuRay,
+            [("origin", origin), ("tmin", tmin), ("dir", dir), ("tmax", tmax)]
+        );
+        check_layout!(
+            &crate::gpu::raycast::SHADER,
+            "Hit",
+            GpuHit,
+            [("t", t), ("prim", prim), ("u", u), ("v", v), ("normal", normal), ("material", material)]
+        );
+        check_layout!(
+            &crate::gpu::raycast::SHADER,
+            "CwNode",
+            GpuCwNode,
+            [
+                ("p", p),
+                ("e_imask", e),
+                ("child_base", child_base_idx),
+                ("prim_base", primitive_base_idx),
+                ("child_meta", child_meta),
+                ("x", child_min_x),
+                ("y", child_min_y),
+                ("z", child_min_z),
+            ]
+        );
+        check_layout!(
+            &crate::gpu::raycast::SHADER,
+            "Triangle",
+            GpuTriangle,
+            [("v0", v0), ("material", material), ("v1", v1), ("object", object), ("v2", v2), ("prim", prim)]
+        );
+        check_layout!(
+            &crate::gpu::raycast::SHADER,
+            "CastParams",
+            GpuCastParams,
+            [("count", count), ("width", width), ("tile_width", tile_width)]
+        );
+        check_layout!(
+            &crate::gpu::raycast::SHADER,
+            "Material",
+            GpuMaterial,
+            [
+                ("reflectivity", reflectivity),
+                ("specularity", specularity),
+                ("specular_exponent", specular_exponent),
+                ("transmission", transmission),
+                ("acoustic_reflectivity", acoustic_reflectivity),
+                ("acoustic_roughness", acoustic_roughness),
+                ("texture", texture),
+            ]
+        );
+    }
+
+    /// Byte sizes the packers and shaders rely on.
+    #[test]
+    fn byte_sizes() {
+        assert_eq!(size_of::<GpuRay>(), 32);
+        assert_eq!(size_of::<GpuHit>(), 32);
+        assert_eq!(size_of::<GpuCwNode>(), 80);
+        assert_eq!(size_of::<GpuTriangle>(), 48);
+        assert_eq!(size_of::<GpuMaterial>(), 32);
+        assert_eq!(size_of::<GpuTexture>(), 32);
+    }
+}

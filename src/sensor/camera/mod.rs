@@ -1,0 +1,392 @@
+//! Pinhole camera: depth (z along the optical axis), range (Euclidean), intensity, normals and
+//! material/object labels. Rays are made and hits turned into pixels by two passes
+//! (`shaders/camera.wgsl` and its twin `cpu::shaders::camera`, pipelines `rangesim.camera.rays`
+//! and `rangesim.camera.image`).
+//!
+//! Images use the optical frame (REP 103 `_optical`: z forward, x right, y down); pixel centres
+//! are at +0.5. Invalid values follow REP 118: NaN = no return, +inf = beyond `max_range_m`,
+//! −inf = nearer than `min_range_m`.
+//!
+//! | key | unit | default | allowed |
+//! |---|---|---|---|
+//! | `width`, `height` | px | 640, 480 | 1..16384 each, ≤ 33 554 432 pixels |
+//! | `hfov_deg` | ° | 90 | 0 < hfov < 180 (not with `fx`) |
+//! | `fx`, `fy` | px | from `hfov_deg`; `fy` = `fx` | > 0 |
+//! | `cx`, `cy` | px | width/2, height/2 | finite |
+//! | `k1`, `k2`, `p1`, `p2` | – | 0 | finite, \|k\| ≤ 10 (Brown–Conrady, OpenCV convention) |
+//! | `min_range_m` | m | 0 | ≥ 0 |
+//! | `max_range_m` | m | 100 | > `min_range_m` |
+//!
+//! Intensity is albedo·|cos θ|·(1 m / r)²: a white, untextured Lambertian wall facing the
+//! camera at 1 m is 1. The albedo is ρ·tex (`shaders/shared/texture.wgsl`): the material's
+//! mean reflectivity ρ times its texture, normalised to a mean of 1: the glTF base-colour
+//! texture's linear luminance sampled bilinearly at the hit's UV (the sampler's wrap modes
+//! honoured), or value noise (`[material."X"] texture = "noise"`); tex = 1 when untextured.
+//! Files per frame: `depth.exr`, `depth_mm.png` (16-bit millimetres, 0 = invalid),
+//! `range.exr`, `intensity.exr`, `intensity.png` (16-bit, 0..1 → 0..65535), `normal.exr`
+//! (optical frame), `material.png` and `object.png` (16-bit, index + 1, 0 = no hit),
+//! `depth.png` (false-colour preview, red near, blue far, with a colour bar in metres below).
+
+pub mod layout;
+pub mod twin;
+
+use serde::Deserialize;
+
+use crate::bag;
+use crate::engine::{BindLayout, Buffer, Engine, Pass};
+use crate::error::Result;
+use crate::gpu::context::Binding;
+use crate::keys::Ctx;
+use crate::layout::{GpuHit, GpuRay};
+use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::pose::Pose;
+use crate::rays::{Layout, Query};
+use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+
+/// Most pixels of one camera image.
+pub const MAX_PIXELS: u64 = 1 << 25;
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraKeys {
+    width: Option<u32>,
+    height: Option<u32>,
+    hfov_deg: Option<f64>,
+    fx: Option<f64>,
+    fy: Option<f64>,
+    cx: Option<f64>,
+    cy: Option<f64>,
+    k1: Option<f64>,
+    k2: Option<f64>,
+    p1: Option<f64>,
+    p2: Option<f64>,
+    min_range_m: Option<f64>,
+    max_range_m: Option<f64>,
+}
+
+/// Validated pinhole camera parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraConfig {
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+    /// Focal lengths and principal point, px.
+    pub fx: f64,
+    /// Vertical focal length, px.
+    pub fy: f64,
+    /// Principal point x, px.
+    pub cx: f64,
+    /// Principal point y, px.
+    pub cy: f64,
+    /// Brown–Conrady k1, k2, p1, p2.
+    pub distortion: [f64; 4],
+    /// Minimum range, m.
+    pub min_range_m: f64,
+    /// Maximum range, m.
+    pub max_range_m: f64,
+}
+
+impl CameraConfig {
+    /// The pinhole model, for camera info.
+    pub fn intrinsics(&self) -> bag::Intrinsics {
+        let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
+        bag::Intrinsics { width, height, fx, fy, cx, cy, distortion: self.distortion }
+    }
+
+    /// A distortion-free camera of `width` × `height` with horizontal field of view `hfov_deg`.
+    pub fn from_hfov(width: u32, height: u32, hfov_deg: f64) -> CameraConfig {
+        let fx = width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
+        CameraConfig {
+            width,
+            height,
+            fx,
+            fy: fx,
+            cx: width as f64 / 2.0,
+            cy: height as f64 / 2.0,
+            distortion: [0.0; 4],
+            min_range_m: 0.0,
+            max_range_m: 100.0,
+        }
+    }
+
+    /// Parses and validates the camera keys of a `[[sensor]]` table.
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<CameraConfig> {
+        let k: CameraKeys = ctx.parse(toml::Value::Table(table))?;
+        let width = k.width.unwrap_or(640);
+        let height = k.height.unwrap_or(480);
+        ctx.range("width", width as f64, 1.0, 16384.0)?;
+        ctx.range("height", height as f64, 1.0, 16384.0)?;
+        if width as u64 * height as u64 > MAX_PIXELS {
+            return Err(ctx.err("width", format!("{width}×{height} is more than {MAX_PIXELS} pixels")));
+        }
+        let mut c = match (k.hfov_deg, k.fx) {
+            (Some(_), Some(_)) => return Err(ctx.err("fx", "give `hfov_deg` or `fx`, not both")),
+            (None, Some(fx)) => {
+                ctx.range("fx", fx, 1e-3, 1e7)?;
+                let mut c = CameraConfig::from_hfov(width, height, 90.0);
+                c.fx = fx;
+                c.fy = fx;
+                c
+            }
+            (h, None) => {
+                let h = h.unwrap_or(90.0);
+                if !(h > 0.0 && h < 180.0) {
+                    return Err(ctx.err("hfov_deg", format!("{h} is out of range: allowed 0 < hfov_deg < 180")));
+                }
+                CameraConfig::from_hfov(width, height, h)
+            }
+        };
+        if let Some(fy) = k.fy {
+            ctx.range("fy", fy, 1e-3, 1e7)?;
+            c.fy = fy;
+        }
+        for (key, v, dst) in [("cx", k.cx, &mut c.cx), ("cy", k.cy, &mut c.cy)] {
+            if let Some(v) = v {
+                ctx.range(key, v, -1e7, 1e7)?;
+                *dst = v;
+            }
+        }
+        for (i, (key, v)) in [("k1", k.k1), ("k2", k.k2), ("p1", k.p1), ("p2", k.p2)].into_iter().enumerate() {
+            if let Some(v) = v {
+                ctx.range(key, v, -10.0, 10.0)?;
+                c.distortion[i] = v;
+            }
+        }
+        c.min_range_m = k.min_range_m.unwrap_or(0.0);
+        ctx.range("min_range_m", c.min_range_m, 0.0, 1e6)?;
+        c.max_range_m = k.max_range_m.unwrap_or(100.0);
+        if !(c.max_range_m.is_finite() && c.max_range_m > c.min_range_m) {
+            return Err(ctx.err(
+                "max_range_m",
+                format!("{} must be finite and > min_range_m ({})", c.max_range_m, c.min_range_m),
+            ));
+        }
+        Ok(c)
+    }
+
+    fn params(&self, pose: &Pose, first_row: u32, rows: u32) -> GpuCameraParams {
+        let [axis_x, axis_y, axis_z] = pose.optical_axes();
+        let o = pose.translation;
+        let d = self.distortion;
+        GpuCameraParams {
+            axis_x,
+            axis_y,
+            axis_z,
+            origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
+            intrinsics: [self.fx as f32, self.fy as f32, self.cx as f32, self.cy as f32],
+            distortion: [d[0] as f32, d[1] as f32, d[2] as f32, d[3] as f32],
+            width: self.width,
+            height: self.height,
+            min_range: self.min_range_m as f32,
+            max_range: self.max_range_m as f32,
+            band: [first_row, rows, 0, 0],
+        }
+    }
+}
+
+const OUTPUTS: [&str; 9] = [
+    "depth.exr",
+    "depth_mm.png",
+    "range.exr",
+    "intensity.exr",
+    "intensity.png",
+    "normal.exr",
+    "material.png",
+    "object.png",
+    "depth.png",
+];
+
+impl SensorConfig for CameraConfig {
+    fn kind(&self) -> &'static str {
+        "camera"
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        serde_json::json!({
+            "width": self.width, "height": self.height,
+            "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
+            "distortion_model": "brown_conrady", "k1": self.distortion[0], "k2": self.distortion[1],
+            "p1": self.distortion[2], "p2": self.distortion[3],
+            "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
+            "frame": "optical (z forward, x right, y down)",
+        })
+    }
+
+    fn outputs(&self) -> Vec<String> {
+        OUTPUTS.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn frames(&self, name: &str) -> Vec<(String, Pose)> {
+        vec![(format!("{name}_optical"), bag::optical())]
+    }
+
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(Camera::new(engine, self.clone())))
+    }
+}
+
+/// A camera with its passes and band buffers (allocated once, reused every frame).
+pub struct Camera {
+    cfg: CameraConfig,
+    layout: BindLayout,
+    rays_pass: Pass,
+    image_pass: Pass,
+    params: Buffer,
+    rays: Buffer,
+    hits: Buffer,
+    pixels: Buffer,
+    band_rows: u32,
+}
+
+/// The full-resolution planes of one frame.
+#[derive(Debug, Clone, Default)]
+pub struct CameraFrame {
+    /// Depth (z), m.
+    pub depth: Vec<f32>,
+    /// Range, m.
+    pub range: Vec<f32>,
+    /// Intensity.
+    pub intensity: Vec<f32>,
+    /// Normals, 3 per pixel (optical frame).
+    pub normal: Vec<f32>,
+    /// Material index + 1.
+    pub material: Vec<u16>,
+    /// Object index + 1.
+    pub object: Vec<u16>,
+}
+
+impl Camera {
+    /// Creates the passes; bands of rows keep every binding within the device's limits.
+    pub fn new(engine: Engine, cfg: CameraConfig) -> Camera {
+        let stride = std::mem::size_of::<GpuRay>().max(std::mem::size_of::<GpuCameraPixel>()) as u64;
+        let max_rays = (engine.max_binding_bytes() / stride).min(1 << 22);
+        let band_rows = ((max_rays / cfg.width as u64).max(1) as u32).min(cfg.height);
+        let n = band_rows as u64 * cfg.width as u64;
+        let layout = engine.layout(
+            "rangesim.camera",
+            &[
+                Binding::Uniform,
+                Binding::ReadWrite,
+                Binding::Read,
+                Binding::Read,
+                Binding::Read,
+                Binding::ReadWrite,
+                Binding::Read,
+                Binding::Read,
+                Binding::Read,
+            ],
+        );
+        let module = engine.shader(&layout::SHADER);
+        Camera {
+            rays_pass: engine.pass("rangesim.camera.rays", &module, "make_rays", &layout, twin::make_rays),
+            image_pass: engine.pass("rangesim.camera.image", &module, "make_image", &layout, twin::make_image),
+            layout,
+            params: engine.uniform("rangesim.camera.params", std::mem::size_of::<GpuCameraParams>() as u64),
+            rays: engine.storage("rangesim.camera.rays", n * std::mem::size_of::<GpuRay>() as u64),
+            hits: engine.storage("rangesim.camera.hits", n * std::mem::size_of::<GpuHit>() as u64),
+            pixels: engine.storage("rangesim.camera.pixels", n * std::mem::size_of::<GpuCameraPixel>() as u64),
+            band_rows,
+            cfg,
+        }
+    }
+
+    /// Image rows per band (bands keep each binding within the device's limits).
+    pub fn band_rows(&self) -> u32 {
+        self.band_rows
+    }
+
+    /// Sets the rows per band (at least 1, at most what the device allows), e.g. to exercise
+    /// banding on small images.
+    pub fn set_band_rows(&mut self, rows: u32) {
+        self.band_rows = rows.clamp(1, self.band_rows);
+    }
+
+    /// Renders one frame from world pose `pose` into full-resolution planes.
+    pub fn render(&self, ctx: &FrameCtx) -> Result<CameraFrame> {
+        let engine = ctx.engine;
+        let (w, h) = (self.cfg.width, self.cfg.height);
+        let mut out = CameraFrame::default();
+        let bind = engine.bind(
+            "rangesim.camera",
+            &self.layout,
+            &[
+                &self.params,
+                &self.rays,
+                &self.hits,
+                &ctx.scene.materials,
+                &ctx.scene.prim_object,
+                &self.pixels,
+                &ctx.scene.textures,
+                &ctx.scene.texels,
+                &ctx.scene.prim_uv,
+            ],
+        );
+        let mut row = 0;
+        while row < h {
+            let rows = self.band_rows.min(h - row);
+            let n = rows * w;
+            let params = self.cfg.params(&ctx.pose, row, rows);
+            engine.write(&self.params, 0, bytemuck::bytes_of(&params));
+            engine.dispatch(&self.rays_pass, &bind, n)?;
+            engine.cast(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w))?;
+            engine.dispatch(&self.image_pass, &bind, n)?;
+            let size = n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64;
+            engine.read_back_with(&self.pixels, 0, size, |bytes| {
+                let px: &[GpuCameraPixel] = bytemuck::cast_slice(bytes);
+                out.depth.extend(px.iter().map(|p| p.depth));
+                out.range.extend(px.iter().map(|p| p.range));
+                out.intensity.extend(px.iter().map(|p| p.intensity));
+                out.normal.extend(px.iter().flat_map(|p| p.normal));
+                out.material.extend(px.iter().map(|p| p.material.min(u16::MAX as u32) as u16));
+                out.object.extend(px.iter().map(|p| p.object.min(u16::MAX as u32) as u16));
+            })?;
+            row += rows;
+        }
+        Ok(out)
+    }
+}
+
+impl Sensor for Camera {
+    fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
+        let f = self.render(ctx)?;
+        let (width, height) = (self.cfg.width, self.cfg.height);
+        let plane = |data: Vec<f32>, channels| ImageF32 { width, height, channels, data };
+        let labels = |data: Vec<u16>| ImageU16 { width, height, data };
+        let depth = plane(f.depth, 1);
+        let depth_mm = png::to_u16_scaled(&depth, 1000.0);
+        let intensity = plane(f.intensity, 1);
+        let preview = png::depth_preview_with_bar(
+            &depth,
+            self.cfg.min_range_m as f32,
+            self.cfg.max_range_m.min(png::finite_max(&depth.data, 1.0) as f64) as f32,
+            "depth, m",
+        );
+        let mut topics = ctx.topics();
+        if ctx.bag {
+            topics.push("depth/image", &bag::image_f32(topics.header("_optical"), &depth));
+            topics.push("depth/camera_info", &bag::camera_info(topics.header("_optical"), &self.cfg.intrinsics()));
+            topics.push("intensity/image", &bag::image_f32(topics.header("_optical"), &intensity));
+        }
+        let products = vec![
+            Product::PngRgb { kind: "depth".into(), image: preview },
+            Product::Exr { kind: "depth".into(), image: depth },
+            Product::Exr { kind: "range".into(), image: plane(f.range, 1) },
+            Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
+            Product::Png16 { kind: "intensity".into(), image: png::to_u16_scaled(&intensity, 65535.0) },
+            Product::Exr { kind: "intensity".into(), image: intensity },
+            Product::Exr { kind: "normal".into(), image: plane(f.normal, 3) },
+            Product::Png16 { kind: "material".into(), image: labels(f.material) },
+            Product::Png16 { kind: "object".into(), image: labels(f.object) },
+        ];
+        Ok(Capture { products, messages: topics.messages })
+    }
+}
+
+/// The scene file's `kind = "camera"`.
+pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
+    name: "camera",
+    parse: |table, ctx| Ok(Box::new(CameraConfig::parse(table, ctx)?)),
+    shaders: &[&layout::SHADER],
+};

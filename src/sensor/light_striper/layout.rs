@@ -1,0 +1,110 @@
+//! The parameter and record structs that `light_striper.wgsl` and its twin (`twin.rs`) share, and the
+//! shader itself. Sizes and member offsets are checked against naga's reflection below.
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::gpu::shaders::{self, ShaderSource};
+
+/// The shader of the light striper's passes.
+pub const SHADER: ShaderSource = ShaderSource {
+    name: "light_striper.wgsl",
+    body: include_str!("light_striper.wgsl"),
+    includes: &[&shaders::TYPES, &shaders::RNG],
+};
+
+/// Light-striper parameters. WGSL twin: `StriperParams` in `shaders/light_striper.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuStriperParams {
+    /// World-from-optical rotation, column 0 (image right); w unused.
+    pub axis_x: [f32; 4],
+    /// Column 1 (image down); w unused.
+    pub axis_y: [f32; 4],
+    /// Column 2 (forward); w unused.
+    pub axis_z: [f32; 4],
+    /// Camera centre (world, m); w unused.
+    pub origin: [f32; 4],
+    /// Stripe projector centre (world, m); w unused.
+    pub projector: [f32; 4],
+    /// Unit normal of the light plane (world); w = its offset n·projector.
+    pub plane: [f32; 4],
+    /// Sensor body frame x (forward), y (left), z (up) in the world, for the profile points.
+    pub body_x: [f32; 4],
+    /// Body y axis (world).
+    pub body_y: [f32; 4],
+    /// Body z axis (world).
+    pub body_z: [f32; 4],
+    /// fx, fy, cx, cy (px).
+    pub intrinsics: [f32; 4],
+    /// Image width, px.
+    pub width: u32,
+    /// Image height, px.
+    pub height: u32,
+    /// Seed of the run.
+    pub seed: u32,
+    /// Frame index.
+    pub frame: u32,
+    /// Angular half-width (σ) of the light sheet, rad.
+    pub sheet_sigma: f32,
+    /// Stripe power (a white surface facing it at 1 m on the sheet's centre).
+    pub gain: f32,
+    /// Ambient light.
+    pub ambient: f32,
+    /// Read noise σ.
+    pub read_noise: f32,
+    /// Least peak brightness of a detected stripe.
+    pub threshold: f32,
+    /// Sensor index in the rig.
+    pub sensor: u32,
+    /// Padding to a multiple of 16 bytes.
+    pub _pad: [u32; 2],
+}
+
+/// One column's stripe. WGSL twin: `StripePoint` in `shaders/light_striper.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuStripePoint {
+    /// Triangulated point in the sensor body frame (m); w = range from the camera (m). NaN
+    /// where the column has no stripe.
+    pub point: [f32; 4],
+    /// Sub-pixel stripe row (NaN where none), peak brightness, unused, unused.
+    pub row: [f32; 4],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gpu::shaders::check_layout;
+
+    #[test]
+    fn light_striper_structs_match() {
+        check_layout!(
+            &SHADER,
+            "StriperParams",
+            GpuStriperParams,
+            [
+                ("axis_x", axis_x),
+                ("axis_y", axis_y),
+                ("axis_z", axis_z),
+                ("origin", origin),
+                ("projector", projector),
+                ("plane", plane),
+                ("body_x", body_x),
+                ("body_y", body_y),
+                ("body_z", body_z),
+                ("intrinsics", intrinsics),
+                ("width", width),
+                ("height", height),
+                ("seed", seed),
+                ("frame", frame),
+                ("sheet_sigma", sheet_sigma),
+                ("gain", gain),
+                ("ambient", ambient),
+                ("read_noise", read_noise),
+                ("threshold", threshold),
+                ("sensor", sensor),
+            ]
+        );
+        check_layout!(&SHADER, "StripePoint", GpuStripePoint, [("point", point), ("row", row)]);
+    }
+}

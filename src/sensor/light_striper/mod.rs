@@ -1,0 +1,429 @@
+//! Light striper: a laser line projector above a camera casts a plane of light; the camera image
+//! of the stripe gives, column by column, where the plane meets the scene (triangulation). A
+//! flat floor gives a straight continuous profile, an obstacle lifts it, a hole (negative
+//! obstacle) drops it or breaks it. The camera path and the path to the projector continue
+//! through transmissive surfaces for up to `layers` surfaces ([`ProjectorCasts`]): the stripe on
+//! a wall behind a pane is seen, attenuated by T² (T the pane's `transmission`); the pane's own
+//! diffuse reflection of the sheet is not added. All per-pixel and per-column work runs in WGSL
+//! (`shaders/light_striper.wgsl`, `rangesim.light_striper.*`).
+//!
+//! | key | unit | default | allowed |
+//! |---|---|---|---|
+//! | `width`, `height` | px | 320, 240 | 16..4096 |
+//! | `hfov_deg` (or `fx`) | ° | 60 | 0 < hfov < 180 |
+//! | `baseline_m` | m | 0.1 | > 0, ≤ 2: projector above the camera (body +z) |
+//! | `stripe_pitch_deg` | ° | 30 | −89..89: the light plane's tilt below the body x axis |
+//! | `sheet_mrad` | mrad | 1 | 0..100: σ of the light sheet across its plane |
+//! | `gain` | – | 1 | stripe brightness on a white surface facing it at 1 m |
+//! | `ambient`, `read_noise` | – | 0.01, 0.003 | ≥ 0 |
+//! | `threshold` | – | 0.05 | least stripe peak brightness |
+//! | `layers` | – | 3 | 1..3 surfaces per path, glass included (a slab pane is two); 1: stops at the first |
+//!
+//! Files per frame: `image.png` (16-bit camera image), `profile.csv` (column, sub-pixel row,
+//! x y z in the sensor body frame, range from the camera; empty fields where the column has no
+//! stripe) and `profile.png` (height against lateral position).
+
+pub mod layout;
+pub mod twin;
+
+use glam::DVec3;
+use serde::Deserialize;
+
+use crate::engine::{BindLayout, Buffer, Engine, Pass};
+use crate::error::Result;
+use crate::gpu::context::Binding;
+use crate::keys::Ctx;
+use crate::output::plot::{self, Canvas};
+use crate::output::{png, ImageF32, Product};
+use crate::pose::Pose;
+use crate::sensor::light_striper::layout::{GpuStripePoint, GpuStriperParams};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::shared::projector::{ProjectorCasts, MAX_LAYERS};
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StriperKeys {
+    width: Option<u32>,
+    height: Option<u32>,
+    hfov_deg: Option<f64>,
+    fx: Option<f64>,
+    baseline_m: Option<f64>,
+    stripe_pitch_deg: Option<f64>,
+    sheet_mrad: Option<f64>,
+    gain: Option<f64>,
+    ambient: Option<f64>,
+    read_noise: Option<f64>,
+    threshold: Option<f64>,
+    layers: Option<u32>,
+}
+
+/// Validated light-striper parameters (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+#[allow(missing_docs)]
+pub struct LightStriperConfig {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub baseline_m: f64,
+    pub stripe_pitch_deg: f64,
+    pub sheet_mrad: f64,
+    pub gain: f64,
+    pub ambient: f64,
+    pub read_noise: f64,
+    pub threshold: f64,
+    pub layers: u32,
+}
+
+impl Default for LightStriperConfig {
+    fn default() -> Self {
+        LightStriperConfig {
+            width: 320,
+            height: 240,
+            fx: 160.0 / (30f64.to_radians()).tan(),
+            baseline_m: 0.1,
+            stripe_pitch_deg: 30.0,
+            sheet_mrad: 1.0,
+            gain: 1.0,
+            ambient: 0.01,
+            read_noise: 0.003,
+            threshold: 0.05,
+            layers: 3,
+        }
+    }
+}
+
+impl LightStriperConfig {
+    /// Parses and validates the keys of a `[[sensor]]` table.
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<LightStriperConfig> {
+        let k: StriperKeys = ctx.parse(toml::Value::Table(table))?;
+        let mut c = LightStriperConfig::default();
+        for (key, v, dst) in [("width", k.width, &mut c.width), ("height", k.height, &mut c.height)] {
+            if let Some(v) = v {
+                ctx.range(key, v as f64, 16.0, 4096.0)?;
+                *dst = v;
+            }
+        }
+        c.fx = match (k.fx, k.hfov_deg) {
+            (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
+            (Some(fx), None) => {
+                ctx.range("fx", fx, 1e-3, 1e6)?;
+                fx
+            }
+            (None, h) => {
+                let h = h.unwrap_or(60.0);
+                if !(h > 0.0 && h < 180.0) {
+                    return Err(ctx.err("hfov_deg", format!("{h} is out of range: allowed 0 < hfov_deg < 180")));
+                }
+                c.width as f64 / 2.0 / (h.to_radians() / 2.0).tan()
+            }
+        };
+        if let Some(b) = k.baseline_m {
+            if !(b.is_finite() && b > 0.0 && b <= 2.0) {
+                return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 2")));
+            }
+            c.baseline_m = b;
+        }
+        ctx.set(&mut c.stripe_pitch_deg, k.stripe_pitch_deg, "stripe_pitch_deg", -89.0, 89.0)?;
+        ctx.set(&mut c.sheet_mrad, k.sheet_mrad, "sheet_mrad", 0.0, 100.0)?;
+        ctx.set(&mut c.gain, k.gain, "gain", 0.0, 1e6)?;
+        ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
+        ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
+        ctx.set(&mut c.threshold, k.threshold, "threshold", 0.0, 1e6)?;
+        ctx.set(&mut c.layers, k.layers, "layers", 1.0, MAX_LAYERS as f64)?;
+        Ok(c)
+    }
+
+    /// Unit normal of the light plane in the body frame: the plane holds the body y axis and the
+    /// direction pitched `stripe_pitch_deg` below x.
+    pub fn plane_normal_body(&self) -> DVec3 {
+        let a = self.stripe_pitch_deg.to_radians();
+        DVec3::new(a.sin(), 0.0, a.cos())
+    }
+}
+
+impl SensorConfig for LightStriperConfig {
+    fn kind(&self) -> &'static str {
+        "light_striper"
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        serde_json::json!({
+            "width": self.width, "height": self.height, "fx": self.fx, "fy": self.fx,
+            "cx": self.width as f64 / 2.0, "cy": self.height as f64 / 2.0,
+            "baseline_m": self.baseline_m, "projector": "above the camera (body +z)",
+            "stripe_pitch_deg": self.stripe_pitch_deg, "sheet_mrad": self.sheet_mrad, "gain": self.gain,
+            "ambient": self.ambient, "read_noise": self.read_noise, "threshold": self.threshold,
+            "layers": self.layers,
+        })
+    }
+
+    fn outputs(&self) -> Vec<String> {
+        ["image.png", "profile.csv", "profile.png"].iter().map(|s| s.to_string()).collect()
+    }
+
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(LightStriper::new(engine, self.clone())?))
+    }
+}
+
+/// A light striper with its passes and buffers.
+pub struct LightStriper {
+    cfg: LightStriperConfig,
+    layout: BindLayout,
+    passes: [Pass; 3],
+    params: Buffer,
+    casts: ProjectorCasts,
+    image: Buffer,
+    profile: Buffer,
+}
+
+/// One frame: the camera image and the stripe of every column.
+#[derive(Debug, Clone)]
+pub struct StripeFrame {
+    /// Camera image.
+    pub image: Vec<f32>,
+    /// Per column: body-frame point and range (NaN: no stripe), row and peak.
+    pub profile: Vec<GpuStripePoint>,
+}
+
+impl LightStriper {
+    /// Builds the passes and buffers.
+    pub fn new(engine: Engine, cfg: LightStriperConfig) -> Result<LightStriper> {
+        let n = cfg.width as u64 * cfg.height as u64;
+        use Binding::*;
+        let layout =
+            engine.layout("rangesim.light_striper", &[Uniform, ReadWrite, Read, Read, Read, ReadWrite, ReadWrite]);
+        let module = engine.shader(&layout::SHADER);
+        let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
+        Ok(LightStriper {
+            passes: [
+                p("rangesim.light_striper.rays", "make_rays", twin::make_rays),
+                p("rangesim.light_striper.image", "shade", twin::shade),
+                p("rangesim.light_striper.extract", "extract", twin::extract),
+            ],
+            layout,
+            params: engine.uniform("rangesim.light_striper.params", std::mem::size_of::<GpuStriperParams>() as u64),
+            casts: ProjectorCasts::new(engine, "rangesim.light_striper", cfg.width, cfg.height, cfg.layers)?,
+            image: engine.storage("rangesim.light_striper.image", n * 4),
+            profile: engine.storage("rangesim.light_striper.profile", cfg.width as u64 * 32),
+            cfg,
+        })
+    }
+
+    fn params(&self, ctx: &FrameCtx) -> GpuStriperParams {
+        let c = &self.cfg;
+        let v = |d: DVec3| {
+            let w = ctx.pose.rotation * d;
+            [w.x as f32, w.y as f32, w.z as f32, 0.0]
+        };
+        let p3 = |p: DVec3| [p.x as f32, p.y as f32, p.z as f32, 0.0];
+        let projector = ctx.pose.transform_point(DVec3::new(0.0, 0.0, c.baseline_m));
+        let n = ctx.pose.rotation * c.plane_normal_body();
+        GpuStriperParams {
+            axis_x: v(DVec3::NEG_Y),
+            axis_y: v(DVec3::NEG_Z),
+            axis_z: v(DVec3::X),
+            origin: p3(ctx.pose.translation),
+            projector: p3(projector),
+            plane: [n.x as f32, n.y as f32, n.z as f32, n.dot(projector) as f32],
+            body_x: v(DVec3::X),
+            body_y: v(DVec3::Y),
+            body_z: v(DVec3::Z),
+            intrinsics: [c.fx as f32, c.fx as f32, c.width as f32 / 2.0, c.height as f32 / 2.0],
+            width: c.width,
+            height: c.height,
+            seed: (ctx.seed ^ (ctx.seed >> 32)) as u32,
+            frame: ctx.frame,
+            sheet_sigma: (c.sheet_mrad * 1e-3) as f32,
+            gain: c.gain as f32,
+            ambient: c.ambient as f32,
+            read_noise: c.read_noise as f32,
+            threshold: c.threshold as f32,
+            sensor: ctx.sensor_index,
+            _pad: [0; 2],
+        }
+    }
+
+    /// Renders the camera image and extracts the stripe.
+    pub fn render(&self, ctx: &FrameCtx) -> Result<StripeFrame> {
+        let engine = ctx.engine;
+        let n = self.cfg.width * self.cfg.height;
+        let params = self.params(ctx);
+        engine.write(&self.params, 0, bytemuck::bytes_of(&params));
+        let bind =
+            self.casts.bind(ctx, "rangesim.light_striper", &self.layout, &self.params, &[&self.image, &self.profile]);
+        let [rays, shade, extract] = &self.passes;
+        self.casts.run(ctx, &bind, rays, Some(glam::Vec3::from_slice(&params.projector[..3])))?;
+        engine.dispatch(shade, &bind, n)?;
+        engine.dispatch(extract, &bind, self.cfg.width)?;
+        let image = bytemuck::pod_collect_to_vec(&engine.read_back(&self.image, 0, n as u64 * 4)?);
+        let profile = bytemuck::pod_collect_to_vec(&engine.read_back(&self.profile, 0, self.cfg.width as u64 * 32)?);
+        Ok(StripeFrame { image, profile })
+    }
+}
+
+fn profile_csv(profile: &[GpuStripePoint]) -> String {
+    let mut s = String::from("column,row,x_m,y_m,z_m,range_m\n");
+    for (c, p) in profile.iter().enumerate() {
+        if p.point[3].is_finite() {
+            s.push_str(&format!(
+                "{c},{:.3},{:.4},{:.4},{:.4},{:.4}\n",
+                p.row[0], p.point[0], p.point[1], p.point[2], p.point[3]
+            ));
+        } else {
+            s.push_str(&format!("{c},,,,,\n"));
+        }
+    }
+    s
+}
+
+/// Size of the profile plot and its plot box (left, top, right, bottom edges), px.
+const PROFILE_PX: [u32; 2] = [900, 450];
+const PROFILE_BOX: [f64; 4] = [110.0, 40.0, 800.0, 380.0];
+/// Colours of the profile plot: floor level, grid, joined profile, points.
+const FLOOR: [u8; 3] = [0, 150, 60];
+const GRID: [u8; 3] = [225, 225, 225];
+const JOIN: [u8; 3] = [0, 90, 200];
+const POINT: [u8; 3] = [200, 0, 0];
+
+/// A profile point as a plot point: lateral position (body −y, so the picture's right is the
+/// camera image's right) and world height z, m; none where the column has no stripe.
+fn plot_point(p: &GpuStripePoint, pose: &Pose) -> Option<[f64; 2]> {
+    let world = pose.transform_point(DVec3::new(p.point[0] as f64, p.point[1] as f64, p.point[2] as f64));
+    p.point[3].is_finite().then_some([-(p.point[1] as f64), world.z])
+}
+
+/// Floor level of the profile plot: the rig's base at the frame time, where a ground robot
+/// stands.
+fn floor_z(ctx: &FrameCtx) -> f64 {
+    ctx.trajectory.pose_at(ctx.time_s).translation.z
+}
+
+/// The world box (low and high corners) the profile plot shows: every point and the floor
+/// level, with 5 % of the lateral span on each side and 15 % of the height span (at least
+/// 2 cm) above and below.
+fn profile_view(pts: &[[f64; 2]], floor_z: f64) -> ([f64; 2], [f64; 2]) {
+    let init = ([f64::INFINITY, floor_z], [f64::NEG_INFINITY, floor_z]);
+    let (lo, hi) =
+        pts.iter().fold(init, |(lo, hi), p| ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])]));
+    let (lo0, hi0) = if lo[0] < hi[0] { (lo[0], hi[0]) } else { (-1.0, 1.0) };
+    let (dx, dz) = (0.05 * (hi0 - lo0), (0.15 * (hi[1] - lo[1])).max(0.02));
+    ([lo0 - dx, lo[1] - dz], [hi0 + dx, hi[1] + dz])
+}
+
+/// The profile plot: world height z against lateral position, in metres, with the floor
+/// level (the rig's base, `floor_z`) marked. Layout: 900 × 450 px, the plot box
+/// ([`PROFILE_BOX`]) framed by axes with ticks and grid lines (heights to the centimetre when
+/// the span is small), the points red, neighbours joined in blue unless the profile jumps
+/// (2 cm or more), the floor a green line labelled "floor" in the right margin.
+fn profile_plot(profile: &[GpuStripePoint], pose: &Pose, floor_z: f64) -> crate::output::ImageRgb8 {
+    let at: Vec<Option<[f64; 2]>> = profile.iter().map(|p| plot_point(p, pose)).collect();
+    let pts: Vec<[f64; 2]> = at.iter().flatten().copied().collect();
+    let (lo, hi) = profile_view(&pts, floor_z);
+    let [l, t, r, b] = PROFILE_BOX;
+    let mut c = Canvas::fit(PROFILE_PX[0], PROFILE_PX[1], [255; 3], PROFILE_BOX, lo, hi);
+    let (xt, xstep) = plot::ticks(lo[0], hi[0], 10);
+    let (zt, zstep) = plot::ticks(lo[1], hi[1], 7);
+    for &x in &xt {
+        c.line([x, lo[1]], [x, hi[1]], GRID, 1);
+    }
+    for &z in &zt {
+        c.line([lo[0], z], [hi[0], z], GRID, 1);
+    }
+    let floor_row = c.to_px([lo[0], floor_z])[1].round() as i64;
+    c.fill(l as i64, floor_row - 1, (r - l) as u32, 3, FLOOR);
+    c.text(r as i64 + 8, floor_row - 8, "floor", FLOOR, 2);
+    for pair in at.windows(2) {
+        if let [Some(a), Some(b)] = *pair {
+            if (a[1] - b[1]).abs() < 0.02 {
+                c.line(a, b, JOIN, 2);
+            }
+        }
+    }
+    for p in &pts {
+        c.disc(*p, 1.5, POINT);
+    }
+    // Axes, ticks and labels over the white margins.
+    let black = [0; 3];
+    c.fill(l as i64, b as i64, (r - l) as u32 + 1, 1, black);
+    c.fill(l as i64, t as i64, 1, (b - t) as u32, black);
+    for &x in &xt {
+        let px = c.to_px([x, lo[1]])[0].round() as i64;
+        let label = plot::tick_label(x, xstep);
+        c.fill(px, b as i64, 1, 6, black);
+        c.text(px - Canvas::text_width(&label, 2) as i64 / 2, b as i64 + 10, &label, black, 2);
+    }
+    for &z in &zt {
+        let py = c.to_px([lo[0], z])[1].round() as i64;
+        let label = plot::tick_label(z, zstep);
+        c.fill(l as i64 - 6, py, 6, 1, black);
+        c.text(l as i64 - 10 - Canvas::text_width(&label, 2) as i64, py - 8, &label, black, 2);
+    }
+    c.text(l as i64, 12, "height z, m", black, 2);
+    let x_title = "lateral position, m (right +)";
+    c.text((l + r) as i64 / 2 - Canvas::text_width(x_title, 2) as i64 / 2, b as i64 + 40, x_title, black, 2);
+    if pts.is_empty() {
+        c.text(l as i64 + 20, t as i64 + 20, "no stripe seen", POINT, 2);
+    }
+    c.into_image()
+}
+
+impl Sensor for LightStriper {
+    fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
+        let f = self.render(ctx)?;
+        let img = ImageF32 { width: self.cfg.width, height: self.cfg.height, channels: 1, data: f.image };
+        let mut topics = ctx.topics();
+        if ctx.bag {
+            let points = f.profile.iter().map(|p| [p.point[0], p.point[1], p.point[2]]);
+            topics.push("profile", &crate::bag::xyz_cloud(topics.header(""), points));
+        }
+        let products = vec![
+            Product::Png16 { kind: "image".into(), image: png::to_u16_scaled(&img, 65535.0) },
+            Product::Bytes { kind: "profile".into(), ext: "csv".into(), bytes: profile_csv(&f.profile).into_bytes() },
+            Product::PngRgb { kind: "profile".into(), image: profile_plot(&f.profile, &ctx.pose, floor_z(ctx)) },
+        ];
+        Ok(Capture { products, messages: topics.messages })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sensor 0.8 m above the floor (body z = −0.8 is the floor) sees lateral positions
+    /// −0.5..0.5 m with a 10 cm step at 0.1..0.2 m, and one column without a stripe. The view
+    /// is lateral −0.55..0.55 (5 %) and z −0.02..0.12 (15 % of 0.1 m is under 2 cm), so in the
+    /// box of columns 110..800 and rows 40..380 the floor z = 0 is row 40 + 0.12/0.14 · 340 ≈
+    /// 331.4, the step z = 0.1 row ≈ 88.6, and lateral 0.15 column 110 + 0.7/1.1 · 690 ≈ 549.1.
+    #[test]
+    fn floor_line_and_step_sit_at_their_heights() {
+        let pose = Pose { translation: DVec3::new(0.0, 0.0, 0.8), rotation: glam::DQuat::IDENTITY };
+        let mut profile: Vec<GpuStripePoint> = (0..=100)
+            .map(|i| {
+                let y = 0.5 - 0.01 * i as f32;
+                let z = if (-0.2..=-0.1).contains(&y) { -0.7 } else { -0.8 };
+                GpuStripePoint { point: [1.0, y, z, 1.3], row: [0.0; 4] }
+            })
+            .collect();
+        profile.push(GpuStripePoint { point: [f32::NAN; 4], row: [f32::NAN; 4] });
+        let img = profile_plot(&profile, &pose, 0.0);
+        assert_eq!((img.width, img.height), (PROFILE_PX[0], PROFILE_PX[1]));
+        let px = |x: u32, y: u32| {
+            let i = 3 * (y * img.width + x) as usize;
+            [img.data[i], img.data[i + 1], img.data[i + 2]]
+        };
+        // Under the step there is no floor data, so the floor line shows there.
+        assert_eq!(px(549, 331), FLOOR, "floor line at the row of z = 0");
+        assert_ne!(px(549, 326), FLOOR);
+        assert_ne!(px(549, 336), FLOOR);
+        assert_eq!(px(549, 89), POINT, "step point at the row of z = 0.1");
+        assert!((800..900).any(|x| (323..340).any(|y| px(x, y) == FLOOR)), "\"floor\" in the right margin");
+    }
+}
+
+/// The scene file's `kind = "light_striper"`.
+pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
+    name: "light_striper",
+    parse: |table, ctx| Ok(Box::new(LightStriperConfig::parse(table, ctx)?)),
+    shaders: &[&layout::SHADER, &crate::sensor::shared::projector::layout::SHADER],
+};

@@ -1,0 +1,121 @@
+//! What a sensor is to the rest of rangesim: a kind of the scene file ([`Kind`]), a validated
+//! configuration ([`SensorConfig`]) and a sensor that captures frames ([`Sensor`]) through the
+//! frame's context ([`FrameCtx`]).
+
+use std::fmt::Debug;
+
+use crate::bag::Message;
+use crate::cast::Caster;
+use crate::engine::{Engine, SceneBuffers};
+use crate::error::Result;
+use crate::gpu::shaders::ShaderSource;
+use crate::keys::Ctx;
+use crate::output::{Product, Series};
+use crate::pose::{Pose, Trajectory};
+
+/// A sensor's validated configuration (parsed before any GPU work, so bad input fails fast).
+pub trait SensorConfig: Debug + Send + Sync {
+    /// The scene-file `kind`.
+    fn kind(&self) -> &'static str;
+    /// Parameters for the manifest (intrinsics, preset, ranges…).
+    fn describe(&self) -> serde_json::Value;
+    /// File suffixes (`<kind>.<ext>`) written per frame; a frame is complete when all exist.
+    fn outputs(&self) -> Vec<String>;
+    /// Frames of the sensor's own below its mount frame `name` (a camera's optical frame, a
+    /// sonar's transducers): (child frame, pose in `name`). The bag's `/tf_static` holds them.
+    fn frames(&self, _name: &str) -> Vec<(String, Pose)> {
+        Vec::new()
+    }
+    /// Frames before this one whose captures the sensor's state depends on (the sonar's
+    /// three-reading average: 2). A run that starts mid-sequence (a shard, a resume) captures
+    /// them first, without writing, so that it writes what one process would.
+    fn history_frames(&self) -> u32 {
+        0
+    }
+    /// Files the sensor's configuration reads (pattern tables…): part of the scene hash.
+    fn files(&self) -> Vec<std::path::PathBuf> {
+        Vec::new()
+    }
+    /// Files of the whole run, each assembled from one per-frame file once every frame is
+    /// written (the odometry's `ticks.csv`).
+    fn series(&self) -> Vec<Series> {
+        Vec::new()
+    }
+    /// Checks the sensor's mount on the rig (`ctx` at the sensor's table).
+    fn check_mount(&self, _mount: &Pose, _ctx: &Ctx) -> Result<()> {
+        Ok(())
+    }
+    /// Whether the sensor publishes `base_link`'s parent on `/tf` in the bag (the odometry's
+    /// `odom` → `base_link`); the rig's `world` → `base_link` then goes through it.
+    fn parents_base_link(&self) -> bool {
+        false
+    }
+    /// What the run should be warned of (sensor `name`, frames from `t0` to `t1` s at `rate_hz`).
+    fn warnings(&self, _name: &str, _trajectory: &Trajectory, _t0: f64, _t1: f64, _rate_hz: f64) -> Vec<String> {
+        Vec::new()
+    }
+    /// Creates the sensor's passes and buffers on `engine` (once per run).
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>>;
+}
+
+/// What a sensor sees of the run for one frame.
+pub struct FrameCtx<'a> {
+    /// Where the passes run (the engine the sensor was built on).
+    pub engine: Engine<'a>,
+    /// The cast stage.
+    pub caster: &'a Caster,
+    /// Scene materials and labels on the engine.
+    pub scene: &'a SceneBuffers,
+    /// Frame index.
+    pub frame: u32,
+    /// Frame time, s.
+    pub time_s: f64,
+    /// The sensor's world pose at `time_s` (rig pose ∘ mount).
+    pub pose: Pose,
+    /// The rig trajectory (for sensors that fire over time).
+    pub trajectory: &'a Trajectory,
+    /// The sensor's mount on the rig.
+    pub mount: Pose,
+    /// Run seed.
+    pub seed: u64,
+    /// Index of the sensor in the rig (RNG key).
+    pub sensor_index: u32,
+    /// The sensor's name (its folder, topic prefix and frame).
+    pub name: &'a str,
+    /// Whether the run writes a bag: the capture then also returns the frame's messages.
+    pub bag: bool,
+}
+
+impl FrameCtx<'_> {
+    /// An empty message list for this sensor's frame, to fill when the run writes a bag.
+    pub fn topics(&self) -> crate::bag::Topics<'_> {
+        crate::bag::Topics::new(self.name, self.time_s)
+    }
+}
+
+/// What a sensor makes of one frame: its files, and its bag messages when the run writes one.
+#[derive(Debug, Default)]
+pub struct Capture {
+    /// The frame's files.
+    pub products: Vec<Product>,
+    /// The frame's messages (empty unless [`FrameCtx::bag`]).
+    pub messages: Vec<Message>,
+}
+
+/// A sensor ready to capture frames.
+pub trait Sensor: Send {
+    /// Captures one frame.
+    fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture>;
+    /// Forgets what earlier frames left (the state at frame 0).
+    fn reset(&mut self) {}
+}
+
+/// One `kind` of the scene file: its name, its parser and the shaders its passes run.
+pub struct Kind {
+    /// The scene file's `kind`.
+    pub name: &'static str,
+    /// Parses the kind-specific keys of a `[[sensor]]` table.
+    pub parse: fn(toml::Table, &Ctx) -> Result<Box<dyn SensorConfig>>,
+    /// The shaders of its passes (the shared ones it uses included).
+    pub shaders: &'static [&'static ShaderSource],
+}

@@ -1,0 +1,11 @@
+//! What several sensors use, and no sensor-specific code: pinhole intrinsics, the projector's
+//! casts and pattern, block matching, the transducer ring, the surface texture, physical
+//! constants, and the helpers every twin uses.
+
+pub mod block_match;
+pub mod physics;
+pub mod pinhole;
+pub mod projector;
+pub mod texture;
+pub mod transducers;
+pub mod twin;

@@ -1,0 +1,439 @@
+//! Twin of `shaders/sonar.wgsl`: rays over each emitter's beam, the live echoes of every hit
+//! at every receiver (counted, prefix-summed and written compactly), their binning into the
+//! fixed-point envelopes, and the specular continuation of the paths.
+
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::cpu::rng::{rng_key, rng_uniform};
+use crate::engine::CpuBinding;
+use crate::layout::{GpuHit, GpuMaterial, GpuRay, NO_HIT};
+use crate::sensor::shared::twin::{v3, xyz};
+use crate::sensor::sonar::layout::{GpuSonarParams, GpuTransducer};
+
+const TAU: f32 = 6.2831853;
+const GOLDEN_ANGLE: f32 = 2.3999632;
+const SURFACE_OFFSET: f32 = 1e-4;
+/// Fixed-point scale of the envelope: units per threshold.
+pub const ENVELOPE_SCALE: f32 = 1024.0;
+/// Paths per block of the prefix sum.
+pub const SCAN_BLOCK: u32 = 256;
+
+/// (sin x, cos x), as `sin_cos` in the shader (Cephes' polynomials on r in [−π/4, π/4]).
+#[inline]
+pub fn sin_cos(x: f32) -> (f32, f32) {
+    let q = (x * 0.63661977 + 0.5).floor();
+    let r = ((x - q * 1.5703125) - q * 4.8375129699707031e-4) - q * 7.5497899548918821e-8;
+    let z = r * r;
+    let s = ((-1.9515295891e-4 * z + 8.3321608736e-3) * z - 1.6666654611e-1) * z * r + r;
+    let c = ((2.443315711809948e-5 * z - 1.388731625493765e-3) * z + 4.166664568298827e-2) * z * z - 0.5 * z + 1.0;
+    match q as i32 & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// asin a for |a| ≤ 0.5, as `asin_small`.
+#[inline]
+pub fn asin_small(a: f32) -> f32 {
+    let z = a * a;
+    ((((4.2163199048e-2 * z + 2.4181311049e-2) * z + 4.5470025998e-2) * z + 7.4953002686e-2) * z + 1.6666752422e-1)
+        * z
+        * a
+        + a
+}
+
+/// acos x for x in [−1, 1], as `acos_p`.
+#[inline]
+pub fn acos_p(x: f32) -> f32 {
+    if x < -0.5 {
+        return 3.14159265 - 2.0 * asin_small((0.5 * (1.0 + x)).sqrt());
+    }
+    if x > 0.5 {
+        return 2.0 * asin_small((0.5 * (1.0 - x)).sqrt());
+    }
+    1.57079633 - asin_small(x)
+}
+
+/// exp x for x ≤ 88 (0 below −86), as `exp_p`.
+#[inline]
+pub fn exp_p(x: f32) -> f32 {
+    if x < -86.0 {
+        return 0.0;
+    }
+    let n = (x.min(88.0) * 1.44269504 + 0.5).floor();
+    let r = (x - n * 0.693359375) + n * 2.12194440e-4;
+    let z = r * r;
+    let p = (((((1.9875691500e-4 * r + 1.3981999507e-3) * r + 8.3334519073e-3) * r + 4.1665795894e-2) * r
+        + 1.6666665459e-1)
+        * r
+        + 5.0000001201e-1)
+        * z
+        + r
+        + 1.0;
+    p * f32::from_bits(((n as i32 + 127) as u32) << 23)
+}
+
+/// v / |v|, as `unit`.
+#[inline(always)]
+fn unit(v: Vec3) -> Vec3 {
+    v / v.length()
+}
+
+/// Bessel J1 (Abramowitz & Stegun 9.4.4 and 9.4.6), in f32 as the shader.
+#[inline]
+pub fn bessel_j1(x: f32) -> f32 {
+    let ax = x.abs();
+    if ax <= 3.0 {
+        let y = (x * (1.0 / 3.0)) * (x * (1.0 / 3.0));
+        return x
+            * (0.5
+                + y * (-0.56249985
+                    + y * (0.21093573 + y * (-0.03954289 + y * (0.00443319 + y * (-0.00031761 + y * 0.00001109))))));
+    }
+    let y = 3.0 / ax;
+    let f1 = 0.79788456
+        + y * (0.00000156
+            + y * (0.01659667 + y * (0.00017105 + y * (-0.00249511 + y * (0.00113653 - y * 0.00020033)))));
+    let t1 = ax - 2.35619449
+        + y * (0.12499612
+            + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
+    x.signum() * f1 * sin_cos(t1).1 / ax.sqrt()
+}
+
+/// Pressure directivity D(θ): the piston's 2·J1(x)/x or the cos² lobe.
+#[inline]
+pub fn directivity(sp: &GpuSonarParams, theta: f32) -> f32 {
+    if theta > sp.max_angle {
+        return 0.0;
+    }
+    if sp.beam == 1 {
+        if theta >= sp.half_angle {
+            return 0.0;
+        }
+        let c = sin_cos(0.5 * 3.14159265 * theta / sp.half_angle).1;
+        return c * c;
+    }
+    let x = sp.ka * sin_cos(theta).0;
+    if x.abs() < 1e-4 {
+        return 1.0;
+    }
+    2.0 * bessel_j1(x) / x
+}
+
+/// The bindings every sonar pass reads.
+struct Inputs<'a> {
+    sp: GpuSonarParams,
+    transducers: &'a [GpuTransducer],
+    rays: &'a [GpuRay],
+    hits: &'a [GpuHit],
+    materials: &'a [GpuMaterial],
+    paths: &'a [[f32; 4]],
+}
+
+impl<'a> Inputs<'a> {
+    fn new(b: &'a [CpuBinding]) -> Inputs<'a> {
+        let [params, transducers, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 12 bindings") };
+        Inputs {
+            sp: params.uniform(),
+            transducers: transducers.slice(),
+            rays: rays.slice(),
+            hits: hits.slice(),
+            materials: materials.slice(),
+            paths: paths.slice(),
+        }
+    }
+
+    fn paths_n(&self) -> usize {
+        (self.sp.transducers * self.sp.rays) as usize
+    }
+}
+
+fn scan_blocks_of(paths: usize) -> usize {
+    paths.div_ceil(SCAN_BLOCK as usize)
+}
+
+/// The ray of path `i` (emitter i / rays, Fibonacci cell i % rays) and its path record.
+#[inline]
+fn sonar_ray(sp: &GpuSonarParams, transducers: &[GpuTransducer], i: u32) -> (GpuRay, [f32; 4]) {
+    let e = i / sp.rays;
+    let k = i % sp.rays;
+    let t = &transducers[e as usize];
+    let key = rng_key(sp.seed, sp.frame, sp.sensor, e);
+    let cos_t = 1.0 - (k as f32 + rng_uniform(key, k)) / sp.rays as f32 * (1.0 - sp.cos_max_angle);
+    let theta = acos_p(cos_t.clamp(-1.0, 1.0));
+    let phi = k as f32 * GOLDEN_ANGLE + TAU * rng_uniform(key, 0xffff);
+    let (axis, side) = (xyz(t.axis), xyz(t.side));
+    let up = axis.cross(side);
+    let (sin_phi, cos_phi) = sin_cos(phi);
+    let d = unit(axis * cos_t + (side * cos_phi + up * sin_phi) * sin_cos(theta).0);
+    let dtx = directivity(sp, theta);
+    let ray = GpuRay::new([t.position[0], t.position[1], t.position[2]], d.to_array(), 0.0, f32::INFINITY);
+    (ray, [0.0, dtx * dtx * sp.energy_norm, f32::from_bits(e), 0.0])
+}
+
+/// `make_rays`: every emitter's rays and paths.
+pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
+    let [params, transducers, rays, _, _, paths, ..] = b else { panic!("sonar group has 12 bindings") };
+    let sp: GpuSonarParams = params.uniform();
+    let transducers = transducers.slice::<GpuTransducer>();
+    let n = (sp.transducers * sp.rays) as usize;
+    rays.slice_mut::<GpuRay>()[..n]
+        .par_iter_mut()
+        .zip(&mut paths.slice_mut::<[f32; 4]>()[..n])
+        .enumerate()
+        .for_each(|(i, (r, p))| (*r, *p) = sonar_ray(&sp, transducers, i as u32));
+}
+
+/// Energy scattered from a hit toward a receiver, as `back_scatter`.
+#[inline]
+fn back_scatter(
+    sp: &GpuSonarParams,
+    m: &GpuMaterial,
+    mirror: Vec3,
+    to_rx: Vec3,
+    cos_rx: f32,
+    path: f32,
+    energy: f32,
+) -> f32 {
+    let psi = acos_p(mirror.dot(to_rx).clamp(-1.0, 1.0));
+    let sigma = m.acoustic_roughness.max(0.01) * 1.5707963;
+    let lobe = exp_p(-0.5 * (psi / sigma) * (psi / sigma));
+    let drx = directivity(sp, acos_p(cos_rx.clamp(-1.0, 1.0)));
+    let absorb = exp_p(-0.23025851 * sp.absorption_db_per_m * path);
+    energy * m.acoustic_reflectivity * lobe * drx * drx * absorb / (path * path)
+}
+
+/// A path at its hit (energy 0: the path ended), as `Bounce`.
+struct Bounce {
+    point: Vec3,
+    t_emit: f32,
+    normal: Vec3,
+    length: f32,
+    mirror: Vec3,
+    energy: f32,
+    material: GpuMaterial,
+}
+
+#[inline]
+fn bounce_of(s: &Inputs, i: usize) -> Bounce {
+    let (h, r, p) = (&s.hits[i], &s.rays[i], s.paths[i]);
+    let alive = h.prim != NO_HIT && p[1] > 0.0;
+    let material = if alive { s.materials[h.material as usize] } else { s.materials[0] };
+    let (dir, normal) = (v3(r.dir), v3(h.normal));
+    let point = v3(r.origin) + dir * if alive { h.t } else { 0.0 };
+    let mirror = dir - 2.0 * dir.dot(normal) * normal;
+    let t_emit = s.transducers[p[2].to_bits() as usize].position[3];
+    Bounce { point, t_emit, normal, length: p[0] + h.t, mirror, energy: if alive { p[1] } else { 0.0 }, material }
+}
+
+/// One echo: energy (0: none) and envelope word.
+struct Echo {
+    energy: f32,
+    word: u32,
+}
+
+/// The visibility ray from bounce `b` to receiver `rx_first + c`, as `shadow_to`.
+#[inline]
+fn shadow_to(s: &Inputs, b: &Bounce, c: u32) -> GpuRay {
+    let v = xyz(s.transducers[(s.sp.rx_first + c) as usize].position) - b.point;
+    let dist = v.length();
+    let u = v / dist.max(1e-6);
+    GpuRay::new((b.point + b.normal * SURFACE_OFFSET).to_array(), u.to_array(), 0.0, dist - 2.0 * SURFACE_OFFSET)
+}
+
+/// The echo of bounce `b` at receiver `rx_first + c`, as `echo_at`.
+#[inline]
+fn echo_at(s: &Inputs, b: &Bounce, c: u32) -> Echo {
+    let sp = &s.sp;
+    let mut echo = Echo { energy: 0.0, word: 0 };
+    let rx = &s.transducers[(sp.rx_first + c) as usize];
+    let v = xyz(rx.position) - b.point;
+    let along = -xyz(rx.axis).dot(v);
+    if along <= 0.0 || along * along <= sp.cos_max_angle * sp.cos_max_angle * v.dot(v) {
+        return echo;
+    }
+    let dist = v.length();
+    let u = v / dist.max(1e-6);
+    let cos_rx = xyz(rx.axis).dot(-u);
+    let path = b.length + dist;
+    let arrival = b.t_emit + path / sp.speed - rx.position[3];
+    let range = 0.5 * arrival * sp.speed;
+    if u.dot(b.normal) > 0.0 && arrival >= 0.0 && range < sp.max_range {
+        let energy = back_scatter(sp, &b.material, b.mirror, u, cos_rx, path, b.energy);
+        let bin = (range / sp.bin_m) as u32;
+        if energy > 1e-4 * sp.threshold && bin < sp.bins {
+            echo.energy = energy;
+            echo.word = (sp.rx_first + c) * sp.bins + bin;
+        }
+    }
+    echo
+}
+
+/// `count_echoes`: live echoes of each path at the chunk's receivers, and their bit mask.
+pub fn count_echoes(_n: u32, b: &mut [CpuBinding]) {
+    let (inputs, rest) = b.split_at_mut(10);
+    let s = Inputs::new(inputs);
+    let [scan, echoes] = rest else { panic!("sonar group has 12 bindings") };
+    let n = s.paths_n();
+    let (counts, rest) = scan.slice_mut::<u32>().split_at_mut(n);
+    let masks = &mut rest[scan_blocks_of(n) + 1..][..n];
+    let rx = s.sp.rx_count as usize;
+    let echoes = &mut echoes.slice_mut::<[f32; 2]>()[..n * rx];
+    counts.par_iter_mut().zip(masks).zip(echoes.par_chunks_mut(rx)).enumerate().for_each(
+        |(i, ((live, mask), echoes))| {
+            let b = bounce_of(&s, i);
+            *mask = 0;
+            if b.energy > 0.0 {
+                for c in 0..s.sp.rx_count {
+                    let echo = echo_at(&s, &b, c);
+                    if echo.energy > 0.0 {
+                        *mask |= 1 << c;
+                        echoes[c as usize] = [echo.energy, f32::from_bits(echo.word)];
+                    }
+                }
+            }
+            *live = mask.count_ones();
+        },
+    );
+}
+
+/// `scan_blocks`: per block, counts → offsets in the block; the block's total after the paths.
+pub fn scan_blocks(_n: u32, b: &mut [CpuBinding]) {
+    let sp: GpuSonarParams = b[0].uniform();
+    let n = (sp.transducers * sp.rays) as usize;
+    let (per_path, per_block) = b[10].slice_mut::<u32>().split_at_mut(n);
+    per_path.par_chunks_mut(SCAN_BLOCK as usize).zip(&mut per_block[..scan_blocks_of(n)]).for_each(|(block, total)| {
+        let mut sum = 0;
+        for v in block {
+            let live = *v;
+            *v = sum;
+            sum += live;
+        }
+        *total = sum;
+    });
+}
+
+/// `scan_totals`: block totals → block offsets; their sum after them.
+pub fn scan_totals(_n: u32, b: &mut [CpuBinding]) {
+    let sp: GpuSonarParams = b[0].uniform();
+    let n = (sp.transducers * sp.rays) as usize;
+    let blocks = scan_blocks_of(n);
+    let scan = &mut b[10].slice_mut::<u32>()[n..=n + blocks];
+    let mut sum = 0;
+    for v in &mut scan[..blocks] {
+        let live = *v;
+        *v = sum;
+        sum += live;
+    }
+    scan[blocks] = sum;
+}
+
+/// The marked echoes of path `i`, into its own slots (`shadows`, `contribs` start at its
+/// offset).
+#[inline]
+fn scatter_path(
+    s: &Inputs,
+    i: usize,
+    mut mask: u32,
+    echoes: &[[f32; 2]],
+    shadows: &mut [GpuRay],
+    contribs: &mut [[f32; 2]],
+) {
+    if mask == 0 {
+        return;
+    }
+    let b = bounce_of(s, i);
+    let mut slot = 0;
+    while mask != 0 {
+        let c = mask.trailing_zeros();
+        contribs[slot] = echoes[i * s.sp.rx_count as usize + c as usize];
+        shadows[slot] = shadow_to(s, &b, c);
+        slot += 1;
+        mask &= mask - 1;
+    }
+}
+
+/// `scatter`: every path's live echoes at its offset. Each block of paths owns the contiguous
+/// slots from its offset to the next block's, so blocks run in parallel, paths in order.
+pub fn scatter(_n: u32, b: &mut [CpuBinding]) {
+    let (inputs, rest) = b.split_at_mut(6);
+    let s = Inputs::new(inputs);
+    let [shadows, contribs, _, _, scan, echoes] = rest else { panic!("sonar group has 12 bindings") };
+    let echoes = echoes.slice::<[f32; 2]>();
+    let n = s.paths_n();
+    let blocks = scan_blocks_of(n);
+    let scan = scan.slice::<u32>();
+    let (mut shadows, mut contribs) = (shadows.slice_mut::<GpuRay>(), contribs.slice_mut::<[f32; 2]>());
+    let mut parts = Vec::with_capacity(blocks);
+    for k in 0..blocks {
+        let len = (scan[n + k + 1] - scan[n + k]) as usize;
+        let (sh, rest) = std::mem::take(&mut shadows).split_at_mut(len);
+        let (co, rest_c) = std::mem::take(&mut contribs).split_at_mut(len);
+        (shadows, contribs) = (rest, rest_c);
+        parts.push((k, sh, co));
+    }
+    parts.into_par_iter().for_each(|(k, sh, co)| {
+        let first = k * SCAN_BLOCK as usize;
+        for i in first..n.min(first + SCAN_BLOCK as usize) {
+            let slot = scan[i] as usize;
+            scatter_path(&s, i, scan[n + blocks + 1 + i], echoes, &mut sh[slot..], &mut co[slot..]);
+        }
+    });
+}
+
+/// `bin_echoes`: every echo whose visibility ray reached its receiver, into the envelope
+/// (integer atomics: the sum is the same in any order).
+pub fn bin_echoes(_n: u32, b: &mut [CpuBinding]) {
+    let [params, _, _, _, _, _, _, contribs, shadow_hits, envelope, scan, _] = b else {
+        panic!("sonar group has 12 bindings")
+    };
+    let sp: GpuSonarParams = params.uniform();
+    let n = (sp.transducers * sp.rays) as usize;
+    let live = scan.slice::<u32>()[n + scan_blocks_of(n)] as usize;
+    let (contribs, shadow_hits) = (&contribs.slice::<[f32; 2]>()[..live], &shadow_hits.slice::<GpuHit>()[..live]);
+    let words: &mut [u32] = envelope.slice_mut();
+    // SAFETY: AtomicU32 has the size, alignment and bit validity of u32, and `words` is
+    // borrowed exclusively for as long as `env` lives.
+    let env: &[AtomicU32] = unsafe { &*(words as *mut [u32] as *const [AtomicU32]) };
+    contribs.par_iter().zip(shadow_hits).with_min_len(4096).for_each(|(c, h)| {
+        if h.prim != NO_HIT {
+            return;
+        }
+        let units = (c[0] / sp.threshold * ENVELOPE_SCALE).min(262144.0) as u32;
+        if units > 0 {
+            env[c[1].to_bits() as usize].fetch_add(units, Ordering::Relaxed);
+        }
+    });
+}
+
+/// The continuation of path `i` along its mirror direction, as `reflect_paths`.
+#[inline]
+fn reflect_path(r: &GpuRay, h: &GpuHit, p: [f32; 4], materials: &[GpuMaterial]) -> (GpuRay, [f32; 4]) {
+    if h.prim == NO_HIT || p[1] <= 0.0 {
+        return (GpuRay::new(r.origin, r.dir, 0.0, 0.0), [p[0], 0.0, p[2], 0.0]);
+    }
+    let m = &materials[h.material as usize];
+    let (dir, normal) = (v3(r.dir), v3(h.normal));
+    let hit_point = v3(r.origin) + dir * h.t;
+    let mirror = unit(dir - 2.0 * dir.dot(normal) * normal);
+    let ray = GpuRay::new((hit_point + normal * SURFACE_OFFSET).to_array(), mirror.to_array(), 0.0, f32::INFINITY);
+    (ray, [p[0] + h.t, p[1] * m.acoustic_reflectivity, p[2], 0.0])
+}
+
+/// `reflect_paths`: every live path continues along its mirror direction.
+pub fn reflect_paths(_n: u32, b: &mut [CpuBinding]) {
+    let [params, _, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 12 bindings") };
+    let sp: GpuSonarParams = params.uniform();
+    let n = (sp.transducers * sp.rays) as usize;
+    let (hits, materials) = (&hits.slice::<GpuHit>()[..n], materials.slice::<GpuMaterial>());
+    rays.slice_mut::<GpuRay>()[..n]
+        .par_iter_mut()
+        .zip(&mut paths.slice_mut::<[f32; 4]>()[..n])
+        .zip(hits)
+        .for_each(|((r, p), h)| (*r, *p) = reflect_path(r, h, *p, materials));
+}

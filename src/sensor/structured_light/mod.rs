@@ -1,0 +1,473 @@
+//! Structured-light depth camera (Kinect v1 style): a pseudo-random dot projector beside an
+//! IR camera. Per pixel the camera ray is cast, then a visibility ray toward the projector:
+//! points the projector cannot see stay dark (the shadow band beside every object). Both paths
+//! continue through transmissive surfaces (near-infrared passes clear glass) for up to `layers`
+//! surfaces ([`ProjectorCasts`]): a wall behind a pane is seen and matched, its IR signal
+//! attenuated by T² (T the pane's `transmission`, once each way). The pane's own weak diffuse
+//! reflection of the pattern is not added. The IR signal is gain × pattern × albedo × cos/d²,
+//! the albedo ρ·tex being the material's reflectivity times its texture (mean 1, as the
+//! camera's). Depth comes from block matching the IR image against the reference image (the pattern on a plane at a
+//! known distance) along the horizontal epipolar line, refined to sub-pixel and quantised to
+//! 1/8 px, so the depth step grows as z²/(f·b)/8 (2.9 mm at 1 m, 11.5 mm at 2 m for the Kinect).
+//! All per-pixel passes run in WGSL (`shaders/structured_light.wgsl`,
+//! `rangesim.structured_light.*`); the casts go through the shared stage, the matching through
+//! [`BlockMatcher`].
+//!
+//! | key | unit | default (`kinect_v1`) | allowed |
+//! |---|---|---|---|
+//! | `preset` | – | `kinect_v1` | `kinect_v1` |
+//! | `width`, `height` | px | 640, 480 | 16..4096 |
+//! | `fx` (or `hfov_deg`), `fy`, `cx`, `cy` | px | 580, fx, w/2, h/2 | fx > 0 |
+//! | `baseline_m` | m | 0.075 | > 0, ≤ 1: projector along image right (optical +x) |
+//! | `reference_distance_m` | m | 2.0 | > 0 |
+//! | `min_depth_m`, `max_depth_m` | m | 0.7, 6.0 | reported range, 0 < min < max |
+//! | `window` | px | 9 | odd, 3..31 |
+//! | `subpixel` | – | 8 | disparity steps per pixel, 1..64 |
+//! | `disparity_min_px`, `disparity_max_px` | px | from the depth range ± 2 | min < max |
+//! | `dot_density` | – | 0.1 | dots per projector pixel, 0 < d ≤ 1 |
+//! | `dot_size_px` | px | 1.2 | dot FWHM, 0.3..10 |
+//! | `gain` | – | 2.0 | IR of a white wall at 1 m under a full dot |
+//! | `ambient` | – | 0.02 | ambient IR |
+//! | `read_noise`, `shot_k` | – | 0.005, 0.001 | read-noise σ; shot noise σ² = shot_k·signal |
+//! | `ncc_min`, `ncc_margin` | – | 0.7, 0.05 | least correlation; least lead over the runner-up |
+//! | `layers` | – | 3 | 1..3 surfaces per path, glass included (a slab pane is two); 1: stops at the first |
+//!
+//! Files per frame: `ir.png` (16-bit, IR 0..1), `depth.exr` (metres, REP 118: NaN no match,
+//! +inf beyond, −inf nearer than the reported range), `depth_mm.png` (16-bit millimetres,
+//! 0 = invalid, as the device reports) and `valid.png` (65535 valid, 0 invalid).
+
+pub mod layout;
+pub mod twin;
+
+use serde::Deserialize;
+
+use crate::bag;
+use crate::engine::{BindLayout, Buffer, Engine, Pass};
+use crate::error::Result;
+use crate::gpu::context::Binding;
+use crate::keys::Ctx;
+use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatcher};
+use crate::sensor::shared::pinhole::PinholeKeys;
+use crate::sensor::shared::projector::{dot_pattern, ProjectorCasts, MAX_LAYERS};
+use crate::sensor::structured_light::layout::GpuSlParams;
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SlKeys {
+    preset: Option<String>,
+    width: Option<u32>,
+    height: Option<u32>,
+    fx: Option<f64>,
+    hfov_deg: Option<f64>,
+    fy: Option<f64>,
+    cx: Option<f64>,
+    cy: Option<f64>,
+    baseline_m: Option<f64>,
+    reference_distance_m: Option<f64>,
+    min_depth_m: Option<f64>,
+    max_depth_m: Option<f64>,
+    window: Option<u32>,
+    subpixel: Option<u32>,
+    disparity_min_px: Option<i32>,
+    disparity_max_px: Option<i32>,
+    dot_density: Option<f64>,
+    dot_size_px: Option<f64>,
+    gain: Option<f64>,
+    ambient: Option<f64>,
+    read_noise: Option<f64>,
+    shot_k: Option<f64>,
+    ncc_min: Option<f64>,
+    ncc_margin: Option<f64>,
+    layers: Option<u32>,
+}
+
+/// Validated structured-light parameters (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+#[allow(missing_docs)]
+pub struct StructuredLightConfig {
+    pub width: u32,
+    pub height: u32,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub baseline_m: f64,
+    pub reference_distance_m: f64,
+    pub min_depth_m: f64,
+    pub max_depth_m: f64,
+    pub window: u32,
+    pub subpixel: u32,
+    pub disparity_min_px: i32,
+    pub disparity_max_px: i32,
+    pub dot_density: f64,
+    pub dot_size_px: f64,
+    pub gain: f64,
+    pub ambient: f64,
+    pub read_noise: f64,
+    pub shot_k: f64,
+    pub ncc_min: f64,
+    pub ncc_margin: f64,
+    pub layers: u32,
+}
+
+impl StructuredLightConfig {
+    /// The IR camera's pinhole model (no distortion), for camera info.
+    pub fn intrinsics(&self) -> bag::Intrinsics {
+        let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
+        bag::Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
+    }
+
+    /// Kinect v1: 640 × 480, f ≈ 580 px (57° × 43°), 7.5 cm baseline, 0.7–6 m reported.
+    pub fn kinect_v1() -> StructuredLightConfig {
+        let mut c = StructuredLightConfig {
+            width: 640,
+            height: 480,
+            fx: 580.0,
+            fy: 580.0,
+            cx: 320.0,
+            cy: 240.0,
+            baseline_m: 0.075,
+            reference_distance_m: 2.0,
+            min_depth_m: 0.7,
+            max_depth_m: 6.0,
+            window: 9,
+            subpixel: 8,
+            disparity_min_px: 0,
+            disparity_max_px: 0,
+            dot_density: 0.1,
+            dot_size_px: 1.2,
+            gain: 2.0,
+            ambient: 0.02,
+            read_noise: 0.005,
+            shot_k: 0.001,
+            ncc_min: 0.7,
+            ncc_margin: 0.05,
+            layers: 3,
+        };
+        c.set_disparity_range();
+        c
+    }
+
+    /// The same device at a reduced resolution (intrinsics scaled), e.g. for tests.
+    pub fn scaled(&self, width: u32, height: u32) -> StructuredLightConfig {
+        let s = width as f64 / self.width as f64;
+        let mut c = StructuredLightConfig {
+            width,
+            height,
+            fx: self.fx * s,
+            fy: self.fy * s,
+            cx: self.cx * s,
+            cy: self.cy * height as f64 / self.height as f64,
+            ..self.clone()
+        };
+        c.set_disparity_range();
+        c
+    }
+
+    /// f·b, px·m.
+    pub fn fb(&self) -> f64 {
+        self.fx * self.baseline_m
+    }
+
+    /// Disparity (px) of a surface at depth z relative to the reference plane.
+    pub fn disparity(&self, z: f64) -> f64 {
+        self.fb() * (1.0 / z - 1.0 / self.reference_distance_m)
+    }
+
+    /// Disparities searched per pixel (at most 256, checked when parsing).
+    pub fn disparities(&self) -> u32 {
+        (self.disparity_max_px - self.disparity_min_px + 1).max(1) as u32
+    }
+
+    /// The matcher of the IR image against the reference: 1/z = d/(f·b) + 1/z_ref, no texture
+    /// threshold (the dots are the texture).
+    pub fn block_match(&self) -> BlockMatchConfig {
+        BlockMatchConfig {
+            width: self.width,
+            height: self.height,
+            window: self.window,
+            subpixel: self.subpixel,
+            disp_min: self.disparity_min_px,
+            disp_max: self.disparity_max_px,
+            ncc_min: self.ncc_min as f32,
+            ncc_margin: self.ncc_margin as f32,
+            texture_min: 0.0,
+            fb: self.fb() as f32,
+            inv_ref_z: 1.0 / self.reference_distance_m as f32,
+            min_depth: self.min_depth_m as f32,
+            max_depth: self.max_depth_m as f32,
+        }
+    }
+
+    /// Recomputes the search range after the geometry (f, b, reference, depth range) changed.
+    pub fn rescan_disparity_range(&mut self) {
+        self.set_disparity_range();
+    }
+
+    /// Search range from the reported depth range, two pixels wider on each side.
+    fn set_disparity_range(&mut self) {
+        self.disparity_min_px = self.disparity(self.max_depth_m).floor() as i32 - 2;
+        self.disparity_max_px = self.disparity(self.min_depth_m).ceil() as i32 + 2;
+    }
+
+    /// Parses and validates the keys of a `[[sensor]]` table.
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<StructuredLightConfig> {
+        let k: SlKeys = ctx.parse(toml::Value::Table(table))?;
+        let mut c = match k.preset.as_deref() {
+            None | Some("kinect_v1") => Self::kinect_v1(),
+            Some(p) => return Err(ctx.err("preset", format!("unknown preset {p:?}; expected kinect_v1"))),
+        };
+        let (w0, h0) = (c.width, c.height);
+        ctx.set(&mut c.width, k.width, "width", 16.0, 4096.0)?;
+        ctx.set(&mut c.height, k.height, "height", 16.0, 4096.0)?;
+        if (c.width, c.height) != (w0, h0) {
+            c = Self::kinect_v1().scaled(c.width, c.height);
+        }
+        let pinhole = PinholeKeys { fx: k.fx, hfov_deg: k.hfov_deg, fy: k.fy, cx: k.cx, cy: k.cy };
+        pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
+        if let Some(b) = k.baseline_m {
+            if !(b.is_finite() && b > 0.0 && b <= 1.0) {
+                return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 1")));
+            }
+            c.baseline_m = b;
+        }
+        ctx.set(&mut c.reference_distance_m, k.reference_distance_m, "reference_distance_m", 0.01, 1e3)?;
+        ctx.set(&mut c.min_depth_m, k.min_depth_m, "min_depth_m", 0.01, 1e3)?;
+        ctx.set(&mut c.max_depth_m, k.max_depth_m, "max_depth_m", 0.01, 1e3)?;
+        if c.max_depth_m <= c.min_depth_m {
+            return Err(ctx.err("max_depth_m", format!("{} must be > min_depth_m ({})", c.max_depth_m, c.min_depth_m)));
+        }
+        if let Some(w) = k.window {
+            if w < 3 || w > 31 || w % 2 == 0 {
+                return Err(ctx.err("window", format!("{w} is not allowed: an odd size from 3 to 31")));
+            }
+            c.window = w;
+        }
+        ctx.set(&mut c.subpixel, k.subpixel, "subpixel", 1.0, 64.0)?;
+        ctx.set(&mut c.dot_density, k.dot_density, "dot_density", 1e-4, 1.0)?;
+        ctx.set(&mut c.dot_size_px, k.dot_size_px, "dot_size_px", 0.3, 10.0)?;
+        ctx.set(&mut c.gain, k.gain, "gain", 0.0, 1e6)?;
+        ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
+        ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
+        ctx.set(&mut c.shot_k, k.shot_k, "shot_k", 0.0, 10.0)?;
+        ctx.set(&mut c.ncc_min, k.ncc_min, "ncc_min", -1.0, 1.0)?;
+        ctx.set(&mut c.ncc_margin, k.ncc_margin, "ncc_margin", 0.0, 2.0)?;
+        ctx.set(&mut c.layers, k.layers, "layers", 1.0, MAX_LAYERS as f64)?;
+        c.set_disparity_range();
+        if let Some(d) = k.disparity_min_px {
+            c.disparity_min_px = d;
+        }
+        if let Some(d) = k.disparity_max_px {
+            c.disparity_max_px = d;
+        }
+        check_search(ctx, c.disparity_min_px, c.disparity_max_px, "")?;
+        Ok(c)
+    }
+
+    /// The projected dot pattern: [`dot_pattern`] at the camera's size.
+    pub fn pattern(&self, seed: u32, sensor: u32) -> Vec<f32> {
+        dot_pattern(self.width, self.height, self.dot_density, self.dot_size_px, seed, sensor)
+    }
+}
+
+impl SensorConfig for StructuredLightConfig {
+    fn kind(&self) -> &'static str {
+        "structured_light"
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        serde_json::json!({
+            "width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
+            "baseline_m": self.baseline_m, "projector": "along optical +x (image right)",
+            "reference_distance_m": self.reference_distance_m, "min_depth_m": self.min_depth_m,
+            "max_depth_m": self.max_depth_m, "window": self.window, "subpixel": self.subpixel,
+            "disparity_range_px": [self.disparity_min_px, self.disparity_max_px],
+            "depth_step_at_1m_m": 1.0 / (self.fb() * self.subpixel as f64),
+            "dot_density": self.dot_density, "dot_size_px": self.dot_size_px, "gain": self.gain,
+            "ambient": self.ambient, "read_noise": self.read_noise, "shot_k": self.shot_k,
+            "ncc_min": self.ncc_min, "ncc_margin": self.ncc_margin, "layers": self.layers,
+            "frame": "optical (z forward, x right, y down)",
+        })
+    }
+
+    fn outputs(&self) -> Vec<String> {
+        ["ir.png", "depth.exr", "depth_mm.png", "valid.png"].iter().map(|s| s.to_string()).collect()
+    }
+
+    fn frames(&self, name: &str) -> Vec<(String, crate::pose::Pose)> {
+        vec![(format!("{name}_optical"), bag::optical())]
+    }
+
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(StructuredLight::new(engine, self.clone())?))
+    }
+}
+
+/// A structured-light camera with its passes and buffers.
+pub struct StructuredLight {
+    cfg: StructuredLightConfig,
+    layout: BindLayout,
+    passes: [Pass; 3],
+    params: Buffer,
+    casts: ProjectorCasts,
+    pattern: Buffer,
+    ir: Buffer,
+    reference: Buffer,
+    matcher: BlockMatcher,
+    pattern_seed: Option<u64>,
+}
+
+/// One frame: IR image, depth, validity.
+#[derive(Debug, Clone)]
+pub struct SlFrame {
+    /// IR intensity per pixel.
+    pub ir: Vec<f32>,
+    /// Depth per pixel, m (REP 118).
+    pub depth: Vec<f32>,
+    /// Disparity per pixel, px (NaN where unmatched).
+    pub disparity: Vec<f32>,
+    /// Valid pixels.
+    pub valid: Vec<bool>,
+}
+
+impl StructuredLight {
+    /// Builds the passes and buffers.
+    pub fn new(engine: Engine, cfg: StructuredLightConfig) -> Result<StructuredLight> {
+        let n = cfg.width as u64 * cfg.height as u64;
+        use Binding::*;
+        let layout = engine.layout(
+            "rangesim.structured_light",
+            &[Uniform, ReadWrite, Read, Read, Read, Read, ReadWrite, ReadWrite, Read, Read, Read],
+        );
+        let module = engine.shader(&layout::SHADER);
+        let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
+        Ok(StructuredLight {
+            passes: [
+                p("rangesim.structured_light.rays", "make_rays", twin::make_rays),
+                p("rangesim.structured_light.ir", "shade", twin::shade),
+                p("rangesim.structured_light.reference", "make_reference", twin::make_reference),
+            ],
+            layout,
+            params: engine.uniform("rangesim.structured_light.params", std::mem::size_of::<GpuSlParams>() as u64),
+            casts: ProjectorCasts::new(engine, "rangesim.structured_light", cfg.width, cfg.height, cfg.layers)?,
+            pattern: engine.storage("rangesim.structured_light.pattern", n * 4),
+            ir: engine.storage("rangesim.structured_light.ir", n * 4),
+            reference: engine.storage("rangesim.structured_light.reference", n * 4),
+            matcher: BlockMatcher::new(engine, cfg.block_match())?,
+            pattern_seed: None,
+            cfg,
+        })
+    }
+
+    fn params(&self, ctx: &FrameCtx) -> GpuSlParams {
+        let c = &self.cfg;
+        let [axis_x, axis_y, axis_z] = ctx.pose.optical_axes();
+        let o = ctx.pose.translation;
+        let p = ctx.pose.transform_point(glam::DVec3::new(0.0, -c.baseline_m, 0.0));
+        GpuSlParams {
+            axis_x,
+            axis_y,
+            axis_z,
+            origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
+            projector: [p.x as f32, p.y as f32, p.z as f32, 0.0],
+            intrinsics: [c.fx as f32, c.fy as f32, c.cx as f32, c.cy as f32],
+            width: c.width,
+            height: c.height,
+            seed: (ctx.seed ^ (ctx.seed >> 32)) as u32,
+            frame: ctx.frame,
+            sensor: ctx.sensor_index,
+            fb: c.fb() as f32,
+            ref_z: c.reference_distance_m as f32,
+            gain: c.gain as f32,
+            ambient: c.ambient as f32,
+            read_noise: c.read_noise as f32,
+            shot_k: c.shot_k as f32,
+            _pad: 0,
+        }
+    }
+
+    /// Matches at most `rows` image rows per chunk (at least 1; never more than the buffer
+    /// made at creation holds), e.g. to exercise chunking on small images.
+    pub fn set_chunk_rows(&mut self, rows: u32) {
+        self.matcher.set_chunk_rows(rows);
+    }
+
+    /// The reference image the IR image is matched against (made with the last frame's seed).
+    pub fn reference_image(&self, engine: Engine) -> Result<Vec<f32>> {
+        let n = self.cfg.width as u64 * self.cfg.height as u64;
+        engine.read_vec(&self.reference, n as usize)
+    }
+
+    /// Renders the IR image and matches it (the pattern and reference are made once per seed).
+    pub fn render(&mut self, ctx: &FrameCtx) -> Result<SlFrame> {
+        let engine = ctx.engine;
+        let n = self.cfg.width * self.cfg.height;
+        let params = self.params(ctx);
+        engine.write(&self.params, 0, bytemuck::bytes_of(&params));
+        let bind = self.casts.bind(
+            ctx,
+            "rangesim.structured_light",
+            &self.layout,
+            &self.params,
+            &[&self.pattern, &self.ir, &self.reference, &ctx.scene.textures, &ctx.scene.texels, &ctx.scene.prim_uv],
+        );
+        let [rays, shade, reference] = &self.passes;
+        if self.pattern_seed != Some(ctx.seed) {
+            let pattern = self.cfg.pattern(params.seed, ctx.sensor_index);
+            engine.write(&self.pattern, 0, bytemuck::cast_slice(&pattern));
+            engine.dispatch(reference, &bind, n)?;
+            self.matcher.set_reference(engine, &self.reference)?;
+            self.pattern_seed = Some(ctx.seed);
+        }
+        let projector = glam::Vec3::from_slice(&params.projector[..3]);
+        self.casts.run(ctx, &bind, rays, Some(projector))?;
+        engine.dispatch(shade, &bind, n)?;
+        self.matcher.run(engine, &self.ir)?;
+        let ir: Vec<f32> = engine.read_vec(&self.ir, n as usize)?;
+        let m = self.matcher.read(engine)?;
+        let (depth, disparity, valid) = (m.depth, m.disparity, m.valid);
+        Ok(SlFrame { ir, depth, disparity, valid })
+    }
+}
+
+impl Sensor for StructuredLight {
+    fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
+        let f = self.render(ctx)?;
+        let (width, height) = (self.cfg.width, self.cfg.height);
+        let img = |data| ImageF32 { width, height, channels: 1, data };
+        let depth = img(f.depth);
+        let depth_mm = png::to_u16_scaled(&depth, 1000.0);
+        let ir = png::to_u16_scaled(&img(f.ir), 65535.0);
+        let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };
+        let mut topics = ctx.topics();
+        if ctx.bag {
+            // As the openni/freenect drivers publish: millimetres with 0 invalid, IR as mono16,
+            // and the cloud of the valid pixels (the float depth) in the optical frame.
+            let info = bag::camera_info(topics.header("_optical"), &self.cfg.intrinsics());
+            topics.push("depth/image_raw", &bag::image_u16(topics.header("_optical"), &depth_mm, "16UC1"));
+            topics.push("depth/camera_info", &info);
+            topics.push("ir/image_raw", &bag::image_u16(topics.header("_optical"), &ir, "mono16"));
+            topics.push("points", &bag::depth_cloud(topics.header("_optical"), &depth, &self.cfg.intrinsics()));
+        }
+        let products = vec![
+            Product::Png16 { kind: "ir".into(), image: ir },
+            Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
+            Product::Png16 { kind: "valid".into(), image: valid },
+            Product::Exr { kind: "depth".into(), image: depth },
+        ];
+        Ok(Capture { products, messages: topics.messages })
+    }
+}
+
+/// The scene file's `kind = "structured_light"`.
+pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
+    name: "structured_light",
+    parse: |table, ctx| Ok(Box::new(StructuredLightConfig::parse(table, ctx)?)),
+    shaders: &[
+        &layout::SHADER,
+        &crate::sensor::shared::projector::layout::SHADER,
+        &crate::sensor::shared::block_match::layout::SHADER,
+    ],
+};
