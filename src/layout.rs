@@ -1,6 +1,6 @@
 //! Rust mirrors of the WGSL structs (twins in `shaders/shared/types.wgsl` and the sensor
 //! shaders). Sizes and member offsets are checked against naga's reflection in
-//! `tests/layout.rs`.
+//! `gpu::raycast`'s tests.
 
 use bytemuck::{Pod, Zeroable};
 
@@ -158,80 +158,4 @@ pub struct GpuCastParams {
     pub tile_width: u32,
     /// Padding to 16 bytes.
     pub _pad: u32,
-}
-
-#[cfg(test)]
-mod tests {
-    use std::mem::size_of;
-
-    use super::*;
-    use crate::gpu::shaders::check_layout;
-
-    #[test]
-    fn core_structs_match() {
-        check_layout!(
-            &crate::gpu::raycast::SHADER,
-            "Ray",
-            GpuRay,
-            [("origin", origin), ("tmin", tmin), ("dir", dir), ("tmax", tmax)]
-        );
-        check_layout!(
-            &crate::gpu::raycast::SHADER,
-            "Hit",
-            GpuHit,
-            [("t", t), ("prim", prim), ("u", u), ("v", v), ("normal", normal), ("material", material)]
-        );
-        check_layout!(
-            &crate::gpu::raycast::SHADER,
-            "CwNode",
-            GpuCwNode,
-            [
-                ("p", p),
-                ("e_imask", e),
-                ("child_base", child_base_idx),
-                ("prim_base", primitive_base_idx),
-                ("child_meta", child_meta),
-                ("x", child_min_x),
-                ("y", child_min_y),
-                ("z", child_min_z),
-            ]
-        );
-        check_layout!(
-            &crate::gpu::raycast::SHADER,
-            "Triangle",
-            GpuTriangle,
-            [("v0", v0), ("material", material), ("v1", v1), ("object", object), ("v2", v2), ("prim", prim)]
-        );
-        check_layout!(
-            &crate::gpu::raycast::SHADER,
-            "CastParams",
-            GpuCastParams,
-            [("count", count), ("width", width), ("tile_width", tile_width)]
-        );
-        check_layout!(
-            &crate::gpu::raycast::SHADER,
-            "Material",
-            GpuMaterial,
-            [
-                ("reflectivity", reflectivity),
-                ("specularity", specularity),
-                ("specular_exponent", specular_exponent),
-                ("transmission", transmission),
-                ("acoustic_reflectivity", acoustic_reflectivity),
-                ("acoustic_roughness", acoustic_roughness),
-                ("texture", texture),
-            ]
-        );
-    }
-
-    /// Byte sizes the packers and shaders rely on.
-    #[test]
-    fn byte_sizes() {
-        assert_eq!(size_of::<GpuRay>(), 32);
-        assert_eq!(size_of::<GpuHit>(), 32);
-        assert_eq!(size_of::<GpuCwNode>(), 80);
-        assert_eq!(size_of::<GpuTriangle>(), 48);
-        assert_eq!(size_of::<GpuMaterial>(), 32);
-        assert_eq!(size_of::<GpuTexture>(), 32);
-    }
 }

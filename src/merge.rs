@@ -12,26 +12,7 @@ use serde_json::Value;
 
 use crate::error::{Error, Result};
 use crate::output::manifest;
-use crate::shard::Shard;
-
-/// The folder of the shards' manifest parts.
-pub const PARTS: &str = "manifest.d";
-
-/// Where shard `s` of the run in `dir` writes its part of the manifest.
-pub fn part_path(dir: &Path, s: Shard) -> PathBuf {
-    dir.join(PARTS).join(format!("shard-{}-of-{}.json", s.index, s.count))
-}
-
-/// Writes shard `shard`'s part: the run's manifest `doc` with only the frames of `block`, and
-/// the shard.
-pub fn write_part(path: &Path, mut doc: Value, shard: Shard, block: std::ops::Range<u32>) -> Result<()> {
-    if let Some(frames) = doc["frames"].as_array_mut() {
-        frames.retain(|f| f["index"].as_u64().is_some_and(|i| block.contains(&(i as u32))));
-    }
-    doc["shard"] =
-        serde_json::json!({ "index": shard.index, "count": shard.count, "frames": [block.start, block.end] });
-    manifest::write_json(path, &doc)
-}
+use crate::shard::PARTS;
 
 /// What a merge found.
 #[derive(Debug, Clone, serde::Serialize)]

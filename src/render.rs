@@ -160,12 +160,12 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
     let mut rig = Rig::new(engine, cfg, &scene, opts.backend)?;
     let dir = opts.out.join(&cfg.name);
     let block = opts.shard.map_or(0..frames, |s| s.frames(frames));
-    let part = opts.shard.map(|s| crate::merge::part_path(&dir, s));
+    let part = opts.shard.map(|s| crate::shard::part_path(&dir, s));
     let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed)
         || part.as_ref().is_some_and(|p| same_run(p, &cfg.scene_hash, seed));
     let mut doc = manifest_json(cfg, frames, seed, opts.bag, &rig.caster, &engine);
     match (&part, opts.shard) {
-        (Some(path), Some(shard)) => crate::merge::write_part(path, doc, shard, block.clone())?,
+        (Some(path), Some(shard)) => crate::shard::write_part(path, doc, shard, block.clone())?,
         _ => write_run_files(&dir, &mut doc, cfg, frames)?,
     }
 

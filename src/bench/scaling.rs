@@ -10,7 +10,8 @@ use std::time::Instant;
 use glam::{DQuat, DVec3};
 
 use crate::accel::Accel;
-use crate::bench::{best_of, camera_rays, hdl64_rays, synthetic};
+use crate::bench::synthetic;
+use crate::bench::workload::{best_of, camera_rays, hdl64_rays};
 use crate::cast::{Backend, Caster, Layout, Query};
 use crate::config::{self, RunConfig};
 use crate::error::{Error, Result};

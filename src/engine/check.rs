@@ -5,7 +5,7 @@
 
 use std::sync::Mutex;
 
-use super::{gpu_group, run_twin, Buffer, Group, Pass};
+use super::pass::{gpu_group, run_twin, Buffer, Group, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::gpu::Gpu;

@@ -14,12 +14,15 @@
 //! point (`make_rays`) and its twin (`cpu::shaders::camera::make_rays`).
 
 mod check;
+mod pass;
 
-use std::sync::{Arc, Mutex, MutexGuard};
+use std::sync::{Arc, Mutex};
 
 use bytemuck::Zeroable;
 
 pub use check::{PassDiff, TwinCheck};
+use pass::{gpu_group, run_twin, whole, BufImp};
+pub use pass::{BindLayout, Buffer, CpuBinding, CpuShader, Group, Pass, Shader};
 
 use crate::cast::Caster;
 use crate::error::{Error, Result};
@@ -34,10 +37,6 @@ use crate::scene::{LumaTexture, Scene, SurfaceTexture};
 /// Most bytes one host binding may hold (bounds what one pass allocates).
 pub const HOST_BINDING_BYTES: u64 = 1 << 30;
 
-/// The Rust twin of a WGSL entry point: `n` invocations over the bindings of its group, in
-/// binding order (uniforms and read-only storage as [`CpuBinding::Read`]).
-pub type CpuShader = fn(n: u32, bindings: &mut [CpuBinding]);
-
 /// Where a frame's passes run.
 #[derive(Clone, Copy)]
 pub enum Engine<'g> {
@@ -47,109 +46,6 @@ pub enum Engine<'g> {
     Host,
     /// WGSL on the device, each dispatch checked against its twin.
     Checked(&'g Gpu, &'g TwinCheck),
-}
-
-/// A buffer of a pass group: device memory or host memory (4-byte aligned words).
-pub struct Buffer {
-    label: String,
-    size: u64,
-    imp: BufImp,
-}
-
-enum BufImp {
-    Gpu(wgpu::Buffer),
-    Host(Mutex<Vec<u32>>),
-}
-
-/// A compiled shader file (nothing on the host).
-pub struct Shader(Option<wgpu::ShaderModule>);
-
-/// The binding kinds of a group, and their device layout.
-pub struct BindLayout {
-    kinds: Vec<Binding>,
-    gpu: Option<wgpu::BindGroupLayout>,
-}
-
-/// Buffers bound to a layout for one frame.
-pub struct Group<'b> {
-    buffers: Vec<&'b Buffer>,
-    kinds: &'b [Binding],
-    gpu: Option<wgpu::BindGroup>,
-}
-
-/// A pass: its pipeline on the device, its twin on the host.
-pub struct Pass {
-    label: &'static str,
-    cpu: CpuShader,
-    gpu: Option<wgpu::ComputePipeline>,
-}
-
-/// One binding as a twin sees it.
-pub enum CpuBinding<'a> {
-    /// A uniform or read-only storage buffer.
-    Read(&'a [u8]),
-    /// A read-write storage buffer.
-    ReadWrite(&'a mut [u8]),
-}
-
-fn whole<T: bytemuck::Pod>(bytes: &[u8]) -> &[T] {
-    let size = std::mem::size_of::<T>();
-    bytemuck::cast_slice(&bytes[..bytes.len() / size * size])
-}
-
-impl<'a> CpuBinding<'a> {
-    /// The binding's bytes.
-    pub fn bytes(&self) -> &[u8] {
-        match self {
-            CpuBinding::Read(b) => b,
-            CpuBinding::ReadWrite(b) => b,
-        }
-    }
-
-    /// The binding as an array of `T` (as many whole elements as it holds).
-    pub fn slice<T: bytemuck::Pod>(&self) -> &[T] {
-        whole(self.bytes())
-    }
-
-    /// The binding as one `T` (a uniform struct).
-    pub fn uniform<T: bytemuck::Pod>(&self) -> T {
-        bytemuck::pod_read_unaligned(&self.bytes()[..std::mem::size_of::<T>()])
-    }
-
-    /// The read-write binding as a mutable array of `T`. Panics on a read-only binding: the
-    /// twin and its layout disagree, a programming error.
-    pub fn slice_mut<T: bytemuck::Pod>(&mut self) -> &mut [T] {
-        match self {
-            CpuBinding::ReadWrite(b) => {
-                let size = std::mem::size_of::<T>();
-                let n = b.len() / size * size;
-                bytemuck::cast_slice_mut(&mut b[..n])
-            }
-            CpuBinding::Read(_) => panic!("a twin wrote to a read-only binding"),
-        }
-    }
-}
-
-impl Buffer {
-    /// Bytes the buffer holds.
-    pub fn size(&self) -> u64 {
-        self.size
-    }
-
-    /// The device buffer (panics on a host buffer: engines never mix buffers).
-    pub fn device(&self) -> &wgpu::Buffer {
-        match &self.imp {
-            BufImp::Gpu(b) => b,
-            BufImp::Host(_) => panic!("host buffer {} used on the device", self.label),
-        }
-    }
-
-    fn host(&self) -> MutexGuard<'_, Vec<u32>> {
-        match &self.imp {
-            BufImp::Host(m) => m.lock().unwrap_or_else(|e| e.into_inner()),
-            BufImp::Gpu(_) => panic!("device buffer {} used on the host", self.label),
-        }
-    }
 }
 
 impl<'g> Engine<'g> {
@@ -356,10 +252,6 @@ impl<'g> Engine<'g> {
     }
 }
 
-fn gpu_group<'a>(group: &'a Group) -> &'a wgpu::BindGroup {
-    group.gpu.as_ref().expect("bind group on a device engine")
-}
-
 fn check_distinct(buffers: &[&Buffer]) -> Result<()> {
     for (i, a) in buffers.iter().enumerate() {
         if buffers[..i].iter().any(|b| std::ptr::eq(*a, *b)) {
@@ -390,23 +282,6 @@ fn host_dispatch(pass: &Pass, group: &Group, n: u32) -> Result<()> {
     let mut guards: Vec<_> = group.buffers.iter().map(|b| b.host()).collect();
     run_twin(pass, group, guards.iter_mut().map(|g| &mut g[..]), n);
     Ok(())
-}
-
-/// Calls the twin of `pass` with `words[i]` (host words holding buffer i of `group`) at
-/// binding i, read-only unless the layout says read-write.
-fn run_twin<'a>(pass: &Pass, group: &Group, words: impl Iterator<Item = &'a mut [u32]>, n: u32) {
-    let mut bindings: Vec<CpuBinding> = words
-        .zip(group.kinds)
-        .zip(&group.buffers)
-        .map(|((w, kind), b)| {
-            let bytes: &mut [u8] = &mut bytemuck::cast_slice_mut(w)[..b.size as usize];
-            match kind {
-                Binding::ReadWrite => CpuBinding::ReadWrite(bytes),
-                _ => CpuBinding::Read(bytes),
-            }
-        })
-        .collect();
-    (pass.cpu)(n, &mut bindings);
 }
 
 /// Per-scene buffers the sensor passes read: materials, the object of each triangle, and the

@@ -14,7 +14,8 @@ use exr::prelude::{
     ReadLayers, SmallVec, WritableImage,
 };
 
-use super::{atomic, ImageF32};
+use super::atomic;
+use super::image::ImageF32;
 use crate::error::{Error, Result};
 
 pub use exr::prelude::Compression;

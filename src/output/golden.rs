@@ -8,7 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{exr, png, ImageF32, ImageRgb8};
+use super::image::{ImageF32, ImageRgb8};
+use super::{exr, png};
 
 /// Environment variable that, set to `1`, makes [`check`] (re)write goldens instead of comparing.
 pub const UPDATE_ENV: &str = "RANGESIM_UPDATE_GOLDEN";

@@ -6,6 +6,7 @@
 pub mod atomic;
 pub mod exr;
 pub mod golden;
+pub mod image;
 pub mod manifest;
 pub mod plot;
 pub mod png;
@@ -14,41 +15,7 @@ pub mod pointcloud;
 use std::path::{Path, PathBuf};
 
 use crate::error::Result;
-
-/// A float image, row-major, `channels` interleaved values per pixel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ImageF32 {
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-    /// Values per pixel (1 or 3).
-    pub channels: u32,
-    /// `width × height × channels` values, row 0 first.
-    pub data: Vec<f32>,
-}
-
-/// A 16-bit image, row-major, single channel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ImageU16 {
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-    /// `width × height` values, row 0 first.
-    pub data: Vec<u16>,
-}
-
-/// An 8-bit RGB image (previews for people), row-major.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ImageRgb8 {
-    /// Width in pixels.
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-    /// `width × height × 3` bytes.
-    pub data: Vec<u8>,
-}
+pub use image::{ImageF32, ImageRgb8, ImageU16};
 
 /// What a sensor hands to the writer for one frame: a kind (the file-name suffix) and data.
 #[derive(Debug, Clone)]

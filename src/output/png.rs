@@ -9,8 +9,9 @@ use std::path::Path;
 
 use image::{DynamicImage, ImageFormat};
 
+use super::atomic;
+use super::image::{ImageF32, ImageRgb8, ImageU16};
 use super::plot::{self, Canvas, Mark, GLYPH_PX};
-use super::{atomic, ImageF32, ImageRgb8, ImageU16};
 use crate::error::{Error, Result};
 
 /// Colour of NaN pixels in previews.

@@ -19,8 +19,9 @@ use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 
 use crate::error::{Error, Result};
+use crate::scene::material::Material;
+use crate::scene::mesh::{is_usable_triangle, LoadedMesh};
 use crate::scene::texture::{decode_luminance, LumaTexture, SurfaceTexture, Wrap};
-use crate::scene::{is_usable_triangle, LoadedMesh, Material};
 
 /// Loads a `.gltf` or `.glb` file: every triangle of the default scene, node transforms applied.
 pub fn load(path: &Path) -> Result<LoadedMesh> {

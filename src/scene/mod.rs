@@ -7,6 +7,7 @@
 
 pub mod gltf;
 pub mod material;
+pub mod mesh;
 pub mod obj;
 pub mod texture;
 
@@ -15,26 +16,10 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec3};
 
 pub use material::{Material, MaterialOverride, TextureChoice};
+pub use mesh::{is_usable_triangle, LoadedMesh};
 pub use texture::{LumaTexture, SurfaceTexture, Wrap};
 
 use crate::error::{Error, Result};
-
-/// Triangles of one mesh file, in the file's own coordinates (node transforms applied).
-#[derive(Debug, Clone, Default)]
-pub struct LoadedMesh {
-    /// Triangle vertices, three per triangle, metres in the file's frame.
-    pub triangles: Vec<[Vec3; 3]>,
-    /// Index into `materials` for each triangle.
-    pub material: Vec<u32>,
-    /// Materials referenced by this file (a default one is added when primitives have none).
-    pub materials: Vec<Material>,
-    /// Base-colour texture coordinates of each triangle's corners: empty when no material of
-    /// the file has an image texture, else one entry per triangle (zeros where untextured).
-    pub uv: Vec<[[f32; 2]; 3]>,
-    /// Things skipped while loading (degenerate triangles, unsupported primitive modes, missing
-    /// textures…), each with a count: worth one warning each, not fatal.
-    pub warnings: Vec<String>,
-}
 
 /// Which axis of a mesh file points up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
@@ -171,9 +156,4 @@ pub fn assemble(
         scene.uv = Vec::new();
     }
     Ok((scene, warnings))
-}
-
-/// True when all three vertices are finite and the triangle has a non-zero area.
-pub fn is_usable_triangle(t: &[Vec3; 3]) -> bool {
-    t.iter().all(|v| v.is_finite()) && (t[1] - t[0]).cross(t[2] - t[0]).length_squared() > 0.0
 }

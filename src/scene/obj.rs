@@ -17,7 +17,8 @@ use std::path::Path;
 use glam::Vec3;
 
 use crate::error::{Error, Result};
-use crate::scene::{is_usable_triangle, LoadedMesh, Material};
+use crate::scene::material::Material;
+use crate::scene::mesh::{is_usable_triangle, LoadedMesh};
 
 /// Loads an `.obj` file (and its `mtllib`, if it can be read) as triangles.
 pub fn load(path: &Path) -> Result<LoadedMesh> {

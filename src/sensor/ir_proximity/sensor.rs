@@ -5,17 +5,17 @@
 use glam::DVec3;
 
 use super::casts::ReceiverCasts;
+use super::config::{fold_seed, IrProximityConfig};
+use super::curve::Curve;
+use super::layout::{GpuIrParams, GpuIrReading, GpuIrTransducer};
 use super::twin;
-use super::{fold_seed, IrProximityConfig};
 use crate::bag::{msgs, RangeSpec};
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
 use crate::output::Product;
 use crate::pose::Pose;
-use crate::sensor::ir_proximity::layout::{GpuIrParams, GpuIrReading, GpuIrTransducer};
-use crate::sensor::ir_proximity::Curve;
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 
 /// One transducer's reading of a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -225,5 +225,34 @@ impl Sensor for IrProximity {
             Product::Bytes { kind: "readings".into(), ext: "json".into(), bytes: json },
         ];
         Ok(Capture { products, messages: topics.messages })
+    }
+}
+
+impl SensorConfig for IrProximityConfig {
+    fn kind(&self) -> &'static str {
+        "ir_proximity"
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        serde_json::json!({
+            "preset": self.preset, "baseline_m": self.baseline_m,
+            "beam_half_angle_deg": self.beam_half_angle_deg, "rays": self.rays,
+            "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
+            "curve_m_v": self.curve().points, "no_return_v": self.no_return_v, "noise_v": self.noise_v,
+            "min_signal": self.min_signal, "period_s": self.period_s, "phase_s": self.phase_s,
+            "ring": self.transducers.ring, "transducers": self.transducers.count(),
+        })
+    }
+
+    fn outputs(&self) -> Vec<String> {
+        ["readings.csv", "readings.json"].iter().map(|s| s.to_string()).collect()
+    }
+
+    fn frames(&self, name: &str) -> Vec<(String, Pose)> {
+        self.transducers.frames(name)
+    }
+
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(IrProximity::new(engine, self.clone())?))
     }
 }

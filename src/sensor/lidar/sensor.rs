@@ -1,6 +1,10 @@
 //! The lidar's passes (WGSL or their twins) and per-frame capture: pose table, sub-rays, one cast per surface
 //! layer, echo accumulation, return formation, then images and point clouds.
 
+use super::config::PatternSpec;
+use super::config::{LidarConfig, Ranging, Returns};
+use super::layout::{GpuLidarOut, GpuLidarParams, GpuPoseSample};
+use super::pattern::Pattern;
 use super::twin;
 use crate::bag::{self, msgs};
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
@@ -11,10 +15,7 @@ use crate::output::plot::{Canvas, GLYPH_PX};
 use crate::output::pointcloud::{self, Point};
 use crate::output::{png, ImageF32, ImageRgb8, ImageU16, Product};
 use crate::rays::{Layout, Query};
-use crate::sensor::lidar::layout::{GpuLidarOut, GpuLidarParams, GpuPoseSample};
-use crate::sensor::lidar::PatternSpec;
-use crate::sensor::lidar::{LidarConfig, Pattern, Ranging, Returns};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 
 /// Pose samples over a scan (motion distortion is interpolated between them).
 const POSE_SAMPLES: usize = 1025;
@@ -363,6 +364,61 @@ impl Lidar {
 impl std::fmt::Debug for Lidar {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Lidar").field("cfg", &self.cfg).finish_non_exhaustive()
+    }
+}
+
+impl SensorConfig for LidarConfig {
+    fn kind(&self) -> &'static str {
+        "lidar"
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        let p = self.build_pattern();
+        let pattern = match &self.pattern {
+            PatternSpec::Planar { fov_deg, step_deg } => {
+                serde_json::json!({"type": "planar", "fov_deg": fov_deg, "step_deg": step_deg})
+            }
+            PatternSpec::Rotating { elevations_deg, offsets_s, step_deg } => serde_json::json!({
+                "type": "rotating", "elevations_deg": elevations_deg, "firing_offsets_s": offsets_s, "step_deg": step_deg}),
+            PatternSpec::Custom { path, .. } => serde_json::json!({"type": "custom", "file": path}),
+        };
+        serde_json::json!({
+            "preset": self.preset, "pattern": pattern, "beams": p.beams.len(), "rings": p.rings,
+            "columns": p.columns, "ring_elevations_deg": p.ring_elevations_deg, "scan_duration_s": p.duration_s,
+            "rate_hz": self.rate_hz, "ranging": self.ranging, "returns": self.returns,
+            "modulation_hz": (self.ranging == Ranging::Phase).then_some(self.modulation_hz),
+            "modulation2_hz": if self.ranging == Ranging::Phase { self.modulation2_hz } else { None },
+            "ambiguity_range_m": (self.ranging == Ranging::Phase).then(|| crate::sensor::shared::physics::SPEED_OF_LIGHT / (2.0 * self.modulation_hz)),
+            "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
+            "range_resolution_m": self.range_resolution_m, "range_noise_m": self.range_noise_m,
+            "min_separation_m": self.min_separation_m, "phase_noise_rad": self.phase_noise_rad,
+            "divergence_mrad": self.divergence_mrad, "subrays": self.subrays, "layers": self.layers,
+            "detection_threshold": self.threshold(), "extinction_per_m": self.extinction_per_m,
+            "frame": "sensor body (x forward, y left, z up) at each point's firing time",
+        })
+    }
+
+    fn outputs(&self) -> Vec<String> {
+        let mut v: Vec<String> = ["range.exr", "range.png", "intensity.exr", "intensity.png", ".ply", ".pcd", ".bin"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        if self.returns == Returns::Dual && self.ranging == Ranging::Pulsed {
+            v.push("range2.exr".into());
+            v.push("intensity2.exr".into());
+        }
+        v
+    }
+
+    fn files(&self) -> Vec<std::path::PathBuf> {
+        match &self.pattern {
+            PatternSpec::Custom { path, .. } => vec![path.clone()],
+            _ => Vec::new(),
+        }
+    }
+
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(Lidar::new(engine, self.clone())?))
     }
 }
 

@@ -4,6 +4,8 @@
 
 use glam::{DVec3, Vec3A};
 
+use super::config::{Beam, Firing, SonarConfig};
+use super::layout::{GpuSonarParams, GpuTransducer};
 use super::twin;
 use crate::bag::msgs;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
@@ -14,9 +16,7 @@ use crate::output::plot::{self, Canvas, Entry, Mark, GLYPH_PX};
 use crate::output::{png, ImageF32, Product};
 use crate::pose::Pose;
 use crate::rays::{Layout, Query};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor};
-use crate::sensor::sonar::layout::{GpuSonarParams, GpuTransducer};
-use crate::sensor::sonar::{Beam, Firing, SonarConfig};
+use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 
 /// Envelope units per threshold (`ENVELOPE_SCALE` in `shaders/sonar.wgsl`).
 const ENVELOPE_SCALE: f64 = 1024.0;
@@ -561,6 +561,49 @@ impl Sensor for Sonar {
             Product::PngRgb { kind: "polar".into(), image: plot },
         ];
         Ok(Capture { products, messages: topics.messages })
+    }
+}
+
+impl SensorConfig for SonarConfig {
+    fn kind(&self) -> &'static str {
+        "sonar"
+    }
+
+    fn describe(&self) -> serde_json::Value {
+        serde_json::json!({
+            "preset": self.preset, "frequency_hz": self.frequency_hz, "beam": self.beam,
+            "radius_m": self.radius_m, "ka": self.ka(), "half_angle_deg": self.half_angle_deg,
+            "max_angle_deg": self.max_angle().to_degrees(), "temperature_c": self.temperature_c,
+            "speed_of_sound_m_s": self.speed(), "dead_zone_m": self.dead_zone_m,
+            "max_range_m": self.max_range_m, "resolution_m": self.resolution_m, "rays": self.rays,
+            "max_bounces": self.max_bounces, "threshold": self.threshold(),
+            "absorption_db_per_m": self.absorption_db_per_m, "average3": self.average3,
+            "ring": self.transducers.ring, "transducers": self.count(), "firing": self.firing, "groups": self.groups,
+            "group_delay_s": self.group_delay_s,
+        })
+    }
+
+    fn outputs(&self) -> Vec<String> {
+        ["ranges.json", "ranges.csv", "range.exr", "echo.exr", "echo.png", "polar.png"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    fn history_frames(&self) -> u32 {
+        if self.average3 {
+            2
+        } else {
+            0
+        }
+    }
+
+    fn frames(&self, name: &str) -> Vec<(String, crate::pose::Pose)> {
+        self.transducers.frames(name)
+    }
+
+    fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
+        Ok(Box::new(Sonar::new(engine, self.clone())?))
     }
 }
 

@@ -3,8 +3,12 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use super::SHADOW;
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::gpu::shaders::{self, Include, ShaderSource};
+
+/// Visibility toward a projector (`shadow_ray_to`), twin `twin::shadow_ray_to`.
+pub const SHADOW: Include = Include { name: "shadow.wgsl", text: include_str!("shadow.wgsl") };
+/// A projected dot pattern (`sample_pattern`), twin `twin::sample_pattern`.
+pub const PATTERN: Include = Include { name: "pattern.wgsl", text: include_str!("pattern.wgsl") };
 
 /// The shader of the projector's passes.
 pub const SHADER: ShaderSource = ShaderSource {

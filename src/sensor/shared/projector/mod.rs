@@ -24,7 +24,7 @@ pub mod twin;
 
 use glam::Vec3;
 
-use crate::gpu::shaders::Include;
+pub use layout::{PATTERN, SHADOW};
 
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::engine::{BindLayout, Buffer, Engine, Group, Pass};
@@ -195,8 +195,3 @@ pub fn dot_pattern(width: u32, height: u32, density: f64, dot_size_px: f64, seed
     }
     p
 }
-
-/// Visibility toward a projector (`shadow_ray_to`), twin [`twin::shadow_ray_to`].
-pub const SHADOW: Include = Include { name: "shadow.wgsl", text: include_str!("shadow.wgsl") };
-/// A projected dot pattern (`sample_pattern`), twin [`twin::sample_pattern`].
-pub const PATTERN: Include = Include { name: "pattern.wgsl", text: include_str!("pattern.wgsl") };

@@ -1,0 +1,52 @@
+//! The benchmark's workloads and its timer: the camera and HDL-64E ray sets every cast figure
+//! is measured on, and the best-of timing.
+
+use std::time::Instant;
+
+use glam::DVec3;
+
+use crate::error::Result;
+use crate::layout::GpuRay;
+use crate::pose::Pose;
+
+/// Rays of a distortion-free 640×480, 90° camera at `pose` (optical frame → world).
+pub fn camera_rays(pose: &Pose, width: u32, height: u32, hfov_deg: f64) -> Vec<GpuRay> {
+    let f = width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
+    let o = pose.translation.as_vec3().into();
+    (0..height)
+        .flat_map(|y| (0..width).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let xo = (x as f64 + 0.5 - width as f64 / 2.0) / f;
+            let yo = (y as f64 + 0.5 - height as f64 / 2.0) / f;
+            let d = pose.rotation * DVec3::new(1.0, -xo, -yo).normalize();
+            GpuRay::new(o, d.as_vec3().into(), 0.0, f32::INFINITY)
+        })
+        .collect()
+}
+
+/// Rays of an HDL-64E-like scan at `origin`: 64 lasers from +2° to −24.9° elevation, 2048
+/// azimuth steps over 360°, 120 m.
+pub fn hdl64_rays(origin: DVec3) -> Vec<GpuRay> {
+    let o = origin.as_vec3().into();
+    (0..2048)
+        .flat_map(|a| (0..64).map(move |l| (a, l)))
+        .map(|(a, l)| {
+            let az = a as f64 / 2048.0 * std::f64::consts::TAU;
+            let el = (2.0 - 26.9 * l as f64 / 63.0).to_radians();
+            let d = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+            GpuRay::new(o, d.as_vec3().into(), 0.0, 120.0)
+        })
+        .collect()
+}
+
+/// Best of `repeat` timings of `f`, after one warm-up call; returns (seconds, last result).
+pub fn best_of<T>(repeat: u32, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
+    let mut out = f()?;
+    let mut best = f64::INFINITY;
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        out = f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok((best, out))
+}

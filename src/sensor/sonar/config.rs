@@ -1,0 +1,366 @@
+//! The sonar's configuration: its keys, presets and their checks.
+use serde::Deserialize;
+
+use crate::error::Result;
+use crate::keys::Ctx;
+use crate::sensor::shared::transducers::{Ring, Transducers};
+
+/// Bessel function J1 (Abramowitz & Stegun 9.4.4, 9.4.6; |error| < 1e-7) in f64, for the
+/// host's beam set-up (energy normalisation, lobe limits). The f32 one the passes use is
+/// `bessel_j1` in `shaders/sonar.wgsl` and its twin `cpu::shaders::sonar::bessel_j1`.
+pub fn bessel_j1(x: f64) -> f64 {
+    let ax = x.abs();
+    if ax <= 3.0 {
+        let y = (x / 3.0) * (x / 3.0);
+        return x
+            * (0.5
+                + y * (-0.56249985
+                    + y * (0.21093573 + y * (-0.03954289 + y * (0.00443319 + y * (-0.00031761 + y * 0.00001109))))));
+    }
+    let y = 3.0 / ax;
+    let f1 = 0.79788456
+        + y * (0.00000156
+            + y * (0.01659667 + y * (0.00017105 + y * (-0.00249511 + y * (0.00113653 - y * 0.00020033)))));
+    let t1 = ax - 2.35619449
+        + y * (0.12499612
+            + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
+    x.signum() * f1 * t1.cos() / ax.sqrt()
+}
+
+/// Beam pattern model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Beam {
+    /// Circular piston: D(θ) = 2·J1(ka·sin θ)/(ka·sin θ).
+    Piston,
+    /// A cos² main lobe reaching 0 at the half-angle, no side lobes.
+    Lobe,
+}
+
+/// Firing schedule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Firing {
+    /// All transducers at once.
+    Simultaneous,
+    /// Transducer i fires at (i mod groups)·group_delay_s.
+    Groups,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SonarKeys {
+    preset: Option<String>,
+    frequency_hz: Option<f64>,
+    beam: Option<Beam>,
+    radius_m: Option<f64>,
+    half_angle_deg: Option<f64>,
+    temperature_c: Option<f64>,
+    blanking_s: Option<f64>,
+    dead_zone_m: Option<f64>,
+    max_range_m: Option<f64>,
+    resolution_m: Option<f64>,
+    rays: Option<u32>,
+    max_bounces: Option<u32>,
+    threshold: Option<f64>,
+    absorption_db_per_m: Option<f64>,
+    average3: Option<bool>,
+    ring: Option<Ring>,
+    array: Option<Vec<toml::Table>>,
+    firing: Option<Firing>,
+    groups: Option<u32>,
+    group_delay_s: Option<f64>,
+}
+
+/// Validated sonar parameters (see the module doc).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SonarConfig {
+    /// Preset name.
+    pub preset: String,
+    /// Carrier frequency, Hz.
+    pub frequency_hz: f64,
+    /// Beam model.
+    pub beam: Beam,
+    /// Piston radius, m.
+    pub radius_m: f64,
+    /// Lobe half-angle, °.
+    pub half_angle_deg: f64,
+    /// Air temperature, °C.
+    pub temperature_c: f64,
+    /// Dead zone, m.
+    pub dead_zone_m: f64,
+    /// Maximum range, m.
+    pub max_range_m: f64,
+    /// Bin width, m.
+    pub resolution_m: f64,
+    /// Rays per emitter.
+    pub rays: u32,
+    /// Surfaces per ray.
+    pub max_bounces: u32,
+    /// Threshold override.
+    pub threshold: Option<f64>,
+    /// Air absorption, dB/m.
+    pub absorption_db_per_m: f64,
+    /// Three-reading average.
+    pub average3: bool,
+    /// A single transducer at the mount, a ring or an array (x = acoustic axis).
+    pub transducers: Transducers,
+    /// Firing schedule.
+    pub firing: Firing,
+    /// Groups.
+    pub groups: u32,
+    /// Delay between groups, s.
+    pub group_delay_s: f64,
+}
+
+impl SonarConfig {
+    /// Polaroid 6500 with its 600-series electrostatic transducer: 49.4 kHz, 0.15–10.7 m,
+    /// 2.38 ms blanking (0.41 m at 343 m/s), 38.4 mm piston (first null 12.7°).
+    pub fn polaroid6500() -> SonarConfig {
+        SonarConfig {
+            preset: "polaroid6500".into(),
+            frequency_hz: 49_400.0,
+            beam: Beam::Piston,
+            radius_m: 0.0192,
+            half_angle_deg: 12.7,
+            temperature_c: 20.0,
+            dead_zone_m: speed_of_sound(20.0) * 2.38e-3 / 2.0,
+            max_range_m: 10.7,
+            resolution_m: 0.01,
+            rays: 4096,
+            max_bounces: 3,
+            threshold: None,
+            absorption_db_per_m: 1.6,
+            average3: false,
+            transducers: Transducers::default(),
+            firing: Firing::Simultaneous,
+            groups: 1,
+            group_delay_s: 0.05,
+        }
+    }
+
+    /// MaxBotix LV-MaxSonar-EZ0 (MB1000)-like: 42 kHz, a wide main lobe (35° half-angle),
+    /// 0.15–6.45 m, 1 inch resolution.
+    pub fn maxbotix_mb1000() -> SonarConfig {
+        SonarConfig {
+            preset: "maxbotix_mb1000".into(),
+            frequency_hz: 42_000.0,
+            beam: Beam::Lobe,
+            half_angle_deg: 35.0,
+            dead_zone_m: 0.15,
+            max_range_m: 6.45,
+            resolution_m: 0.0254,
+            absorption_db_per_m: 1.6 * 42.0 / 49.4,
+            ..Self::polaroid6500()
+        }
+    }
+
+    /// A generic 40 kHz transducer: 30° half-angle lobe, 0.3–5 m, 1 cm.
+    pub fn generic() -> SonarConfig {
+        SonarConfig {
+            preset: "generic".into(),
+            frequency_hz: 40_000.0,
+            beam: Beam::Lobe,
+            half_angle_deg: 30.0,
+            dead_zone_m: 0.3,
+            max_range_m: 5.0,
+            absorption_db_per_m: 1.6 * 40.0 / 49.4,
+            ..Self::polaroid6500()
+        }
+    }
+
+    /// Speed of sound, m/s.
+    pub fn speed(&self) -> f64 {
+        speed_of_sound(self.temperature_c)
+    }
+
+    /// Wavenumber × piston radius.
+    pub fn ka(&self) -> f64 {
+        std::f64::consts::TAU * self.frequency_hz / self.speed() * self.radius_m
+    }
+
+    /// Full width of the main lobe, rad: between a piston's first nulls (ka sin θ = 3.8317, the
+    /// first zero of J1), or twice a lobe's half-angle.
+    pub fn main_lobe_rad(&self) -> f64 {
+        match self.beam {
+            Beam::Piston => 2.0 * (3.831706 / self.ka()).min(1.0).asin(),
+            Beam::Lobe => 2.0 * self.half_angle_deg.to_radians(),
+        }
+    }
+
+    /// Largest off-axis angle sampled, rad: the third null of a piston (side lobes included),
+    /// the half-angle of a lobe.
+    pub fn max_angle(&self) -> f64 {
+        match self.beam {
+            Beam::Piston => (10.1735 / self.ka()).min(1.0).asin(),
+            Beam::Lobe => self.half_angle_deg.to_radians(),
+        }
+    }
+
+    /// Pressure directivity D(θ). CPU twin of `directivity` in `shaders/sonar.wgsl`.
+    pub fn directivity(&self, theta: f64) -> f64 {
+        if theta > self.max_angle() {
+            return 0.0;
+        }
+        match self.beam {
+            Beam::Lobe => {
+                let h = self.half_angle_deg.to_radians();
+                if theta >= h {
+                    0.0
+                } else {
+                    (0.5 * std::f64::consts::PI * theta / h).cos().powi(2)
+                }
+            }
+            Beam::Piston => {
+                let x = self.ka() * theta.sin();
+                if x.abs() < 1e-4 {
+                    1.0
+                } else {
+                    2.0 * bessel_j1(x) / x
+                }
+            }
+        }
+    }
+
+    /// The detection threshold in force.
+    pub fn threshold(&self) -> f64 {
+        self.threshold.unwrap_or_else(|| {
+            let l = 2.0 * self.max_range_m;
+            0.05 * 10f64.powf(-0.1 * self.absorption_db_per_m * l) / (l * l)
+        })
+    }
+
+    /// Transducers.
+    pub fn count(&self) -> u32 {
+        self.transducers.count()
+    }
+
+    /// Transducer poses in the sensor frame (see [`Transducers::local_poses`]).
+    pub fn local_poses(&self) -> Vec<crate::pose::Pose> {
+        self.transducers.local_poses()
+    }
+
+    /// Parses and validates the sonar keys of a `[[sensor]]` table.
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<SonarConfig> {
+        let k: SonarKeys = ctx.parse(toml::Value::Table(table))?;
+        let mut c = match k.preset.as_deref() {
+            None | Some("polaroid6500") => Self::polaroid6500(),
+            Some("maxbotix_mb1000") => Self::maxbotix_mb1000(),
+            Some("generic") => Self::generic(),
+            Some(p) => {
+                return Err(ctx
+                    .err("preset", format!("unknown preset {p:?}; expected polaroid6500, maxbotix_mb1000 or generic")))
+            }
+        };
+        if let Some(f) = k.frequency_hz {
+            ctx.range("frequency_hz", f, 1000.0, 1e6)?;
+            if k.absorption_db_per_m.is_none() {
+                c.absorption_db_per_m = 1.6 * f / 49_400.0;
+            }
+            c.frequency_hz = f;
+        }
+        c.beam = k.beam.unwrap_or(c.beam);
+        ctx.set(&mut c.radius_m, k.radius_m, "radius_m", 1e-4, 0.5)?;
+        ctx.set(&mut c.half_angle_deg, k.half_angle_deg, "half_angle_deg", 1.0, 90.0)?;
+        ctx.set(&mut c.temperature_c, k.temperature_c, "temperature_c", -50.0, 60.0)?;
+        match (k.blanking_s, k.dead_zone_m) {
+            (Some(_), Some(_)) => return Err(ctx.err("dead_zone_m", "give `blanking_s` or `dead_zone_m`, not both")),
+            (Some(b), None) => {
+                ctx.range("blanking_s", b, 0.0, 1.0)?;
+                c.dead_zone_m = c.speed() * b / 2.0;
+            }
+            (None, d) => ctx.set(&mut c.dead_zone_m, d, "dead_zone_m", 0.0, 100.0)?,
+        }
+        ctx.set(&mut c.max_range_m, k.max_range_m, "max_range_m", 0.01, 100.0)?;
+        if c.max_range_m <= c.dead_zone_m {
+            return Err(ctx.err(
+                "max_range_m",
+                format!("{} must be beyond the dead zone ({:.3} m)", c.max_range_m, c.dead_zone_m),
+            ));
+        }
+        ctx.set(&mut c.resolution_m, k.resolution_m, "resolution_m", 1e-4, 1.0)?;
+        if c.max_range_m / c.resolution_m > 65_536.0 {
+            return Err(ctx.err("resolution_m", "more than 65 536 bins up to max_range_m"));
+        }
+        ctx.set(&mut c.rays, k.rays, "rays", 1.0, 65_536.0)?;
+        ctx.set(&mut c.max_bounces, k.max_bounces, "max_bounces", 1.0, 8.0)?;
+        if let Some(t) = k.threshold {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(ctx.err("threshold", format!("{t} must be finite and > 0")));
+            }
+            c.threshold = Some(t);
+        }
+        ctx.set(&mut c.absorption_db_per_m, k.absorption_db_per_m, "absorption_db_per_m", 0.0, 100.0)?;
+        c.average3 = k.average3.unwrap_or(false);
+        c.transducers = Transducers::parse(k.ring, k.array, ctx)?;
+        c.firing = k.firing.unwrap_or(Firing::Simultaneous);
+        c.groups = match (c.firing, k.groups) {
+            (Firing::Simultaneous, Some(_)) => return Err(ctx.err("groups", "applies to firing = \"groups\" only")),
+            (Firing::Simultaneous, None) => 1,
+            (Firing::Groups, g) => {
+                let g = g.unwrap_or(c.count());
+                ctx.range("groups", g as f64, 1.0, c.count() as f64)?;
+                g
+            }
+        };
+        ctx.set(&mut c.group_delay_s, k.group_delay_s, "group_delay_s", 0.0, 10.0)?;
+        if c.count() as u64 * c.rays as u64 > 1 << 22 {
+            return Err(ctx.err(
+                "rays",
+                format!("{} transducers × {} rays is more than 4 194 304 rays per ping", c.count(), c.rays),
+            ));
+        }
+        Ok(c)
+    }
+}
+
+/// Speed of sound in air at `t_c` °C: c = 331.3 + 0.606·T m/s.
+pub fn speed_of_sound(t_c: f64) -> f64 {
+    331.3 + 0.606 * t_c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// J1 against tabulated values: J1(1) = 0.4400506, J1(3.8317060) = 0 (first zero of J1),
+    /// J1(5) = −0.3275791, J1(10) = 0.0434727.
+    /// The Polaroid 6500 transducer's first null is at 12.7° (its preset's doc): a main lobe
+    /// 25.4° wide.
+    #[test]
+    fn polaroid_main_lobe() {
+        let w = SonarConfig::polaroid6500().main_lobe_rad().to_degrees();
+        assert!((w - 25.4).abs() < 0.2, "{w}");
+    }
+
+    #[test]
+    fn bessel_table() {
+        for (x, want) in [(1.0, 0.4400506), (3.831706, 0.0), (5.0, -0.3275791), (10.0, 0.0434727), (-1.0, -0.4400506)] {
+            assert!((bessel_j1(x) - want).abs() < 2e-7, "J1({x}) = {} vs {want}", bessel_j1(x));
+        }
+    }
+
+    /// Piston directivity: D(0) = 1; the first null where ka·sin θ = 3.8317; the first side
+    /// lobe at ka·sin θ = 5.1356 with |D| = 0.1323 (−17.6 dB).
+    #[test]
+    fn piston_directivity() {
+        let c = SonarConfig::polaroid6500();
+        let ka = c.ka();
+        // k = 2π·49 400 / 343.42 = 903.8 rad/m, a = 19.2 mm → ka = 17.35.
+        assert!((ka - 17.353).abs() < 0.01, "ka {ka}");
+        assert!((c.directivity(0.0) - 1.0).abs() < 1e-12);
+        let null = (3.8317 / ka).asin();
+        assert!(c.directivity(null).abs() < 1e-4, "D(first null) = {}", c.directivity(null));
+        assert!((null.to_degrees() - 12.75).abs() < 0.05);
+        let lobe = c.directivity((5.1356 / ka).asin());
+        assert!((lobe + 0.1323).abs() < 1e-3, "first side lobe {lobe}");
+        assert_eq!(c.directivity(c.max_angle() + 0.01), 0.0);
+    }
+
+    /// c = 331.3 + 0.606·20 = 343.42 m/s; 2.38 ms of blanking is a 0.409 m dead zone.
+    #[test]
+    fn sound_speed_and_dead_zone() {
+        assert!((speed_of_sound(20.0) - 343.42).abs() < 1e-9);
+        assert!((SonarConfig::polaroid6500().dead_zone_m - 0.40867).abs() < 1e-4);
+    }
+}
