@@ -9,6 +9,7 @@ use crate::cast::Caster;
 use crate::engine::{Engine, SceneBuffers};
 use crate::error::Result;
 use crate::gpu::shaders::ShaderSource;
+use crate::keys::table::KeyTable;
 use crate::keys::Ctx;
 use crate::output::{Product, Series};
 use crate::pose::{Pose, Trajectory};
@@ -116,6 +117,8 @@ pub struct Kind {
     pub name: &'static str,
     /// Parses the kind-specific keys of a `[[sensor]]` table.
     pub parse: fn(toml::Table, &Ctx) -> Result<Box<dyn SensorConfig>>,
+    /// Its keys (after the `name`, `kind` and mount keys every sensor has).
+    pub keys: &'static KeyTable,
     /// The shaders of its passes (the shared ones it uses included).
     pub shaders: &'static [&'static ShaderSource],
 }

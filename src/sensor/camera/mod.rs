@@ -7,15 +7,21 @@
 //! are at +0.5. Invalid values follow REP 118: NaN = no return, +inf = beyond `max_range_m`,
 //! −inf = nearer than `min_range_m`.
 //!
-//! | key | unit | default | allowed |
-//! |---|---|---|---|
-//! | `width`, `height` | px | 640, 480 | 1..16384 each, ≤ 33 554 432 pixels |
-//! | `hfov_deg` | ° | 90 | 0 < hfov < 180 (not with `fx`) |
-//! | `fx`, `fy` | px | from `hfov_deg`; `fy` = `fx` | > 0 |
-//! | `cx`, `cy` | px | width/2, height/2 | finite |
-//! | `k1`, `k2`, `p1`, `p2` | – | 0 | finite, \|k\| ≤ 10 (Brown–Conrady, OpenCV convention) |
-//! | `min_range_m` | m | 0 | ≥ 0 |
-//! | `max_range_m` | m | 100 | > `min_range_m` |
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `width` | px | 640 | integer 1..16384 | image width; width × height ≤ 33 554 432 |
+//! | `height` | px | 480 | integer 1..16384 | image height |
+//! | `hfov_deg` | ° | 90 | 0 < v < 180 | horizontal field of view (not with `fx`) |
+//! | `fx` | px | from `hfov_deg` | 0.001 ≤ v ≤ 1e7 | horizontal focal length (not with `hfov_deg`) |
+//! | `fy` | px | `fx` | 0.001 ≤ v ≤ 1e7 | vertical focal length |
+//! | `cx` | px | width / 2 | -1e7 ≤ v ≤ 1e7 | principal point, x (pixel centres at +0.5) |
+//! | `cy` | px | height / 2 | -1e7 ≤ v ≤ 1e7 | principal point, y |
+//! | `k1` | – | 0 | -10 ≤ v ≤ 10 | radial distortion k1 (Brown–Conrady, OpenCV convention) |
+//! | `k2` | – | 0 | -10 ≤ v ≤ 10 | radial distortion k2 |
+//! | `p1` | – | 0 | -10 ≤ v ≤ 10 | tangential distortion p1 |
+//! | `p2` | – | 0 | -10 ≤ v ≤ 10 | tangential distortion p2 |
+//! | `min_range_m` | m | 0 | 0 ≤ v ≤ 1000000 | nearer hits read −inf |
+//! | `max_range_m` | m | 100 | v > 0 | farther hits read +inf; > `min_range_m` |
 //!
 //! Intensity is albedo·|cos θ|·(1 m / r)²: a white, untextured Lambertian wall facing the
 //! camera at 1 m is 1. The albedo is ρ·tex (`shaders/shared/texture.wgsl`): the material's
@@ -30,12 +36,11 @@
 pub mod layout;
 pub mod twin;
 
-use serde::Deserialize;
-
 use crate::bag;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
+use crate::keys::table::{between, greater, int, key_table, num};
 use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};
 use crate::output::{png, ImageF32, ImageU16, Product};
@@ -47,22 +52,23 @@ use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 /// Most pixels of one camera image.
 pub const MAX_PIXELS: u64 = 1 << 25;
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct CameraKeys {
-    width: Option<u32>,
-    height: Option<u32>,
-    hfov_deg: Option<f64>,
-    fx: Option<f64>,
-    fy: Option<f64>,
-    cx: Option<f64>,
-    cy: Option<f64>,
-    k1: Option<f64>,
-    k2: Option<f64>,
-    p1: Option<f64>,
-    p2: Option<f64>,
-    min_range_m: Option<f64>,
-    max_range_m: Option<f64>,
+key_table! {
+    /// The camera's keys (`kind = "camera"`).
+    pub struct CameraKeys("camera") {
+        width: u32, "px", "640", int(1, 16384), "image width; width × height ≤ 33 554 432";
+        height: u32, "px", "480", int(1, 16384), "image height";
+        hfov_deg: f64, "°", "90", between(0.0, 180.0), "horizontal field of view (not with `fx`)";
+        fx: f64, "px", "from `hfov_deg`", num(1e-3, 1e7), "horizontal focal length (not with `hfov_deg`)";
+        fy: f64, "px", "`fx`", num(1e-3, 1e7), "vertical focal length";
+        cx: f64, "px", "width / 2", num(-1e7, 1e7), "principal point, x (pixel centres at +0.5)";
+        cy: f64, "px", "height / 2", num(-1e7, 1e7), "principal point, y";
+        k1: f64, "–", "0", num(-10.0, 10.0), "radial distortion k1 (Brown–Conrady, OpenCV convention)";
+        k2: f64, "–", "0", num(-10.0, 10.0), "radial distortion k2";
+        p1: f64, "–", "0", num(-10.0, 10.0), "tangential distortion p1";
+        p2: f64, "–", "0", num(-10.0, 10.0), "tangential distortion p2";
+        min_range_m: f64, "m", "0", num(0.0, 1e6), "nearer hits read −inf";
+        max_range_m: f64, "m", "100", greater(0.0), "farther hits read +inf; > `min_range_m`";
+    }
 }
 
 /// Validated pinhole camera parameters.
@@ -113,51 +119,31 @@ impl CameraConfig {
 
     /// Parses and validates the camera keys of a `[[sensor]]` table.
     pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<CameraConfig> {
-        let k: CameraKeys = ctx.parse(toml::Value::Table(table))?;
+        let k = CameraKeys::read(table, ctx)?;
         let width = k.width.unwrap_or(640);
         let height = k.height.unwrap_or(480);
-        ctx.range("width", width as f64, 1.0, 16384.0)?;
-        ctx.range("height", height as f64, 1.0, 16384.0)?;
         if width as u64 * height as u64 > MAX_PIXELS {
             return Err(ctx.err("width", format!("{width}×{height} is more than {MAX_PIXELS} pixels")));
         }
         let mut c = match (k.hfov_deg, k.fx) {
             (Some(_), Some(_)) => return Err(ctx.err("fx", "give `hfov_deg` or `fx`, not both")),
             (None, Some(fx)) => {
-                ctx.range("fx", fx, 1e-3, 1e7)?;
                 let mut c = CameraConfig::from_hfov(width, height, 90.0);
                 c.fx = fx;
                 c.fy = fx;
                 c
             }
-            (h, None) => {
-                let h = h.unwrap_or(90.0);
-                if !(h > 0.0 && h < 180.0) {
-                    return Err(ctx.err("hfov_deg", format!("{h} is out of range: allowed 0 < hfov_deg < 180")));
-                }
-                CameraConfig::from_hfov(width, height, h)
-            }
+            (h, None) => CameraConfig::from_hfov(width, height, h.unwrap_or(90.0)),
         };
-        if let Some(fy) = k.fy {
-            ctx.range("fy", fy, 1e-3, 1e7)?;
-            c.fy = fy;
-        }
-        for (key, v, dst) in [("cx", k.cx, &mut c.cx), ("cy", k.cy, &mut c.cy)] {
-            if let Some(v) = v {
-                ctx.range(key, v, -1e7, 1e7)?;
-                *dst = v;
-            }
-        }
-        for (i, (key, v)) in [("k1", k.k1), ("k2", k.k2), ("p1", k.p1), ("p2", k.p2)].into_iter().enumerate() {
-            if let Some(v) = v {
-                ctx.range(key, v, -10.0, 10.0)?;
-                c.distortion[i] = v;
-            }
+        c.fy = k.fy.unwrap_or(c.fy);
+        c.cx = k.cx.unwrap_or(c.cx);
+        c.cy = k.cy.unwrap_or(c.cy);
+        for (i, v) in [k.k1, k.k2, k.p1, k.p2].into_iter().enumerate() {
+            c.distortion[i] = v.unwrap_or(c.distortion[i]);
         }
         c.min_range_m = k.min_range_m.unwrap_or(0.0);
-        ctx.range("min_range_m", c.min_range_m, 0.0, 1e6)?;
         c.max_range_m = k.max_range_m.unwrap_or(100.0);
-        if !(c.max_range_m.is_finite() && c.max_range_m > c.min_range_m) {
+        if c.max_range_m <= c.min_range_m {
             return Err(ctx.err(
                 "max_range_m",
                 format!("{} must be finite and > min_range_m ({})", c.max_range_m, c.min_range_m),
@@ -388,5 +374,6 @@ impl Sensor for Camera {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "camera",
     parse: |table, ctx| Ok(Box::new(CameraConfig::parse(table, ctx)?)),
+    keys: &CameraKeys::TABLE,
     shaders: &[&layout::SHADER],
 };

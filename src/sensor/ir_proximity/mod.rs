@@ -99,5 +99,6 @@ pub use sensor::{IrProximity, Reading};
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "ir_proximity",
     parse: |table, ctx| Ok(Box::new(IrProximityConfig::parse(table, ctx)?)),
+    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
     shaders: &[&layout::SHADER],
 };

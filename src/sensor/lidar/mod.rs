@@ -55,5 +55,6 @@ pub use sensor::{Lidar, Scan};
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "lidar",
     parse: |table, ctx| Ok(Box::new(LidarConfig::parse(table, ctx)?)),
+    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
     shaders: &[&layout::SHADER],
 };

@@ -425,5 +425,6 @@ mod tests {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "light_striper",
     parse: |table, ctx| Ok(Box::new(LightStriperConfig::parse(table, ctx)?)),
+    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
     shaders: &[&layout::SHADER, &crate::sensor::shared::projector::layout::SHADER],
 };

@@ -730,5 +730,6 @@ mod tests {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "odometry",
     parse: |table, ctx| Ok(Box::new(OdometryConfig::parse(table, ctx)?)),
+    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
     shaders: &[],
 };

@@ -50,5 +50,6 @@ pub use ping::{Ping, Sonar};
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "sonar",
     parse: |table, ctx| Ok(Box::new(SonarConfig::parse(table, ctx)?)),
+    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
     shaders: &[&layout::SHADER],
 };

@@ -326,6 +326,7 @@ impl Sensor for Stereo {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "stereo",
     parse: |table, ctx| Ok(Box::new(StereoConfig::parse(table, ctx)?)),
+    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
     shaders: &[
         &layout::SHADER,
         &crate::sensor::shared::projector::layout::SHADER,

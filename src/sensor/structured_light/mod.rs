@@ -465,6 +465,7 @@ impl Sensor for StructuredLight {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "structured_light",
     parse: |table, ctx| Ok(Box::new(StructuredLightConfig::parse(table, ctx)?)),
+    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
     shaders: &[
         &layout::SHADER,
         &crate::sensor::shared::projector::layout::SHADER,

@@ -620,5 +620,6 @@ impl std::fmt::Debug for Tof {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "tof",
     parse: |table, ctx| Ok(Box::new(TofConfig::parse(table, ctx)?)),
+    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
     shaders: &[&layout::SHADER],
 };

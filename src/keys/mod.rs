@@ -1,5 +1,8 @@
 //! The scene file's key machinery that every table shares: the error context that names the
-//! file and the key ([`Ctx`]), and the pose keys of mounts and keyframes ([`PoseKeys`]).
+//! file and the key ([`Ctx`]), the pose keys of mounts and keyframes ([`PoseKeys`]), the
+//! declarative key tables ([`table`]) and the JSON Schema made from them ([`schema`]).
+
+pub mod table;
 
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
