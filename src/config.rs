@@ -38,10 +38,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Quat, Vec3};
-use serde::Deserialize;
 use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
+use crate::keys::table::{above, finite, int, key_table, numbers, Allowed};
 use crate::keys::{Ctx, PoseKeys};
 use crate::pose::{Pose, Trajectory};
 use crate::scene::{MaterialOverride, MeshPlacement, UpAxis};
@@ -101,12 +101,60 @@ pub struct SensorSpec {
     pub config: Box<dyn SensorConfig>,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct MeshKeys {
-    path: PathBuf,
-    scale: Option<toml::Value>,
-    up: Option<UpAxis>,
+key_table! {
+    /// The top level of a scene file.
+    pub struct SceneKeys("scene") {
+        name: String, "–", "the file's stem", Allowed::Text("letters, digits, `_`, `-`, `.`"), "the run's name: its output folder";
+        mesh: Vec<toml::Table>, "–", "none", Allowed::Tables(&MeshKeys::TABLE), "the meshes (`[[mesh]]`); at least one";
+        material: toml::Table, "–", "none", Allowed::Map(&MaterialOverride::TABLE), "overrides of the mesh files' materials by name (`[material.\"Name\"]`)";
+        sensor: Vec<toml::Table>, "–", "none", Allowed::Tables(&SensorKeys::TABLE), "the rig's sensors (`[[sensor]]`), each with its kind's keys";
+        trajectory: toml::Table, "–", "the rig stays at the origin", Allowed::Table(&TrajectoryKeys::TABLE), "how the rig moves";
+        run: toml::Table, "–", "1 frame, or the whole trajectory; seed 0", Allowed::Table(&RunKeys::TABLE), "frames and seed";
+    }
+}
+
+key_table! {
+    /// A `[[mesh]]` entry: a mesh file placed in the world.
+    pub struct MeshKeys("mesh") {
+        path: PathBuf, "–", "required", Allowed::Text("a glTF (`.glb`, `.gltf`) or OBJ file, relative to the scene file"), "the mesh file";
+        scale: toml::Value, "–", "1", Allowed::AnyOf(&[above(0.0, 1e6), numbers(f64::MIN_POSITIVE, 1e6, 3, 3)]), "uniform `s` or per axis `[sx, sy, sz]`, each > 0";
+        up: UpAxis, "–", "`y`", Allowed::Choice(&["y", "z"]), "the file's up axis (`y`: glTF and most OBJ)";
+        ..pose: PoseKeys;
+    }
+}
+
+key_table! {
+    /// What every `[[sensor]]` entry has before its kind's keys.
+    pub struct SensorKeys("sensor") {
+        name: String, "–", "`sensor<i>`", Allowed::Text("unique; letters, digits, `_`, `-`, `.`"), "its output folder, topic prefix and frame";
+        kind: String, "–", "required", Allowed::Text("a kind below"), "what sensor it is";
+        ..mount: PoseKeys;
+    }
+}
+
+key_table! {
+    /// `[trajectory]`: how the rig moves.
+    pub struct TrajectoryKeys("trajectory") {
+        rate_hz: f64, "Hz", "10", above(0.0, 1e6), "frames per second";
+        file: PathBuf, "–", "none", Allowed::Text("a TUM file (`t tx ty tz qx qy qz qw`), relative to the scene file"), "a recorded path; not with keyframes";
+        keyframe: Vec<toml::Table>, "–", "none", Allowed::Tables(&KeyframeKeys::TABLE), "poses at times, interpolated (`[[trajectory.keyframe]]`)";
+    }
+}
+
+key_table! {
+    /// A `[[trajectory.keyframe]]`: the rig's pose at a time.
+    pub struct KeyframeKeys("keyframe") {
+        t: f64, "s", "required", finite(), "its time; strictly increasing";
+        ..pose: PoseKeys;
+    }
+}
+
+key_table! {
+    /// `[run]`: how much to render.
+    pub struct RunKeys("run") {
+        frames: u64, "–", "1, or the whole trajectory", int(1, MAX_FRAMES as i64), "frames to render";
+        seed: u64, "–", "0", int(0, i64::MAX), "seed of every noise source";
+    }
 }
 
 /// `scale = s` or `scale = [sx, sy, sz]`, each finite and > 0.
@@ -131,38 +179,12 @@ fn parse_scale(c: &Ctx, v: Option<toml::Value>) -> Result<Vec3> {
     }
 }
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RunKeys {
-    frames: Option<u64>,
-    seed: Option<u64>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TrajectoryKeys {
-    rate_hz: Option<f64>,
-    file: Option<PathBuf>,
-    #[serde(default)]
-    keyframe: Vec<toml::Table>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct KeyframeTime {
-    t: f64,
-}
-
-const TOP_KEYS: [&str; 6] = ["name", "mesh", "material", "sensor", "trajectory", "run"];
-
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<RunConfig> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut doc: toml::Table = toml::from_str(&text).map_err(|e| Error::format(path, e.to_string()))?;
     let ctx = Ctx::new(path);
-    if let Some(k) = doc.keys().find(|k| !TOP_KEYS.contains(&k.as_str())) {
-        return Err(ctx.err(k, format!("unknown key; expected one of {}", TOP_KEYS.join(", "))));
-    }
+    SceneKeys::TABLE.check_known(&doc, &ctx)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = match doc.remove("name") {
         Some(v) => ctx.parse::<String>(v).map_err(|_| ctx.err("name", "must be a string"))?,
@@ -173,8 +195,9 @@ pub fn load(path: &Path) -> Result<RunConfig> {
     let materials = parse_materials(&ctx, doc.remove("material"))?;
     let sensors = parse_sensors(&ctx, doc.remove("sensor"))?;
     let (trajectory, rate_hz, trajectory_file) = parse_trajectory(&ctx, doc.remove("trajectory"), dir)?;
-    let run: RunKeys = match doc.remove("run") {
-        Some(v) => ctx.at("run").parse(v)?,
+    let run = match doc.remove("run") {
+        Some(toml::Value::Table(t)) => RunKeys::read(t, &ctx.at("run"))?,
+        Some(_) => return Err(ctx.err("run", "must be a table ([run])")),
         None => RunKeys::default(),
     };
     let default_frames = (trajectory.duration() * rate_hz + 1e-9).floor() as u64 + 1;
@@ -248,9 +271,10 @@ fn parse_meshes(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<Vec<Mes
         .map(|(i, mut t)| {
             let c = ctx.at(&format!("mesh[{i}]"));
             let pose = PoseKeys::take(&mut t, &c)?;
-            let keys: MeshKeys = c.parse(toml::Value::Table(t))?;
+            let keys = MeshKeys::read(t, &c)?;
             let scale = parse_scale(&c, keys.scale)?;
-            let path = dir.join(&keys.path);
+            let Some(file) = keys.path else { return Err(c.err("path", "missing field `path`: every [[mesh]] names its file")) };
+            let path = dir.join(&file);
             if !path.is_file() {
                 return Err(c.err("path", format!("mesh file {} does not exist", path.display())));
             }
@@ -273,7 +297,10 @@ fn parse_materials(ctx: &Ctx, v: Option<toml::Value>) -> Result<BTreeMap<String,
     t.into_iter()
         .map(|(name, v)| {
             let c = ctx.at(&format!("material.{name:?}"));
-            let o: MaterialOverride = c.parse(v)?;
+            let toml::Value::Table(t) = v else {
+                return Err(c.err("", "must be a table of material keys"));
+            };
+            let o = MaterialOverride::read(t, &c)?;
             if let Some((field, allowed)) = o.invalid_field() {
                 return Err(c.err(field, format!("invalid value; allowed: {allowed}")));
             }
@@ -324,13 +351,11 @@ fn parse_sensors(ctx: &Ctx, v: Option<toml::Value>) -> Result<Vec<SensorSpec>> {
 fn parse_trajectory(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<(Trajectory, f64, Option<PathBuf>)> {
     let Some(v) = v else { return Ok((Trajectory::default(), 10.0, None)) };
     let c = ctx.at("trajectory");
-    let keys: TrajectoryKeys = c.parse(v)?;
+    let toml::Value::Table(t) = v else { return Err(c.err("", "must be a table ([trajectory])")) };
+    let keys = TrajectoryKeys::read(t, &c)?;
     let rate = keys.rate_hz.unwrap_or(10.0);
-    if !(rate.is_finite() && rate > 0.0 && rate <= 1e6) {
-        return Err(c.err("rate_hz", format!("{rate} is out of range: allowed > 0 and ≤ 1000000")));
-    }
     if let Some(file) = keys.file {
-        if !keys.keyframe.is_empty() {
+        if keys.keyframe.is_some() {
             return Err(c.err("file", "give `file` or `[[trajectory.keyframe]]` entries, not both"));
         }
         let path = dir.join(&file);
@@ -340,14 +365,16 @@ fn parse_trajectory(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<(Tr
         return Ok((Trajectory::read_tum(&path)?, rate, Some(path)));
     }
     let mut keyframes: Vec<(f64, Pose)> = Vec::new();
-    for (i, mut t) in keys.keyframe.into_iter().enumerate() {
+    for (i, mut t) in keys.keyframe.unwrap_or_default().into_iter().enumerate() {
         let kc = c.at(&format!("keyframe[{i}]"));
         let pose = PoseKeys::take(&mut t, &kc)?;
-        let time: KeyframeTime = kc.parse(toml::Value::Table(t))?;
-        if !time.t.is_finite() || keyframes.last().is_some_and(|(prev, _)| time.t <= *prev) {
+        let Some(time) = KeyframeKeys::read(t, &kc)?.t else {
+            return Err(kc.err("t", "missing field `t`: every keyframe has a time"));
+        };
+        if keyframes.last().is_some_and(|(prev, _)| time <= *prev) {
             return Err(kc.err("t", "keyframe times must be finite and strictly increasing"));
         }
-        keyframes.push((time.t, pose));
+        keyframes.push((time, pose));
     }
     Ok((Trajectory { keyframes }, rate, None))
 }

@@ -5,11 +5,12 @@
 pub mod table;
 
 use serde::de::DeserializeOwned;
-use serde::Deserialize;
 
 use crate::error::{Error, Result};
 use crate::pose::{Pose, MAX_COORDINATE_M};
 use std::path::Path;
+
+use table::{key_table, numbers};
 
 /// Context for config errors: the file and the key path under construction.
 #[derive(Debug, Clone)]
@@ -66,37 +67,25 @@ impl<'a> Ctx<'a> {
     }
 }
 
-/// Mount or keyframe pose keys: `translation` (m) and `rotation_deg` or `rotation` (rad).
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PoseKeys {
-    translation: Option<[f64; 3]>,
-    rotation_deg: Option<[f64; 3]>,
-    rotation: Option<[f64; 3]>,
+key_table! {
+    /// Pose keys of a mount, a mesh placement or a keyframe: `translation` (m) and
+    /// `rotation_deg` or `rotation` (rad), roll, pitch, yaw with R = Rz·Ry·Rx.
+    pub struct PoseKeys("pose") {
+        translation: [f64; 3], "m", "`[0, 0, 0]`", numbers(-MAX_COORDINATE_M, MAX_COORDINATE_M, 3, 3), "position in the parent frame";
+        rotation_deg: [f64; 3], "°", "`[0, 0, 0]`", numbers(f64::NEG_INFINITY, f64::INFINITY, 3, 3), "roll, pitch, yaw (R = Rz·Ry·Rx); not with `rotation`";
+        rotation: [f64; 3], "rad", "`[0, 0, 0]`", numbers(f64::NEG_INFINITY, f64::INFINITY, 3, 3), "roll, pitch, yaw in radians; not with `rotation_deg`";
+    }
 }
 
 /// Parses a table holding only pose keys (`translation`, `rotation_deg` or `rotation`).
-pub fn parse_pose(mut table: toml::Table, ctx: &Ctx) -> Result<Pose> {
-    let pose = PoseKeys::take(&mut table, ctx)?;
-    if let Some(k) = table.keys().next() {
-        return Err(ctx.err(k, "unknown key; expected translation, rotation_deg or rotation"));
-    }
-    Ok(pose)
+pub fn parse_pose(table: toml::Table, ctx: &Ctx) -> Result<Pose> {
+    PoseKeys::read(table, ctx)?.pose(ctx)
 }
-
-const POSE_KEYS: [&str; 3] = ["translation", "rotation_deg", "rotation"];
 
 impl PoseKeys {
     /// Removes the pose keys from `table` and validates them.
     pub fn take(table: &mut toml::Table, ctx: &Ctx) -> Result<Pose> {
-        let mut sub = toml::Table::new();
-        for k in POSE_KEYS {
-            if let Some(v) = table.remove(k) {
-                sub.insert(k.to_string(), v);
-            }
-        }
-        let keys: PoseKeys = ctx.parse(toml::Value::Table(sub))?;
-        keys.pose(ctx)
+        PoseKeys::read(table::take_keys(table, &PoseKeys::TABLE), ctx)?.pose(ctx)
     }
 
     fn pose(&self, ctx: &Ctx) -> Result<Pose> {
@@ -107,13 +96,6 @@ impl PoseKeys {
             (None, Some(r)) => r,
             (None, None) => [0.0; 3],
         };
-        if t.iter().any(|v| !(v.is_finite() && v.abs() <= MAX_COORDINATE_M)) {
-            return Err(ctx.err("translation", format!("values must be finite and within ±{MAX_COORDINATE_M} m")));
-        }
-        if rpy.iter().any(|v| !v.is_finite()) {
-            let key = if self.rotation.is_some() { "rotation" } else { "rotation_deg" };
-            return Err(ctx.err(key, "values must be finite numbers"));
-        }
         Ok(Pose::from_rpy(t, rpy))
     }
 }

@@ -60,6 +60,10 @@ pub enum Allowed {
     },
     /// A table with keys of its own.
     Table(&'static KeyTable),
+    /// A table of named tables, each with the keys of its own table (`[material."Name"]`).
+    Map(&'static KeyTable),
+    /// Any one of these (a number or an array of three).
+    AnyOf(&'static [Allowed]),
     /// An array of tables, each with the keys of its own table.
     Tables(&'static KeyTable),
 }
@@ -87,6 +91,11 @@ pub const fn at_least(lo: f64) -> Allowed {
 /// Any finite number above `lo`: `v > lo`.
 pub const fn greater(lo: f64) -> Allowed {
     Allowed::Number { lo, hi: f64::INFINITY, lo_open: true, hi_open: true }
+}
+
+/// Any finite number.
+pub const fn finite() -> Allowed {
+    Allowed::Number { lo: f64::NEG_INFINITY, hi: f64::INFINITY, lo_open: true, hi_open: true }
 }
 
 /// An integer range `lo..=hi`.
@@ -187,26 +196,36 @@ pub fn number_text(v: f64) -> String {
 pub fn allowed_text(allowed: &Allowed) -> String {
     match *allowed {
         Allowed::Number { lo, hi, lo_open, hi_open } => {
-            let l = if lo_open { "<" } else { "≤" };
-            let h = if hi_open { "<" } else { "≤" };
-            if hi.is_infinite() {
-                let g = if lo_open { ">" } else { "≥" };
-                format!("v {g} {}", number_text(lo))
-            } else {
-                format!("{} {l} v {h} {}", number_text(lo), number_text(hi))
+            let (l, h) = (number_text(lo), number_text(hi));
+            match (lo.is_infinite(), hi.is_infinite(), lo_open, hi_open) {
+                (true, true, _, _) => "any finite number".into(),
+                (false, true, false, _) => format!("≥ {l}"),
+                (false, true, true, _) => format!("> {l}"),
+                (false, false, false, false) => format!("{l} to {h}"),
+                (false, false, true, false) => format!("> {l} and ≤ {h}"),
+                (false, false, false, true) => format!("≥ {l} and < {h}"),
+                (false, false, true, true) => format!("> {l} and < {h}"),
+                (true, false, _, false) => format!("≤ {h}"),
+                (true, false, _, true) => format!("< {h}"),
             }
         }
-        Allowed::Integer { lo, hi } => format!("integer {lo}..{hi}"),
+        Allowed::Integer { lo, hi } => format!("{lo} to {hi}"),
         Allowed::Numbers { lo, hi, min_len, max_len } => {
             let n = if min_len == max_len { format!("{min_len}") } else { format!("{min_len}..{max_len}") };
-            format!("{n} numbers, each {} ≤ v ≤ {}", number_text(lo), number_text(hi))
+            if lo.is_infinite() && hi.is_infinite() {
+                format!("{n} finite numbers")
+            } else {
+                format!("{n} numbers, each {} to {}", number_text(lo), number_text(hi))
+            }
         }
         Allowed::Choice(c) => c.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "),
         Allowed::Bool => "`true`, `false`".into(),
         Allowed::Text(t) => t.into(),
-        Allowed::Points { lo, hi } => format!("`[[x, y], …]`, each {} ≤ v ≤ {}", number_text(lo), number_text(hi)),
+        Allowed::Points { lo, hi } => format!("`[[x, y], …]`, each {} to {}", number_text(lo), number_text(hi)),
         Allowed::Table(t) => format!("a table of {} keys: {}", t.name, key_list(t)),
         Allowed::Tables(t) => format!("tables of {} keys: {}", t.name, key_list(t)),
+        Allowed::Map(t) => format!("named tables of {} keys: {}", t.name, key_list(t)),
+        Allowed::AnyOf(a) => a.iter().map(allowed_text).collect::<Vec<_>>().join("; or "),
     }
 }
 
@@ -273,6 +292,8 @@ impl KeyValue for Vec<[f64; 2]> {
     }
 }
 
+impl KeyValue for std::path::PathBuf {}
+
 impl KeyValue for toml::Table {}
 
 impl KeyValue for Vec<toml::Table> {}
@@ -334,22 +355,27 @@ pub fn read_value<T: KeyValue>(key: &Key, value: toml::Value, ctx: &Ctx) -> Resu
                 }
             }
         }
-        Allowed::Bool | Allowed::Text(_) | Allowed::Table(_) | Allowed::Tables(_) => {}
+        Allowed::Bool
+        | Allowed::Text(_)
+        | Allowed::Table(_)
+        | Allowed::Tables(_)
+        | Allowed::Map(_)
+        | Allowed::AnyOf(_) => {}
     }
     Ok(v)
 }
 
 /// Declares a table of keys: a struct of `Option`s, one per key, that [`read`](#) fills from a
 /// scene-file table after checking unknown keys, types and ranges, and its [`KeyTable`]
-/// (`TABLE`) for the docs and the schema. Embedded groups (`group field: Type;`) read their own
-/// keys from the same table.
+/// (`TABLE`) for the docs and the schema. Embedded groups (`..field: Type;`, after the keys)
+/// read their own keys from the same table.
 ///
 /// ```ignore
 /// key_table! {
 ///     /// The camera's keys.
 ///     pub struct CameraKeys("camera") {
 ///         width: u32, "px", "640", int(1, 16384), "image width";
-///         group pinhole: PinholeKeys;
+///         ..pinhole: PinholeKeys;
 ///     }
 /// }
 /// ```
@@ -359,7 +385,7 @@ macro_rules! key_table {
         $(#[$meta:meta])*
         pub struct $name:ident($table:expr) {
             $( $key:ident : $ty:ty, $unit:expr, $default:expr, $allowed:expr, $meaning:expr; )*
-            $( group $gname:ident : $gty:ty; )*
+            $( .. $gname:ident : $gty:ty; )*
         }
     ) => {
         $(#[$meta])*

@@ -1,5 +1,6 @@
 //! Sensor materials: what each sensor needs to know about a surface, and how glTF/MTL map to it.
 
+use crate::keys::table::{above, at_least, key_table, num, Allowed, KeyValue};
 use crate::scene::texture::SurfaceTexture;
 
 /// A surface as the sensors see it. All values are dimensionless.
@@ -72,30 +73,22 @@ impl Material {
     }
 }
 
-/// Per-material overrides from the scene file's `[material."Name"]` tables.
-#[derive(Debug, Clone, Default, PartialEq, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct MaterialOverride {
-    /// IR reflectivity, 0..1.
-    pub reflectivity: Option<f32>,
-    /// Specular fraction, 0..1.
-    pub specularity: Option<f32>,
-    /// Specular exponent, ≥ 1.
-    pub specular_exponent: Option<f32>,
-    /// Transmission, 0..1.
-    pub transmission: Option<f32>,
-    /// Acoustic reflectivity, 0..1.
-    pub acoustic_reflectivity: Option<f32>,
-    /// Acoustic roughness, 0..1.
-    pub acoustic_roughness: Option<f32>,
-    /// The camera's texture: `"image"` (the glTF base-colour texture, the default when there
-    /// is one), `"noise"` (procedural) or `"none"` (uniform ρ).
-    pub texture: Option<TextureChoice>,
-    /// Noise lattice cell size, m, > 0 (default 0.01); only with `texture = "noise"`.
-    pub texture_scale_m: Option<f32>,
-    /// Noise contrast, 0..1 (default 0.5); only with `texture = "noise"`.
-    pub texture_contrast: Option<f32>,
+key_table! {
+    /// Per-material overrides from the scene file's `[material."Name"]` tables.
+    pub struct MaterialOverride("material") {
+        reflectivity: f32, "–", "from the mesh file", num(0.0, 1.0), "diffuse reflectivity ρ of the optical sensors";
+        specularity: f32, "–", "from the mesh file", num(0.0, 1.0), "specular fraction s of the lidar's return";
+        specular_exponent: f32, "–", "from the mesh file", at_least(1.0), "specular lobe exponent n";
+        transmission: f32, "–", "from the mesh file", num(0.0, 1.0), "transmission T of glass";
+        acoustic_reflectivity: f32, "–", "0.9", num(0.0, 1.0), "share of sound energy reflected";
+        acoustic_roughness: f32, "–", "from the mesh file", num(0.0, 1.0), "width of the sonar's reflection lobe (0: a mirror)";
+        texture: TextureChoice, "–", "`image` with a glTF base-colour texture, else `none`", Allowed::Choice(&["image", "noise", "none"]), "the camera's texture: the mesh's image, value noise, or uniform ρ";
+        texture_scale_m: f32, "m", "0.01", above(0.0, 1e3), "noise cell size; only with `texture = \"noise\"`";
+        texture_contrast: f32, "–", "0.5", num(0.0, 1.0), "noise contrast c: tex = 1 + c·(2n − 1); only with `texture = \"noise\"`";
+    }
 }
+
+impl KeyValue for TextureChoice {}
 
 /// The `texture` key of a material override.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
@@ -140,36 +133,12 @@ impl MaterialOverride {
         }
     }
 
-    /// Checks ranges; returns (field, allowed range) of the first bad value.
+    /// Checks the rules between keys (the table checks each key's range); returns (field,
+    /// what is allowed) of the first broken one.
     pub fn invalid_field(&self) -> Option<(&'static str, &'static str)> {
-        let unit = |v: Option<f32>| v.is_some_and(|v| !(0.0..=1.0).contains(&v));
-        if unit(self.reflectivity) {
-            return Some(("reflectivity", "0 to 1"));
-        }
-        if unit(self.specularity) {
-            return Some(("specularity", "0 to 1"));
-        }
-        if self.specular_exponent.is_some_and(|v| !(v >= 1.0 && v.is_finite())) {
-            return Some(("specular_exponent", "a finite number ≥ 1"));
-        }
-        if unit(self.transmission) {
-            return Some(("transmission", "0 to 1"));
-        }
-        if unit(self.acoustic_reflectivity) {
-            return Some(("acoustic_reflectivity", "0 to 1"));
-        }
-        if unit(self.acoustic_roughness) {
-            return Some(("acoustic_roughness", "0 to 1"));
-        }
         let noise = self.texture == Some(TextureChoice::Noise);
-        if self.texture_scale_m.is_some_and(|v| !(v > 0.0 && v.is_finite() && v <= 1e3)) {
-            return Some(("texture_scale_m", "a cell size in metres > 0 and ≤ 1000"));
-        }
         if self.texture_scale_m.is_some() && !noise {
             return Some(("texture_scale_m", "only with texture = \"noise\""));
-        }
-        if unit(self.texture_contrast) {
-            return Some(("texture_contrast", "0 to 1"));
         }
         if self.texture_contrast.is_some() && !noise {
             return Some(("texture_contrast", "only with texture = \"noise\""));

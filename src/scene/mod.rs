@@ -31,6 +31,8 @@ pub enum UpAxis {
     Z,
 }
 
+impl crate::keys::table::KeyValue for UpAxis {}
+
 impl UpAxis {
     /// Matrix taking the file's frame to the z-up world frame: (x, y, z) → (x, −z, y) for y-up.
     pub fn to_z_up(self) -> Mat4 {
