@@ -9,19 +9,19 @@
 //!
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|
-//! | `width` | px | 640 | integer 1..16384 | image width; width × height ≤ 33 554 432 |
-//! | `height` | px | 480 | integer 1..16384 | image height |
-//! | `hfov_deg` | ° | 90 | 0 < v < 180 | horizontal field of view (not with `fx`) |
-//! | `fx` | px | from `hfov_deg` | 0.001 ≤ v ≤ 1e7 | horizontal focal length (not with `hfov_deg`) |
-//! | `fy` | px | `fx` | 0.001 ≤ v ≤ 1e7 | vertical focal length |
-//! | `cx` | px | width / 2 | -1e7 ≤ v ≤ 1e7 | principal point, x (pixel centres at +0.5) |
-//! | `cy` | px | height / 2 | -1e7 ≤ v ≤ 1e7 | principal point, y |
-//! | `k1` | – | 0 | -10 ≤ v ≤ 10 | radial distortion k1 (Brown–Conrady, OpenCV convention) |
-//! | `k2` | – | 0 | -10 ≤ v ≤ 10 | radial distortion k2 |
-//! | `p1` | – | 0 | -10 ≤ v ≤ 10 | tangential distortion p1 |
-//! | `p2` | – | 0 | -10 ≤ v ≤ 10 | tangential distortion p2 |
-//! | `min_range_m` | m | 0 | 0 ≤ v ≤ 1000000 | nearer hits read −inf |
-//! | `max_range_m` | m | 100 | v > 0 | farther hits read +inf; > `min_range_m` |
+//! | `width` | px | 640 | 1 to 16384 | image width; width × height ≤ 33 554 432 |
+//! | `height` | px | 480 | 1 to 16384 | image height |
+//! | `hfov_deg` | ° | 90 | > 0 and < 180 | horizontal field of view (not with `fx`) |
+//! | `fx` | px | from `hfov_deg` | 0.001 to 1e7 | horizontal focal length (not with `hfov_deg`) |
+//! | `fy` | px | `fx` | 0.001 to 1e7 | vertical focal length |
+//! | `cx` | px | width / 2 | -1e7 to 1e7 | principal point, x (pixel centres at +0.5) |
+//! | `cy` | px | height / 2 | -1e7 to 1e7 | principal point, y |
+//! | `k1` | – | 0 | -10 to 10 | radial distortion k1 (Brown–Conrady, OpenCV convention) |
+//! | `k2` | – | 0 | -10 to 10 | radial distortion k2 |
+//! | `p1` | – | 0 | -10 to 10 | tangential distortion p1 |
+//! | `p2` | – | 0 | -10 to 10 | tangential distortion p2 |
+//! | `min_range_m` | m | 0 | 0 to 1000000 | nearer hits read −inf |
+//! | `max_range_m` | m | 100 | > 0 | farther hits read +inf; > `min_range_m` |
 //!
 //! Intensity is albedo·|cos θ|·(1 m / r)²: a white, untextured Lambertian wall facing the
 //! camera at 1 m is 1. The albedo is ρ·tex (`shaders/shared/texture.wgsl`): the material's
