@@ -1,0 +1,197 @@
+//! The native CPU cast backend: coherent packets of 64 rays traverse an eight-wide BVH
+//! together (Wald, Slusallek, Benthin, Wagner 2001), one SIMD lane per ray, on all cores.
+//!
+//! A packet is an 8 × 8 image tile, four groups of 16 lanes (4 × 4 blocks), one 512-bit
+//! register of f32 per group and quantity. The tree is the run's BVH2 collapsed to nodes of up
+//! to eight children, their boxes stored axis by axis. At an inner node, interval arithmetic
+//! over the lanes (the packet's frustum, as in Embree's coherent path) bounds every child's
+//! entry at once and culls those no lane can enter; a remaining child is entered as soon as the
+//! first live lane enters it, else when any later lane does. The entered children are visited
+//! nearest bound first, and a child whose bound lies beyond every lane's closest hit is dropped
+//! when it comes off the stack. So a camera tile or a lidar's neighbouring beams share the
+//! whole walk. At a leaf, every lane's entry is tested and the triangles only on the groups
+//! holding a lane that enters: far away, where a tile spreads over many small triangles, a
+//! leaf costs one group's tests rather than four. The kernel is written once over lane arrays
+//! and compiled three times, for AVX-512, for AVX2 + FMA and for the baseline ISA; the best one
+//! this CPU runs is chosen at start-up. On AVX2 and AVX-512, a packet whose rows of four lanes
+//! are four consecutive rays (an image tile's block rows, a run of a linear batch) loads its
+//! rays and stores its hits as whole 32-byte records, through transposes.
+//!
+//! The triangle test is watertight like the WGSL one: the three edge functions are Plücker
+//! products d · ((p − o) × (q − o)), and a shared edge gives its two triangles exactly negated
+//! values, so a ray through the edge hits at least one of them. Crosses are computed without
+//! fused multiply-adds to keep that negation exact.
+
+mod boxes;
+mod isa;
+mod kernel;
+mod lanes;
+mod load;
+mod simd;
+#[cfg(target_arch = "x86_64")]
+mod transpose;
+mod traverse;
+mod tree;
+mod triangle;
+
+use std::mem::MaybeUninit;
+
+use rayon::prelude::*;
+
+pub use isa::Isa;
+use simd::GROUP;
+pub use simd::LANES;
+pub use tree::PacketBvh;
+use tree::{Node, Packer, Tri, WIDTH};
+
+use crate::accel::Accel;
+use crate::error::{Error, Result};
+use crate::layout::{GpuHit, GpuRay};
+use crate::rays::{Layout, Query};
+
+/// Packets per rayon task for linear batches.
+const PACKETS_PER_TASK: usize = 8;
+
+impl PacketBvh {
+    /// Re-packs `accel`'s BVH2 for packets; `material` gives each scene triangle's material.
+    pub fn new(accel: &Accel, material: &[u32]) -> Result<PacketBvh> {
+        let bvh = &accel.bvh2;
+        let inner = bvh.nodes.iter().filter(|n| !n.is_leaf()).count().max(1);
+        let mut packer =
+            Packer { accel, nodes: Vec::with_capacity(inner), order: Vec::with_capacity(bvh.primitive_indices.len()) };
+        if bvh.nodes[0].is_leaf() {
+            // A one-leaf tree: a root whose only child is the leaf.
+            packer.nodes.push(Node::EMPTY);
+            let leaf = packer.child(0)?;
+            packer.set(0, 0, leaf);
+        } else {
+            packer.inner(0)?;
+        }
+        let Packer { nodes, order, .. } = packer;
+        // The triangles in leaf order, written on all cores (as are their pages' first touches).
+        let mut tris = Vec::with_capacity(order.len());
+        order
+            .par_iter()
+            .map(|&p| Tri::new(&accel.triangles[p as usize], p, material.get(p as usize).copied().unwrap_or(0)))
+            .collect_into_vec(&mut tris);
+        // Each level down pushes at most WIDTH − 1 items and pops one.
+        let stack = WIDTH * (accel.stats.max_depth + 2);
+        Ok(PacketBvh { nodes, tris, stack, isa: Isa::detect(), records: true })
+    }
+
+    /// Runs the kernel with instruction set `isa` instead of the detected one (tests compare
+    /// them). Fails when this CPU lacks it.
+    pub fn with_isa(mut self, isa: Isa) -> Result<PacketBvh> {
+        let detected = Isa::detect();
+        let runs = match isa {
+            Isa::Avx512 => detected == Isa::Avx512,
+            Isa::Avx2 => detected != Isa::Baseline,
+            Isa::Baseline => true,
+        };
+        if !runs {
+            return Err(Error::Limit(format!("this CPU does not run the {} kernel", isa.name())));
+        }
+        self.isa = isa;
+        Ok(self)
+    }
+
+    /// Loads rays and stores hits lane by lane, never by whole-record transposes: the same
+    /// hits, bit for bit (tests compare the two).
+    pub fn lane_by_lane(mut self) -> PacketBvh {
+        self.records = false;
+        self
+    }
+
+    /// Casts `rays` laid out as `layout` on all cores; the hits replace `out`'s contents.
+    pub fn cast_into(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut Vec<GpuHit>) {
+        out.clear();
+        out.reserve(rays.len());
+        self.cast_uninit(rays, query, layout, &mut out.spare_capacity_mut()[..rays.len()]);
+        // SAFETY: `cast_uninit` wrote all rays.len() elements.
+        unsafe { out.set_len(rays.len()) };
+    }
+
+    /// Casts `rays` into `out` (one hit per ray, `out.len() == rays.len()`).
+    pub fn cast_slice(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut [GpuHit]) {
+        assert_eq!(rays.len(), out.len(), "one hit per ray");
+        // SAFETY: MaybeUninit<GpuHit> has GpuHit's layout, and `cast_uninit` only writes whole,
+        // valid hits into it.
+        let out = unsafe { &mut *(out as *mut [GpuHit] as *mut [MaybeUninit<GpuHit>]) };
+        self.cast_uninit(rays, query, layout, out);
+    }
+
+    /// Writes every element of `spare` (`spare.len() == rays.len()`).
+    fn cast_uninit(&self, rays: &[GpuRay], query: Query, layout: Layout, spare: &mut [MaybeUninit<GpuHit>]) {
+        match layout {
+            Layout::Image { width, tile_width } if width >= tile_width && tile_width >= 1 => {
+                let (w, tw) = (width as usize, (tile_width as usize).min(LANES));
+                let th = LANES / tw;
+                // One task per band of `th` image rows: a contiguous run of the batch.
+                // Each lane's column and row in its tile, and its offset from the tile's corner
+                // (`u32::MAX` for the lanes past a tile of `tw` × `th`, when `tw` does not
+                // divide the packet).
+                let place: [(usize, usize); LANES] = std::array::from_fn(|lane| tile_lane(tw, lane));
+                let offset: [u32; LANES] = std::array::from_fn(|lane| match place[lane] {
+                    (x, y) if y < th => (y * w + x) as u32,
+                    _ => u32::MAX,
+                });
+                spare.par_chunks_mut(w * th).zip(rays.par_chunks(w * th)).for_each(|(o, r)| {
+                    let full = r.len() == w * th;
+                    // Columns past the last ray (a width beyond the batch) hold no packet.
+                    let tiles = (0..w.min(r.len()).div_ceil(tw)).map(|tx| {
+                        let corner = (tx * tw) as u32;
+                        if full && (tx + 1) * tw <= w {
+                            offset.map(|d| d.saturating_add(corner))
+                        } else {
+                            // A tile at the right edge or in the last, short band.
+                            std::array::from_fn(|lane| {
+                                let (x, y) = (tx * tw + place[lane].0, place[lane].1);
+                                if x < w && y < th && y * w + x < r.len() {
+                                    (y * w + x) as u32
+                                } else {
+                                    u32::MAX
+                                }
+                            })
+                        }
+                    });
+                    self.run(r, o, query, tiles);
+                });
+            }
+            _ => {
+                let span = LANES * PACKETS_PER_TASK;
+                spare.par_chunks_mut(span).zip(rays.par_chunks(span)).for_each(|(o, r)| {
+                    let packets = (0..r.len().div_ceil(LANES)).map(|p| {
+                        std::array::from_fn(|lane| {
+                            let i = p * LANES + lane;
+                            if i < r.len() {
+                                i as u32
+                            } else {
+                                u32::MAX
+                            }
+                        })
+                    });
+                    self.run(r, o, query, packets);
+                });
+            }
+        }
+        // Every index below rays.len() belongs to exactly one packet lane of exactly one task
+        // (the chunks partition the batch; the lane maps cover each chunk), and `run` writes
+        // every lane's hit, so all rays.len() elements are written.
+    }
+}
+
+/// Column and row of `lane` in a tile `width` lanes wide. Where the tile divides into 4 × 4
+/// blocks, each group of 16 lanes is one block (row-major block order), so that a leaf met by
+/// a corner of the tile costs one group's tests; otherwise the lanes run row by row.
+#[inline(always)]
+fn tile_lane(width: usize, lane: usize) -> (usize, usize) {
+    const SIDE: usize = 4;
+    let height = LANES / width;
+    if width % SIDE == 0 && height % SIDE == 0 {
+        let (g, l) = (lane / GROUP, lane % GROUP);
+        let blocks = width / SIDE;
+        ((g % blocks) * SIDE + l % SIDE, (g / blocks) * SIDE + l / SIDE)
+    } else {
+        (lane % width, lane / width)
+    }
+}
