@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 
 use rangesim::bag::{self, msgs, EPOCH_UNIX_S};
 use rangesim::cast::Backend;
-use rangesim::output::{exr, pointcloud};
+use rangesim::output::exr;
+use rangesim::output::pointcloud::read::decode_ply;
 use rangesim::render::{self, RenderOptions};
 
 const FRAMES: u32 = 3;
@@ -274,7 +275,7 @@ fn bag_of_every_sensor_kind_matches_the_files() {
         // Lidar: the PLY's points, in order, with every field.
         for sensor in ["top", "planar"] {
             let cloud: msgs::PointCloud2 = one(&messages, &format!("/{sensor}/points"), frame);
-            let ply = pointcloud::decode_ply(Path::new("ply"), &std::fs::read(file(sensor, ".ply")).unwrap()).unwrap();
+            let ply = decode_ply(Path::new("ply"), &std::fs::read(file(sensor, ".ply")).unwrap()).unwrap();
             assert!(!ply.is_empty());
             assert_eq!((cloud.width as usize, cloud.point_step, cloud.height), (ply.len(), 24, 1));
             let names: Vec<&str> = cloud.fields.iter().map(|f| f.name.as_str()).collect();

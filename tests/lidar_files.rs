@@ -15,7 +15,8 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use rangesim::output::pointcloud::{decode_kitti, decode_pcd, decode_ply, Point};
+use rangesim::output::pointcloud::point::Point;
+use rangesim::output::pointcloud::read::{decode_kitti, decode_pcd, decode_ply};
 use serde_json::Value;
 
 // ---------------------------------------------------------------------------------------------

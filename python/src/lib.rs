@@ -17,7 +17,9 @@ use rangesim::engine::Engine;
 use rangesim::error::Error;
 use rangesim::gpu::Gpu;
 use rangesim::layout::GpuRay;
-use rangesim::output::{pointcloud, Product};
+use rangesim::output::pointcloud::point::Point;
+use rangesim::output::pointcloud::read::decode_ply;
+use rangesim::output::Product;
 use rangesim::render::{self, RenderOptions, Rig};
 
 /// A rangesim error as the Python exception of its kind, carrying the CLI's message.
@@ -71,7 +73,7 @@ fn f32_array<'py>(py: Python<'py>, data: Vec<f32>, shape: Vec<usize>) -> PyResul
 const POINT_DTYPE: &str =
     "[('x', '<f4'), ('y', '<f4'), ('z', '<f4'), ('intensity', '<f4'), ('ring', '<u2'), ('time', '<f4'), ('return', 'u1')]";
 
-fn points<'py>(py: Python<'py>, pts: &[pointcloud::Point]) -> PyResult<Bound<'py, PyAny>> {
+fn points<'py>(py: Python<'py>, pts: &[Point]) -> PyResult<Bound<'py, PyAny>> {
     let mut bytes = Vec::with_capacity(pts.len() * 23);
     for p in pts {
         for v in [p.x, p.y, p.z, p.intensity] {
@@ -146,7 +148,7 @@ fn products<'py>(py: Python<'py>, mut list: Vec<Product>) -> PyResult<Bound<'py,
             Product::PngRgb { .. } => {}
             Product::Bytes { kind, ext, bytes } => match ext.as_str() {
                 "ply" => {
-                    let pts = pointcloud::decode_ply(std::path::Path::new("points.ply"), &bytes).map_err(py_err)?;
+                    let pts = decode_ply(std::path::Path::new("points.ply"), &bytes).map_err(py_err)?;
                     out.set_item("points", points(py, &pts)?)?;
                 }
                 "json" => {

@@ -44,7 +44,7 @@ TOPICS = {
     "/odom": ("nav_msgs/msg/Odometry", FRAMES),
 }
 
-# The PLY record rangesim writes (src/output/pointcloud.rs): packed, little-endian.
+# The PLY record rangesim writes (src/output/pointcloud/): packed, little-endian.
 PLY_RECORD = np.dtype(
     [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("intensity", "<f4"), ("ring", "<u2"), ("time", "<f4"), ("return", "u1")]
 )

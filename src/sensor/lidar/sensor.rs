@@ -12,7 +12,8 @@ use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
 use crate::layout::{GpuHit, GpuRay};
 use crate::output::plot::{Canvas, GLYPH_PX};
-use crate::output::pointcloud::{self, Point};
+use crate::output::pointcloud::point::Point;
+use crate::output::pointcloud::write::{encode_kitti, encode_pcd, encode_ply};
 use crate::output::{png, ImageF32, ImageRgb8, ImageU16, Product};
 use crate::rays::{Layout, Query};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
@@ -295,9 +296,9 @@ impl Sensor for Lidar {
             Product::Png16 { kind: "intensity".into(), image: intensity_png(&intensity) },
             Product::Exr { kind: "range".into(), image: range },
             Product::Exr { kind: "intensity".into(), image: intensity },
-            bytes("ply", pointcloud::encode_ply(&points)),
-            bytes("pcd", pointcloud::encode_pcd(&points)),
-            bytes("bin", pointcloud::encode_kitti(&points)),
+            bytes("ply", encode_ply(&points)),
+            bytes("pcd", encode_pcd(&points)),
+            bytes("bin", encode_kitti(&points)),
         ];
         if self.cfg.returns == Returns::Dual && self.cfg.ranging == Ranging::Pulsed {
             out.push(Product::Exr { kind: "range2".into(), image: scan.image(1, false) });

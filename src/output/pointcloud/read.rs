@@ -1,60 +1,10 @@
-//! Lidar point clouds: binary PLY, binary PCD (v0.7) and KITTI velodyne `.bin`, with decoders.
-//!
-//! PLY and PCD share one packed little-endian record of 23 bytes, laid out as follows:
-//!
-//! | field       | type | bytes | unit                                      |
-//! |-------------|------|-------|-------------------------------------------|
-//! | `x` `y` `z` | f32  | 3 × 4 | m, sensor frame (x forward, y left, z up) |
-//! | `intensity` | f32  | 4     | dimensionless                             |
-//! | `ring`      | u16  | 2     | laser index by elevation, lowest first    |
-//! | `time`      | f32  | 4     | s, firing offset within the scan          |
-//! | `return`    | u8   | 1     | return index, 0 = first                   |
-//!
-//! KITTI files hold `x y z intensity` as four f32 (16 bytes a point) and nothing else.
-//!
-//! Encoders write values as given (NaN and ±Inf included; the caller filters) and an empty cloud
-//! is a valid file with zero points. Decoders follow the file's header (property or field order
-//! and types), so they read clouds from other tools too: fields other than the seven above are
-//! skipped, `x`, `y`, `z` are required, the other fields default to 0 when missing. `path` only
-//! names the file in errors.
+//! The readers: decoders of PLY, PCD and KITTI `.bin` files, ours and other tools', for the
+//! tests and the Python package.
 
 use std::path::Path;
 
+use super::point::{Point, Scalar, KITTI_BYTES};
 use crate::error::{Error, Result};
-
-/// One lidar return in the sensor frame.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Point {
-    /// Forward, m.
-    pub x: f32,
-    /// Left, m.
-    pub y: f32,
-    /// Up, m.
-    pub z: f32,
-    /// Return intensity (dimensionless).
-    pub intensity: f32,
-    /// Laser index by elevation, lowest first.
-    pub ring: u16,
-    /// Firing time offset within the scan, s.
-    pub time: f32,
-    /// Return index (0 = first/strongest as the sensor reports).
-    pub ret: u8,
-}
-
-/// A scalar type as PLY and PCD headers name it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Scalar {
-    I8,
-    U8,
-    I16,
-    U16,
-    I32,
-    U32,
-    I64,
-    U64,
-    F32,
-    F64,
-}
 
 /// A decoded scalar, kept in its own kind so f32 values (NaN payloads included) stay bit-exact.
 #[derive(Debug, Clone, Copy)]
@@ -76,49 +26,7 @@ enum Target {
     Ret,
 }
 
-/// Bytes of one PLY/PCD record (no padding).
-pub const RECORD_BYTES: usize = 23;
-
-/// Bytes of one KITTI point.
-pub const KITTI_BYTES: usize = 16;
-
-/// The fields of the PLY/PCD record in file order (the table in the module doc).
-const RECORD: [(&str, Scalar); 7] = [
-    ("x", Scalar::F32),
-    ("y", Scalar::F32),
-    ("z", Scalar::F32),
-    ("intensity", Scalar::F32),
-    ("ring", Scalar::U16),
-    ("time", Scalar::F32),
-    ("return", Scalar::U8),
-];
-
 impl Scalar {
-    fn size(self) -> usize {
-        match self {
-            Scalar::I8 | Scalar::U8 => 1,
-            Scalar::I16 | Scalar::U16 => 2,
-            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
-            Scalar::I64 | Scalar::U64 | Scalar::F64 => 8,
-        }
-    }
-
-    /// The PLY type name rangesim writes.
-    fn ply_name(self) -> &'static str {
-        match self {
-            Scalar::I8 => "char",
-            Scalar::U8 => "uchar",
-            Scalar::I16 => "short",
-            Scalar::U16 => "ushort",
-            Scalar::I32 => "int",
-            Scalar::U32 => "uint",
-            Scalar::I64 => "int64",
-            Scalar::U64 => "uint64",
-            Scalar::F32 => "float",
-            Scalar::F64 => "double",
-        }
-    }
-
     /// Parses a PLY type name (both the classic and the sized spellings).
     fn from_ply(name: &str) -> Option<Scalar> {
         Some(match name {
@@ -132,15 +40,6 @@ impl Scalar {
             "double" | "float64" => Scalar::F64,
             _ => return None,
         })
-    }
-
-    /// The PCD `TYPE` letter.
-    fn pcd_type(self) -> char {
-        match self {
-            Scalar::I8 | Scalar::I16 | Scalar::I32 | Scalar::I64 => 'I',
-            Scalar::U8 | Scalar::U16 | Scalar::U32 | Scalar::U64 => 'U',
-            Scalar::F32 | Scalar::F64 => 'F',
-        }
     }
 
     /// Parses a PCD `TYPE` letter and `SIZE`.
@@ -266,66 +165,6 @@ fn require_xyz(path: &Path, format: &str, targets: impl Iterator<Item = Option<T
         }
     }
     Ok(())
-}
-
-// ---------------------------------------------------------------------------------------------
-// Encoders
-// ---------------------------------------------------------------------------------------------
-
-/// Appends one packed little-endian record in [`RECORD`] order.
-fn push_record(out: &mut Vec<u8>, p: &Point) {
-    for v in [p.x, p.y, p.z, p.intensity] {
-        out.extend_from_slice(&v.to_le_bytes());
-    }
-    out.extend_from_slice(&p.ring.to_le_bytes());
-    out.extend_from_slice(&p.time.to_le_bytes());
-    out.push(p.ret);
-}
-
-/// Header followed by one record per point.
-fn with_records(header: String, points: &[Point]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(header.len() + RECORD_BYTES * points.len());
-    out.extend_from_slice(header.as_bytes());
-    for p in points {
-        push_record(&mut out, p);
-    }
-    out
-}
-
-/// Encodes `points` as a `binary_little_endian 1.0` PLY file with one `vertex` element.
-pub fn encode_ply(points: &[Point]) -> Vec<u8> {
-    let mut header = format!("ply\nformat binary_little_endian 1.0\nelement vertex {}\n", points.len());
-    for (name, scalar) in RECORD {
-        header += &format!("property {} {name}\n", scalar.ply_name());
-    }
-    header += "end_header\n";
-    with_records(header, points)
-}
-
-/// Encodes `points` as an unorganized (`HEIGHT 1`) PCD v0.7 file with `DATA binary`.
-pub fn encode_pcd(points: &[Point]) -> Vec<u8> {
-    let n = points.len();
-    let join = |f: &dyn Fn(&(&str, Scalar)) -> String| RECORD.iter().map(f).collect::<Vec<_>>().join(" ");
-    let header = format!(
-        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS {}\nSIZE {}\nTYPE {}\nCOUNT {}\n\
-         WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary\n",
-        join(&|(name, _)| name.to_string()),
-        join(&|(_, s)| s.size().to_string()),
-        join(&|(_, s)| s.pcd_type().to_string()),
-        join(&|_| "1".to_string()),
-    );
-    with_records(header, points)
-}
-
-/// Encodes `points` as a KITTI velodyne `.bin`: `x y z intensity` as little-endian f32.
-pub fn encode_kitti(points: &[Point]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(KITTI_BYTES * points.len());
-    for p in points {
-        for v in [p.x, p.y, p.z, p.intensity] {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-    }
-    out
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -719,6 +558,8 @@ pub fn decode_kitti(path: &Path, bytes: &[u8]) -> Result<Vec<Point>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::output::pointcloud::write::tests::{extremes, PLY_HEADER};
+    use crate::output::pointcloud::write::{encode_kitti, encode_pcd, encode_ply};
 
     /// Every member as bits, so NaN payloads and -0.0 compare exactly.
     fn bits(p: &Point) -> (u32, u32, u32, u32, u16, u32, u8) {
@@ -729,53 +570,8 @@ mod tests {
         points.iter().map(bits).collect()
     }
 
-    /// A few points with extreme values in every member.
-    fn extremes() -> Vec<Point> {
-        let p = |x, y, z, intensity, ring, time, ret| Point { x, y, z, intensity, ring, time, ret };
-        vec![
-            p(1.0, -2.0, 0.5, 0.25, 258, 1.0, 7),
-            p(0.0, -0.0, f32::MAX, f32::MIN, 0, 0.0, 0),
-            p(f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE / 8.0, u16::MAX, -1e-30, u8::MAX),
-            p(f32::from_bits(0x7fc0_1234), f32::EPSILON, -123.456, 1e30, 31, 0.099_999, 1),
-        ]
-    }
-
-    const PLY_HEADER: &str = "ply\n\
-        format binary_little_endian 1.0\n\
-        element vertex 4\n\
-        property float x\n\
-        property float y\n\
-        property float z\n\
-        property float intensity\n\
-        property ushort ring\n\
-        property float time\n\
-        property uchar return\n\
-        end_header\n";
-
-    const PCD_HEADER: [&str; 11] = [
-        "# .PCD v0.7 - Point Cloud Data file format",
-        "VERSION 0.7",
-        "FIELDS x y z intensity ring time return",
-        "SIZE 4 4 4 4 2 4 1",
-        "TYPE F F F F U F U",
-        "COUNT 1 1 1 1 1 1 1",
-        "WIDTH 4",
-        "HEIGHT 1",
-        "VIEWPOINT 0 0 0 1 0 0 0",
-        "POINTS 4",
-        "DATA binary",
-    ];
-
     fn path() -> &'static Path {
         Path::new("scan_000001.bin")
-    }
-
-    #[test]
-    fn record_layout_is_23_bytes() {
-        assert_eq!(RECORD.iter().map(|(_, s)| s.size()).sum::<usize>(), RECORD_BYTES);
-        let mut out = Vec::new();
-        push_record(&mut out, &extremes()[0]);
-        assert_eq!(out.len(), RECORD_BYTES);
     }
 
     #[test]
@@ -801,27 +597,6 @@ mod tests {
     }
 
     #[test]
-    fn ply_header_is_exact() {
-        let bytes = encode_ply(&extremes());
-        assert_eq!(&bytes[..PLY_HEADER.len()], PLY_HEADER.as_bytes());
-        assert_eq!(bytes.len(), PLY_HEADER.len() + RECORD_BYTES * 4);
-    }
-
-    #[test]
-    fn pcd_header_is_exact() {
-        let bytes = encode_pcd(&extremes());
-        let header = PCD_HEADER.join("\n") + "\n";
-        let end = bytes.windows(12).position(|w| w == b"DATA binary\n").unwrap() + 12;
-        assert_eq!(std::str::from_utf8(&bytes[..end]).unwrap(), header);
-        assert_eq!(bytes.len(), header.len() + RECORD_BYTES * 4);
-    }
-
-    #[test]
-    fn kitti_is_16_bytes_a_point() {
-        assert_eq!(encode_kitti(&extremes()).len(), 16 * 4);
-    }
-
-    #[test]
     fn empty_clouds_are_valid_files() {
         let ply = encode_ply(&[]);
         assert!(std::str::from_utf8(&ply).unwrap().contains("element vertex 0\n"));
@@ -833,30 +608,6 @@ mod tests {
         assert!(decode_pcd(path(), &pcd).unwrap().is_empty());
         assert!(encode_kitti(&[]).is_empty());
         assert!(decode_kitti(path(), &[]).unwrap().is_empty());
-    }
-
-    /// The first record of `[1.0, -2.0, 0.5, 0.25, 258, 1.0, 7]`, computed by hand:
-    /// 1.0 = 0x3f80_0000, -2.0 = 0xc000_0000, 0.5 = 0x3f00_0000, 0.25 = 0x3e80_0000,
-    /// 258 = 0x0102, all little endian.
-    #[test]
-    fn ply_record_bytes_by_hand() {
-        let bytes = encode_ply(&extremes());
-        let record = &bytes[PLY_HEADER.len()..PLY_HEADER.len() + RECORD_BYTES];
-        #[rustfmt::skip]
-        let expected: [u8; 23] = [
-            0x00, 0x00, 0x80, 0x3f, // x = 1.0
-            0x00, 0x00, 0x00, 0xc0, // y = -2.0
-            0x00, 0x00, 0x00, 0x3f, // z = 0.5
-            0x00, 0x00, 0x80, 0x3e, // intensity = 0.25
-            0x02, 0x01,             // ring = 258
-            0x00, 0x00, 0x80, 0x3f, // time = 1.0
-            0x07,                   // return = 7
-        ];
-        assert_eq!(record, expected);
-        // PCD uses the same record.
-        let pcd = encode_pcd(&extremes());
-        let start = pcd.len() - 4 * RECORD_BYTES;
-        assert_eq!(&pcd[start..start + RECORD_BYTES], expected);
     }
 
     fn err(r: Result<Vec<Point>>) -> String {

@@ -1,0 +1,29 @@
+//! Lidar point clouds: binary PLY, binary PCD (v0.7) and KITTI velodyne `.bin`, with decoders.
+//!
+//! PLY and PCD share one packed little-endian record of 23 bytes, laid out as follows:
+//!
+//! | field       | type | bytes | unit                                      |
+//! |-------------|------|-------|-------------------------------------------|
+//! | `x` `y` `z` | f32  | 3 × 4 | m, sensor frame (x forward, y left, z up) |
+//! | `intensity` | f32  | 4     | dimensionless                             |
+//! | `ring`      | u16  | 2     | laser index by elevation, lowest first    |
+//! | `time`      | f32  | 4     | s, firing offset within the scan          |
+//! | `return`    | u8   | 1     | return index, 0 = first                   |
+//!
+//! KITTI files hold `x y z intensity` as four f32 (16 bytes a point) and nothing else.
+//!
+//! Encoders write values as given (NaN and ±Inf included; the caller filters) and an empty cloud
+//! is a valid file with zero points. Decoders follow the file's header (property or field order
+//! and types), so they read clouds from other tools too: fields other than the seven above are
+//! skipped, `x`, `y`, `z` are required, the other fields default to 0 when missing. `path` only
+//! names the file in errors.
+//!
+//! [`write`] holds the encoders, [`read`] the decoders, [`point`] what they share.
+
+pub mod point;
+pub mod read;
+pub mod write;
+
+pub use point::{Point, KITTI_BYTES, RECORD_BYTES};
+pub use read::{decode_kitti, decode_pcd, decode_ply};
+pub use write::{encode_kitti, encode_pcd, encode_ply};

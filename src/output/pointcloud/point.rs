@@ -1,0 +1,64 @@
+//! A lidar point and its file records: the PLY/PCD record's fields and sizes, the KITTI point's
+//! size, and the scalar types headers name.
+
+/// One lidar return in the sensor frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Point {
+    /// Forward, m.
+    pub x: f32,
+    /// Left, m.
+    pub y: f32,
+    /// Up, m.
+    pub z: f32,
+    /// Return intensity (dimensionless).
+    pub intensity: f32,
+    /// Laser index by elevation, lowest first.
+    pub ring: u16,
+    /// Firing time offset within the scan, s.
+    pub time: f32,
+    /// Return index (0 = first/strongest as the sensor reports).
+    pub ret: u8,
+}
+
+/// A scalar type as PLY and PCD headers name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    I64,
+    U64,
+    F32,
+    F64,
+}
+
+/// Bytes of one PLY/PCD record (no padding).
+pub const RECORD_BYTES: usize = 23;
+
+/// Bytes of one KITTI point.
+pub const KITTI_BYTES: usize = 16;
+
+/// The fields of the PLY/PCD record in file order (the table in the module doc).
+pub(super) const RECORD: [(&str, Scalar); 7] = [
+    ("x", Scalar::F32),
+    ("y", Scalar::F32),
+    ("z", Scalar::F32),
+    ("intensity", Scalar::F32),
+    ("ring", Scalar::U16),
+    ("time", Scalar::F32),
+    ("return", Scalar::U8),
+];
+
+impl Scalar {
+    pub(super) fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::I64 | Scalar::U64 | Scalar::F64 => 8,
+        }
+    }
+}
