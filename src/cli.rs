@@ -1,4 +1,4 @@
-//! Command-line interface: `render`, `info`, `adapters`, `cast`, `bench`.
+//! Command-line interface: `render`, `merge`, `info`, `adapters`, `cast`, `bench`, `schema`, `keys`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -114,6 +114,15 @@ enum Command {
         #[arg(long)]
         scaling: bool,
     },
+    /// Print the JSON Schema of the scene file (for editors: `rangesim schema > scene.schema.json`).
+    Schema,
+    /// Print the keys of a sensor kind (or of every kind and the scene file's own tables) as
+    /// Markdown tables.
+    Keys {
+        /// A sensor kind (`camera`, `lidar`, …) or a table of the scene file (`scene`, `mesh`,
+        /// `material`, `trajectory`, `run`).
+        kind: Option<String>,
+    },
 }
 
 /// Runs the CLI; errors are printed with their context chain, exit code 1.
@@ -202,7 +211,29 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("{}", report);
             Ok(())
         }
+        Command::Schema => {
+            println!("{}", serde_json::to_string_pretty(&rangesim::schema::scene_schema())?);
+            Ok(())
+        }
+        Command::Keys { kind } => keys(kind.as_deref()),
     }
+}
+
+/// Prints the key tables: `kind`'s, or every one.
+fn keys(kind: Option<&str>) -> anyhow::Result<()> {
+    let tables = rangesim::schema::tables();
+    let chosen: Vec<_> = tables.iter().filter(|(name, _)| kind.is_none_or(|k| k == *name)).collect();
+    if chosen.is_empty() {
+        let names: Vec<&str> = tables.iter().map(|(n, _)| *n).collect();
+        bail!("unknown kind or table {:?}; expected one of {}", kind.unwrap_or_default(), names.join(", "));
+    }
+    for (i, (name, table)) in chosen.iter().enumerate() {
+        if chosen.len() > 1 {
+            println!("{}## `{name}`\n", if i > 0 { "\n" } else { "" });
+        }
+        print!("{}", table.markdown());
+    }
+    Ok(())
 }
 
 fn info(file: &Path) -> anyhow::Result<()> {

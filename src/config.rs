@@ -41,7 +41,7 @@ use glam::{Mat4, Quat, Vec3};
 use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
-use crate::keys::table::{above, finite, int, key_table, numbers, Allowed};
+use crate::keys::table::{above, finite, int, key_table, numbers_above, Allowed};
 use crate::keys::{Ctx, PoseKeys};
 use crate::pose::{Pose, Trajectory};
 use crate::scene::{MaterialOverride, MeshPlacement, UpAxis};
@@ -117,7 +117,7 @@ key_table! {
     /// A `[[mesh]]` entry: a mesh file placed in the world.
     pub struct MeshKeys("mesh") {
         path: PathBuf, "–", "required", Allowed::Text("a glTF (`.glb`, `.gltf`) or OBJ file, relative to the scene file"), "the mesh file";
-        scale: toml::Value, "–", "1", Allowed::AnyOf(&[above(0.0, 1e6), numbers(f64::MIN_POSITIVE, 1e6, 3, 3)]), "uniform `s` or per axis `[sx, sy, sz]`, each > 0";
+        scale: toml::Value, "–", "1", Allowed::AnyOf(&[above(0.0, 1e6), numbers_above(0.0, 1e6, 3, 3)]), "uniform `s` or per axis `[sx, sy, sz]`, each > 0";
         up: UpAxis, "–", "`y`", Allowed::Choice(&["y", "z"]), "the file's up axis (`y`: glTF and most OBJ)";
         ..pose: PoseKeys;
     }

@@ -23,6 +23,7 @@ pub mod profile;
 pub mod rays;
 pub mod render;
 pub mod scene;
+pub mod schema;
 pub mod sensor;
 pub mod shard;
 

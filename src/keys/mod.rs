@@ -1,6 +1,6 @@
 //! The scene file's key machinery that every table shares: the error context that names the
 //! file and the key ([`Ctx`]), the pose keys of mounts and keyframes ([`PoseKeys`]), the
-//! declarative key tables ([`table`]) and the JSON Schema made from them ([`schema`]).
+//! declarative key tables ([`table`]) the docs and `crate::schema` are made from.
 
 pub mod table;
 

@@ -37,6 +37,8 @@ pub enum Allowed {
     Numbers {
         /// Lower bound of each.
         lo: f64,
+        /// Whether `lo` itself is excluded.
+        lo_open: bool,
         /// Upper bound of each.
         hi: f64,
         /// Fewest elements.
@@ -105,7 +107,12 @@ pub const fn int(lo: i64, hi: i64) -> Allowed {
 
 /// `min_len..=max_len` numbers, each in `lo..=hi`.
 pub const fn numbers(lo: f64, hi: f64, min_len: usize, max_len: usize) -> Allowed {
-    Allowed::Numbers { lo, hi, min_len, max_len }
+    Allowed::Numbers { lo, lo_open: false, hi, min_len, max_len }
+}
+
+/// `min_len..=max_len` numbers, each in `lo < v ≤ hi`.
+pub const fn numbers_above(lo: f64, hi: f64, min_len: usize, max_len: usize) -> Allowed {
+    Allowed::Numbers { lo, lo_open: true, hi, min_len, max_len }
 }
 
 /// One key of a table.
@@ -210,10 +217,12 @@ pub fn allowed_text(allowed: &Allowed) -> String {
             }
         }
         Allowed::Integer { lo, hi } => format!("{lo} to {hi}"),
-        Allowed::Numbers { lo, hi, min_len, max_len } => {
-            let n = if min_len == max_len { format!("{min_len}") } else { format!("{min_len}..{max_len}") };
+        Allowed::Numbers { lo, lo_open, hi, min_len, max_len } => {
+            let n = if min_len == max_len { format!("{min_len}") } else { format!("{min_len} to {max_len}") };
             if lo.is_infinite() && hi.is_infinite() {
                 format!("{n} finite numbers")
+            } else if lo_open {
+                format!("{n} numbers, each > {} and ≤ {}", number_text(lo), number_text(hi))
             } else {
                 format!("{n} numbers, each {} to {}", number_text(lo), number_text(hi))
             }
@@ -330,13 +339,14 @@ pub fn read_value<T: KeyValue>(key: &Key, value: toml::Value, ctx: &Ctx) -> Resu
                 }
             }
         }
-        Allowed::Numbers { lo, hi, min_len, max_len } => {
+        Allowed::Numbers { lo, lo_open, hi, min_len, max_len } => {
             let n = v.len().unwrap_or(0);
             if n < min_len || n > max_len {
                 return Err(c.err("", format!("{n} values: allowed {}", allowed_text(&key.allowed))));
             }
             for x in v.numbers() {
-                if !(x.is_finite() && x >= lo && x <= hi) {
+                let low_ok = if lo_open { x > lo } else { x >= lo };
+                if !(x.is_finite() && low_ok && x <= hi) {
                     return Err(out_of_range(x));
                 }
             }
