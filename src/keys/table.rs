@@ -286,12 +286,15 @@ impl KeyValue for Vec<f64> {
     }
 }
 
-impl KeyValue for [f64; 3] {
+impl<const N: usize> KeyValue for [f64; N]
+where
+    [f64; N]: DeserializeOwned,
+{
     fn numbers(&self) -> Vec<f64> {
         self.to_vec()
     }
     fn len(&self) -> Option<usize> {
-        Some(3)
+        Some(N)
     }
 }
 
@@ -316,26 +319,33 @@ pub fn take_keys(table: &mut toml::Table, keys: &KeyTable) -> toml::Table {
 }
 
 /// Reads key `key` of its table: the value deserialised, then checked against what the key
-/// allows. Errors name the key and what it allows.
+/// allows. Errors name the key (and an array's element by its index) and what it allows.
 pub fn read_value<T: KeyValue>(key: &Key, value: toml::Value, ctx: &Ctx) -> Result<T> {
     let c = ctx.at(key.name);
     let v: T = c.parse(value)?;
-    let out_of_range =
-        |x: f64| c.err("", format!("{} is out of range: allowed {}", number_text(x), allowed_text(&key.allowed)));
+    // An element of an array of numbers is named by its index (`alpha[1]`).
+    let indexed = v.len().is_some();
+    let out_of_range = |i: Option<usize>, x: f64| {
+        let element = match i {
+            Some(i) if indexed => format!("[{i}]"),
+            _ => String::new(),
+        };
+        c.err(&element, format!("{} is out of range: allowed {}", number_text(x), allowed_text(&key.allowed)))
+    };
     match key.allowed {
         Allowed::Number { lo, hi, lo_open, hi_open } => {
-            for x in v.numbers() {
+            for (i, x) in v.numbers().into_iter().enumerate() {
                 let low_ok = if lo_open { x > lo } else { x >= lo };
                 let high_ok = if hi_open { x < hi } else { x <= hi };
                 if !(x.is_finite() && low_ok && high_ok) {
-                    return Err(out_of_range(x));
+                    return Err(out_of_range(Some(i), x));
                 }
             }
         }
         Allowed::Integer { lo, hi } => {
-            for x in v.numbers() {
+            for (i, x) in v.numbers().into_iter().enumerate() {
                 if !(x >= lo as f64 && x <= hi as f64) {
-                    return Err(out_of_range(x));
+                    return Err(out_of_range(Some(i), x));
                 }
             }
         }
@@ -344,17 +354,17 @@ pub fn read_value<T: KeyValue>(key: &Key, value: toml::Value, ctx: &Ctx) -> Resu
             if n < min_len || n > max_len {
                 return Err(c.err("", format!("{n} values: allowed {}", allowed_text(&key.allowed))));
             }
-            for x in v.numbers() {
+            for (i, x) in v.numbers().into_iter().enumerate() {
                 let low_ok = if lo_open { x > lo } else { x >= lo };
                 if !(x.is_finite() && low_ok && x <= hi) {
-                    return Err(out_of_range(x));
+                    return Err(out_of_range(Some(i), x));
                 }
             }
         }
         Allowed::Points { lo, hi } => {
             for x in v.numbers() {
                 if !(x.is_finite() && x >= lo && x <= hi) {
-                    return Err(out_of_range(x));
+                    return Err(out_of_range(None, x));
                 }
             }
         }
