@@ -159,7 +159,7 @@ fn pattern_file_that_does_not_exist() {
 #[test]
 fn negative_modulation_hz() {
     let msg = Fixture::new().load_err("ranging = \"phase\"\nmodulation_hz = -10e6");
-    assert_names(&msg, "modulation_hz", &["-10000000", "allowed"]);
+    assert_names(&msg, "modulation_hz", &["-1e7", "allowed"]);
 }
 
 #[test]
@@ -204,7 +204,7 @@ fn max_range_not_above_min_range() {
 #[test]
 fn empty_elevations() {
     let msg = Fixture::new().load_err("elevations_deg = []");
-    assert_names(&msg, "elevations_deg", &["1 to 256", "±90"]);
+    assert_names(&msg, "elevations_deg", &["1 to 256", "-90 to 90"]);
 }
 
 #[test]

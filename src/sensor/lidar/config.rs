@@ -5,6 +5,7 @@ use serde::Deserialize;
 
 use super::pattern::{self, Pattern};
 use crate::error::Result;
+use crate::keys::table::{above, greater, int, key_table, num, numbers, Allowed};
 use crate::keys::Ctx;
 
 /// How range is measured.
@@ -16,6 +17,8 @@ pub enum Ranging {
     /// Amplitude-modulated continuous wave: φ = 4πfd/c mod 2π.
     Phase,
 }
+
+impl crate::keys::table::KeyValue for Ranging {}
 
 /// Which returns a pulsed sensor reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -31,31 +34,50 @@ pub enum Returns {
     Dual,
 }
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LidarKeys {
-    preset: Option<String>,
-    pattern: Option<String>,
-    fov_deg: Option<f64>,
-    step_deg: Option<f64>,
-    rate_hz: Option<f64>,
-    elevations_deg: Option<Vec<f64>>,
-    firing_offsets_s: Option<Vec<f64>>,
-    min_range_m: Option<f64>,
-    max_range_m: Option<f64>,
-    range_resolution_m: Option<f64>,
-    range_noise_m: Option<f64>,
-    ranging: Option<Ranging>,
-    returns: Option<Returns>,
-    min_separation_m: Option<f64>,
-    modulation_hz: Option<f64>,
-    modulation2_hz: Option<f64>,
-    phase_noise_rad: Option<f64>,
-    divergence_mrad: Option<f64>,
-    subrays: Option<u32>,
-    layers: Option<u32>,
-    detection_threshold: Option<f64>,
-    extinction_per_m: Option<f64>,
+impl crate::keys::table::KeyValue for Returns {}
+
+key_table! {
+    /// The lidar's keys (`kind = "lidar"`).
+    pub struct LidarKeys("lidar") {
+        preset: String, "–", "none",
+            Allowed::Text("`sick_lms200` (cm mode), `sick_lms200_mm`, `hokuyo_utm30lx`, `vlp16`, `hdl64e`"),
+            "a scanner whose values are the defaults of the keys below";
+        pattern: String, "–", "`rotating`; `planar` (sick_lms200, sick_lms200_mm, hokuyo_utm30lx)",
+            Allowed::Text("`planar`, `rotating`, or a CSV file of `azimuth_deg, elevation_deg, time_s`"),
+            "where the beams go (a file's path relative to the scene file)";
+        fov_deg: f64, "°", "180; 270 (hokuyo_utm30lx)", above(0.0, 360.0), "planar only: the field of view swept";
+        step_deg: f64, "°", "0.5 (planar), 0.2 (rotating); 0.25 (hokuyo_utm30lx), 0.17578125 (hdl64e)", greater(0.0),
+            "azimuth step (not with a CSV pattern); at most 1 000 000 steps over `fov_deg` (planar) or 360° \
+             (rotating), at most 16 777 216 beams per scan";
+        rate_hz: f64, "Hz", "10; 75 (sick_lms200, sick_lms200_mm), 40 (hokuyo_utm30lx)", num(1e-3, 1e4),
+            "scans (turns) per second";
+        elevations_deg: Vec<f64>, "°", "`[0]`; 16 lasers −15…+15 (vlp16), 64 lasers +2…−24.9 (hdl64e)",
+            numbers(-90.0, 90.0, 1, 256), "rotating only: the lasers' elevations, in firing order";
+        firing_offsets_s: Vec<f64>, "s", "0 each; the preset's (vlp16, hdl64e)", numbers(0.0, 1.0, 1, 256),
+            "rotating only: each laser's firing time within a column, < 1; one per laser of `elevations_deg`";
+        min_range_m: f64, "m", "0.1; 0.4 (vlp16), 0.9 (hdl64e)", num(0.0, 1e5), "nearer returns read −inf";
+        max_range_m: f64, "m", "100; 81.9 (sick_lms200), 8.18 (sick_lms200_mm), 30 (hokuyo_utm30lx), 120 (hdl64e)",
+            num(1e-3, 1e5), "farther returns read +inf; > `min_range_m`";
+        range_resolution_m: f64, "m", "0.001; 0.01 (sick_lms200), 0.002 (vlp16, hdl64e)", num(0.0, 10.0),
+            "range quantum (0 = no quantisation)";
+        range_noise_m: f64, "m", "0.01; 0.005 (sick_lms200, sick_lms200_mm), 0.015 (vlp16)", num(0.0, 10.0),
+            "Gaussian range noise σ (pulsed)";
+        ranging: Ranging, "–", "`pulsed`", Allowed::Choice(&["pulsed", "phase"]),
+            "pulsed time of flight or phase shift (AMCW)";
+        returns: Returns, "–", "`strongest`", Allowed::Choice(&["first", "strongest", "last", "dual"]),
+            "the echoes reported; `dual` (strongest and last) needs `ranging = \"pulsed\"`";
+        min_separation_m: f64, "m", "0.75", num(0.0, 1e3), "echoes closer than this merge (pulsed)";
+        modulation_hz: f64, "Hz", "1e7", num(1.0, 1e10), "modulation frequency (phase): ambiguity range c/(2f)";
+        modulation2_hz: f64, "Hz", "none", num(1.0, 1e10), "second modulation frequency, for unwrapping (phase)";
+        phase_noise_rad: f64, "rad", "0.01", num(0.0, 10.0),
+            "phase σ at the detection threshold, ∝ 1/√amplitude (phase)";
+        divergence_mrad: f64, "mrad", "3; 4.4 (sick_lms200, sick_lms200_mm), 2 (hdl64e)", num(0.0, 100.0),
+            "full angle of the beam's footprint";
+        subrays: u32, "–", "1", int(1, 32), "sub-rays per beam; beams × sub-rays ≤ 16 777 216 per scan";
+        layers: u32, "–", "2", int(1, 3), "surfaces per sub-ray (continuation through glass)";
+        detection_threshold: f64, "–", "0.1/(0.4·`max_range_m`)²", num(1e-30, 1e6), "least return amplitude";
+        extinction_per_m: f64, "1/m", "0", num(0.0, 10.0), "extinction α: two-way loss exp(−2αr)";
+    }
 }
 
 /// Where the beams go.
@@ -258,7 +280,7 @@ impl LidarConfig {
 
     /// Parses and validates the lidar keys of a `[[sensor]]` table.
     pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<LidarConfig> {
-        let k: LidarKeys = ctx.parse(toml::Value::Table(table))?;
+        let k = LidarKeys::read(table, ctx)?;
         let mut c = match &k.preset {
             Some(p) => Self::preset(p).ok_or_else(|| {
                 ctx.err(
@@ -275,32 +297,23 @@ impl LidarConfig {
             ),
         };
         c.pattern = parse_pattern(&k, &c.pattern, ctx)?;
-        ctx.set(&mut c.rate_hz, k.rate_hz, "rate_hz", 1e-3, 1e4)?;
-        ctx.set(&mut c.min_range_m, k.min_range_m, "min_range_m", 0.0, 1e5)?;
-        ctx.set(&mut c.max_range_m, k.max_range_m, "max_range_m", 1e-3, 1e5)?;
+        c.rate_hz = k.rate_hz.unwrap_or(c.rate_hz);
+        c.min_range_m = k.min_range_m.unwrap_or(c.min_range_m);
+        c.max_range_m = k.max_range_m.unwrap_or(c.max_range_m);
         if c.max_range_m <= c.min_range_m {
             return Err(ctx.err("max_range_m", format!("{} must be > min_range_m ({})", c.max_range_m, c.min_range_m)));
         }
-        ctx.set(&mut c.range_resolution_m, k.range_resolution_m, "range_resolution_m", 0.0, 10.0)?;
-        ctx.set(&mut c.range_noise_m, k.range_noise_m, "range_noise_m", 0.0, 10.0)?;
-        ctx.set(&mut c.min_separation_m, k.min_separation_m, "min_separation_m", 0.0, 1e3)?;
-        ctx.set(&mut c.modulation_hz, k.modulation_hz, "modulation_hz", 1.0, 1e10)?;
-        if let Some(f2) = k.modulation2_hz {
-            ctx.range("modulation2_hz", f2, 1.0, 1e10)?;
-            c.modulation2_hz = Some(f2);
-        }
-        ctx.set(&mut c.phase_noise_rad, k.phase_noise_rad, "phase_noise_rad", 0.0, 10.0)?;
-        ctx.set(&mut c.divergence_mrad, k.divergence_mrad, "divergence_mrad", 0.0, 100.0)?;
-        ctx.set(&mut c.extinction_per_m, k.extinction_per_m, "extinction_per_m", 0.0, 10.0)?;
-        if let Some(t) = k.detection_threshold {
-            ctx.range("detection_threshold", t, 1e-30, 1e6)?;
-            if t <= 0.0 {
-                return Err(ctx.err("detection_threshold", "must be > 0"));
-            }
-            c.detection_threshold = Some(t);
-        }
-        ctx.set(&mut c.subrays, k.subrays, "subrays", 1.0, 32.0)?;
-        ctx.set(&mut c.layers, k.layers, "layers", 1.0, 3.0)?;
+        c.range_resolution_m = k.range_resolution_m.unwrap_or(c.range_resolution_m);
+        c.range_noise_m = k.range_noise_m.unwrap_or(c.range_noise_m);
+        c.min_separation_m = k.min_separation_m.unwrap_or(c.min_separation_m);
+        c.modulation_hz = k.modulation_hz.unwrap_or(c.modulation_hz);
+        c.modulation2_hz = k.modulation2_hz.or(c.modulation2_hz);
+        c.phase_noise_rad = k.phase_noise_rad.unwrap_or(c.phase_noise_rad);
+        c.divergence_mrad = k.divergence_mrad.unwrap_or(c.divergence_mrad);
+        c.extinction_per_m = k.extinction_per_m.unwrap_or(c.extinction_per_m);
+        c.detection_threshold = k.detection_threshold.or(c.detection_threshold);
+        c.subrays = k.subrays.unwrap_or(c.subrays);
+        c.layers = k.layers.unwrap_or(c.layers);
         c.ranging = k.ranging.unwrap_or(c.ranging);
         c.returns = k.returns.unwrap_or(c.returns);
         if c.ranging == Ranging::Phase && c.returns == Returns::Dual {
@@ -365,23 +378,17 @@ fn parse_pattern(k: &LidarKeys, preset: &PatternSpec, ctx: &Ctx) -> Result<Patte
     match kind {
         "planar" => {
             let fov = k.fov_deg.unwrap_or(def_fov);
-            if !(fov > 0.0 && fov <= 360.0) {
-                return Err(ctx.err("fov_deg", format!("{fov} is out of range: allowed 0 < fov_deg ≤ 360")));
-            }
             check_step(ctx, step, fov)?;
             Ok(PatternSpec::Planar { fov_deg: fov, step_deg: step })
         }
         "rotating" => {
             let el = k.elevations_deg.clone().unwrap_or(def_el);
-            if el.is_empty() || el.len() > 256 || el.iter().any(|e| !(e.is_finite() && e.abs() <= 90.0)) {
-                return Err(ctx.err("elevations_deg", "1 to 256 elevations, each within ±90°"));
-            }
             let off = match &k.firing_offsets_s {
                 Some(o) => o.clone(),
                 None if k.elevations_deg.is_some() => vec![0.0; el.len()],
                 None => def_off,
             };
-            if off.len() != el.len() || off.iter().any(|t| !(t.is_finite() && *t >= 0.0 && *t < 1.0)) {
+            if off.len() != el.len() || off.iter().any(|t| *t >= 1.0) {
                 return Err(
                     ctx.err("firing_offsets_s", format!("one offset per laser ({}), each ≥ 0 and < 1 s", el.len()))
                 );
@@ -403,8 +410,9 @@ fn parse_pattern(k: &LidarKeys, preset: &PatternSpec, ctx: &Ctx) -> Result<Patte
     }
 }
 
+/// At most a million steps of `step` (> 0, checked by the key table) over `span`.
 fn check_step(ctx: &Ctx, step: f64, span: f64) -> Result<()> {
-    if step.is_finite() && step > 0.0 && span / step <= 1e6 {
+    if span / step <= 1e6 {
         Ok(())
     } else {
         Err(ctx.err("step_deg", format!("{step} is out of range: allowed > 0 with at most 1 000 000 steps")))

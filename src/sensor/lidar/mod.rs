@@ -4,29 +4,30 @@
 //! (`shaders/lidar.wgsl` and its twin `cpu::shaders::lidar`: pipelines `rangesim.lidar.rays`,
 //! `rangesim.lidar.accumulate`, `rangesim.lidar.returns`); the traversal is the shared cast stage.
 //!
-//! | key | unit | default | allowed |
-//! |---|---|---|---|
-//! | `preset` | – | none | `sick_lms200` (cm mode), `sick_lms200_mm`, `hokuyo_utm30lx`, `vlp16`, `hdl64e` |
-//! | `pattern` | – | `rotating` (or the preset's) | `planar`, `rotating`, or a CSV file of `azimuth_deg, elevation_deg, time_s` |
-//! | `fov_deg` | ° | 180 | planar: 0 < fov ≤ 360 |
-//! | `step_deg` | ° | 0.5 (planar), 0.2 (rotating) | > 0 |
-//! | `rate_hz` | Hz | 10 | > 0 (turns per second) |
-//! | `elevations_deg` | ° | `[0]` | rotating: 1..256 lasers within ±90, in firing order |
-//! | `firing_offsets_s` | s | 0 each | rotating: one per laser, time within a column |
-//! | `min_range_m`, `max_range_m` | m | 0.1, 100 | 0 ≤ min < max |
-//! | `range_resolution_m` | m | 0.001 | ≥ 0 (0 = no quantisation) |
-//! | `range_noise_m` | m | 0.01 | ≥ 0 (Gaussian σ, pulsed) |
-//! | `ranging` | – | `pulsed` | `pulsed`, `phase` |
-//! | `returns` | – | `strongest` | `first`, `strongest`, `last`, `dual` (strongest and last; pulsed only) |
-//! | `min_separation_m` | m | 0.75 | ≥ 0: echoes closer than this merge (pulsed) |
-//! | `modulation_hz` | Hz | 10 MHz | > 0 (phase): ambiguity range c/(2f) |
-//! | `modulation2_hz` | Hz | none | > 0 (phase): second frequency for unwrapping |
-//! | `phase_noise_rad` | rad | 0.01 | ≥ 0: σ at the detection threshold, ∝ 1/√amplitude |
-//! | `divergence_mrad` | mrad | 3 | 0..100 (full angle of the footprint) |
-//! | `subrays` | – | 1 | 1..32 per beam |
-//! | `layers` | – | 2 | 1..3 surfaces per sub-ray (continuation through glass) |
-//! | `detection_threshold` | – | 0.1/(0.4·max_range)² | > 0 (return amplitude) |
-//! | `extinction_per_m` | 1/m | 0 | ≥ 0 (two-way loss exp(−2αr)) |
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `preset` | – | none | `sick_lms200` (cm mode), `sick_lms200_mm`, `hokuyo_utm30lx`, `vlp16`, `hdl64e` | a scanner whose values are the defaults of the keys below |
+//! | `pattern` | – | `rotating`; `planar` (sick_lms200, sick_lms200_mm, hokuyo_utm30lx) | `planar`, `rotating`, or a CSV file of `azimuth_deg, elevation_deg, time_s` | where the beams go (a file's path relative to the scene file) |
+//! | `fov_deg` | ° | 180; 270 (hokuyo_utm30lx) | > 0 and ≤ 360 | planar only: the field of view swept |
+//! | `step_deg` | ° | 0.5 (planar), 0.2 (rotating); 0.25 (hokuyo_utm30lx), 0.17578125 (hdl64e) | > 0 | azimuth step (not with a CSV pattern); at most 1 000 000 steps over `fov_deg` (planar) or 360° (rotating), at most 16 777 216 beams per scan |
+//! | `rate_hz` | Hz | 10; 75 (sick_lms200, sick_lms200_mm), 40 (hokuyo_utm30lx) | 0.001 to 10000 | scans (turns) per second |
+//! | `elevations_deg` | ° | `[0]`; 16 lasers −15…+15 (vlp16), 64 lasers +2…−24.9 (hdl64e) | 1 to 256 numbers, each -90 to 90 | rotating only: the lasers' elevations, in firing order |
+//! | `firing_offsets_s` | s | 0 each; the preset's (vlp16, hdl64e) | 1 to 256 numbers, each 0 to 1 | rotating only: each laser's firing time within a column, < 1; one per laser of `elevations_deg` |
+//! | `min_range_m` | m | 0.1; 0.4 (vlp16), 0.9 (hdl64e) | 0 to 100000 | nearer returns read −inf |
+//! | `max_range_m` | m | 100; 81.9 (sick_lms200), 8.18 (sick_lms200_mm), 30 (hokuyo_utm30lx), 120 (hdl64e) | 0.001 to 100000 | farther returns read +inf; > `min_range_m` |
+//! | `range_resolution_m` | m | 0.001; 0.01 (sick_lms200), 0.002 (vlp16, hdl64e) | 0 to 10 | range quantum (0 = no quantisation) |
+//! | `range_noise_m` | m | 0.01; 0.005 (sick_lms200, sick_lms200_mm), 0.015 (vlp16) | 0 to 10 | Gaussian range noise σ (pulsed) |
+//! | `ranging` | – | `pulsed` | `pulsed`, `phase` | pulsed time of flight or phase shift (AMCW) |
+//! | `returns` | – | `strongest` | `first`, `strongest`, `last`, `dual` | the echoes reported; `dual` (strongest and last) needs `ranging = "pulsed"` |
+//! | `min_separation_m` | m | 0.75 | 0 to 1000 | echoes closer than this merge (pulsed) |
+//! | `modulation_hz` | Hz | 1e7 | 1 to 1e10 | modulation frequency (phase): ambiguity range c/(2f) |
+//! | `modulation2_hz` | Hz | none | 1 to 1e10 | second modulation frequency, for unwrapping (phase) |
+//! | `phase_noise_rad` | rad | 0.01 | 0 to 10 | phase σ at the detection threshold, ∝ 1/√amplitude (phase) |
+//! | `divergence_mrad` | mrad | 3; 4.4 (sick_lms200, sick_lms200_mm), 2 (hdl64e) | 0 to 100 | full angle of the beam's footprint |
+//! | `subrays` | – | 1 | 1 to 32 | sub-rays per beam; beams × sub-rays ≤ 16 777 216 per scan |
+//! | `layers` | – | 2 | 1 to 3 | surfaces per sub-ray (continuation through glass) |
+//! | `detection_threshold` | – | 0.1/(0.4·`max_range_m`)² | 1e-30 to 1000000 | least return amplitude |
+//! | `extinction_per_m` | 1/m | 0 | 0 to 10 | extinction α: two-way loss exp(−2αr) |
 //!
 //! Amplitude of a return: ρ·((1 − s)·cos θ + s·max(cos 2θ, 0)^n)/r² × exp(−2αr) × T² for each
 //! transmissive surface passed (ρ reflectivity, s specularity, n specular exponent, T
@@ -47,7 +48,7 @@ mod pattern;
 mod sensor;
 pub mod twin;
 
-pub use config::{LidarConfig, PatternSpec, Ranging, Returns};
+pub use config::{LidarConfig, LidarKeys, PatternSpec, Ranging, Returns};
 pub use pattern::Pattern;
 pub use sensor::{Lidar, Scan};
 
@@ -55,6 +56,6 @@ pub use sensor::{Lidar, Scan};
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "lidar",
     parse: |table, ctx| Ok(Box::new(LidarConfig::parse(table, ctx)?)),
-    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
+    keys: &LidarKeys::TABLE,
     shaders: &[&layout::SHADER],
 };
