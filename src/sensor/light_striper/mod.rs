@@ -7,17 +7,20 @@
 //! diffuse reflection of the sheet is not added. All per-pixel and per-column work runs in WGSL
 //! (`shaders/light_striper.wgsl`, `rangesim.light_striper.*`).
 //!
-//! | key | unit | default | allowed |
-//! |---|---|---|---|
-//! | `width`, `height` | px | 320, 240 | 16..4096 |
-//! | `hfov_deg` (or `fx`) | ° | 60 | 0 < hfov < 180 |
-//! | `baseline_m` | m | 0.1 | > 0, ≤ 2: projector above the camera (body +z) |
-//! | `stripe_pitch_deg` | ° | 30 | −89..89: the light plane's tilt below the body x axis |
-//! | `sheet_mrad` | mrad | 1 | 0..100: σ of the light sheet across its plane |
-//! | `gain` | – | 1 | stripe brightness on a white surface facing it at 1 m |
-//! | `ambient`, `read_noise` | – | 0.01, 0.003 | ≥ 0 |
-//! | `threshold` | – | 0.05 | least stripe peak brightness |
-//! | `layers` | – | 3 | 1..3 surfaces per path, glass included (a slab pane is two); 1: stops at the first |
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `width` | px | 320 | 16 to 4096 | camera image width |
+//! | `height` | px | 240 | 16 to 4096 | camera image height |
+//! | `hfov_deg` | ° | 60 | > 0 and < 180 | camera's horizontal field of view (not with `fx`) |
+//! | `fx` | px | from `hfov_deg` | 0.001 to 1000000 | camera's focal length, fx = fy (not with `hfov_deg`) |
+//! | `baseline_m` | m | 0.1 | > 0 and ≤ 2 | the projector's height above the camera (body +z) |
+//! | `stripe_pitch_deg` | ° | 30 | -89 to 89 | the light plane's tilt below the body x axis |
+//! | `sheet_mrad` | mrad | 1 | 0 to 100 | σ of the light sheet across its plane |
+//! | `gain` | – | 1 | 0 to 1000000 | stripe brightness on a white surface facing it at 1 m |
+//! | `ambient` | – | 0.01 | 0 to 1000 | ambient light added to every pixel |
+//! | `read_noise` | – | 0.003 | 0 to 10 | σ of the Gaussian read noise of each pixel |
+//! | `threshold` | – | 0.05 | 0 to 1000000 | least stripe peak brightness |
+//! | `layers` | – | 3 | 1 to 3 | surfaces per path, glass included (a slab pane is two); 1: stops at the first |
 //!
 //! Files per frame: `image.png` (16-bit camera image), `profile.csv` (column, sub-pixel row,
 //! x y z in the sensor body frame, range from the camera; empty fields where the column has no
@@ -27,11 +30,11 @@ pub mod layout;
 pub mod twin;
 
 use glam::DVec3;
-use serde::Deserialize;
 
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
+use crate::keys::table::{above, between, int, key_table, num};
 use crate::keys::Ctx;
 use crate::output::plot::{self, Canvas};
 use crate::output::{png, ImageF32, Product};
@@ -40,21 +43,23 @@ use crate::sensor::light_striper::layout::{GpuStripePoint, GpuStriperParams};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 use crate::sensor::shared::projector::{ProjectorCasts, MAX_LAYERS};
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct StriperKeys {
-    width: Option<u32>,
-    height: Option<u32>,
-    hfov_deg: Option<f64>,
-    fx: Option<f64>,
-    baseline_m: Option<f64>,
-    stripe_pitch_deg: Option<f64>,
-    sheet_mrad: Option<f64>,
-    gain: Option<f64>,
-    ambient: Option<f64>,
-    read_noise: Option<f64>,
-    threshold: Option<f64>,
-    layers: Option<u32>,
+key_table! {
+    /// The light striper's keys (`kind = "light_striper"`).
+    pub struct LightStriperKeys("light_striper") {
+        width: u32, "px", "320", int(16, 4096), "camera image width";
+        height: u32, "px", "240", int(16, 4096), "camera image height";
+        hfov_deg: f64, "°", "60", between(0.0, 180.0), "camera's horizontal field of view (not with `fx`)";
+        fx: f64, "px", "from `hfov_deg`", num(1e-3, 1e6), "camera's focal length, fx = fy (not with `hfov_deg`)";
+        baseline_m: f64, "m", "0.1", above(0.0, 2.0), "the projector's height above the camera (body +z)";
+        stripe_pitch_deg: f64, "°", "30", num(-89.0, 89.0), "the light plane's tilt below the body x axis";
+        sheet_mrad: f64, "mrad", "1", num(0.0, 100.0), "σ of the light sheet across its plane";
+        gain: f64, "–", "1", num(0.0, 1e6), "stripe brightness on a white surface facing it at 1 m";
+        ambient: f64, "–", "0.01", num(0.0, 1e3), "ambient light added to every pixel";
+        read_noise: f64, "–", "0.003", num(0.0, 10.0), "σ of the Gaussian read noise of each pixel";
+        threshold: f64, "–", "0.05", num(0.0, 1e6), "least stripe peak brightness";
+        layers: u32, "–", "3", int(1, MAX_LAYERS as i64),
+            "surfaces per path, glass included (a slab pane is two); 1: stops at the first";
+    }
 }
 
 /// Validated light-striper parameters (see the module doc).
@@ -95,41 +100,23 @@ impl Default for LightStriperConfig {
 impl LightStriperConfig {
     /// Parses and validates the keys of a `[[sensor]]` table.
     pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<LightStriperConfig> {
-        let k: StriperKeys = ctx.parse(toml::Value::Table(table))?;
+        let k = LightStriperKeys::read(table, ctx)?;
         let mut c = LightStriperConfig::default();
-        for (key, v, dst) in [("width", k.width, &mut c.width), ("height", k.height, &mut c.height)] {
-            if let Some(v) = v {
-                ctx.range(key, v as f64, 16.0, 4096.0)?;
-                *dst = v;
-            }
-        }
+        c.width = k.width.unwrap_or(c.width);
+        c.height = k.height.unwrap_or(c.height);
         c.fx = match (k.fx, k.hfov_deg) {
             (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
-            (Some(fx), None) => {
-                ctx.range("fx", fx, 1e-3, 1e6)?;
-                fx
-            }
-            (None, h) => {
-                let h = h.unwrap_or(60.0);
-                if !(h > 0.0 && h < 180.0) {
-                    return Err(ctx.err("hfov_deg", format!("{h} is out of range: allowed 0 < hfov_deg < 180")));
-                }
-                c.width as f64 / 2.0 / (h.to_radians() / 2.0).tan()
-            }
+            (Some(fx), None) => fx,
+            (None, h) => c.width as f64 / 2.0 / (h.unwrap_or(60.0).to_radians() / 2.0).tan(),
         };
-        if let Some(b) = k.baseline_m {
-            if !(b.is_finite() && b > 0.0 && b <= 2.0) {
-                return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 2")));
-            }
-            c.baseline_m = b;
-        }
-        ctx.set(&mut c.stripe_pitch_deg, k.stripe_pitch_deg, "stripe_pitch_deg", -89.0, 89.0)?;
-        ctx.set(&mut c.sheet_mrad, k.sheet_mrad, "sheet_mrad", 0.0, 100.0)?;
-        ctx.set(&mut c.gain, k.gain, "gain", 0.0, 1e6)?;
-        ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
-        ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
-        ctx.set(&mut c.threshold, k.threshold, "threshold", 0.0, 1e6)?;
-        ctx.set(&mut c.layers, k.layers, "layers", 1.0, MAX_LAYERS as f64)?;
+        c.baseline_m = k.baseline_m.unwrap_or(c.baseline_m);
+        c.stripe_pitch_deg = k.stripe_pitch_deg.unwrap_or(c.stripe_pitch_deg);
+        c.sheet_mrad = k.sheet_mrad.unwrap_or(c.sheet_mrad);
+        c.gain = k.gain.unwrap_or(c.gain);
+        c.ambient = k.ambient.unwrap_or(c.ambient);
+        c.read_noise = k.read_noise.unwrap_or(c.read_noise);
+        c.threshold = k.threshold.unwrap_or(c.threshold);
+        c.layers = k.layers.unwrap_or(c.layers);
         Ok(c)
     }
 
@@ -425,6 +412,6 @@ mod tests {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "light_striper",
     parse: |table, ctx| Ok(Box::new(LightStriperConfig::parse(table, ctx)?)),
-    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
+    keys: &LightStriperKeys::TABLE,
     shaders: &[&layout::SHADER, &crate::sensor::shared::projector::layout::SHADER],
 };
