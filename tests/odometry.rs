@@ -333,8 +333,8 @@ fn bad_odometry_input() {
     let cases: [(&str, &str, &str); 6] = [
         ("preset = \"roomba\"", "sensor[0].preset", "turtlebot3_burger"),
         ("wheel_radius_m = 0", "sensor[0].wheel_radius_m", "allowed"),
-        ("alpha = [0.1, -1, 0, 0]", "sensor[0].alpha", "α2"),
-        ("slip = [0.1, 2]", "sensor[0].slip", "right"),
+        ("alpha = [0.1, -1, 0, 0]", "sensor[0].alpha[1]", "0 to 10"),
+        ("slip = [0.1, 2]", "sensor[0].slip[1]", "0 to 1"),
         ("counting = \"double\"", "sensor[0].counting", "quadrature"),
         ("translation = [0.1, 0, 0]", "sensor[0].translation", "base_link"),
     ];

@@ -48,19 +48,19 @@
 //! composed with the odometry's inverse), so `world` → `base_link` through them is still the
 //! ground truth, and `base_link` keeps one parent as tf2 requires. `/ground_truth/odom` stays.
 //!
-//! | key | unit | default (`generic`) | allowed |
-//! |---|---|---|---|
-//! | `preset` | – | `generic` | `generic`, `turtlebot3_burger` (r 33 mm, track 160 mm, 4096 counts/rev of its XL430 servos) |
-//! | `wheel_radius_m` | m | 0.05 | 0.001..10 |
-//! | `track_width_m` | m | 0.3 | 0.01..20: distance between the wheels' contact points |
-//! | `ticks_per_rev` | lines | 1024 | 1..10 000 000 per wheel revolution |
-//! | `counting` | – | `quadrature` | `quadrature` (4 counts per line) or `single` (1 per line) |
-//! | `alpha` | rad, rad/m, m, m/rad | [0.002, 0.0005, 0.0005, 0.0001] | four values ≥ 0: α1…α4 (variances per unit of motion) |
-//! | `radius_error` | – | [0, 0] | left, right: actual radius / nominal − 1, −0.5..0.5 |
-//! | `track_error` | – | 0 | effective track / nominal − 1, −0.5..0.5 |
-//! | `slip` | – | [0, 0] | left, right: extra wheel turn per ground travel, 0..1 |
-//! | `substeps` | – | 20 | trajectory chords per frame, 1..10 000 |
-//! | `sideways_tolerance_m_s` | m/s | 0.01 | ≥ 0: sideways speed that warns |
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `preset` | – | `generic` | `generic`, `turtlebot3_burger` | the base whose values are the defaults of the keys below; `turtlebot3_burger`: r 33 mm, track 160 mm, 4096 counts/rev of its XL430 servos |
+//! | `wheel_radius_m` | m | 0.05; 0.033 (turtlebot3_burger) | 0.001 to 10 | nominal wheel radius |
+//! | `track_width_m` | m | 0.3; 0.16 (turtlebot3_burger) | 0.01 to 20 | nominal distance between the wheels' contact points |
+//! | `ticks_per_rev` | lines | 1024 | 1 to 10000000 | encoder lines per wheel revolution |
+//! | `counting` | – | `quadrature` | `quadrature`, `single` | `quadrature`: 4 counts per line; `single`: 1 per line |
+//! | `alpha` | rad, rad/m, m, m/rad | [0.002, 0.0005, 0.0005, 0.0001] | 4 numbers, each 0 to 10 | α1…α4 of the noise model (variances per unit of motion) |
+//! | `radius_error` | – | [0, 0] | 2 numbers, each -0.5 to 0.5 | left, right: actual radius / nominal − 1 |
+//! | `track_error` | – | 0 | -0.5 to 0.5 | effective track / nominal − 1 |
+//! | `slip` | – | [0, 0] | 2 numbers, each 0 to 1 | left, right: extra wheel turn per ground travel |
+//! | `substeps` | – | 20 | 1 to 10000 | trajectory chords per frame |
+//! | `sideways_tolerance_m_s` | m/s | 0.01 | 0 to 1000 | sideways speed above which the run warns |
 //!
 //! The mount must be the identity (the sensor is the base), and a rig has at most one.
 //! Files per frame: `odometry.json` (time, counts, the pose in `odom` and in the world, its
@@ -77,6 +77,7 @@ use crate::bag::{self, msgs, Message};
 use crate::cpu::rng::{rng_key, rng_normal};
 use crate::engine::Engine;
 use crate::error::Result;
+use crate::keys::table::{int, key_table, num, numbers, Allowed};
 use crate::keys::Ctx;
 use crate::output::Product;
 use crate::output::Series;
@@ -93,20 +94,29 @@ pub enum Counting {
     Single,
 }
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct OdometryKeys {
-    preset: Option<String>,
-    wheel_radius_m: Option<f64>,
-    track_width_m: Option<f64>,
-    ticks_per_rev: Option<u32>,
-    counting: Option<Counting>,
-    alpha: Option<[f64; 4]>,
-    radius_error: Option<[f64; 2]>,
-    track_error: Option<f64>,
-    slip: Option<[f64; 2]>,
-    substeps: Option<u32>,
-    sideways_tolerance_m_s: Option<f64>,
+impl crate::keys::table::KeyValue for Counting {}
+
+key_table! {
+    /// The wheel odometry's keys (`kind = "odometry"`).
+    pub struct OdometryKeys("odometry") {
+        preset: String, "–", "`generic`", Allowed::Text("`generic`, `turtlebot3_burger`"),
+            "the base whose values are the defaults of the keys below; `turtlebot3_burger`: r 33 mm, track 160 mm, \
+             4096 counts/rev of its XL430 servos";
+        wheel_radius_m: f64, "m", "0.05; 0.033 (turtlebot3_burger)", num(0.001, 10.0), "nominal wheel radius";
+        track_width_m: f64, "m", "0.3; 0.16 (turtlebot3_burger)", num(0.01, 20.0),
+            "nominal distance between the wheels' contact points";
+        ticks_per_rev: u32, "lines", "1024", int(1, 10_000_000), "encoder lines per wheel revolution";
+        counting: Counting, "–", "`quadrature`", Allowed::Choice(&["quadrature", "single"]),
+            "`quadrature`: 4 counts per line; `single`: 1 per line";
+        alpha: [f64; 4], "rad, rad/m, m, m/rad", "[0.002, 0.0005, 0.0005, 0.0001]", numbers(0.0, 10.0, 4, 4),
+            "α1…α4 of the noise model (variances per unit of motion)";
+        radius_error: [f64; 2], "–", "[0, 0]", numbers(-0.5, 0.5, 2, 2),
+            "left, right: actual radius / nominal − 1";
+        track_error: f64, "–", "0", num(-0.5, 0.5), "effective track / nominal − 1";
+        slip: [f64; 2], "–", "[0, 0]", numbers(0.0, 1.0, 2, 2), "left, right: extra wheel turn per ground travel";
+        substeps: u32, "–", "20", int(1, 10_000), "trajectory chords per frame";
+        sideways_tolerance_m_s: f64, "m/s", "0.01", num(0.0, 1e3), "sideways speed above which the run warns";
+    }
 }
 
 /// Validated odometry parameters (see the module doc).
@@ -167,7 +177,7 @@ impl OdometryConfig {
 
     /// Parses and validates the keys of a `[[sensor]]` table.
     pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<OdometryConfig> {
-        let k: OdometryKeys = ctx.parse(toml::Value::Table(table))?;
+        let k = OdometryKeys::read(table, ctx)?;
         let mut c = match k.preset.as_deref() {
             None | Some("generic") => Self::generic(),
             Some("turtlebot3_burger") => Self::turtlebot3_burger(),
@@ -175,32 +185,16 @@ impl OdometryConfig {
                 return Err(ctx.err("preset", format!("unknown preset {p:?}; expected generic or turtlebot3_burger")))
             }
         };
-        ctx.set(&mut c.wheel_radius_m, k.wheel_radius_m, "wheel_radius_m", 0.001, 10.0)?;
-        ctx.set(&mut c.track_width_m, k.track_width_m, "track_width_m", 0.01, 20.0)?;
-        ctx.set(&mut c.track_error, k.track_error, "track_error", -0.5, 0.5)?;
-        ctx.set(&mut c.sideways_tolerance_m_s, k.sideways_tolerance_m_s, "sideways_tolerance_m_s", 0.0, 1e3)?;
-        ctx.set(&mut c.ticks_per_rev, k.ticks_per_rev, "ticks_per_rev", 1.0, 1e7)?;
-        ctx.set(&mut c.substeps, k.substeps, "substeps", 1.0, 1e4)?;
+        c.wheel_radius_m = k.wheel_radius_m.unwrap_or(c.wheel_radius_m);
+        c.track_width_m = k.track_width_m.unwrap_or(c.track_width_m);
+        c.track_error = k.track_error.unwrap_or(c.track_error);
+        c.sideways_tolerance_m_s = k.sideways_tolerance_m_s.unwrap_or(c.sideways_tolerance_m_s);
+        c.ticks_per_rev = k.ticks_per_rev.unwrap_or(c.ticks_per_rev);
+        c.substeps = k.substeps.unwrap_or(c.substeps);
         c.counting = k.counting.unwrap_or(c.counting);
-        if let Some(a) = k.alpha {
-            if let Some(i) = a.iter().position(|v| !(v.is_finite() && *v >= 0.0 && *v <= 10.0)) {
-                return Err(ctx.err("alpha", format!("α{} = {} is out of range: allowed 0 to 10", i + 1, a[i])));
-            }
-            c.alpha = a;
-        }
-        let pair = |v: Option<[f64; 2]>, key: &str, lo: f64, hi: f64, dst: &mut [f64; 2]| -> Result<()> {
-            if let Some(v) = v {
-                for (side, x) in ["left", "right"].iter().zip(v) {
-                    if !(x.is_finite() && (lo..=hi).contains(&x)) {
-                        return Err(ctx.err(key, format!("{side} {x} is out of range: allowed {lo} to {hi}")));
-                    }
-                }
-                *dst = v;
-            }
-            Ok(())
-        };
-        pair(k.radius_error, "radius_error", -0.5, 0.5, &mut c.radius_error)?;
-        pair(k.slip, "slip", 0.0, 1.0, &mut c.slip)?;
+        c.alpha = k.alpha.unwrap_or(c.alpha);
+        c.radius_error = k.radius_error.unwrap_or(c.radius_error);
+        c.slip = k.slip.unwrap_or(c.slip);
         Ok(c)
     }
 
@@ -730,6 +724,6 @@ mod tests {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "odometry",
     parse: |table, ctx| Ok(Box::new(OdometryConfig::parse(table, ctx)?)),
-    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
+    keys: &OdometryKeys::TABLE,
     shaders: &[],
 };
