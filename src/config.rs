@@ -273,7 +273,9 @@ fn parse_meshes(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<Vec<Mes
             let pose = PoseKeys::take(&mut t, &c)?;
             let keys = MeshKeys::read(t, &c)?;
             let scale = parse_scale(&c, keys.scale)?;
-            let Some(file) = keys.path else { return Err(c.err("path", "missing field `path`: every [[mesh]] names its file")) };
+            let Some(file) = keys.path else {
+                return Err(c.err("path", "missing field `path`: every [[mesh]] names its file"));
+            };
             let path = dir.join(&file);
             if !path.is_file() {
                 return Err(c.err("path", format!("mesh file {} does not exist", path.display())));

@@ -87,8 +87,12 @@ fn properties(table: &KeyTable) -> Map<String, Value> {
 fn property(k: &Key) -> Value {
     let mut v = value(&k.allowed);
     let unit = if k.unit == "–" { String::new() } else { format!(" [{}]", k.unit) };
-    v["description"] =
-        json!(format!("{}{unit}. Allowed: {}. Default: {}.", k.meaning, allowed_text(&k.allowed), k.default.replace('`', "")));
+    v["description"] = json!(format!(
+        "{}{unit}. Allowed: {}. Default: {}.",
+        k.meaning,
+        allowed_text(&k.allowed),
+        k.default.replace('`', "")
+    ));
     v
 }
 

@@ -15,7 +15,10 @@ fn the_shipped_schema_is_the_generated_one() {
         std::fs::write(&path, &want).expect("writable scene.schema.json");
     }
     let have = std::fs::read_to_string(&path).expect("scene.schema.json at the repository root");
-    assert!(have == want, "scene.schema.json is stale: run `rangesim schema > scene.schema.json` (or RANGESIM_BLESS=1)");
+    assert!(
+        have == want,
+        "scene.schema.json is stale: run `rangesim schema > scene.schema.json` (or RANGESIM_BLESS=1)"
+    );
 }
 
 /// Every key of every table is in the schema, with a description that says what it allows.
