@@ -189,7 +189,7 @@ impl KeyTable {
 /// very small.
 pub fn number_text(v: f64) -> String {
     let a = v.abs();
-    if v != 0.0 && !(1e-4..1e7).contains(&a) {
+    if v != 0.0 && a.is_finite() && !(1e-4..1e7).contains(&a) {
         let e = a.log10().floor() as i32;
         let m = v / 10f64.powi(e);
         let m = (m * 1e6).round() / 1e6;
@@ -221,6 +221,10 @@ pub fn allowed_text(allowed: &Allowed) -> String {
             let n = if min_len == max_len { format!("{min_len}") } else { format!("{min_len} to {max_len}") };
             if lo.is_infinite() && hi.is_infinite() {
                 format!("{n} finite numbers")
+            } else if hi.is_infinite() {
+                format!("{n} numbers, each {} {}", if lo_open { ">" } else { "≥" }, number_text(lo))
+            } else if lo.is_infinite() {
+                format!("{n} numbers, each ≤ {}", number_text(hi))
             } else if lo_open {
                 format!("{n} numbers, each > {} and ≤ {}", number_text(lo), number_text(hi))
             } else {
@@ -230,7 +234,12 @@ pub fn allowed_text(allowed: &Allowed) -> String {
         Allowed::Choice(c) => c.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "),
         Allowed::Bool => "`true`, `false`".into(),
         Allowed::Text(t) => t.into(),
-        Allowed::Points { lo, hi } => format!("`[[x, y], …]`, each {} to {}", number_text(lo), number_text(hi)),
+        Allowed::Points { lo, hi } => match (lo.is_infinite(), hi.is_infinite()) {
+            (true, true) => "`[[x, y], …]`, each finite".into(),
+            (false, true) => format!("`[[x, y], …]`, each ≥ {}", number_text(lo)),
+            (true, false) => format!("`[[x, y], …]`, each ≤ {}", number_text(hi)),
+            (false, false) => format!("`[[x, y], …]`, each {} to {}", number_text(lo), number_text(hi)),
+        },
         Allowed::Table(t) => format!("a table of {} keys: {}", t.name, key_list(t)),
         Allowed::Tables(t) => format!("tables of {} keys: {}", t.name, key_list(t)),
         Allowed::Map(t) => format!("named tables of {} keys: {}", t.name, key_list(t)),
