@@ -342,7 +342,7 @@ fn bad_ir_parameters() {
         ("curve = [[0.1, 2.0], [0.2, 1.0], [0.3, 1.2]]", "sensor[0].curve", "must not rise"),
         ("curve = [[0.1, 2.0, 3.0]]", "sensor[0].curve", "invalid length 3"),
         ("ring = { count = 4 }\narray = [{ translation = [0, 0, 0] }]", "sensor[0].array", "not both"),
-        ("ring = { count = 300 }", "sensor[0].ring.count", "1 to 256"),
+        ("ring = { count = 300 }", "sensor[0].ring.count", "integer 1..256"),
         ("rays = 0", "sensor[0].rays", "1 to 4096"),
         ("beam_half_angle_deg = 45", "sensor[0].beam_half_angle_deg", "0 to 30"),
         ("no_return_v = 0.5", "sensor[0].no_return_v", "below the curve's last voltage"),

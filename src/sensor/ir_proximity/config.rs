@@ -6,7 +6,7 @@ use super::twin::{MAX_CURVE, MAX_RAYS};
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::error::Result;
 use crate::keys::Ctx;
-use crate::sensor::shared::transducers::{Ring, Transducers};
+use crate::sensor::shared::transducers::{TransducerKeys, Transducers};
 
 /// The frame word of the phase draws' RNG key (not a frame index: phases do not change
 /// with the frame).
@@ -28,7 +28,7 @@ struct IrKeys {
     min_signal: Option<f64>,
     period_s: Option<f64>,
     phase_s: Option<f64>,
-    ring: Option<Ring>,
+    ring: Option<toml::Table>,
     array: Option<Vec<toml::Table>>,
 }
 
@@ -165,7 +165,7 @@ impl IrProximityConfig {
             }
             c.phase_s = Some(p);
         }
-        c.transducers = Transducers::parse(k.ring, k.array, ctx)?;
+        c.transducers = Transducers::parse(TransducerKeys { ring: k.ring, array: k.array }, ctx)?;
         if c.transducers.count() as u64 * c.rays as u64 > 1 << 22 {
             return Err(ctx.err(
                 "rays",

@@ -1,39 +1,73 @@
 //! Where a sensor's transducers sit in its frame, shared by the sensors made of several small
 //! beams (sonar, IR proximity): one at the mount, a `ring` facing outward, or an `array` of
-//! explicit poses. Each transducer's frame has x along its beam axis.
+//! explicit poses. Each transducer's frame has x along its beam axis. The kinds embed the
+//! `ring` and `array` keys ([`TransducerKeys`]); a `ring` table has the keys of [`RingKeys`]:
 //!
-//! | key | default | allowed |
-//! |---|---|---|
-//! | `ring` | none | `{ count = N, radius_m = 0.2, height_m = 0, start_deg = 0 }`: N (1..256) facing outward, radius 0..10 m, height −10..10 m, start −360..360° |
-//! | `array` | none | `[{ translation, rotation_deg }, …]`: 1..256 transducers at explicit poses (x = axis) |
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `count` | – | required | integer 1..256 | transducers; transducer i at azimuth `start_deg` + 360°·i/count |
+//! | `radius_m` | m | 0.2 | 0 ≤ v ≤ 10 | ring radius |
+//! | `height_m` | m | 0 | -10 ≤ v ≤ 10 | height above the sensor frame's origin |
+//! | `start_deg` | ° | 0 | -360 ≤ v ≤ 360 | azimuth of transducer 0 (0 = the sensor's x axis) |
+//!
+//! and each table of an `array` those of [`TransducerPoseKeys`]:
+//!
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `translation` | m | [0, 0, 0] | 3 numbers, each -1e7 ≤ v ≤ 1e7 | position in the sensor frame |
+//! | `rotation_deg` | ° | [0, 0, 0] | 3 numbers, each finite | roll, pitch, yaw (not with `rotation`) |
+//! | `rotation` | rad | [0, 0, 0] | 3 numbers, each finite | roll, pitch, yaw (not with `rotation_deg`) |
 //!
 //! `ring` and `array` exclude each other; with neither, one transducer sits at the mount.
 
-use serde::Deserialize;
-
 use crate::error::Result;
+use crate::keys::table::{int, key_table, num, numbers, Allowed};
 use crate::keys::Ctx;
-use crate::pose::Pose;
+use crate::pose::{Pose, MAX_COORDINATE_M};
+
+key_table! {
+    /// The transducer layout's keys, embedded in the sonar's and the IR proximity sensor's.
+    pub struct TransducerKeys("transducers") {
+        ring: toml::Table, "–", "none", Allowed::Table(&RingKeys::TABLE),
+            "transducers evenly spaced on a circle, facing outward (not with `array`; with neither, one at the mount)";
+        array: Vec<toml::Table>, "–", "none", Allowed::Tables(&TransducerPoseKeys::TABLE),
+            "1 to 256 transducers at explicit poses in the sensor frame, x along the beam (not with `ring`)";
+    }
+}
+
+key_table! {
+    /// A `ring` table's keys.
+    pub struct RingKeys("ring") {
+        count: u32, "–", "required", int(1, 256), "transducers; transducer i at azimuth `start_deg` + 360°·i/count";
+        radius_m: f64, "m", "0.2", num(0.0, 10.0), "ring radius";
+        height_m: f64, "m", "0", num(-10.0, 10.0), "height above the sensor frame's origin";
+        start_deg: f64, "°", "0", num(-360.0, 360.0), "azimuth of transducer 0 (0 = the sensor's x axis)";
+    }
+}
+
+key_table! {
+    /// The keys of one transducer of an `array`: its pose in the sensor frame.
+    pub struct TransducerPoseKeys("transducer pose") {
+        translation: [f64; 3], "m", "[0, 0, 0]", numbers(-MAX_COORDINATE_M, MAX_COORDINATE_M, 3, 3),
+            "position in the sensor frame";
+        rotation_deg: [f64; 3], "°", "[0, 0, 0]", numbers(f64::NEG_INFINITY, f64::INFINITY, 3, 3),
+            "roll, pitch, yaw (not with `rotation`)";
+        rotation: [f64; 3], "rad", "[0, 0, 0]", numbers(f64::NEG_INFINITY, f64::INFINITY, 3, 3),
+            "roll, pitch, yaw (not with `rotation_deg`)";
+    }
+}
 
 /// Ring geometry.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Ring {
     /// Transducers, evenly spaced.
     pub count: u32,
     /// Ring radius, m.
-    #[serde(default = "default_ring_radius")]
     pub radius_m: f64,
     /// Height above the sensor frame origin, m.
-    #[serde(default)]
     pub height_m: f64,
     /// Azimuth of transducer 0, °.
-    #[serde(default)]
     pub start_deg: f64,
-}
-
-fn default_ring_radius() -> f64 {
-    0.2
 }
 
 /// The transducer layout of a sensor: a ring, an array, or (neither) one at the origin.
@@ -48,17 +82,22 @@ pub struct Transducers {
 impl Transducers {
     /// Validates the `ring` and `array` keys of a `[[sensor]]` table (errors name the file and
     /// the key, `ring.count`, `array[2].rotation_deg`…).
-    pub fn parse(ring: Option<Ring>, array: Option<Vec<toml::Table>>, ctx: &Ctx) -> Result<Transducers> {
+    pub fn parse(keys: TransducerKeys, ctx: &Ctx) -> Result<Transducers> {
         let mut t = Transducers::default();
-        if let Some(r) = ring {
+        if let Some(table) = keys.ring {
             let rc = ctx.at("ring");
-            rc.range("count", r.count as f64, 1.0, 256.0)?;
-            rc.range("radius_m", r.radius_m, 0.0, 10.0)?;
-            rc.range("height_m", r.height_m, -10.0, 10.0)?;
-            rc.range("start_deg", r.start_deg, -360.0, 360.0)?;
-            t.ring = Some(r);
+            let r = RingKeys::read(table, &rc)?;
+            let Some(count) = r.count else {
+                return Err(rc.err("count", "missing: give the ring's transducers, 1 to 256"));
+            };
+            t.ring = Some(Ring {
+                count,
+                radius_m: r.radius_m.unwrap_or(0.2),
+                height_m: r.height_m.unwrap_or(0.0),
+                start_deg: r.start_deg.unwrap_or(0.0),
+            });
         }
-        if let Some(items) = array {
+        if let Some(items) = keys.array {
             if t.ring.is_some() {
                 return Err(ctx.err("array", "give `ring` or `array`, not both"));
             }
@@ -68,7 +107,7 @@ impl Transducers {
             let poses = items
                 .into_iter()
                 .enumerate()
-                .map(|(i, t)| crate::keys::parse_pose(t, &ctx.at(&format!("array[{i}]"))))
+                .map(|(i, t)| transducer_pose(t, &ctx.at(&format!("array[{i}]"))))
                 .collect::<Result<Vec<_>>>()?;
             t.array = Some(poses);
         }
@@ -107,5 +146,34 @@ impl Transducers {
     /// Height of the ring above the sensor frame (0 without one), m.
     pub fn height_m(&self) -> f64 {
         self.ring.map_or(0.0, |r| r.height_m)
+    }
+}
+
+/// One `array` table's pose (its keys' ranges checked by [`TransducerPoseKeys`]).
+fn transducer_pose(table: toml::Table, ctx: &Ctx) -> Result<Pose> {
+    let k = TransducerPoseKeys::read(table, ctx)?;
+    let rpy = match (k.rotation_deg, k.rotation) {
+        (Some(_), Some(_)) => return Err(ctx.err("rotation", "give `rotation_deg` or `rotation`, not both")),
+        (Some(d), None) => d.map(f64::to_radians),
+        (None, r) => r.unwrap_or([0.0; 3]),
+    };
+    Ok(Pose::from_rpy(k.translation.unwrap_or([0.0; 3]), rpy))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The module doc shows the `ring` and `array` tables as declared.
+    #[test]
+    fn module_doc_shows_the_tables() {
+        let doc: String = include_str!("transducers.rs")
+            .lines()
+            .filter_map(|l| l.strip_prefix("//! "))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        for t in [&RingKeys::TABLE, &TransducerPoseKeys::TABLE] {
+            assert!(doc.contains(&t.markdown()), "the module doc lacks the {} table:\n{}", t.name, t.markdown());
+        }
     }
 }

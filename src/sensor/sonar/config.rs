@@ -3,7 +3,7 @@ use serde::Deserialize;
 
 use crate::error::Result;
 use crate::keys::Ctx;
-use crate::sensor::shared::transducers::{Ring, Transducers};
+use crate::sensor::shared::transducers::{TransducerKeys, Transducers};
 
 /// Bessel function J1 (Abramowitz & Stegun 9.4.4, 9.4.6; |error| < 1e-7) in f64, for the
 /// host's beam set-up (energy normalisation, lobe limits). The f32 one the passes use is
@@ -65,7 +65,7 @@ struct SonarKeys {
     threshold: Option<f64>,
     absorption_db_per_m: Option<f64>,
     average3: Option<bool>,
-    ring: Option<Ring>,
+    ring: Option<toml::Table>,
     array: Option<Vec<toml::Table>>,
     firing: Option<Firing>,
     groups: Option<u32>,
@@ -292,7 +292,7 @@ impl SonarConfig {
         }
         ctx.set(&mut c.absorption_db_per_m, k.absorption_db_per_m, "absorption_db_per_m", 0.0, 100.0)?;
         c.average3 = k.average3.unwrap_or(false);
-        c.transducers = Transducers::parse(k.ring, k.array, ctx)?;
+        c.transducers = Transducers::parse(TransducerKeys { ring: k.ring, array: k.array }, ctx)?;
         c.firing = k.firing.unwrap_or(Firing::Simultaneous);
         c.groups = match (c.firing, k.groups) {
             (Firing::Simultaneous, Some(_)) => return Err(ctx.err("groups", "applies to firing = \"groups\" only")),
