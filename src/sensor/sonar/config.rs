@@ -2,6 +2,7 @@
 use serde::Deserialize;
 
 use crate::error::Result;
+use crate::keys::table::{greater, int, key_table, num, Allowed};
 use crate::keys::Ctx;
 use crate::sensor::shared::transducers::{TransducerKeys, Transducers};
 
@@ -47,29 +48,41 @@ pub enum Firing {
     Groups,
 }
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SonarKeys {
-    preset: Option<String>,
-    frequency_hz: Option<f64>,
-    beam: Option<Beam>,
-    radius_m: Option<f64>,
-    half_angle_deg: Option<f64>,
-    temperature_c: Option<f64>,
-    blanking_s: Option<f64>,
-    dead_zone_m: Option<f64>,
-    max_range_m: Option<f64>,
-    resolution_m: Option<f64>,
-    rays: Option<u32>,
-    max_bounces: Option<u32>,
-    threshold: Option<f64>,
-    absorption_db_per_m: Option<f64>,
-    average3: Option<bool>,
-    ring: Option<toml::Table>,
-    array: Option<Vec<toml::Table>>,
-    firing: Option<Firing>,
-    groups: Option<u32>,
-    group_delay_s: Option<f64>,
+impl crate::keys::table::KeyValue for Beam {}
+
+impl crate::keys::table::KeyValue for Firing {}
+
+key_table! {
+    /// The sonar's keys (`kind = "sonar"`).
+    pub struct SonarKeys("sonar") {
+        preset: String, "–", "`polaroid6500`", Allowed::Text("`polaroid6500`, `maxbotix_mb1000`, `generic`"),
+            "the transducer whose values are the defaults";
+        frequency_hz: f64, "Hz", "49 400 (polaroid6500)", num(1000.0, 1e6),
+            "carrier frequency; sets `absorption_db_per_m` ∝ f unless that is given";
+        beam: Beam, "–", "`piston` (polaroid6500)", Allowed::Choice(&["piston", "lobe"]),
+            "beam pattern: `piston` 2·J1(ka sin θ)/(ka sin θ), side lobes included; `lobe` cos² main lobe";
+        radius_m: f64, "m", "0.0192", num(1e-4, 0.5), "piston radius a (`beam = \"piston\"`)";
+        half_angle_deg: f64, "°", "12.7 (polaroid6500)", num(1.0, 90.0), "the lobe's first null (`beam = \"lobe\"`)";
+        temperature_c: f64, "°C", "20", num(-50.0, 60.0), "air temperature: c = 331.3 + 0.606·T m/s";
+        blanking_s: f64, "s", "0.00238 (polaroid6500)", num(0.0, 1.0),
+            "receiver blanking: dead zone c·blanking/2 (not with `dead_zone_m`)";
+        dead_zone_m: f64, "m", "from `blanking_s` (0.409, polaroid6500)", num(0.0, 100.0),
+            "no reading nearer (not with `blanking_s`)";
+        max_range_m: f64, "m", "10.7 (polaroid6500)", num(0.01, 100.0), "farthest reading; > the dead zone";
+        resolution_m: f64, "m", "0.01 (polaroid6500)", num(1e-4, 1.0),
+            "time-bin width; `max_range_m` / `resolution_m` ≤ 65 536 bins";
+        rays: u32, "–", "4096", int(1, 65_536), "rays per emitter per ping; transducers × rays ≤ 4 194 304";
+        max_bounces: u32, "–", "3", int(1, 8), "surfaces a ray meets";
+        threshold: f64, "–", "0.05·10^(−α·2R/10)/(2R)²", greater(0.0),
+            "echo energy that triggers a reading (R = `max_range_m`, α = `absorption_db_per_m`)";
+        absorption_db_per_m: f64, "dB/m", "1.6 at 49.4 kHz (∝ `frequency_hz`)", num(0.0, 100.0), "air absorption α";
+        average3: bool, "–", "false", Allowed::Bool, "report the mean of the current and last two readings";
+        firing: Firing, "–", "`simultaneous`", Allowed::Choice(&["simultaneous", "groups"]),
+            "`simultaneous`: all transducers at once; `groups`: transducer i fires at (i mod `groups`)·`group_delay_s`";
+        groups: u32, "–", "transducers", int(1, 256), "firing groups, ≤ the transducers (`firing = \"groups\"` only)";
+        group_delay_s: f64, "s", "0.05", num(0.0, 10.0), "delay between groups";
+        group transducers: TransducerKeys;
+    }
 }
 
 /// Validated sonar parameters (see the module doc).
@@ -242,7 +255,7 @@ impl SonarConfig {
 
     /// Parses and validates the sonar keys of a `[[sensor]]` table.
     pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<SonarConfig> {
-        let k: SonarKeys = ctx.parse(toml::Value::Table(table))?;
+        let k = SonarKeys::read(table, ctx)?;
         let mut c = match k.preset.as_deref() {
             None | Some("polaroid6500") => Self::polaroid6500(),
             Some("maxbotix_mb1000") => Self::maxbotix_mb1000(),
@@ -253,46 +266,37 @@ impl SonarConfig {
             }
         };
         if let Some(f) = k.frequency_hz {
-            ctx.range("frequency_hz", f, 1000.0, 1e6)?;
             if k.absorption_db_per_m.is_none() {
                 c.absorption_db_per_m = 1.6 * f / 49_400.0;
             }
             c.frequency_hz = f;
         }
         c.beam = k.beam.unwrap_or(c.beam);
-        ctx.set(&mut c.radius_m, k.radius_m, "radius_m", 1e-4, 0.5)?;
-        ctx.set(&mut c.half_angle_deg, k.half_angle_deg, "half_angle_deg", 1.0, 90.0)?;
-        ctx.set(&mut c.temperature_c, k.temperature_c, "temperature_c", -50.0, 60.0)?;
+        c.radius_m = k.radius_m.unwrap_or(c.radius_m);
+        c.half_angle_deg = k.half_angle_deg.unwrap_or(c.half_angle_deg);
+        c.temperature_c = k.temperature_c.unwrap_or(c.temperature_c);
         match (k.blanking_s, k.dead_zone_m) {
             (Some(_), Some(_)) => return Err(ctx.err("dead_zone_m", "give `blanking_s` or `dead_zone_m`, not both")),
-            (Some(b), None) => {
-                ctx.range("blanking_s", b, 0.0, 1.0)?;
-                c.dead_zone_m = c.speed() * b / 2.0;
-            }
-            (None, d) => ctx.set(&mut c.dead_zone_m, d, "dead_zone_m", 0.0, 100.0)?,
+            (Some(b), None) => c.dead_zone_m = c.speed() * b / 2.0,
+            (None, d) => c.dead_zone_m = d.unwrap_or(c.dead_zone_m),
         }
-        ctx.set(&mut c.max_range_m, k.max_range_m, "max_range_m", 0.01, 100.0)?;
+        c.max_range_m = k.max_range_m.unwrap_or(c.max_range_m);
         if c.max_range_m <= c.dead_zone_m {
             return Err(ctx.err(
                 "max_range_m",
                 format!("{} must be beyond the dead zone ({:.3} m)", c.max_range_m, c.dead_zone_m),
             ));
         }
-        ctx.set(&mut c.resolution_m, k.resolution_m, "resolution_m", 1e-4, 1.0)?;
+        c.resolution_m = k.resolution_m.unwrap_or(c.resolution_m);
         if c.max_range_m / c.resolution_m > 65_536.0 {
             return Err(ctx.err("resolution_m", "more than 65 536 bins up to max_range_m"));
         }
-        ctx.set(&mut c.rays, k.rays, "rays", 1.0, 65_536.0)?;
-        ctx.set(&mut c.max_bounces, k.max_bounces, "max_bounces", 1.0, 8.0)?;
-        if let Some(t) = k.threshold {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(ctx.err("threshold", format!("{t} must be finite and > 0")));
-            }
-            c.threshold = Some(t);
-        }
-        ctx.set(&mut c.absorption_db_per_m, k.absorption_db_per_m, "absorption_db_per_m", 0.0, 100.0)?;
+        c.rays = k.rays.unwrap_or(c.rays);
+        c.max_bounces = k.max_bounces.unwrap_or(c.max_bounces);
+        c.threshold = k.threshold.or(c.threshold);
+        c.absorption_db_per_m = k.absorption_db_per_m.unwrap_or(c.absorption_db_per_m);
         c.average3 = k.average3.unwrap_or(false);
-        c.transducers = Transducers::parse(TransducerKeys { ring: k.ring, array: k.array }, ctx)?;
+        c.transducers = Transducers::parse(k.transducers, ctx)?;
         c.firing = k.firing.unwrap_or(Firing::Simultaneous);
         c.groups = match (c.firing, k.groups) {
             (Firing::Simultaneous, Some(_)) => return Err(ctx.err("groups", "applies to firing = \"groups\" only")),
@@ -303,7 +307,7 @@ impl SonarConfig {
                 g
             }
         };
-        ctx.set(&mut c.group_delay_s, k.group_delay_s, "group_delay_s", 0.0, 10.0)?;
+        c.group_delay_s = k.group_delay_s.unwrap_or(c.group_delay_s);
         if c.count() as u64 * c.rays as u64 > 1 << 22 {
             return Err(ctx.err(
                 "rays",
