@@ -1,10 +1,9 @@
 //! The ir proximity's configuration: its keys, presets and their checks.
-use serde::Deserialize;
-
 use super::curve::{Curve, GP2Y0A02YK_CM_V, GP2Y0A21YK_CM_V};
 use super::twin::{MAX_CURVE, MAX_RAYS};
 use crate::cpu::rng::{rng_key, rng_uniform};
 use crate::error::Result;
+use crate::keys::table::{at_least, int, key_table, num, Allowed};
 use crate::keys::Ctx;
 use crate::sensor::shared::transducers::{TransducerKeys, Transducers};
 
@@ -12,24 +11,29 @@ use crate::sensor::shared::transducers::{TransducerKeys, Transducers};
 /// with the frame).
 const PHASE_STREAM: u32 = 0x5ca1_ab1e;
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct IrKeys {
-    preset: Option<String>,
-    baseline_m: Option<f64>,
-    beam_half_angle_deg: Option<f64>,
-    rays: Option<u32>,
-    min_range_m: Option<f64>,
-    max_range_m: Option<f64>,
-    curve: Option<Vec<[f64; 2]>>,
-    fold_back_v: Option<f64>,
-    no_return_v: Option<f64>,
-    noise_v: Option<f64>,
-    min_signal: Option<f64>,
-    period_s: Option<f64>,
-    phase_s: Option<f64>,
-    ring: Option<toml::Table>,
-    array: Option<Vec<toml::Table>>,
+key_table! {
+    /// The IR proximity sensor's keys (`kind = "ir_proximity"`).
+    pub struct IrProximityKeys("ir_proximity") {
+        preset: String, "–", "`sharp_gp2y0a21yk`",
+            Allowed::Text("`sharp_gp2y0a21yk` (10–80 cm), `sharp_gp2y0a02yk` (20–150 cm, b 19.8 mm)"),
+            "the part whose values are the defaults";
+        baseline_m: f64, "m", "0.020 (sharp_gp2y0a21yk)", num(0.0, 0.5),
+            "emitter to receiver lens centre b, along the transducer's y";
+        beam_half_angle_deg: f64, "°", "2", num(0.0, 30.0), "half-angle of the emitter's cone";
+        rays: u32, "–", "16", int(1, MAX_RAYS as i64), "rays per transducer; transducers × rays ≤ 4 194 304";
+        min_range_m: f64, "m", "0.10 (sharp_gp2y0a21yk)", num(0.0, 10.0), "nearest distance of the datasheet range (the bag's `min_range`)";
+        max_range_m: f64, "m", "0.80 (sharp_gp2y0a21yk)", num(0.0, 10.0),
+            "farthest distance: P_ref's card, +inf below V(max); > `min_range_m`, beyond the curve's peak";
+        curve: Vec<[f64; 2]>, "m, V", "datasheet points (the preset's)", Allowed::Points { lo: 0.0, hi: f64::INFINITY },
+            "`[[d_m, v], …]`: 2 to 255 points, d > 0 strictly increasing, v ≤ 5.5, not rising after the peak";
+        fold_back_v: f64, "V", "0", num(0.0, 5.5), "the curve's voltage at 0 m";
+        no_return_v: f64, "V", "0.25", num(0.0, 5.5), "output without a reading; < the curve's last voltage";
+        noise_v: f64, "V", "0.01", num(0.0, 1.0), "σ of the output's Gaussian noise";
+        min_signal: f64, "–", "0.1", num(0.0, 1e6), "least S = Σ P / P_ref of a reading";
+        period_s: f64, "s", "0.0383", num(1e-4, 10.0), "measurement period T";
+        phase_s: f64, "s", "from the seed", at_least(0.0), "one phase for every transducer; < `period_s`";
+        group transducers: TransducerKeys;
+    }
 }
 
 /// Validated IR proximity parameters (see the module doc).
@@ -116,7 +120,7 @@ impl IrProximityConfig {
 
     /// Parses and validates the keys of a `[[sensor]]` table.
     pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<IrProximityConfig> {
-        let k: IrKeys = ctx.parse(toml::Value::Table(table))?;
+        let k = IrProximityKeys::read(table, ctx)?;
         let mut c = match k.preset.as_deref() {
             None | Some("sharp_gp2y0a21yk") => Self::sharp_gp2y0a21yk(),
             Some("sharp_gp2y0a02yk") => Self::sharp_gp2y0a02yk(),
@@ -126,14 +130,14 @@ impl IrProximityConfig {
                 )
             }
         };
-        ctx.set(&mut c.baseline_m, k.baseline_m, "baseline_m", 0.0, 0.5)?;
-        ctx.set(&mut c.beam_half_angle_deg, k.beam_half_angle_deg, "beam_half_angle_deg", 0.0, 30.0)?;
-        ctx.set(&mut c.rays, k.rays, "rays", 1.0, MAX_RAYS as f64)?;
+        c.baseline_m = k.baseline_m.unwrap_or(c.baseline_m);
+        c.beam_half_angle_deg = k.beam_half_angle_deg.unwrap_or(c.beam_half_angle_deg);
+        c.rays = k.rays.unwrap_or(c.rays);
         if let Some(points) = k.curve {
             c.curve_m_v = check_curve(points, ctx)?;
         }
-        ctx.set(&mut c.fold_back_v, k.fold_back_v, "fold_back_v", 0.0, 5.5)?;
-        ctx.set(&mut c.no_return_v, k.no_return_v, "no_return_v", 0.0, 5.5)?;
+        c.fold_back_v = k.fold_back_v.unwrap_or(c.fold_back_v);
+        c.no_return_v = k.no_return_v.unwrap_or(c.no_return_v);
         let last = c.curve_m_v[c.curve_m_v.len() - 1];
         if c.no_return_v >= last[1] {
             return Err(ctx.err(
@@ -141,8 +145,8 @@ impl IrProximityConfig {
                 format!("{} V must be below the curve's last voltage ({} V at {} m)", c.no_return_v, last[1], last[0]),
             ));
         }
-        ctx.set(&mut c.min_range_m, k.min_range_m, "min_range_m", 0.0, 10.0)?;
-        ctx.set(&mut c.max_range_m, k.max_range_m, "max_range_m", 0.0, 10.0)?;
+        c.min_range_m = k.min_range_m.unwrap_or(c.min_range_m);
+        c.max_range_m = k.max_range_m.unwrap_or(c.max_range_m);
         if c.min_range_m >= c.max_range_m {
             return Err(
                 ctx.err("max_range_m", format!("{} m must be beyond min_range_m ({} m)", c.max_range_m, c.min_range_m))
@@ -154,18 +158,18 @@ impl IrProximityConfig {
                 ctx.err("max_range_m", format!("{} m must be beyond the curve's peak at {peak} m", c.max_range_m))
             );
         }
-        ctx.set(&mut c.noise_v, k.noise_v, "noise_v", 0.0, 1.0)?;
-        ctx.set(&mut c.min_signal, k.min_signal, "min_signal", 0.0, 1e6)?;
-        ctx.set(&mut c.period_s, k.period_s, "period_s", 1e-4, 10.0)?;
+        c.noise_v = k.noise_v.unwrap_or(c.noise_v);
+        c.min_signal = k.min_signal.unwrap_or(c.min_signal);
+        c.period_s = k.period_s.unwrap_or(c.period_s);
         if let Some(p) = k.phase_s {
-            if !(p.is_finite() && p >= 0.0 && p < c.period_s) {
+            if p >= c.period_s {
                 return Err(
                     ctx.err("phase_s", format!("{p} is out of range: allowed 0 ≤ phase_s < period_s ({})", c.period_s))
                 );
             }
             c.phase_s = Some(p);
         }
-        c.transducers = Transducers::parse(TransducerKeys { ring: k.ring, array: k.array }, ctx)?;
+        c.transducers = Transducers::parse(k.transducers, ctx)?;
         if c.transducers.count() as u64 * c.rays as u64 > 1 << 22 {
             return Err(ctx.err(
                 "rays",
