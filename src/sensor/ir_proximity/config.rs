@@ -32,7 +32,7 @@ key_table! {
         min_signal: f64, "–", "0.1", num(0.0, 1e6), "least S = Σ P / P_ref of a reading";
         period_s: f64, "s", "0.0383", num(1e-4, 10.0), "measurement period T";
         phase_s: f64, "s", "from the seed", at_least(0.0), "one phase for every transducer; < `period_s`";
-        group transducers: TransducerKeys;
+        ..transducers: TransducerKeys;
     }
 }
 

@@ -5,32 +5,32 @@
 //!
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|
-//! | `count` | – | required | integer 1..256 | transducers; transducer i at azimuth `start_deg` + 360°·i/count |
-//! | `radius_m` | m | 0.2 | 0 ≤ v ≤ 10 | ring radius |
-//! | `height_m` | m | 0 | -10 ≤ v ≤ 10 | height above the sensor frame's origin |
-//! | `start_deg` | ° | 0 | -360 ≤ v ≤ 360 | azimuth of transducer 0 (0 = the sensor's x axis) |
+//! | `count` | – | required | 1 to 256 | transducers; transducer i at azimuth `start_deg` + 360°·i/count |
+//! | `radius_m` | m | 0.2 | 0 to 10 | ring radius |
+//! | `height_m` | m | 0 | -10 to 10 | height above the sensor frame's origin |
+//! | `start_deg` | ° | 0 | -360 to 360 | azimuth of transducer 0 (0 = the sensor's x axis) |
 //!
-//! and each table of an `array` those of [`TransducerPoseKeys`]:
+//! and each table of an `array` the pose keys ([`PoseKeys`], in the sensor frame, x along the beam):
 //!
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|
-//! | `translation` | m | [0, 0, 0] | 3 numbers, each -1e7 ≤ v ≤ 1e7 | position in the sensor frame |
-//! | `rotation_deg` | ° | [0, 0, 0] | 3 numbers, each finite | roll, pitch, yaw (not with `rotation`) |
-//! | `rotation` | rad | [0, 0, 0] | 3 numbers, each finite | roll, pitch, yaw (not with `rotation_deg`) |
+//! | `translation` | m | `[0, 0, 0]` | 3 numbers, each -1e7 to 1e7 | position in the parent frame |
+//! | `rotation_deg` | ° | `[0, 0, 0]` | 3 finite numbers | roll, pitch, yaw (R = Rz·Ry·Rx); not with `rotation` |
+//! | `rotation` | rad | `[0, 0, 0]` | 3 finite numbers | roll, pitch, yaw in radians; not with `rotation_deg` |
 //!
 //! `ring` and `array` exclude each other; with neither, one transducer sits at the mount.
 
 use crate::error::Result;
-use crate::keys::table::{int, key_table, num, numbers, Allowed};
-use crate::keys::Ctx;
-use crate::pose::{Pose, MAX_COORDINATE_M};
+use crate::keys::table::{int, key_table, num, Allowed};
+use crate::keys::{parse_pose, Ctx, PoseKeys};
+use crate::pose::Pose;
 
 key_table! {
     /// The transducer layout's keys, embedded in the sonar's and the IR proximity sensor's.
     pub struct TransducerKeys("transducers") {
         ring: toml::Table, "–", "none", Allowed::Table(&RingKeys::TABLE),
             "transducers evenly spaced on a circle, facing outward (not with `array`; with neither, one at the mount)";
-        array: Vec<toml::Table>, "–", "none", Allowed::Tables(&TransducerPoseKeys::TABLE),
+        array: Vec<toml::Table>, "–", "none", Allowed::Tables(&PoseKeys::TABLE),
             "1 to 256 transducers at explicit poses in the sensor frame, x along the beam (not with `ring`)";
     }
 }
@@ -42,18 +42,6 @@ key_table! {
         radius_m: f64, "m", "0.2", num(0.0, 10.0), "ring radius";
         height_m: f64, "m", "0", num(-10.0, 10.0), "height above the sensor frame's origin";
         start_deg: f64, "°", "0", num(-360.0, 360.0), "azimuth of transducer 0 (0 = the sensor's x axis)";
-    }
-}
-
-key_table! {
-    /// The keys of one transducer of an `array`: its pose in the sensor frame.
-    pub struct TransducerPoseKeys("transducer pose") {
-        translation: [f64; 3], "m", "[0, 0, 0]", numbers(-MAX_COORDINATE_M, MAX_COORDINATE_M, 3, 3),
-            "position in the sensor frame";
-        rotation_deg: [f64; 3], "°", "[0, 0, 0]", numbers(f64::NEG_INFINITY, f64::INFINITY, 3, 3),
-            "roll, pitch, yaw (not with `rotation`)";
-        rotation: [f64; 3], "rad", "[0, 0, 0]", numbers(f64::NEG_INFINITY, f64::INFINITY, 3, 3),
-            "roll, pitch, yaw (not with `rotation_deg`)";
     }
 }
 
@@ -107,7 +95,7 @@ impl Transducers {
             let poses = items
                 .into_iter()
                 .enumerate()
-                .map(|(i, t)| transducer_pose(t, &ctx.at(&format!("array[{i}]"))))
+                .map(|(i, t)| parse_pose(t, &ctx.at(&format!("array[{i}]"))))
                 .collect::<Result<Vec<_>>>()?;
             t.array = Some(poses);
         }
@@ -149,17 +137,6 @@ impl Transducers {
     }
 }
 
-/// One `array` table's pose (its keys' ranges checked by [`TransducerPoseKeys`]).
-fn transducer_pose(table: toml::Table, ctx: &Ctx) -> Result<Pose> {
-    let k = TransducerPoseKeys::read(table, ctx)?;
-    let rpy = match (k.rotation_deg, k.rotation) {
-        (Some(_), Some(_)) => return Err(ctx.err("rotation", "give `rotation_deg` or `rotation`, not both")),
-        (Some(d), None) => d.map(f64::to_radians),
-        (None, r) => r.unwrap_or([0.0; 3]),
-    };
-    Ok(Pose::from_rpy(k.translation.unwrap_or([0.0; 3]), rpy))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -172,7 +149,7 @@ mod tests {
             .filter_map(|l| l.strip_prefix("//! "))
             .map(|l| format!("{l}\n"))
             .collect();
-        for t in [&RingKeys::TABLE, &TransducerPoseKeys::TABLE] {
+        for t in [&RingKeys::TABLE, &PoseKeys::TABLE] {
             assert!(doc.contains(&t.markdown()), "the module doc lacks the {} table:\n{}", t.name, t.markdown());
         }
     }

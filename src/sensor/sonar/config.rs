@@ -81,7 +81,7 @@ key_table! {
             "`simultaneous`: all transducers at once; `groups`: transducer i fires at (i mod `groups`)·`group_delay_s`";
         groups: u32, "–", "transducers", int(1, 256), "firing groups, ≤ the transducers (`firing = \"groups\"` only)";
         group_delay_s: f64, "s", "0.05", num(0.0, 10.0), "delay between groups";
-        group transducers: TransducerKeys;
+        ..transducers: TransducerKeys;
     }
 }
 
