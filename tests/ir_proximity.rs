@@ -342,13 +342,13 @@ fn bad_ir_parameters() {
         ("curve = [[0.1, 2.0], [0.2, 1.0], [0.3, 1.2]]", "sensor[0].curve", "must not rise"),
         ("curve = [[0.1, 2.0, 3.0]]", "sensor[0].curve", "invalid length 3"),
         ("ring = { count = 4 }\narray = [{ translation = [0, 0, 0] }]", "sensor[0].array", "not both"),
-        ("ring = { count = 300 }", "sensor[0].ring.count", "integer 1..256"),
-        ("rays = 0", "sensor[0].rays", "integer 1..4096"),
-        ("beam_half_angle_deg = 45", "sensor[0].beam_half_angle_deg", "0 ≤ v ≤ 30"),
+        ("ring = { count = 300 }", "sensor[0].ring.count", "1 to 256"),
+        ("rays = 0", "sensor[0].rays", "1 to 4096"),
+        ("beam_half_angle_deg = 45", "sensor[0].beam_half_angle_deg", "0 to 30"),
         ("no_return_v = 0.5", "sensor[0].no_return_v", "below the curve's last voltage"),
         ("min_range_m = 0.01\nmax_range_m = 0.05", "sensor[0].max_range_m", "beyond the curve's peak"),
         ("phase_s = 0.05", "sensor[0].phase_s", "phase_s < period_s"),
-        ("period_s = 0", "sensor[0].period_s", "0.0001 ≤ v ≤ 10"),
+        ("period_s = 0", "sensor[0].period_s", "0.0001 to 10"),
     ];
     assert_bad_sensor_keys("ir_proximity", &cases);
 }

@@ -187,11 +187,11 @@ fn average_of_three_readings() {
 #[test]
 fn bad_sonar_parameters() {
     let cases = [
-        ("rays = 0", "sensor[0].rays", "integer 1..65536"),
+        ("rays = 0", "sensor[0].rays", "1 to 65536"),
         ("radius_m = -0.01", "sensor[0].radius_m", "0.0001"),
         ("frequency_hz = 0", "sensor[0].frequency_hz", "1000"),
-        ("ring = { count = 0 }", "sensor[0].ring.count", "integer 1..256"),
-        ("max_bounces = 0", "sensor[0].max_bounces", "integer 1..8"),
+        ("ring = { count = 0 }", "sensor[0].ring.count", "1 to 256"),
+        ("max_bounces = 0", "sensor[0].max_bounces", "1 to 8"),
         ("preset = \"sonar9000\"", "sensor[0].preset", "polaroid6500"),
         ("max_range_m = 0.2", "sensor[0].max_range_m", "dead zone"),
         ("threshold = -1", "sensor[0].threshold", "> 0"),
