@@ -3,13 +3,13 @@
 //! name, unit, default, what is allowed and a one-line meaning. From that one declaration come
 //! the typed struct the parser fills, the checks of unknown keys, types and ranges (errors name
 //! the file, the key and what is allowed), the docs' parameter tables ([`KeyTable::markdown`])
-//! and the JSON Schema of the scene file ([`super::schema`]). Rules between keys (`fx` or
+//! and the JSON Schema of the scene file (`crate::schema`). Rules between keys (`fx` or
 //! `hfov_deg`, `max_range_m` above `min_range_m`) stay in the code that parses, and say so in
 //! the key's meaning.
 
 use serde::de::DeserializeOwned;
 
-use super::Ctx;
+use super::ctx::Ctx;
 use crate::error::Result;
 
 /// What values a key accepts.
@@ -449,7 +449,7 @@ macro_rules! key_table {
             /// Reads the keys of `table` (and of its embedded groups), failing on an unknown
             /// key, a wrong type or a value out of range.
             #[allow(unused_mut)]
-            pub fn read(mut table: toml::Table, ctx: &$crate::keys::Ctx) -> $crate::error::Result<$name> {
+            pub fn read(mut table: toml::Table, ctx: &$crate::keys::ctx::Ctx) -> $crate::error::Result<$name> {
                 Self::TABLE.check_known(&table, ctx)?;
                 let own = &Self::TABLE.keys;
                 let mut i = 0usize;

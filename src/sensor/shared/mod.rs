@@ -3,6 +3,7 @@
 //! constants, and the helpers every twin uses.
 
 pub mod block_match;
+pub mod math;
 pub mod physics;
 pub mod pinhole;
 pub mod projector;

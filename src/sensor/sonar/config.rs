@@ -4,29 +4,8 @@ use serde::Deserialize;
 use crate::error::Result;
 use crate::keys::table::{greater, int, key_table, num, Allowed};
 use crate::keys::Ctx;
+use crate::sensor::shared::math::bessel_j1_f64;
 use crate::sensor::shared::transducers::{TransducerKeys, Transducers};
-
-/// Bessel function J1 (Abramowitz & Stegun 9.4.4, 9.4.6; |error| < 1e-7) in f64, for the
-/// host's beam set-up (energy normalisation, lobe limits). The f32 one the passes use is
-/// `bessel_j1` in `shaders/sonar.wgsl` and its twin `cpu::shaders::sonar::bessel_j1`.
-pub fn bessel_j1(x: f64) -> f64 {
-    let ax = x.abs();
-    if ax <= 3.0 {
-        let y = (x / 3.0) * (x / 3.0);
-        return x
-            * (0.5
-                + y * (-0.56249985
-                    + y * (0.21093573 + y * (-0.03954289 + y * (0.00443319 + y * (-0.00031761 + y * 0.00001109))))));
-    }
-    let y = 3.0 / ax;
-    let f1 = 0.79788456
-        + y * (0.00000156
-            + y * (0.01659667 + y * (0.00017105 + y * (-0.00249511 + y * (0.00113653 - y * 0.00020033)))));
-    let t1 = ax - 2.35619449
-        + y * (0.12499612
-            + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
-    x.signum() * f1 * t1.cos() / ax.sqrt()
-}
 
 /// Beam pattern model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -229,7 +208,7 @@ impl SonarConfig {
                 if x.abs() < 1e-4 {
                     1.0
                 } else {
-                    2.0 * bessel_j1(x) / x
+                    2.0 * bessel_j1_f64(x) / x
                 }
             }
         }
@@ -327,21 +306,12 @@ pub fn speed_of_sound(t_c: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// J1 against tabulated values: J1(1) = 0.4400506, J1(3.8317060) = 0 (first zero of J1),
-    /// J1(5) = −0.3275791, J1(10) = 0.0434727.
     /// The Polaroid 6500 transducer's first null is at 12.7° (its preset's doc): a main lobe
     /// 25.4° wide.
     #[test]
     fn polaroid_main_lobe() {
         let w = SonarConfig::polaroid6500().main_lobe_rad().to_degrees();
         assert!((w - 25.4).abs() < 0.2, "{w}");
-    }
-
-    #[test]
-    fn bessel_table() {
-        for (x, want) in [(1.0, 0.4400506), (3.831706, 0.0), (5.0, -0.3275791), (10.0, 0.0434727), (-1.0, -0.4400506)] {
-            assert!((bessel_j1(x) - want).abs() < 2e-7, "J1({x}) = {} vs {want}", bessel_j1(x));
-        }
     }
 
     /// Piston directivity: D(0) = 1; the first null where ka·sin θ = 3.8317; the first side

@@ -4,10 +4,14 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::gpu::shaders::{self, ShaderSource};
+use crate::sensor::shared;
 
 /// The shader of the sonar's passes.
-pub const SHADER: ShaderSource =
-    ShaderSource { name: "sonar.wgsl", body: include_str!("sonar.wgsl"), includes: &[&shaders::TYPES, &shaders::RNG] };
+pub const SHADER: ShaderSource = ShaderSource {
+    name: "sonar.wgsl",
+    body: include_str!("sonar.wgsl"),
+    includes: &[&shaders::TYPES, &shaders::RNG, &shared::math::WGSL],
+};
 
 /// One sonar transducer of a ring, in the world frame for the current ping. WGSL twin:
 /// `Transducer` in `shaders/sonar.wgsl`.

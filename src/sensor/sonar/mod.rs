@@ -49,7 +49,7 @@ mod ping;
 pub mod twin;
 
 pub use crate::sensor::shared::transducers::Ring;
-pub use config::{bessel_j1, speed_of_sound, Beam, Firing, SonarConfig, SonarKeys};
+pub use config::{speed_of_sound, Beam, Firing, SonarConfig, SonarKeys};
 pub use ping::{Ping, Sonar};
 
 /// The scene file's `kind = "sonar"`.
