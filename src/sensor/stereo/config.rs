@@ -5,6 +5,7 @@ use serde::Deserialize;
 
 use crate::bag::Intrinsics;
 use crate::error::Result;
+use crate::keys::table::take_keys;
 use crate::keys::Ctx;
 use crate::sensor::shared::block_match::{check_search, BlockMatchConfig};
 use crate::sensor::shared::pinhole::{focal, PinholeKeys};
@@ -15,11 +16,6 @@ struct StereoKeys {
     preset: Option<String>,
     width: Option<u32>,
     height: Option<u32>,
-    fx: Option<f64>,
-    hfov_deg: Option<f64>,
-    fy: Option<f64>,
-    cx: Option<f64>,
-    cy: Option<f64>,
     baseline_m: Option<f64>,
     min_depth_m: Option<f64>,
     max_depth_m: Option<f64>,
@@ -250,7 +246,8 @@ impl StereoConfig {
     }
 
     /// Parses and validates the keys of a `[[sensor]]` table.
-    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<StereoConfig> {
+    pub fn parse(mut table: toml::Table, ctx: &Ctx) -> Result<StereoConfig> {
+        let pinhole = PinholeKeys::read(take_keys(&mut table, &PinholeKeys::TABLE), ctx)?;
         let k: StereoKeys = ctx.parse(toml::Value::Table(table))?;
         let mut c = match k.preset.as_deref() {
             None => Self::generic(),
@@ -265,7 +262,6 @@ impl StereoConfig {
             let base = Self::preset(&c.preset).expect("a known preset");
             c = base.scaled(c.width, c.height);
         }
-        let pinhole = PinholeKeys { fx: k.fx, hfov_deg: k.hfov_deg, fy: k.fy, cx: k.cx, cy: k.cy };
         pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
         if let Some(b) = k.baseline_m {
             if !(b.is_finite() && b > 0.0 && b <= 10.0) {

@@ -45,6 +45,7 @@ use crate::bag;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
+use crate::keys::table::take_keys;
 use crate::keys::Ctx;
 use crate::output::{png, ImageF32, ImageU16, Product};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
@@ -59,11 +60,6 @@ struct SlKeys {
     preset: Option<String>,
     width: Option<u32>,
     height: Option<u32>,
-    fx: Option<f64>,
-    hfov_deg: Option<f64>,
-    fy: Option<f64>,
-    cx: Option<f64>,
-    cy: Option<f64>,
     baseline_m: Option<f64>,
     reference_distance_m: Option<f64>,
     min_depth_m: Option<f64>,
@@ -213,7 +209,8 @@ impl StructuredLightConfig {
     }
 
     /// Parses and validates the keys of a `[[sensor]]` table.
-    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<StructuredLightConfig> {
+    pub fn parse(mut table: toml::Table, ctx: &Ctx) -> Result<StructuredLightConfig> {
+        let pinhole = PinholeKeys::read(take_keys(&mut table, &PinholeKeys::TABLE), ctx)?;
         let k: SlKeys = ctx.parse(toml::Value::Table(table))?;
         let mut c = match k.preset.as_deref() {
             None | Some("kinect_v1") => Self::kinect_v1(),
@@ -225,7 +222,6 @@ impl StructuredLightConfig {
         if (c.width, c.height) != (w0, h0) {
             c = Self::kinect_v1().scaled(c.width, c.height);
         }
-        let pinhole = PinholeKeys { fx: k.fx, hfov_deg: k.hfov_deg, fy: k.fy, cx: k.cx, cy: k.cy };
         pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
         if let Some(b) = k.baseline_m {
             if !(b.is_finite() && b > 0.0 && b <= 1.0) {

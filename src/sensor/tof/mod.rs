@@ -70,6 +70,7 @@ use crate::bag;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
+use crate::keys::table::take_keys;
 use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};
 use crate::output::{png, ImageF32, Product};
@@ -87,11 +88,6 @@ struct TofKeys {
     preset: Option<String>,
     width: Option<u32>,
     height: Option<u32>,
-    fx: Option<f64>,
-    hfov_deg: Option<f64>,
-    fy: Option<f64>,
-    cx: Option<f64>,
-    cy: Option<f64>,
     frequencies_hz: Option<Vec<f64>>,
     integration_ms: Option<f64>,
     gain: Option<f64>,
@@ -257,7 +253,8 @@ impl TofConfig {
     }
 
     /// Parses and validates the keys of a `[[sensor]]` table.
-    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<TofConfig> {
+    pub fn parse(mut table: toml::Table, ctx: &Ctx) -> Result<TofConfig> {
+        let pinhole = PinholeKeys::read(take_keys(&mut table, &PinholeKeys::TABLE), ctx)?;
         let k: TofKeys = ctx.parse(toml::Value::Table(table))?;
         let preset = match k.preset.as_deref() {
             None | Some("kinect_v2") => Self::kinect_v2(),
@@ -278,7 +275,6 @@ impl TofConfig {
         if (w, h) != (c.width, c.height) {
             c = preset.scaled(w, h);
         }
-        let pinhole = PinholeKeys { fx: k.fx, hfov_deg: k.hfov_deg, fy: k.fy, cx: k.cx, cy: k.cy };
         pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
         if let Some(fs) = k.frequencies_hz {
             if fs.is_empty() || fs.len() > MAX_FREQS {
