@@ -275,7 +275,7 @@ fn bad_structured_light_parameters() {
     let cases = [
         ("baseline_m = 0", "sensor[0].baseline_m", "0 < baseline_m"),
         ("window = 8", "sensor[0].window", "odd size from 3 to 31"),
-        ("window = 1", "sensor[0].window", "odd size from 3 to 31"),
+        ("window = 1", "sensor[0].window", "allowed 3 to 31"),
         ("disparity_min_px = 10\ndisparity_max_px = 10", "sensor[0].disparity_max_px", "empty"),
         ("min_depth_m = 3\nmax_depth_m = 2", "sensor[0].max_depth_m", "min_depth_m"),
         ("preset = \"kinect_v2\"", "sensor[0].preset", "kinect_v1"),

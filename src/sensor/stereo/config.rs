@@ -7,7 +7,7 @@ use crate::bag::Intrinsics;
 use crate::error::Result;
 use crate::keys::table::take_keys;
 use crate::keys::Ctx;
-use crate::sensor::shared::block_match::{check_search, BlockMatchConfig};
+use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatchKeys};
 use crate::sensor::shared::pinhole::{focal, PinholeKeys};
 
 #[derive(Debug, Default, Deserialize)]
@@ -19,12 +19,6 @@ struct StereoKeys {
     baseline_m: Option<f64>,
     min_depth_m: Option<f64>,
     max_depth_m: Option<f64>,
-    window: Option<u32>,
-    subpixel: Option<u32>,
-    disparity_min_px: Option<i32>,
-    disparity_max_px: Option<i32>,
-    ncc_min: Option<f64>,
-    ncc_margin: Option<f64>,
     texture_min: Option<f64>,
     lr_max_px: Option<f64>,
     ambient: Option<f64>,
@@ -248,6 +242,7 @@ impl StereoConfig {
     /// Parses and validates the keys of a `[[sensor]]` table.
     pub fn parse(mut table: toml::Table, ctx: &Ctx) -> Result<StereoConfig> {
         let pinhole = PinholeKeys::read(take_keys(&mut table, &PinholeKeys::TABLE), ctx)?;
+        let matching = BlockMatchKeys::read(take_keys(&mut table, &BlockMatchKeys::TABLE), ctx)?;
         let k: StereoKeys = ctx.parse(toml::Value::Table(table))?;
         let mut c = match k.preset.as_deref() {
             None => Self::generic(),
@@ -274,15 +269,7 @@ impl StereoConfig {
         if c.max_depth_m <= c.min_depth_m {
             return Err(ctx.err("max_depth_m", format!("{} must be > min_depth_m ({})", c.max_depth_m, c.min_depth_m)));
         }
-        if let Some(w) = k.window {
-            if !(3..=31).contains(&w) || w % 2 == 0 {
-                return Err(ctx.err("window", format!("{w} is not allowed: an odd size from 3 to 31")));
-            }
-            c.window = w;
-        }
-        ctx.set(&mut c.subpixel, k.subpixel, "subpixel", 1.0, 64.0)?;
-        ctx.set(&mut c.ncc_min, k.ncc_min, "ncc_min", -1.0, 1.0)?;
-        ctx.set(&mut c.ncc_margin, k.ncc_margin, "ncc_margin", 0.0, 2.0)?;
+        matching.apply(ctx, &mut c.window, &mut c.subpixel, [&mut c.ncc_min, &mut c.ncc_margin])?;
         ctx.set(&mut c.texture_min, k.texture_min, "texture_min", 0.0, 1e3)?;
         ctx.set(&mut c.lr_max_px, k.lr_max_px, "lr_max_px", 0.0, 1e3)?;
         ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
@@ -302,10 +289,10 @@ impl StereoConfig {
             c.layers = l;
         }
         c.set_disparity_range();
-        if let Some(d) = k.disparity_min_px {
+        if let Some(d) = matching.disparity_min_px {
             c.disparity_min_px = d;
         }
-        if let Some(d) = k.disparity_max_px {
+        if let Some(d) = matching.disparity_max_px {
             c.disparity_max_px = d;
         }
         if c.disparity_min_px < 0 {

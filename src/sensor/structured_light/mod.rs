@@ -49,7 +49,7 @@ use crate::keys::table::take_keys;
 use crate::keys::Ctx;
 use crate::output::{png, ImageF32, ImageU16, Product};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
-use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatcher};
+use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatchKeys, BlockMatcher};
 use crate::sensor::shared::pinhole::PinholeKeys;
 use crate::sensor::shared::projector::{dot_pattern, ProjectorCasts, MAX_LAYERS};
 use crate::sensor::structured_light::layout::GpuSlParams;
@@ -64,18 +64,12 @@ struct SlKeys {
     reference_distance_m: Option<f64>,
     min_depth_m: Option<f64>,
     max_depth_m: Option<f64>,
-    window: Option<u32>,
-    subpixel: Option<u32>,
-    disparity_min_px: Option<i32>,
-    disparity_max_px: Option<i32>,
     dot_density: Option<f64>,
     dot_size_px: Option<f64>,
     gain: Option<f64>,
     ambient: Option<f64>,
     read_noise: Option<f64>,
     shot_k: Option<f64>,
-    ncc_min: Option<f64>,
-    ncc_margin: Option<f64>,
     layers: Option<u32>,
 }
 
@@ -211,6 +205,7 @@ impl StructuredLightConfig {
     /// Parses and validates the keys of a `[[sensor]]` table.
     pub fn parse(mut table: toml::Table, ctx: &Ctx) -> Result<StructuredLightConfig> {
         let pinhole = PinholeKeys::read(take_keys(&mut table, &PinholeKeys::TABLE), ctx)?;
+        let matching = BlockMatchKeys::read(take_keys(&mut table, &BlockMatchKeys::TABLE), ctx)?;
         let k: SlKeys = ctx.parse(toml::Value::Table(table))?;
         let mut c = match k.preset.as_deref() {
             None | Some("kinect_v1") => Self::kinect_v1(),
@@ -235,27 +230,19 @@ impl StructuredLightConfig {
         if c.max_depth_m <= c.min_depth_m {
             return Err(ctx.err("max_depth_m", format!("{} must be > min_depth_m ({})", c.max_depth_m, c.min_depth_m)));
         }
-        if let Some(w) = k.window {
-            if w < 3 || w > 31 || w % 2 == 0 {
-                return Err(ctx.err("window", format!("{w} is not allowed: an odd size from 3 to 31")));
-            }
-            c.window = w;
-        }
-        ctx.set(&mut c.subpixel, k.subpixel, "subpixel", 1.0, 64.0)?;
+        matching.apply(ctx, &mut c.window, &mut c.subpixel, [&mut c.ncc_min, &mut c.ncc_margin])?;
         ctx.set(&mut c.dot_density, k.dot_density, "dot_density", 1e-4, 1.0)?;
         ctx.set(&mut c.dot_size_px, k.dot_size_px, "dot_size_px", 0.3, 10.0)?;
         ctx.set(&mut c.gain, k.gain, "gain", 0.0, 1e6)?;
         ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
         ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
         ctx.set(&mut c.shot_k, k.shot_k, "shot_k", 0.0, 10.0)?;
-        ctx.set(&mut c.ncc_min, k.ncc_min, "ncc_min", -1.0, 1.0)?;
-        ctx.set(&mut c.ncc_margin, k.ncc_margin, "ncc_margin", 0.0, 2.0)?;
         ctx.set(&mut c.layers, k.layers, "layers", 1.0, MAX_LAYERS as f64)?;
         c.set_disparity_range();
-        if let Some(d) = k.disparity_min_px {
+        if let Some(d) = matching.disparity_min_px {
             c.disparity_min_px = d;
         }
-        if let Some(d) = k.disparity_max_px {
+        if let Some(d) = matching.disparity_max_px {
             c.disparity_max_px = d;
         }
         check_search(ctx, c.disparity_min_px, c.disparity_max_px, "")?;

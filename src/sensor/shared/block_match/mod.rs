@@ -18,6 +18,8 @@ pub mod twin;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
+use crate::keys::table::{int, key_table, num};
+use crate::keys::Ctx;
 use crate::sensor::shared::block_match::layout::GpuMatchParams;
 
 /// Most bytes of window sums held at once: matching runs in chunks of rows that fit.
@@ -58,9 +60,50 @@ pub struct BlockMatchConfig {
     pub max_depth: f32,
 }
 
+key_table! {
+    /// The block-matching keys of a `[[sensor]]` table (embedded by the structured-light camera
+    /// and the stereo pair). The search range's rules that depend on the kind (a stereo pair's
+    /// `disparity_min_px` ≥ 0, its `disparity_max_px` + `window` < `width`) are its parser's.
+    pub struct BlockMatchKeys("block_match") {
+        window: u32, "px", "9 (kinect_v1, generic), 7 (realsense_d435)", int(3, 31),
+            "matching window side; odd";
+        subpixel: u32, "–", "8 (kinect_v1), 16 (generic, realsense_d435)", int(1, 64),
+            "disparity steps per pixel the sub-pixel fit is quantised to (8: 1/8 px)";
+        disparity_min_px: i32, "px", "that of `max_depth_m`, rounded down, − 2 (stereo: at least 0)",
+            int(i32::MIN as i64, i32::MAX as i64),
+            "smallest disparity searched (signed); < `disparity_max_px` (stereo: ≥ 0)";
+        disparity_max_px: i32, "px", "that of `min_depth_m`, rounded up, + 2",
+            int(i32::MIN as i64, i32::MAX as i64),
+            "largest disparity searched; at most 255 above `disparity_min_px` (stereo: + `window` < `width`)";
+        ncc_min: f64, "–", "0.7 (kinect_v1), 0.6 (generic, realsense_d435)", num(-1.0, 1.0),
+            "least normalised cross-correlation of a valid match";
+        ncc_margin: f64, "–", "0.05 (kinect_v1), 0.02 (generic, realsense_d435)", num(0.0, 2.0),
+            "least lead of the best correlation over the best at least 2 px away";
+    }
+}
+
+impl BlockMatchKeys {
+    /// Applies the keys given to the window, the sub-pixel steps and `[ncc_min, ncc_margin]`;
+    /// fails on an even window (the ranges were checked when the keys were read). The
+    /// disparity keys are the caller's: they override a range computed from the depth range.
+    pub fn apply(&self, ctx: &Ctx, window: &mut u32, subpixel: &mut u32, ncc: [&mut f64; 2]) -> Result<()> {
+        if let Some(w) = self.window {
+            if w % 2 == 0 {
+                return Err(ctx.err("window", format!("{w} is not allowed: an odd size from 3 to 31")));
+            }
+            *window = w;
+        }
+        *subpixel = self.subpixel.unwrap_or(*subpixel);
+        let [ncc_min, ncc_margin] = ncc;
+        *ncc_min = self.ncc_min.unwrap_or(*ncc_min);
+        *ncc_margin = self.ncc_margin.unwrap_or(*ncc_margin);
+        Ok(())
+    }
+}
+
 /// Checks a scene file's disparity search `min..=max` (key `disparity_max_px`): not empty and
 /// fewer than [`MAX_DISPARITIES`] values; `hint` (e.g. what to change) ends the message.
-pub fn check_search(ctx: &crate::keys::Ctx, min: i32, max: i32, hint: &str) -> Result<()> {
+pub fn check_search(ctx: &Ctx, min: i32, max: i32, hint: &str) -> Result<()> {
     if max - min >= MAX_DISPARITIES {
         let msg = format!("the disparity range {min}..{max} px is wider than {MAX_DISPARITIES} px{hint}");
         return Err(ctx.err("disparity_max_px", msg));
