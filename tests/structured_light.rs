@@ -273,7 +273,7 @@ fn matching_equals_direct_ncc(backend: Backend) {
 #[test]
 fn bad_structured_light_parameters() {
     let cases = [
-        ("baseline_m = 0", "sensor[0].baseline_m", "0 < baseline_m"),
+        ("baseline_m = 0", "sensor[0].baseline_m", "> 0 and ≤ 1"),
         ("window = 8", "sensor[0].window", "odd size from 3 to 31"),
         ("window = 1", "sensor[0].window", "allowed 3 to 31"),
         ("disparity_min_px = 10\ndisparity_max_px = 10", "sensor[0].disparity_max_px", "empty"),

@@ -13,24 +13,36 @@
 //! `rangesim.structured_light.*`); the casts go through the shared stage, the matching through
 //! [`BlockMatcher`].
 //!
-//! | key | unit | default (`kinect_v1`) | allowed |
-//! |---|---|---|---|
-//! | `preset` | – | `kinect_v1` | `kinect_v1` |
-//! | `width`, `height` | px | 640, 480 | 16..4096 |
-//! | `fx` (or `hfov_deg`), `fy`, `cx`, `cy` | px | 580, fx, w/2, h/2 | fx > 0 |
-//! | `baseline_m` | m | 0.075 | > 0, ≤ 1: projector along image right (optical +x) |
-//! | `reference_distance_m` | m | 2.0 | > 0 |
-//! | `min_depth_m`, `max_depth_m` | m | 0.7, 6.0 | reported range, 0 < min < max |
-//! | `window` | px | 9 | odd, 3..31 |
-//! | `subpixel` | – | 8 | disparity steps per pixel, 1..64 |
-//! | `disparity_min_px`, `disparity_max_px` | px | from the depth range ± 2 | min < max |
-//! | `dot_density` | – | 0.1 | dots per projector pixel, 0 < d ≤ 1 |
-//! | `dot_size_px` | px | 1.2 | dot FWHM, 0.3..10 |
-//! | `gain` | – | 2.0 | IR of a white wall at 1 m under a full dot |
-//! | `ambient` | – | 0.02 | ambient IR |
-//! | `read_noise`, `shot_k` | – | 0.005, 0.001 | read-noise σ; shot noise σ² = shot_k·signal |
-//! | `ncc_min`, `ncc_margin` | – | 0.7, 0.05 | least correlation; least lead over the runner-up |
-//! | `layers` | – | 3 | 1..3 surfaces per path, glass included (a slab pane is two); 1: stops at the first |
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `preset` | – | `kinect_v1` | `kinect_v1` | the device whose values the other keys default to |
+//! | `width` | px | 640 (kinect_v1) | 16 to 4096 | image width; a size other than the preset's scales its intrinsics |
+//! | `height` | px | 480 (kinect_v1) | 16 to 4096 | image height |
+//! | `baseline_m` | m | 0.075 (kinect_v1) | > 0 and ≤ 1 | camera to projector, the projector along image right (optical +x) |
+//! | `reference_distance_m` | m | 2 (kinect_v1) | 0.01 to 1000 | distance of the plane whose pattern image the IR image is matched against |
+//! | `min_depth_m` | m | 0.7 (kinect_v1) | 0.01 to 1000 | nearer depths read −inf |
+//! | `max_depth_m` | m | 6 (kinect_v1) | 0.01 to 1000 | farther depths read +inf; > `min_depth_m` |
+//! | `dot_density` | – | 0.1 (kinect_v1) | 0.0001 to 1 | dots per projector pixel |
+//! | `dot_size_px` | px | 1.2 (kinect_v1) | 0.3 to 10 | dot full width at half maximum |
+//! | `gain` | – | 2 (kinect_v1) | 0 to 1000000 | IR of a white wall at 1 m under a full dot |
+//! | `ambient` | – | 0.02 (kinect_v1) | 0 to 1000 | ambient IR |
+//! | `read_noise` | – | 0.005 (kinect_v1) | 0 to 10 | read-noise σ |
+//! | `shot_k` | – | 0.001 (kinect_v1) | 0 to 10 | shot noise: σ² = `shot_k`·signal |
+//! | `layers` | – | 3 (kinect_v1) | 1 to 3 | surfaces per path, glass included (a slab pane is two); 1: stops at the first |
+//! | `fx` | px | the preset's, scaled with `width` | 0.001 to 1000000 | horizontal focal length, `fy` too unless given (not with `hfov_deg`) |
+//! | `hfov_deg` | ° | the preset's | > 0 and < 180 | horizontal field of view: sets `fx` and `fy` from `width` (not with `fx`) |
+//! | `fy` | px | `fx` | 0.001 to 1000000 | vertical focal length |
+//! | `cx` | px | width / 2 | -100000 to 100000 | principal point, x (pixel centres at +0.5) |
+//! | `cy` | px | height / 2 | -100000 to 100000 | principal point, y |
+//! | `window` | px | 9 (kinect_v1, generic), 7 (realsense_d435) | 3 to 31 | matching window side; odd |
+//! | `subpixel` | – | 8 (kinect_v1), 16 (generic, realsense_d435) | 1 to 64 | disparity steps per pixel the sub-pixel fit is quantised to (8: 1/8 px) |
+//! | `disparity_min_px` | px | that of `max_depth_m`, rounded down, − 2 (stereo: at least 0) | -2147483648 to 2147483647 | smallest disparity searched (signed); < `disparity_max_px` (stereo: ≥ 0) |
+//! | `disparity_max_px` | px | that of `min_depth_m`, rounded up, + 2 | -2147483648 to 2147483647 | largest disparity searched; at most 255 above `disparity_min_px` (stereo: + `window` < `width`) |
+//! | `ncc_min` | – | 0.7 (kinect_v1), 0.6 (generic, realsense_d435) | -1 to 1 | least normalised cross-correlation of a valid match |
+//! | `ncc_margin` | – | 0.05 (kinect_v1), 0.02 (generic, realsense_d435) | 0 to 2 | least lead of the best correlation over the best at least 2 px away |
+//!
+//! The `kinect_v1` intrinsics: fx = fy = 580 px (57° × 43°), the principal point at the image
+//! centre; another `width` or `height` scales them.
 //!
 //! Files per frame: `ir.png` (16-bit, IR 0..1), `depth.exr` (metres, REP 118: NaN no match,
 //! +inf beyond, −inf nearer than the reported range), `depth_mm.png` (16-bit millimetres,
@@ -39,13 +51,11 @@
 pub mod layout;
 pub mod twin;
 
-use serde::Deserialize;
-
 use crate::bag;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::gpu::context::Binding;
-use crate::keys::table::take_keys;
+use crate::keys::table::{above, int, key_table, num, Allowed};
 use crate::keys::Ctx;
 use crate::output::{png, ImageF32, ImageU16, Product};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
@@ -54,23 +64,31 @@ use crate::sensor::shared::pinhole::PinholeKeys;
 use crate::sensor::shared::projector::{dot_pattern, ProjectorCasts, MAX_LAYERS};
 use crate::sensor::structured_light::layout::GpuSlParams;
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SlKeys {
-    preset: Option<String>,
-    width: Option<u32>,
-    height: Option<u32>,
-    baseline_m: Option<f64>,
-    reference_distance_m: Option<f64>,
-    min_depth_m: Option<f64>,
-    max_depth_m: Option<f64>,
-    dot_density: Option<f64>,
-    dot_size_px: Option<f64>,
-    gain: Option<f64>,
-    ambient: Option<f64>,
-    read_noise: Option<f64>,
-    shot_k: Option<f64>,
-    layers: Option<u32>,
+key_table! {
+    /// The structured-light camera's keys (`kind = "structured_light"`).
+    pub struct StructuredLightKeys("structured_light") {
+        preset: String, "–", "`kinect_v1`", Allowed::Choice(&["kinect_v1"]),
+            "the device whose values the other keys default to";
+        width: u32, "px", "640 (kinect_v1)", int(16, 4096),
+            "image width; a size other than the preset's scales its intrinsics";
+        height: u32, "px", "480 (kinect_v1)", int(16, 4096), "image height";
+        baseline_m: f64, "m", "0.075 (kinect_v1)", above(0.0, 1.0),
+            "camera to projector, the projector along image right (optical +x)";
+        reference_distance_m: f64, "m", "2 (kinect_v1)", num(0.01, 1e3),
+            "distance of the plane whose pattern image the IR image is matched against";
+        min_depth_m: f64, "m", "0.7 (kinect_v1)", num(0.01, 1e3), "nearer depths read −inf";
+        max_depth_m: f64, "m", "6 (kinect_v1)", num(0.01, 1e3), "farther depths read +inf; > `min_depth_m`";
+        dot_density: f64, "–", "0.1 (kinect_v1)", num(1e-4, 1.0), "dots per projector pixel";
+        dot_size_px: f64, "px", "1.2 (kinect_v1)", num(0.3, 10.0), "dot full width at half maximum";
+        gain: f64, "–", "2 (kinect_v1)", num(0.0, 1e6), "IR of a white wall at 1 m under a full dot";
+        ambient: f64, "–", "0.02 (kinect_v1)", num(0.0, 1e3), "ambient IR";
+        read_noise: f64, "–", "0.005 (kinect_v1)", num(0.0, 10.0), "read-noise σ";
+        shot_k: f64, "–", "0.001 (kinect_v1)", num(0.0, 10.0), "shot noise: σ² = `shot_k`·signal";
+        layers: u32, "–", "3 (kinect_v1)", int(1, MAX_LAYERS as i64),
+            "surfaces per path, glass included (a slab pane is two); 1: stops at the first";
+        ..pinhole: PinholeKeys;
+        ..block_match: BlockMatchKeys;
+    }
 }
 
 /// Validated structured-light parameters (see the module doc).
@@ -203,48 +221,36 @@ impl StructuredLightConfig {
     }
 
     /// Parses and validates the keys of a `[[sensor]]` table.
-    pub fn parse(mut table: toml::Table, ctx: &Ctx) -> Result<StructuredLightConfig> {
-        let pinhole = PinholeKeys::read(take_keys(&mut table, &PinholeKeys::TABLE), ctx)?;
-        let matching = BlockMatchKeys::read(take_keys(&mut table, &BlockMatchKeys::TABLE), ctx)?;
-        let k: SlKeys = ctx.parse(toml::Value::Table(table))?;
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<StructuredLightConfig> {
+        let k = StructuredLightKeys::read(table, ctx)?;
         let mut c = match k.preset.as_deref() {
             None | Some("kinect_v1") => Self::kinect_v1(),
-            Some(p) => return Err(ctx.err("preset", format!("unknown preset {p:?}; expected kinect_v1"))),
+            Some(p) => return Err(ctx.err("preset", format!("unknown preset {p:?}"))),
         };
-        let (w0, h0) = (c.width, c.height);
-        ctx.set(&mut c.width, k.width, "width", 16.0, 4096.0)?;
-        ctx.set(&mut c.height, k.height, "height", 16.0, 4096.0)?;
-        if (c.width, c.height) != (w0, h0) {
-            c = Self::kinect_v1().scaled(c.width, c.height);
+        let (w, h) = (k.width.unwrap_or(c.width), k.height.unwrap_or(c.height));
+        if (w, h) != (c.width, c.height) {
+            c = Self::kinect_v1().scaled(w, h);
         }
-        pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
-        if let Some(b) = k.baseline_m {
-            if !(b.is_finite() && b > 0.0 && b <= 1.0) {
-                return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 1")));
-            }
-            c.baseline_m = b;
-        }
-        ctx.set(&mut c.reference_distance_m, k.reference_distance_m, "reference_distance_m", 0.01, 1e3)?;
-        ctx.set(&mut c.min_depth_m, k.min_depth_m, "min_depth_m", 0.01, 1e3)?;
-        ctx.set(&mut c.max_depth_m, k.max_depth_m, "max_depth_m", 0.01, 1e3)?;
+        k.pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
+        c.baseline_m = k.baseline_m.unwrap_or(c.baseline_m);
+        c.reference_distance_m = k.reference_distance_m.unwrap_or(c.reference_distance_m);
+        c.min_depth_m = k.min_depth_m.unwrap_or(c.min_depth_m);
+        c.max_depth_m = k.max_depth_m.unwrap_or(c.max_depth_m);
         if c.max_depth_m <= c.min_depth_m {
             return Err(ctx.err("max_depth_m", format!("{} must be > min_depth_m ({})", c.max_depth_m, c.min_depth_m)));
         }
-        matching.apply(ctx, &mut c.window, &mut c.subpixel, [&mut c.ncc_min, &mut c.ncc_margin])?;
-        ctx.set(&mut c.dot_density, k.dot_density, "dot_density", 1e-4, 1.0)?;
-        ctx.set(&mut c.dot_size_px, k.dot_size_px, "dot_size_px", 0.3, 10.0)?;
-        ctx.set(&mut c.gain, k.gain, "gain", 0.0, 1e6)?;
-        ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
-        ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
-        ctx.set(&mut c.shot_k, k.shot_k, "shot_k", 0.0, 10.0)?;
-        ctx.set(&mut c.layers, k.layers, "layers", 1.0, MAX_LAYERS as f64)?;
+        let m = &k.block_match;
+        m.apply(ctx, &mut c.window, &mut c.subpixel, [&mut c.ncc_min, &mut c.ncc_margin])?;
+        c.dot_density = k.dot_density.unwrap_or(c.dot_density);
+        c.dot_size_px = k.dot_size_px.unwrap_or(c.dot_size_px);
+        c.gain = k.gain.unwrap_or(c.gain);
+        c.ambient = k.ambient.unwrap_or(c.ambient);
+        c.read_noise = k.read_noise.unwrap_or(c.read_noise);
+        c.shot_k = k.shot_k.unwrap_or(c.shot_k);
+        c.layers = k.layers.unwrap_or(c.layers);
         c.set_disparity_range();
-        if let Some(d) = matching.disparity_min_px {
-            c.disparity_min_px = d;
-        }
-        if let Some(d) = matching.disparity_max_px {
-            c.disparity_max_px = d;
-        }
+        c.disparity_min_px = m.disparity_min_px.unwrap_or(c.disparity_min_px);
+        c.disparity_max_px = m.disparity_max_px.unwrap_or(c.disparity_max_px);
         check_search(ctx, c.disparity_min_px, c.disparity_max_px, "")?;
         Ok(c)
     }
@@ -448,7 +454,7 @@ impl Sensor for StructuredLight {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "structured_light",
     parse: |table, ctx| Ok(Box::new(StructuredLightConfig::parse(table, ctx)?)),
-    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
+    keys: &StructuredLightKeys::TABLE,
     shaders: &[
         &layout::SHADER,
         &crate::sensor::shared::projector::layout::SHADER,
