@@ -481,10 +481,10 @@ fn capture_writes_its_outputs_and_topics() {
 #[test]
 fn bad_tof_parameters() {
     let cases = [
-        ("preset = \"kinect_v3\"", "sensor[0].preset", "kinect_v2 or generic"),
+        ("preset = \"kinect_v3\"", "sensor[0].preset", "kinect_v2, generic"),
         ("frequencies_hz = []", "sensor[0].frequencies_hz", "allowed 1 to 4"),
         ("frequencies_hz = [1e6, 2e6, 3e6, 4e6, 5e6]", "sensor[0].frequencies_hz", "allowed 1 to 4"),
-        ("frequencies_hz = [-20e6]", "sensor[0].frequencies_hz", "1e3 to 2e9"),
+        ("frequencies_hz = [-20e6]", "sensor[0].frequencies_hz", "1000 to 2e9"),
         ("frequencies_hz = [80e6, 80000001]", "sensor[0].frequencies_hz", "at most 4096"),
         ("width = 8", "sensor[0].width", "16 to 4096"),
         ("height = 5000", "sensor[0].height", "16 to 4096"),

@@ -3,23 +3,33 @@
 //! comes back with the modulation at four phase offsets. Passes in `shaders/tof.wgsl`
 //! (`rangesim.tof.*`, twins in `cpu::shaders::tof`); the casts go through the shared stage.
 //!
-//! | key | unit | default (`kinect_v2`; `generic`) | allowed |
-//! |---|---|---|---|
-//! | `preset` | – | `kinect_v2` | `kinect_v2`, `generic` |
-//! | `width`, `height` | px | 512, 424; 320, 240 | 16..4096 (intrinsics scaled with them) |
-//! | `fx` (or `hfov_deg`), `fy`, `cx`, `cy` | px | 70.6° hfov (fx 361.6); 60°; `fy` = fx, w/2, h/2 | fx > 0 |
-//! | `frequencies_hz` | Hz | [16e6, 80e6, 120e6]; [20e6] | 1..4 values, 1 kHz..2 GHz, rounded to whole Hz; f_max/gcd ≤ 4096 |
-//! | `integration_ms` | ms | 1 | 0.001..1000 |
-//! | `gain` | e⁻/ms | 20 000 | ≥ 0: tap amplitude of a white Lambertian wall facing the camera at 1 m |
-//! | `ambient` | e⁻/ms | 500 | ≥ 0: ambient light per tap |
-//! | `read_noise` | e⁻ | 20 | ≥ 0: σ per tap |
-//! | `full_well` | e⁻ | 200 000 | > 0: a tap reaching it saturates the pixel (invalid) |
-//! | `min_amplitude` | e⁻ | 100 | ≥ 0: least amplitude at every frequency |
-//! | `min_confidence` | – | 0.5 | 0..1: least agreement of the frequencies |
-//! | `subpixel_samples` | – | 2 | 1..4: n × n sub-rays over each pixel's footprint |
-//! | `multipath_rays` | – | 4 | 0..64 one-bounce samples per pixel (0: no multipath) |
-//! | `layers` | – | 3 | 1..3 surfaces per sub-ray, glass included (a slab pane is two); 1: stops at the first |
-//! | `min_range_m`, `max_range_m` | m | 0.5, 4.5; 0.2, 7.0 | 0 ≤ min < max ≤ 10 000 (distance along the ray) |
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `preset` | – | `kinect_v2` | `kinect_v2`, `generic` | the device whose values the other keys default to |
+//! | `width` | px | 512 (kinect_v2), 320 (generic) | 16 to 4096 | image width; a size other than the preset's scales its intrinsics |
+//! | `height` | px | 424 (kinect_v2), 240 (generic) | 16 to 4096 | image height |
+//! | `frequencies_hz` | Hz | [16e6, 80e6, 120e6] (kinect_v2), [20e6] (generic) | 1 to 4 numbers, each 1000 to 2e9 | modulation frequencies, rounded to whole Hz; the highest ÷ their greatest common divisor ≤ 4096 |
+//! | `integration_ms` | ms | 1 (kinect_v2, generic) | 0.001 to 1000 | integration time |
+//! | `gain` | e⁻/ms | 20 000 (kinect_v2, generic) | 0 to 1e9 | tap amplitude of a white Lambertian wall facing the camera at 1 m |
+//! | `ambient` | e⁻/ms | 500 (kinect_v2, generic) | 0 to 1e9 | ambient light per tap |
+//! | `read_noise` | e⁻ | 20 (kinect_v2, generic) | 0 to 1000000 | read-noise σ per tap |
+//! | `full_well` | e⁻ | 200 000 (kinect_v2, generic) | 1 to 1e12 | a tap reaching it saturates the pixel (invalid) |
+//! | `min_amplitude` | e⁻ | 100 (kinect_v2, generic) | 0 to 1e9 | least amplitude at every frequency |
+//! | `min_confidence` | – | 0.5 (kinect_v2, generic) | 0 to 1 | least agreement of the frequencies |
+//! | `subpixel_samples` | – | 2 (kinect_v2, generic) | 1 to 4 | n × n sub-rays over each pixel's footprint |
+//! | `multipath_rays` | – | 4 (kinect_v2, generic) | 0 to 64 | one-bounce samples per pixel (0: no multipath) |
+//! | `layers` | – | 3 (kinect_v2, generic) | 1 to 3 | surfaces per sub-ray, glass included (a slab pane is two); 1: stops at the first |
+//! | `min_range_m` | m | 0.5 (kinect_v2), 0.2 (generic) | 0 to 10000 | nearer returns are invalid (distance along the ray) |
+//! | `max_range_m` | m | 4.5 (kinect_v2), 7 (generic) | 0 to 10000 | farther returns are invalid; > `min_range_m` |
+//! | `fx` | px | the preset's, scaled with `width` | 0.001 to 1000000 | horizontal focal length, `fy` too unless given (not with `hfov_deg`) |
+//! | `hfov_deg` | ° | the preset's | > 0 and < 180 | horizontal field of view: sets `fx` and `fy` from `width` (not with `fx`) |
+//! | `fy` | px | `fx` | 0.001 to 1000000 | vertical focal length |
+//! | `cx` | px | width / 2 | -100000 to 100000 | principal point, x (pixel centres at +0.5) |
+//! | `cy` | px | height / 2 | -100000 to 100000 | principal point, y |
+//!
+//! The presets' intrinsics: `kinect_v2` 70.6° horizontal field of view (fx = fy = 361.6 px),
+//! `generic` 60° (277.1 px), the principal point at the image centre; another `width` or
+//! `height` scales them (the field of view kept).
 //!
 //! Physics, per pixel and modulation frequency f (c the speed of light, d the one-way
 //! distance: the emitter sits at the camera centre and floods the camera's field of view):
@@ -64,13 +74,11 @@
 pub mod layout;
 pub mod twin;
 
-use serde::Deserialize;
-
 use crate::bag;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::gpu::context::Binding;
-use crate::keys::table::take_keys;
+use crate::keys::table::{int, key_table, num, numbers, Allowed};
 use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};
 use crate::output::{png, ImageF32, Product};
@@ -82,25 +90,40 @@ use twin::{MAX_CANDIDATES, MAX_FREQS, MAX_MULTIPATH};
 
 pub use crate::sensor::shared::physics::SPEED_OF_LIGHT;
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TofKeys {
-    preset: Option<String>,
-    width: Option<u32>,
-    height: Option<u32>,
-    frequencies_hz: Option<Vec<f64>>,
-    integration_ms: Option<f64>,
-    gain: Option<f64>,
-    ambient: Option<f64>,
-    read_noise: Option<f64>,
-    full_well: Option<f64>,
-    min_amplitude: Option<f64>,
-    min_confidence: Option<f64>,
-    subpixel_samples: Option<u32>,
-    multipath_rays: Option<u32>,
-    layers: Option<u32>,
-    min_range_m: Option<f64>,
-    max_range_m: Option<f64>,
+key_table! {
+    /// The time-of-flight camera's keys (`kind = "tof"`).
+    pub struct TofKeys("tof") {
+        preset: String, "–", "`kinect_v2`", Allowed::Choice(&["kinect_v2", "generic"]),
+            "the device whose values the other keys default to";
+        width: u32, "px", "512 (kinect_v2), 320 (generic)", int(16, 4096),
+            "image width; a size other than the preset's scales its intrinsics";
+        height: u32, "px", "424 (kinect_v2), 240 (generic)", int(16, 4096), "image height";
+        frequencies_hz: Vec<f64>, "Hz", "[16e6, 80e6, 120e6] (kinect_v2), [20e6] (generic)",
+            numbers(1e3, 2e9, 1, MAX_FREQS),
+            "modulation frequencies, rounded to whole Hz; the highest ÷ their greatest common divisor ≤ 4096";
+        integration_ms: f64, "ms", "1 (kinect_v2, generic)", num(1e-3, 1e3), "integration time";
+        gain: f64, "e⁻/ms", "20 000 (kinect_v2, generic)", num(0.0, 1e9),
+            "tap amplitude of a white Lambertian wall facing the camera at 1 m";
+        ambient: f64, "e⁻/ms", "500 (kinect_v2, generic)", num(0.0, 1e9), "ambient light per tap";
+        read_noise: f64, "e⁻", "20 (kinect_v2, generic)", num(0.0, 1e6), "read-noise σ per tap";
+        full_well: f64, "e⁻", "200 000 (kinect_v2, generic)", num(1.0, 1e12),
+            "a tap reaching it saturates the pixel (invalid)";
+        min_amplitude: f64, "e⁻", "100 (kinect_v2, generic)", num(0.0, 1e9),
+            "least amplitude at every frequency";
+        min_confidence: f64, "–", "0.5 (kinect_v2, generic)", num(0.0, 1.0),
+            "least agreement of the frequencies";
+        subpixel_samples: u32, "–", "2 (kinect_v2, generic)", int(1, 4),
+            "n × n sub-rays over each pixel's footprint";
+        multipath_rays: u32, "–", "4 (kinect_v2, generic)", int(0, MAX_MULTIPATH as i64),
+            "one-bounce samples per pixel (0: no multipath)";
+        layers: u32, "–", "3 (kinect_v2, generic)", int(1, 3),
+            "surfaces per sub-ray, glass included (a slab pane is two); 1: stops at the first";
+        min_range_m: f64, "m", "0.5 (kinect_v2), 0.2 (generic)", num(0.0, 1e4),
+            "nearer returns are invalid (distance along the ray)";
+        max_range_m: f64, "m", "4.5 (kinect_v2), 7 (generic)", num(0.0, 1e4),
+            "farther returns are invalid; > `min_range_m`";
+        ..pinhole: PinholeKeys;
+    }
 }
 
 /// Validated time-of-flight parameters (see the module doc for units and ranges).
@@ -253,40 +276,20 @@ impl TofConfig {
     }
 
     /// Parses and validates the keys of a `[[sensor]]` table.
-    pub fn parse(mut table: toml::Table, ctx: &Ctx) -> Result<TofConfig> {
-        let pinhole = PinholeKeys::read(take_keys(&mut table, &PinholeKeys::TABLE), ctx)?;
-        let k: TofKeys = ctx.parse(toml::Value::Table(table))?;
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<TofConfig> {
+        let k = TofKeys::read(table, ctx)?;
         let preset = match k.preset.as_deref() {
             None | Some("kinect_v2") => Self::kinect_v2(),
             Some("generic") => Self::generic(),
-            Some(p) => return Err(ctx.err("preset", format!("unknown preset {p:?}; expected kinect_v2 or generic"))),
+            Some(p) => return Err(ctx.err("preset", format!("unknown preset {p:?}"))),
         };
         let mut c = preset.clone();
-        let size = |key: &str, v: Option<u32>, d: u32| -> Result<u32> {
-            match v {
-                Some(v) if !(16..=4096).contains(&v) => {
-                    Err(ctx.err(key, format!("{v} is out of range: allowed 16 to 4096 px")))
-                }
-                Some(v) => Ok(v),
-                None => Ok(d),
-            }
-        };
-        let (w, h) = (size("width", k.width, c.width)?, size("height", k.height, c.height)?);
+        let (w, h) = (k.width.unwrap_or(c.width), k.height.unwrap_or(c.height));
         if (w, h) != (c.width, c.height) {
             c = preset.scaled(w, h);
         }
-        pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
+        k.pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
         if let Some(fs) = k.frequencies_hz {
-            if fs.is_empty() || fs.len() > MAX_FREQS {
-                return Err(
-                    ctx.err("frequencies_hz", format!("{} frequencies given: allowed 1 to {MAX_FREQS}", fs.len()))
-                );
-            }
-            for f in &fs {
-                if !(f.is_finite() && (1e3..=2e9).contains(f)) {
-                    return Err(ctx.err("frequencies_hz", format!("{f} Hz is out of range: allowed 1e3 to 2e9 Hz")));
-                }
-            }
             c.frequencies_hz = fs.iter().map(|f| f.round()).collect();
             if c.candidates() > MAX_CANDIDATES as u64 {
                 return Err(ctx.err(
@@ -302,27 +305,18 @@ impl TofConfig {
                 ));
             }
         }
-        ctx.set(&mut c.integration_ms, k.integration_ms, "integration_ms", 1e-3, 1e3)?;
-        ctx.set(&mut c.gain, k.gain, "gain", 0.0, 1e9)?;
-        ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e9)?;
-        ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 1e6)?;
-        ctx.set(&mut c.full_well, k.full_well, "full_well", 1.0, 1e12)?;
-        ctx.set(&mut c.min_amplitude, k.min_amplitude, "min_amplitude", 0.0, 1e9)?;
-        ctx.set(&mut c.min_confidence, k.min_confidence, "min_confidence", 0.0, 1.0)?;
-        let count = |key: &str, v: Option<u32>, lo: u32, hi: u32, dst: &mut u32| -> Result<()> {
-            if let Some(v) = v {
-                if !(lo..=hi).contains(&v) {
-                    return Err(ctx.err(key, format!("{v} is out of range: allowed {lo} to {hi}")));
-                }
-                *dst = v;
-            }
-            Ok(())
-        };
-        count("subpixel_samples", k.subpixel_samples, 1, 4, &mut c.subpixel_samples)?;
-        count("multipath_rays", k.multipath_rays, 0, MAX_MULTIPATH, &mut c.multipath_rays)?;
-        count("layers", k.layers, 1, 3, &mut c.layers)?;
-        ctx.set(&mut c.min_range_m, k.min_range_m, "min_range_m", 0.0, 1e4)?;
-        ctx.set(&mut c.max_range_m, k.max_range_m, "max_range_m", 0.0, 1e4)?;
+        c.integration_ms = k.integration_ms.unwrap_or(c.integration_ms);
+        c.gain = k.gain.unwrap_or(c.gain);
+        c.ambient = k.ambient.unwrap_or(c.ambient);
+        c.read_noise = k.read_noise.unwrap_or(c.read_noise);
+        c.full_well = k.full_well.unwrap_or(c.full_well);
+        c.min_amplitude = k.min_amplitude.unwrap_or(c.min_amplitude);
+        c.min_confidence = k.min_confidence.unwrap_or(c.min_confidence);
+        c.subpixel_samples = k.subpixel_samples.unwrap_or(c.subpixel_samples);
+        c.multipath_rays = k.multipath_rays.unwrap_or(c.multipath_rays);
+        c.layers = k.layers.unwrap_or(c.layers);
+        c.min_range_m = k.min_range_m.unwrap_or(c.min_range_m);
+        c.max_range_m = k.max_range_m.unwrap_or(c.max_range_m);
         if c.max_range_m <= c.min_range_m {
             return Err(ctx.err("max_range_m", format!("{} must be > min_range_m ({})", c.max_range_m, c.min_range_m)));
         }
@@ -616,6 +610,6 @@ impl std::fmt::Debug for Tof {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "tof",
     parse: |table, ctx| Ok(Box::new(TofConfig::parse(table, ctx)?)),
-    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
+    keys: &TofKeys::TABLE,
     shaders: &[&layout::SHADER],
 };
