@@ -318,8 +318,8 @@ fn presets_have_the_datasheet_geometry() {
 #[test]
 fn bad_stereo_parameters() {
     let cases = [
-        ("preset = \"zed\"", "sensor[0].preset", "generic or realsense_d435"),
-        ("baseline_m = 0", "sensor[0].baseline_m", "0 < baseline_m"),
+        ("preset = \"zed\"", "sensor[0].preset", "generic, realsense_d435"),
+        ("baseline_m = 0", "sensor[0].baseline_m", "> 0 and ≤ 10"),
         ("window = 8", "sensor[0].window", "odd size from 3 to 31"),
         ("min_depth_m = 0.1", "sensor[0].disparity_max_px", "wider than 256"),
         ("disparity_min_px = -4", "sensor[0].disparity_min_px", "below 0"),

@@ -1,35 +1,48 @@
-//! The stereo pair's parameters: presets, scene-file keys and their checks (the table is in the
-//! module doc of [`crate::sensor::stereo`]).
-
-use serde::Deserialize;
+//! The stereo pair's parameters: presets, scene-file keys (declared in [`StereoKeys`], shown in
+//! the module doc of [`crate::sensor::stereo`]) and their checks.
 
 use crate::bag::Intrinsics;
 use crate::error::Result;
-use crate::keys::table::take_keys;
+use crate::keys::table::{above, int, key_table, num, Allowed};
 use crate::keys::Ctx;
 use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatchKeys};
 use crate::sensor::shared::pinhole::{focal, PinholeKeys};
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct StereoKeys {
-    preset: Option<String>,
-    width: Option<u32>,
-    height: Option<u32>,
-    baseline_m: Option<f64>,
-    min_depth_m: Option<f64>,
-    max_depth_m: Option<f64>,
-    texture_min: Option<f64>,
-    lr_max_px: Option<f64>,
-    ambient: Option<f64>,
-    read_noise: Option<f64>,
-    shot_k: Option<f64>,
-    projector: Option<bool>,
-    projector_offset_m: Option<f64>,
-    dot_density: Option<f64>,
-    dot_size_px: Option<f64>,
-    gain: Option<f64>,
-    layers: Option<u32>,
+key_table! {
+    /// The stereo pair's keys (`kind = "stereo"`).
+    pub struct StereoKeys("stereo") {
+        preset: String, "–", "`generic`", Allowed::Choice(&["generic", "realsense_d435"]),
+            "the device whose values the other keys default to";
+        width: u32, "px", "1280 (generic), 848 (realsense_d435)", int(16, 4096),
+            "image width; a size other than the preset's scales its intrinsics";
+        height: u32, "px", "720 (generic), 480 (realsense_d435)", int(16, 4096), "image height";
+        baseline_m: f64, "m", "0.12 (generic), 0.05 (realsense_d435)", above(0.0, 10.0),
+            "left to right camera, the right one along image right (optical +x)";
+        min_depth_m: f64, "m", "0.5 (generic), 0.2 (realsense_d435)", num(0.01, 1e4), "nearer depths read −inf";
+        max_depth_m: f64, "m", "20 (generic), 10 (realsense_d435)", num(0.01, 1e4),
+            "farther depths read +inf; > `min_depth_m`";
+        texture_min: f64, "–", "0.004 (generic, realsense_d435)", num(0.0, 1e3),
+            "least standard deviation of the left window (image units); weaker texture is invalid";
+        lr_max_px: f64, "px", "1 (generic, realsense_d435)", num(0.0, 1e3),
+            "largest disagreement of the left-to-right and right-to-left disparities";
+        ambient: f64, "–", "0.5 (generic), 0.1 (realsense_d435)", num(0.0, 1e3),
+            "image value of a white Lambertian surface in the ambient light";
+        read_noise: f64, "–", "0.002 (generic, realsense_d435)", num(0.0, 10.0), "read-noise σ (image units)";
+        shot_k: f64, "–", "0.0002 (generic, realsense_d435)", num(0.0, 10.0), "shot noise: σ² = `shot_k`·value";
+        projector: bool, "–", "false (generic), true (realsense_d435)", Allowed::Bool,
+            "the dot projector on (active stereo) or off";
+        projector_offset_m: f64, "m", "0.06 (generic), 0.025 (realsense_d435)", num(-10.0, 10.0),
+            "the projector's place from the left camera along image right";
+        dot_density: f64, "–", "0.1 (generic), 0.15 (realsense_d435)", num(1e-4, 1.0), "dots per projector pixel";
+        dot_size_px: f64, "px", "1.5 (generic, realsense_d435)", num(0.3, 10.0),
+            "dot full width at half maximum, projector px";
+        gain: f64, "–", "1 (generic), 2 (realsense_d435)", num(0.0, 1e6),
+            "image value of a white wall facing the projector at 1 m under a full dot";
+        layers: u32, "–", "3 (generic, realsense_d435)", int(1, 3),
+            "surfaces per camera and projector path, glass included (a slab pane is two); 1: stops at the first";
+        ..pinhole: PinholeKeys;
+        ..block_match: BlockMatchKeys;
+    }
 }
 
 /// Validated stereo parameters (see the module doc of [`crate::sensor::stereo`]).
@@ -240,61 +253,40 @@ impl StereoConfig {
     }
 
     /// Parses and validates the keys of a `[[sensor]]` table.
-    pub fn parse(mut table: toml::Table, ctx: &Ctx) -> Result<StereoConfig> {
-        let pinhole = PinholeKeys::read(take_keys(&mut table, &PinholeKeys::TABLE), ctx)?;
-        let matching = BlockMatchKeys::read(take_keys(&mut table, &BlockMatchKeys::TABLE), ctx)?;
-        let k: StereoKeys = ctx.parse(toml::Value::Table(table))?;
+    pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<StereoConfig> {
+        let k = StereoKeys::read(table, ctx)?;
         let mut c = match k.preset.as_deref() {
             None => Self::generic(),
-            Some(p) => Self::preset(p).ok_or_else(|| {
-                ctx.err("preset", format!("unknown preset {p:?}; expected generic or realsense_d435"))
-            })?,
+            Some(p) => Self::preset(p).ok_or_else(|| ctx.err("preset", format!("unknown preset {p:?}")))?,
         };
-        let (w0, h0) = (c.width, c.height);
-        ctx.set(&mut c.width, k.width, "width", 16.0, 4096.0)?;
-        ctx.set(&mut c.height, k.height, "height", 16.0, 4096.0)?;
-        if (c.width, c.height) != (w0, h0) {
+        let (w, h) = (k.width.unwrap_or(c.width), k.height.unwrap_or(c.height));
+        if (w, h) != (c.width, c.height) {
             let base = Self::preset(&c.preset).expect("a known preset");
-            c = base.scaled(c.width, c.height);
+            c = base.scaled(w, h);
         }
-        pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
-        if let Some(b) = k.baseline_m {
-            if !(b.is_finite() && b > 0.0 && b <= 10.0) {
-                return Err(ctx.err("baseline_m", format!("{b} is out of range: allowed 0 < baseline_m ≤ 10")));
-            }
-            c.baseline_m = b;
-        }
-        ctx.set(&mut c.min_depth_m, k.min_depth_m, "min_depth_m", 0.01, 1e4)?;
-        ctx.set(&mut c.max_depth_m, k.max_depth_m, "max_depth_m", 0.01, 1e4)?;
+        k.pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
+        c.baseline_m = k.baseline_m.unwrap_or(c.baseline_m);
+        c.min_depth_m = k.min_depth_m.unwrap_or(c.min_depth_m);
+        c.max_depth_m = k.max_depth_m.unwrap_or(c.max_depth_m);
         if c.max_depth_m <= c.min_depth_m {
             return Err(ctx.err("max_depth_m", format!("{} must be > min_depth_m ({})", c.max_depth_m, c.min_depth_m)));
         }
-        matching.apply(ctx, &mut c.window, &mut c.subpixel, [&mut c.ncc_min, &mut c.ncc_margin])?;
-        ctx.set(&mut c.texture_min, k.texture_min, "texture_min", 0.0, 1e3)?;
-        ctx.set(&mut c.lr_max_px, k.lr_max_px, "lr_max_px", 0.0, 1e3)?;
-        ctx.set(&mut c.ambient, k.ambient, "ambient", 0.0, 1e3)?;
-        ctx.set(&mut c.read_noise, k.read_noise, "read_noise", 0.0, 10.0)?;
-        ctx.set(&mut c.shot_k, k.shot_k, "shot_k", 0.0, 10.0)?;
-        if let Some(p) = k.projector {
-            c.projector = p;
-        }
-        ctx.set(&mut c.projector_offset_m, k.projector_offset_m, "projector_offset_m", -10.0, 10.0)?;
-        ctx.set(&mut c.dot_density, k.dot_density, "dot_density", 1e-4, 1.0)?;
-        ctx.set(&mut c.dot_size_px, k.dot_size_px, "dot_size_px", 0.3, 10.0)?;
-        ctx.set(&mut c.gain, k.gain, "gain", 0.0, 1e6)?;
-        if let Some(l) = k.layers {
-            if !(1..=3).contains(&l) {
-                return Err(ctx.err("layers", format!("{l} is out of range: allowed 1 to 3")));
-            }
-            c.layers = l;
-        }
+        let m = &k.block_match;
+        m.apply(ctx, &mut c.window, &mut c.subpixel, [&mut c.ncc_min, &mut c.ncc_margin])?;
+        c.texture_min = k.texture_min.unwrap_or(c.texture_min);
+        c.lr_max_px = k.lr_max_px.unwrap_or(c.lr_max_px);
+        c.ambient = k.ambient.unwrap_or(c.ambient);
+        c.read_noise = k.read_noise.unwrap_or(c.read_noise);
+        c.shot_k = k.shot_k.unwrap_or(c.shot_k);
+        c.projector = k.projector.unwrap_or(c.projector);
+        c.projector_offset_m = k.projector_offset_m.unwrap_or(c.projector_offset_m);
+        c.dot_density = k.dot_density.unwrap_or(c.dot_density);
+        c.dot_size_px = k.dot_size_px.unwrap_or(c.dot_size_px);
+        c.gain = k.gain.unwrap_or(c.gain);
+        c.layers = k.layers.unwrap_or(c.layers);
         c.set_disparity_range();
-        if let Some(d) = matching.disparity_min_px {
-            c.disparity_min_px = d;
-        }
-        if let Some(d) = matching.disparity_max_px {
-            c.disparity_max_px = d;
-        }
+        c.disparity_min_px = m.disparity_min_px.unwrap_or(c.disparity_min_px);
+        c.disparity_max_px = m.disparity_max_px.unwrap_or(c.disparity_max_px);
         if c.disparity_min_px < 0 {
             return Err(ctx.err(
                 "disparity_min_px",

@@ -6,26 +6,40 @@
 //! sub-pixel fit), and a left-right consistency check keeps the matches both agree on.
 //! Passes in `shaders/stereo.wgsl` (`rangesim.stereo.*`, twins in `cpu::shaders::stereo`).
 //!
-//! | key | unit | default (`generic`; `realsense_d435`) | allowed |
-//! |---|---|---|---|
-//! | `preset` | – | `generic` | `generic`, `realsense_d435` |
-//! | `width`, `height` | px | 1280, 720; 848, 480 | 16..4096 (intrinsics scaled with them) |
-//! | `fx` (or `hfov_deg`), `fy`, `cx`, `cy` | px | 70° hfov (fx 914.2); 87° (fx 446.8); `fy` = fx, w/2, h/2 | fx > 0 |
-//! | `baseline_m` | m | 0.12; 0.05 | 0 < b ≤ 10: the right camera along image right (optical +x) |
-//! | `min_depth_m`, `max_depth_m` | m | 0.5, 20; 0.2, 10 | reported range, 0.01 ≤ min < max |
-//! | `window` | px | 9; 7 | odd, 3..31 |
-//! | `subpixel` | – | 16 | disparity steps per pixel, 1..64 |
-//! | `disparity_min_px`, `disparity_max_px` | px | from the depth range ± 2 (at least 0) | 0 ≤ min < max, fewer than 256, max + window < width |
-//! | `ncc_min`, `ncc_margin` | – | 0.6, 0.02 | least correlation; least lead over the runner-up |
-//! | `texture_min` | – | 0.004 | least standard deviation of the left window (image units) |
-//! | `lr_max_px` | px | 1 | largest left-right disagreement |
-//! | `ambient` | – | 0.5; 0.1 | image value of a white Lambertian surface in the ambient light |
-//! | `read_noise`, `shot_k` | – | 0.002, 0.0002 | read-noise σ; shot noise σ² = shot_k·signal |
-//! | `projector` | – | false; true | the dot projector on or off |
-//! | `projector_offset_m` | m | 0.06; 0.025 | its place from the left camera along image right |
-//! | `dot_density`, `dot_size_px` | – | 0.1, 1.5; 0.15, 1.5 | as the structured-light camera's |
-//! | `gain` | – | 1; 2 | image value of a white wall facing the projector at 1 m under a full dot |
-//! | `layers` | – | 3 | 1..3 surfaces per camera and projector path, glass included (a slab pane is two); 1: stops at the first |
+//! | key | unit | default | allowed | meaning |
+//! |---|---|---|---|---|
+//! | `preset` | – | `generic` | `generic`, `realsense_d435` | the device whose values the other keys default to |
+//! | `width` | px | 1280 (generic), 848 (realsense_d435) | 16 to 4096 | image width; a size other than the preset's scales its intrinsics |
+//! | `height` | px | 720 (generic), 480 (realsense_d435) | 16 to 4096 | image height |
+//! | `baseline_m` | m | 0.12 (generic), 0.05 (realsense_d435) | > 0 and ≤ 10 | left to right camera, the right one along image right (optical +x) |
+//! | `min_depth_m` | m | 0.5 (generic), 0.2 (realsense_d435) | 0.01 to 10000 | nearer depths read −inf |
+//! | `max_depth_m` | m | 20 (generic), 10 (realsense_d435) | 0.01 to 10000 | farther depths read +inf; > `min_depth_m` |
+//! | `texture_min` | – | 0.004 (generic, realsense_d435) | 0 to 1000 | least standard deviation of the left window (image units); weaker texture is invalid |
+//! | `lr_max_px` | px | 1 (generic, realsense_d435) | 0 to 1000 | largest disagreement of the left-to-right and right-to-left disparities |
+//! | `ambient` | – | 0.5 (generic), 0.1 (realsense_d435) | 0 to 1000 | image value of a white Lambertian surface in the ambient light |
+//! | `read_noise` | – | 0.002 (generic, realsense_d435) | 0 to 10 | read-noise σ (image units) |
+//! | `shot_k` | – | 0.0002 (generic, realsense_d435) | 0 to 10 | shot noise: σ² = `shot_k`·value |
+//! | `projector` | – | false (generic), true (realsense_d435) | `true`, `false` | the dot projector on (active stereo) or off |
+//! | `projector_offset_m` | m | 0.06 (generic), 0.025 (realsense_d435) | -10 to 10 | the projector's place from the left camera along image right |
+//! | `dot_density` | – | 0.1 (generic), 0.15 (realsense_d435) | 0.0001 to 1 | dots per projector pixel |
+//! | `dot_size_px` | px | 1.5 (generic, realsense_d435) | 0.3 to 10 | dot full width at half maximum, projector px |
+//! | `gain` | – | 1 (generic), 2 (realsense_d435) | 0 to 1000000 | image value of a white wall facing the projector at 1 m under a full dot |
+//! | `layers` | – | 3 (generic, realsense_d435) | 1 to 3 | surfaces per camera and projector path, glass included (a slab pane is two); 1: stops at the first |
+//! | `fx` | px | the preset's, scaled with `width` | 0.001 to 1000000 | horizontal focal length, `fy` too unless given (not with `hfov_deg`) |
+//! | `hfov_deg` | ° | the preset's | > 0 and < 180 | horizontal field of view: sets `fx` and `fy` from `width` (not with `fx`) |
+//! | `fy` | px | `fx` | 0.001 to 1000000 | vertical focal length |
+//! | `cx` | px | width / 2 | -100000 to 100000 | principal point, x (pixel centres at +0.5) |
+//! | `cy` | px | height / 2 | -100000 to 100000 | principal point, y |
+//! | `window` | px | 9 (kinect_v1, generic), 7 (realsense_d435) | 3 to 31 | matching window side; odd |
+//! | `subpixel` | – | 8 (kinect_v1), 16 (generic, realsense_d435) | 1 to 64 | disparity steps per pixel the sub-pixel fit is quantised to (8: 1/8 px) |
+//! | `disparity_min_px` | px | that of `max_depth_m`, rounded down, − 2 (stereo: at least 0) | -2147483648 to 2147483647 | smallest disparity searched (signed); < `disparity_max_px` (stereo: ≥ 0) |
+//! | `disparity_max_px` | px | that of `min_depth_m`, rounded up, + 2 | -2147483648 to 2147483647 | largest disparity searched; at most 255 above `disparity_min_px` (stereo: + `window` < `width`) |
+//! | `ncc_min` | – | 0.7 (kinect_v1), 0.6 (generic, realsense_d435) | -1 to 1 | least normalised cross-correlation of a valid match |
+//! | `ncc_margin` | – | 0.05 (kinect_v1), 0.02 (generic, realsense_d435) | 0 to 2 | least lead of the best correlation over the best at least 2 px away |
+//!
+//! The presets' intrinsics: `generic` 70° horizontal field of view (fx = fy = 914.2 px),
+//! `realsense_d435` 87° (446.8 px), the principal point at the image centre; another `width`
+//! or `height` scales them (the field of view kept).
 //!
 //! Physics, per pixel of each camera: the ray's first opaque surface p (passing up to
 //! `layers` − 1 transmissive ones, each multiplying the light by its transmission T) has albedo
@@ -61,7 +75,7 @@ pub mod twin;
 
 mod config;
 
-pub use config::StereoConfig;
+pub use config::{StereoConfig, StereoKeys};
 
 use glam::DVec3;
 
@@ -326,7 +340,7 @@ impl Sensor for Stereo {
 pub const KIND: crate::sensor::plugin::Kind = crate::sensor::plugin::Kind {
     name: "stereo",
     parse: |table, ctx| Ok(Box::new(StereoConfig::parse(table, ctx)?)),
-    keys: &crate::keys::table::KeyTable { name: "TODO", keys: &[], groups: &[] },
+    keys: &StereoKeys::TABLE,
     shaders: &[
         &layout::SHADER,
         &crate::sensor::shared::projector::layout::SHADER,
