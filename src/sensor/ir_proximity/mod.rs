@@ -58,20 +58,20 @@
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|
 //! | `preset` | – | `sharp_gp2y0a21yk` | `sharp_gp2y0a21yk` (10–80 cm), `sharp_gp2y0a02yk` (20–150 cm, b 19.8 mm) | the part whose values are the defaults |
-//! | `baseline_m` | m | 0.020 (sharp_gp2y0a21yk) | 0 ≤ v ≤ 0.5 | emitter to receiver lens centre b, along the transducer's y |
-//! | `beam_half_angle_deg` | ° | 2 | 0 ≤ v ≤ 30 | half-angle of the emitter's cone |
-//! | `rays` | – | 16 | integer 1..4096 | rays per transducer; transducers × rays ≤ 4 194 304 |
-//! | `min_range_m` | m | 0.10 (sharp_gp2y0a21yk) | 0 ≤ v ≤ 10 | nearest distance of the datasheet range (the bag's `min_range`) |
-//! | `max_range_m` | m | 0.80 (sharp_gp2y0a21yk) | 0 ≤ v ≤ 10 | farthest distance: P_ref's card, +inf below V(max); > `min_range_m`, beyond the curve's peak |
-//! | `curve` | m, V | datasheet points (the preset's) | `[[x, y], …]`, each v ≥ 0 | `[[d_m, v], …]`: 2 to 255 points, d > 0 strictly increasing, v ≤ 5.5, not rising after the peak |
-//! | `fold_back_v` | V | 0 | 0 ≤ v ≤ 5.5 | the curve's voltage at 0 m |
-//! | `no_return_v` | V | 0.25 | 0 ≤ v ≤ 5.5 | output without a reading; < the curve's last voltage |
-//! | `noise_v` | V | 0.01 | 0 ≤ v ≤ 1 | σ of the output's Gaussian noise |
-//! | `min_signal` | – | 0.1 | 0 ≤ v ≤ 1000000 | least S = Σ P / P_ref of a reading |
-//! | `period_s` | s | 0.0383 | 0.0001 ≤ v ≤ 10 | measurement period T |
-//! | `phase_s` | s | from the seed | v ≥ 0 | one phase for every transducer; < `period_s` |
+//! | `baseline_m` | m | 0.020 (sharp_gp2y0a21yk) | 0 to 0.5 | emitter to receiver lens centre b, along the transducer's y |
+//! | `beam_half_angle_deg` | ° | 2 | 0 to 30 | half-angle of the emitter's cone |
+//! | `rays` | – | 16 | 1 to 4096 | rays per transducer; transducers × rays ≤ 4 194 304 |
+//! | `min_range_m` | m | 0.10 (sharp_gp2y0a21yk) | 0 to 10 | nearest distance of the datasheet range (the bag's `min_range`) |
+//! | `max_range_m` | m | 0.80 (sharp_gp2y0a21yk) | 0 to 10 | farthest distance: P_ref's card, +inf below V(max); > `min_range_m`, beyond the curve's peak |
+//! | `curve` | m, V | datasheet points (the preset's) | `[[x, y], …]`, each ≥ 0 | `[[d_m, v], …]`: 2 to 255 points, d > 0 strictly increasing, v ≤ 5.5, not rising after the peak |
+//! | `fold_back_v` | V | 0 | 0 to 5.5 | the curve's voltage at 0 m |
+//! | `no_return_v` | V | 0.25 | 0 to 5.5 | output without a reading; < the curve's last voltage |
+//! | `noise_v` | V | 0.01 | 0 to 1 | σ of the output's Gaussian noise |
+//! | `min_signal` | – | 0.1 | 0 to 1000000 | least S = Σ P / P_ref of a reading |
+//! | `period_s` | s | 0.0383 | 0.0001 to 10 | measurement period T |
+//! | `phase_s` | s | from the seed | ≥ 0 | one phase for every transducer; < `period_s` |
 //! | `ring` | – | none | a table of ring keys: `count`, `radius_m`, `height_m`, `start_deg` | transducers evenly spaced on a circle, facing outward (not with `array`; with neither, one at the mount) |
-//! | `array` | – | none | tables of transducer pose keys: `translation`, `rotation_deg`, `rotation` | 1 to 256 transducers at explicit poses in the sensor frame, x along the beam (not with `ring`) |
+//! | `array` | – | none | tables of pose keys: `translation`, `rotation_deg`, `rotation` | 1 to 256 transducers at explicit poses in the sensor frame, x along the beam (not with `ring`) |
 //!
 //! The `ring` and `array` keys place the transducers ([`Transducers`]; their own keys in
 //! [`crate::sensor::shared::transducers`]).

@@ -10,25 +10,25 @@
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|
 //! | `preset` | – | `polaroid6500` | `polaroid6500`, `maxbotix_mb1000`, `generic` | the transducer whose values are the defaults |
-//! | `frequency_hz` | Hz | 49 400 (polaroid6500) | 1000 ≤ v ≤ 1000000 | carrier frequency; sets `absorption_db_per_m` ∝ f unless that is given |
+//! | `frequency_hz` | Hz | 49 400 (polaroid6500) | 1000 to 1000000 | carrier frequency; sets `absorption_db_per_m` ∝ f unless that is given |
 //! | `beam` | – | `piston` (polaroid6500) | `piston`, `lobe` | beam pattern: `piston` 2·J1(ka sin θ)/(ka sin θ), side lobes included; `lobe` cos² main lobe |
-//! | `radius_m` | m | 0.0192 | 0.0001 ≤ v ≤ 0.5 | piston radius a (`beam = "piston"`) |
-//! | `half_angle_deg` | ° | 12.7 (polaroid6500) | 1 ≤ v ≤ 90 | the lobe's first null (`beam = "lobe"`) |
-//! | `temperature_c` | °C | 20 | -50 ≤ v ≤ 60 | air temperature: c = 331.3 + 0.606·T m/s |
-//! | `blanking_s` | s | 0.00238 (polaroid6500) | 0 ≤ v ≤ 1 | receiver blanking: dead zone c·blanking/2 (not with `dead_zone_m`) |
-//! | `dead_zone_m` | m | from `blanking_s` (0.409, polaroid6500) | 0 ≤ v ≤ 100 | no reading nearer (not with `blanking_s`) |
-//! | `max_range_m` | m | 10.7 (polaroid6500) | 0.01 ≤ v ≤ 100 | farthest reading; > the dead zone |
-//! | `resolution_m` | m | 0.01 (polaroid6500) | 0.0001 ≤ v ≤ 1 | time-bin width; `max_range_m` / `resolution_m` ≤ 65 536 bins |
-//! | `rays` | – | 4096 | integer 1..65536 | rays per emitter per ping; transducers × rays ≤ 4 194 304 |
-//! | `max_bounces` | – | 3 | integer 1..8 | surfaces a ray meets |
-//! | `threshold` | – | 0.05·10^(−α·2R/10)/(2R)² | v > 0 | echo energy that triggers a reading (R = `max_range_m`, α = `absorption_db_per_m`) |
-//! | `absorption_db_per_m` | dB/m | 1.6 at 49.4 kHz (∝ `frequency_hz`) | 0 ≤ v ≤ 100 | air absorption α |
+//! | `radius_m` | m | 0.0192 | 0.0001 to 0.5 | piston radius a (`beam = "piston"`) |
+//! | `half_angle_deg` | ° | 12.7 (polaroid6500) | 1 to 90 | the lobe's first null (`beam = "lobe"`) |
+//! | `temperature_c` | °C | 20 | -50 to 60 | air temperature: c = 331.3 + 0.606·T m/s |
+//! | `blanking_s` | s | 0.00238 (polaroid6500) | 0 to 1 | receiver blanking: dead zone c·blanking/2 (not with `dead_zone_m`) |
+//! | `dead_zone_m` | m | from `blanking_s` (0.409, polaroid6500) | 0 to 100 | no reading nearer (not with `blanking_s`) |
+//! | `max_range_m` | m | 10.7 (polaroid6500) | 0.01 to 100 | farthest reading; > the dead zone |
+//! | `resolution_m` | m | 0.01 (polaroid6500) | 0.0001 to 1 | time-bin width; `max_range_m` / `resolution_m` ≤ 65 536 bins |
+//! | `rays` | – | 4096 | 1 to 65536 | rays per emitter per ping; transducers × rays ≤ 4 194 304 |
+//! | `max_bounces` | – | 3 | 1 to 8 | surfaces a ray meets |
+//! | `threshold` | – | 0.05·10^(−α·2R/10)/(2R)² | > 0 | echo energy that triggers a reading (R = `max_range_m`, α = `absorption_db_per_m`) |
+//! | `absorption_db_per_m` | dB/m | 1.6 at 49.4 kHz (∝ `frequency_hz`) | 0 to 100 | air absorption α |
 //! | `average3` | – | false | `true`, `false` | report the mean of the current and last two readings |
 //! | `firing` | – | `simultaneous` | `simultaneous`, `groups` | `simultaneous`: all transducers at once; `groups`: transducer i fires at (i mod `groups`)·`group_delay_s` |
-//! | `groups` | – | transducers | integer 1..256 | firing groups, ≤ the transducers (`firing = "groups"` only) |
-//! | `group_delay_s` | s | 0.05 | 0 ≤ v ≤ 10 | delay between groups |
+//! | `groups` | – | transducers | 1 to 256 | firing groups, ≤ the transducers (`firing = "groups"` only) |
+//! | `group_delay_s` | s | 0.05 | 0 to 10 | delay between groups |
 //! | `ring` | – | none | a table of ring keys: `count`, `radius_m`, `height_m`, `start_deg` | transducers evenly spaced on a circle, facing outward (not with `array`; with neither, one at the mount) |
-//! | `array` | – | none | tables of transducer pose keys: `translation`, `rotation_deg`, `rotation` | 1 to 256 transducers at explicit poses in the sensor frame, x along the beam (not with `ring`) |
+//! | `array` | – | none | tables of pose keys: `translation`, `rotation_deg`, `rotation` | 1 to 256 transducers at explicit poses in the sensor frame, x along the beam (not with `ring`) |
 //!
 //! The defaults are `polaroid6500`'s; `maxbotix_mb1000` has 42 kHz, a 35° `lobe`, a 0.15 m
 //! dead zone, 6.45 m and 0.0254 m bins, `generic` 40 kHz, a 30° `lobe`, a 0.3 m dead zone and
