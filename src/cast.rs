@@ -8,6 +8,8 @@ use crate::accel::{pack, Accel};
 use crate::cpu::packet::PacketBvh;
 use crate::error::{Error, Result};
 use crate::gpu::raycast::RayCaster;
+/// The cast core's shader (the WGSL backend's traversal).
+pub use crate::gpu::raycast::SHADER as RAYCAST_SHADER;
 use crate::gpu::Gpu;
 use crate::layout::{GpuHit, GpuRay};
 pub use crate::rays::{Layout, Query};

@@ -299,3 +299,17 @@ fn the_circle_finder_finds_a_circle_and_nothing_else() {
     assert_eq!(room(Path::new("sensor"), Path::new("sensor/lidar/mod.rs")), Some(PathBuf::from("sensor/lidar")));
     assert_eq!(module_path(Path::new("sensor/lidar/mod.rs")), vec!["sensor", "lidar"]);
 }
+
+/// A sensor reaches the device only through the engine: no file of `sensor/` imports `gpu/`.
+#[test]
+fn sensors_do_not_import_the_device() {
+    let graph = arrows(Path::new(env!("CARGO_MANIFEST_DIR")));
+    let bad: Vec<String> = graph
+        .iter()
+        .filter(|(a, _)| a.starts_with("sensor"))
+        .flat_map(|(a, targets)| {
+            targets.iter().filter(|b| b.starts_with("gpu")).map(move |b| format!("{} -> {}", a.display(), b.display()))
+        })
+        .collect();
+    assert!(bad.is_empty(), "sensor files importing gpu/: {bad:?}");
+}

@@ -20,13 +20,16 @@ use std::sync::{Arc, Mutex};
 
 use bytemuck::Zeroable;
 
+/// The binding kinds of a pass's group, as its twin sees them.
+pub use crate::gpu::context::Binding;
+/// A pass's WGSL: its shader's source and the files it includes.
+pub use crate::gpu::shaders as wgsl;
 pub use check::{PassDiff, TwinCheck};
 use pass::{gpu_group, run_twin, whole, BufImp};
 pub use pass::{BindLayout, Buffer, CpuBinding, CpuShader, Group, Pass, Shader};
 
 use crate::cast::Caster;
 use crate::error::{Error, Result};
-use crate::gpu::context::Binding;
 
 use crate::gpu::shaders::ShaderSource;
 use crate::gpu::Gpu;

@@ -16,8 +16,8 @@ pub mod stereo;
 pub mod structured_light;
 pub mod tof;
 
+use crate::engine::wgsl::ShaderSource;
 use crate::error::Result;
-use crate::gpu::shaders::ShaderSource;
 use crate::keys::Ctx;
 use plugin::{Kind, SensorConfig};
 
@@ -51,7 +51,7 @@ pub fn parse_config(kind: &str, table: toml::Table, ctx: &Ctx) -> Result<Box<dyn
 
 /// Every shader of the project once: the cast core's and each kind's.
 pub fn shaders() -> Vec<&'static ShaderSource> {
-    let mut out: Vec<&'static ShaderSource> = vec![&crate::gpu::raycast::SHADER];
+    let mut out: Vec<&'static ShaderSource> = vec![&crate::cast::RAYCAST_SHADER];
     for s in KINDS.iter().flat_map(|k| k.shaders.iter()) {
         if !out.iter().any(|o| o.name == s.name) {
             out.push(s);

@@ -6,9 +6,9 @@ use std::fmt::Debug;
 
 use crate::bag::Message;
 use crate::cast::Caster;
+use crate::engine::wgsl::ShaderSource;
 use crate::engine::{Engine, SceneBuffers};
 use crate::error::Result;
-use crate::gpu::shaders::ShaderSource;
 use crate::keys::table::KeyTable;
 use crate::keys::Ctx;
 use crate::output::{Product, Series};

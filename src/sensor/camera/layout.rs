@@ -3,14 +3,14 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 use crate::sensor::shared;
 
 /// The shader of the camera's passes.
 pub const SHADER: ShaderSource = ShaderSource {
     name: "camera.wgsl",
     body: include_str!("camera.wgsl"),
-    includes: &[&shaders::TYPES, &shaders::RNG, &shared::texture::WGSL],
+    includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::texture::WGSL],
 };
 
 /// Pinhole camera. WGSL twin: `CameraParams` in `shaders/camera.wgsl`.
@@ -62,7 +62,7 @@ pub struct GpuCameraPixel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn camera_structs_match() {

@@ -37,9 +37,9 @@ pub mod layout;
 pub mod twin;
 
 use crate::bag;
+use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
-use crate::gpu::context::Binding;
 use crate::keys::table::{between, greater, int, key_table, num};
 use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};

@@ -3,14 +3,14 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 use crate::sensor::shared;
 
 /// The shader of the ir proximity's passes.
 pub const SHADER: ShaderSource = ShaderSource {
     name: "ir_proximity.wgsl",
     body: include_str!("ir_proximity.wgsl"),
-    includes: &[&shaders::TYPES, &shaders::RNG, &shared::projector::SHADOW],
+    includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::projector::SHADOW],
 };
 
 /// IR proximity pass parameters. WGSL twin: `IrParams` in `shaders/ir_proximity.wgsl`.
@@ -79,7 +79,7 @@ pub struct GpuIrReading {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn ir_proximity_structs_match() {

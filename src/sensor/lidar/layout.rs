@@ -3,14 +3,14 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 use crate::sensor::shared;
 
 /// The shader of the lidar's passes.
 pub const SHADER: ShaderSource = ShaderSource {
     name: "lidar.wgsl",
     body: include_str!("lidar.wgsl"),
-    includes: &[&shaders::TYPES, &shaders::RNG, &shared::physics::WGSL],
+    includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::physics::WGSL],
 };
 
 /// One lidar beam of the scan pattern. WGSL twin: `LidarBeam` in `shaders/lidar.wgsl`.
@@ -114,7 +114,7 @@ pub struct GpuLidarOut {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn lidar_structs_match() {

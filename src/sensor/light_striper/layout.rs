@@ -3,13 +3,13 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 
 /// The shader of the light striper's passes.
 pub const SHADER: ShaderSource = ShaderSource {
     name: "light_striper.wgsl",
     body: include_str!("light_striper.wgsl"),
-    includes: &[&shaders::TYPES, &shaders::RNG],
+    includes: &[&wgsl::TYPES, &wgsl::RNG],
 };
 
 /// Light-striper parameters. WGSL twin: `StriperParams` in `shaders/light_striper.wgsl`.
@@ -74,7 +74,7 @@ pub struct GpuStripePoint {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn light_striper_structs_match() {

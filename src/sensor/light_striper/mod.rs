@@ -31,9 +31,9 @@ pub mod twin;
 
 use glam::DVec3;
 
+use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
-use crate::gpu::context::Binding;
 use crate::keys::table::{above, between, int, key_table, num};
 use crate::keys::Ctx;
 use crate::output::plot::{self, Canvas};

@@ -5,7 +5,7 @@
 //! moves energies across bin and threshold edges. The sonar's checked-engine tests pin the two
 //! sides to each other through its passes.
 
-use crate::gpu::shaders::Include;
+use crate::engine::wgsl::Include;
 
 /// The WGSL side: `sin_cos`, `asin_small`, `acos_p`, `exp_p`, `bessel_j1`.
 pub const WGSL: Include = Include { name: "math.wgsl", text: include_str!("math.wgsl") };

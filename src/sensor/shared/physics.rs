@@ -1,7 +1,7 @@
 //! Physical constants, once on each side: here for Rust (the host and the twins) and in
 //! `physics.wgsl` for the passes; a test pins the two to each other.
 
-use crate::gpu::shaders::Include;
+use crate::engine::wgsl::Include;
 
 /// Speed of light in vacuum, m/s (exact, SI).
 pub const SPEED_OF_LIGHT: f64 = 299_792_458.0;

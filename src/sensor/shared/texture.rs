@@ -4,8 +4,8 @@
 use glam::{IVec3, Vec2, Vec3};
 
 use crate::cpu::rng::pcg_hash;
+use crate::engine::wgsl::Include;
 use crate::engine::CpuBinding;
-use crate::gpu::shaders::Include;
 use crate::layout::{GpuHit, GpuMaterial, GpuTexture, NO_TEXTURE, TEXTURE_NOISE};
 
 const WRAP_CLAMP: u32 = 1;
@@ -131,7 +131,7 @@ pub const WGSL: Include = Include { name: "texture.wgsl", text: include_str!("te
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::{check_layout, ShaderSource, RNG, TYPES};
+    use crate::engine::wgsl::{check_layout, ShaderSource, RNG, TYPES};
     use crate::layout::GpuTexture;
 
     /// `texture.wgsl` with the bindings its contract asks for.

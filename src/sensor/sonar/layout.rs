@@ -3,14 +3,14 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 use crate::sensor::shared;
 
 /// The shader of the sonar's passes.
 pub const SHADER: ShaderSource = ShaderSource {
     name: "sonar.wgsl",
     body: include_str!("sonar.wgsl"),
-    includes: &[&shaders::TYPES, &shaders::RNG, &shared::math::WGSL],
+    includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::math::WGSL],
 };
 
 /// One sonar transducer of a ring, in the world frame for the current ping. WGSL twin:
@@ -75,7 +75,7 @@ pub struct GpuSonarParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn sonar_structs_match() {

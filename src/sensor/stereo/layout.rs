@@ -3,14 +3,14 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 use crate::sensor::shared;
 
 /// The shader of the stereo's passes.
 pub const SHADER: ShaderSource = ShaderSource {
     name: "stereo.wgsl",
     body: include_str!("stereo.wgsl"),
-    includes: &[&shaders::TYPES, &shaders::RNG, &shared::projector::PATTERN, &shared::texture::WGSL],
+    includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::projector::PATTERN, &shared::texture::WGSL],
 };
 
 /// Stereo pair parameters of one camera's passes. WGSL twin: `StereoParams` in
@@ -63,7 +63,7 @@ pub struct GpuStereoParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn stereo_structs_match() {

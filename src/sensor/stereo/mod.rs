@@ -80,9 +80,9 @@ pub use config::{StereoConfig, StereoKeys};
 use glam::DVec3;
 
 use crate::bag;
+use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
-use crate::gpu::context::Binding;
 use crate::output::{png, ImageF32, ImageU16, Product};
 use crate::pose::Pose;
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};

@@ -3,14 +3,14 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 use crate::sensor::shared;
 
 /// The shader of the structured light's passes.
 pub const SHADER: ShaderSource = ShaderSource {
     name: "structured_light.wgsl",
     body: include_str!("structured_light.wgsl"),
-    includes: &[&shaders::TYPES, &shaders::RNG, &shared::projector::PATTERN, &shared::texture::WGSL],
+    includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::projector::PATTERN, &shared::texture::WGSL],
 };
 
 /// Structured-light camera parameters. WGSL twin: `SlParams` in `shaders/structured_light.wgsl`.
@@ -58,7 +58,7 @@ pub struct GpuSlParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn structured_light_structs_match() {

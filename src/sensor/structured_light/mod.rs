@@ -52,9 +52,9 @@ pub mod layout;
 pub mod twin;
 
 use crate::bag;
+use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
-use crate::gpu::context::Binding;
 use crate::keys::table::{above, int, key_table, num, Allowed};
 use crate::keys::Ctx;
 use crate::output::{png, ImageF32, ImageU16, Product};

@@ -3,20 +3,14 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 use crate::sensor::shared;
 
 /// The shader of the tof's passes.
 pub const SHADER: ShaderSource = ShaderSource {
     name: "tof.wgsl",
     body: include_str!("tof.wgsl"),
-    includes: &[
-        &shaders::TYPES,
-        &shaders::RNG,
-        &shared::projector::SHADOW,
-        &shared::texture::WGSL,
-        &shared::physics::WGSL,
-    ],
+    includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::projector::SHADOW, &shared::texture::WGSL, &shared::physics::WGSL],
 };
 
 /// Time-of-flight camera parameters. WGSL twin: `TofParams` in `shaders/tof.wgsl`.
@@ -100,7 +94,7 @@ pub struct GpuTofPixel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn tof_structs_match() {

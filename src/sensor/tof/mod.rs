@@ -75,9 +75,9 @@ pub mod layout;
 pub mod twin;
 
 use crate::bag;
+use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
-use crate::gpu::context::Binding;
 use crate::keys::table::{int, key_table, num, numbers, Allowed};
 use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};

@@ -3,11 +3,11 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, ShaderSource};
+use crate::engine::wgsl::{self, ShaderSource};
 
 /// The shader of the block match's passes.
 pub const SHADER: ShaderSource =
-    ShaderSource { name: "block_match.wgsl", body: include_str!("block_match.wgsl"), includes: &[&shaders::TYPES] };
+    ShaderSource { name: "block_match.wgsl", body: include_str!("block_match.wgsl"), includes: &[&wgsl::TYPES] };
 
 /// Block-matching parameters. WGSL twin: `MatchParams` in `shaders/block_match.wgsl`.
 #[repr(C)]
@@ -50,7 +50,7 @@ pub struct GpuMatchParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn block_match_structs_match() {

@@ -15,9 +15,9 @@
 pub mod layout;
 pub mod twin;
 
+use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
-use crate::gpu::context::Binding;
 use crate::keys::table::{int, key_table, num};
 use crate::keys::Ctx;
 use crate::sensor::shared::block_match::layout::GpuMatchParams;

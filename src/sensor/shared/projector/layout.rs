@@ -3,7 +3,7 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::gpu::shaders::{self, Include, ShaderSource};
+use crate::engine::wgsl::{self, Include, ShaderSource};
 
 /// Visibility toward a projector (`shadow_ray_to`), twin `twin::shadow_ray_to`.
 pub const SHADOW: Include = Include { name: "shadow.wgsl", text: include_str!("shadow.wgsl") };
@@ -11,11 +11,8 @@ pub const SHADOW: Include = Include { name: "shadow.wgsl", text: include_str!("s
 pub const PATTERN: Include = Include { name: "pattern.wgsl", text: include_str!("pattern.wgsl") };
 
 /// The shader of the projector's passes.
-pub const SHADER: ShaderSource = ShaderSource {
-    name: "projector.wgsl",
-    body: include_str!("projector.wgsl"),
-    includes: &[&shaders::TYPES, &SHADOW],
-};
+pub const SHADER: ShaderSource =
+    ShaderSource { name: "projector.wgsl", body: include_str!("projector.wgsl"), includes: &[&wgsl::TYPES, &SHADOW] };
 
 /// Parameters of the projector casts. WGSL twin: `ProjectorParams` in `shaders/projector.wgsl`.
 #[repr(C)]
@@ -36,7 +33,7 @@ pub struct GpuProjectorParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gpu::shaders::check_layout;
+    use crate::engine::wgsl::check_layout;
 
     #[test]
     fn projector_structs_match() {

@@ -27,9 +27,9 @@ use glam::Vec3;
 pub use layout::{PATTERN, SHADOW};
 
 use crate::cpu::rng::{rng_key, rng_uniform};
+use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Group, Pass};
 use crate::error::{Error, Result};
-use crate::gpu::context::Binding;
 use crate::layout::{GpuHit, GpuRay};
 use crate::rays::{Layout, Query};
 use crate::sensor::plugin::FrameCtx;
