@@ -1,5 +1,5 @@
 // The ray-cast core's dispatch: rays in, hits out (pipeline labels rangesim.raycast.*).
-// Includes shared/types.wgsl and shared/traverse.wgsl. Rust side: src/gpu/raycast.rs.
+// Includes types.wgsl and traverse.wgsl. Rust side: src/gpu/raycast.rs.
 
 // One batch. Rust twin: GpuCastParams.
 struct CastParams {

@@ -1,4 +1,4 @@
-// Shared structs of the ray-cast core. Rust twins: src/gpu/layout.rs (checked by tests/layout.rs).
+// Shared structs of the ray-cast core. Rust twins: src/layout.rs (checked by the layout tests).
 
 // A ray: hits accepted for tmin < t < tmax. Rust twin: GpuRay.
 struct Ray {
@@ -82,14 +82,14 @@ fn f32_nan() -> f32 {
 
 // x, or 0 when |x| is below the smallest normal float. WGSL lets a device flush subnormals to
 // zero, so a pass whose products can get that small flushes them on both paths and they agree.
-// Rust twin: cpu::shaders::flush_subnormal.
+// Rust twin: sensor::shared::twin::flush_subnormal.
 fn flush_subnormal(x: f32) -> f32 {
     return select(x, 0.0, abs(x) < 1.17549435e-38);
 }
 
 // The ray of pixel i of a distortion-free pinhole camera `width` px wide at `origin`:
 // intrinsics f = (fx, fy, cx, cy), pixel centres at +0.5, optical axes ax (right), ay (down),
-// az (forward) in the world. Rust twin: cpu::shaders::pinhole_ray.
+// az (forward) in the world. Rust twin: sensor::shared::twin::pinhole_ray.
 fn pinhole_ray(i: u32, width: u32, f: vec4<f32>, origin: vec3<f32>, ax: vec3<f32>, ay: vec3<f32>, az: vec3<f32>) -> Ray {
     let x = (f32(i % width) + 0.5 - f.z) / f.x;
     let y = (f32(i / width) + 0.5 - f.w) / f.y;

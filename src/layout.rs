@@ -1,4 +1,4 @@
-//! Rust mirrors of the WGSL structs (twins in `shaders/shared/types.wgsl` and the sensor
+//! Rust mirrors of the WGSL structs (twins in `shaders/types.wgsl` and the sensor
 //! shaders). Sizes and member offsets are checked against naga's reflection in
 //! `gpu::raycast`'s tests.
 
@@ -7,7 +7,7 @@ use bytemuck::{Pod, Zeroable};
 /// Miss marker for [`GpuHit::prim`] and [`GpuHit::material`].
 pub const NO_HIT: u32 = u32::MAX;
 
-/// A ray. WGSL twin: `Ray` in `shaders/shared/types.wgsl`.
+/// A ray. WGSL twin: `Ray` in `shaders/types.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuRay {
@@ -28,7 +28,7 @@ impl GpuRay {
     }
 }
 
-/// A hit. WGSL twin: `Hit` in `shaders/shared/types.wgsl`.
+/// A hit. WGSL twin: `Hit` in `shaders/types.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuHit {
@@ -58,11 +58,11 @@ impl GpuHit {
 }
 
 /// A compressed wide BVH node, obvhs's 80-byte layout. WGSL twin: `CwNode` in
-/// `shaders/shared/types.wgsl`, which reads the child bytes packed four to a `u32`.
+/// `shaders/types.wgsl`, which reads the child bytes packed four to a `u32`.
 pub type GpuCwNode = obvhs::cwbvh::node::CwBvhNode;
 
 /// A triangle in BVH leaf order, full f32. WGSL twin: `Triangle` in
-/// `shaders/shared/types.wgsl`.
+/// `shaders/types.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuTriangle {
@@ -80,7 +80,7 @@ pub struct GpuTriangle {
     pub prim: u32,
 }
 
-/// A sensor material. WGSL twin: `Material` in `shaders/shared/types.wgsl`.
+/// A sensor material. WGSL twin: `Material` in `shaders/types.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuMaterial {
@@ -109,7 +109,7 @@ pub const TEXTURE_IMAGE: u32 = 1;
 /// `GpuTexture::kind` of value noise of the world-space hit point.
 pub const TEXTURE_NOISE: u32 = 2;
 
-/// A material's texture. WGSL twin: `Texture` in `shaders/shared/texture.wgsl`.
+/// A material's texture. WGSL twin: `Texture` in `src/sensor/shared/texture.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuTexture {

@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::layout::GpuTriangle;
 use crate::scene::Scene;
 
-/// Traversal stack entries in the WGSL core (`STACK_SIZE` in `shaders/shared/traverse.wgsl`):
+/// Traversal stack entries in the WGSL core (`STACK_SIZE` in `shaders/traverse.wgsl`):
 /// one node group per level of the wide tree.
 pub const STACK_SIZE: usize = 32;
 

@@ -12,7 +12,7 @@ pub mod rng;
 use glam::Vec3A;
 
 /// Per-ray set-up of the watertight triangle test (Woop, Benthin, Wald 2013), as `ray_shear`
-/// in `shaders/shared/traverse.wgsl`: permuted axes (z dominant) and the shear onto +z.
+/// in `shaders/traverse.wgsl`: permuted axes (z dominant) and the shear onto +z.
 #[derive(Debug, Clone, Copy)]
 pub struct RayShear {
     k: [usize; 3],
@@ -42,7 +42,7 @@ impl RayShear {
 }
 
 /// Watertight ray/triangle test, written like `intersect_triangle` in
-/// `shaders/shared/traverse.wgsl`: (t, u, v) of the hit in (tmin, tmax), or `None`. `u` and `v`
+/// `shaders/traverse.wgsl`: (t, u, v) of the hit in (tmin, tmax), or `None`. `u` and `v`
 /// are the barycentric weights of `v1` and `v2`.
 #[inline(always)]
 pub fn intersect_triangle(

@@ -1,5 +1,5 @@
 //! Counter-based hash RNG keyed on (seed, frame, sensor, index): the CPU twin of
-//! `shaders/shared/rng.wgsl`, bit for bit.
+//! `shaders/rng.wgsl`, bit for bit.
 
 /// PCG-style 32-bit permutation.
 pub fn pcg_hash(x: u32) -> u32 {

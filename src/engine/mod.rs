@@ -4,14 +4,14 @@
 //!
 //! - [`Engine::Gpu`] dispatches each pass's WGSL entry point on the wgpu device, and the
 //!   buffers live in device memory;
-//! - [`Engine::Host`] calls each pass's Rust twin ([`CpuShader`], in [`crate::cpu::shaders`])
+//! - [`Engine::Host`] calls each pass's Rust twin ([`CpuShader`], each sensor folder's `twin.rs`)
 //!   on host buffers, and casts them with the native CPU backend: no device is needed at all;
 //! - [`Engine::Checked`] runs on the device and, for every dispatch, also runs the twin on
 //!   host copies of the same inputs and records where the two disagree ([`TwinCheck`]): the
 //!   test that pins each twin to its shader.
 //!
 //! A pass has one name for both: its pipeline label (`rangesim.camera.rays`), its WGSL entry
-//! point (`make_rays`) and its twin (`cpu::shaders::camera::make_rays`).
+//! point (`make_rays`) and its twin (`sensor::camera::twin::make_rays`).
 
 mod check;
 mod pass;
@@ -288,7 +288,7 @@ fn host_dispatch(pass: &Pass, group: &Group, n: u32) -> Result<()> {
 }
 
 /// Per-scene buffers the sensor passes read: materials, the object of each triangle, and the
-/// camera's textures (`shaders/shared/texture.wgsl`). Each is at least one element long (a
+/// camera's textures (`src/sensor/shared/texture.wgsl`). Each is at least one element long (a
 /// binding cannot be empty), so a scene without textures pays a few bytes.
 pub struct SceneBuffers {
     /// `array<Material>`, indexed by `Hit.material`.

@@ -1,8 +1,8 @@
 //! Surface textures as the camera sees them: a glTF base-colour image decoded once to linear
 //! luminance and normalised to a mean of 1, or a procedural value noise of the world-space hit
 //! point. A material's `reflectivity` stays the mean ρ, so sensors that ignore textures see the
-//! same surface as before; the camera shades with ρ·tex (`shaders/shared/texture.wgsl`, twin
-//! `cpu::shaders::texture`).
+//! same surface as before; the camera shades with ρ·tex (`src/sensor/shared/texture.wgsl`, twin
+//! `sensor::shared::texture`).
 
 use std::sync::Arc;
 
@@ -11,7 +11,7 @@ use std::sync::Arc;
 pub const MAX_TEXELS: usize = 1 << 25;
 
 /// How texture coordinates outside 0..1 are wrapped (glTF sampler `wrapS`/`wrapT`). The
-/// discriminant is the WGSL constant (`WRAP_*` in `shaders/shared/texture.wgsl`).
+/// discriminant is the WGSL constant (`WRAP_*` in `src/sensor/shared/texture.wgsl`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Wrap {

@@ -1,7 +1,7 @@
 // Pinhole camera passes (pipeline labels rangesim.camera.rays, rangesim.camera.image):
 // ray generation with Brown–Conrady distortion, and hits → depth, range, intensity, normal,
 // labels; intensity = albedo·|cos θ|/r² with albedo ρ·tex (shared/texture.wgsl). Includes
-// shared/types.wgsl, shared/rng.wgsl and shared/texture.wgsl. Rust side: src/sensor/camera.rs.
+// types.wgsl, rng.wgsl and shared/texture.wgsl. Rust side: src/sensor/camera/mod.rs.
 
 // Rust twin: GpuCameraParams.
 struct CameraParams {

@@ -13,7 +13,7 @@ pub const SHADER: ShaderSource = ShaderSource {
     includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::texture::WGSL],
 };
 
-/// Pinhole camera. WGSL twin: `CameraParams` in `shaders/camera.wgsl`.
+/// Pinhole camera. WGSL twin: `CameraParams` in `src/sensor/camera/camera.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuCameraParams {
@@ -41,7 +41,7 @@ pub struct GpuCameraParams {
     pub band: [u32; 4],
 }
 
-/// One camera pixel's measurements. WGSL twin: `CameraPixel` in `shaders/camera.wgsl`.
+/// One camera pixel's measurements. WGSL twin: `CameraPixel` in `src/sensor/camera/camera.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuCameraPixel {

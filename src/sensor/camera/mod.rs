@@ -1,6 +1,6 @@
 //! Pinhole camera: depth (z along the optical axis), range (Euclidean), intensity, normals and
 //! material/object labels. Rays are made and hits turned into pixels by two passes
-//! (`shaders/camera.wgsl` and its twin `cpu::shaders::camera`, pipelines `rangesim.camera.rays`
+//! (`src/sensor/camera/camera.wgsl` and its twin `sensor::camera::twin`, pipelines `rangesim.camera.rays`
 //! and `rangesim.camera.image`).
 //!
 //! Images use the optical frame (REP 103 `_optical`: z forward, x right, y down); pixel centres
@@ -24,7 +24,7 @@
 //! | `max_range_m` | m | 100 | > 0 | farther hits read +inf; > `min_range_m` |
 //!
 //! Intensity is albedo·|cos θ|·(1 m / r)²: a white, untextured Lambertian wall facing the
-//! camera at 1 m is 1. The albedo is ρ·tex (`shaders/shared/texture.wgsl`): the material's
+//! camera at 1 m is 1. The albedo is ρ·tex (`src/sensor/shared/texture.wgsl`): the material's
 //! mean reflectivity ρ times its texture, normalised to a mean of 1: the glTF base-colour
 //! texture's linear luminance sampled bilinearly at the hit's UV (the sampler's wrap modes
 //! honoured), or value noise (`[material."X"] texture = "noise"`); tex = 1 when untextured.

@@ -1,4 +1,4 @@
-//! Twin of `shaders/camera.wgsl`: camera rays with Brown–Conrady distortion, and hits →
+//! Twin of `src/sensor/camera/camera.wgsl`: camera rays with Brown–Conrady distortion, and hits →
 //! depth, range, intensity (albedo from [`super::texture`]), normal and labels.
 
 use glam::{Vec2, Vec3, Vec4};

@@ -1,6 +1,6 @@
 //! The IR proximity sensor's casts: emitter rays, whose hits are checked for visibility from
 //! each transducer's receiver lens. The four buffers and the two casts between their ray
-//! passes (`make_rays`, `make_shadow_rays` with `shaders/shared/projector.wgsl`).
+//! passes (`make_rays`, `make_shadow_rays` with `src/sensor/shared/projector/shadow.wgsl`).
 
 use crate::engine::{BindLayout, Buffer, Engine, Group, Pass};
 use crate::error::{Error, Result};

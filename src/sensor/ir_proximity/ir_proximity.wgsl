@@ -1,9 +1,9 @@
 // IR proximity passes (pipelines rangesim.ir_proximity.*): each transducer's emitter cone as
 // rays on a Vogel spiral, visibility rays from their hits toward the transducer's receiver
 // lens, and per transducer the power-weighted triangulation depth the PSD reads, the received
-// signal, and the output voltage from the sensor's curve. Includes shared/types.wgsl,
-// shared/rng.wgsl and shared/projector.wgsl. Rust side: src/sensor/ir_proximity.rs; twins:
-// src/cpu/shaders/ir_proximity.rs.
+// signal, and the output voltage from the sensor's curve. Includes types.wgsl,
+// rng.wgsl and shared/projector.wgsl. Rust side: src/sensor/ir_proximity/mod.rs; twins:
+// src/sensor/ir_proximity/twin.rs.
 
 // Rust twin: GpuIrParams.
 struct IrParams {

@@ -13,7 +13,7 @@ pub const SHADER: ShaderSource = ShaderSource {
     includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::projector::SHADOW],
 };
 
-/// IR proximity pass parameters. WGSL twin: `IrParams` in `shaders/ir_proximity.wgsl`.
+/// IR proximity pass parameters. WGSL twin: `IrParams` in `src/sensor/ir_proximity/ir_proximity.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuIrParams {
@@ -45,7 +45,7 @@ pub struct GpuIrParams {
 }
 
 /// One IR proximity transducer at the pose of its measurement. WGSL twin: `IrTransducer` in
-/// `shaders/ir_proximity.wgsl`.
+/// `src/sensor/ir_proximity/ir_proximity.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuIrTransducer {
@@ -62,7 +62,7 @@ pub struct GpuIrTransducer {
 }
 
 /// One IR proximity transducer's measurement. WGSL twin: `IrReading` in
-/// `shaders/ir_proximity.wgsl`.
+/// `src/sensor/ir_proximity/ir_proximity.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuIrReading {

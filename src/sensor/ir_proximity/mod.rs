@@ -2,7 +2,7 @@
 //! beam out along the transducer's x axis, a lens images the lit spot onto a position-sensitive
 //! detector (PSD) beside it, and the spot's position on the PSD, a triangulation of its depth,
 //! sets an analog output voltage that falls with distance. Single transducers, rings and arrays
-//! ([`Transducers`]). Passes in `shaders/ir_proximity.wgsl` (`rangesim.ir_proximity.*`).
+//! ([`Transducers`]). Passes in `src/sensor/ir_proximity/ir_proximity.wgsl` (`rangesim.ir_proximity.*`).
 //!
 //! **Geometry.** In a transducer's frame (x = beam axis) the emitter lens centre sits at
 //! y = −b/2 and the receiver's at y = +b/2, b the baseline between the lens centres. The

@@ -1,4 +1,4 @@
-//! Twin of `shaders/ir_proximity.wgsl`: each transducer's emitter cone as rays on a Vogel
+//! Twin of `src/sensor/ir_proximity/ir_proximity.wgsl`: each transducer's emitter cone as rays on a Vogel
 //! spiral, visibility rays toward its receiver lens, and per transducer the power-weighted
 //! triangulation depth, the signal and the output voltage from the curve.
 

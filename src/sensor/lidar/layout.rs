@@ -13,7 +13,7 @@ pub const SHADER: ShaderSource = ShaderSource {
     includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::physics::WGSL],
 };
 
-/// One lidar beam of the scan pattern. WGSL twin: `LidarBeam` in `shaders/lidar.wgsl`.
+/// One lidar beam of the scan pattern. WGSL twin: `LidarBeam` in `src/sensor/lidar/lidar.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuLidarBeam {
@@ -33,7 +33,7 @@ pub struct GpuLidarBeam {
     pub _pad: [u32; 2],
 }
 
-/// A sensor world pose at one time of the scan. WGSL twin: `PoseSample` in `shaders/lidar.wgsl`.
+/// A sensor world pose at one time of the scan. WGSL twin: `PoseSample` in `src/sensor/lidar/lidar.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuPoseSample {
@@ -43,7 +43,7 @@ pub struct GpuPoseSample {
     pub position: [f32; 4],
 }
 
-/// Lidar pass parameters. WGSL twin: `LidarParams` in `shaders/lidar.wgsl`.
+/// Lidar pass parameters. WGSL twin: `LidarParams` in `src/sensor/lidar/lidar.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuLidarParams {
@@ -95,7 +95,7 @@ pub struct GpuLidarParams {
     pub _pad: [u32; 2],
 }
 
-/// One beam's result. WGSL twin: `LidarOut` in `shaders/lidar.wgsl`.
+/// One beam's result. WGSL twin: `LidarOut` in `src/sensor/lidar/lidar.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuLidarOut {

@@ -2,7 +2,7 @@
 // beams → sub-rays over the beam footprint at each beam's firing pose; hits → echoes (with
 // continuation through transmissive surfaces); echoes → returns (pulsed: sorted, merged,
 // selected; phase shift: phasor sum, wrap, optional two-frequency unwrapping).
-// Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/lidar.rs.
+// Includes types.wgsl and rng.wgsl. Rust side: src/sensor/lidar/mod.rs.
 
 // Rust twin: GpuLidarBeam.
 struct LidarBeam {

@@ -1,7 +1,7 @@
 //! Lidar: pulsed time-of-flight and phase-shift (AMCW) scanners, planar and multi-beam, with
 //! radiometry, beam divergence (mixed measurements), multiple returns, glass and motion
 //! distortion. Rays are made, echoes accumulated and returns formed by three passes
-//! (`shaders/lidar.wgsl` and its twin `cpu::shaders::lidar`: pipelines `rangesim.lidar.rays`,
+//! (`src/sensor/lidar/lidar.wgsl` and its twin `sensor::lidar::twin`: pipelines `rangesim.lidar.rays`,
 //! `rangesim.lidar.accumulate`, `rangesim.lidar.returns`); the traversal is the shared cast stage.
 //!
 //! | key | unit | default | allowed | meaning |

@@ -1,4 +1,4 @@
-//! Twin of `shaders/lidar.wgsl`: beams → sub-rays over the beam footprint at each beam's
+//! Twin of `src/sensor/lidar/lidar.wgsl`: beams → sub-rays over the beam footprint at each beam's
 //! firing pose; hits → echoes (with continuation through transmissive surfaces); echoes →
 //! returns (pulsed: sorted, merged, selected; phase shift: phasor sum, wrap, unwrapping).
 

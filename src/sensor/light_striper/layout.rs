@@ -12,7 +12,7 @@ pub const SHADER: ShaderSource = ShaderSource {
     includes: &[&wgsl::TYPES, &wgsl::RNG],
 };
 
-/// Light-striper parameters. WGSL twin: `StriperParams` in `shaders/light_striper.wgsl`.
+/// Light-striper parameters. WGSL twin: `StriperParams` in `src/sensor/light_striper/light_striper.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuStriperParams {
@@ -60,7 +60,7 @@ pub struct GpuStriperParams {
     pub _pad: [u32; 2],
 }
 
-/// One column's stripe. WGSL twin: `StripePoint` in `shaders/light_striper.wgsl`.
+/// One column's stripe. WGSL twin: `StripePoint` in `src/sensor/light_striper/light_striper.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuStripePoint {

@@ -1,8 +1,8 @@
 // Light-striper passes (pipelines rangesim.light_striper.*): camera rays (cast through glass
-// by shaders/projector.wgsl), the camera image of the light sheet (Gaussian across the sheet, its
+// by src/sensor/shared/projector/projector.wgsl), the camera image of the light sheet (Gaussian across the sheet, its
 // width the laser's divergence combined with the pixel footprint), and per column the stripe's
-// sub-pixel row and its triangulation with the light plane. Includes shared/types.wgsl and
-// shared/rng.wgsl. Rust side: src/sensor/light_striper.rs.
+// sub-pixel row and its triangulation with the light plane. Includes types.wgsl and
+// rng.wgsl. Rust side: src/sensor/light_striper/mod.rs.
 
 // Rust twin: GpuStriperParams.
 struct StriperParams {
@@ -38,7 +38,7 @@ struct StripePoint {
 
 @group(0) @binding(0) var<uniform> lsp: StriperParams;
 @group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
-// The casts' products (src/sensor/projector.rs): the surface each camera path ends on (through
+// The casts' products (src/sensor/shared/projector/mod.rs): the surface each camera path ends on (through
 // glass), and the transmission along the camera path (x) and toward the projector (y).
 @group(0) @binding(2) var<storage, read> surface: array<Hit>;
 @group(0) @binding(3) var<storage, read> materials: array<Material>;

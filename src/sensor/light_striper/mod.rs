@@ -5,7 +5,7 @@
 //! through transmissive surfaces for up to `layers` surfaces ([`ProjectorCasts`]): the stripe on
 //! a wall behind a pane is seen, attenuated by T² (T the pane's `transmission`); the pane's own
 //! diffuse reflection of the sheet is not added. All per-pixel and per-column work runs in WGSL
-//! (`shaders/light_striper.wgsl`, `rangesim.light_striper.*`).
+//! (`src/sensor/light_striper/light_striper.wgsl`, `rangesim.light_striper.*`).
 //!
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|

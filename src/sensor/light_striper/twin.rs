@@ -1,4 +1,4 @@
-//! Twin of `shaders/light_striper.wgsl`: camera rays, the camera image of the light sheet, and per column the stripe's sub-pixel row
+//! Twin of `src/sensor/light_striper/light_striper.wgsl`: camera rays, the camera image of the light sheet, and per column the stripe's sub-pixel row
 //! triangulated with the light plane.
 
 use glam::Vec3;

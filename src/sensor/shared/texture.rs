@@ -1,4 +1,4 @@
-//! Twin of `shaders/shared/texture.wgsl`: the camera's albedo ρ·tex at a hit, from the scene's
+//! Twin of `src/sensor/shared/texture.wgsl`: the camera's albedo ρ·tex at a hit, from the scene's
 //! texture buffers ([`TextureData`], the same bytes as `engine::SceneBuffers` binds).
 
 use glam::{IVec3, Vec2, Vec3};

@@ -1,6 +1,6 @@
 // Surface albedo for the camera: ρ times the material's texture at a hit (a luminance image
 // sampled bilinearly at the hit's UV, or 3-D value noise of the world-space hit point). Needs
-// shared/types.wgsl and shared/rng.wgsl (pcg_hash). Rust twin: src/cpu/shaders/texture.rs.
+// types.wgsl and rng.wgsl (pcg_hash). Rust twin: src/sensor/shared/texture.rs.
 //
 // Contract: a shader that includes this file declares, at module scope and with these names
 // (any group and binding numbers), the scene's texture buffers (engine::SceneBuffers):

@@ -55,7 +55,7 @@ pub fn v3(v: [f32; 3]) -> Vec3 {
 }
 
 /// The ray of pixel `i` of a distortion-free pinhole camera `width` px wide at `origin`, as
-/// `pinhole_ray` in `shaders/shared/types.wgsl`: intrinsics `f` = (fx, fy, cx, cy), optical axes
+/// `pinhole_ray` in `shaders/types.wgsl`: intrinsics `f` = (fx, fy, cx, cy), optical axes
 /// `axes` (right, down, forward; world, w unused).
 #[inline]
 pub fn pinhole_ray(i: u32, width: u32, f: [f32; 4], origin: [f32; 4], axes: [[f32; 4]; 3]) -> GpuRay {
@@ -66,7 +66,7 @@ pub fn pinhole_ray(i: u32, width: u32, f: [f32; 4], origin: [f32; 4], axes: [[f3
 }
 
 /// `x`, or 0 when |x| is below the smallest normal float, as `flush_subnormal` in
-/// `shaders/shared/types.wgsl` (a device may flush subnormals; both paths do).
+/// `shaders/types.wgsl` (a device may flush subnormals; both paths do).
 #[inline(always)]
 pub fn flush_subnormal(x: f32) -> f32 {
     if x.abs() < f32::MIN_POSITIVE {

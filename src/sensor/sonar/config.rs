@@ -189,7 +189,7 @@ impl SonarConfig {
         }
     }
 
-    /// Pressure directivity D(θ). CPU twin of `directivity` in `shaders/sonar.wgsl`.
+    /// Pressure directivity D(θ). CPU twin of `directivity` in `src/sensor/sonar/sonar.wgsl`.
     pub fn directivity(&self, theta: f64) -> f64 {
         if theta > self.max_angle() {
             return 0.0;

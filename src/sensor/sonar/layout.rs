@@ -14,7 +14,7 @@ pub const SHADER: ShaderSource = ShaderSource {
 };
 
 /// One sonar transducer of a ring, in the world frame for the current ping. WGSL twin:
-/// `Transducer` in `shaders/sonar.wgsl`.
+/// `Transducer` in `src/sensor/sonar/sonar.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuTransducer {
@@ -26,7 +26,7 @@ pub struct GpuTransducer {
     pub side: [f32; 4],
 }
 
-/// Sonar pass parameters. WGSL twin: `SonarParams` in `shaders/sonar.wgsl`.
+/// Sonar pass parameters. WGSL twin: `SonarParams` in `src/sensor/sonar/sonar.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuSonarParams {

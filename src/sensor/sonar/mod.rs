@@ -5,7 +5,7 @@
 //! normal incidence and otherwise reflect the ping on (specular error); a wall tilted inside the
 //! cone reports its nearest point (foreshortening); any path from emitter i that reaches
 //! receiver j inside j's listening window lands in j's echo (crosstalk). Passes in
-//! `shaders/sonar.wgsl` (`rangesim.sonar.*`), casts through the shared stage.
+//! `src/sensor/sonar/sonar.wgsl` (`rangesim.sonar.*`), casts through the shared stage.
 //!
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|

@@ -18,7 +18,7 @@ use crate::pose::Pose;
 use crate::rays::{Layout, Query};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 
-/// Envelope units per threshold (`ENVELOPE_SCALE` in `shaders/sonar.wgsl`).
+/// Envelope units per threshold (`ENVELOPE_SCALE` in `src/sensor/sonar/sonar.wgsl`).
 const ENVELOPE_SCALE: f64 = 1024.0;
 const RAY: u64 = std::mem::size_of::<GpuRay>() as u64;
 const HIT: u64 = std::mem::size_of::<GpuHit>() as u64;

@@ -1,4 +1,4 @@
-//! Twin of `shaders/sonar.wgsl`: rays over each emitter's beam, the live echoes of every hit
+//! Twin of `src/sensor/sonar/sonar.wgsl`: rays over each emitter's beam, the live echoes of every hit
 //! at every receiver (counted, prefix-summed and written compactly), their binning into the
 //! fixed-point envelopes, and the specular continuation of the paths.
 

@@ -14,7 +14,7 @@ pub const SHADER: ShaderSource = ShaderSource {
 };
 
 /// Stereo pair parameters of one camera's passes. WGSL twin: `StereoParams` in
-/// `shaders/stereo.wgsl`.
+/// `src/sensor/stereo/stereo.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuStereoParams {

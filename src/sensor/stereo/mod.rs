@@ -4,7 +4,7 @@
 //! image is matched against the other's by the shared block matcher
 //! ([`crate::sensor::shared::block_match`]: normalised cross-correlation along the row, parabolic
 //! sub-pixel fit), and a left-right consistency check keeps the matches both agree on.
-//! Passes in `shaders/stereo.wgsl` (`rangesim.stereo.*`, twins in `cpu::shaders::stereo`).
+//! Passes in `src/sensor/stereo/stereo.wgsl` (`rangesim.stereo.*`, twins in `sensor::stereo::twin`).
 //!
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|

@@ -1,8 +1,8 @@
 // Stereo pair passes (pipelines rangesim.stereo.*): each camera's rays, its image (ambient
 // light × albedo × the transmission of the camera path, plus the dot projector's light when it
 // is on, shot and read noise, saturating at 1), and the left-right consistency check of the two
-// block matches (rangesim.block_match.*). Includes shared/types.wgsl, shared/rng.wgsl,
-// shared/pattern.wgsl and shared/texture.wgsl. Rust side: src/sensor/stereo.rs.
+// block matches (rangesim.block_match.*). Includes types.wgsl, rng.wgsl,
+// shared/pattern.wgsl and shared/texture.wgsl. Rust side: src/sensor/stereo/mod.rs.
 
 // Rust twin: GpuStereoParams.
 struct StereoParams {

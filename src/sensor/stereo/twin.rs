@@ -1,4 +1,4 @@
-//! Twin of `shaders/stereo.wgsl`: each camera's rays and image, and the left-right check.
+//! Twin of `src/sensor/stereo/stereo.wgsl`: each camera's rays and image, and the left-right check.
 
 use glam::Vec3;
 use rayon::prelude::*;

@@ -13,7 +13,7 @@ pub const SHADER: ShaderSource = ShaderSource {
     includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::projector::PATTERN, &shared::texture::WGSL],
 };
 
-/// Structured-light camera parameters. WGSL twin: `SlParams` in `shaders/structured_light.wgsl`.
+/// Structured-light camera parameters. WGSL twin: `SlParams` in `src/sensor/structured_light/structured_light.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuSlParams {

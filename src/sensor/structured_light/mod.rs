@@ -9,7 +9,7 @@
 //! camera's). Depth comes from block matching the IR image against the reference image (the pattern on a plane at a
 //! known distance) along the horizontal epipolar line, refined to sub-pixel and quantised to
 //! 1/8 px, so the depth step grows as z²/(f·b)/8 (2.9 mm at 1 m, 11.5 mm at 2 m for the Kinect).
-//! All per-pixel passes run in WGSL (`shaders/structured_light.wgsl`,
+//! All per-pixel passes run in WGSL (`src/sensor/structured_light/structured_light.wgsl`,
 //! `rangesim.structured_light.*`); the casts go through the shared stage, the matching through
 //! [`BlockMatcher`].
 //!

@@ -1,8 +1,8 @@
 // Structured-light depth camera passes (pipelines rangesim.structured_light.*): camera rays
-// (cast through glass by shaders/projector.wgsl), the IR image (pattern × reflectivity × cos /
+// (cast through glass by src/sensor/shared/projector/projector.wgsl), the IR image (pattern × reflectivity × cos /
 // d² × the transmission of both paths + ambient + shot and read noise) and the reference image
-// (the pattern on a plane at ref_z). Matching the two is shaders/block_match.wgsl's.
-// Includes shared/types.wgsl and shared/rng.wgsl. Rust side: src/sensor/structured_light.rs.
+// (the pattern on a plane at ref_z). Matching the two is src/sensor/shared/block_match/block_match.wgsl's.
+// Includes types.wgsl and rng.wgsl. Rust side: src/sensor/structured_light/mod.rs.
 
 // Rust twin: GpuSlParams.
 struct SlParams {
@@ -28,7 +28,7 @@ struct SlParams {
 
 @group(0) @binding(0) var<uniform> sl: SlParams;
 @group(0) @binding(1) var<storage, read_write> rays: array<Ray>;
-// The casts' products (src/sensor/projector.rs): the surface each camera path ends on (through
+// The casts' products (src/sensor/shared/projector/mod.rs): the surface each camera path ends on (through
 // glass), and the transmission along the camera path (x) and toward the projector (y).
 @group(0) @binding(2) var<storage, read> surface: array<Hit>;
 @group(0) @binding(3) var<storage, read> materials: array<Material>;

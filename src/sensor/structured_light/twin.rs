@@ -1,4 +1,4 @@
-//! Twin of `shaders/structured_light.wgsl`: camera rays, the IR image and the reference image
+//! Twin of `src/sensor/structured_light/structured_light.wgsl`: camera rays, the IR image and the reference image
 //! (the matching is `block_match`'s). The IR pass draws its noise LANES pixels at a time with
 //! branch-free `ln` and `cos`, so the loop over lanes vectorises.
 

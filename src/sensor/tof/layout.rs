@@ -13,7 +13,7 @@ pub const SHADER: ShaderSource = ShaderSource {
     includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::projector::SHADOW, &shared::texture::WGSL, &shared::physics::WGSL],
 };
 
-/// Time-of-flight camera parameters. WGSL twin: `TofParams` in `shaders/tof.wgsl`.
+/// Time-of-flight camera parameters. WGSL twin: `TofParams` in `src/sensor/tof/tof.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuTofParams {
@@ -72,7 +72,7 @@ pub struct GpuTofParams {
     pub max_range: f32,
 }
 
-/// One time-of-flight pixel. WGSL twin: `TofPixel` in `shaders/tof.wgsl`.
+/// One time-of-flight pixel. WGSL twin: `TofPixel` in `src/sensor/tof/tof.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuTofPixel {

@@ -1,7 +1,7 @@
 //! Time-of-flight (AMCW) depth camera, Kinect v2 style: an emitter at the camera centre floods
 //! the scene with light modulated at one or more frequencies, and every pixel correlates what
-//! comes back with the modulation at four phase offsets. Passes in `shaders/tof.wgsl`
-//! (`rangesim.tof.*`, twins in `cpu::shaders::tof`); the casts go through the shared stage.
+//! comes back with the modulation at four phase offsets. Passes in `src/sensor/tof/tof.wgsl`
+//! (`rangesim.tof.*`, twins in `sensor::tof::twin`); the casts go through the shared stage.
 //!
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|

@@ -6,8 +6,8 @@
 // sum (direct + multipath), the four correlation taps with shot and read noise and
 // saturation, the phase and amplitude per frequency, unwrapping across the frequencies,
 // confidence, validity and depth.
-// Includes shared/types.wgsl, shared/rng.wgsl and shared/projector.wgsl. Rust side:
-// src/sensor/tof.rs; twins: src/cpu/shaders/tof.rs.
+// Includes types.wgsl, rng.wgsl and shared/projector.wgsl. Rust side:
+// src/sensor/tof/mod.rs; twins: src/sensor/tof/twin.rs.
 
 // Rust twin: GpuTofParams.
 struct TofParams {

@@ -1,4 +1,4 @@
-//! Twin of `shaders/tof.wgsl`: sub-rays over every pixel's footprint, their returns as
+//! Twin of `src/sensor/tof/tof.wgsl`: sub-rays over every pixel's footprint, their returns as
 //! phasors per modulation frequency (continuing through transmissive surfaces), the multipath
 //! bounce and visibility rays, and per pixel the taps, noise, phases, unwrapping and validity.
 

@@ -3,8 +3,8 @@
 // sums Σ image · reference per pixel and disparity, chunk of rows by chunk; per pixel the best
 // normalised cross-correlation, its lead over the runner-up, the parabolic sub-pixel fit
 // quantised to 1/subpixel px, and depth from 1/z = d/fb + inv_ref_z. Pixel x of the image
-// matches reference column x − d. Includes shared/types.wgsl. Rust side:
-// src/sensor/block_match.rs; twin: src/cpu/shaders/block_match.rs.
+// matches reference column x − d. Includes types.wgsl. Rust side:
+// src/sensor/shared/block_match/mod.rs; twin: src/sensor/shared/block_match/twin.rs.
 
 // Rust twin: GpuMatchParams.
 struct MatchParams {

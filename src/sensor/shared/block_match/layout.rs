@@ -9,7 +9,7 @@ use crate::engine::wgsl::{self, ShaderSource};
 pub const SHADER: ShaderSource =
     ShaderSource { name: "block_match.wgsl", body: include_str!("block_match.wgsl"), includes: &[&wgsl::TYPES] };
 
-/// Block-matching parameters. WGSL twin: `MatchParams` in `shaders/block_match.wgsl`.
+/// Block-matching parameters. WGSL twin: `MatchParams` in `src/sensor/shared/block_match/block_match.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuMatchParams {

@@ -9,8 +9,8 @@
 //! `texture_min`; a parabolic sub-pixel fit quantised to 1/`subpixel` px; depth from
 //! 1/z = d/fb + `inv_ref_z` (REP 118 outside `min_depth`..`max_depth`).
 //!
-//! Passes in `shaders/block_match.wgsl` (`rangesim.block_match.norms`, `.correlate`, `.match`;
-//! twin `src/cpu/shaders/block_match.rs`).
+//! Passes in `src/sensor/shared/block_match/block_match.wgsl` (`rangesim.block_match.norms`, `.correlate`, `.match`;
+//! twin `src/sensor/shared/block_match/twin.rs`).
 
 pub mod layout;
 pub mod twin;

@@ -1,4 +1,4 @@
-//! Twin of `shaders/block_match.wgsl`: the reference's window norms, the window sums of image ×
+//! Twin of `src/sensor/shared/block_match/block_match.wgsl`: the reference's window norms, the window sums of image ×
 //! reference per pixel and disparity, and the search with its sub-pixel fit and depth.
 //!
 //! Matching is where the time goes (every row × disparity × column × window), so its two passes

@@ -14,7 +14,7 @@ pub const PATTERN: Include = Include { name: "pattern.wgsl", text: include_str!(
 pub const SHADER: ShaderSource =
     ShaderSource { name: "projector.wgsl", body: include_str!("projector.wgsl"), includes: &[&wgsl::TYPES, &SHADOW] };
 
-/// Parameters of the projector casts. WGSL twin: `ProjectorParams` in `shaders/projector.wgsl`.
+/// Parameters of the projector casts. WGSL twin: `ProjectorParams` in `src/sensor/shared/projector/projector.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct GpuProjectorParams {

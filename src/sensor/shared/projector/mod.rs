@@ -3,8 +3,8 @@
 //! makes the camera rays; [`ProjectorCasts::run`] then casts them layer by layer, continuing
 //! through transmissive surfaces (a material with `transmission` > 0) for up to `layers`
 //! surfaces, and casts the path from the surface each ends on toward the projector the same
-//! way. Passes in `shaders/projector.wgsl` (`rangesim.projector.*`, twin
-//! `src/cpu/shaders/projector.rs`).
+//! way. Passes in `src/sensor/shared/projector/projector.wgsl` (`rangesim.projector.*`, twin
+//! `src/sensor/shared/projector/twin.rs`).
 //!
 //! Per pixel the products are the first opaque surface (`surface`, a [`GpuHit`] with t from
 //! the camera ray's origin; on the last layer any surface counts as opaque; a miss when the

@@ -1,6 +1,6 @@
 // A projected dot pattern (structured light, active stereo). Contract: a shader that includes
 // this file declares `pattern: array<f32>` at module scope, the projector's image row by row.
-// Rust twin: cpu::shaders::projector::sample_pattern.
+// Rust twin: sensor::shared::projector::twin::sample_pattern.
 
 // Bilinear sample of the `width` × `height` pattern at projector pixel coordinates (u, v)
 // (centres at +0.5); 0 outside the projector's image.

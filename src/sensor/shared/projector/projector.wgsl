@@ -2,8 +2,8 @@
 // for the structured-light camera and the light striper: the camera path continues through
 // transmissive surfaces (glass) for up to `layers` surfaces, then the path from the surface it
 // ends on toward the projector does the same. Per pixel the first opaque surface and the
-// transmission along both paths. Includes shared/types.wgsl and shared/projector.wgsl.
-// Rust side: src/sensor/projector.rs; twin: src/cpu/shaders/projector.rs.
+// transmission along both paths. Includes types.wgsl and shared/projector.wgsl.
+// Rust side: src/sensor/shared/projector/mod.rs; twin: src/sensor/shared/projector/twin.rs.
 
 // Rust twin: GpuProjectorParams.
 struct ProjectorParams {

@@ -1,6 +1,6 @@
-//! Twin of `shaders/shared/projector.wgsl` (the visibility ray from a camera hit toward a
+//! Twin of `src/sensor/shared/projector/shadow.wgsl` (the visibility ray from a camera hit toward a
 //! projector: structured light, light striper, IR proximity, time of flight) and of
-//! `shaders/projector.wgsl` (the projector casts' passes through transmissive surfaces).
+//! `src/sensor/shared/projector/projector.wgsl` (the projector casts' passes through transmissive surfaces).
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -120,7 +120,7 @@ fn mix(a: f32, b: f32, t: f32) -> f32 {
 }
 
 /// Bilinear sample of the `width` × `height` pattern at projector pixel coordinates (u, v), as
-/// `sample_pattern` in `shaders/shared/pattern.wgsl`.
+/// `sample_pattern` in `src/sensor/shared/projector/pattern.wgsl`.
 #[inline]
 pub fn sample_pattern(pattern: &[f32], width: u32, height: u32, u: f32, v: f32) -> f32 {
     let x = u - 0.5;
