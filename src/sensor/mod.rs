@@ -4,35 +4,36 @@
 //! use lives in [`shared`]; what a sensor is to the run, in [`plugin`]. A kind is added by its
 //! folder and one line in [`KINDS`].
 
-pub mod camera;
-pub mod ir_proximity;
-pub mod lidar;
-pub mod light_striper;
-pub mod odometry;
 pub mod plugin;
 pub mod shared;
-pub mod sonar;
-pub mod stereo;
-pub mod structured_light;
-pub mod tof;
 
 use crate::engine::wgsl::ShaderSource;
 use crate::error::Result;
 use crate::keys::Ctx;
 use plugin::{Kind, SensorConfig};
 
-/// Every `kind` the scene file accepts, in the order the docs list them.
-pub const KINDS: &[&Kind] = &[
-    &camera::KIND,
-    &lidar::KIND,
-    &sonar::KIND,
-    &structured_light::KIND,
-    &tof::KIND,
-    &stereo::KIND,
-    &light_striper::KIND,
-    &ir_proximity::KIND,
-    &odometry::KIND,
-];
+/// Declares each kind's folder as a module and lists its `KIND` in [`KINDS`].
+macro_rules! kinds {
+    ($($kind:ident,)*) => {
+        $(pub mod $kind;)*
+
+        /// Every `kind` the scene file accepts, in the order the docs list them.
+        pub const KINDS: &[&Kind] = &[$(&$kind::KIND),*];
+    };
+}
+
+// The registry: one line a kind.
+kinds! {
+    camera,
+    lidar,
+    sonar,
+    structured_light,
+    tof,
+    stereo,
+    light_striper,
+    ir_proximity,
+    odometry,
+}
 
 /// The names of [`KINDS`], for messages.
 pub fn kind_names() -> Vec<&'static str> {
