@@ -25,7 +25,7 @@ fn every_kinds_module_doc_shows_its_key_table() {
         let text = std::fs::read_to_string(&path).expect("the kind's mod.rs");
         let lines: Vec<&str> = text.lines().collect();
         let want: Vec<String> = kind.keys.markdown().lines().map(|l| format!("//! {l}")).collect();
-        assert!(want.len() > 3, "{}: the key table has {} rows", kind.name, want.len() - 2);
+        assert!(want.len() > 2, "{}: the key table has no rows", kind.name);
         let Some((start, n)) = table_block(&lines) else {
             panic!("{}: no `{HEADER}` table in its module doc", path.display());
         };

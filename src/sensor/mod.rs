@@ -2,7 +2,9 @@
 //! table (`mod.rs`), its passes' WGSL beside their Rust twins (`<kind>.wgsl`, `twin.rs`), the
 //! parameter structs both share (`layout.rs`) and whatever only it needs. What several kinds
 //! use lives in [`shared`]; what a sensor is to the run, in [`plugin`]. A kind is added by its
-//! folder and one line in [`KINDS`].
+//! folder and one line in the `kinds!` registry below, which declares its module and lists its
+//! `KIND` in [`KINDS`] (rustfmt does not follow modules declared in a macro: `./dev fmt`
+//! formats the kinds' folders too).
 
 pub mod plugin;
 pub mod shared;
