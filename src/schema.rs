@@ -37,7 +37,7 @@ pub fn scene_schema() -> Value {
     top["required"] = json!(["mesh"]);
     top["properties"]["sensor"] = json!({
         "type": "array",
-        "description": key(&SceneKeys::TABLE, "sensor")["description"],
+        "description": SceneKeys::TABLE.get("sensor").map(property).unwrap_or_default()["description"],
         "items": sensor_schema(),
     });
     top
@@ -64,10 +64,6 @@ fn sensor_schema() -> Value {
         "properties": { "kind": { "enum": names, "description": "what sensor it is" } },
         "allOf": cases,
     })
-}
-
-fn key(table: &KeyTable, name: &str) -> Value {
-    properties(table).remove(name).unwrap_or(Value::Null)
 }
 
 /// A table as a closed object; keys whose default is "required" are required.

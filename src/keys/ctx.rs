@@ -42,15 +42,6 @@ impl<'a> Ctx<'a> {
             self.err(&key, e.into_inner().to_string())
         })
     }
-    /// Sets `*dst` to `v` when the key was given, after checking it is within `lo..=hi`.
-    pub fn set<T: Copy + Into<f64>>(&self, dst: &mut T, v: Option<T>, key: &str, lo: f64, hi: f64) -> Result<()> {
-        if let Some(v) = v {
-            self.range(key, v.into(), lo, hi)?;
-            *dst = v;
-        }
-        Ok(())
-    }
-
     /// Checks that `v` is finite and within `lo..=hi`.
     pub fn range(&self, key: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
         if v.is_finite() && v >= lo && v <= hi {

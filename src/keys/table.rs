@@ -202,49 +202,49 @@ pub fn number_text(v: f64) -> String {
 /// What `allowed` accepts, in words.
 pub fn allowed_text(allowed: &Allowed) -> String {
     match *allowed {
-        Allowed::Number { lo, hi, lo_open, hi_open } => {
-            let (l, h) = (number_text(lo), number_text(hi));
-            match (lo.is_infinite(), hi.is_infinite(), lo_open, hi_open) {
-                (true, true, _, _) => "any finite number".into(),
-                (false, true, false, _) => format!("≥ {l}"),
-                (false, true, true, _) => format!("> {l}"),
-                (false, false, false, false) => format!("{l} to {h}"),
-                (false, false, true, false) => format!("> {l} and ≤ {h}"),
-                (false, false, false, true) => format!("≥ {l} and < {h}"),
-                (false, false, true, true) => format!("> {l} and < {h}"),
-                (true, false, _, false) => format!("≤ {h}"),
-                (true, false, _, true) => format!("< {h}"),
-            }
-        }
+        Allowed::Number { lo, hi, lo_open, hi_open } => range_text(lo, hi, lo_open, hi_open),
         Allowed::Integer { lo, hi } => format!("{lo} to {hi}"),
         Allowed::Numbers { lo, lo_open, hi, min_len, max_len } => {
             let n = if min_len == max_len { format!("{min_len}") } else { format!("{min_len} to {max_len}") };
             if lo.is_infinite() && hi.is_infinite() {
                 format!("{n} finite numbers")
-            } else if hi.is_infinite() {
-                format!("{n} numbers, each {} {}", if lo_open { ">" } else { "≥" }, number_text(lo))
-            } else if lo.is_infinite() {
-                format!("{n} numbers, each ≤ {}", number_text(hi))
-            } else if lo_open {
-                format!("{n} numbers, each > {} and ≤ {}", number_text(lo), number_text(hi))
             } else {
-                format!("{n} numbers, each {} to {}", number_text(lo), number_text(hi))
+                format!("{n} numbers, each {}", range_text(lo, hi, lo_open, false))
             }
         }
         Allowed::Choice(c) => c.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "),
         Allowed::Bool => "`true`, `false`".into(),
         Allowed::Text(t) => t.into(),
-        Allowed::Points { lo, hi } => match (lo.is_infinite(), hi.is_infinite()) {
-            (true, true) => "`[[x, y], …]`, each finite".into(),
-            (false, true) => format!("`[[x, y], …]`, each ≥ {}", number_text(lo)),
-            (true, false) => format!("`[[x, y], …]`, each ≤ {}", number_text(hi)),
-            (false, false) => format!("`[[x, y], …]`, each {} to {}", number_text(lo), number_text(hi)),
-        },
+        Allowed::Points { lo, hi } if lo.is_infinite() && hi.is_infinite() => "`[[x, y], …]`, each finite".into(),
+        Allowed::Points { lo, hi } => format!("`[[x, y], …]`, each {}", range_text(lo, hi, false, false)),
         Allowed::Table(t) => format!("a table of {} keys: {}", t.name, key_list(t)),
         Allowed::Tables(t) => format!("tables of {} keys: {}", t.name, key_list(t)),
         Allowed::Map(t) => format!("named tables of {} keys: {}", t.name, key_list(t)),
         Allowed::AnyOf(a) => a.iter().map(allowed_text).collect::<Vec<_>>().join("; or "),
     }
+}
+
+/// A finite number from `lo` to `hi` in words; an infinite bound is no bound.
+fn range_text(lo: f64, hi: f64, lo_open: bool, hi_open: bool) -> String {
+    let (l, h) = (number_text(lo), number_text(hi));
+    match (lo.is_infinite(), hi.is_infinite(), lo_open, hi_open) {
+        (true, true, _, _) => "any finite number".into(),
+        (false, true, false, _) => format!("≥ {l}"),
+        (false, true, true, _) => format!("> {l}"),
+        (false, false, false, false) => format!("{l} to {h}"),
+        (false, false, true, false) => format!("> {l} and ≤ {h}"),
+        (false, false, false, true) => format!("≥ {l} and < {h}"),
+        (false, false, true, true) => format!("> {l} and < {h}"),
+        (true, false, _, false) => format!("≤ {h}"),
+        (true, false, _, true) => format!("< {h}"),
+    }
+}
+
+/// Whether `x` is finite and from `lo` to `hi` (an open end excludes its bound).
+fn within(x: f64, lo: f64, hi: f64, lo_open: bool, hi_open: bool) -> bool {
+    let low_ok = if lo_open { x > lo } else { x >= lo };
+    let high_ok = if hi_open { x < hi } else { x <= hi };
+    x.is_finite() && low_ok && high_ok
 }
 
 fn key_list(t: &KeyTable) -> String {
@@ -341,55 +341,35 @@ pub fn read_value<T: KeyValue>(key: &Key, value: toml::Value, ctx: &Ctx) -> Resu
         };
         c.err(&element, format!("{} is out of range: allowed {}", number_text(x), allowed_text(&key.allowed)))
     };
-    match key.allowed {
-        Allowed::Number { lo, hi, lo_open, hi_open } => {
-            for (i, x) in v.numbers().into_iter().enumerate() {
-                let low_ok = if lo_open { x > lo } else { x >= lo };
-                let high_ok = if hi_open { x < hi } else { x <= hi };
-                if !(x.is_finite() && low_ok && high_ok) {
-                    return Err(out_of_range(Some(i), x));
-                }
-            }
-        }
-        Allowed::Integer { lo, hi } => {
-            for (i, x) in v.numbers().into_iter().enumerate() {
-                if !(x >= lo as f64 && x <= hi as f64) {
-                    return Err(out_of_range(Some(i), x));
-                }
-            }
-        }
+    // The first number outside the key's range, and its index.
+    let first_outside = |lo, hi, lo_open, hi_open| {
+        v.numbers()
+            .into_iter()
+            .enumerate()
+            .find(|&(_, x)| !within(x, lo, hi, lo_open, hi_open))
+            .map(|(i, x)| (Some(i), x))
+    };
+    let outside = match key.allowed {
+        Allowed::Number { lo, hi, lo_open, hi_open } => first_outside(lo, hi, lo_open, hi_open),
+        Allowed::Integer { lo, hi } => first_outside(lo as f64, hi as f64, false, false),
         Allowed::Numbers { lo, lo_open, hi, min_len, max_len } => {
             let n = v.len().unwrap_or(0);
             if n < min_len || n > max_len {
                 return Err(c.err("", format!("{n} values: allowed {}", allowed_text(&key.allowed))));
             }
-            for (i, x) in v.numbers().into_iter().enumerate() {
-                let low_ok = if lo_open { x > lo } else { x >= lo };
-                if !(x.is_finite() && low_ok && x <= hi) {
-                    return Err(out_of_range(Some(i), x));
-                }
-            }
+            first_outside(lo, hi, lo_open, false)
         }
-        Allowed::Points { lo, hi } => {
-            for x in v.numbers() {
-                if !(x.is_finite() && x >= lo && x <= hi) {
-                    return Err(out_of_range(None, x));
-                }
-            }
+        // A curve's number is named by the key alone.
+        Allowed::Points { lo, hi } => first_outside(lo, hi, false, false).map(|(_, x)| (None, x)),
+        _ => None,
+    };
+    if let Some((i, x)) = outside {
+        return Err(out_of_range(i, x));
+    }
+    if let (Allowed::Choice(choices), Some(t)) = (key.allowed, v.text()) {
+        if !choices.contains(&t) {
+            return Err(c.err("", format!("unknown value {t:?}; expected one of {}", choices.join(", "))));
         }
-        Allowed::Choice(choices) => {
-            if let Some(t) = v.text() {
-                if !choices.contains(&t) {
-                    return Err(c.err("", format!("unknown value {t:?}; expected one of {}", choices.join(", "))));
-                }
-            }
-        }
-        Allowed::Bool
-        | Allowed::Text(_)
-        | Allowed::Table(_)
-        | Allowed::Tables(_)
-        | Allowed::Map(_)
-        | Allowed::AnyOf(_) => {}
     }
     Ok(v)
 }
