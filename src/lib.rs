@@ -19,6 +19,7 @@ pub mod layout;
 pub mod merge;
 pub mod output;
 pub mod pose;
+pub mod product;
 pub mod profile;
 pub mod rays;
 pub mod render;

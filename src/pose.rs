@@ -6,6 +6,11 @@ use glam::{DQuat, DVec3, EulerRot};
 
 use crate::error::{Error, Result};
 
+/// The world frame's name (in bags and transforms).
+pub const WORLD: &str = "world";
+/// The rig's frame's name.
+pub const BASE_LINK: &str = "base_link";
+
 /// Largest coordinate accepted in a pose, m: far beyond any scene, well within f32.
 pub const MAX_COORDINATE_M: f64 = 1e7;
 

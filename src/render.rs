@@ -251,7 +251,7 @@ pub fn write_series<'a>(
 
 /// One frame for the writer thread: its files, and its part of the bag.
 struct Batch {
-    files: Vec<(PathBuf, output::Product)>,
+    files: Vec<(PathBuf, crate::product::Product)>,
     part: Option<(PathBuf, u32, Vec<Message>)>,
 }
 
@@ -259,7 +259,7 @@ struct Batch {
 #[derive(Debug, Default)]
 pub struct RigFrame {
     /// The files, by sensor index.
-    pub products: Vec<(usize, output::Product)>,
+    pub products: Vec<(usize, crate::product::Product)>,
     /// The bag messages: the rig's, then each sensor's.
     pub messages: Vec<Message>,
 }
@@ -347,7 +347,7 @@ impl<'g> Rig<'g> {
         for k in 0..self.sensors.len() {
             let capture = self.capture_one(cfg, k, i, seed, bag)?;
             out.products.extend(capture.products.into_iter().map(|p| (k, p)));
-            out.messages.extend(capture.messages);
+            out.messages.extend(bag::topics::messages(&cfg.sensors[k].name, time_s, &capture.topics));
         }
         Ok(out)
     }

@@ -12,7 +12,7 @@ use std::path::Path;
 use common::*;
 use rangesim::cast::Backend;
 use rangesim::output::golden::{self, Tolerance};
-use rangesim::output::ImageF32;
+use rangesim::product::ImageF32;
 use rangesim::sensor::camera::{CameraConfig, CameraFrame};
 
 fn render_small(scene: &str, backend: Backend) -> (CameraConfig, CameraFrame) {

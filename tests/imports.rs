@@ -300,16 +300,37 @@ fn the_circle_finder_finds_a_circle_and_nothing_else() {
     assert_eq!(module_path(Path::new("sensor/lidar/mod.rs")), vec!["sensor", "lidar"]);
 }
 
-/// A sensor reaches the device only through the engine: no file of `sensor/` imports `gpu/`.
+/// The arrows the layering rule forbids outright (README, "Architecture"): a sensor reaches the
+/// device only through the engine and hands over typed products, never ROS messages; the
+/// product types import nothing but poses; the writers and the bag never know a sensor.
+const FORBIDDEN: &[(&str, &str)] = &[
+    ("sensor", "gpu"),
+    ("sensor", "bag"),
+    ("output", "sensor"),
+    ("bag", "sensor"),
+    ("product", "sensor"),
+    ("product", "output"),
+    ("product", "bag"),
+    ("product", "engine"),
+    ("product", "gpu"),
+];
+
 #[test]
-fn sensors_do_not_import_the_device() {
+fn no_forbidden_arrows() {
     let graph = arrows(Path::new(env!("CARGO_MANIFEST_DIR")));
     let bad: Vec<String> = graph
         .iter()
-        .filter(|(a, _)| a.starts_with("sensor"))
         .flat_map(|(a, targets)| {
-            targets.iter().filter(|b| b.starts_with("gpu")).map(move |b| format!("{} -> {}", a.display(), b.display()))
+            targets.iter().filter_map(move |b| {
+                FORBIDDEN
+                    .iter()
+                    .any(|(from, to)| a.starts_with(from) && b.starts_with(to))
+                    .then(|| format!("{} -> {}", a.display(), b.display()))
+            })
         })
         .collect();
-    assert!(bad.is_empty(), "sensor files importing gpu/: {bad:?}");
+    assert!(bad.is_empty(), "arrows the layering rule forbids: {bad:?}");
+    // The rule is seen: sensors do import the product types, and the bag maps them.
+    let imports = |a: &str, b: &str| graph.iter().any(|(x, t)| x.starts_with(a) && t.iter().any(|y| y.starts_with(b)));
+    assert!(imports("sensor", "product") && imports("bag", "product") && imports("output", "product"));
 }

@@ -15,8 +15,8 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use rangesim::output::pointcloud::point::Point;
 use rangesim::output::pointcloud::read::{decode_kitti, decode_pcd, decode_ply};
+use rangesim::product::Point;
 use serde_json::Value;
 
 // ---------------------------------------------------------------------------------------------
@@ -370,8 +370,8 @@ fn render_room(backend: &str) -> (tempfile::TempDir, PathBuf) {
 struct LidarFrame {
     ply: Vec<Point>,
     pcd_bytes: Vec<u8>,
-    range: rangesim::output::ImageF32,
-    intensity: rangesim::output::ImageF32,
+    range: rangesim::product::ImageF32,
+    intensity: rangesim::product::ImageF32,
 }
 
 fn read(path: &Path) -> Vec<u8> {

@@ -454,7 +454,7 @@ fn capture_writes_its_outputs_and_topics() {
     got.sort();
     want.sort();
     assert_eq!(got, want);
-    use rangesim::output::Product;
+    use rangesim::product::Product;
     let kinds = |exr: bool| -> Vec<&str> {
         let mut k: Vec<&str> = cap
             .products
@@ -470,7 +470,8 @@ fn capture_writes_its_outputs_and_topics() {
     };
     assert_eq!(kinds(true), ["amplitude", "depth"]);
     assert_eq!(kinds(false), ["amplitude", "confidence", "depth_mm"]);
-    let topics: Vec<&str> = cap.messages.iter().map(|m| m.topic.as_str()).collect();
+    let messages = rangesim::bag::topics::messages("test", 0.0, &cap.topics);
+    let topics: Vec<&str> = messages.iter().map(|m| m.topic.as_str()).collect();
     for t in ["/test/depth/image_raw", "/test/depth/camera_info", "/test/ir/image_raw", "/test/points"] {
         assert!(topics.contains(&t), "{t} missing from {topics:?}");
     }

@@ -18,8 +18,7 @@ use rangesim::error::Error;
 use rangesim::gpu::Gpu;
 use rangesim::layout::GpuRay;
 use rangesim::output::pointcloud::point::Point;
-use rangesim::output::pointcloud::read::decode_ply;
-use rangesim::output::Product;
+use rangesim::product::{CloudFormat, Product, Table};
 use rangesim::render::{self, RenderOptions, Rig};
 
 /// A rangesim error as the Python exception of its kind, carrying the CLI's message.
@@ -89,38 +88,25 @@ fn points<'py>(py: Python<'py>, pts: &[Point]) -> PyResult<Bound<'py, PyAny>> {
     np.call_method1("frombuffer", (buf, dtype))
 }
 
-/// A CSV of numbers (one header line, empty fields NaN) as a float32 rows × columns array.
-fn csv_array<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    let mut cols = 0;
-    let mut data = Vec::new();
-    for line in text.lines().skip(1).filter(|l| !l.is_empty()) {
-        let row: Vec<f32> = line.split(',').map(|v| v.trim().parse().unwrap_or(f32::NAN)).collect();
-        cols = row.len();
-        data.extend(row);
-    }
-    let rows = if cols == 0 { 0 } else { data.len() / cols };
-    f32_array(py, data, vec![rows, cols])
+/// A table's columns as one float32 rows × columns array (empty fields NaN).
+fn table_array<'py>(py: Python<'py>, table: &Table) -> PyResult<Bound<'py, PyAny>> {
+    let columns: Vec<Vec<f64>> = table.columns.iter().map(|c| c.values.to_f64()).collect();
+    let rows = table.rows();
+    let data = (0..rows).flat_map(|r| columns.iter().map(move |c| c[r] as f32)).collect();
+    f32_array(py, data, vec![rows, columns.len()])
 }
 
-/// The columns of a CSV of numbers (`inf` and empty fields as such) as float64 arrays named by
-/// the header without its unit suffix (`voltage_v` → `voltage`), the `index` column left out.
-fn csv_columns(text: &str) -> Vec<(String, Vec<f64>)> {
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
-    for line in lines.filter(|l| !l.is_empty()) {
-        for (col, v) in columns.iter_mut().zip(line.split(',')) {
-            col.push(v.trim().parse().unwrap_or(f64::NAN));
-        }
-    }
+/// A table's columns as float64 arrays named by the header without its unit suffix
+/// (`voltage_v` → `voltage`), the `index` column left out.
+fn table_columns(table: &Table) -> Vec<(String, Vec<f64>)> {
     let name = |h: &str| ["_v", "_m", "_s"].iter().find_map(|u| h.strip_suffix(u)).unwrap_or(h).to_string();
-    header.iter().zip(columns).filter(|(h, _)| **h != "index").map(|(h, c)| (name(h), c)).collect()
+    table.columns.iter().filter(|c| c.name != "index").map(|c| (name(c.name), c.values.to_f64())).collect()
 }
 
 /// A sensor's frame products as `{product: array}`: float images (EXR) as float32 H×W (or
 /// H×W×C), 16-bit images as uint16 (`valid` as bool), points as a structured array, the sonar's
-/// per-transducer JSON as Python objects, a profile CSV as float32 rows, an IR proximity
-/// sensor's readings CSV as one float64 array per column. Previews (8-bit PNGs)
+/// per-transducer JSON as Python objects, a profile table as float32 rows, an IR proximity
+/// sensor's readings table as one float64 array per column. Previews (8-bit PNGs)
 /// and the other encodings of the points (PCD, KITTI) are left out; where a float and a 16-bit
 /// file share a name (`intensity`), the float one is kept.
 fn products<'py>(py: Python<'py>, mut list: Vec<Product>) -> PyResult<Bound<'py, PyDict>> {
@@ -146,24 +132,16 @@ fn products<'py>(py: Python<'py>, mut list: Vec<Product>) -> PyResult<Bound<'py,
                 }
             }
             Product::PngRgb { .. } => {}
-            Product::Bytes { kind, ext, bytes } => match ext.as_str() {
-                "ply" => {
-                    let pts = decode_ply(std::path::Path::new("points.ply"), &bytes).map_err(py_err)?;
-                    out.set_item("points", points(py, &pts)?)?;
+            Product::Cloud { format: CloudFormat::Ply, points: pts } => out.set_item("points", points(py, &pts)?)?,
+            Product::Cloud { .. } => {}
+            Product::Json { kind, value } => out.set_item(kind, json_to_py(py, &value)?)?,
+            Product::Table { kind, table } if kind == "profile" => out.set_item(kind, table_array(py, &table)?)?,
+            Product::Table { kind, table } if kind == "readings" => {
+                for (name, column) in table_columns(&table) {
+                    out.set_item(name, PyArray1::from_vec(py, column))?;
                 }
-                "json" => {
-                    let v: serde_json::Value =
-                        serde_json::from_slice(&bytes).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
-                    out.set_item(kind, json_to_py(py, &v)?)?;
-                }
-                "csv" if kind == "profile" => out.set_item(kind, csv_array(py, &String::from_utf8_lossy(&bytes))?)?,
-                "csv" if kind == "readings" => {
-                    for (name, column) in csv_columns(&String::from_utf8_lossy(&bytes)) {
-                        out.set_item(name, PyArray1::from_vec(py, column))?;
-                    }
-                }
-                _ => {}
-            },
+            }
+            Product::Table { .. } => {}
         }
     }
     Ok(out)

@@ -1,9 +1,9 @@
 //! ROS 2 bags: `render --bag` writes the run as a rosbag2 folder (`metadata.yaml` and
 //! `bag_0.mcap`, storage `mcap`, serialization `cdr`) that `ros2 bag`, RViz and Foxglove open.
 //!
-//! Each sensor turns its frame into messages beside its files ([`crate::sensor::plugin::Capture`]);
-//! this module holds what they share: the message types ([`msgs`]), stamps, the common
-//! messages (images, camera info, point clouds) and the writer ([`write`]).
+//! A sensor says what it publishes as typed data ([`crate::product::Topic`]); this module maps
+//! that to ROS messages ([`topics`]) and holds what they share: the message types ([`msgs`]),
+//! stamps, the common messages (images, camera info, point clouds) and the writer ([`write`]).
 //!
 //! Stamps are the frame's simulated time after [`EPOCH_UNIX_S`] (2024-01-01T00:00:00Z), so a
 //! run's frame at t = 0.1 s is stamped 1704067200.100000000. Frames: `world` → `base_link`
@@ -11,20 +11,19 @@
 //! sensor's own child frames (a camera's `<sensor>_optical`, a sonar's `<sensor>_<i>`).
 
 pub mod msgs;
+pub mod topics;
 pub mod write;
 
 use crate::error::{Error, Result};
-use crate::output::{ImageF32, ImageU16};
 use crate::pose::{Pose, Trajectory};
+use crate::product::topic::Intrinsics;
+use crate::product::{ImageF32, ImageU16};
 use msgs::{Header, RosMsg};
 
 /// Unix time of simulated time 0, s: 2024-01-01T00:00:00Z.
 pub const EPOCH_UNIX_S: u64 = 1_704_067_200;
 
-/// The world frame.
-pub const WORLD: &str = "world";
-/// The rig's frame.
-pub const BASE_LINK: &str = "base_link";
+pub use crate::pose::{BASE_LINK, WORLD};
 
 /// One serialized message on a topic.
 #[derive(Debug, Clone)]
@@ -64,11 +63,6 @@ pub fn header(t_s: f64, frame: impl Into<String>) -> Header {
     Header { stamp: stamp(t_s), frame_id: frame.into() }
 }
 
-/// A camera's optical frame in its body frame (z forward, x right, y down; REP 103).
-pub fn optical() -> Pose {
-    Pose::from_rpy([0.0; 3], [-std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2])
-}
-
 /// Checks that a sensor name can be a ROS topic and frame name: a letter first, then letters,
 /// digits and `_`.
 pub fn check_name(path: &std::path::Path, index: usize, name: &str) -> Result<()> {
@@ -83,67 +77,6 @@ pub fn check_name(path: &std::path::Path, index: usize, name: &str) -> Result<()
             format!("{name:?} cannot name ROS topics and frames (--bag): use a letter, then letters, digits, '_'"),
         ))
     }
-}
-
-/// A sensor's messages of one frame: topics `/<sensor>/…`, frames `<sensor>…`.
-#[derive(Debug)]
-pub struct Topics<'a> {
-    name: &'a str,
-    t_s: f64,
-    /// The messages so far.
-    pub messages: Vec<Message>,
-}
-
-impl<'a> Topics<'a> {
-    /// No messages yet, for sensor `name` at simulated time `t_s`.
-    pub fn new(name: &'a str, t_s: f64) -> Topics<'a> {
-        Topics { name, t_s, messages: Vec::new() }
-    }
-
-    /// A header at the frame's time in frame `<sensor><suffix>`.
-    pub fn header(&self, suffix: &str) -> Header {
-        header(self.t_s, format!("{}{suffix}", self.name))
-    }
-
-    /// Adds `msg` on `/<sensor>/<sub>` at the stamp of its header time `t_s`.
-    pub fn push_at<M: RosMsg>(&mut self, sub: &str, t_s: f64, msg: &M) {
-        self.messages.push(Message::new(format!("/{}/{sub}", self.name), stamp(t_s), msg));
-    }
-
-    /// Adds `msg` on `/<sensor>/<sub>` at the frame's time.
-    pub fn push<M: RosMsg>(&mut self, sub: &str, msg: &M) {
-        self.push_at(sub, self.t_s, msg);
-    }
-
-    /// Adds one `Range` per transducer on `/<sensor>/range`: transducer i's reading
-    /// `readings[i] = (stamp time, range m)` in its frame `<sensor>_<i>` (x = its axis), with
-    /// the limits of `spec`.
-    pub fn push_ranges(&mut self, spec: &RangeSpec, readings: impl IntoIterator<Item = (f64, f64)>) {
-        for (i, (t, r)) in readings.into_iter().enumerate() {
-            let range = msgs::Range {
-                header: header(t, format!("{}_{i}", self.name)),
-                radiation_type: spec.radiation_type,
-                field_of_view: spec.field_of_view_rad as f32,
-                min_range: spec.min_range_m as f32,
-                max_range: spec.max_range_m as f32,
-                range: r as f32,
-            };
-            self.push_at("range", t, &range);
-        }
-    }
-}
-
-/// What every `sensor_msgs/Range` of a sensor shares.
-#[derive(Debug, Clone, Copy)]
-pub struct RangeSpec {
-    /// [`msgs::ULTRASOUND`] or [`msgs::INFRARED`].
-    pub radiation_type: u8,
-    /// Full width of the beam, rad.
-    pub field_of_view_rad: f64,
-    /// Least reported range, m.
-    pub min_range_m: f64,
-    /// Greatest reported range, m.
-    pub max_range_m: f64,
 }
 
 /// A 32-bit float image (`32FC1`) of the first channel of `image`.
@@ -172,26 +105,6 @@ pub fn image_u16(header: Header, image: &ImageU16, encoding: &str) -> msgs::Imag
         step: 2 * image.width,
         data: image.data.iter().flat_map(|v| v.to_le_bytes()).collect(),
     }
-}
-
-/// Pinhole intrinsics in rangesim's convention (pixel centres at +0.5) and Brown–Conrady
-/// k1, k2, p1, p2.
-#[derive(Debug, Clone, Copy)]
-pub struct Intrinsics {
-    /// Image size, px.
-    pub width: u32,
-    /// Image rows.
-    pub height: u32,
-    /// Focal lengths, px.
-    pub fx: f64,
-    /// Vertical focal length, px.
-    pub fy: f64,
-    /// Principal point, px, pixel centres at +0.5.
-    pub cx: f64,
-    /// Principal point row.
-    pub cy: f64,
-    /// k1, k2, p1, p2.
-    pub distortion: [f64; 4],
 }
 
 /// `CameraInfo` for `k`. ROS puts pixel centres on integers, so its principal point is half a
@@ -321,15 +234,6 @@ mod tests {
         assert_eq!(stamp(0.0), msgs::Time { sec: EPOCH_UNIX_S as i32, nanosec: 0 });
         assert_eq!(stamp(0.1), msgs::Time { sec: EPOCH_UNIX_S as i32, nanosec: 100_000_000 });
         assert_eq!(stamp(2.75).nanos(), (EPOCH_UNIX_S + 2) * 1_000_000_000 + 750_000_000);
-    }
-
-    #[test]
-    fn optical_frame_axes() {
-        let o = optical();
-        let close = |a: glam::DVec3, b: glam::DVec3| (a - b).length() < 1e-12;
-        assert!(close(o.rotation * glam::DVec3::Z, glam::DVec3::X), "optical z is forward");
-        assert!(close(o.rotation * glam::DVec3::X, -glam::DVec3::Y), "optical x is right");
-        assert!(close(o.rotation * glam::DVec3::Y, -glam::DVec3::Z), "optical y is down");
     }
 
     #[test]

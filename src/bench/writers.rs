@@ -9,7 +9,8 @@ use std::time::Instant;
 
 use crate::engine::Engine;
 use crate::error::Result;
-use crate::output::{self, exr, png, Product};
+use crate::output::{self, exr, png};
+use crate::product::Product;
 use crate::render::Rig;
 
 /// One product encoded one way.
@@ -72,7 +73,7 @@ pub fn table(engine: Engine, cfg: &crate::config::RunConfig) -> Result<Vec<Write
                     push(&label, format!("png {c:?}"), t, output::PNG_COMPRESSION == c);
                 }
             }
-            Product::Bytes { .. } => {}
+            Product::Cloud { .. } | Product::Table { .. } | Product::Json { .. } => {}
         }
     }
     Ok(rows)

@@ -15,8 +15,8 @@ use exr::prelude::{
 };
 
 use super::atomic;
-use super::image::ImageF32;
 use crate::error::{Error, Result};
+use crate::product::image::ImageF32;
 
 pub use exr::prelude::Compression;
 

@@ -8,8 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
-use super::image::{ImageF32, ImageRgb8};
 use super::{exr, png};
+use crate::product::image::{ImageF32, ImageRgb8};
 
 /// Environment variable that, set to `1`, makes [`check`] (re)write goldens instead of comparing.
 pub const UPDATE_ENV: &str = "RANGESIM_UPDATE_GOLDEN";

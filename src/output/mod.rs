@@ -1,4 +1,5 @@
-//! Output: turns sensor products into files. A writer never knows what a ray is.
+//! Output: encodes sensor products ([`crate::product`]) as files. A writer never knows what a
+//! ray is.
 //!
 //! Every file is written to a temporary name beside its target and renamed into place, so an
 //! interrupted run never leaves a half-written file.
@@ -6,7 +7,6 @@
 pub mod atomic;
 pub mod exr;
 pub mod golden;
-pub mod image;
 pub mod manifest;
 pub mod plot;
 pub mod png;
@@ -15,53 +15,7 @@ pub mod pointcloud;
 use std::path::{Path, PathBuf};
 
 use crate::error::Result;
-pub use image::{ImageF32, ImageRgb8, ImageU16};
-
-/// What a sensor hands to the writer for one frame: a kind (the file-name suffix) and data.
-#[derive(Debug, Clone)]
-pub enum Product {
-    /// Float image → `<kind>.exr` (32-bit float channels; 1 channel "Y", 3 channels "R","G","B").
-    Exr {
-        /// File-name kind, e.g. `depth`.
-        kind: String,
-        /// The image.
-        image: ImageF32,
-    },
-    /// 16-bit grey PNG → `<kind>.png`.
-    Png16 {
-        /// File-name kind.
-        kind: String,
-        /// The image.
-        image: ImageU16,
-    },
-    /// 8-bit RGB PNG → `<kind>.png` (previews).
-    PngRgb {
-        /// File-name kind.
-        kind: String,
-        /// The image.
-        image: ImageRgb8,
-    },
-    /// Any other bytes (CSV, JSON, point clouds) → `<kind>.<ext>`.
-    Bytes {
-        /// File-name kind.
-        kind: String,
-        /// Extension without the dot.
-        ext: String,
-        /// The bytes.
-        bytes: Vec<u8>,
-    },
-}
-
-impl Product {
-    /// `<kind>.<ext>`: the part of the file name after `<frame:06>_`.
-    pub fn file_suffix(&self) -> String {
-        match self {
-            Product::Exr { kind, .. } => format!("{kind}.exr"),
-            Product::Png16 { kind, .. } | Product::PngRgb { kind, .. } => format!("{kind}.png"),
-            Product::Bytes { kind, ext, .. } => format!("{kind}.{ext}"),
-        }
-    }
-}
+use crate::product::Product;
 
 /// Path of one product: `<dir>/<sensor>/<frame:06>_<suffix>`, or `<frame:06>.<ext>` for a
 /// product with an empty kind (point clouds: `000000.ply`, as KITTI names its scans).
@@ -101,7 +55,9 @@ pub fn write_product(path: &Path, product: &Product) -> Result<()> {
         Product::Exr { kind, image } => exr::write_with(path, image, exr_compression(kind)),
         Product::Png16 { image, .. } => png::write_u16_with(path, image, PNG_COMPRESSION),
         Product::PngRgb { image, .. } => png::write_rgb8_with(path, image, PNG_COMPRESSION),
-        Product::Bytes { bytes, .. } => atomic::write(path, bytes),
+        Product::Cloud { format, points } => atomic::write(path, &pointcloud::encode(*format, points)),
+        Product::Table { table, .. } => atomic::write(path, table.text().as_bytes()),
+        Product::Json { value, .. } => atomic::write(path, &serde_json::to_vec_pretty(value).unwrap_or_default()),
     }
 }
 

@@ -1,7 +1,7 @@
 //! A small canvas for plots people look at (sonar polar plots, the striper's profile, colour
 //! bars): lines, discs, arcs and 8×8 bitmap text (font8x8, so no system font is needed) on RGB.
 
-use crate::output::image::ImageRgb8;
+use crate::product::image::ImageRgb8;
 
 /// An RGB canvas with a world window (x right, y up) mapped onto its pixels.
 pub struct Canvas {

@@ -10,9 +10,9 @@ use std::path::Path;
 use image::{DynamicImage, ImageFormat};
 
 use super::atomic;
-use super::image::{ImageF32, ImageRgb8, ImageU16};
 use super::plot::{self, Canvas, Mark, GLYPH_PX};
 use crate::error::{Error, Result};
+use crate::product::image::{ImageF32, ImageRgb8, ImageU16};
 
 /// Colour of NaN pixels in previews.
 pub const NAN_RGB: [u8; 3] = [0, 0, 0];

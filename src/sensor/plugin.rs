@@ -4,15 +4,15 @@
 
 use std::fmt::Debug;
 
-use crate::bag::Message;
 use crate::cast::Caster;
 use crate::engine::wgsl::ShaderSource;
 use crate::engine::{Engine, SceneBuffers};
 use crate::error::Result;
 use crate::keys::table::KeyTable;
 use crate::keys::Ctx;
-use crate::output::{Product, Series};
+use crate::output::Series;
 use crate::pose::{Pose, Trajectory};
+use crate::product::{Product, Topic};
 
 /// A sensor's validated configuration (parsed before any GPU work, so bad input fails fast).
 pub trait SensorConfig: Debug + Send + Sync {
@@ -83,24 +83,17 @@ pub struct FrameCtx<'a> {
     pub sensor_index: u32,
     /// The sensor's name (its folder, topic prefix and frame).
     pub name: &'a str,
-    /// Whether the run writes a bag: the capture then also returns the frame's messages.
+    /// Whether the run writes a bag: the capture then also says what the frame publishes.
     pub bag: bool,
 }
 
-impl FrameCtx<'_> {
-    /// An empty message list for this sensor's frame, to fill when the run writes a bag.
-    pub fn topics(&self) -> crate::bag::Topics<'_> {
-        crate::bag::Topics::new(self.name, self.time_s)
-    }
-}
-
-/// What a sensor makes of one frame: its files, and its bag messages when the run writes one.
+/// What a sensor makes of one frame: its files, and what it publishes when the run writes a bag.
 #[derive(Debug, Default)]
 pub struct Capture {
     /// The frame's files.
     pub products: Vec<Product>,
-    /// The frame's messages (empty unless [`FrameCtx::bag`]).
-    pub messages: Vec<Message>,
+    /// The frame's published messages (empty unless [`FrameCtx::bag`]).
+    pub topics: Vec<Topic>,
 }
 
 /// A sensor ready to capture frames.

@@ -26,4 +26,4 @@ pub mod write;
 
 pub use point::{Point, KITTI_BYTES, RECORD_BYTES};
 pub use read::{decode_kitti, decode_pcd, decode_ply};
-pub use write::{encode_kitti, encode_pcd, encode_ply};
+pub use write::{encode, encode_kitti, encode_pcd, encode_ply};

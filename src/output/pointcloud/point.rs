@@ -1,24 +1,7 @@
-//! A lidar point and its file records: the PLY/PCD record's fields and sizes, the KITTI point's
+//! A lidar point's file records: the PLY/PCD record's fields and sizes, the KITTI point's
 //! size, and the scalar types headers name.
 
-/// One lidar return in the sensor frame.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Point {
-    /// Forward, m.
-    pub x: f32,
-    /// Left, m.
-    pub y: f32,
-    /// Up, m.
-    pub z: f32,
-    /// Return intensity (dimensionless).
-    pub intensity: f32,
-    /// Laser index by elevation, lowest first.
-    pub ring: u16,
-    /// Firing time offset within the scan, s.
-    pub time: f32,
-    /// Return index (0 = first/strongest as the sensor reports).
-    pub ret: u8,
-}
+pub use crate::product::point::Point;
 
 /// A scalar type as PLY and PCD headers name it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -50,6 +50,15 @@ fn with_records(header: String, points: &[Point]) -> Vec<u8> {
     out
 }
 
+/// Encodes `points` in `format`.
+pub fn encode(format: crate::product::CloudFormat, points: &[Point]) -> Vec<u8> {
+    match format {
+        crate::product::CloudFormat::Ply => encode_ply(points),
+        crate::product::CloudFormat::Pcd => encode_pcd(points),
+        crate::product::CloudFormat::Kitti => encode_kitti(points),
+    }
+}
+
 /// Encodes `points` as a `binary_little_endian 1.0` PLY file with one `vertex` element.
 pub fn encode_ply(points: &[Point]) -> Vec<u8> {
     let mut header = format!("ply\nformat binary_little_endian 1.0\nelement vertex {}\n", points.len());

@@ -36,15 +36,16 @@
 pub mod layout;
 pub mod twin;
 
-use crate::bag;
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::keys::table::{between, greater, int, key_table, num};
 use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};
-use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::output::png;
 use crate::pose::Pose;
+use crate::product::topic::{optical, Intrinsics, Pixels};
+use crate::product::{ImageF32, ImageU16, Product, Topic};
 use crate::rays::{Layout, Query};
 use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
@@ -96,9 +97,9 @@ pub struct CameraConfig {
 
 impl CameraConfig {
     /// The pinhole model, for camera info.
-    pub fn intrinsics(&self) -> bag::Intrinsics {
+    pub fn intrinsics(&self) -> Intrinsics {
         let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
-        bag::Intrinsics { width, height, fx, fy, cx, cy, distortion: self.distortion }
+        Intrinsics { width, height, fx, fy, cx, cy, distortion: self.distortion }
     }
 
     /// A distortion-free camera of `width` × `height` with horizontal field of view `hfov_deg`.
@@ -205,7 +206,7 @@ impl SensorConfig for CameraConfig {
     }
 
     fn frames(&self, name: &str) -> Vec<(String, Pose)> {
-        vec![(format!("{name}_optical"), bag::optical())]
+        vec![(format!("{name}_optical"), optical())]
     }
 
     fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
@@ -349,12 +350,19 @@ impl Sensor for Camera {
             self.cfg.max_range_m.min(png::finite_max(&depth.data, 1.0) as f64) as f32,
             "depth, m",
         );
-        let mut topics = ctx.topics();
-        if ctx.bag {
-            topics.push("depth/image", &bag::image_f32(topics.header("_optical"), &depth));
-            topics.push("depth/camera_info", &bag::camera_info(topics.header("_optical"), &self.cfg.intrinsics()));
-            topics.push("intensity/image", &bag::image_f32(topics.header("_optical"), &intensity));
-        }
+        let topics = match ctx.bag {
+            true => vec![
+                Topic::Image { topic: "depth/image", frame: "_optical", pixels: Pixels::F32(depth.clone()) },
+                Topic::CameraInfo {
+                    topic: "depth/camera_info",
+                    frame: "_optical",
+                    intrinsics: self.cfg.intrinsics(),
+                    tx_px_m: 0.0,
+                },
+                Topic::Image { topic: "intensity/image", frame: "_optical", pixels: Pixels::F32(intensity.clone()) },
+            ],
+            false => Vec::new(),
+        };
         let products = vec![
             Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Exr { kind: "depth".into(), image: depth },
@@ -366,7 +374,7 @@ impl Sensor for Camera {
             Product::Png16 { kind: "material".into(), image: labels(f.material) },
             Product::Png16 { kind: "object".into(), image: labels(f.object) },
         ];
-        Ok(Capture { products, messages: topics.messages })
+        Ok(Capture { products, topics })
     }
 }
 

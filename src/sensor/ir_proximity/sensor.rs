@@ -9,12 +9,13 @@ use super::config::{fold_seed, IrProximityConfig};
 use super::curve::Curve;
 use super::layout::{GpuIrParams, GpuIrReading, GpuIrTransducer};
 use super::twin;
-use crate::bag::{msgs, RangeSpec};
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
-use crate::output::Product;
 use crate::pose::Pose;
+use crate::product::table::{Column, Table};
+use crate::product::topic::{Radiation, RangeSpec};
+use crate::product::{Product, Topic};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 
 /// One transducer's reading of a frame.
@@ -168,20 +169,16 @@ impl IrProximity {
 }
 
 /// `readings.csv`: one row per transducer, `inf` for no distance (or nothing on the axis).
-fn readings_csv(readings: &[Reading]) -> String {
-    let mut s = String::from("index,voltage_v,distance_m,true_depth_m,signal,measured_at_s\n");
-    let f = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "inf".into() };
-    for (i, r) in readings.iter().enumerate() {
-        s.push_str(&format!(
-            "{i},{:.4},{},{},{:.6},{:.6}\n",
-            r.voltage_v,
-            f(r.distance_m),
-            f(r.true_depth_m),
-            r.signal,
-            r.measured_at_s
-        ));
-    }
-    s
+fn readings_table(readings: &[Reading]) -> Table {
+    let column = |name, decimals, f: fn(&Reading) -> f64| Column::fixed(name, decimals, readings.iter().map(f));
+    Table::csv(vec![
+        Column::int("index", 0..readings.len() as i64),
+        column("voltage_v", 4, |r| r.voltage_v),
+        column("distance_m", 4, |r| r.distance_m),
+        column("true_depth_m", 4, |r| r.true_depth_m),
+        column("signal", 6, |r| r.signal),
+        column("measured_at_s", 6, |r| r.measured_at_s),
+    ])
 }
 
 /// `readings.json`: the readings (null for inf) and the parameters a reader needs.
@@ -209,22 +206,22 @@ fn readings_json(cfg: &IrProximityConfig, readings: &[Reading]) -> serde_json::V
 impl Sensor for IrProximity {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let readings = self.measure(ctx)?;
-        let mut topics = ctx.topics();
+        let mut topics = Vec::new();
         if ctx.bag {
             let spec = RangeSpec {
-                radiation_type: msgs::INFRARED,
+                radiation: Radiation::Infrared,
                 field_of_view_rad: 2.0 * self.cfg.beam_half_angle_deg.to_radians(),
                 min_range_m: self.cfg.min_range_m,
                 max_range_m: self.cfg.max_range_m,
             };
-            topics.push_ranges(&spec, readings.iter().map(|r| (ctx.time_s, r.distance_m)));
+            let readings = readings.iter().map(|r| (ctx.time_s, r.distance_m)).collect();
+            topics.push(Topic::Ranges { topic: "range", spec, readings });
         }
-        let json = serde_json::to_vec_pretty(&readings_json(&self.cfg, &readings)).unwrap_or_default();
         let products = vec![
-            Product::Bytes { kind: "readings".into(), ext: "csv".into(), bytes: readings_csv(&readings).into_bytes() },
-            Product::Bytes { kind: "readings".into(), ext: "json".into(), bytes: json },
+            Product::Table { kind: "readings".into(), table: readings_table(&readings) },
+            Product::Json { kind: "readings".into(), value: readings_json(&self.cfg, &readings) },
         ];
-        Ok(Capture { products, messages: topics.messages })
+        Ok(Capture { products, topics })
     }
 }
 

@@ -6,15 +6,14 @@ use super::config::{LidarConfig, Ranging, Returns};
 use super::layout::{GpuLidarOut, GpuLidarParams, GpuPoseSample};
 use super::pattern::Pattern;
 use super::twin;
-use crate::bag::{self, msgs};
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::layout::{GpuHit, GpuRay};
 use crate::output::plot::{Canvas, GLYPH_PX};
-use crate::output::pointcloud::point::Point;
-use crate::output::pointcloud::write::{encode_kitti, encode_pcd, encode_ply};
-use crate::output::{png, ImageF32, ImageRgb8, ImageU16, Product};
+use crate::output::png;
+use crate::product::topic::PlanarScan;
+use crate::product::{CloudFormat, ImageF32, ImageRgb8, ImageU16, Point, Product, Topic};
 use crate::rays::{Layout, Query};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 
@@ -281,81 +280,45 @@ impl Sensor for Lidar {
         let scan = self.scan(ctx)?;
         let range = scan.image(0, false);
         let intensity = scan.image(0, true);
-        let points = scan.points();
-        let mut topics = ctx.topics();
+        let points: std::sync::Arc<[Point]> = scan.points().into();
+        let mut topics = Vec::new();
         if ctx.bag {
-            topics.push("points", &cloud(topics.header(""), &points));
+            topics.push(Topic::Points { topic: "points", frame: "", points: points.clone() });
             if let PatternSpec::Planar { fov_deg, step_deg } = self.cfg.pattern {
-                topics.push("scan", &self.laser_scan(topics.header(""), fov_deg, step_deg, &range, &intensity));
+                let scan = self.laser_scan(fov_deg, step_deg, &range, &intensity);
+                topics.push(Topic::Scan { topic: "scan", frame: "", scan });
             }
         }
         let preview = preview(&range, self.cfg.min_range_m as f32);
-        let bytes = |ext: &str, b: Vec<u8>| Product::Bytes { kind: String::new(), ext: ext.into(), bytes: b };
+        let cloud = |format| Product::Cloud { format, points: points.clone() };
         let mut out = vec![
             Product::PngRgb { kind: "range".into(), image: preview },
             Product::Png16 { kind: "intensity".into(), image: intensity_png(&intensity) },
             Product::Exr { kind: "range".into(), image: range },
             Product::Exr { kind: "intensity".into(), image: intensity },
-            bytes("ply", encode_ply(&points)),
-            bytes("pcd", encode_pcd(&points)),
-            bytes("bin", encode_kitti(&points)),
+            cloud(CloudFormat::Ply),
+            cloud(CloudFormat::Pcd),
+            cloud(CloudFormat::Kitti),
         ];
         if self.cfg.returns == Returns::Dual && self.cfg.ranging == Ranging::Pulsed {
             out.push(Product::Exr { kind: "range2".into(), image: scan.image(1, false) });
             out.push(Product::Exr { kind: "intensity2".into(), image: scan.image(1, true) });
         }
-        Ok(Capture { products: out, messages: topics.messages })
+        Ok(Capture { products: out, topics })
     }
-}
-
-/// The fields of a lidar cloud in the bag: the ROS velodyne driver's x, y, z, intensity, ring
-/// and time (s from the scan start), plus the return index; 24 bytes a point.
-const CLOUD_FIELDS: [bag::Field; 7] = [
-    ("x", 0, msgs::FLOAT32),
-    ("y", 4, msgs::FLOAT32),
-    ("z", 8, msgs::FLOAT32),
-    ("intensity", 12, msgs::FLOAT32),
-    ("ring", 16, msgs::UINT16),
-    ("return", 18, msgs::UINT8),
-    ("time", 20, msgs::FLOAT32),
-];
-
-/// The scan's points as a `PointCloud2` in the sensor frame (each at its firing time).
-fn cloud(header: msgs::Header, points: &[Point]) -> msgs::PointCloud2 {
-    let mut data = Vec::with_capacity(points.len() * 24);
-    for p in points {
-        for v in [p.x, p.y, p.z, p.intensity] {
-            data.extend(v.to_le_bytes());
-        }
-        data.extend(p.ring.to_le_bytes());
-        data.extend([p.ret, 0]);
-        data.extend(p.time.to_le_bytes());
-    }
-    bag::point_cloud(header, &CLOUD_FIELDS, 24, data)
 }
 
 impl Lidar {
     /// A planar scanner's first returns as a `LaserScan`: beams counter-clockwise from −fov/2.
     /// REP 117 has no "no return" value of its own: it reads +inf, nothing within range.
-    fn laser_scan(
-        &self,
-        header: msgs::Header,
-        fov_deg: f64,
-        step_deg: f64,
-        range: &ImageF32,
-        intensity: &ImageF32,
-    ) -> msgs::LaserScan {
-        let n = range.data.len();
-        let angle_min = (-fov_deg / 2.0).to_radians();
-        msgs::LaserScan {
-            header,
-            angle_min: angle_min as f32,
-            angle_max: (angle_min + step_deg.to_radians() * n.saturating_sub(1) as f64) as f32,
-            angle_increment: step_deg.to_radians() as f32,
-            time_increment: (step_deg / 360.0 / self.cfg.rate_hz) as f32,
-            scan_time: (1.0 / self.cfg.rate_hz) as f32,
-            range_min: self.cfg.min_range_m as f32,
-            range_max: self.cfg.max_range_m as f32,
+    fn laser_scan(&self, fov_deg: f64, step_deg: f64, range: &ImageF32, intensity: &ImageF32) -> PlanarScan {
+        PlanarScan {
+            angle_min_rad: (-fov_deg / 2.0).to_radians(),
+            angle_step_rad: step_deg.to_radians(),
+            time_step_s: step_deg / 360.0 / self.cfg.rate_hz,
+            scan_time_s: 1.0 / self.cfg.rate_hz,
+            min_range_m: self.cfg.min_range_m,
+            max_range_m: self.cfg.max_range_m,
             ranges: range.data.iter().map(|&r| if r.is_nan() { f32::INFINITY } else { r }).collect(),
             intensities: intensity.data.clone(),
         }

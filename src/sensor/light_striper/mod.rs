@@ -37,8 +37,10 @@ use crate::error::Result;
 use crate::keys::table::{above, between, int, key_table, num};
 use crate::keys::Ctx;
 use crate::output::plot::{self, Canvas};
-use crate::output::{png, ImageF32, Product};
+use crate::output::png;
 use crate::pose::Pose;
+use crate::product::table::{Column, Table};
+use crate::product::{ImageF32, Product, Topic};
 use crate::sensor::light_striper::layout::{GpuStripePoint, GpuStriperParams};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 use crate::sensor::shared::projector::{ProjectorCasts, MAX_LAYERS};
@@ -249,19 +251,20 @@ impl LightStriper {
     }
 }
 
-fn profile_csv(profile: &[GpuStripePoint]) -> String {
-    let mut s = String::from("column,row,x_m,y_m,z_m,range_m\n");
-    for (c, p) in profile.iter().enumerate() {
-        if p.point[3].is_finite() {
-            s.push_str(&format!(
-                "{c},{:.3},{:.4},{:.4},{:.4},{:.4}\n",
-                p.row[0], p.point[0], p.point[1], p.point[2], p.point[3]
-            ));
-        } else {
-            s.push_str(&format!("{c},,,,,\n"));
-        }
-    }
-    s
+/// `profile.csv`: one row per image column, empty where the column saw no stripe.
+fn profile_table(profile: &[GpuStripePoint]) -> Table {
+    let seen = |p: &GpuStripePoint, v: f32| if p.point[3].is_finite() { v as f64 } else { f64::NAN };
+    let column = |name, decimals, f: fn(&GpuStripePoint) -> f32| {
+        Column::fixed(name, decimals, profile.iter().map(|p| seen(p, f(p))))
+    };
+    Table::csv(vec![
+        Column::int("column", 0..profile.len() as i64),
+        column("row", 3, |p| p.row[0]),
+        column("x_m", 4, |p| p.point[0]),
+        column("y_m", 4, |p| p.point[1]),
+        column("z_m", 4, |p| p.point[2]),
+        column("range_m", 4, |p| p.point[3]),
+    ])
 }
 
 /// Size of the profile plot and its plot box (left, top, right, bottom edges), px.
@@ -303,7 +306,7 @@ fn profile_view(pts: &[[f64; 2]], floor_z: f64) -> ([f64; 2], [f64; 2]) {
 /// ([`PROFILE_BOX`]) framed by axes with ticks and grid lines (heights to the centimetre when
 /// the span is small), the points red, neighbours joined in blue unless the profile jumps
 /// (2 cm or more), the floor a green line labelled "floor" in the right margin.
-fn profile_plot(profile: &[GpuStripePoint], pose: &Pose, floor_z: f64) -> crate::output::ImageRgb8 {
+fn profile_plot(profile: &[GpuStripePoint], pose: &Pose, floor_z: f64) -> crate::product::ImageRgb8 {
     let at: Vec<Option<[f64; 2]>> = profile.iter().map(|p| plot_point(p, pose)).collect();
     let pts: Vec<[f64; 2]> = at.iter().flatten().copied().collect();
     let (lo, hi) = profile_view(&pts, floor_z);
@@ -359,17 +362,17 @@ impl Sensor for LightStriper {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
         let img = ImageF32 { width: self.cfg.width, height: self.cfg.height, channels: 1, data: f.image };
-        let mut topics = ctx.topics();
+        let mut topics = Vec::new();
         if ctx.bag {
-            let points = f.profile.iter().map(|p| [p.point[0], p.point[1], p.point[2]]);
-            topics.push("profile", &crate::bag::xyz_cloud(topics.header(""), points));
+            let points = f.profile.iter().map(|p| [p.point[0], p.point[1], p.point[2]]).collect();
+            topics.push(Topic::Xyz { topic: "profile", frame: "", points });
         }
         let products = vec![
             Product::Png16 { kind: "image".into(), image: png::to_u16_scaled(&img, 65535.0) },
-            Product::Bytes { kind: "profile".into(), ext: "csv".into(), bytes: profile_csv(&f.profile).into_bytes() },
+            Product::Table { kind: "profile".into(), table: profile_table(&f.profile) },
             Product::PngRgb { kind: "profile".into(), image: profile_plot(&f.profile, &ctx.pose, floor_z(ctx)) },
         ];
-        Ok(Capture { products, messages: topics.messages })
+        Ok(Capture { products, topics })
     }
 }
 

@@ -73,15 +73,17 @@ use std::f64::consts::{PI, TAU};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::bag::{self, msgs, Message};
 use crate::cpu::rng::{rng_key, rng_normal};
 use crate::engine::Engine;
 use crate::error::Result;
 use crate::keys::table::{int, key_table, num, numbers, Allowed};
 use crate::keys::Ctx;
-use crate::output::Product;
 use crate::output::Series;
 use crate::pose::{Pose, Trajectory};
+use crate::pose::{BASE_LINK, WORLD};
+use crate::product::table::{Column, Table};
+use crate::product::topic::Estimate;
+use crate::product::{Product, Topic};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 
 /// How the encoders are counted.
@@ -492,9 +494,8 @@ pub const UNMEASURED_VARIANCE: f64 = 1e6;
 impl OdomFrame {
     /// `/odom` (pose in `odom`, twist in `base_link`) and `/tf` (`world` → `odom`, `odom` →
     /// `base_link`), `truth` the rig's world pose.
-    pub fn messages(&self, truth: &Pose) -> Vec<Message> {
+    pub fn topics(&self, truth: &Pose) -> Vec<Topic> {
         let est = self.pose.pose(0.0);
-        let t = self.time_s;
         let s = &self.covariance;
         let mut pose_cov = [0.0; 36];
         for (i, a) in [0usize, 1, 5].iter().enumerate() {
@@ -511,32 +512,37 @@ impl OdomFrame {
         for k in [1, 2, 3, 4] {
             twist_cov[k * 7] = UNMEASURED_VARIANCE;
         }
-        let odom = msgs::Odometry {
-            header: bag::header(t, ODOM),
-            child_frame_id: bag::BASE_LINK.into(),
-            pose: msgs::PoseWithCovariance { pose: (&est).into(), covariance: msgs::Covariance(pose_cov) },
-            twist: msgs::TwistWithCovariance {
-                linear: msgs::Vector3 { x: self.twist[0], y: 0.0, z: 0.0 },
-                angular: msgs::Vector3 { x: 0.0, y: 0.0, z: self.twist[1] },
-                covariance: msgs::Covariance(twist_cov),
-            },
+        let motion = Estimate {
+            frame: ODOM.into(),
+            child: BASE_LINK.into(),
+            pose: est,
+            pose_covariance: pose_cov,
+            linear: [self.twist[0], 0.0, 0.0],
+            angular: [0.0, 0.0, self.twist[1]],
+            twist_covariance: twist_cov,
         };
         let world_odom = truth.compose(&est.inverse());
-        let tf = msgs::TfMessage {
-            transforms: vec![
-                msgs::TransformStamped {
-                    header: bag::header(t, bag::WORLD),
-                    child_frame_id: ODOM.into(),
-                    transform: (&world_odom).into(),
-                },
-                msgs::TransformStamped {
-                    header: bag::header(t, ODOM),
-                    child_frame_id: bag::BASE_LINK.into(),
-                    transform: (&est).into(),
-                },
-            ],
-        };
-        vec![Message::new("/odom", bag::stamp(t), &odom), Message::new("/tf", bag::stamp(t), &tf)]
+        let transforms = vec![(WORLD.into(), ODOM.into(), world_odom), (ODOM.into(), BASE_LINK.into(), est)];
+        vec![Topic::Odometry { topic: "/odom", motion }, Topic::Transforms { topic: "/tf", transforms }]
+    }
+
+    /// `ticks.csv`'s rows of `frames`: the time and the counts so far.
+    pub fn ticks(frames: &[OdomFrame]) -> Table {
+        Table::csv(vec![
+            Column::fixed("time_s", 6, frames.iter().map(|f| f.time_s)),
+            Column::int("left", frames.iter().map(|f| f.ticks[0])),
+            Column::int("right", frames.iter().map(|f| f.ticks[1])),
+        ])
+    }
+
+    /// `odometry.txt`'s rows of `frames`: the estimate in the world frame, as TUM has it.
+    pub fn tum(frames: &[OdomFrame]) -> Table {
+        let t = |i: usize| frames.iter().map(move |f| f.world.translation[i]);
+        let q = |i: usize| frames.iter().map(move |f| f.world.quat_xyzw()[i]);
+        let mut columns = vec![Column::fixed("timestamp", 9, frames.iter().map(|f| f.time_s))];
+        columns.extend(["tx", "ty", "tz"].into_iter().enumerate().map(|(i, name)| Column::fixed(name, 6, t(i))));
+        columns.extend(["qx", "qy", "qz", "qw"].into_iter().enumerate().map(|(i, name)| Column::fixed(name, 6, q(i))));
+        Table { separator: ' ', comment_header: true, columns }
     }
 
     fn json(&self) -> serde_json::Value {
@@ -555,9 +561,6 @@ impl OdomFrame {
 
 /// The odometry's frame.
 pub const ODOM: &str = "odom";
-
-/// Header of the run's `ticks.csv` and of each frame's.
-const TICKS_HEADER: &str = "time_s,left,right";
 
 impl SensorConfig for OdometryConfig {
     fn kind(&self) -> &'static str {
@@ -584,12 +587,8 @@ impl SensorConfig for OdometryConfig {
 
     fn series(&self) -> Vec<Series> {
         vec![
-            Series { file: "ticks.csv".into(), from: "ticks.csv".into(), header: TICKS_HEADER.into() },
-            Series {
-                file: "odometry.txt".into(),
-                from: "odometry.txt".into(),
-                header: crate::output::manifest::TUM_HEADER.into(),
-            },
+            Series { file: "ticks.csv".into(), from: "ticks.csv".into(), header: OdomFrame::ticks(&[]).header() },
+            Series { file: "odometry.txt".into(), from: "odometry.txt".into(), header: OdomFrame::tum(&[]).header() },
         ]
     }
 
@@ -630,29 +629,14 @@ impl SensorConfig for OdometryConfig {
 impl Sensor for Odometry {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.step(ctx.trajectory, ctx.frame, ctx.time_s, ctx.seed, ctx.sensor_index);
-        let t = f.world.translation;
-        let q = f.world.quat_xyzw();
-        let tum = format!(
-            "{}\n{:.9} {:.6} {:.6} {:.6} {:.6} {:.6} {:.6} {:.6}\n",
-            crate::output::manifest::TUM_HEADER,
-            f.time_s,
-            t.x,
-            t.y,
-            t.z,
-            q[0],
-            q[1],
-            q[2],
-            q[3]
-        );
-        let ticks = format!("{TICKS_HEADER}\n{:.6},{},{}\n", f.time_s, f.ticks[0], f.ticks[1]);
-        let json = serde_json::to_vec_pretty(&f.json()).unwrap_or_default();
+        let frames = std::slice::from_ref(&f);
         let products = vec![
-            Product::Bytes { kind: "odometry".into(), ext: "json".into(), bytes: json },
-            Product::Bytes { kind: "ticks".into(), ext: "csv".into(), bytes: ticks.into_bytes() },
-            Product::Bytes { kind: "odometry".into(), ext: "txt".into(), bytes: tum.into_bytes() },
+            Product::Json { kind: "odometry".into(), value: f.json() },
+            Product::Table { kind: "ticks".into(), table: OdomFrame::ticks(frames) },
+            Product::Table { kind: "odometry".into(), table: OdomFrame::tum(frames) },
         ];
-        let messages = if ctx.bag { f.messages(&ctx.trajectory.pose_at(ctx.time_s)) } else { Vec::new() };
-        Ok(Capture { products, messages })
+        let topics = if ctx.bag { f.topics(&ctx.trajectory.pose_at(ctx.time_s)) } else { Vec::new() };
+        Ok(Capture { products, topics })
     }
 
     fn reset(&mut self) {

@@ -7,14 +7,16 @@ use glam::{DVec3, Vec3A};
 use super::config::{Beam, Firing, SonarConfig};
 use super::layout::{GpuSonarParams, GpuTransducer};
 use super::twin;
-use crate::bag::msgs;
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::layout::{GpuHit, GpuRay};
 use crate::output::plot::{self, Canvas, Entry, Mark, GLYPH_PX};
-use crate::output::{png, ImageF32, Product};
+use crate::output::png;
 use crate::pose::Pose;
+use crate::product::table::{Column, Table};
+use crate::product::topic::{Radiation, RangeSpec};
+use crate::product::{ImageF32, Product, Topic};
 use crate::rays::{Layout, Query};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 
@@ -332,21 +334,20 @@ impl Ping {
         serde_json::json!({ "max_range_m": cfg.max_range_m, "no_echo": "null reading (max range, +inf in range.exr)", "transducers": items })
     }
 
-    fn csv(&self, sensor_pose: &Pose) -> String {
-        let mut s = String::from("index,angle_deg,reading_m,filtered_m,axis_distance_m,echo_count\n");
-        let f = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "inf".into() };
-        for i in 0..self.readings.len() {
-            let local = sensor_pose.rotation.inverse() * (self.poses[i].rotation * DVec3::X);
-            s.push_str(&format!(
-                "{i},{:.3},{},{},{},{}\n",
-                local.y.atan2(local.x).to_degrees(),
-                f(self.readings[i]),
-                f(self.filtered[i]),
-                f(self.axis_distance[i]),
-                self.echo_count[i]
-            ));
-        }
-        s
+    /// `ranges.csv`: one row per transducer, `inf` for no echo (or nothing on the axis).
+    fn table(&self, sensor_pose: &Pose) -> Table {
+        let angle = |p: &Pose| {
+            let local = sensor_pose.rotation.inverse() * (p.rotation * DVec3::X);
+            local.y.atan2(local.x).to_degrees()
+        };
+        Table::csv(vec![
+            Column::int("index", 0..self.readings.len() as i64),
+            Column::fixed("angle_deg", 3, self.poses.iter().map(angle)),
+            Column::fixed("reading_m", 4, self.readings.iter().copied()),
+            Column::fixed("filtered_m", 4, self.filtered.iter().copied()),
+            Column::fixed("axis_distance_m", 4, self.axis_distance.iter().copied()),
+            Column::int("echo_count", self.echo_count.iter().map(|&c| c as i64)),
+        ])
     }
 }
 
@@ -414,7 +415,7 @@ fn polar_plot(
     cfg: &SonarConfig,
     triangles: &[obvhs::triangle::Triangle],
     centre: DVec3,
-) -> crate::output::ImageRgb8 {
+) -> crate::product::ImageRgb8 {
     let plan = floor_plan(triangles, centre.z as f32);
     let origins: Vec<[f64; 2]> = ping.poses.iter().map(|p| [p.translation.x, p.translation.y]).collect();
     let (lo, hi) = polar_view(&plan, &origins, [centre.x, centre.y], cfg.max_range_m);
@@ -522,17 +523,21 @@ impl Sensor for Sonar {
 
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let ping = self.ping(ctx)?;
-        let mut topics = ctx.topics();
+        let mut topics = Vec::new();
         if ctx.bag {
             // One reading per transducer, stamped when it fired, in its own frame (x = axis).
-            let spec = crate::bag::RangeSpec {
-                radiation_type: msgs::ULTRASOUND,
+            let spec = RangeSpec {
+                radiation: Radiation::Ultrasound,
                 field_of_view_rad: self.cfg.main_lobe_rad(),
                 min_range_m: self.cfg.dead_zone_m,
                 max_range_m: self.cfg.max_range_m,
             };
             let stamps = (0..ping.filtered.len()).map(|i| ctx.time_s + self.firing_time(i));
-            topics.push_ranges(&spec, stamps.zip(ping.filtered.iter().copied()));
+            topics.push(Topic::Ranges {
+                topic: "range",
+                spec,
+                readings: stamps.zip(ping.filtered.iter().copied()).collect(),
+            });
         }
         let n = ping.readings.len() as u32;
         let range =
@@ -551,16 +556,15 @@ impl Sensor for Sonar {
         let preview = png::stretch_rows(preview);
         let centre = ctx.pose.transform_point(DVec3::new(0.0, 0.0, self.cfg.transducers.height_m()));
         let plot = polar_plot(&ping, &self.cfg, &ctx.caster.accel().triangles, centre);
-        let json = serde_json::to_vec_pretty(&ping.json(&self.cfg, &ctx.pose)).unwrap_or_default();
         let products = vec![
-            Product::Bytes { kind: "ranges".into(), ext: "json".into(), bytes: json },
-            Product::Bytes { kind: "ranges".into(), ext: "csv".into(), bytes: ping.csv(&ctx.pose).into_bytes() },
+            Product::Json { kind: "ranges".into(), value: ping.json(&self.cfg, &ctx.pose) },
+            Product::Table { kind: "ranges".into(), table: ping.table(&ctx.pose) },
             Product::Exr { kind: "range".into(), image: range },
             Product::Exr { kind: "echo".into(), image: echo },
             Product::PngRgb { kind: "echo".into(), image: preview },
             Product::PngRgb { kind: "polar".into(), image: plot },
         ];
-        Ok(Capture { products, messages: topics.messages })
+        Ok(Capture { products, topics })
     }
 }
 

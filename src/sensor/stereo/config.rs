@@ -1,10 +1,10 @@
 //! The stereo pair's parameters: presets, scene-file keys (declared in [`StereoKeys`], shown in
 //! the module doc of [`crate::sensor::stereo`]) and their checks.
 
-use crate::bag::Intrinsics;
 use crate::error::Result;
 use crate::keys::table::{above, int, key_table, num, Allowed};
 use crate::keys::Ctx;
+use crate::product::topic::Intrinsics;
 use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatchKeys};
 use crate::sensor::shared::pinhole::{focal, PinholeKeys};
 

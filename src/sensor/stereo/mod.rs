@@ -79,12 +79,13 @@ pub use config::{StereoConfig, StereoKeys};
 
 use glam::DVec3;
 
-use crate::bag;
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
-use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::output::png;
 use crate::pose::Pose;
+use crate::product::topic::{optical, Pixels};
+use crate::product::{ImageF32, ImageU16, Product, Topic};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 use crate::sensor::shared::block_match::{BlockMatcher, MatchFrame};
 use crate::sensor::shared::projector::{dot_pattern, ProjectorCasts};
@@ -121,8 +122,8 @@ impl SensorConfig for StereoConfig {
     }
 
     fn frames(&self, name: &str) -> Vec<(String, Pose)> {
-        let right = Pose { translation: DVec3::new(0.0, -self.baseline_m, 0.0), ..bag::optical() };
-        vec![(format!("{name}_left_optical"), bag::optical()), (format!("{name}_right_optical"), right)]
+        let right = Pose { translation: DVec3::new(0.0, -self.baseline_m, 0.0), ..optical() };
+        vec![(format!("{name}_left_optical"), optical()), (format!("{name}_right_optical"), right)]
     }
 
     fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
@@ -309,19 +310,24 @@ impl Sensor for Stereo {
         let left = png::to_u16_scaled(&img(f.left), 65535.0);
         let right = png::to_u16_scaled(&img(f.right), 65535.0);
         let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };
-        let mut topics = ctx.topics();
+        let mut topics = Vec::new();
         if ctx.bag {
-            let k = self.cfg.intrinsics();
-            let left_info = bag::camera_info(topics.header("_left_optical"), &k);
-            let mut right_info = bag::camera_info(topics.header("_right_optical"), &k);
-            right_info.p[3] = -self.cfg.fx * self.cfg.baseline_m;
-            topics.push("left/image_raw", &bag::image_u16(topics.header("_left_optical"), &left, "mono16"));
-            topics.push("left/camera_info", &left_info);
-            topics.push("right/image_raw", &bag::image_u16(topics.header("_right_optical"), &right, "mono16"));
-            topics.push("right/camera_info", &right_info);
-            topics.push("depth/image_raw", &bag::image_u16(topics.header("_left_optical"), &depth_mm, "16UC1"));
-            topics.push("depth/camera_info", &left_info);
-            topics.push("points", &bag::depth_cloud(topics.header("_left_optical"), &depth, &k));
+            let (k, l, r) = (self.cfg.intrinsics(), "_left_optical", "_right_optical");
+            let image = |topic, frame, image: &ImageU16, encoding| Topic::Image {
+                topic,
+                frame,
+                pixels: Pixels::U16(image.clone(), encoding),
+            };
+            let info = |topic, frame, tx_px_m| Topic::CameraInfo { topic, frame, intrinsics: k, tx_px_m };
+            topics = vec![
+                image("left/image_raw", l, &left, "mono16"),
+                info("left/camera_info", l, 0.0),
+                image("right/image_raw", r, &right, "mono16"),
+                info("right/camera_info", r, -self.cfg.fx * self.cfg.baseline_m),
+                image("depth/image_raw", l, &depth_mm, "16UC1"),
+                info("depth/camera_info", l, 0.0),
+                Topic::DepthCloud { topic: "points", frame: l, depth: depth.clone(), intrinsics: k },
+            ];
         }
         let products = vec![
             Product::Png16 { kind: "left".into(), image: left },
@@ -332,7 +338,7 @@ impl Sensor for Stereo {
             Product::Png16 { kind: "valid".into(), image: valid },
             Product::Exr { kind: "depth".into(), image: depth },
         ];
-        Ok(Capture { products, messages: topics.messages })
+        Ok(Capture { products, topics })
     }
 }
 

@@ -51,13 +51,14 @@
 pub mod layout;
 pub mod twin;
 
-use crate::bag;
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
 use crate::keys::table::{above, int, key_table, num, Allowed};
 use crate::keys::Ctx;
-use crate::output::{png, ImageF32, ImageU16, Product};
+use crate::output::png;
+use crate::product::topic::{depth_camera, optical, Intrinsics};
+use crate::product::{ImageF32, ImageU16, Product};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatchKeys, BlockMatcher};
 use crate::sensor::shared::pinhole::PinholeKeys;
@@ -122,9 +123,9 @@ pub struct StructuredLightConfig {
 
 impl StructuredLightConfig {
     /// The IR camera's pinhole model (no distortion), for camera info.
-    pub fn intrinsics(&self) -> bag::Intrinsics {
+    pub fn intrinsics(&self) -> Intrinsics {
         let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
-        bag::Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
+        Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
     }
 
     /// Kinect v1: 640 × 480, f ≈ 580 px (57° × 43°), 7.5 cm baseline, 0.7–6 m reported.
@@ -286,7 +287,7 @@ impl SensorConfig for StructuredLightConfig {
     }
 
     fn frames(&self, name: &str) -> Vec<(String, crate::pose::Pose)> {
-        vec![(format!("{name}_optical"), bag::optical())]
+        vec![(format!("{name}_optical"), optical())]
     }
 
     fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
@@ -430,23 +431,17 @@ impl Sensor for StructuredLight {
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let ir = png::to_u16_scaled(&img(f.ir), 65535.0);
         let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };
-        let mut topics = ctx.topics();
-        if ctx.bag {
-            // As the openni/freenect drivers publish: millimetres with 0 invalid, IR as mono16,
-            // and the cloud of the valid pixels (the float depth) in the optical frame.
-            let info = bag::camera_info(topics.header("_optical"), &self.cfg.intrinsics());
-            topics.push("depth/image_raw", &bag::image_u16(topics.header("_optical"), &depth_mm, "16UC1"));
-            topics.push("depth/camera_info", &info);
-            topics.push("ir/image_raw", &bag::image_u16(topics.header("_optical"), &ir, "mono16"));
-            topics.push("points", &bag::depth_cloud(topics.header("_optical"), &depth, &self.cfg.intrinsics()));
-        }
+        let topics = match ctx.bag {
+            true => depth_camera(&depth_mm, ir.clone(), &depth, self.cfg.intrinsics()),
+            false => Vec::new(),
+        };
         let products = vec![
             Product::Png16 { kind: "ir".into(), image: ir },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
             Product::Png16 { kind: "valid".into(), image: valid },
             Product::Exr { kind: "depth".into(), image: depth },
         ];
-        Ok(Capture { products, messages: topics.messages })
+        Ok(Capture { products, topics })
     }
 }
 

@@ -74,14 +74,15 @@
 pub mod layout;
 pub mod twin;
 
-use crate::bag;
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
 use crate::keys::table::{int, key_table, num, numbers, Allowed};
 use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};
-use crate::output::{png, ImageF32, Product};
+use crate::output::png;
+use crate::product::topic::{depth_camera, optical, Intrinsics};
+use crate::product::{ImageF32, Product};
 use crate::rays::{Layout, Query};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 use crate::sensor::shared::pinhole::{focal, PinholeKeys};
@@ -231,9 +232,9 @@ impl TofConfig {
     }
 
     /// The pinhole model (no distortion), for camera info.
-    pub fn intrinsics(&self) -> bag::Intrinsics {
+    pub fn intrinsics(&self) -> Intrinsics {
         let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
-        bag::Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
+        Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
     }
 
     /// Ambiguity range c/(2f) of frequency `f_hz`, m.
@@ -395,7 +396,7 @@ impl SensorConfig for TofConfig {
     }
 
     fn frames(&self, name: &str) -> Vec<(String, crate::pose::Pose)> {
-        vec![(format!("{name}_optical"), bag::optical())]
+        vec![(format!("{name}_optical"), optical())]
     }
 
     fn build(&self, engine: Engine) -> Result<Box<dyn Sensor>> {
@@ -577,17 +578,11 @@ impl Sensor for Tof {
         let amplitude = img(f.amplitude);
         let brightest = png::finite_max(&amplitude.data, 1.0);
         let confidence = png::to_u16_scaled(&img(f.confidence), 65535.0);
-        let mut topics = ctx.topics();
-        if ctx.bag {
-            // As the Kinect v2 drivers publish: millimetres with 0 invalid, the amplitude (IR)
-            // as mono16, the cloud of the valid pixels in the optical frame.
-            let info = bag::camera_info(topics.header("_optical"), &k.intrinsics());
-            topics.push("depth/image_raw", &bag::image_u16(topics.header("_optical"), &depth_mm, "16UC1"));
-            topics.push("depth/camera_info", &info);
-            let ir = png::to_u16_scaled(&amplitude, 1.0);
-            topics.push("ir/image_raw", &bag::image_u16(topics.header("_optical"), &ir, "mono16"));
-            topics.push("points", &bag::depth_cloud(topics.header("_optical"), &depth, &k.intrinsics()));
-        }
+        // The amplitude is the infrared image the Kinect v2 drivers publish.
+        let topics = match ctx.bag {
+            true => depth_camera(&depth_mm, png::to_u16_scaled(&amplitude, 1.0), &depth, k.intrinsics()),
+            false => Vec::new(),
+        };
         let products = vec![
             Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
@@ -596,7 +591,7 @@ impl Sensor for Tof {
             Product::Exr { kind: "depth".into(), image: depth },
             Product::Exr { kind: "amplitude".into(), image: amplitude },
         ];
-        Ok(Capture { products, messages: topics.messages })
+        Ok(Capture { products, topics })
     }
 }
 
