@@ -355,8 +355,8 @@ fn bag_of_every_sensor_kind_matches_the_files() {
         let pair = rangesim::sensor::stereo::StereoConfig::realsense_d435().scaled(96, 54);
         let left: msgs::CameraInfo = one(&messages, "/pair/left/camera_info", frame);
         let right: msgs::CameraInfo = one(&messages, "/pair/right/camera_info", frame);
-        assert_eq!((left.k[0], left.k[2], left.p[3]), (pair.fx, pair.cx - 0.5, 0.0));
-        assert!((right.p[3] + pair.fx * 0.05).abs() < 1e-12, "Tx {}", right.p[3]);
+        assert_eq!((left.k[0], left.k[2], left.p[3]), (pair.intrinsics.fx, pair.intrinsics.cx - 0.5, 0.0));
+        assert!((right.p[3] + pair.intrinsics.fx * 0.05).abs() < 1e-12, "Tx {}", right.p[3]);
         assert_eq!((right.k, right.header.frame_id.as_str()), (left.k, "pair_right_optical"));
         let depth = exr::read(&file("pair", "depth.exr")).unwrap();
         let cloud: msgs::PointCloud2 = one(&messages, "/pair/points", frame);

@@ -27,7 +27,7 @@ fn render_small(scene: &str, backend: Backend) -> (CameraConfig, CameraFrame) {
 }
 
 fn planes(cam: &CameraConfig, f: CameraFrame) -> Vec<(&'static str, ImageF32, Tolerance)> {
-    let img = |data| ImageF32 { width: cam.width, height: cam.height, channels: 1, data };
+    let img = |data| ImageF32 { width: cam.intrinsics.width, height: cam.intrinsics.height, channels: 1, data };
     // About 2 % of the 3072 pixels may flip at silhouettes between float implementations.
     let outliers = 60;
     vec![
@@ -232,9 +232,14 @@ fn depth_cameras_stereo() {
             let f = render_stereo(&w, &pair, pose, cfg.seed);
             let valid = f.valid.iter().filter(|v| **v).count();
             assert!(valid > f.valid.len() / 4, "{backend:?} {name}: only {valid} valid pixels");
-            let img = |data: Vec<f32>| ImageF32 { width: pair.width, height: pair.height, channels: 1, data };
+            let img = |data: Vec<f32>| ImageF32 {
+                width: pair.intrinsics.width,
+                height: pair.intrinsics.height,
+                channels: 1,
+                data,
+            };
             // Near ties may flip a sub-pixel step, a threshold or the left-right check.
-            let outliers = (pair.width * pair.height / 50) as usize;
+            let outliers = (pair.intrinsics.width * pair.intrinsics.height / 50) as usize;
             let planes = [
                 ("left", img(f.left.clone()), Tolerance { abs: 1e-4, rel: 1e-3, max_outliers: outliers }),
                 ("depth", img(f.depth.clone()), Tolerance { abs: 1e-3, rel: 0.01, max_outliers: outliers }),

@@ -53,8 +53,8 @@ fn profile_of_floor_step_and_hole() {
             // The row where that surface meets the plane, seen by the camera: project the
             // intersection of the plane, the surface z = expect and the column's vertical plane.
             let cam = pose.translation;
-            let fx = striper.fx;
-            let xo = (c as f64 + 0.5 - striper.width as f64 / 2.0) / fx;
+            let fx = striper.intrinsics.fx;
+            let xo = (c as f64 + 0.5 - striper.intrinsics.width as f64 / 2.0) / fx;
             // The point on the light plane, on the surface z = expect, in this column's
             // vertical plane through the camera centre: three linear equations.
             let axis = |v: DVec3| pose.rotation * v;
@@ -64,7 +64,7 @@ fn profile_of_floor_step_and_hole() {
             let rhs = DVec3::new(n_world.dot(projector), expect, col_normal.dot(cam));
             let q = m.inverse() * rhs - cam;
             let s_opt = q.dot(ay) / q.dot(az);
-            let row = s_opt * fx + striper.height as f64 / 2.0;
+            let row = s_opt * fx + striper.intrinsics.height as f64 / 2.0;
             assert!((p.row[0] as f64 - row).abs() < 1.0, "{backend:?} column {c}: row {} vs {row}", p.row[0]);
         }
         assert!(floor > 100 && step > 10 && pit > 5, "{backend:?}: floor {floor}, step {step}, pit {pit} columns");
@@ -183,7 +183,7 @@ fn stripe_seen_through_a_glass_pane() {
             b.len()
         );
         assert!(
-            g.len() == striper.width as usize && b.len() == g.len(),
+            g.len() == striper.intrinsics.width as usize && b.len() == g.len(),
             "{backend:?}: {} and {} columns",
             g.len(),
             b.len()

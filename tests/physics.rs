@@ -15,9 +15,9 @@ const BACKENDS: [Backend; 2] = [Backend::Gpu, Backend::Cpu];
 /// Undistorted normalised coordinates of pixel (px, py): inverse of Brown–Conrady by Newton
 /// iteration in f64 (independent of the shader's fixed-point inversion).
 fn undistort(cfg: &CameraConfig, px: u32, py: u32) -> (f64, f64) {
-    let xd = ((px as f64 + 0.5) - cfg.cx) / cfg.fx;
-    let yd = ((py as f64 + 0.5) - cfg.cy) / cfg.fy;
-    let [k1, k2, p1, p2] = cfg.distortion;
+    let xd = ((px as f64 + 0.5) - cfg.intrinsics.cx) / cfg.intrinsics.fx;
+    let yd = ((py as f64 + 0.5) - cfg.intrinsics.cy) / cfg.intrinsics.fy;
+    let [k1, k2, p1, p2] = cfg.intrinsics.distortion;
     let f = |x: f64, y: f64| {
         let r2 = x * x + y * y;
         let rad = 1.0 + k1 * r2 + k2 * r2 * r2;
@@ -48,9 +48,9 @@ fn wall_facing_camera() {
         let w = world(tris.clone(), vec![0, 0], vec![material("wall", rho)], backend);
         let cfg = CameraConfig::from_hfov(40, 30, 90.0);
         let f = render_camera(&w, &cfg, Pose::IDENTITY);
-        for py in 0..cfg.height {
-            for px in 0..cfg.width {
-                let i = (py * cfg.width + px) as usize;
+        for py in 0..cfg.intrinsics.height {
+            for px in 0..cfg.intrinsics.width {
+                let i = (py * cfg.intrinsics.width + px) as usize;
                 let (x, y) = undistort(&cfg, px, py);
                 let r = 3.0 * (x * x + y * y + 1.0).sqrt();
                 let intensity = rho as f64 * (3.0 / r) / (r * r);
@@ -91,9 +91,9 @@ fn tilted_wall_range_and_cosine() {
         let w = world(tris.clone(), vec![0, 0], vec![material("wall", rho as f32)], backend);
         let cfg = CameraConfig::from_hfov(32, 24, 70.0);
         let f = render_camera(&w, &cfg, pose);
-        for py in 0..cfg.height {
-            for px in 0..cfg.width {
-                let i = (py * cfg.width + px) as usize;
+        for py in 0..cfg.intrinsics.height {
+            for px in 0..cfg.intrinsics.width {
+                let i = (py * cfg.intrinsics.width + px) as usize;
                 let (x, y) = undistort(&cfg, px, py);
                 // Optical (x right, y down, z forward) → body (x fwd, y left, z up) → world.
                 let d = pose.rotation * DVec3::new(1.0, -x, -y).normalize();
@@ -120,17 +120,17 @@ fn distortion_follows_brown_conrady() {
     let tris = quad(Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 50.0, 0.0), Vec3::new(0.0, 0.0, 50.0)).to_vec();
     let w = world(tris, vec![0, 0], vec![material("wall", 0.5)], Backend::Gpu);
     let mut cfg = CameraConfig::from_hfov(48, 36, 100.0);
-    cfg.distortion = [-0.25, 0.06, 0.002, -0.001];
+    cfg.intrinsics.distortion = [-0.25, 0.06, 0.002, -0.001];
     let f = render_camera(&w, &cfg, Pose::IDENTITY);
     let mut max_shift = 0.0f64;
-    for py in 0..cfg.height {
-        for px in 0..cfg.width {
-            let i = (py * cfg.width + px) as usize;
+    for py in 0..cfg.intrinsics.height {
+        for px in 0..cfg.intrinsics.width {
+            let i = (py * cfg.intrinsics.width + px) as usize;
             let (x, y) = undistort(&cfg, px, py);
             let r = 3.0 * (x * x + y * y + 1.0).sqrt();
             assert!((f.depth[i] as f64 - 3.0).abs() < 1e-5);
             assert!((f.range[i] as f64 - r).abs() < 5e-5 * r, "range[{px},{py}] {} vs {r}", f.range[i]);
-            let xd = ((px as f64 + 0.5) - cfg.cx) / cfg.fx;
+            let xd = ((px as f64 + 0.5) - cfg.intrinsics.cx) / cfg.intrinsics.fx;
             max_shift = max_shift.max((x - xd).abs());
         }
     }
@@ -228,7 +228,7 @@ fn camera_twins_match_wgsl() {
             .expect("room");
     let (w, check) = checked_world_of(rangesim::render::load_scene(&cfg).expect("scene"));
     let mut cam = CameraConfig::from_hfov(64, 48, 100.0);
-    cam.distortion = [-0.3, 0.08, 0.001, -0.002];
+    cam.intrinsics.distortion = [-0.3, 0.08, 0.001, -0.002];
     cam.max_range_m = 6.0;
     let pose = cfg.trajectory.pose_at(0.0).compose(&cfg.sensors[0].mount);
     let f = render_camera(&w, &cam, pose);
@@ -246,7 +246,7 @@ fn camera_paths_agree_in_room() {
     let scene = rangesim::render::load_scene(&cfg).expect("scene");
     let pose = cfg.trajectory.pose_at(0.0).compose(&cfg.sensors[0].mount);
     let mut cam = CameraConfig::from_hfov(96, 72, 90.0);
-    cam.distortion = [-0.2, 0.05, 0.0, 0.0];
+    cam.intrinsics.distortion = [-0.2, 0.05, 0.0, 0.0];
     let frames: Vec<_> = BACKENDS.iter().map(|&b| render_camera(&world_of(scene.clone(), b), &cam, pose)).collect();
     let (g, c) = (&frames[0], &frames[1]);
     let n = g.depth.len();
@@ -321,7 +321,7 @@ fn textured_quad(
 ) -> (rangesim::scene::Scene, CameraConfig) {
     let cfg = CameraConfig::from_hfov(96, 64, 20.0);
     let d = 2.0f64;
-    let (ay, az) = ((d * 48.0 / cfg.fx) as f32, (d * 32.0 / cfg.fy) as f32);
+    let (ay, az) = ((d * 48.0 / cfg.intrinsics.fx) as f32, (d * 32.0 / cfg.intrinsics.fy) as f32);
     let corners = [[2.0, ay, az], [2.0, -ay, az], [2.0, -ay, -az], [2.0, ay, -az]];
     let uv = [uv_lo, [uv_hi[0], uv_lo[1]], uv_hi, [uv_lo[0], uv_hi[1]]];
     let path = write_textured_quad(dir, "poster", corners, uv, [0.8, 0.9, 0.7, 1.0], (3, 2, &TEXTURE_RGB), wrap);
@@ -342,14 +342,17 @@ fn check_textured_pixels(
     let mean = lum.iter().sum::<f64>() / lum.len() as f64;
     let t: Vec<f64> = lum.iter().map(|l| l / mean).collect();
     let rho = (0.2126 * 0.8 + 0.7152 * 0.9 + 0.0722 * 0.7) * mean;
-    let (w, h) = (cfg.width as f64, cfg.height as f64);
+    let (w, h) = (cfg.intrinsics.width as f64, cfg.intrinsics.height as f64);
     let mut sum = 0.0;
-    for py in 0..cfg.height {
-        for px in 0..cfg.width {
-            let i = (py * cfg.width + px) as usize;
+    for py in 0..cfg.intrinsics.height {
+        for px in 0..cfg.intrinsics.width {
+            let i = (py * cfg.intrinsics.width + px) as usize;
             let u = uv_lo[0] as f64 + (uv_hi[0] - uv_lo[0]) as f64 * (px as f64 + 0.5) / w;
             let v = uv_lo[1] as f64 + (uv_hi[1] - uv_lo[1]) as f64 * (py as f64 + 0.5) / h;
-            let (x, y) = ((px as f64 + 0.5 - cfg.cx) / cfg.fx, (py as f64 + 0.5 - cfg.cy) / cfg.fy);
+            let (x, y) = (
+                (px as f64 + 0.5 - cfg.intrinsics.cx) / cfg.intrinsics.fx,
+                (py as f64 + 0.5 - cfg.intrinsics.cy) / cfg.intrinsics.fy,
+            );
             let s = (1.0 + x * x + y * y).sqrt();
             let (r, cos) = (2.0 * s, 1.0 / s);
             let want = rho * bilinear_ref(&t, 3, 2, u, v, wrap) * cos / (r * r);

@@ -44,7 +44,7 @@ fn render(w: &World, cfg: &StereoConfig, seed: u64) -> StereoFrame {
 
 /// The pixels at least `margin` from every image border.
 fn interior(cfg: &StereoConfig, margin: u32) -> impl Iterator<Item = usize> + '_ {
-    let (w, h) = (cfg.width, cfg.height);
+    let (w, h) = (cfg.intrinsics.width, cfg.intrinsics.height);
     (0..w * h)
         .filter(move |i| {
             let (x, y) = (i % w, i / w);
@@ -65,7 +65,7 @@ fn textured_wall_depth_noise_grows_as_z_squared() {
         let mut sigma_d = Vec::new();
         for d_true in [24.25f64, 12.25, 8.25] {
             let z = fb / d_true;
-            let scale = (1.5 * z / cfg.fx) as f32;
+            let scale = (1.5 * z / cfg.intrinsics.fx) as f32;
             let w = world(wall(z as f32).to_vec(), vec![0, 0], vec![noisy("wall", 0.6, scale)], backend);
             let f = render(&w, &cfg, 3);
             let px: Vec<usize> = interior(&cfg, 40).collect();
@@ -146,7 +146,7 @@ fn left_right_check_rejects_the_occluded_band() {
         // The face spans optical x −0.15..0.15 m at 1 m: columns 160 ∓ 34.3.
         let face = quad(Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, 0.15, 0.0), Vec3::new(0.0, 0.0, 0.3));
         let tris = [face, wall(2.0)].concat();
-        let scale = (1.5 / cfg.fx) as f32;
+        let scale = (1.5 / cfg.intrinsics.fx) as f32;
         let w = world(tris, vec![0, 0, 1, 1], vec![noisy("box", 0.6, scale), noisy("wall", 0.6, 2.0 * scale)], backend);
         let run = |lr_max: f64, thresholds: bool| {
             let mut c = cfg.clone();
@@ -157,8 +157,8 @@ fn left_right_check_rejects_the_occluded_band() {
             render(&w, &c, 5)
         };
         let (f, checked, unchecked) = (run(1.0, true), run(1.0, false), run(1e3, false));
-        let left_edge = (160.0 - cfg.fx * 0.15).round() as usize;
-        let right_edge = (160.0 + cfg.fx * 0.15).round() as usize;
+        let left_edge = (160.0 - cfg.intrinsics.fx * 0.15).round() as usize;
+        let right_edge = (160.0 + cfg.intrinsics.fx * 0.15).round() as usize;
         let rows = 70..110usize;
         let count = |frame: &StereoFrame, cols: std::ops::Range<usize>, valid: bool| {
             rows.clone()
@@ -196,7 +196,7 @@ fn left_right_check_rejects_the_occluded_band() {
 #[test]
 fn passive_pair_sees_through_glass() {
     let cfg = generic_small();
-    let scale = (1.5 * 2.5 / cfg.fx) as f32;
+    let scale = (1.5 * 2.5 / cfg.intrinsics.fx) as f32;
     for backend in PATHS {
         let pane = quad(Vec3::new(1.5, 0.0, 0.0), Vec3::new(0.0, 10.0, 0.0), Vec3::new(0.0, 0.0, 10.0));
         let with =
@@ -262,7 +262,7 @@ fn active_pair_sees_through_glass_at_t_squared() {
 fn twins_agree() {
     let mut cfg = d435_small().scaled(212, 120);
     cfg.ambient = 0.3;
-    let scale = (1.5 * 2.0 / cfg.fx) as f32;
+    let scale = (1.5 * 2.0 / cfg.intrinsics.fx) as f32;
     let face = quad(Vec3::new(1.2, 0.1, 0.0), Vec3::new(0.0, 0.2, 0.0), Vec3::new(0.0, 0.0, 0.2));
     let pane = quad(Vec3::new(0.8, -0.6, 0.0), Vec3::new(0.0, 0.5, 0.0), Vec3::new(0.0, 0.0, 1.0));
     let tris = [face, pane, wall(2.0)].concat();
@@ -301,14 +301,16 @@ const TWIN_TOLERANCES: &[(&str, f32, f32, usize)] = &[
 #[test]
 fn presets_have_the_datasheet_geometry() {
     let d = StereoConfig::realsense_d435();
-    assert_eq!((d.width, d.height, d.baseline_m), (848, 480, 0.05));
-    assert!((d.fx - 424.0 / (43.5f64).to_radians().tan()).abs() < 1e-9 && (d.fx - 446.8).abs() < 0.1);
+    assert_eq!((d.intrinsics.width, d.intrinsics.height, d.baseline_m), (848, 480, 0.05));
+    assert!(
+        (d.intrinsics.fx - 424.0 / (43.5f64).to_radians().tan()).abs() < 1e-9 && (d.intrinsics.fx - 446.8).abs() < 0.1
+    );
     assert!((d.fb() - 22.34).abs() < 0.01, "f·b {}", d.fb());
     // 0.2 m → 111.7 px, rounded up and 2 px wider; 10 m → 2.2 px, down and 2 px lower.
     assert_eq!((d.disparity_min_px, d.disparity_max_px), (0, 114));
     let g = StereoConfig::generic();
-    assert_eq!((g.width, g.height, g.baseline_m, g.projector), (1280, 720, 0.12, false));
-    assert!((g.fx - 914.0).abs() < 0.05, "fx {}", g.fx);
+    assert_eq!((g.intrinsics.width, g.intrinsics.height, g.baseline_m, g.projector), (1280, 720, 0.12, false));
+    assert!((g.intrinsics.fx - 914.0).abs() < 0.05, "fx {}", g.intrinsics.fx);
     assert_eq!((g.disparity_min_px, g.disparity_max_px), (3, 222));
     // The depth noise of a 0.1 px disparity error at 2 m: 4/(f·b)·0.1.
     assert!((d.sigma_depth(2.0, 0.1) - 4.0 / d.fb() * 0.1).abs() < 1e-12);

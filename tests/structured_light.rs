@@ -181,7 +181,7 @@ fn paths_agree_on_a_box_and_wall() {
 /// the best, the runner-up at least 2 px away, the thresholds and the parabolic sub-pixel fit
 /// on the 1/8 px grid. Returns the disparity (NaN where unmatched) per pixel.
 fn direct_matching(cfg: &StructuredLightConfig, ir: &[f32], reference: &[f32]) -> Vec<f64> {
-    let (w, h, hw) = (cfg.width as i32, cfg.height as i32, (cfg.window / 2) as i32);
+    let (w, h, hw) = (cfg.intrinsics.width as i32, cfg.intrinsics.height as i32, (cfg.window / 2) as i32);
     let at = |img: &[f32], x: i32, y: i32| img[(y * w + x) as usize] as f64;
     let window = |img: &[f32], x: i32, y: i32| -> Vec<f64> {
         (-hw..=hw).flat_map(|dy| (-hw..=hw).map(move |dx| (dx, dy))).map(|(dx, dy)| at(img, x + dx, y + dy)).collect()

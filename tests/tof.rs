@@ -20,8 +20,8 @@ fn wall(x: f32) -> [[Vec3; 3]; 2] {
 /// pixel and no multipath: every pixel sees along its centre ray.
 fn narrow(cfg: TofConfig, width: u32, height: u32, hfov_deg: f64) -> TofConfig {
     let mut c = cfg.scaled(width, height);
-    c.fx = width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
-    c.fy = c.fx;
+    c.intrinsics.fx = width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
+    c.intrinsics.fy = c.intrinsics.fx;
     c.subpixel_samples = 1;
     c.multipath_rays = 0;
     c
@@ -29,8 +29,8 @@ fn narrow(cfg: TofConfig, width: u32, height: u32, hfov_deg: f64) -> TofConfig {
 
 /// Optical (x, y) of pixel `i`'s centre on the plane z = 1.
 fn optical(cfg: &TofConfig, i: usize) -> (f64, f64) {
-    let (x, y) = ((i as u32 % cfg.width) as f64 + 0.5, (i as u32 / cfg.width) as f64 + 0.5);
-    ((x - cfg.cx) / cfg.fx, (y - cfg.cy) / cfg.fy)
+    let (x, y) = ((i as u32 % cfg.intrinsics.width) as f64 + 0.5, (i as u32 / cfg.intrinsics.width) as f64 + 0.5);
+    ((x - cfg.intrinsics.cx) / cfg.intrinsics.fx, (y - cfg.intrinsics.cy) / cfg.intrinsics.fy)
 }
 
 /// |(ox, oy, 1)| of pixel `i`: its centre ray's distance to the plane z = 1.
@@ -165,7 +165,7 @@ fn flying_pixels_at_a_step_edge() {
     let mut cfg = TofConfig::generic().scaled(64, 48);
     cfg.multipath_rays = 0;
     assert_eq!(cfg.subpixel_samples, 2);
-    let edge_y = -(32.5 - cfg.cx) / cfg.fx;
+    let edge_y = -(32.5 - cfg.intrinsics.cx) / cfg.intrinsics.fx;
     let half = (3.0 - edge_y) / 2.0;
     let board =
         quad(Vec3::new(1.0, (edge_y + half) as f32, 0.0), Vec3::new(0.0, half as f32, 0.0), Vec3::new(0.0, 0.0, 3.0));
@@ -176,7 +176,7 @@ fn flying_pixels_at_a_step_edge() {
         let z = |i: usize| f.distance[i] as f64 / norm(&cfg, i);
         let mut edge = Vec::new();
         for i in 0..f.status.len() {
-            let column = i as u32 % cfg.width;
+            let column = i as u32 % cfg.intrinsics.width;
             if column == 32 {
                 edge.push(z(i));
                 assert!(z(i) > 1.1 && z(i) < 1.9, "{backend:?}: edge pixel {i} reads {} m", z(i));
@@ -212,8 +212,11 @@ fn corner_indirect(cfg: &TofConfig, p: [f64; 3], d: f64, half: f64, height: f64,
         for b in 0..nz {
             let q = [d - s, s, -height / 2.0 + (b as f64 + 0.5) * dz];
             // The optical frame is (−y, −z, x) of the body's.
-            let (u, v) = (cfg.fx * -q[1] / q[0] + cfg.cx, cfg.fy * -q[2] / q[0] + cfg.cy);
-            if !(0.0..=cfg.width as f64).contains(&u) || !(0.0..=cfg.height as f64).contains(&v) {
+            let (u, v) = (
+                cfg.intrinsics.fx * -q[1] / q[0] + cfg.intrinsics.cx,
+                cfg.intrinsics.fy * -q[2] / q[0] + cfg.intrinsics.cy,
+            );
+            if !(0.0..=cfg.intrinsics.width as f64).contains(&u) || !(0.0..=cfg.intrinsics.height as f64).contains(&v) {
                 continue;
             }
             let rq = dot(q, q).sqrt();
@@ -278,7 +281,7 @@ fn concave_corner_reads_too_far_with_multipath() {
             for column in [36u32, 44, 52] {
                 let (mut got, mut want, mut direct) = (Vec::new(), Vec::new(), Vec::new());
                 for row in 0..48u32 {
-                    let i = (row * cfg.width + column) as usize;
+                    let i = (row * cfg.intrinsics.width + column) as usize;
                     let (ox, oy) = optical(&cfg, i);
                     let t = truth(&cfg, i);
                     let u = [1.0 / norm(&cfg, i), -ox / norm(&cfg, i), -oy / norm(&cfg, i)];

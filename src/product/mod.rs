@@ -4,6 +4,7 @@
 //! hands them over as numpy arrays without decoding anything. This module holds types only.
 
 pub mod image;
+pub mod intrinsics;
 pub mod point;
 pub mod table;
 pub mod topic;
@@ -11,9 +12,10 @@ pub mod topic;
 use std::sync::Arc;
 
 pub use image::{ImageF32, ImageRgb8, ImageU16};
+pub use intrinsics::Intrinsics;
 pub use point::Point;
 pub use table::{Column, Table, Values};
-pub use topic::{Intrinsics, Topic};
+pub use topic::Topic;
 
 /// A point cloud's file format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

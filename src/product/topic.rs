@@ -10,33 +10,9 @@
 use std::sync::Arc;
 
 use super::image::{ImageF32, ImageU16};
+pub use super::intrinsics::{optical, Intrinsics};
 use super::point::Point;
 use crate::pose::Pose;
-
-/// Pinhole intrinsics in rangesim's convention (pixel centres at +0.5) and Brown–Conrady
-/// k1, k2, p1, p2.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Intrinsics {
-    /// Image width, px.
-    pub width: u32,
-    /// Image rows.
-    pub height: u32,
-    /// Horizontal focal length, px.
-    pub fx: f64,
-    /// Vertical focal length, px.
-    pub fy: f64,
-    /// Principal point, px, pixel centres at +0.5.
-    pub cx: f64,
-    /// Principal point row.
-    pub cy: f64,
-    /// k1, k2, p1, p2.
-    pub distortion: [f64; 4],
-}
-
-/// A camera's optical frame in its body frame (z forward, x right, y down; REP 103).
-pub fn optical() -> Pose {
-    Pose::from_rpy([0.0; 3], [-std::f64::consts::FRAC_PI_2, 0.0, -std::f64::consts::FRAC_PI_2])
-}
 
 /// The pixels of a published image.
 #[derive(Debug, Clone)]
@@ -210,18 +186,4 @@ pub fn depth_camera(depth_mm: &ImageU16, ir: ImageU16, depth: &ImageF32, intrins
         Topic::Image { topic: "ir/image_raw", frame: FRAME, pixels: Pixels::U16(ir, "mono16") },
         Topic::DepthCloud { topic: "points", frame: FRAME, depth: depth.clone(), intrinsics },
     ]
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn optical_frame_axes() {
-        let o = optical();
-        let close = |a: glam::DVec3, b: glam::DVec3| (a - b).length() < 1e-12;
-        assert!(close(o.rotation * glam::DVec3::Z, glam::DVec3::X), "optical z is forward");
-        assert!(close(o.rotation * glam::DVec3::X, -glam::DVec3::Y), "optical x is right");
-        assert!(close(o.rotation * glam::DVec3::Y, -glam::DVec3::Z), "optical y is down");
-    }
 }

@@ -44,7 +44,8 @@ use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};
 use crate::output::png;
 use crate::pose::Pose;
-use crate::product::topic::{optical, Intrinsics, Pixels};
+use crate::product::topic::{optical, Pixels};
+use crate::product::Intrinsics;
 use crate::product::{ImageF32, ImageU16, Product, Topic};
 use crate::rays::{Layout, Query};
 use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel};
@@ -75,20 +76,8 @@ key_table! {
 /// Validated pinhole camera parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraConfig {
-    /// Image width, px.
-    pub width: u32,
-    /// Image height, px.
-    pub height: u32,
-    /// Focal lengths and principal point, px.
-    pub fx: f64,
-    /// Vertical focal length, px.
-    pub fy: f64,
-    /// Principal point x, px.
-    pub cx: f64,
-    /// Principal point y, px.
-    pub cy: f64,
-    /// Brown–Conrady k1, k2, p1, p2.
-    pub distortion: [f64; 4],
+    /// The pinhole model with its Brown–Conrady distortion.
+    pub intrinsics: Intrinsics,
     /// Minimum range, m.
     pub min_range_m: f64,
     /// Maximum range, m.
@@ -96,23 +85,10 @@ pub struct CameraConfig {
 }
 
 impl CameraConfig {
-    /// The pinhole model, for camera info.
-    pub fn intrinsics(&self) -> Intrinsics {
-        let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
-        Intrinsics { width, height, fx, fy, cx, cy, distortion: self.distortion }
-    }
-
     /// A distortion-free camera of `width` × `height` with horizontal field of view `hfov_deg`.
     pub fn from_hfov(width: u32, height: u32, hfov_deg: f64) -> CameraConfig {
-        let fx = width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
         CameraConfig {
-            width,
-            height,
-            fx,
-            fy: fx,
-            cx: width as f64 / 2.0,
-            cy: height as f64 / 2.0,
-            distortion: [0.0; 4],
+            intrinsics: Intrinsics::from_hfov(width, height, hfov_deg),
             min_range_m: 0.0,
             max_range_m: 100.0,
         }
@@ -130,17 +106,17 @@ impl CameraConfig {
             (Some(_), Some(_)) => return Err(ctx.err("fx", "give `hfov_deg` or `fx`, not both")),
             (None, Some(fx)) => {
                 let mut c = CameraConfig::from_hfov(width, height, 90.0);
-                c.fx = fx;
-                c.fy = fx;
+                (c.intrinsics.fx, c.intrinsics.fy) = (fx, fx);
                 c
             }
             (h, None) => CameraConfig::from_hfov(width, height, h.unwrap_or(90.0)),
         };
-        c.fy = k.fy.unwrap_or(c.fy);
-        c.cx = k.cx.unwrap_or(c.cx);
-        c.cy = k.cy.unwrap_or(c.cy);
-        for (i, v) in [k.k1, k.k2, k.p1, k.p2].into_iter().enumerate() {
-            c.distortion[i] = v.unwrap_or(c.distortion[i]);
+        let p = &mut c.intrinsics;
+        p.fy = k.fy.unwrap_or(p.fy);
+        p.cx = k.cx.unwrap_or(p.cx);
+        p.cy = k.cy.unwrap_or(p.cy);
+        for (d, v) in p.distortion.iter_mut().zip([k.k1, k.k2, k.p1, k.p2]) {
+            *d = v.unwrap_or(*d);
         }
         c.min_range_m = k.min_range_m.unwrap_or(0.0);
         c.max_range_m = k.max_range_m.unwrap_or(100.0);
@@ -156,16 +132,16 @@ impl CameraConfig {
     fn params(&self, pose: &Pose, first_row: u32, rows: u32) -> GpuCameraParams {
         let [axis_x, axis_y, axis_z] = pose.optical_axes();
         let o = pose.translation;
-        let d = self.distortion;
+        let d = self.intrinsics.distortion;
         GpuCameraParams {
             axis_x,
             axis_y,
             axis_z,
             origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
-            intrinsics: [self.fx as f32, self.fy as f32, self.cx as f32, self.cy as f32],
+            intrinsics: self.intrinsics.gpu(),
             distortion: [d[0] as f32, d[1] as f32, d[2] as f32, d[3] as f32],
-            width: self.width,
-            height: self.height,
+            width: self.intrinsics.width,
+            height: self.intrinsics.height,
             min_range: self.min_range_m as f32,
             max_range: self.max_range_m as f32,
             band: [first_row, rows, 0, 0],
@@ -191,14 +167,12 @@ impl SensorConfig for CameraConfig {
     }
 
     fn describe(&self) -> serde_json::Value {
-        serde_json::json!({
-            "width": self.width, "height": self.height,
-            "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
-            "distortion_model": "brown_conrady", "k1": self.distortion[0], "k2": self.distortion[1],
-            "p1": self.distortion[2], "p2": self.distortion[3],
+        let [k1, k2, p1, p2] = self.intrinsics.distortion;
+        self.intrinsics.describe_into(serde_json::json!({
+            "distortion_model": "brown_conrady", "k1": k1, "k2": k2, "p1": p1, "p2": p2,
             "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
             "frame": "optical (z forward, x right, y down)",
-        })
+        }))
     }
 
     fn outputs(&self) -> Vec<String> {
@@ -249,8 +223,8 @@ impl Camera {
     pub fn new(engine: Engine, cfg: CameraConfig) -> Camera {
         let stride = std::mem::size_of::<GpuRay>().max(std::mem::size_of::<GpuCameraPixel>()) as u64;
         let max_rays = (engine.max_binding_bytes() / stride).min(1 << 22);
-        let band_rows = ((max_rays / cfg.width as u64).max(1) as u32).min(cfg.height);
-        let n = band_rows as u64 * cfg.width as u64;
+        let band_rows = ((max_rays / cfg.intrinsics.width as u64).max(1) as u32).min(cfg.intrinsics.height);
+        let n = band_rows as u64 * cfg.intrinsics.width as u64;
         let layout = engine.layout(
             "rangesim.camera",
             &[
@@ -293,7 +267,7 @@ impl Camera {
     /// Renders one frame from world pose `pose` into full-resolution planes.
     pub fn render(&self, ctx: &FrameCtx) -> Result<CameraFrame> {
         let engine = ctx.engine;
-        let (w, h) = (self.cfg.width, self.cfg.height);
+        let (w, h) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
         let mut out = CameraFrame::default();
         let bind = engine.bind(
             "rangesim.camera",
@@ -338,7 +312,7 @@ impl Camera {
 impl Sensor for Camera {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
-        let (width, height) = (self.cfg.width, self.cfg.height);
+        let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
         let plane = |data: Vec<f32>, channels| ImageF32 { width, height, channels, data };
         let labels = |data: Vec<u16>| ImageU16 { width, height, data };
         let depth = plane(f.depth, 1);
@@ -356,7 +330,7 @@ impl Sensor for Camera {
                 Topic::CameraInfo {
                     topic: "depth/camera_info",
                     frame: "_optical",
-                    intrinsics: self.cfg.intrinsics(),
+                    intrinsics: self.cfg.intrinsics,
                     tx_px_m: 0.0,
                 },
                 Topic::Image { topic: "intensity/image", frame: "_optical", pixels: Pixels::F32(intensity.clone()) },

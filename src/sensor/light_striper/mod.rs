@@ -40,7 +40,7 @@ use crate::output::plot::{self, Canvas};
 use crate::output::png;
 use crate::pose::Pose;
 use crate::product::table::{Column, Table};
-use crate::product::{ImageF32, Product, Topic};
+use crate::product::{ImageF32, Intrinsics, Product, Topic};
 use crate::sensor::light_striper::layout::{GpuStripePoint, GpuStriperParams};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 use crate::sensor::shared::projector::{ProjectorCasts, MAX_LAYERS};
@@ -68,9 +68,8 @@ key_table! {
 #[derive(Debug, Clone, PartialEq)]
 #[allow(missing_docs)]
 pub struct LightStriperConfig {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
+    /// The camera's pinhole model: square pixels, the principal point at the image centre.
+    pub intrinsics: Intrinsics,
     pub baseline_m: f64,
     pub stripe_pitch_deg: f64,
     pub sheet_mrad: f64,
@@ -84,9 +83,7 @@ pub struct LightStriperConfig {
 impl Default for LightStriperConfig {
     fn default() -> Self {
         LightStriperConfig {
-            width: 320,
-            height: 240,
-            fx: 160.0 / (30f64.to_radians()).tan(),
+            intrinsics: Intrinsics::from_hfov(320, 240, 60.0),
             baseline_m: 0.1,
             stripe_pitch_deg: 30.0,
             sheet_mrad: 1.0,
@@ -104,12 +101,11 @@ impl LightStriperConfig {
     pub fn parse(table: toml::Table, ctx: &Ctx) -> Result<LightStriperConfig> {
         let k = LightStriperKeys::read(table, ctx)?;
         let mut c = LightStriperConfig::default();
-        c.width = k.width.unwrap_or(c.width);
-        c.height = k.height.unwrap_or(c.height);
-        c.fx = match (k.fx, k.hfov_deg) {
+        let (width, height) = (k.width.unwrap_or(320), k.height.unwrap_or(240));
+        c.intrinsics = match (k.fx, k.hfov_deg) {
             (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
-            (Some(fx), None) => fx,
-            (None, h) => c.width as f64 / 2.0 / (h.unwrap_or(60.0).to_radians() / 2.0).tan(),
+            (Some(fx), None) => Intrinsics::centred(width, height, fx),
+            (None, h) => Intrinsics::from_hfov(width, height, h.unwrap_or(60.0)),
         };
         c.baseline_m = k.baseline_m.unwrap_or(c.baseline_m);
         c.stripe_pitch_deg = k.stripe_pitch_deg.unwrap_or(c.stripe_pitch_deg);
@@ -136,14 +132,12 @@ impl SensorConfig for LightStriperConfig {
     }
 
     fn describe(&self) -> serde_json::Value {
-        serde_json::json!({
-            "width": self.width, "height": self.height, "fx": self.fx, "fy": self.fx,
-            "cx": self.width as f64 / 2.0, "cy": self.height as f64 / 2.0,
+        self.intrinsics.describe_into(serde_json::json!({
             "baseline_m": self.baseline_m, "projector": "above the camera (body +z)",
             "stripe_pitch_deg": self.stripe_pitch_deg, "sheet_mrad": self.sheet_mrad, "gain": self.gain,
             "ambient": self.ambient, "read_noise": self.read_noise, "threshold": self.threshold,
             "layers": self.layers,
-        })
+        }))
     }
 
     fn outputs(&self) -> Vec<String> {
@@ -178,7 +172,7 @@ pub struct StripeFrame {
 impl LightStriper {
     /// Builds the passes and buffers.
     pub fn new(engine: Engine, cfg: LightStriperConfig) -> Result<LightStriper> {
-        let n = cfg.width as u64 * cfg.height as u64;
+        let n = cfg.intrinsics.width as u64 * cfg.intrinsics.height as u64;
         use Binding::*;
         let layout =
             engine.layout("rangesim.light_striper", &[Uniform, ReadWrite, Read, Read, Read, ReadWrite, ReadWrite]);
@@ -192,9 +186,15 @@ impl LightStriper {
             ],
             layout,
             params: engine.uniform("rangesim.light_striper.params", std::mem::size_of::<GpuStriperParams>() as u64),
-            casts: ProjectorCasts::new(engine, "rangesim.light_striper", cfg.width, cfg.height, cfg.layers)?,
+            casts: ProjectorCasts::new(
+                engine,
+                "rangesim.light_striper",
+                cfg.intrinsics.width,
+                cfg.intrinsics.height,
+                cfg.layers,
+            )?,
             image: engine.storage("rangesim.light_striper.image", n * 4),
-            profile: engine.storage("rangesim.light_striper.profile", cfg.width as u64 * 32),
+            profile: engine.storage("rangesim.light_striper.profile", cfg.intrinsics.width as u64 * 32),
             cfg,
         })
     }
@@ -218,9 +218,9 @@ impl LightStriper {
             body_x: v(DVec3::X),
             body_y: v(DVec3::Y),
             body_z: v(DVec3::Z),
-            intrinsics: [c.fx as f32, c.fx as f32, c.width as f32 / 2.0, c.height as f32 / 2.0],
-            width: c.width,
-            height: c.height,
+            intrinsics: c.intrinsics.gpu(),
+            width: c.intrinsics.width,
+            height: c.intrinsics.height,
             seed: (ctx.seed ^ (ctx.seed >> 32)) as u32,
             frame: ctx.frame,
             sheet_sigma: (c.sheet_mrad * 1e-3) as f32,
@@ -236,7 +236,7 @@ impl LightStriper {
     /// Renders the camera image and extracts the stripe.
     pub fn render(&self, ctx: &FrameCtx) -> Result<StripeFrame> {
         let engine = ctx.engine;
-        let n = self.cfg.width * self.cfg.height;
+        let n = self.cfg.intrinsics.width * self.cfg.intrinsics.height;
         let params = self.params(ctx);
         engine.write(&self.params, 0, bytemuck::bytes_of(&params));
         let bind =
@@ -244,9 +244,10 @@ impl LightStriper {
         let [rays, shade, extract] = &self.passes;
         self.casts.run(ctx, &bind, rays, Some(glam::Vec3::from_slice(&params.projector[..3])))?;
         engine.dispatch(shade, &bind, n)?;
-        engine.dispatch(extract, &bind, self.cfg.width)?;
+        engine.dispatch(extract, &bind, self.cfg.intrinsics.width)?;
         let image = bytemuck::pod_collect_to_vec(&engine.read_back(&self.image, 0, n as u64 * 4)?);
-        let profile = bytemuck::pod_collect_to_vec(&engine.read_back(&self.profile, 0, self.cfg.width as u64 * 32)?);
+        let profile =
+            bytemuck::pod_collect_to_vec(&engine.read_back(&self.profile, 0, self.cfg.intrinsics.width as u64 * 32)?);
         Ok(StripeFrame { image, profile })
     }
 }
@@ -361,7 +362,12 @@ fn profile_plot(profile: &[GpuStripePoint], pose: &Pose, floor_z: f64) -> crate:
 impl Sensor for LightStriper {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
-        let img = ImageF32 { width: self.cfg.width, height: self.cfg.height, channels: 1, data: f.image };
+        let img = ImageF32 {
+            width: self.cfg.intrinsics.width,
+            height: self.cfg.intrinsics.height,
+            channels: 1,
+            data: f.image,
+        };
         let mut topics = Vec::new();
         if ctx.bag {
             let points = f.profile.iter().map(|p| [p.point[0], p.point[1], p.point[2]]).collect();

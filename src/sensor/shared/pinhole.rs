@@ -5,11 +5,8 @@
 use crate::error::Result;
 use crate::keys::table::{between, key_table, num};
 use crate::keys::Ctx;
-
-/// Focal length (px) of a `width`-px image with horizontal field of view `hfov_deg`.
-pub fn focal(width: u32, hfov_deg: f64) -> f64 {
-    width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan()
-}
+pub use crate::product::intrinsics::focal;
+use crate::product::Intrinsics;
 
 key_table! {
     /// The optional pinhole keys of a `[[sensor]]` table (embedded by the depth cameras).
@@ -25,23 +22,22 @@ key_table! {
 }
 
 impl PinholeKeys {
-    /// Applies the keys given to `[fx, fy, cx, cy]` of a `width`-px image: `fx` or `hfov_deg`
-    /// sets both focal lengths, then `fy`, `cx`, `cy` override theirs. Fails when both `fx`
-    /// and `hfov_deg` are given (the ranges were checked when the keys were read).
-    pub fn apply(&self, ctx: &Ctx, width: u32, k: [&mut f64; 4]) -> Result<()> {
-        let [fx, fy, cx, cy] = k;
+    /// Applies the keys given to `k`: `fx` or `hfov_deg` sets both focal lengths, then `fy`,
+    /// `cx`, `cy` override theirs. Fails when both `fx` and `hfov_deg` are given (the ranges
+    /// were checked when the keys were read).
+    pub fn apply(&self, ctx: &Ctx, k: &mut Intrinsics) -> Result<()> {
         match (self.fx, self.hfov_deg) {
             (Some(_), Some(_)) => return Err(ctx.err("fx", "give `fx` or `hfov_deg`, not both")),
-            (Some(f), None) => (*fx, *fy) = (f, f),
+            (Some(f), None) => (k.fx, k.fy) = (f, f),
             (None, Some(h)) => {
-                *fx = focal(width, h);
-                *fy = *fx;
+                k.fx = focal(k.width, h);
+                k.fy = k.fx;
             }
             (None, None) => {}
         }
-        *fy = self.fy.unwrap_or(*fy);
-        *cx = self.cx.unwrap_or(*cx);
-        *cy = self.cy.unwrap_or(*cy);
+        k.fy = self.fy.unwrap_or(k.fy);
+        k.cx = self.cx.unwrap_or(k.cx);
+        k.cy = self.cy.unwrap_or(k.cy);
         Ok(())
     }
 }

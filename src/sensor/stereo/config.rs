@@ -4,9 +4,9 @@
 use crate::error::Result;
 use crate::keys::table::{above, int, key_table, num, Allowed};
 use crate::keys::Ctx;
-use crate::product::topic::Intrinsics;
+use crate::product::Intrinsics;
 use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatchKeys};
-use crate::sensor::shared::pinhole::{focal, PinholeKeys};
+use crate::sensor::shared::pinhole::PinholeKeys;
 
 key_table! {
     /// The stereo pair's keys (`kind = "stereo"`).
@@ -51,17 +51,7 @@ pub struct StereoConfig {
     /// The preset the values started from.
     pub preset: String,
     /// Both cameras' pinhole model (rectified: the same intrinsics, no distortion).
-    pub width: u32,
-    /// Image rows.
-    pub height: u32,
-    /// Focal length, px.
-    pub fx: f64,
-    /// Vertical focal length, px.
-    pub fy: f64,
-    /// Principal point, px (pixel centres at +0.5).
-    pub cx: f64,
-    /// Principal point row, px.
-    pub cy: f64,
+    pub intrinsics: Intrinsics,
     /// Distance from the left camera to the right one along image right (optical +x), m.
     pub baseline_m: f64,
     /// Reported depth range, m.
@@ -110,12 +100,7 @@ impl StereoConfig {
     pub fn generic() -> StereoConfig {
         let mut c = StereoConfig {
             preset: "generic".into(),
-            width: 1280,
-            height: 720,
-            fx: 0.0,
-            fy: 0.0,
-            cx: 640.0,
-            cy: 360.0,
+            intrinsics: Intrinsics::from_hfov(1280, 720, 70.0),
             baseline_m: 0.12,
             min_depth_m: 0.5,
             max_depth_m: 20.0,
@@ -137,7 +122,6 @@ impl StereoConfig {
             gain: 1.0,
             layers: 3,
         };
-        c.set_hfov(70.0);
         c.set_disparity_range();
         c
     }
@@ -147,10 +131,7 @@ impl StereoConfig {
     pub fn realsense_d435() -> StereoConfig {
         let mut c = StereoConfig {
             preset: "realsense_d435".into(),
-            width: 848,
-            height: 480,
-            cx: 424.0,
-            cy: 240.0,
+            intrinsics: Intrinsics::from_hfov(848, 480, 87.0),
             baseline_m: 0.05,
             min_depth_m: 0.2,
             max_depth_m: 10.0,
@@ -163,7 +144,6 @@ impl StereoConfig {
             gain: 2.0,
             ..Self::generic()
         };
-        c.set_hfov(87.0);
         c.set_disparity_range();
         c
     }
@@ -179,34 +159,14 @@ impl StereoConfig {
 
     /// The same pair at a reduced resolution (intrinsics scaled), e.g. for tests.
     pub fn scaled(&self, width: u32, height: u32) -> StereoConfig {
-        let (sx, sy) = (width as f64 / self.width as f64, height as f64 / self.height as f64);
-        let mut c = StereoConfig {
-            width,
-            height,
-            fx: self.fx * sx,
-            fy: self.fy * sx,
-            cx: self.cx * sx,
-            cy: self.cy * sy,
-            ..self.clone()
-        };
+        let mut c = StereoConfig { intrinsics: self.intrinsics.scaled(width, height), ..self.clone() };
         c.set_disparity_range();
         c
     }
 
-    fn set_hfov(&mut self, hfov_deg: f64) {
-        self.fx = focal(self.width, hfov_deg);
-        self.fy = self.fx;
-    }
-
-    /// The pinhole model of either camera.
-    pub fn intrinsics(&self) -> Intrinsics {
-        let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
-        Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
-    }
-
     /// f·b, px·m.
     pub fn fb(&self) -> f64 {
-        self.fx * self.baseline_m
+        self.intrinsics.fx * self.baseline_m
     }
 
     /// Disparity (px) of a surface at depth z: f·b / z.
@@ -236,8 +196,8 @@ impl StereoConfig {
         let (lo, hi) = (self.disparity_min_px, self.disparity_max_px);
         let (disp_min, disp_max) = if right_to_left { (-hi, -lo) } else { (lo, hi) };
         BlockMatchConfig {
-            width: self.width,
-            height: self.height,
+            width: self.intrinsics.width,
+            height: self.intrinsics.height,
             window: self.window,
             subpixel: self.subpixel,
             disp_min,
@@ -259,12 +219,12 @@ impl StereoConfig {
             None => Self::generic(),
             Some(p) => Self::preset(p).ok_or_else(|| ctx.err("preset", format!("unknown preset {p:?}")))?,
         };
-        let (w, h) = (k.width.unwrap_or(c.width), k.height.unwrap_or(c.height));
-        if (w, h) != (c.width, c.height) {
+        let (w, h) = (k.width.unwrap_or(c.intrinsics.width), k.height.unwrap_or(c.intrinsics.height));
+        if (w, h) != (c.intrinsics.width, c.intrinsics.height) {
             let base = Self::preset(&c.preset).expect("a known preset");
             c = base.scaled(w, h);
         }
-        k.pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
+        k.pinhole.apply(ctx, &mut c.intrinsics)?;
         c.baseline_m = k.baseline_m.unwrap_or(c.baseline_m);
         c.min_depth_m = k.min_depth_m.unwrap_or(c.min_depth_m);
         c.max_depth_m = k.max_depth_m.unwrap_or(c.max_depth_m);
@@ -297,10 +257,13 @@ impl StereoConfig {
             ));
         }
         check_search(ctx, c.disparity_min_px, c.disparity_max_px, ": raise min_depth_m or disparity_min_px")?;
-        if c.disparity_max_px as i64 + c.window as i64 >= c.width as i64 {
+        if c.disparity_max_px as i64 + c.window as i64 >= c.intrinsics.width as i64 {
             return Err(ctx.err(
                 "disparity_max_px",
-                format!("{} px plus the window is not narrower than the image ({} px)", c.disparity_max_px, c.width),
+                format!(
+                    "{} px plus the window is not narrower than the image ({} px)",
+                    c.disparity_max_px, c.intrinsics.width
+                ),
             ));
         }
         Ok(c)

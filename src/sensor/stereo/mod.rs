@@ -100,9 +100,8 @@ impl SensorConfig for StereoConfig {
     }
 
     fn describe(&self) -> serde_json::Value {
-        serde_json::json!({
+        self.intrinsics.describe_into(serde_json::json!({
             "preset": self.preset,
-            "width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
             "baseline_m": self.baseline_m, "right_camera": "along optical +x (image right)",
             "min_depth_m": self.min_depth_m, "max_depth_m": self.max_depth_m,
             "window": self.window, "subpixel": self.subpixel,
@@ -114,7 +113,7 @@ impl SensorConfig for StereoConfig {
             "dot_density": self.dot_density, "dot_size_px": self.dot_size_px, "gain": self.gain,
             "layers": self.layers,
             "frame": "left camera, optical (z forward, x right, y down)",
-        })
+        }))
     }
 
     fn outputs(&self) -> Vec<String> {
@@ -167,7 +166,7 @@ pub struct StereoFrame {
 impl Stereo {
     /// Builds the passes and buffers.
     pub fn new(engine: Engine, cfg: StereoConfig) -> Result<Stereo> {
-        let n = cfg.width as u64 * cfg.height as u64;
+        let n = cfg.intrinsics.width as u64 * cfg.intrinsics.height as u64;
         use Binding::*;
         let layout = engine.layout(
             "rangesim.stereo",
@@ -176,7 +175,13 @@ impl Stereo {
         let module = engine.shader(&layout::SHADER);
         let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         let casts = |side: &str| {
-            ProjectorCasts::new(engine, &format!("rangesim.stereo.{side}"), cfg.width, cfg.height, cfg.layers)
+            ProjectorCasts::new(
+                engine,
+                &format!("rangesim.stereo.{side}"),
+                cfg.intrinsics.width,
+                cfg.intrinsics.height,
+                cfg.layers,
+            )
         };
         Ok(Stereo {
             passes: [
@@ -217,9 +222,9 @@ impl Stereo {
             axis_z,
             origin: along(camera as f64 * c.baseline_m),
             projector: along(c.projector_offset_m),
-            intrinsics: [c.fx as f32, c.fy as f32, c.cx as f32, c.cy as f32],
-            width: c.width,
-            height: c.height,
+            intrinsics: c.intrinsics.gpu(),
+            width: c.intrinsics.width,
+            height: c.intrinsics.height,
             camera,
             projector_on: c.projector as u32,
             seed: (ctx.seed ^ (ctx.seed >> 32)) as u32,
@@ -244,10 +249,17 @@ impl Stereo {
     pub fn render(&mut self, ctx: &FrameCtx) -> Result<StereoFrame> {
         let engine = ctx.engine;
         let c = &self.cfg;
-        let n = c.width * c.height;
+        let n = c.intrinsics.width * c.intrinsics.height;
         if c.projector && self.pattern_seed != Some(ctx.seed) {
             let seed = (ctx.seed ^ (ctx.seed >> 32)) as u32;
-            let pattern = dot_pattern(c.width, c.height, c.dot_density, c.dot_size_px, seed, ctx.sensor_index);
+            let pattern = dot_pattern(
+                c.intrinsics.width,
+                c.intrinsics.height,
+                c.dot_density,
+                c.dot_size_px,
+                seed,
+                ctx.sensor_index,
+            );
             engine.write(&self.pattern, 0, bytemuck::cast_slice(&pattern));
             self.pattern_seed = Some(ctx.seed);
         }
@@ -299,7 +311,7 @@ impl Stereo {
 impl Sensor for Stereo {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
-        let (width, height) = (self.cfg.width, self.cfg.height);
+        let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
         let img = |data| ImageF32 { width, height, channels: 1, data };
         let depth = img(f.depth);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
@@ -312,7 +324,7 @@ impl Sensor for Stereo {
         let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };
         let mut topics = Vec::new();
         if ctx.bag {
-            let (k, l, r) = (self.cfg.intrinsics(), "_left_optical", "_right_optical");
+            let (k, l, r) = (self.cfg.intrinsics, "_left_optical", "_right_optical");
             let image = |topic, frame, image: &ImageU16, encoding| Topic::Image {
                 topic,
                 frame,
@@ -323,7 +335,7 @@ impl Sensor for Stereo {
                 image("left/image_raw", l, &left, "mono16"),
                 info("left/camera_info", l, 0.0),
                 image("right/image_raw", r, &right, "mono16"),
-                info("right/camera_info", r, -self.cfg.fx * self.cfg.baseline_m),
+                info("right/camera_info", r, -self.cfg.intrinsics.fx * self.cfg.baseline_m),
                 image("depth/image_raw", l, &depth_mm, "16UC1"),
                 info("depth/camera_info", l, 0.0),
                 Topic::DepthCloud { topic: "points", frame: l, depth: depth.clone(), intrinsics: k },

@@ -57,7 +57,8 @@ use crate::error::Result;
 use crate::keys::table::{above, int, key_table, num, Allowed};
 use crate::keys::Ctx;
 use crate::output::png;
-use crate::product::topic::{depth_camera, optical, Intrinsics};
+use crate::product::topic::{depth_camera, optical};
+use crate::product::Intrinsics;
 use crate::product::{ImageF32, ImageU16, Product};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatchKeys, BlockMatcher};
@@ -96,12 +97,8 @@ key_table! {
 #[derive(Debug, Clone, PartialEq)]
 #[allow(missing_docs)]
 pub struct StructuredLightConfig {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
+    /// The IR camera's pinhole model (no distortion).
+    pub intrinsics: Intrinsics,
     pub baseline_m: f64,
     pub reference_distance_m: f64,
     pub min_depth_m: f64,
@@ -122,21 +119,10 @@ pub struct StructuredLightConfig {
 }
 
 impl StructuredLightConfig {
-    /// The IR camera's pinhole model (no distortion), for camera info.
-    pub fn intrinsics(&self) -> Intrinsics {
-        let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
-        Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
-    }
-
     /// Kinect v1: 640 × 480, f ≈ 580 px (57° × 43°), 7.5 cm baseline, 0.7–6 m reported.
     pub fn kinect_v1() -> StructuredLightConfig {
         let mut c = StructuredLightConfig {
-            width: 640,
-            height: 480,
-            fx: 580.0,
-            fy: 580.0,
-            cx: 320.0,
-            cy: 240.0,
+            intrinsics: Intrinsics::centred(640, 480, 580.0),
             baseline_m: 0.075,
             reference_distance_m: 2.0,
             min_depth_m: 0.7,
@@ -161,23 +147,14 @@ impl StructuredLightConfig {
 
     /// The same device at a reduced resolution (intrinsics scaled), e.g. for tests.
     pub fn scaled(&self, width: u32, height: u32) -> StructuredLightConfig {
-        let s = width as f64 / self.width as f64;
-        let mut c = StructuredLightConfig {
-            width,
-            height,
-            fx: self.fx * s,
-            fy: self.fy * s,
-            cx: self.cx * s,
-            cy: self.cy * height as f64 / self.height as f64,
-            ..self.clone()
-        };
+        let mut c = StructuredLightConfig { intrinsics: self.intrinsics.scaled(width, height), ..self.clone() };
         c.set_disparity_range();
         c
     }
 
     /// f·b, px·m.
     pub fn fb(&self) -> f64 {
-        self.fx * self.baseline_m
+        self.intrinsics.fx * self.baseline_m
     }
 
     /// Disparity (px) of a surface at depth z relative to the reference plane.
@@ -194,8 +171,8 @@ impl StructuredLightConfig {
     /// threshold (the dots are the texture).
     pub fn block_match(&self) -> BlockMatchConfig {
         BlockMatchConfig {
-            width: self.width,
-            height: self.height,
+            width: self.intrinsics.width,
+            height: self.intrinsics.height,
             window: self.window,
             subpixel: self.subpixel,
             disp_min: self.disparity_min_px,
@@ -228,11 +205,11 @@ impl StructuredLightConfig {
             None | Some("kinect_v1") => Self::kinect_v1(),
             Some(p) => return Err(ctx.err("preset", format!("unknown preset {p:?}"))),
         };
-        let (w, h) = (k.width.unwrap_or(c.width), k.height.unwrap_or(c.height));
-        if (w, h) != (c.width, c.height) {
+        let (w, h) = (k.width.unwrap_or(c.intrinsics.width), k.height.unwrap_or(c.intrinsics.height));
+        if (w, h) != (c.intrinsics.width, c.intrinsics.height) {
             c = Self::kinect_v1().scaled(w, h);
         }
-        k.pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
+        k.pinhole.apply(ctx, &mut c.intrinsics)?;
         c.baseline_m = k.baseline_m.unwrap_or(c.baseline_m);
         c.reference_distance_m = k.reference_distance_m.unwrap_or(c.reference_distance_m);
         c.min_depth_m = k.min_depth_m.unwrap_or(c.min_depth_m);
@@ -258,7 +235,7 @@ impl StructuredLightConfig {
 
     /// The projected dot pattern: [`dot_pattern`] at the camera's size.
     pub fn pattern(&self, seed: u32, sensor: u32) -> Vec<f32> {
-        dot_pattern(self.width, self.height, self.dot_density, self.dot_size_px, seed, sensor)
+        dot_pattern(self.intrinsics.width, self.intrinsics.height, self.dot_density, self.dot_size_px, seed, sensor)
     }
 }
 
@@ -268,8 +245,7 @@ impl SensorConfig for StructuredLightConfig {
     }
 
     fn describe(&self) -> serde_json::Value {
-        serde_json::json!({
-            "width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
+        self.intrinsics.describe_into(serde_json::json!({
             "baseline_m": self.baseline_m, "projector": "along optical +x (image right)",
             "reference_distance_m": self.reference_distance_m, "min_depth_m": self.min_depth_m,
             "max_depth_m": self.max_depth_m, "window": self.window, "subpixel": self.subpixel,
@@ -279,7 +255,7 @@ impl SensorConfig for StructuredLightConfig {
             "ambient": self.ambient, "read_noise": self.read_noise, "shot_k": self.shot_k,
             "ncc_min": self.ncc_min, "ncc_margin": self.ncc_margin, "layers": self.layers,
             "frame": "optical (z forward, x right, y down)",
-        })
+        }))
     }
 
     fn outputs(&self) -> Vec<String> {
@@ -325,7 +301,7 @@ pub struct SlFrame {
 impl StructuredLight {
     /// Builds the passes and buffers.
     pub fn new(engine: Engine, cfg: StructuredLightConfig) -> Result<StructuredLight> {
-        let n = cfg.width as u64 * cfg.height as u64;
+        let n = cfg.intrinsics.width as u64 * cfg.intrinsics.height as u64;
         use Binding::*;
         let layout = engine.layout(
             "rangesim.structured_light",
@@ -341,7 +317,13 @@ impl StructuredLight {
             ],
             layout,
             params: engine.uniform("rangesim.structured_light.params", std::mem::size_of::<GpuSlParams>() as u64),
-            casts: ProjectorCasts::new(engine, "rangesim.structured_light", cfg.width, cfg.height, cfg.layers)?,
+            casts: ProjectorCasts::new(
+                engine,
+                "rangesim.structured_light",
+                cfg.intrinsics.width,
+                cfg.intrinsics.height,
+                cfg.layers,
+            )?,
             pattern: engine.storage("rangesim.structured_light.pattern", n * 4),
             ir: engine.storage("rangesim.structured_light.ir", n * 4),
             reference: engine.storage("rangesim.structured_light.reference", n * 4),
@@ -362,9 +344,9 @@ impl StructuredLight {
             axis_z,
             origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
             projector: [p.x as f32, p.y as f32, p.z as f32, 0.0],
-            intrinsics: [c.fx as f32, c.fy as f32, c.cx as f32, c.cy as f32],
-            width: c.width,
-            height: c.height,
+            intrinsics: c.intrinsics.gpu(),
+            width: c.intrinsics.width,
+            height: c.intrinsics.height,
             seed: (ctx.seed ^ (ctx.seed >> 32)) as u32,
             frame: ctx.frame,
             sensor: ctx.sensor_index,
@@ -386,14 +368,14 @@ impl StructuredLight {
 
     /// The reference image the IR image is matched against (made with the last frame's seed).
     pub fn reference_image(&self, engine: Engine) -> Result<Vec<f32>> {
-        let n = self.cfg.width as u64 * self.cfg.height as u64;
+        let n = self.cfg.intrinsics.width as u64 * self.cfg.intrinsics.height as u64;
         engine.read_vec(&self.reference, n as usize)
     }
 
     /// Renders the IR image and matches it (the pattern and reference are made once per seed).
     pub fn render(&mut self, ctx: &FrameCtx) -> Result<SlFrame> {
         let engine = ctx.engine;
-        let n = self.cfg.width * self.cfg.height;
+        let n = self.cfg.intrinsics.width * self.cfg.intrinsics.height;
         let params = self.params(ctx);
         engine.write(&self.params, 0, bytemuck::bytes_of(&params));
         let bind = self.casts.bind(
@@ -425,14 +407,14 @@ impl StructuredLight {
 impl Sensor for StructuredLight {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
-        let (width, height) = (self.cfg.width, self.cfg.height);
+        let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
         let img = |data| ImageF32 { width, height, channels: 1, data };
         let depth = img(f.depth);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let ir = png::to_u16_scaled(&img(f.ir), 65535.0);
         let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };
         let topics = match ctx.bag {
-            true => depth_camera(&depth_mm, ir.clone(), &depth, self.cfg.intrinsics()),
+            true => depth_camera(&depth_mm, ir.clone(), &depth, self.cfg.intrinsics),
             false => Vec::new(),
         };
         let products = vec![

@@ -81,7 +81,8 @@ use crate::keys::table::{int, key_table, num, numbers, Allowed};
 use crate::keys::Ctx;
 use crate::layout::{GpuHit, GpuRay};
 use crate::output::png;
-use crate::product::topic::{depth_camera, optical, Intrinsics};
+use crate::product::topic::{depth_camera, optical};
+use crate::product::Intrinsics;
 use crate::product::{ImageF32, Product};
 use crate::rays::{Layout, Query};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
@@ -132,12 +133,8 @@ key_table! {
 #[allow(missing_docs)]
 pub struct TofConfig {
     pub preset: String,
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
+    /// The pinhole model (no distortion).
+    pub intrinsics: Intrinsics,
     /// Modulation frequencies, whole Hz.
     pub frequencies_hz: Vec<f64>,
     pub integration_ms: f64,
@@ -173,15 +170,9 @@ impl TofConfig {
     /// Kinect v2 (Kinect for Xbox One): 512 × 424, 70.6° × 60°, three frequencies (16, 80 and
     /// 120 MHz: ambiguity ranges 9.37, 1.87 and 1.25 m, together 18.7 m), 0.5–4.5 m.
     pub fn kinect_v2() -> TofConfig {
-        let fx = focal(512, 70.6);
         TofConfig {
             preset: "kinect_v2".into(),
-            width: 512,
-            height: 424,
-            fx,
-            fy: fx,
-            cx: 256.0,
-            cy: 212.0,
+            intrinsics: Intrinsics::centred(512, 424, focal(512, 70.6)),
             frequencies_hz: vec![16e6, 80e6, 120e6],
             integration_ms: 1.0,
             gain: 20_000.0,
@@ -201,15 +192,9 @@ impl TofConfig {
     /// A generic single-frequency camera: 320 × 240, 60° hfov, 20 MHz (ambiguity 7.49 m),
     /// 0.2–7 m.
     pub fn generic() -> TofConfig {
-        let fx = focal(320, 60.0);
         TofConfig {
             preset: "generic".into(),
-            width: 320,
-            height: 240,
-            fx,
-            fy: fx,
-            cx: 160.0,
-            cy: 120.0,
+            intrinsics: Intrinsics::from_hfov(320, 240, 60.0),
             frequencies_hz: vec![20e6],
             min_range_m: 0.2,
             max_range_m: 7.0,
@@ -219,22 +204,7 @@ impl TofConfig {
 
     /// The same camera at `width` × `height` (intrinsics scaled, the field of view kept).
     pub fn scaled(&self, width: u32, height: u32) -> TofConfig {
-        let (sx, sy) = (width as f64 / self.width as f64, height as f64 / self.height as f64);
-        TofConfig {
-            width,
-            height,
-            fx: self.fx * sx,
-            fy: self.fy * sx,
-            cx: self.cx * sx,
-            cy: self.cy * sy,
-            ..self.clone()
-        }
-    }
-
-    /// The pinhole model (no distortion), for camera info.
-    pub fn intrinsics(&self) -> Intrinsics {
-        let (width, height, fx, fy, cx, cy) = (self.width, self.height, self.fx, self.fy, self.cx, self.cy);
-        Intrinsics { width, height, fx, fy, cx, cy, distortion: [0.0; 4] }
+        TofConfig { intrinsics: self.intrinsics.scaled(width, height), ..self.clone() }
     }
 
     /// Ambiguity range c/(2f) of frequency `f_hz`, m.
@@ -285,11 +255,11 @@ impl TofConfig {
             Some(p) => return Err(ctx.err("preset", format!("unknown preset {p:?}"))),
         };
         let mut c = preset.clone();
-        let (w, h) = (k.width.unwrap_or(c.width), k.height.unwrap_or(c.height));
-        if (w, h) != (c.width, c.height) {
+        let (w, h) = (k.width.unwrap_or(c.intrinsics.width), k.height.unwrap_or(c.intrinsics.height));
+        if (w, h) != (c.intrinsics.width, c.intrinsics.height) {
             c = preset.scaled(w, h);
         }
-        k.pinhole.apply(ctx, c.width, [&mut c.fx, &mut c.fy, &mut c.cx, &mut c.cy])?;
+        k.pinhole.apply(ctx, &mut c.intrinsics)?;
         if let Some(fs) = k.frequencies_hz {
             c.frequencies_hz = fs.iter().map(|f| f.round()).collect();
             if c.candidates() > MAX_CANDIDATES as u64 {
@@ -338,10 +308,10 @@ impl TofConfig {
             axis_y,
             axis_z,
             origin: [o.x as f32, o.y as f32, o.z as f32, 0.0],
-            intrinsics: [self.fx as f32, self.fy as f32, self.cx as f32, self.cy as f32],
+            intrinsics: self.intrinsics.gpu(),
             frequencies,
-            width: self.width,
-            height: self.height,
+            width: self.intrinsics.width,
+            height: self.intrinsics.height,
             samples: self.subpixel_samples,
             freq_count: self.frequencies_hz.len() as u32,
             layer,
@@ -373,9 +343,8 @@ impl SensorConfig for TofConfig {
         let ambiguity: Vec<f64> = self.frequencies_hz.iter().map(|&f| Self::ambiguity_m(f)).collect();
         let f_max = self.frequencies_hz.iter().fold(0.0f64, |m, &f| m.max(f));
         let white_2m = self.amplitude_e(1.0, 1.0, 2.0);
-        serde_json::json!({
+        self.intrinsics.describe_into(serde_json::json!({
             "preset": self.preset,
-            "width": self.width, "height": self.height, "fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
             "frequencies_hz": self.frequencies_hz, "ambiguity_m": ambiguity,
             "unambiguous_range_m": self.unambiguous_range_m(),
             "integration_ms": self.integration_ms, "gain_e_per_ms": self.gain, "ambient_e_per_ms": self.ambient,
@@ -385,7 +354,7 @@ impl SensorConfig for TofConfig {
             "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
             "sigma_d_white_2m_highest_frequency_m": self.sigma_distance_m(f_max, white_2m),
             "frame": "optical (z forward, x right, y down)",
-        })
+        }))
     }
 
     fn outputs(&self) -> Vec<String> {
@@ -447,7 +416,7 @@ impl TofFrame {
 impl Tof {
     /// Builds the passes and buffers; fails when the sub-rays do not fit one binding.
     pub fn new(engine: Engine, cfg: TofConfig) -> Result<Tof> {
-        let pixels = cfg.width as u64 * cfg.height as u64;
+        let pixels = cfg.intrinsics.width as u64 * cfg.intrinsics.height as u64;
         let n = cfg.subpixel_samples as u64;
         let sub = pixels * n * n;
         let bounce = (pixels * cfg.multipath_rays as u64).max(1);
@@ -457,8 +426,8 @@ impl Tof {
         if biggest > engine.max_binding_bytes() {
             return Err(Error::Limit(format!(
                 "a {}×{} time-of-flight frame with {n}×{n} sub-rays needs {} MiB in one binding; {} allows {} MiB",
-                cfg.width,
-                cfg.height,
+                cfg.intrinsics.width,
+                cfg.intrinsics.height,
                 biggest >> 20,
                 engine.adapter(),
                 engine.max_binding_bytes() >> 20
@@ -509,7 +478,7 @@ impl Tof {
         let engine = ctx.engine;
         let c = &self.cfg;
         let n = c.subpixel_samples;
-        let pixels = c.width * c.height;
+        let pixels = c.intrinsics.width * c.intrinsics.height;
         let sub = pixels * n * n;
         let bounce = pixels * c.multipath_rays;
         let bind = engine.bind(
@@ -540,7 +509,14 @@ impl Tof {
         for layer in 0..c.layers {
             write(layer);
             if layer == 0 {
-                engine.cast(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, Layout::image(c.width * n))?;
+                engine.cast(
+                    ctx.caster,
+                    &self.rays,
+                    &self.hits,
+                    sub,
+                    Query::Closest,
+                    Layout::image(c.intrinsics.width * n),
+                )?;
             } else {
                 // Only the sub-rays that passed a transmissive surface continue.
                 engine.cast_live(ctx.caster, &self.rays, &self.hits, sub, Query::Closest)?;
@@ -569,7 +545,7 @@ impl Sensor for Tof {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
         let k = &self.cfg;
-        let (width, height) = (k.width, k.height);
+        let (width, height) = (k.intrinsics.width, k.intrinsics.height);
         let img = |data| ImageF32 { width, height, channels: 1, data };
         let depth = img(f.depth);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
@@ -580,7 +556,7 @@ impl Sensor for Tof {
         let confidence = png::to_u16_scaled(&img(f.confidence), 65535.0);
         // The amplitude is the infrared image the Kinect v2 drivers publish.
         let topics = match ctx.bag {
-            true => depth_camera(&depth_mm, png::to_u16_scaled(&amplitude, 1.0), &depth, k.intrinsics()),
+            true => depth_camera(&depth_mm, png::to_u16_scaled(&amplitude, 1.0), &depth, k.intrinsics),
             false => Vec::new(),
         };
         let products = vec![
