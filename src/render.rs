@@ -384,11 +384,12 @@ pub fn frame_complete(dir: &Path, sensors: &SensorFiles, frame: u32, bag: bool) 
         })
 }
 
-/// A sensor as the manifest lists it: name, kind, mount, parameters and the files it writes.
+/// A sensor as the manifest lists it: name, kind, mount, parameters (its keys), what they imply
+/// and the files it writes.
 pub fn sensor_json(s: &SensorSpec) -> serde_json::Value {
     let mut v = json!({
         "name": s.name, "kind": s.config.kind(), "mount": pose_json(&s.mount),
-        "parameters": s.config.describe(), "files": s.config.outputs(),
+        "parameters": s.config.keys(), "derived": s.config.derived(), "files": s.config.outputs(),
     });
     let series = s.config.series();
     if !series.is_empty() {

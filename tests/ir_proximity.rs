@@ -364,9 +364,10 @@ fn curve_and_preset_from_the_scene_file() {
                 curve = [[0.2, 2.5], [1, 0.6], [1.5, 0.45]]\n";
     std::fs::write(&scene, text).expect("toml");
     let cfg = rangesim::config::load(&scene).unwrap_or_else(|e| panic!("{e}"));
-    let p = cfg.sensors[0].config.describe();
+    let (p, d) = (cfg.sensors[0].config.keys(), cfg.sensors[0].config.derived());
     assert_eq!(p["preset"], "sharp_gp2y0a02yk");
     assert_eq!(p["max_range_m"], 1.5);
     assert_eq!(p["baseline_m"], 0.0198);
-    assert_eq!(p["curve_m_v"], serde_json::json!([[0.0, 0.0], [0.2, 2.5], [1.0, 0.6], [1.5, 0.45]]));
+    assert_eq!(p["curve"], serde_json::json!([[0.2, 2.5], [1.0, 0.6], [1.5, 0.45]]));
+    assert_eq!(d["curve_m_v"], serde_json::json!([[0.0, 0.0], [0.2, 2.5], [1.0, 0.6], [1.5, 0.45]]));
 }

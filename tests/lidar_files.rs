@@ -88,11 +88,14 @@ fn assert_names(msg: &str, key: &str, parts: &[&str]) {
     assert_mentions(msg, parts);
 }
 
-/// The sensor's validated lidar parameters as the manifest would list them.
+/// The sensor's validated lidar parameters and what they imply, as the manifest lists them
+/// (`parameters` and `derived`), in one object.
 fn describe(cfg: &rangesim::config::RunConfig) -> Value {
     assert_eq!(cfg.sensors.len(), 1);
     assert_eq!(cfg.sensors[0].config.kind(), "lidar");
-    cfg.sensors[0].config.describe()
+    let mut p = cfg.sensors[0].config.keys();
+    p.extend(cfg.sensors[0].config.derived().as_object().cloned().unwrap_or_default());
+    Value::Object(p)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -627,17 +630,17 @@ fn manifest_describes_the_lidars() {
             let s =
                 sensors.iter().find(|s| s["name"] == name).unwrap_or_else(|| panic!("{backend}: no {name}: {text}"));
             assert_eq!(s["kind"], "lidar", "{backend} {name}");
-            let p = &s["parameters"];
+            let (p, d) = (&s["parameters"], &s["derived"]);
             assert_eq!(p["preset"], preset, "{backend} {name}: {p}");
-            assert_eq!(p["rings"].as_u64(), Some(rings), "{backend} {name}: parameters.rings in {p}");
-            assert_eq!(p["columns"].as_u64(), Some(columns as u64), "{backend} {name}: parameters.columns in {p}");
+            assert_eq!(d["rings"].as_u64(), Some(rings), "{backend} {name}: derived.rings in {d}");
+            assert_eq!(d["columns"].as_u64(), Some(columns as u64), "{backend} {name}: derived.columns in {d}");
             assert_eq!(p["ranging"], "pulsed", "{backend} {name}: parameters.ranging in {p}");
-            assert_eq!(p["beams"].as_u64(), Some(rings * columns as u64), "{backend} {name}: parameters.beams in {p}");
+            assert_eq!(d["beams"].as_u64(), Some(rings * columns as u64), "{backend} {name}: derived.beams in {d}");
         }
-        let sick = &sensors.iter().find(|s| s["name"] == "sick").unwrap()["parameters"];
+        let sick = &sensors.iter().find(|s| s["name"] == "sick").unwrap()["derived"];
         let duration = sick["scan_duration_s"].as_f64().expect("scan_duration_s");
         assert!((duration - 1.0 / 150.0).abs() < 1e-8, "{backend}: SICK scan duration {duration}");
-        let vlp = &sensors.iter().find(|s| s["name"] == "vlp").unwrap()["parameters"];
+        let vlp = &sensors.iter().find(|s| s["name"] == "vlp").unwrap()["derived"];
         let want: Vec<f64> = (0..16).map(|r| -15.0 + 2.0 * r as f64).collect();
         let got: Vec<f64> =
             vlp["ring_elevations_deg"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();

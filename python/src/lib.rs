@@ -241,7 +241,8 @@ impl Scene {
         (self.engine.name().to_string(), rig.rig.caster.backend_name().to_string())
     }
 
-    /// Each sensor as the manifest lists it: name, kind, mount, parameters and files.
+    /// Each sensor as the manifest lists it: name, kind, mount, parameters, derived values and
+    /// files.
     #[getter]
     fn sensors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);

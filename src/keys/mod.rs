@@ -28,6 +28,11 @@ pub fn parse_pose(table: toml::Table, ctx: &Ctx) -> Result<Pose> {
 }
 
 impl PoseKeys {
+    /// The keys of `pose`: its translation and roll, pitch, yaw in radians.
+    pub fn of(pose: &Pose) -> PoseKeys {
+        PoseKeys { translation: Some(pose.translation.to_array()), rotation_deg: None, rotation: Some(pose.rpy()) }
+    }
+
     /// Removes the pose keys from `table` and validates them.
     pub fn take(table: &mut toml::Table, ctx: &Ctx) -> Result<Pose> {
         PoseKeys::read(table::take_keys(table, &PoseKeys::TABLE), ctx)?.pose(ctx)

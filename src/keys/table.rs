@@ -446,6 +446,20 @@ macro_rules! key_table {
                 )*
                 Ok($name { $($key,)* $($gname,)* })
             }
+
+            /// The keys that are set, by their table names (the embedded groups' merged in):
+            /// what a manifest records of a sensor, and a table [`Self::read`] reads back.
+            pub fn to_json(&self) -> serde_json::Map<String, serde_json::Value> {
+                #[allow(unused_mut)]
+                let mut map = serde_json::Map::new();
+                $(
+                    if let Some(v) = &self.$key {
+                        map.insert(stringify!($key).into(), serde_json::to_value(v).unwrap_or_default());
+                    }
+                )*
+                $( map.extend(self.$gname.to_json()); )*
+                map
+            }
         }
     };
 }

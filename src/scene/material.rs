@@ -91,7 +91,7 @@ key_table! {
 impl KeyValue for TextureChoice {}
 
 /// The `texture` key of a material override.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum TextureChoice {
     /// Keep the mesh file's base-colour texture.

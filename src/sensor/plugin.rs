@@ -18,8 +18,15 @@ use crate::product::{Product, Topic};
 pub trait SensorConfig: Debug + Send + Sync {
     /// The scene-file `kind`.
     fn kind(&self) -> &'static str;
-    /// Parameters for the manifest (intrinsics, preset, ranges…).
-    fn describe(&self) -> serde_json::Value;
+    /// The resolved value of every key of the kind (defaults and the preset's included), by
+    /// the key table's names: the manifest's `parameters`, a table the kind's parser reads back
+    /// into the same configuration (`tests/keys.rs` checks that for every shipped scene).
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value>;
+    /// What the keys imply, for the manifest's `derived` (ambiguity ranges, beam counts, the
+    /// frame the data are in…), each named with its unit.
+    fn derived(&self) -> serde_json::Value {
+        serde_json::json!({})
+    }
     /// File suffixes (`<kind>.<ext>`) written per frame; a frame is complete when all exist.
     fn outputs(&self) -> Vec<String>;
     /// Frames of the sensor's own below its mount frame `name` (a camera's optical frame, a

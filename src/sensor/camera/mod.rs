@@ -166,13 +166,30 @@ impl SensorConfig for CameraConfig {
         "camera"
     }
 
-    fn describe(&self) -> serde_json::Value {
-        let [k1, k2, p1, p2] = self.intrinsics.distortion;
-        self.intrinsics.describe_into(serde_json::json!({
-            "distortion_model": "brown_conrady", "k1": k1, "k2": k2, "p1": p1, "p2": p2,
-            "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
-            "frame": "optical (z forward, x right, y down)",
-        }))
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        let k = &self.intrinsics;
+        let [k1, k2, p1, p2] = k.distortion.map(Some);
+        let (width, height, fx, fy, cx, cy) = (k.width, k.height, k.fx, k.fy, k.cx, k.cy);
+        CameraKeys {
+            width: Some(width),
+            height: Some(height),
+            hfov_deg: None,
+            fx: Some(fx),
+            fy: Some(fy),
+            cx: Some(cx),
+            cy: Some(cy),
+            k1,
+            k2,
+            p1,
+            p2,
+            min_range_m: Some(self.min_range_m),
+            max_range_m: Some(self.max_range_m),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
+        serde_json::json!({ "distortion_model": "brown_conrady", "frame": "optical (z forward, x right, y down)" })
     }
 
     fn outputs(&self) -> Vec<String> {

@@ -5,7 +5,7 @@
 use glam::DVec3;
 
 use super::casts::ReceiverCasts;
-use super::config::{fold_seed, IrProximityConfig};
+use super::config::{fold_seed, IrProximityConfig, IrProximityKeys};
 use super::curve::Curve;
 use super::layout::{GpuIrParams, GpuIrReading, GpuIrTransducer};
 use super::twin;
@@ -230,14 +230,30 @@ impl SensorConfig for IrProximityConfig {
         "ir_proximity"
     }
 
-    fn describe(&self) -> serde_json::Value {
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        IrProximityKeys {
+            preset: Some(self.preset.clone()),
+            baseline_m: Some(self.baseline_m),
+            beam_half_angle_deg: Some(self.beam_half_angle_deg),
+            rays: Some(self.rays),
+            min_range_m: Some(self.min_range_m),
+            max_range_m: Some(self.max_range_m),
+            curve: Some(self.curve_m_v.clone()),
+            fold_back_v: Some(self.fold_back_v),
+            no_return_v: Some(self.no_return_v),
+            noise_v: Some(self.noise_v),
+            min_signal: Some(self.min_signal),
+            period_s: Some(self.period_s),
+            phase_s: self.phase_s,
+            transducers: self.transducers.keys(),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
         serde_json::json!({
-            "preset": self.preset, "baseline_m": self.baseline_m,
-            "beam_half_angle_deg": self.beam_half_angle_deg, "rays": self.rays,
-            "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
-            "curve_m_v": self.curve().points, "no_return_v": self.no_return_v, "noise_v": self.noise_v,
-            "min_signal": self.min_signal, "period_s": self.period_s, "phase_s": self.phase_s,
-            "ring": self.transducers.ring, "transducers": self.transducers.count(),
+            "curve_m_v": self.curve().points, "transducers": self.transducers.count(),
+            "phase": if self.phase_s.is_some() { "phase_s" } else { "from the seed" },
         })
     }
 

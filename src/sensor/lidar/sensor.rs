@@ -2,7 +2,7 @@
 //! layer, echo accumulation, return formation, then images and point clouds.
 
 use super::config::PatternSpec;
-use super::config::{LidarConfig, Ranging, Returns};
+use super::config::{LidarConfig, LidarKeys, Ranging, Returns};
 use super::layout::{GpuLidarOut, GpuLidarParams, GpuPoseSample};
 use super::pattern::Pattern;
 use super::twin;
@@ -336,28 +336,51 @@ impl SensorConfig for LidarConfig {
         "lidar"
     }
 
-    fn describe(&self) -> serde_json::Value {
-        let p = self.build_pattern();
-        let pattern = match &self.pattern {
-            PatternSpec::Planar { fov_deg, step_deg } => {
-                serde_json::json!({"type": "planar", "fov_deg": fov_deg, "step_deg": step_deg})
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        let (pattern, fov_deg, step_deg, elevations_deg, firing_offsets_s) = match &self.pattern {
+            PatternSpec::Planar { fov_deg, step_deg } => ("planar".into(), Some(*fov_deg), Some(*step_deg), None, None),
+            PatternSpec::Rotating { elevations_deg, offsets_s, step_deg } => {
+                ("rotating".into(), None, Some(*step_deg), Some(elevations_deg.clone()), Some(offsets_s.clone()))
             }
-            PatternSpec::Rotating { elevations_deg, offsets_s, step_deg } => serde_json::json!({
-                "type": "rotating", "elevations_deg": elevations_deg, "firing_offsets_s": offsets_s, "step_deg": step_deg}),
-            PatternSpec::Custom { path, .. } => serde_json::json!({"type": "custom", "file": path}),
+            // The file's absolute path: it reads back from any scene folder.
+            PatternSpec::Custom { path, .. } => {
+                let path = std::path::absolute(path).unwrap_or_else(|_| path.clone());
+                (path.to_string_lossy().into_owned(), None, None, None, None)
+            }
         };
+        LidarKeys {
+            preset: self.preset.clone(),
+            pattern: Some(pattern),
+            fov_deg,
+            step_deg,
+            rate_hz: Some(self.rate_hz),
+            elevations_deg,
+            firing_offsets_s,
+            min_range_m: Some(self.min_range_m),
+            max_range_m: Some(self.max_range_m),
+            range_resolution_m: Some(self.range_resolution_m),
+            range_noise_m: Some(self.range_noise_m),
+            ranging: Some(self.ranging),
+            returns: Some(self.returns),
+            min_separation_m: Some(self.min_separation_m),
+            modulation_hz: Some(self.modulation_hz),
+            modulation2_hz: self.modulation2_hz,
+            phase_noise_rad: Some(self.phase_noise_rad),
+            divergence_mrad: Some(self.divergence_mrad),
+            subrays: Some(self.subrays),
+            layers: Some(self.layers),
+            detection_threshold: Some(self.threshold()),
+            extinction_per_m: Some(self.extinction_per_m),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
+        let p = self.build_pattern();
         serde_json::json!({
-            "preset": self.preset, "pattern": pattern, "beams": p.beams.len(), "rings": p.rings,
-            "columns": p.columns, "ring_elevations_deg": p.ring_elevations_deg, "scan_duration_s": p.duration_s,
-            "rate_hz": self.rate_hz, "ranging": self.ranging, "returns": self.returns,
-            "modulation_hz": (self.ranging == Ranging::Phase).then_some(self.modulation_hz),
-            "modulation2_hz": if self.ranging == Ranging::Phase { self.modulation2_hz } else { None },
+            "beams": p.beams.len(), "rings": p.rings, "columns": p.columns,
+            "ring_elevations_deg": p.ring_elevations_deg, "scan_duration_s": p.duration_s,
             "ambiguity_range_m": (self.ranging == Ranging::Phase).then(|| crate::sensor::shared::physics::SPEED_OF_LIGHT / (2.0 * self.modulation_hz)),
-            "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
-            "range_resolution_m": self.range_resolution_m, "range_noise_m": self.range_noise_m,
-            "min_separation_m": self.min_separation_m, "phase_noise_rad": self.phase_noise_rad,
-            "divergence_mrad": self.divergence_mrad, "subrays": self.subrays, "layers": self.layers,
-            "detection_threshold": self.threshold(), "extinction_per_m": self.extinction_per_m,
             "frame": "sensor body (x forward, y left, z up) at each point's firing time",
         })
     }

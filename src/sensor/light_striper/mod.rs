@@ -131,13 +131,30 @@ impl SensorConfig for LightStriperConfig {
         "light_striper"
     }
 
-    fn describe(&self) -> serde_json::Value {
-        self.intrinsics.describe_into(serde_json::json!({
-            "baseline_m": self.baseline_m, "projector": "above the camera (body +z)",
-            "stripe_pitch_deg": self.stripe_pitch_deg, "sheet_mrad": self.sheet_mrad, "gain": self.gain,
-            "ambient": self.ambient, "read_noise": self.read_noise, "threshold": self.threshold,
-            "layers": self.layers,
-        }))
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        LightStriperKeys {
+            width: Some(self.intrinsics.width),
+            height: Some(self.intrinsics.height),
+            hfov_deg: None,
+            fx: Some(self.intrinsics.fx),
+            baseline_m: Some(self.baseline_m),
+            stripe_pitch_deg: Some(self.stripe_pitch_deg),
+            sheet_mrad: Some(self.sheet_mrad),
+            gain: Some(self.gain),
+            ambient: Some(self.ambient),
+            read_noise: Some(self.read_noise),
+            threshold: Some(self.threshold),
+            layers: Some(self.layers),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
+        let k = &self.intrinsics;
+        serde_json::json!({
+            "fy": k.fy, "cx": k.cx, "cy": k.cy,
+            "projector": "above the camera (body +z)",
+        })
     }
 
     fn outputs(&self) -> Vec<String> {

@@ -567,13 +567,26 @@ impl SensorConfig for OdometryConfig {
         "odometry"
     }
 
-    fn describe(&self) -> serde_json::Value {
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        OdometryKeys {
+            preset: Some(self.preset.clone()),
+            wheel_radius_m: Some(self.wheel_radius_m),
+            track_width_m: Some(self.track_width_m),
+            ticks_per_rev: Some(self.ticks_per_rev),
+            counting: Some(self.counting),
+            alpha: Some(self.alpha),
+            radius_error: Some(self.radius_error),
+            track_error: Some(self.track_error),
+            slip: Some(self.slip),
+            substeps: Some(self.substeps),
+            sideways_tolerance_m_s: Some(self.sideways_tolerance_m_s),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
         serde_json::json!({
-            "preset": self.preset, "wheel_radius_m": self.wheel_radius_m, "track_width_m": self.track_width_m,
-            "ticks_per_rev": self.ticks_per_rev, "counting": self.counting, "counts_per_rev": self.counts_per_rev(),
-            "metres_per_count": self.metres_per_count(), "alpha": self.alpha, "radius_error": self.radius_error,
-            "track_error": self.track_error, "slip": self.slip, "substeps": self.substeps,
-            "sideways_tolerance_m_s": self.sideways_tolerance_m_s, "odom_frame": ODOM,
+            "counts_per_rev": self.counts_per_rev(), "metres_per_count": self.metres_per_count(), "odom_frame": ODOM,
         })
     }
 

@@ -22,6 +22,11 @@ key_table! {
 }
 
 impl PinholeKeys {
+    /// The keys that give `k`'s focal lengths and principal point.
+    pub fn of(k: &Intrinsics) -> PinholeKeys {
+        PinholeKeys { fx: Some(k.fx), hfov_deg: None, fy: Some(k.fy), cx: Some(k.cx), cy: Some(k.cy) }
+    }
+
     /// Applies the keys given to `k`: `fx` or `hfov_deg` sets both focal lengths, then `fy`,
     /// `cx`, `cy` override theirs. Fails when both `fx` and `hfov_deg` are given (the ranges
     /// were checked when the keys were read).

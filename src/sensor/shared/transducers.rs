@@ -102,6 +102,23 @@ impl Transducers {
         Ok(t)
     }
 
+    /// The keys of this layout.
+    pub fn keys(&self) -> TransducerKeys {
+        let table = |m: serde_json::Map<String, serde_json::Value>| toml::Table::try_from(m).unwrap_or_default();
+        let ring = self.ring.map(|r| {
+            let (count, radius_m, height_m, start_deg) = (r.count, r.radius_m, r.height_m, r.start_deg);
+            let keys = RingKeys {
+                count: Some(count),
+                radius_m: Some(radius_m),
+                height_m: Some(height_m),
+                start_deg: Some(start_deg),
+            };
+            table(keys.to_json())
+        });
+        let array = self.array.as_ref().map(|a| a.iter().map(|p| table(PoseKeys::of(p).to_json())).collect());
+        TransducerKeys { ring, array }
+    }
+
     /// Transducers.
     pub fn count(&self) -> u32 {
         match (&self.array, self.ring) {

@@ -4,7 +4,7 @@
 
 use glam::{DVec3, Vec3A};
 
-use super::config::{Beam, Firing, SonarConfig};
+use super::config::{Beam, Firing, SonarConfig, SonarKeys};
 use super::layout::{GpuSonarParams, GpuTransducer};
 use super::twin;
 use crate::engine::Binding;
@@ -573,17 +573,36 @@ impl SensorConfig for SonarConfig {
         "sonar"
     }
 
-    fn describe(&self) -> serde_json::Value {
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        let groups = self.firing == Firing::Groups;
+        SonarKeys {
+            preset: Some(self.preset.clone()),
+            frequency_hz: Some(self.frequency_hz),
+            beam: Some(self.beam),
+            radius_m: Some(self.radius_m),
+            half_angle_deg: Some(self.half_angle_deg),
+            temperature_c: Some(self.temperature_c),
+            blanking_s: None,
+            dead_zone_m: Some(self.dead_zone_m),
+            max_range_m: Some(self.max_range_m),
+            resolution_m: Some(self.resolution_m),
+            rays: Some(self.rays),
+            max_bounces: Some(self.max_bounces),
+            threshold: Some(self.threshold()),
+            absorption_db_per_m: Some(self.absorption_db_per_m),
+            average3: Some(self.average3),
+            firing: Some(self.firing),
+            groups: groups.then_some(self.groups),
+            group_delay_s: groups.then_some(self.group_delay_s),
+            transducers: self.transducers.keys(),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
         serde_json::json!({
-            "preset": self.preset, "frequency_hz": self.frequency_hz, "beam": self.beam,
-            "radius_m": self.radius_m, "ka": self.ka(), "half_angle_deg": self.half_angle_deg,
-            "max_angle_deg": self.max_angle().to_degrees(), "temperature_c": self.temperature_c,
-            "speed_of_sound_m_s": self.speed(), "dead_zone_m": self.dead_zone_m,
-            "max_range_m": self.max_range_m, "resolution_m": self.resolution_m, "rays": self.rays,
-            "max_bounces": self.max_bounces, "threshold": self.threshold(),
-            "absorption_db_per_m": self.absorption_db_per_m, "average3": self.average3,
-            "ring": self.transducers.ring, "transducers": self.count(), "firing": self.firing, "groups": self.groups,
-            "group_delay_s": self.group_delay_s,
+            "ka": self.ka(), "max_angle_deg": self.max_angle().to_degrees(), "speed_of_sound_m_s": self.speed(),
+            "transducers": self.count(),
         })
     }
 

@@ -75,6 +75,8 @@ pub mod twin;
 
 mod config;
 
+use crate::sensor::shared::block_match::BlockMatchKeys;
+use crate::sensor::shared::pinhole::PinholeKeys;
 pub use config::{StereoConfig, StereoKeys};
 
 use glam::DVec3;
@@ -99,21 +101,38 @@ impl SensorConfig for StereoConfig {
         "stereo"
     }
 
-    fn describe(&self) -> serde_json::Value {
-        self.intrinsics.describe_into(serde_json::json!({
-            "preset": self.preset,
-            "baseline_m": self.baseline_m, "right_camera": "along optical +x (image right)",
-            "min_depth_m": self.min_depth_m, "max_depth_m": self.max_depth_m,
-            "window": self.window, "subpixel": self.subpixel,
-            "disparity_range_px": [self.disparity_min_px, self.disparity_max_px],
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        let disparity = [self.disparity_min_px, self.disparity_max_px];
+        StereoKeys {
+            preset: Some(self.preset.clone()),
+            width: Some(self.intrinsics.width),
+            height: Some(self.intrinsics.height),
+            baseline_m: Some(self.baseline_m),
+            min_depth_m: Some(self.min_depth_m),
+            max_depth_m: Some(self.max_depth_m),
+            texture_min: Some(self.texture_min),
+            lr_max_px: Some(self.lr_max_px),
+            ambient: Some(self.ambient),
+            read_noise: Some(self.read_noise),
+            shot_k: Some(self.shot_k),
+            projector: Some(self.projector),
+            projector_offset_m: Some(self.projector_offset_m),
+            dot_density: Some(self.dot_density),
+            dot_size_px: Some(self.dot_size_px),
+            gain: Some(self.gain),
+            layers: Some(self.layers),
+            pinhole: PinholeKeys::of(&self.intrinsics),
+            block_match: BlockMatchKeys::of(self.window, self.subpixel, disparity, [self.ncc_min, self.ncc_margin]),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
+        serde_json::json!({
+            "right_camera": "along optical +x (image right)",
             "depth_step_at_1m_m": 1.0 / (self.fb() * self.subpixel as f64),
-            "ncc_min": self.ncc_min, "ncc_margin": self.ncc_margin, "texture_min": self.texture_min,
-            "lr_max_px": self.lr_max_px, "ambient": self.ambient, "read_noise": self.read_noise,
-            "shot_k": self.shot_k, "projector": self.projector, "projector_offset_m": self.projector_offset_m,
-            "dot_density": self.dot_density, "dot_size_px": self.dot_size_px, "gain": self.gain,
-            "layers": self.layers,
             "frame": "left camera, optical (z forward, x right, y down)",
-        }))
+        })
     }
 
     fn outputs(&self) -> Vec<String> {

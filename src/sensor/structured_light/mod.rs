@@ -244,18 +244,35 @@ impl SensorConfig for StructuredLightConfig {
         "structured_light"
     }
 
-    fn describe(&self) -> serde_json::Value {
-        self.intrinsics.describe_into(serde_json::json!({
-            "baseline_m": self.baseline_m, "projector": "along optical +x (image right)",
-            "reference_distance_m": self.reference_distance_m, "min_depth_m": self.min_depth_m,
-            "max_depth_m": self.max_depth_m, "window": self.window, "subpixel": self.subpixel,
-            "disparity_range_px": [self.disparity_min_px, self.disparity_max_px],
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        let disparity = [self.disparity_min_px, self.disparity_max_px];
+        StructuredLightKeys {
+            preset: Some("kinect_v1".into()),
+            width: Some(self.intrinsics.width),
+            height: Some(self.intrinsics.height),
+            baseline_m: Some(self.baseline_m),
+            reference_distance_m: Some(self.reference_distance_m),
+            min_depth_m: Some(self.min_depth_m),
+            max_depth_m: Some(self.max_depth_m),
+            dot_density: Some(self.dot_density),
+            dot_size_px: Some(self.dot_size_px),
+            gain: Some(self.gain),
+            ambient: Some(self.ambient),
+            read_noise: Some(self.read_noise),
+            shot_k: Some(self.shot_k),
+            layers: Some(self.layers),
+            pinhole: PinholeKeys::of(&self.intrinsics),
+            block_match: BlockMatchKeys::of(self.window, self.subpixel, disparity, [self.ncc_min, self.ncc_margin]),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
+        serde_json::json!({
+            "projector": "along optical +x (image right)",
             "depth_step_at_1m_m": 1.0 / (self.fb() * self.subpixel as f64),
-            "dot_density": self.dot_density, "dot_size_px": self.dot_size_px, "gain": self.gain,
-            "ambient": self.ambient, "read_noise": self.read_noise, "shot_k": self.shot_k,
-            "ncc_min": self.ncc_min, "ncc_margin": self.ncc_margin, "layers": self.layers,
             "frame": "optical (z forward, x right, y down)",
-        }))
+        })
     }
 
     fn outputs(&self) -> Vec<String> {

@@ -339,22 +339,39 @@ impl SensorConfig for TofConfig {
         "tof"
     }
 
-    fn describe(&self) -> serde_json::Value {
+    fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
+        TofKeys {
+            preset: Some(self.preset.clone()),
+            width: Some(self.intrinsics.width),
+            height: Some(self.intrinsics.height),
+            frequencies_hz: Some(self.frequencies_hz.clone()),
+            integration_ms: Some(self.integration_ms),
+            gain: Some(self.gain),
+            ambient: Some(self.ambient),
+            read_noise: Some(self.read_noise),
+            full_well: Some(self.full_well),
+            min_amplitude: Some(self.min_amplitude),
+            min_confidence: Some(self.min_confidence),
+            subpixel_samples: Some(self.subpixel_samples),
+            multipath_rays: Some(self.multipath_rays),
+            layers: Some(self.layers),
+            min_range_m: Some(self.min_range_m),
+            max_range_m: Some(self.max_range_m),
+            pinhole: PinholeKeys::of(&self.intrinsics),
+        }
+        .to_json()
+    }
+
+    fn derived(&self) -> serde_json::Value {
         let ambiguity: Vec<f64> = self.frequencies_hz.iter().map(|&f| Self::ambiguity_m(f)).collect();
         let f_max = self.frequencies_hz.iter().fold(0.0f64, |m, &f| m.max(f));
         let white_2m = self.amplitude_e(1.0, 1.0, 2.0);
-        self.intrinsics.describe_into(serde_json::json!({
-            "preset": self.preset,
-            "frequencies_hz": self.frequencies_hz, "ambiguity_m": ambiguity,
+        serde_json::json!({
+            "ambiguity_m": ambiguity,
             "unambiguous_range_m": self.unambiguous_range_m(),
-            "integration_ms": self.integration_ms, "gain_e_per_ms": self.gain, "ambient_e_per_ms": self.ambient,
-            "read_noise_e": self.read_noise, "full_well_e": self.full_well, "min_amplitude_e": self.min_amplitude,
-            "min_confidence": self.min_confidence, "subpixel_samples": self.subpixel_samples,
-            "multipath_rays": self.multipath_rays, "layers": self.layers,
-            "min_range_m": self.min_range_m, "max_range_m": self.max_range_m,
             "sigma_d_white_2m_highest_frequency_m": self.sigma_distance_m(f_max, white_2m),
             "frame": "optical (z forward, x right, y down)",
-        }))
+        })
     }
 
     fn outputs(&self) -> Vec<String> {

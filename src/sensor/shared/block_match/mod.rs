@@ -83,6 +83,18 @@ key_table! {
 }
 
 impl BlockMatchKeys {
+    /// The keys of a resolved window, sub-pixel steps, search range and NCC limits.
+    pub fn of(window: u32, subpixel: u32, disparity_px: [i32; 2], ncc: [f64; 2]) -> BlockMatchKeys {
+        BlockMatchKeys {
+            window: Some(window),
+            subpixel: Some(subpixel),
+            disparity_min_px: Some(disparity_px[0]),
+            disparity_max_px: Some(disparity_px[1]),
+            ncc_min: Some(ncc[0]),
+            ncc_margin: Some(ncc[1]),
+        }
+    }
+
     /// Applies the keys given to the window, the sub-pixel steps and `[ncc_min, ncc_margin]`;
     /// fails on an even window (the ranges were checked when the keys were read). The
     /// disparity keys are the caller's: they override a range computed from the depth range.
