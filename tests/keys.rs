@@ -102,17 +102,13 @@ fn every_shipped_scenes_parameters_read_back_as_the_same_sensors() {
     assert!(sensors >= 10, "{sensors} sensors in {} scenes", scenes.len());
 }
 
-/// Every preset and layout the shipped scenes leave out reads back too, and together the
-/// parameters name every key of every kind (but the alternatives).
+/// Every kind's defaults, and every preset and layout the shipped scenes leave out, read back
+/// too, and together the parameters name every key of every kind (but the alternatives).
 #[test]
 fn every_presets_parameters_read_back() {
     let dir = tempfile::tempdir().expect("temp dir");
     std::fs::write(dir.path().join("beams.csv"), "azimuth_deg,elevation_deg,time_s\n0,0,0\n10,1,0.001\n")
         .expect("pattern");
-    let mut text = String::new();
-    let mut sensor = |i: usize, kind: &str, keys: &str| {
-        text += &format!("[[sensor]]\nname = \"s{i}\"\nkind = \"{kind}\"\n{keys}\n");
-    };
     let cases = [
         ("lidar", "preset = \"sick_lms200\""),
         ("lidar", "preset = \"sick_lms200_mm\""),
@@ -132,14 +128,21 @@ fn every_presets_parameters_read_back() {
         ("light_striper", "fx = 200"),
         ("odometry", "preset = \"turtlebot3_burger\"\ncounting = \"single\""),
     ];
-    for (i, (kind, keys)) in cases.iter().enumerate() {
-        sensor(i, kind, keys);
-    }
-    let scene = dir.path().join("presets.toml");
+    // One scene of the cases, one of every kind with its defaults (a rig has one odometry).
     std::fs::write(dir.path().join("wall.obj"), "v 2 -1 0\nv 2 1 0\nv 2 0 2\nf 1 2 3\n").expect("mesh");
-    std::fs::write(&scene, format!("name = \"presets\"\n[[mesh]]\npath = \"wall.obj\"\n{text}")).expect("scene");
-    let mut seen = parameters_read_back(&scene);
+    let scene = |name: &str, cases: &[(&str, &str)]| {
+        let mut text = format!("name = \"{name}\"\n[[mesh]]\npath = \"wall.obj\"\n");
+        for (i, (kind, keys)) in cases.iter().enumerate() {
+            text += &format!("[[sensor]]\nname = \"s{i}\"\nkind = \"{kind}\"\n{keys}\n");
+        }
+        let path = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&path, text).expect("scene");
+        path
+    };
+    let defaults: Vec<(&str, &str)> = KINDS.iter().map(|k| (k.name, "")).collect();
+    let mut seen = parameters_read_back(&scene("presets", &cases));
     assert_eq!(seen.len(), cases.len());
+    seen.extend(parameters_read_back(&scene("defaults", &defaults)));
     seen.extend(shipped_scenes().iter().flat_map(|s| parameters_read_back(s)));
     for kind in KINDS {
         let named: std::collections::BTreeSet<&str> = seen
