@@ -1,9 +1,5 @@
-//! The box tests: a node's children culled for the whole packet by interval arithmetic over the
-//! lanes, and the slab test lane by lane.
-
-use super::lanes::Packet;
-use super::simd::{beyond, group_mask, groups, max, min, Mask, BASE, GROUP};
-use super::tree::{Node, WIDTH};
+// The box tests: a node's children culled for the whole packet by interval arithmetic over the
+// lanes, and the slab test lane by lane.
 
 impl Packet {
     /// Which lanes from `first` on may enter box `b`: `None` when none does, else the first
@@ -11,7 +7,7 @@ impl Packet {
     /// down); then the packet's interval bounds may cull the box for every lane at once; only
     /// then are all lanes tested (Wald, Boulos, Shirley 2007).
     #[inline(always)]
-    pub(super) fn enters<const K: u8>(&self, b: &[f32], first: u32) -> Option<u32> {
+    fn enters<const K: u8>(&self, b: &[f32], first: u32) -> Option<u32> {
         let f = first as usize;
         let plane = |k: usize, v: f32| (v - self.o[k][f]) * self.inv[k][f];
         let (x0, x1) = (plane(0, b[0]), plane(0, b[3]));
@@ -28,7 +24,7 @@ impl Packet {
 
     /// The lanes from `first` on that enter box `b`, tested group by group.
     #[inline(always)]
-    pub(super) fn entering<const K: u8>(&self, b: &[f32], first: u32) -> Mask {
+    fn entering<const K: u8>(&self, b: &[f32], first: u32) -> Mask {
         let from = Mask::MAX << first;
         let all = if self.same_signs { slab_ordered::<K>(self, b, from) } else { slab::<K>(self, b, from) };
         all & from
@@ -49,7 +45,7 @@ impl Packet {
     /// lower bound on any lane's entry distance, and the bit set of the children some lane may
     /// enter. An axis on which the lanes' signs differ bounds nothing.
     #[inline(always)]
-    pub(super) fn frustum(&self, n: &Node) -> ([f32; WIDTH], u32) {
+    fn frustum(&self, n: &Node) -> ([f32; WIDTH], u32) {
         let mut enter = [self.tmin_lo; WIDTH];
         let mut exit = [self.far_hi; WIDTH];
         for k in 0..3 {

@@ -1,4 +1,4 @@
-//! The instruction sets the kernel is compiled for, and which of them this CPU runs.
+// The instruction sets the kernel is compiled for, and which of them this CPU runs.
 
 /// Instruction sets the kernel is compiled for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,20 +1,9 @@
-//! The kernel variants' entry points: one per instruction set, compiled with its features, each
-//! running the set-up, traversal and write-out of a task's packets; the detected set picks one.
-
-use std::mem::MaybeUninit;
+// The kernel variants' entry points: one per instruction set, compiled with its features, each
+// running the set-up, traversal and write-out of a task's packets; the detected set picks one.
 
 #[cfg(target_arch = "x86_64")]
-use super::isa::Isa;
-use super::lanes::Packet;
 #[cfg(target_arch = "x86_64")]
-use super::simd::{AVX2, AVX512};
-use super::simd::{BASE, LANES};
 #[cfg(target_arch = "x86_64")]
-use super::transpose;
-use super::traverse::Item;
-use super::tree::PacketBvh;
-use crate::layout::{GpuHit, GpuRay};
-use crate::rays::Query;
 
 /// An entry point compiled with `$features` that runs kernel variant `$k` (the whole task, so
 /// that everything it inlines is compiled for those features too).
@@ -37,7 +26,7 @@ macro_rules! isa_entry {
 
 impl PacketBvh {
     /// Traces the packets of one task: `packets` maps lanes to indices into `rays` / `out`.
-    pub(super) fn run<P: Iterator<Item = [u32; LANES]>>(
+    fn run<P: Iterator<Item = [u32; LANES]>>(
         &self,
         rays: &[GpuRay],
         out: &mut [MaybeUninit<GpuHit>],

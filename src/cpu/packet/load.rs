@@ -1,11 +1,7 @@
-//! A packet's set-up: its rays gathered into lanes, the dead lanes set aside, and the bounds
-//! over the lanes that the traversal reads.
+// A packet's set-up: its rays gathered into lanes, the dead lanes set aside, and the bounds
+// over the lanes that the traversal reads.
 
-use super::lanes::Packet;
-use super::simd::{hmax, hmin, lane_mask, pick, safe_inv, Mask, BASE, LANES};
 #[cfg(target_arch = "x86_64")]
-use super::transpose;
-use crate::layout::{GpuRay, NO_HIT};
 
 impl Packet {
     /// Gathers the rays at `index` (`u32::MAX`: empty lane) in place of the previous packet's.
@@ -13,7 +9,7 @@ impl Packet {
     /// the traversal reads before writing is reset: a lane's `t`, `u` and `v` are read only
     /// once it has a hit (`prim`), which writes them.
     #[inline(always)]
-    pub(super) fn load<const K: u8>(&mut self, rays: &[GpuRay], index: [u32; LANES], records: bool) {
+    fn load<const K: u8>(&mut self, rays: &[GpuRay], index: [u32; LANES], records: bool) {
         let p = self;
         p.index = index;
         p.prim = [NO_HIT; LANES];

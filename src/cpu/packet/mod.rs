@@ -22,32 +22,29 @@
 //! values, so a ray through the edge hits at least one of them. Crosses are computed without
 //! fused multiply-adds to keep that negation exact.
 
-mod boxes;
-mod isa;
-mod kernel;
-mod lanes;
-mod load;
-mod simd;
 #[cfg(target_arch = "x86_64")]
 mod transpose;
-mod traverse;
-mod tree;
-mod triangle;
-
-use std::mem::MaybeUninit;
-
-use rayon::prelude::*;
-
-pub use isa::Isa;
-use simd::GROUP;
-pub use simd::LANES;
-pub use tree::PacketBvh;
-use tree::{Node, Packer, Tri, WIDTH};
 
 use crate::accel::Accel;
 use crate::error::{Error, Result};
-use crate::layout::{GpuHit, GpuRay};
+use crate::layout::{GpuHit, GpuRay, NO_HIT};
 use crate::rays::{Layout, Query};
+use glam::Vec3A;
+use rayon::prelude::*;
+use std::mem::MaybeUninit;
+
+// The kernel's parts, compiled as this one module: split into modules, LLVM optimised the
+// kernel body a quarter slower (`rangesim cast` on the room: 80 against 105 Mrays/s for a
+// camera, 108 against 140 for an HDL-64E sweep), whatever the codegen units.
+include!("isa.rs");
+include!("simd.rs");
+include!("lanes.rs");
+include!("tree.rs");
+include!("boxes.rs");
+include!("triangle.rs");
+include!("traverse.rs");
+include!("load.rs");
+include!("kernel.rs");
 
 /// Packets per rayon task for linear batches.
 const PACKETS_PER_TASK: usize = 8;

@@ -1,29 +1,29 @@
-//! Lanes, groups and their bit masks, the kernel variants, and the helpers the kernel is written
-//! in: group masks and blends, dot products, prefetches, branch-free selects, min/max and
-//! reductions over the lanes.
+// Lanes, groups and their bit masks, the kernel variants, and the helpers the kernel is written
+// in: group masks and blends, dot products, prefetches, branch-free selects, min/max and
+// reductions over the lanes.
 
 /// Rays per packet: an 8 × 8 image tile, four 512-bit registers of f32 per quantity.
 pub const LANES: usize = 64;
 /// One bit per lane.
-pub(super) type Mask = u64;
+type Mask = u64;
 
-pub(super) type Fx = [f32; LANES];
+type Fx = [f32; LANES];
 
 /// Kernel variants (the `K` parameter): baseline ISA, AVX2 + FMA, AVX-512.
-pub(super) const BASE: u8 = 0;
-pub(super) const AVX2: u8 = 1;
-pub(super) const AVX512: u8 = 2;
+const BASE: u8 = 0;
+const AVX2: u8 = 1;
+const AVX512: u8 = 2;
 
 /// Lanes per group: one 512-bit register of f32. The kernel works on a packet's groups one at a
 /// time and skips those with no lane in play, so a packet that fans out at the leaves (a wide
 /// tile far away, a scan's far beams) pays for the groups its rays are in, not for all four.
-pub(super) const GROUP: usize = 16;
+const GROUP: usize = 16;
 /// Groups per packet.
-pub(super) const GROUPS: usize = LANES / GROUP;
+const GROUPS: usize = LANES / GROUP;
 
 /// The non-empty groups of `m`, in lane order.
 #[inline(always)]
-pub(super) fn groups(m: Mask) -> impl Iterator<Item = usize> {
+fn groups(m: Mask) -> impl Iterator<Item = usize> {
     (0..GROUPS).filter(move |&g| (m >> (GROUP * g)) as u16 != 0)
 }
 
@@ -31,7 +31,7 @@ pub(super) fn groups(m: Mask) -> impl Iterator<Item = usize> {
 /// AVX-512, sign moves elsewhere. Inlined into the variant's entry point, which enables the
 /// features.
 #[inline(always)]
-pub(super) fn group_mask<const K: u8>(ok: &[u32; GROUP]) -> Mask {
+fn group_mask<const K: u8>(ok: &[u32; GROUP]) -> Mask {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::*;
@@ -60,7 +60,7 @@ pub(super) fn group_mask<const K: u8>(ok: &[u32; GROUP]) -> Mask {
 /// store. Written as a select of `dst` on itself, it would compile to a masked store, slow on
 /// AMD's Zen 3 (the hit updates' masked stores took 13–24 % of a cast there).
 #[inline(always)]
-pub(super) fn update<const K: u8>(dst: &mut [u32; LANES], at: usize, new: &[u32; GROUP], mask: &[u32; GROUP]) {
+fn update<const K: u8>(dst: &mut [u32; LANES], at: usize, new: &[u32; GROUP], mask: &[u32; GROUP]) {
     let dst: &mut [u32; GROUP] = (&mut dst[at..at + GROUP]).try_into().expect("a group is GROUP lanes");
     #[cfg(target_arch = "x86_64")]
     if K > BASE {
@@ -93,7 +93,7 @@ fn group<T>(a: &[T; LANES], g: usize) -> &[T; GROUP] {
 
 /// Bit per lane of `ok`, all groups.
 #[inline(always)]
-pub(super) fn lane_mask<const K: u8>(ok: &[u32; LANES]) -> Mask {
+fn lane_mask<const K: u8>(ok: &[u32; LANES]) -> Mask {
     let mut m = 0;
     for g in 0..GROUPS {
         m |= group_mask::<K>(group(ok, g)) << (GROUP * g);
@@ -103,7 +103,7 @@ pub(super) fn lane_mask<const K: u8>(ok: &[u32; LANES]) -> Mask {
 
 /// a · b, fused on the variants with FMA.
 #[inline(always)]
-pub(super) fn dot<const K: u8>(a: [f32; 3], b: [f32; 3]) -> f32 {
+fn dot<const K: u8>(a: [f32; 3], b: [f32; 3]) -> f32 {
     if K > BASE {
         a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]))
     } else {
@@ -126,7 +126,7 @@ fn prefetch<T>(ptr: *const T) {
 
 /// Asks for `lines` cache lines of `T` from `ptr` on (64-byte `T`s or wider).
 #[inline(always)]
-pub(super) fn prefetch_lines<T>(ptr: *const T, lines: usize) {
+fn prefetch_lines<T>(ptr: *const T, lines: usize) {
     for j in 0..lines {
         prefetch(ptr.cast::<u8>().wrapping_add(64 * j));
     }
@@ -135,7 +135,7 @@ pub(super) fn prefetch_lines<T>(ptr: *const T, lines: usize) {
 /// Whether a subtree whose entry is bounded below by `dist` lies beyond `far` (every lane's
 /// closest hit), with the interval cull's margin.
 #[inline(always)]
-pub(super) fn beyond(dist: f32, far: f32) -> bool {
+fn beyond(dist: f32, far: f32) -> bool {
     dist - far > 1e-5 * (dist.abs() + far.abs()) + 1e-12
 }
 
@@ -147,13 +147,13 @@ fn select(mask: u32, a: u32, b: u32) -> u32 {
 
 /// `a` where `mask` is all ones, `b` where it is zero.
 #[inline(always)]
-pub(super) fn pick(mask: u32, a: f32, b: f32) -> f32 {
+fn pick(mask: u32, a: f32, b: f32) -> f32 {
     f32::from_bits(select(mask, a.to_bits(), b.to_bits()))
 }
 
 /// Reciprocal that keeps 0 · inf out of the slab test (as `safe_inv` in the WGSL core).
 #[inline(always)]
-pub(super) fn safe_inv(x: f32) -> f32 {
+fn safe_inv(x: f32) -> f32 {
     let big = if x >= 0.0 { 1e30 } else { -1e30 };
     let inv = 1.0 / x;
     if x.abs() < 1e-30 {
@@ -164,7 +164,7 @@ pub(super) fn safe_inv(x: f32) -> f32 {
 }
 
 #[inline(always)]
-pub(super) fn min(a: f32, b: f32) -> f32 {
+fn min(a: f32, b: f32) -> f32 {
     if a < b {
         a
     } else {
@@ -173,7 +173,7 @@ pub(super) fn min(a: f32, b: f32) -> f32 {
 }
 
 #[inline(always)]
-pub(super) fn max(a: f32, b: f32) -> f32 {
+fn max(a: f32, b: f32) -> f32 {
     if a > b {
         a
     } else {
@@ -183,13 +183,13 @@ pub(super) fn max(a: f32, b: f32) -> f32 {
 
 /// Smallest lane value (a halving tree, so that each step is one vector operation).
 #[inline(always)]
-pub(super) fn hmin(v: &Fx) -> f32 {
+fn hmin(v: &Fx) -> f32 {
     reduce(v, min)
 }
 
 /// Largest lane value.
 #[inline(always)]
-pub(super) fn hmax(v: &Fx) -> f32 {
+fn hmax(v: &Fx) -> f32 {
     reduce(v, max)
 }
 

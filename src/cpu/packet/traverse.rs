@@ -1,19 +1,11 @@
-//! The traversal: a packet's walk down the eight-wide tree, nearest child first, and each lane's
-//! hit record.
-
-use glam::Vec3A;
-
-use super::lanes::Packet;
-use super::simd::{beyond, hmax, prefetch_lines, Mask};
-use super::tree::{PacketBvh, WIDTH};
-use super::triangle::{triangle, triangle_from_origin};
-use crate::layout::{GpuHit, NO_HIT};
+// The traversal: a packet's walk down the eight-wide tree, nearest child first, and each lane's
+// hit record.
 
 /// A subtree or leaf still to visit: the lanes that may enter it (a leaf's are exact, an
 /// inner node's are those from its first entering lane on) and the packet's lower bound on
 /// their entry distance, by which it is culled once every lane has a closer hit.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Item {
+struct Item {
     lanes: Mask,
     /// Node index (inner) or first triangle (leaf).
     index: u32,
@@ -23,7 +15,7 @@ pub(super) struct Item {
 }
 
 impl Item {
-    pub(super) const ROOT: Item = Item { lanes: 0, index: 0, count: 0, dist: f32::NEG_INFINITY };
+    const ROOT: Item = Item { lanes: 0, index: 0, count: 0, dist: f32::NEG_INFINITY };
 }
 
 impl PacketBvh {
@@ -33,7 +25,7 @@ impl PacketBvh {
     /// Leaves test their triangles on the groups holding an entering lane. `ANY` retires a lane
     /// at its first hit.
     #[inline(always)]
-    pub(super) fn trace<const K: u8, const ANY: bool>(&self, p: &mut Packet, stack: &mut [Item]) {
+    fn trace<const K: u8, const ANY: bool>(&self, p: &mut Packet, stack: &mut [Item]) {
         let mut sp = 0usize;
         let mut cur = Item { lanes: Mask::MAX << p.first, ..Item::ROOT };
         loop {
@@ -109,7 +101,7 @@ impl PacketBvh {
 
     /// Lane `lane`'s hit record (leaf slot → scene triangle, facing normal, material).
     #[inline(always)]
-    pub(super) fn hit(&self, p: &Packet, lane: usize) -> GpuHit {
+    fn hit(&self, p: &Packet, lane: usize) -> GpuHit {
         let slot = p.prim[lane];
         if slot == NO_HIT {
             return GpuHit::MISS;

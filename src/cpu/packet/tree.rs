@@ -1,33 +1,29 @@
-//! The eight-wide tree the packets traverse: its nodes, its triangles in leaf order, the scene
-//! that holds them ([`PacketBvh`]), and the collapse of the run's BVH2 into it.
-
-use super::isa::Isa;
-use crate::accel::Accel;
-use crate::error::{Error, Result};
+// The eight-wide tree the packets traverse: its nodes, its triangles in leaf order, the scene
+// that holds them ([`PacketBvh`]), and the collapse of the run's BVH2 into it.
 
 /// Children per node: the packet's interval bounds are tested on all of them at once.
-pub(super) const WIDTH: usize = 8;
+const WIDTH: usize = 8;
 
 /// Up to eight child boxes, structure of arrays (one vector operation takes a bound of all
 /// eight), and their references: 256 bytes, four cache lines.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
-pub(super) struct Node {
+struct Node {
     /// Per axis, the children's lower bounds.
-    pub(super) lo: [[f32; WIDTH]; 3],
+    lo: [[f32; WIDTH]; 3],
     /// Per axis, the children's upper bounds.
-    pub(super) hi: [[f32; WIDTH]; 3],
+    hi: [[f32; WIDTH]; 3],
     /// Per child: node index (inner child) or first triangle (leaf child).
-    pub(super) index: [u32; WIDTH],
+    index: [u32; WIDTH],
     /// Per child: triangle count, 0 for an inner child.
-    pub(super) count: [u16; WIDTH],
+    count: [u16; WIDTH],
     /// Bit per child slot in use.
-    pub(super) used: u32,
+    used: u32,
 }
 
 impl Node {
     /// A node with no child.
-    pub(super) const EMPTY: Node = Node {
+    const EMPTY: Node = Node {
         lo: [[f32::INFINITY; WIDTH]; 3],
         hi: [[f32::NEG_INFINITY; WIDTH]; 3],
         index: [0; WIDTH],
@@ -37,7 +33,7 @@ impl Node {
 
     /// Child `c`'s box: lo.xyz, hi.xyz.
     #[inline(always)]
-    pub(super) fn child_box(&self, c: usize) -> [f32; 6] {
+    fn child_box(&self, c: usize) -> [f32; 6] {
         [self.lo[0][c], self.lo[1][c], self.lo[2][c], self.hi[0][c], self.hi[1][c], self.hi[2][c]]
     }
 }
@@ -47,18 +43,18 @@ impl Node {
 /// a hit's record reads no other line.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
-pub(super) struct Tri {
-    pub(super) a: [f32; 3],
-    pub(super) b: [f32; 3],
-    pub(super) c: [f32; 3],
-    pub(super) n: [f32; 3],
-    pub(super) prim: u32,
-    pub(super) material: u32,
+struct Tri {
+    a: [f32; 3],
+    b: [f32; 3],
+    c: [f32; 3],
+    n: [f32; 3],
+    prim: u32,
+    material: u32,
 }
 
 impl Tri {
     /// Scene triangle `prim`, of material `material`.
-    pub(super) fn new(t: &obvhs::triangle::Triangle, prim: u32, material: u32) -> Tri {
+    fn new(t: &obvhs::triangle::Triangle, prim: u32, material: u32) -> Tri {
         let n = (t.v1 - t.v0).cross(t.v2 - t.v0).normalize_or_zero();
         Tri { a: t.v0.into(), b: t.v1.into(), c: t.v2.into(), n: n.into(), prim, material }
     }
@@ -66,13 +62,13 @@ impl Tri {
 
 /// The packet traversal's scene: nodes, triangles in leaf order, and their scene indices.
 pub struct PacketBvh {
-    pub(super) nodes: Vec<Node>,
-    pub(super) tris: Vec<Tri>,
-    pub(super) stack: usize,
-    pub(super) isa: Isa,
+    nodes: Vec<Node>,
+    tris: Vec<Tri>,
+    stack: usize,
+    isa: Isa,
     /// Packets whose rows are runs of consecutive rays load and store whole records by SIMD
     /// transposes (AVX2, AVX-512); false: lane by lane (tests pin the transposes to it).
-    pub(super) records: bool,
+    records: bool,
 }
 
 /// A packed child: its box (lo.xyz, hi.xyz), node index or first triangle, triangle count.
@@ -80,11 +76,11 @@ type Child = ([f32; 6], u32, u16);
 
 /// Re-packs the obvhs BVH2 as an eight-wide tree, depth first: a subtree's nodes and its
 /// leaves' triangles lie together in memory.
-pub(super) struct Packer<'a> {
-    pub(super) accel: &'a Accel,
-    pub(super) nodes: Vec<Node>,
+struct Packer<'a> {
+    accel: &'a Accel,
+    nodes: Vec<Node>,
     /// Scene index of each triangle slot, in leaf order.
-    pub(super) order: Vec<u32>,
+    order: Vec<u32>,
 }
 
 impl Packer<'_> {
@@ -97,7 +93,7 @@ impl Packer<'_> {
     /// the BVH2 subtree's frontier grown from `i`'s two by opening the inner child of largest
     /// surface area until there are eight or only leaves (the usual collapse of a binary tree
     /// into a wide one).
-    pub(super) fn inner(&mut self, i: usize) -> Result<u32> {
+    fn inner(&mut self, i: usize) -> Result<u32> {
         let slot = self.nodes.len();
         self.nodes.push(Node::EMPTY);
         let bvh = &self.accel.bvh2.nodes;
@@ -124,7 +120,7 @@ impl Packer<'_> {
     }
 
     /// Writes `child` into slot `c` of node `slot`.
-    pub(super) fn set(&mut self, slot: usize, c: usize, (b, index, count): Child) {
+    fn set(&mut self, slot: usize, c: usize, (b, index, count): Child) {
         let n = &mut self.nodes[slot];
         for k in 0..3 {
             n.lo[k][c] = b[k];
@@ -136,7 +132,7 @@ impl Packer<'_> {
     }
 
     /// Packs obvhs node `i` as a child: a leaf's triangles are appended, an inner node packed.
-    pub(super) fn child(&mut self, i: usize) -> Result<Child> {
+    fn child(&mut self, i: usize) -> Result<Child> {
         let b = self.aabb(i);
         let n = &self.accel.bvh2.nodes[i];
         if !n.is_leaf() {

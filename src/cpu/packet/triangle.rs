@@ -1,8 +1,4 @@
-//! The watertight triangle test on a packet's groups, and the recording of closer hits.
-
-use super::lanes::Packet;
-use super::simd::{dot, group_mask, groups, update, Mask, GROUP};
-use super::tree::Tri;
+// The watertight triangle test on a packet's groups, and the recording of closer hits.
 
 /// The vertices relative to an origin and the three edge crosses: u for edge (b, c) (weight
 /// of a), v for (c, a), w for (a, b). No fused products: a shared edge's crosses are exact
@@ -20,7 +16,7 @@ fn edge_crosses(tri: &Tri, o: [f32; 3]) -> ([f32; 3], [[f32; 3]; 3]) {
 
 /// Watertight test of triangle `slot` against the lanes of `lanes`' groups; records closer hits.
 #[inline(always)]
-pub(super) fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32, lanes: Mask) -> bool {
+fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32, lanes: Mask) -> bool {
     let mut hit = false;
     for g in groups(lanes) {
         let mut e = Edges::new(0.0);
@@ -38,12 +34,7 @@ pub(super) fn triangle<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, 
 /// As [`triangle`] for a packet from one origin: the crosses are computed once, bit-identical
 /// to the per-lane ones.
 #[inline(always)]
-pub(super) fn triangle_from_origin<const K: u8, const ANY: bool>(
-    p: &mut Packet,
-    tri: &Tri,
-    slot: u32,
-    lanes: Mask,
-) -> bool {
+fn triangle_from_origin<const K: u8, const ANY: bool>(p: &mut Packet, tri: &Tri, slot: u32, lanes: Mask) -> bool {
     let (a, c) = edge_crosses(tri, p.origin);
     let num = tri.n[0] * a[0] + tri.n[1] * a[1] + tri.n[2] * a[2];
     let mut hit = false;

@@ -5,9 +5,9 @@
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-use super::super::lanes::{Gathered, Packet};
-use super::super::simd::LANES;
-use super::super::tree::{PacketBvh, Tri};
+use super::super::LANES;
+use super::super::{Gathered, Packet};
+use super::super::{PacketBvh, Tri};
 use crate::layout::{GpuHit, GpuRay, NO_HIT};
 
 /// Lanes per register.

@@ -8,9 +8,9 @@ pub(super) mod avx2;
 use std::arch::x86_64::*;
 use std::mem::MaybeUninit;
 
-use super::lanes::{Gathered, Packet};
-use super::simd::{AVX512, GROUP, GROUPS, LANES};
-use super::tree::PacketBvh;
+use super::PacketBvh;
+use super::{Gathered, Packet};
+use super::{AVX512, GROUP, GROUPS, LANES};
 use crate::layout::{GpuHit, GpuRay, NO_HIT};
 
 /// Permute indices, per step and output half, of the records-to-fields transpose. A
