@@ -346,6 +346,7 @@ fn bad_ir_parameters() {
         ("rays = 0", "sensor[0].rays", "1 to 4096"),
         ("beam_half_angle_deg = 45", "sensor[0].beam_half_angle_deg", "0 to 30"),
         ("no_return_v = 0.5", "sensor[0].no_return_v", "below the curve's last voltage"),
+        ("fold_back_v = 3.2", "sensor[0].fold_back_v", "below the curve's peak voltage"),
         ("min_range_m = 0.01\nmax_range_m = 0.05", "sensor[0].max_range_m", "beyond the curve's peak"),
         ("phase_s = 0.05", "sensor[0].phase_s", "phase_s < period_s"),
         ("period_s = 0", "sensor[0].period_s", "0.0001 to 10"),

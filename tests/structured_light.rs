@@ -277,6 +277,12 @@ fn bad_structured_light_parameters() {
         ("window = 8", "sensor[0].window", "odd size from 3 to 31"),
         ("window = 1", "sensor[0].window", "allowed 3 to 31"),
         ("disparity_min_px = 10\ndisparity_max_px = 10", "sensor[0].disparity_max_px", "empty"),
+        // The widest range the keys allow (its width overflows an i32).
+        (
+            "disparity_min_px = -2147483648\ndisparity_max_px = 2147483647",
+            "sensor[0].disparity_max_px",
+            "wider than 256",
+        ),
         ("min_depth_m = 3\nmax_depth_m = 2", "sensor[0].max_depth_m", "min_depth_m"),
         ("preset = \"kinect_v2\"", "sensor[0].preset", "kinect_v1"),
         ("width = 8", "sensor[0].width", "16 to 4096"),

@@ -26,7 +26,7 @@ key_table! {
             "farthest distance: P_ref's card, +inf below V(max); > `min_range_m`, beyond the curve's peak";
         curve: Vec<[f64; 2]>, "m, V", "datasheet points (the preset's)", Allowed::Points { lo: 0.0, hi: f64::INFINITY },
             "`[[d_m, v], …]`: 2 to 255 points, d > 0 strictly increasing, v ≤ 5.5, not rising after the peak";
-        fold_back_v: f64, "V", "0", num(0.0, 5.5), "the curve's voltage at 0 m";
+        fold_back_v: f64, "V", "0", num(0.0, 5.5), "the curve's voltage at 0 m; below its peak";
         no_return_v: f64, "V", "0.25", num(0.0, 5.5), "output without a reading; < the curve's last voltage";
         noise_v: f64, "V", "0.01", num(0.0, 1.0), "σ of the output's Gaussian noise";
         min_signal: f64, "–", "0.1", num(0.0, 1e6), "least S = Σ P / P_ref of a reading";
@@ -138,6 +138,16 @@ impl IrProximityConfig {
         }
         c.fold_back_v = k.fold_back_v.unwrap_or(c.fold_back_v);
         c.no_return_v = k.no_return_v.unwrap_or(c.no_return_v);
+        let top = c.curve_m_v.iter().fold(f64::NEG_INFINITY, |m, p| m.max(p[1]));
+        if c.fold_back_v >= top {
+            return Err(ctx.err(
+                "fold_back_v",
+                format!(
+                    "{} V must be below the curve's peak voltage ({top} V): it is the fold-back at 0 m",
+                    c.fold_back_v
+                ),
+            ));
+        }
         let last = c.curve_m_v[c.curve_m_v.len() - 1];
         if c.no_return_v >= last[1] {
             return Err(ctx.err(

@@ -64,7 +64,7 @@
 //! | `min_range_m` | m | 0.10 (sharp_gp2y0a21yk) | 0 to 10 | nearest distance of the datasheet range (the bag's `min_range`) |
 //! | `max_range_m` | m | 0.80 (sharp_gp2y0a21yk) | 0 to 10 | farthest distance: P_ref's card, +inf below V(max); > `min_range_m`, beyond the curve's peak |
 //! | `curve` | m, V | datasheet points (the preset's) | `[[x, y], …]`, each ≥ 0 | `[[d_m, v], …]`: 2 to 255 points, d > 0 strictly increasing, v ≤ 5.5, not rising after the peak |
-//! | `fold_back_v` | V | 0 | 0 to 5.5 | the curve's voltage at 0 m |
+//! | `fold_back_v` | V | 0 | 0 to 5.5 | the curve's voltage at 0 m; below its peak |
 //! | `no_return_v` | V | 0.25 | 0 to 5.5 | output without a reading; < the curve's last voltage |
 //! | `noise_v` | V | 0.01 | 0 to 1 | σ of the output's Gaussian noise |
 //! | `min_signal` | – | 0.1 | 0 to 1000000 | least S = Σ P / P_ref of a reading |

@@ -116,7 +116,8 @@ impl BlockMatchKeys {
 /// Checks a scene file's disparity search `min..=max` (key `disparity_max_px`): not empty and
 /// fewer than [`MAX_DISPARITIES`] values; `hint` (e.g. what to change) ends the message.
 pub fn check_search(ctx: &Ctx, min: i32, max: i32, hint: &str) -> Result<()> {
-    if max - min >= MAX_DISPARITIES {
+    // In i64: the keys allow the whole i32 range, whose width overflows an i32.
+    if max as i64 - min as i64 >= MAX_DISPARITIES as i64 {
         let msg = format!("the disparity range {min}..{max} px is wider than {MAX_DISPARITIES} px{hint}");
         return Err(ctx.err("disparity_max_px", msg));
     }
@@ -143,7 +144,7 @@ impl BlockMatchConfig {
         if !(1..=64).contains(&self.subpixel) {
             return bad(format!("subpixel {} is out of range: allowed 1 to 64", self.subpixel));
         }
-        if self.disp_min >= self.disp_max || self.disp_max - self.disp_min >= MAX_DISPARITIES {
+        if self.disp_min >= self.disp_max || self.disp_max as i64 - self.disp_min as i64 >= MAX_DISPARITIES as i64 {
             return bad(format!(
                 "the disparity range {}..{} px is not allowed: it needs min < max, at most {} px wide",
                 self.disp_min,
