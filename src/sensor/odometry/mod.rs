@@ -55,7 +55,7 @@
 //! | `track_width_m` | m | 0.3; 0.16 (turtlebot3_burger) | 0.01 to 20 | nominal distance between the wheels' contact points |
 //! | `ticks_per_rev` | lines | 1024 | 1 to 10000000 | encoder lines per wheel revolution |
 //! | `counting` | – | `quadrature` | `quadrature`, `single` | `quadrature`: 4 counts per line; `single`: 1 per line |
-//! | `alpha` | rad, rad/m, m, m/rad | [0.002, 0.0005, 0.0005, 0.0001] | 4 numbers, each 0 to 10 | α1…α4 of the noise model (variances per unit of motion) |
+//! | `alpha` | rad, rad²/m, m, m²/rad | [0.002, 0.0005, 0.0005, 0.0001] | 4 numbers, each 0 to 10 | α1…α4 of the noise model (variances per unit of motion) |
 //! | `radius_error` | – | [0, 0] | 2 numbers, each -0.5 to 0.5 | left, right: actual radius / nominal − 1 |
 //! | `track_error` | – | 0 | -0.5 to 0.5 | effective track / nominal − 1 |
 //! | `slip` | – | [0, 0] | 2 numbers, each 0 to 1 | left, right: extra wheel turn per ground travel |
@@ -110,7 +110,7 @@ key_table! {
         ticks_per_rev: u32, "lines", "1024", int(1, 10_000_000), "encoder lines per wheel revolution";
         counting: Counting, "–", "`quadrature`", Allowed::Choice(&["quadrature", "single"]),
             "`quadrature`: 4 counts per line; `single`: 1 per line";
-        alpha: [f64; 4], "rad, rad/m, m, m/rad", "[0.002, 0.0005, 0.0005, 0.0001]", numbers(0.0, 10.0, 4, 4),
+        alpha: [f64; 4], "rad, rad²/m, m, m²/rad", "[0.002, 0.0005, 0.0005, 0.0001]", numbers(0.0, 10.0, 4, 4),
             "α1…α4 of the noise model (variances per unit of motion)";
         radius_error: [f64; 2], "–", "[0, 0]", numbers(-0.5, 0.5, 2, 2),
             "left, right: actual radius / nominal − 1";
