@@ -1127,7 +1127,60 @@ struct SceneSpec {
     keep_inside: ([f32; 2], [f32; 2]),
     /// More `[[sensor]]` tables after the camera (lidars on the same rig).
     more_sensors: &'static str,
+    /// `[material."Name"]` tables naming each material's semantic class.
+    classes: &'static str,
 }
+
+/// The room's materials as semantic classes (indoor names of its own: ids from 1000).
+const ROOM_CLASSES: &str = "
+[material.\"Wall\"]
+class = \"wall\"
+
+[material.\"Floor\"]
+class = \"floor\"
+
+[material.\"Ceiling\"]
+class = \"ceiling\"
+
+[material.\"Wood\"]
+class = \"furniture\"
+
+[material.\"Fabric\"]
+class = \"furniture\"
+
+[material.\"Metal\"]
+class = \"furniture\"
+
+[material.\"Plastic\"]
+class = \"furniture\"
+";
+
+/// The yard's materials as SemanticKITTI classes.
+const YARD_CLASSES: &str = "
+[material.\"Asphalt\"]
+class = \"road\"
+
+[material.\"Grass\"]
+class = \"terrain\"
+
+[material.\"Concrete\"]
+class = \"sidewalk\"
+
+[material.\"Brick\"]
+class = \"building\"
+
+[material.\"Foliage\"]
+class = \"vegetation\"
+
+[material.\"Bark\"]
+class = \"trunk\"
+
+[material.\"CarPaint\"]
+class = \"car\"
+
+[material.\"Sign\"]
+class = \"traffic-sign\"
+";
 
 const ROOM_LIDARS: &str = "
 [[sensor]]
@@ -1214,6 +1267,7 @@ fn specs() -> [SceneSpec; 2] {
             min_hit_fraction: 1.0,
             keep_inside: ([0.3, 0.3], [5.7, 3.7]),
             more_sensors: ROOM_LIDARS,
+            classes: ROOM_CLASSES,
         },
         SceneSpec {
             name: "yard",
@@ -1231,6 +1285,7 @@ fn specs() -> [SceneSpec; 2] {
             min_hit_fraction: 0.4,
             keep_inside: ([-40.0, -4.0], [40.0, 4.0]),
             more_sensors: YARD_LIDARS,
+            classes: YARD_CLASSES,
         },
     ]
 }
@@ -1262,7 +1317,7 @@ up = \"y\"
 [material.\"Glass\"]
 reflectivity = 0.08
 transmission = 0.9
-
+{classes}
 [[sensor]]
 name = \"front\"
 kind = \"camera\"
@@ -1287,6 +1342,7 @@ seed = 1
         keyframes = keyframes_toml(c),
         frames = spec.frames,
         more = spec.more_sensors,
+        classes = spec.classes,
     )
 }
 

@@ -254,6 +254,7 @@ fn info(file: &Path) -> anyhow::Result<()> {
             object: vec![0; n],
             materials: m.materials,
             uv: m.uv,
+            ..Default::default()
         };
         (s, Vec::new())
     };

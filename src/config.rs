@@ -44,6 +44,7 @@ use crate::error::{Error, Result};
 use crate::keys::table::{above, finite, int, key_table, numbers_above, Allowed};
 use crate::keys::{Ctx, PoseKeys};
 use crate::pose::{Pose, Trajectory};
+use crate::scene::class::Classes;
 use crate::scene::{MaterialOverride, MeshPlacement, UpAxis};
 use crate::sensor::{self, plugin::SensorConfig};
 
@@ -60,6 +61,8 @@ pub struct RunConfig {
     pub meshes: Vec<MeshPlacement>,
     /// Material overrides by name.
     pub materials: BTreeMap<String, MaterialOverride>,
+    /// The semantic classes the meshes and materials name.
+    pub classes: Classes,
     /// The sensor rig.
     pub sensors: Vec<SensorSpec>,
     /// Rig trajectory (empty: the rig stays at the world origin).
@@ -119,6 +122,7 @@ key_table! {
         path: PathBuf, "–", "required", Allowed::Text("a glTF (`.glb`, `.gltf`) or OBJ file, relative to the scene file"), "the mesh file";
         scale: toml::Value, "–", "1", Allowed::AnyOf(&[above(0.0, 1e6), numbers_above(0.0, 1e6, 3, 3)]), "uniform `s` or per axis `[sx, sy, sz]`, each > 0";
         up: UpAxis, "–", "`y`", Allowed::Choice(&["y", "z"]), "the file's up axis (`y`: glTF and most OBJ)";
+        class: String, "–", "`unlabeled`", Allowed::Text("a SemanticKITTI class (`car`, `person`, `road`, `sidewalk`, `building`, `vegetation`, `pole`…: its id) or a name of letters, digits, `-`, `_` (ids from 1000)"), "what its triangles are, in the semantic labels (a material's `class` wins)";
         ..pose: PoseKeys;
     }
 }
@@ -191,8 +195,14 @@ pub fn load(path: &Path) -> Result<RunConfig> {
         None => path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned()),
     };
     check_file_name(&ctx, "name", &name)?;
-    let meshes = parse_meshes(&ctx, doc.remove("mesh"), dir)?;
+    let mut classes = Classes::default();
+    let meshes = parse_meshes(&ctx, doc.remove("mesh"), dir, &mut classes)?;
     let materials = parse_materials(&ctx, doc.remove("material"))?;
+    for (name, o) in &materials {
+        if let Some(class) = &o.class {
+            classes.resolve(class, &ctx.at(&format!("material.{name:?}")))?;
+        }
+    }
     let sensors = parse_sensors(&ctx, doc.remove("sensor"))?;
     let (trajectory, rate_hz, trajectory_file) = parse_trajectory(&ctx, doc.remove("trajectory"), dir)?;
     let run = match doc.remove("run") {
@@ -213,6 +223,7 @@ pub fn load(path: &Path) -> Result<RunConfig> {
         scene_hash,
         meshes,
         materials,
+        classes,
         sensors,
         trajectory,
         rate_hz,
@@ -260,7 +271,7 @@ fn array_of_tables(ctx: &Ctx, key: &str, v: Option<toml::Value>) -> Result<Vec<t
     }
 }
 
-fn parse_meshes(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<Vec<MeshPlacement>> {
+fn parse_meshes(ctx: &Ctx, v: Option<toml::Value>, dir: &Path, classes: &mut Classes) -> Result<Vec<MeshPlacement>> {
     let tables = array_of_tables(ctx, "mesh", v)?;
     if tables.is_empty() {
         return Err(ctx.err("mesh", "the scene needs at least one [[mesh]] entry"));
@@ -286,7 +297,11 @@ fn parse_meshes(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<Vec<Mes
                 Quat::from_xyzw(q.x as f32, q.y as f32, q.z as f32, q.w as f32),
                 pose.translation.as_vec3(),
             );
-            Ok(MeshPlacement { path, up: keys.up.unwrap_or(UpAxis::Y), transform })
+            let class = match &keys.class {
+                Some(name) => classes.resolve(name, &c)?,
+                None => crate::scene::class::UNLABELED,
+            };
+            Ok(MeshPlacement { path, up: keys.up.unwrap_or(UpAxis::Y), transform, class })
         })
         .collect()
 }

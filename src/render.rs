@@ -85,7 +85,7 @@ pub struct RenderSummary {
 /// Loads and merges the meshes of `cfg`, logging each skipped-content warning once.
 pub fn load_scene(cfg: &RunConfig) -> Result<Scene> {
     let _span = crate::profile::span("scene load");
-    let (scene, warnings) = scene::assemble(&cfg.meshes, &cfg.materials)?;
+    let (scene, warnings) = scene::assemble(&cfg.meshes, &cfg.materials, &cfg.classes)?;
     for w in warnings {
         log::warn!("{w}");
     }
@@ -419,6 +419,7 @@ fn manifest_json(
         "tool": "rangesim", "version": env!("CARGO_PKG_VERSION"),
         "scene": cfg.name, "scene_file": cfg.path, "scene_hash": cfg.scene_hash,
         "seed": seed, "frame_count": frames, "rate_hz": cfg.rate_hz, "bag": bag,
+        "classes": cfg.classes.list(),
         "backend": caster.backend_name(), "passes": engine.name(), "adapter": engine.adapter(),
         "conventions": {
             "world": "right-handed, z up (REP 103)",

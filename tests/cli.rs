@@ -153,7 +153,7 @@ const FX: f64 = 16.0;
 const CY: f64 = 12.5;
 
 /// The per-frame files of the camera.
-const KINDS: [&str; 9] = [
+const KINDS: [&str; 11] = [
     "depth.exr",
     "depth_mm.png",
     "range.exr",
@@ -162,6 +162,8 @@ const KINDS: [&str; 9] = [
     "normal.exr",
     "material.png",
     "object.png",
+    "semantic.png",
+    "semantic_color.png",
     "depth.png",
 ];
 

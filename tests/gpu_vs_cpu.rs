@@ -53,7 +53,7 @@ fn soup(n: usize, seed: u32) -> Scene {
         material,
         object,
         materials: vec![material_named("a"), material_named("b"), material_named("c")],
-        uv: Vec::new(),
+        ..Default::default()
     }
 }
 
@@ -173,7 +173,7 @@ fn single_triangle_scene() {
         material: vec![0],
         object: vec![0],
         materials: vec![material_named("a")],
-        uv: Vec::new(),
+        ..Default::default()
     };
     let gpu = gpu();
     let accel = Arc::new(Accel::build(&scene).expect("build"));

@@ -259,8 +259,13 @@ fn box_scene() -> (Scene, IrProximityConfig) {
     ];
     let material = (0..8).map(|i| i / 2).collect();
     let n = tris.len();
-    let scene =
-        Scene { triangles: tris, material, object: (0..n as u32).map(|i| i / 2).collect(), materials, uv: Vec::new() };
+    let scene = Scene {
+        triangles: tris,
+        material,
+        object: (0..n as u32).map(|i| i / 2).collect(),
+        materials,
+        ..Default::default()
+    };
     let mut cfg = IrProximityConfig::sharp_gp2y0a21yk();
     cfg.transducers.ring = Some(Ring { count: 8, radius_m: 0.05, height_m: 0.0, start_deg: 10.0 });
     cfg.rays = 64;

@@ -448,7 +448,7 @@ fn camera_noise_texture_statistics() {
         material: vec![0, 0],
         object: vec![0, 0],
         materials: vec![noisy],
-        uv: Vec::new(),
+        ..Default::default()
     });
     render_camera(&w, &CameraConfig::from_hfov(128, 96, 60.0), Pose::IDENTITY);
     assert_twins(check, &[("rangesim.camera.rays", 1e-6, 1e-5, 0), ("rangesim.camera.image", 1e-6, 1e-5, 0)]);

@@ -11,7 +11,7 @@
 Products per sensor kind, named as the files are (`<frame>_<product>.<ext>`):
 
 - camera: depth, range, intensity (float32 H x W), normal (float32 H x W x 3, optical frame),
-  depth_mm, material, object (uint16 H x W);
+  depth_mm, material, object, semantic (uint16 H x W);
 - lidar: points, range, intensity (float32 rings x columns, highest ring on top), and range2,
   intensity2 with dual returns;
 - sonar: range (float32 1 x N: the filtered readings, +inf no echo), echo (float32 N x bins,

@@ -74,7 +74,7 @@ def test_shapes_and_dtypes_of_every_product(frames):
     want = {
         "front": {"depth": (f32, (480, 640)), "range": (f32, (480, 640)), "intensity": (f32, (480, 640)),
                   "normal": (f32, (480, 640, 3)), "depth_mm": (u16, (480, 640)), "material": (u16, (480, 640)),
-                  "object": (u16, (480, 640))},
+                  "object": (u16, (480, 640)), "semantic": (u16, (480, 640))},
         "top": {"range": (f32, (16, 1800)), "intensity": (f32, (16, 1800)), "points": (PLY_RECORD, None)},
         "planar": {"range": (f32, (1, 361)), "intensity": (f32, (1, 361)), "range2": (f32, (1, 361)),
                    "intensity2": (f32, (1, 361)), "points": (PLY_RECORD, None)},

@@ -302,10 +302,15 @@ pub struct SceneBuffers {
     /// `array<vec2<f32>>`: three texture coordinates per triangle (`3·Hit.prim + corner`);
     /// one zero pair when no material has an image texture.
     pub prim_uv: Buffer,
+    /// The classes of the materials and objects (host data: a label follows from a hit's
+    /// material and object).
+    pub labels: crate::scene::Labels,
+    /// The classes' ids, names and preview colours.
+    pub classes: crate::scene::class::Classes,
 }
 
 impl SceneBuffers {
-    /// `scene`'s materials, per-triangle objects and textures on `engine`.
+    /// `scene`'s materials, per-triangle objects and textures on `engine`, and its classes.
     pub fn new(engine: &Engine, scene: &Scene) -> SceneBuffers {
         let (mats, textures, texels) = texture_tables(scene);
         let uv: Vec<[f32; 2]> = scene.uv.iter().flatten().copied().collect();
@@ -319,6 +324,8 @@ impl SceneBuffers {
             ),
             texels: engine.storage_init("rangesim.texels", &or_one(bytemuck::cast_slice(&texels), 4)),
             prim_uv: engine.storage_init("rangesim.prim_uv", &or_one(bytemuck::cast_slice(&uv), 8)),
+            labels: scene.labels.clone(),
+            classes: scene.classes.clone(),
         }
     }
 }

@@ -85,6 +85,7 @@ key_table! {
         texture: TextureChoice, "–", "`image` with a glTF base-colour texture, else `none`", Allowed::Choice(&["image", "noise", "none"]), "the camera's texture: the mesh's image, value noise, or uniform ρ";
         texture_scale_m: f32, "m", "0.01", above(0.0, 1e3), "noise cell size; only with `texture = \"noise\"`";
         texture_contrast: f32, "–", "0.5", num(0.0, 1.0), "noise contrast c: tex = 1 + c·(2n − 1); only with `texture = \"noise\"`";
+        class: String, "–", "the mesh's", Allowed::Text("a SemanticKITTI class (`car`, `person`, `road`, `sidewalk`, `building`, `vegetation`, `pole`…: its id) or a name of letters, digits, `-`, `_` (ids from 1000)"), "what the material's surfaces are, in the semantic labels";
     }
 }
 

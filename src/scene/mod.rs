@@ -5,6 +5,7 @@
 //! ((x, y, z) → (x, −z, y)), applies each mesh entry's scale, rotation and translation, and
 //! applies the scene file's material overrides by name.
 
+pub mod class;
 pub mod gltf;
 pub mod material;
 pub mod mesh;
@@ -57,12 +58,35 @@ pub struct Scene {
     pub material: Vec<u32>,
     /// Object index per triangle: which `[[mesh]]` entry it came from (0-based).
     pub object: Vec<u32>,
+    /// Semantic class per triangle ([`class`]): its material's, else its mesh's, else 0.
+    pub class: Vec<u16>,
+    /// What decides [`Scene::class`]: each material's class, if it has one, and each object's.
+    pub labels: Labels,
+    /// The classes the scene file names (ids, names, colours).
+    pub classes: class::Classes,
     /// Sensor materials, after overrides.
     pub materials: Vec<Material>,
     /// Base-colour texture coordinates of each triangle's corners (glTF convention: origin at
     /// the image's top left): empty when no material has an image texture, else one entry per
     /// triangle (zeros where the triangle's material has none), so untextured scenes pay nothing.
     pub uv: Vec<[[f32; 2]; 3]>,
+}
+
+/// The classes of a scene's materials and objects, from which every triangle's class follows.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Labels {
+    /// Class of each material (indexed as [`Scene::materials`]), where its override names one.
+    pub material_class: Vec<Option<u16>>,
+    /// Class of each object (indexed as the `[[mesh]]` entries).
+    pub object_class: Vec<u16>,
+}
+
+impl Labels {
+    /// The class of a surface of `material` on `object` (the material's wins).
+    pub fn class(&self, material: u32, object: u32) -> u16 {
+        let by_material = self.material_class.get(material as usize).copied().flatten();
+        by_material.unwrap_or_else(|| self.object_class.get(object as usize).copied().unwrap_or(class::UNLABELED))
+    }
 }
 
 impl Scene {
@@ -93,6 +117,8 @@ pub struct MeshPlacement {
     pub up: UpAxis,
     /// Transform from the (z-up) asset frame to the world: T · R · S.
     pub transform: Mat4,
+    /// Semantic class of its triangles ([`class`]).
+    pub class: u16,
 }
 
 /// Loads every placed mesh and merges them into one world-space [`Scene`], with material
@@ -101,6 +127,7 @@ pub struct MeshPlacement {
 pub fn assemble(
     placements: &[MeshPlacement],
     overrides: &std::collections::BTreeMap<String, MaterialOverride>,
+    classes: &class::Classes,
 ) -> Result<(Scene, Vec<String>)> {
     let mut scene = Scene::default();
     let mut warnings = Vec::new();
@@ -157,5 +184,12 @@ pub fn assemble(
     if !scene.materials.iter().any(|m| matches!(m.texture, SurfaceTexture::Image(_))) {
         scene.uv = Vec::new();
     }
+    let material_class = scene.materials.iter().map(|m| overrides.get(&m.name).and_then(|o| o.class.as_deref()));
+    scene.labels = Labels {
+        material_class: material_class.map(|c| c.and_then(|name| classes.id(name))).collect(),
+        object_class: placements.iter().map(|p| p.class).collect(),
+    };
+    scene.classes = classes.clone();
+    scene.class = scene.material.iter().zip(&scene.object).map(|(&m, &o)| scene.labels.class(m, o)).collect();
     Ok((scene, warnings))
 }

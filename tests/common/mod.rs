@@ -57,7 +57,7 @@ pub fn engine(backend: Backend) -> Engine<'static> {
 pub fn world(triangles: Vec<[Vec3; 3]>, material: Vec<u32>, materials: Vec<Material>, backend: Backend) -> World {
     let n = triangles.len();
     let scene =
-        Scene { triangles, material, object: (0..n as u32).map(|i| i / 2).collect(), materials, uv: Vec::new() };
+        Scene { triangles, material, object: (0..n as u32).map(|i| i / 2).collect(), materials, ..Default::default() };
     world_of(scene, backend)
 }
 
@@ -292,9 +292,10 @@ pub fn scene_of(
             path: p.clone(),
             up: rangesim::scene::UpAxis::Z,
             transform: glam::Mat4::IDENTITY,
+            class: 0,
         })
         .collect();
-    rangesim::scene::assemble(&placements, overrides).expect("scene").0
+    rangesim::scene::assemble(&placements, overrides, &Default::default()).expect("scene").0
 }
 
 /// Renders one stereo frame of `w` from sensor world pose `pose`.

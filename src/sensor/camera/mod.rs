@@ -31,7 +31,9 @@
 //! Files per frame: `depth.exr`, `depth_mm.png` (16-bit millimetres, 0 = invalid),
 //! `range.exr`, `intensity.exr`, `intensity.png` (16-bit, 0..1 → 0..65535), `normal.exr`
 //! (optical frame), `material.png` and `object.png` (16-bit, index + 1, 0 = no hit),
-//! `depth.png` (false-colour preview, red near, blue far, with a colour bar in metres below).
+//! `semantic.png` (16-bit class id of each hit's surface, [`crate::scene::class`]; 0 =
+//! unlabeled or no hit) and its preview `semantic_color.png` (the classes' colours), `depth.png`
+//! (false-colour preview, red near, blue far, with a colour bar in metres below).
 
 pub mod layout;
 pub mod twin;
@@ -46,7 +48,7 @@ use crate::output::png;
 use crate::pose::Pose;
 use crate::product::topic::{optical, Pixels};
 use crate::product::Intrinsics;
-use crate::product::{ImageF32, ImageU16, Product, Topic};
+use crate::product::{ImageF32, ImageRgb8, ImageU16, Product, Topic};
 use crate::rays::{Layout, Query};
 use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
@@ -149,7 +151,7 @@ impl CameraConfig {
     }
 }
 
-const OUTPUTS: [&str; 9] = [
+const OUTPUTS: [&str; 11] = [
     "depth.exr",
     "depth_mm.png",
     "range.exr",
@@ -158,6 +160,8 @@ const OUTPUTS: [&str; 9] = [
     "normal.exr",
     "material.png",
     "object.png",
+    "semantic.png",
+    "semantic_color.png",
     "depth.png",
 ];
 
@@ -332,6 +336,12 @@ impl Sensor for Camera {
         let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
         let plane = |data: Vec<f32>, channels| ImageF32 { width, height, channels, data };
         let labels = |data: Vec<u16>| ImageU16 { width, height, data };
+        // A hit's class follows from its material and object (0 = no hit, else index + 1).
+        let class =
+            |(&m, &o): (&u16, &u16)| if m == 0 { 0 } else { ctx.scene.labels.class(m as u32 - 1, o as u32 - 1) };
+        let semantic: Vec<u16> = f.material.iter().zip(&f.object).map(class).collect();
+        let semantic_color =
+            ImageRgb8 { width, height, data: semantic.iter().flat_map(|&c| ctx.scene.classes.color(c)).collect() };
         let depth = plane(f.depth, 1);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let intensity = plane(f.intensity, 1);
@@ -364,6 +374,8 @@ impl Sensor for Camera {
             Product::Exr { kind: "normal".into(), image: plane(f.normal, 3) },
             Product::Png16 { kind: "material".into(), image: labels(f.material) },
             Product::Png16 { kind: "object".into(), image: labels(f.object) },
+            Product::Png16 { kind: "semantic".into(), image: labels(semantic) },
+            Product::PngRgb { kind: "semantic_color".into(), image: semantic_color },
         ];
         Ok(Capture { products, topics })
     }
