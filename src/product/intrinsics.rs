@@ -52,24 +52,6 @@ impl Intrinsics {
     pub fn gpu(&self) -> [f32; 4] {
         [self.fx as f32, self.fy as f32, self.cx as f32, self.cy as f32]
     }
-
-    /// `describe` with the six pinhole parameters (`width`, `height`, `fx`, `fy`, `cx`, `cy`)
-    /// added, for a sensor's manifest entry.
-    pub fn describe_into(&self, mut describe: serde_json::Value) -> serde_json::Value {
-        if let Some(map) = describe.as_object_mut() {
-            map.insert("width".into(), self.width.into());
-            map.insert("height".into(), self.height.into());
-            for (key, v) in [("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)] {
-                map.insert(key.into(), v.into());
-            }
-        }
-        describe
-    }
-
-    /// The pixels of one image.
-    pub fn pixels(&self) -> u32 {
-        self.width * self.height
-    }
 }
 
 /// Focal length (px) of a `width`-px image with horizontal field of view `hfov_deg`.

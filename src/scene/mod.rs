@@ -58,9 +58,7 @@ pub struct Scene {
     pub material: Vec<u32>,
     /// Object index per triangle: which `[[mesh]]` entry it came from (0-based).
     pub object: Vec<u32>,
-    /// Semantic class per triangle ([`class`]): its material's, else its mesh's, else 0.
-    pub class: Vec<u16>,
-    /// What decides [`Scene::class`]: each material's class, if it has one, and each object's.
+    /// Each material's class, if it has one, and each object's: a triangle's class follows.
     pub labels: Labels,
     /// The classes the scene file names (ids, names, colours).
     pub classes: class::Classes,
@@ -190,6 +188,5 @@ pub fn assemble(
         object_class: placements.iter().map(|p| p.class).collect(),
     };
     scene.classes = classes.clone();
-    scene.class = scene.material.iter().zip(&scene.object).map(|(&m, &o)| scene.labels.class(m, o)).collect();
     Ok((scene, warnings))
 }
