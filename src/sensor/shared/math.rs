@@ -67,24 +67,38 @@ pub fn exp_p(x: f32) -> f32 {
     p * f32::from_bits(((n as i32 + 127) as u32) << 23)
 }
 
+/// Abramowitz & Stegun 9.4.4: J1(x) = x · P(y), y = (x/3)², for |x| ≤ 3; P's coefficients,
+/// lowest power first.
+const J1_SMALL: [f64; 7] = [0.5, -0.56249985, 0.21093573, -0.03954289, 0.00443319, -0.00031761, 0.00001109];
+/// A&S 9.4.6 for |x| > 3, y = 3/|x|: J1 = f1(y) cos θ1 / √|x|, θ1 = |x| − 3π/4 + y · T(y). f1's
+/// coefficients, then T's, lowest power first.
+const J1_F1: [f64; 7] = [0.79788456, 0.00000156, 0.01659667, 0.00017105, -0.00249511, 0.00113653, -0.00020033];
+const J1_T1: [f64; 6] = [0.12499612, 0.00005650, -0.00637879, 0.00074348, 0.00079824, -0.00029166];
+/// 3π/4 as A&S round it.
+const J1_PHASE: f64 = 2.35619449;
+
+/// Horner's rule over coefficients lowest power first, in f32 as the shader nests it:
+/// c0 + y·(c1 + y·(… + y·c_n)). (Each coefficient's f32 is the one its decimal rounds to.)
+#[inline]
+fn horner_f32(y: f32, c: &[f64]) -> f32 {
+    c.iter().rev().skip(1).fold(c[c.len() - 1] as f32, |acc, &k| k as f32 + y * acc)
+}
+
+fn horner_f64(y: f64, c: &[f64]) -> f64 {
+    c.iter().rev().skip(1).fold(c[c.len() - 1], |acc, &k| k + y * acc)
+}
+
 /// Bessel J1 (Abramowitz & Stegun 9.4.4 and 9.4.6), in f32 as the shader.
 #[inline]
 pub fn bessel_j1(x: f32) -> f32 {
     let ax = x.abs();
     if ax <= 3.0 {
         let y = (x * (1.0 / 3.0)) * (x * (1.0 / 3.0));
-        return x
-            * (0.5
-                + y * (-0.56249985
-                    + y * (0.21093573 + y * (-0.03954289 + y * (0.00443319 + y * (-0.00031761 + y * 0.00001109))))));
+        return x * horner_f32(y, &J1_SMALL);
     }
     let y = 3.0 / ax;
-    let f1 = 0.79788456
-        + y * (0.00000156
-            + y * (0.01659667 + y * (0.00017105 + y * (-0.00249511 + y * (0.00113653 - y * 0.00020033)))));
-    let t1 = ax - 2.35619449
-        + y * (0.12499612
-            + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
+    let f1 = horner_f32(y, &J1_F1);
+    let t1 = ax - J1_PHASE as f32 + y * horner_f32(y, &J1_T1);
     x.signum() * f1 * sin_cos(t1).1 / ax.sqrt()
 }
 
@@ -95,18 +109,11 @@ pub fn bessel_j1_f64(x: f64) -> f64 {
     let ax = x.abs();
     if ax <= 3.0 {
         let y = (x / 3.0) * (x / 3.0);
-        return x
-            * (0.5
-                + y * (-0.56249985
-                    + y * (0.21093573 + y * (-0.03954289 + y * (0.00443319 + y * (-0.00031761 + y * 0.00001109))))));
+        return x * horner_f64(y, &J1_SMALL);
     }
     let y = 3.0 / ax;
-    let f1 = 0.79788456
-        + y * (0.00000156
-            + y * (0.01659667 + y * (0.00017105 + y * (-0.00249511 + y * (0.00113653 - y * 0.00020033)))));
-    let t1 = ax - 2.35619449
-        + y * (0.12499612
-            + y * (0.00005650 + y * (-0.00637879 + y * (0.00074348 + y * (0.00079824 - y * 0.00029166)))));
+    let f1 = horner_f64(y, &J1_F1);
+    let t1 = ax - J1_PHASE + y * horner_f64(y, &J1_T1);
     x.signum() * f1 * t1.cos() / ax.sqrt()
 }
 
