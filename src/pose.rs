@@ -91,6 +91,42 @@ impl Pose {
     }
 }
 
+/// Velocities of a rigid body, both in the world frame: `linear` of its origin (m/s) and
+/// `angular` (rad/s, the axis times the rate).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Twist {
+    /// Velocity of the body's origin, m/s.
+    pub linear: DVec3,
+    /// Angular velocity, rad/s.
+    pub angular: DVec3,
+}
+
+impl Twist {
+    /// At rest.
+    pub const ZERO: Twist = Twist { linear: DVec3::ZERO, angular: DVec3::ZERO };
+
+    /// Velocity of the world point `p` fixed to the body whose origin is at `origin`.
+    pub fn point_velocity(&self, origin: DVec3, p: DVec3) -> DVec3 {
+        self.linear + self.angular.cross(p - origin)
+    }
+
+    /// The twist of a frame mounted at `mount` on a body at `pose` moving with this twist
+    /// (same angular velocity; the mount's origin sweeps around the body's).
+    pub fn of_mount(&self, pose: &Pose, mount: &Pose) -> Twist {
+        let origin = pose.transform_point(mount.translation);
+        Twist { linear: self.point_velocity(pose.translation, origin), angular: self.angular }
+    }
+
+    /// The velocity, in the frame of a sensor at `sensor` moving with this twist, of the
+    /// surface point at sensor-frame position `q` that moves with world velocity `surface`
+    /// (zero for the static world): the time derivative of `q`,
+    /// Rᵀ(v_surface − v_sensor − ω × (p − c)) with p = c + R q.
+    pub fn relative_velocity(&self, sensor: &Pose, q: DVec3, surface: DVec3) -> DVec3 {
+        let arm = sensor.rotation * q;
+        sensor.rotation.inverse() * (surface - self.linear - self.angular.cross(arm))
+    }
+}
+
 /// Timestamped keyframe poses of the rig, interpolated between keyframes and held at the ends.
 #[derive(Debug, Clone, Default)]
 pub struct Trajectory {
@@ -162,6 +198,27 @@ impl Trajectory {
         Ok(Trajectory { keyframes })
     }
 
+    /// The rig's twist at time `t` (s): the world-frame velocities of the segment that holds
+    /// `t` (a keyframe time belongs to the segment it starts). Interpolation is linear in
+    /// position and a slerp in rotation, so each segment moves at a constant linear and angular
+    /// velocity; before the first and after the last keyframe the rig rests.
+    pub fn twist_at(&self, t: f64) -> Twist {
+        let k = &self.keyframes;
+        if k.len() < 2 || t < k[0].0 || t >= k[k.len() - 1].0 {
+            return Twist::ZERO;
+        }
+        let i = k.partition_point(|(kt, _)| *kt <= t);
+        let ((t0, p0), (t1, p1)) = (k[i - 1], k[i]);
+        let dt = t1 - t0;
+        // slerp takes the short way: the relative rotation with a non-negative w.
+        let mut rel = p1.rotation * p0.rotation.inverse();
+        if rel.w < 0.0 {
+            rel = -rel;
+        }
+        let (axis, angle) = rel.normalize().to_axis_angle();
+        Twist { linear: (p1.translation - p0.translation) / dt, angular: axis * (angle / dt) }
+    }
+
     /// Time of the first keyframe (0 when there is none).
     pub fn start(&self) -> f64 {
         self.keyframes.first().map_or(0.0, |k| k.0)
@@ -206,5 +263,37 @@ mod tests {
         assert!((mid.rpy()[2] - FRAC_PI_2 / 2.0).abs() < 1e-12);
         assert_eq!(tr.pose_at(-1.0), tr.keyframes[0].1);
         assert_eq!(tr.pose_at(5.0), tr.keyframes[1].1);
+    }
+
+    /// The twist is the derivative of the pose: a static point's sensor-frame position, moved
+    /// by a small step of the trajectory (central differences), changes at the relative
+    /// velocity; a 90° turn in 2 s is π/4 rad/s about z.
+    #[test]
+    fn twist_is_the_derivative_of_the_pose() {
+        let tr = Trajectory {
+            keyframes: vec![
+                (0.0, Pose::IDENTITY),
+                (2.0, Pose::from_rpy([2.0, 1.0, 0.5], [0.1, -0.2, FRAC_PI_2])),
+                (3.0, Pose::from_rpy([2.0, 3.0, 0.5], [0.0, 0.0, 3.0])),
+            ],
+        };
+        let w = tr.twist_at(1.0);
+        assert!((w.linear - DVec3::new(1.0, 0.5, 0.25)).length() < 1e-12);
+        let z = Trajectory {
+            keyframes: vec![(0.0, Pose::IDENTITY), (2.0, Pose::from_rpy([0.0; 3], [0.0, 0.0, FRAC_PI_2]))],
+        };
+        assert!((z.twist_at(0.5).angular - DVec3::new(0.0, 0.0, FRAC_PI_2 / 2.0)).length() < 1e-12);
+        assert_eq!(z.twist_at(2.0), Twist::ZERO, "at rest after the last keyframe");
+        let mount = Pose::from_rpy([0.3, -0.1, 0.8], [0.0, 0.2, 0.4]);
+        let p = DVec3::new(4.0, -2.0, 1.5);
+        for t in [0.3, 1.7, 2.4] {
+            let at = |t: f64| tr.pose_at(t).compose(&mount);
+            let h = 1e-6;
+            let q = |t: f64| at(t).inverse().transform_point(p);
+            let numeric = (q(t + h) - q(t - h)) / (2.0 * h);
+            let twist = tr.twist_at(t).of_mount(&tr.pose_at(t), &mount);
+            let analytic = twist.relative_velocity(&at(t), q(t), DVec3::ZERO);
+            assert!((numeric - analytic).length() < 1e-6, "t {t}: {numeric} vs {analytic}");
+        }
     }
 }

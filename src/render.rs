@@ -317,6 +317,7 @@ impl<'g> Rig<'g> {
             scene: &self.scene_buffers,
             frame: i,
             time_s,
+            frame_period_s: 1.0 / cfg.rate_hz,
             pose: cfg.trajectory.pose_at(time_s).compose(&spec.mount),
             trajectory: &cfg.trajectory,
             mount: spec.mount,

@@ -277,16 +277,18 @@ fn bag_of_every_sensor_kind_matches_the_files() {
             let cloud: msgs::PointCloud2 = one(&messages, &format!("/{sensor}/points"), frame);
             let ply = decode_ply(Path::new("ply"), &std::fs::read(file(sensor, ".ply")).unwrap()).unwrap();
             assert!(!ply.is_empty());
-            assert_eq!((cloud.width as usize, cloud.point_step, cloud.height), (ply.len(), 24, 1));
+            assert_eq!((cloud.width as usize, cloud.point_step, cloud.height), (ply.len(), 44, 1));
             let names: Vec<&str> = cloud.fields.iter().map(|f| f.name.as_str()).collect();
-            assert_eq!(names, ["x", "y", "z", "intensity", "ring", "return", "time"]);
-            for (p, b) in ply.iter().zip(cloud.data.chunks_exact(24)) {
-                let f32_at = |o: usize| f32::from_le_bytes(b[o..o + 4].try_into().unwrap());
-                assert_eq!(
-                    [f32_at(0), f32_at(4), f32_at(8), f32_at(12), f32_at(20)],
-                    [p.x, p.y, p.z, p.intensity, p.time]
-                );
-                assert_eq!((u16::from_le_bytes([b[16], b[17]]), b[18]), (p.ring, p.ret));
+            let fields = ["x", "y", "z", "intensity", "ring", "return", "time", "label", "instance", "vx", "vy", "vz"];
+            assert_eq!(names, [&fields[..], &["radial_velocity"]].concat());
+            for (p, b) in ply.iter().zip(cloud.data.chunks_exact(44)) {
+                let f32_at = |o: usize| f32::from_le_bytes(b[o..o + 4].try_into().unwrap()).to_bits();
+                let u16_at = |o: usize| u16::from_le_bytes([b[o], b[o + 1]]);
+                let floats = [0, 4, 8, 12, 20, 28, 32, 36, 40].map(f32_at);
+                let [vx, vy, vz] = p.velocity;
+                let want = [p.x, p.y, p.z, p.intensity, p.time, vx, vy, vz, p.radial_velocity].map(f32::to_bits);
+                assert_eq!(floats, want);
+                assert_eq!((u16_at(16), b[18], u16_at(24), u16_at(26)), (p.ring, p.ret, p.label, p.instance));
             }
         }
         // Planar scan: range.exr with "no return" as +inf (REP 117), 0.5° steps over 180°.

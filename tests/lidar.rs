@@ -242,7 +242,7 @@ fn motion_distortion_follows_firing_time() {
         let traj =
             Trajectory { keyframes: vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([10.0, 0.0, 0.0], [0.0; 3]))] };
         let scan = scan_lidar(&w, &cfg, &traj, Pose::IDENTITY, 1);
-        let pts = scan.points();
+        let pts = &scan.points;
         let ahead: Vec<_> = pts.iter().filter(|p| p.x > 0.0 && p.y.abs() < p.x).collect();
         assert!(ahead.len() > 60, "{backend:?}: {} points on the wall", ahead.len());
         for p in &ahead {
@@ -425,7 +425,20 @@ fn lidar_paths_agree_in_room() {
             })
             .count();
         assert!(differ <= n / 500, "{ranging:?}: {differ} of {n} beams differ between the paths");
-        let points = |s: &Scan| s.points().len();
+        // The surfaces the returns came from: the same class and instance on both paths.
+        let label = |w: &World, o: &rangesim::sensor::lidar::layout::GpuLidarOut, r: usize| w.buffers.label(o.prim[r]);
+        let relabelled = g
+            .beams
+            .iter()
+            .zip(&c.beams)
+            .filter(|(a, b)| {
+                (0..a.count.min(b.count) as usize).any(|r| label(&worlds[0], a, r) != label(&worlds[1], b, r))
+            })
+            .count();
+        let labelled = g.beams.iter().filter(|o| o.count > 0 && label(&worlds[0], o, 0) != 0).count();
+        assert!(labelled > n / 2, "{ranging:?}: {labelled} of {n} beams return from a labelled surface");
+        assert!(relabelled <= n / 500, "{ranging:?}: {relabelled} of {n} beams differ in label between the paths");
+        let points = |s: &Scan| s.points.len();
         assert!(points(g) > n / 2 && points(g).abs_diff(points(c)) <= n / 500, "{ranging:?}: point counts");
     }
 }

@@ -15,7 +15,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use rangesim::output::pointcloud::read::{decode_kitti, decode_pcd, decode_ply};
+use rangesim::output::pointcloud::read::{decode_kitti, decode_labels, decode_pcd, decode_ply};
 use rangesim::product::Point;
 use serde_json::Value;
 
@@ -323,18 +323,20 @@ seed = 11
 const HALF_SIDE_M: f64 = 5.0;
 
 /// The per-frame files of a lidar (single return).
-const LIDAR_FILES: [&str; 7] = [
+const LIDAR_FILES: [&str; 8] = [
     "000000.ply",
     "000000.pcd",
     "000000.bin",
+    "000000.label",
     "000000_range.exr",
     "000000_range.png",
     "000000_intensity.exr",
     "000000_intensity.png",
 ];
 
-/// Bytes of one PLY/PCD record: x y z intensity (f32) ring (u16) time (f32) return (u8).
-const RECORD_BYTES: usize = 23;
+/// Bytes of one PLY/PCD record: x y z intensity (f32) ring (u16) time (f32) return (u8)
+/// label instance (u16) vx vy vz radial_velocity (f32).
+const RECORD_BYTES: usize = 43;
 
 /// The VLP-16's firing order (elevations, °) and spacing, as its datasheet gives them.
 const VLP16_ORDER: [f64; 16] = [-15., 1., -13., 3., -11., 5., -9., 7., -7., 9., -5., 11., -3., 13., -1., 15.];
@@ -408,7 +410,14 @@ fn read_frame(root: &Path, sensor: &str, backend: &str) -> LidarFrame {
             (b.ring, b.time.to_bits(), b.ret),
             "{backend} {sensor} point {i}"
         );
+        let truth = |p: &Point| (p.label, p.instance, p.velocity.map(f32::to_bits), p.radial_velocity.to_bits());
+        assert_eq!(truth(a), truth(b), "{backend} {sensor} point {i}: PLY {a:?} vs PCD {b:?}");
     }
+    // The SemanticKITTI labels beside the KITTI cloud: one u32 a point, class low, instance high.
+    let label_path = dir.join("000000.label");
+    let labels = decode_labels(&label_path, &read(&label_path)).unwrap_or_else(|e| panic!("{backend}: {e}"));
+    let from_ply: Vec<(u16, u16)> = ply.iter().map(|p| (p.label, p.instance)).collect();
+    assert_eq!(labels, from_ply, "{backend} {sensor}: the .label file holds the PLY's labels");
     let range = rangesim::output::exr::read(&dir.join("000000_range.exr")).unwrap_or_else(|e| panic!("{backend}: {e}"));
     let intensity =
         rangesim::output::exr::read(&dir.join("000000_intensity.exr")).unwrap_or_else(|e| panic!("{backend}: {e}"));
@@ -484,10 +493,10 @@ fn room_files_and_point_clouds() {
             let (w, p) = (format!("WIDTH {n}"), format!("POINTS {n}"));
             let want = [
                 "VERSION 0.7",
-                "FIELDS x y z intensity ring time return",
-                "SIZE 4 4 4 4 2 4 1",
-                "TYPE F F F F U F U",
-                "COUNT 1 1 1 1 1 1 1",
+                "FIELDS x y z intensity ring time return label instance vx vy vz radial_velocity",
+                "SIZE 4 4 4 4 2 4 1 2 2 4 4 4 4",
+                "TYPE F F F F U F U U U F F F F",
+                "COUNT 1 1 1 1 1 1 1 1 1 1 1 1 1",
                 w.as_str(),
                 "HEIGHT 1",
                 "VIEWPOINT 0 0 0 1 0 0 0",

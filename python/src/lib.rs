@@ -17,7 +17,7 @@ use rangesim::engine::Engine;
 use rangesim::error::Error;
 use rangesim::gpu::Gpu;
 use rangesim::layout::GpuRay;
-use rangesim::output::pointcloud::point::Point;
+use rangesim::output::pointcloud::{self, Point};
 use rangesim::product::{CloudFormat, Product, Table};
 use rangesim::render::{self, RenderOptions, Rig};
 
@@ -68,23 +68,12 @@ fn f32_array<'py>(py: Python<'py>, data: Vec<f32>, shape: Vec<usize>) -> PyResul
     Ok(PyArray1::from_vec(py, data).reshape(shape)?.into_any())
 }
 
-/// The packed point record of the PLY files, as a numpy dtype.
-const POINT_DTYPE: &str =
-    "[('x', '<f4'), ('y', '<f4'), ('z', '<f4'), ('intensity', '<f4'), ('ring', '<u2'), ('time', '<f4'), ('return', 'u1')]";
-
+/// Points as a numpy structured array with the PLY files' record.
 fn points<'py>(py: Python<'py>, pts: &[Point]) -> PyResult<Bound<'py, PyAny>> {
-    let mut bytes = Vec::with_capacity(pts.len() * 23);
-    for p in pts {
-        for v in [p.x, p.y, p.z, p.intensity] {
-            bytes.extend(v.to_le_bytes());
-        }
-        bytes.extend(p.ring.to_le_bytes());
-        bytes.extend(p.time.to_le_bytes());
-        bytes.push(p.ret);
-    }
     let np = py.import("numpy")?;
-    let dtype = np.call_method1("dtype", (py.eval(&std::ffi::CString::new(POINT_DTYPE)?, None, None)?,))?;
-    let buf = pyo3::types::PyByteArray::new(py, &bytes);
+    let fields = py.eval(&std::ffi::CString::new(pointcloud::numpy_dtype())?, None, None)?;
+    let dtype = np.call_method1("dtype", (fields,))?;
+    let buf = pyo3::types::PyByteArray::new(py, &pointcloud::records(pts));
     np.call_method1("frombuffer", (buf, dtype))
 }
 

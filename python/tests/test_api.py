@@ -24,7 +24,8 @@ IR_PRODUCTS["readings"] = (None, None)
 BIN = os.environ.get("RANGESIM_BIN", str(ROOT / "target/debug/rangesim"))
 
 PLY_RECORD = np.dtype(
-    [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("intensity", "<f4"), ("ring", "<u2"), ("time", "<f4"), ("return", "u1")]
+    [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("intensity", "<f4"), ("ring", "<u2"), ("time", "<f4"), ("return", "u1"),
+     ("label", "<u2"), ("instance", "<u2"), ("vx", "<f4"), ("vy", "<f4"), ("vz", "<f4"), ("radial_velocity", "<f4")]
 )
 
 

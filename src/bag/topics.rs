@@ -7,8 +7,9 @@ use crate::product::topic::{Estimate, Pixels, Radiation, Topic};
 use crate::product::Point;
 
 /// The fields of a lidar cloud in the bag: the ROS velodyne driver's x, y, z, intensity, ring
-/// and time (s from the scan start), plus the return index; 24 bytes a point.
-const LIDAR_FIELDS: [Field; 7] = [
+/// and time (s from the scan start), the return index, the semantic class (`label`) and
+/// `instance`, and the velocity relative to the sensor with its radial part; 44 bytes a point.
+const LIDAR_FIELDS: [Field; 13] = [
     ("x", 0, msgs::FLOAT32),
     ("y", 4, msgs::FLOAT32),
     ("z", 8, msgs::FLOAT32),
@@ -16,11 +17,20 @@ const LIDAR_FIELDS: [Field; 7] = [
     ("ring", 16, msgs::UINT16),
     ("return", 18, msgs::UINT8),
     ("time", 20, msgs::FLOAT32),
+    ("label", 24, msgs::UINT16),
+    ("instance", 26, msgs::UINT16),
+    ("vx", 28, msgs::FLOAT32),
+    ("vy", 32, msgs::FLOAT32),
+    ("vz", 36, msgs::FLOAT32),
+    ("radial_velocity", 40, msgs::FLOAT32),
 ];
+
+/// Bytes of one point of [`LIDAR_FIELDS`].
+const LIDAR_POINT_BYTES: u32 = 44;
 
 /// Lidar returns as a `PointCloud2` (each at its firing time).
 fn lidar_cloud(header: Header, points: &[Point]) -> msgs::PointCloud2 {
-    let mut data = Vec::with_capacity(points.len() * 24);
+    let mut data = Vec::with_capacity(points.len() * LIDAR_POINT_BYTES as usize);
     for p in points {
         for v in [p.x, p.y, p.z, p.intensity] {
             data.extend(v.to_le_bytes());
@@ -28,8 +38,13 @@ fn lidar_cloud(header: Header, points: &[Point]) -> msgs::PointCloud2 {
         data.extend(p.ring.to_le_bytes());
         data.extend([p.ret, 0]);
         data.extend(p.time.to_le_bytes());
+        data.extend(p.label.to_le_bytes());
+        data.extend(p.instance.to_le_bytes());
+        for v in [p.velocity[0], p.velocity[1], p.velocity[2], p.radial_velocity] {
+            data.extend(v.to_le_bytes());
+        }
     }
-    point_cloud(header, &LIDAR_FIELDS, 24, data)
+    point_cloud(header, &LIDAR_FIELDS, LIDAR_POINT_BYTES, data)
 }
 
 fn odometry(h: Header, m: &Estimate) -> msgs::Odometry {

@@ -317,6 +317,7 @@ impl<'a> Still<'a> {
             scene: &self.scene,
             frame: 0,
             time_s: 0.0,
+            frame_period_s: 0.1,
             pose: self.pose,
             trajectory: &self.trajectory,
             mount: Pose::IDENTITY,

@@ -305,11 +305,19 @@ pub struct SceneBuffers {
     /// The classes of the materials and objects (host data: a label follows from a hit's
     /// material and object).
     pub labels: crate::scene::Labels,
+    /// Every triangle's packed label (class low 16 bits, instance high 16), indexed by
+    /// `Hit.prim` (host data, for the per-point and per-reading labels).
+    pub prim_label: Arc<[u32]>,
     /// The classes' ids, names and preview colours.
     pub classes: crate::scene::class::Classes,
 }
 
 impl SceneBuffers {
+    /// The packed label of triangle `prim` (0, unlabeled and no instance, for a miss).
+    pub fn label(&self, prim: u32) -> u32 {
+        self.prim_label.get(prim as usize).copied().unwrap_or(0)
+    }
+
     /// `scene`'s materials, per-triangle objects and textures on `engine`, and its classes.
     pub fn new(engine: &Engine, scene: &Scene) -> SceneBuffers {
         let (mats, textures, texels) = texture_tables(scene);
@@ -325,6 +333,7 @@ impl SceneBuffers {
             texels: engine.storage_init("rangesim.texels", &or_one(bytemuck::cast_slice(&texels), 4)),
             prim_uv: engine.storage_init("rangesim.prim_uv", &or_one(bytemuck::cast_slice(&uv), 8)),
             labels: scene.labels.clone(),
+            prim_label: scene.prim_labels().into(),
             classes: scene.classes.clone(),
         }
     }

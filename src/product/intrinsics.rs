@@ -48,6 +48,22 @@ impl Intrinsics {
         Intrinsics { width, height, fx: self.fx * sx, fy: self.fy * sx, cx: self.cx * sx, cy: self.cy * sy, ..*self }
     }
 
+    /// The pixel position (x, y; pixel centres at +0.5) where the optical-frame point `q`
+    /// images, through the Brown–Conrady distortion (OpenCV's forward model); `None` behind
+    /// the camera.
+    pub fn project(&self, q: glam::DVec3) -> Option<[f64; 2]> {
+        if q.z <= 0.0 {
+            return None;
+        }
+        let (x, y) = (q.x / q.z, q.y / q.z);
+        let [k1, k2, p1, p2] = self.distortion;
+        let r2 = x * x + y * y;
+        let radial = 1.0 + k1 * r2 + k2 * r2 * r2;
+        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        Some([self.fx * xd + self.cx, self.fy * yd + self.cy])
+    }
+
     /// `[fx, fy, cx, cy]` as the passes' parameter structs hold them.
     pub fn gpu(&self) -> [f32; 4] {
         [self.fx as f32, self.fy as f32, self.cx as f32, self.cy as f32]

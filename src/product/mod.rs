@@ -26,6 +26,9 @@ pub enum CloudFormat {
     Pcd,
     /// KITTI velodyne `.bin`: `x y z intensity`.
     Kitti,
+    /// SemanticKITTI `.label`: one u32 per point of the `.bin` (class low 16 bits, instance
+    /// high 16).
+    SemanticKitti,
 }
 
 impl CloudFormat {
@@ -35,6 +38,7 @@ impl CloudFormat {
             CloudFormat::Ply => "ply",
             CloudFormat::Pcd => "pcd",
             CloudFormat::Kitti => "bin",
+            CloudFormat::SemanticKitti => "label",
         }
     }
 }

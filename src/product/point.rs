@@ -18,4 +18,13 @@ pub struct Point {
     pub time: f32,
     /// Return index (0 = first/strongest as the sensor reports).
     pub ret: u8,
+    /// Semantic class of the surface hit (the manifest's `classes`; 0 unlabeled).
+    pub label: u16,
+    /// Instance of the surface hit (1 + its scene entry's index; 0 none).
+    pub instance: u16,
+    /// Velocity of the surface point relative to the sensor, in the sensor frame, m/s.
+    pub velocity: [f32; 3],
+    /// The velocity's component along the beam, m/s, positive moving away (what an FMCW lidar
+    /// measures).
+    pub radial_velocity: f32,
 }

@@ -23,6 +23,16 @@ pub struct Class {
 /// The id of surfaces no class names.
 pub const UNLABELED: u16 = 0;
 
+/// A SemanticKITTI `.label` value: `class` in the low 16 bits, `instance` in the high 16.
+pub fn pack(class: u16, instance: u16) -> u32 {
+    class as u32 | (instance as u32) << 16
+}
+
+/// The class and instance of a packed label ([`pack`]).
+pub fn unpack(label: u32) -> (u16, u16) {
+    (label as u16, (label >> 16) as u16)
+}
+
 /// The first id of a class outside the SemanticKITTI set.
 pub const FIRST_CUSTOM: u16 = 1000;
 
@@ -70,7 +80,7 @@ impl Default for Classes {
 
 /// The colour of the `i`-th class outside the SemanticKITTI set: bright hues a golden angle
 /// (137.5°) apart, so that neighbouring ids look different.
-fn custom_color(i: usize) -> [u8; 3] {
+pub fn custom_color(i: usize) -> [u8; 3] {
     let hue = (i as f32 * 137.508) % 360.0 / 60.0;
     let x = 1.0 - (hue % 2.0 - 1.0).abs();
     let (r, g, b) = match hue as u32 {

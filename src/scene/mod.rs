@@ -79,11 +79,32 @@ pub struct Labels {
     pub object_class: Vec<u16>,
 }
 
+/// Most instances a scene can label: the instance id is 16 bits, as in SemanticKITTI's labels.
+pub const MAX_INSTANCES: usize = u16::MAX as usize;
+
 impl Labels {
     /// The class of a surface of `material` on `object` (the material's wins).
     pub fn class(&self, material: u32, object: u32) -> u16 {
         let by_material = self.material_class.get(material as usize).copied().flatten();
         by_material.unwrap_or_else(|| self.object_class.get(object as usize).copied().unwrap_or(class::UNLABELED))
+    }
+
+    /// The label of a surface of `material` on `object`, packed as SemanticKITTI packs it:
+    /// the class in the low 16 bits, the instance (`object` + 1) in the high 16.
+    pub fn packed(&self, material: u32, object: u32) -> u32 {
+        class::pack(self.class(material, object), instance_id(object))
+    }
+}
+
+/// The instance id of scene entry `object` (0-based): `object` + 1, so that 0 means no surface.
+pub fn instance_id(object: u32) -> u16 {
+    (object + 1).min(MAX_INSTANCES as u32) as u16
+}
+
+impl Scene {
+    /// Every triangle's packed label ([`Labels::packed`]), indexed as `Hit.prim`.
+    pub fn prim_labels(&self) -> Vec<u32> {
+        self.material.iter().zip(&self.object).map(|(&m, &o)| self.labels.packed(m, o)).collect()
     }
 }
 
@@ -130,6 +151,10 @@ pub fn assemble(
     let mut scene = Scene::default();
     let mut warnings = Vec::new();
     let mut by_name = std::collections::HashMap::<String, u32>::new();
+    if placements.len() > MAX_INSTANCES {
+        let why = format!("{} meshes; a scene labels at most {MAX_INSTANCES} instances (16-bit ids)", placements.len());
+        return Err(Error::Limit(why));
+    }
     for (object, placement) in placements.iter().enumerate() {
         let mesh = load_mesh_file(&placement.path)?;
         for w in &mesh.warnings {

@@ -78,6 +78,8 @@ pub struct FrameCtx<'a> {
     pub frame: u32,
     /// Frame time, s.
     pub time_s: f64,
+    /// Time to the next frame, s (the run's 1 / `rate_hz`): optical flow looks that far ahead.
+    pub frame_period_s: f64,
     /// The sensor's world pose at `time_s` (rig pose ∘ mount).
     pub pose: Pose,
     /// The rig trajectory (for sensors that fire over time).

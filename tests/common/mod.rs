@@ -89,6 +89,7 @@ pub fn frame_ctx<'a>(w: &'a World, pose: Pose, trajectory: &'a Trajectory) -> Fr
         scene: &w.buffers,
         frame: 0,
         time_s: 0.0,
+        frame_period_s: 0.1,
         pose,
         trajectory,
         mount: Pose::IDENTITY,

@@ -5,6 +5,7 @@ types and counts, and values checked against the run's files and against each ot
 `RANGESIM_BIN` names the binary (`./dev test` passes the one `cargo test` built).
 """
 
+import json
 import os
 import subprocess
 from pathlib import Path
@@ -46,7 +47,8 @@ TOPICS = {
 
 # The PLY record rangesim writes (src/output/pointcloud/): packed, little-endian.
 PLY_RECORD = np.dtype(
-    [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("intensity", "<f4"), ("ring", "<u2"), ("time", "<f4"), ("return", "u1")]
+    [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("intensity", "<f4"), ("ring", "<u2"), ("time", "<f4"), ("return", "u1"),
+     ("label", "<u2"), ("instance", "<u2"), ("vx", "<f4"), ("vy", "<f4"), ("vz", "<f4"), ("radial_velocity", "<f4")]
 )
 DATATYPES = {2: "u1", 4: "<u2", 7: "<f4"}
 
@@ -185,6 +187,27 @@ def test_lidar_clouds_are_the_ply_points(run, decoded):
     # The VLP-16: 16 rings, a 0.1 s turn.
     rings = cloud_array(decoded["/top/points"][0][1])["ring"]
     assert set(np.unique(rings)) == set(range(16))
+
+
+def test_semantic_kitti_labels(run):
+    """The `.label` files as SemanticKITTI's documented format reads them (numpy.fromfile of
+    uint32; class = label & 0xFFFF, instance = label >> 16, as semantic-kitti-api's laserscan.py
+    does): one per point of the `.bin`, equal to the PLY's label and instance, every class one
+    the manifest lists, and the room's surfaces among them."""
+    manifest = json.loads((run / "manifest.json").read_text())
+    ids = {c["id"]: c["name"] for c in manifest["classes"]}
+    for sensor in ["top", "planar"]:
+        for frame in range(FRAMES):
+            raw = np.fromfile(run / sensor / f"{frame:06}.label", dtype=np.uint32)
+            scan = np.fromfile(run / sensor / f"{frame:06}.bin", dtype=np.float32).reshape(-1, 4)
+            ply = read_ply(run / sensor / f"{frame:06}.ply")
+            assert len(raw) == len(scan) == len(ply) > 0
+            np.testing.assert_array_equal(raw & 0xFFFF, ply["label"])
+            np.testing.assert_array_equal(raw >> 16, ply["instance"])
+            assert set(np.unique(raw & 0xFFFF)) <= set(ids), f"{sensor} {frame}: classes outside the manifest"
+            assert (raw >> 16).min() >= 1, f"{sensor} {frame}: every return hit a scene entry"
+    names = {ids[c] for c in np.unique(np.fromfile(run / "top/000000.label", dtype=np.uint32) & 0xFFFF)}
+    assert {"wall", "floor"} <= names, names
 
 
 def test_camera_images_and_info(decoded):

@@ -24,6 +24,12 @@ enum Target {
     Ring,
     Time,
     Ret,
+    Label,
+    Instance,
+    Vx,
+    Vy,
+    Vz,
+    RadialVelocity,
 }
 
 impl Scalar {
@@ -107,6 +113,12 @@ impl Target {
             "ring" => Target::Ring,
             "time" => Target::Time,
             "return" => Target::Ret,
+            "label" => Target::Label,
+            "instance" => Target::Instance,
+            "vx" => Target::Vx,
+            "vy" => Target::Vy,
+            "vz" => Target::Vz,
+            "radial_velocity" => Target::RadialVelocity,
             _ => return None,
         })
     }
@@ -153,6 +165,12 @@ fn assign(point: &mut Point, target: Target, value: Value) -> std::result::Resul
         Target::Time => point.time = value.to_f32(),
         Target::Ring => point.ring = narrow(u16::MAX.into(), "ring")? as u16,
         Target::Ret => point.ret = narrow(u8::MAX.into(), "return")? as u8,
+        Target::Label => point.label = narrow(u16::MAX.into(), "label")? as u16,
+        Target::Instance => point.instance = narrow(u16::MAX.into(), "instance")? as u16,
+        Target::Vx => point.velocity[0] = value.to_f32(),
+        Target::Vy => point.velocity[1] = value.to_f32(),
+        Target::Vz => point.velocity[2] = value.to_f32(),
+        Target::RadialVelocity => point.radial_velocity = value.to_f32(),
     }
     Ok(())
 }
@@ -555,6 +573,19 @@ pub fn decode_kitti(path: &Path, bytes: &[u8]) -> Result<Vec<Point>> {
         .collect())
 }
 
+/// Decodes a SemanticKITTI `.label` file (one little-endian u32 per point): each point's
+/// (class, instance).
+pub fn decode_labels(path: &Path, bytes: &[u8]) -> Result<Vec<(u16, u16)>> {
+    if !bytes.len().is_multiple_of(4) {
+        let why = format!("SemanticKITTI labels have {} bytes, not a multiple of 4 (one u32 a point)", bytes.len());
+        return Err(Error::format(path, why));
+    }
+    Ok(bytes
+        .chunks_exact(4)
+        .map(|b| crate::scene::class::unpack(u32::from_le_bytes([b[0], b[1], b[2], b[3]])))
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -562,11 +593,14 @@ mod tests {
     use crate::output::pointcloud::write::{encode_kitti, encode_pcd, encode_ply};
 
     /// Every member as bits, so NaN payloads and -0.0 compare exactly.
-    fn bits(p: &Point) -> (u32, u32, u32, u32, u16, u32, u8) {
-        (p.x.to_bits(), p.y.to_bits(), p.z.to_bits(), p.intensity.to_bits(), p.ring, p.time.to_bits(), p.ret)
+    fn bits(p: &Point) -> [u32; 13] {
+        let [vx, vy, vz] = p.velocity.map(f32::to_bits);
+        let f = |v: f32| v.to_bits();
+        let (x, y, z, i, t, rv) = (f(p.x), f(p.y), f(p.z), f(p.intensity), f(p.time), f(p.radial_velocity));
+        [x, y, z, i, p.ring.into(), t, p.ret.into(), p.label.into(), p.instance.into(), vx, vy, vz, rv]
     }
 
-    fn all_bits(points: &[Point]) -> Vec<(u32, u32, u32, u32, u16, u32, u8)> {
+    fn all_bits(points: &[Point]) -> Vec<[u32; 13]> {
         points.iter().map(bits).collect()
     }
 
@@ -592,7 +626,10 @@ mod tests {
     fn kitti_round_trip_keeps_xyz_intensity_bit_exact() {
         let points = extremes();
         let back = decode_kitti(path(), &encode_kitti(&points)).unwrap();
-        let expected: Vec<Point> = points.iter().map(|p| Point { ring: 0, time: 0.0, ret: 0, ..*p }).collect();
+        let expected: Vec<Point> = points
+            .iter()
+            .map(|p| Point { x: p.x, y: p.y, z: p.z, intensity: p.intensity, ..Point::default() })
+            .collect();
         assert_eq!(all_bits(&back), all_bits(&expected));
     }
 
@@ -690,7 +727,7 @@ mod tests {
                     15 nan inf -inf 0.1 0.2 0.3 9 0 2\n\
                     0 -0 1e-3 3e38 1 1 1 1 -1 255\n";
         let points = decode_pcd(path(), text.as_bytes()).unwrap();
-        let p = |x, y, z, intensity, ring, ret| Point { x, y, z, intensity, ring, time: 0.0, ret };
+        let p = |x, y, z, intensity, ring, ret| Point { x, y, z, intensity, ring, time: 0.0, ret, ..Point::default() };
         let expected = [
             p(1.5, -2.0, 0.25, 12.5, 5, 0),
             p(f32::NAN, f32::INFINITY, f32::NEG_INFINITY, 0.0, 15, 2),
@@ -708,12 +745,12 @@ mod tests {
 
     #[test]
     fn binary_pcd_follows_the_header() {
-        // Doubles for x y z, u8 intensity, an unknown i32 field, no ring/time/return.
+        // Doubles for x y z, u8 intensity, an unknown i32 field, no ring/time/return/labels.
         let mut bytes =
-            b"FIELDS label x y z intensity\nSIZE 4 8 8 8 1\nTYPE I F F F U\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary\n"
+            b"FIELDS tag x y z intensity\nSIZE 4 8 8 8 1\nTYPE I F F F U\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary\n"
                 .to_vec();
-        for (label, x, y, z, i) in [(-1i32, 1.0f64, 2.0f64, -3.0f64, 200u8), (7, 0.5, 0.0, 1e10, 0)] {
-            bytes.extend_from_slice(&label.to_le_bytes());
+        for (tag, x, y, z, i) in [(-1i32, 1.0f64, 2.0f64, -3.0f64, 200u8), (7, 0.5, 0.0, 1e10, 0)] {
+            bytes.extend_from_slice(&tag.to_le_bytes());
             for v in [x, y, z] {
                 bytes.extend_from_slice(&v.to_le_bytes());
             }
@@ -762,7 +799,7 @@ mod tests {
         let points = decode_ply(path(), &bytes).unwrap();
         assert_eq!(
             points,
-            [Point { x: 1.0, y: -1.0, z: 2.0, intensity: 9.0, ring: 3, time: 0.0, ret: 1 }, Point::default(),]
+            [Point { x: 1.0, y: -1.0, z: 2.0, intensity: 9.0, ring: 3, ret: 1, ..Point::default() }, Point::default()]
         );
         // A `return` that does not fit a u8 is an error naming the point.
         let n = bytes.len();

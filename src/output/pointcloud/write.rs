@@ -38,15 +38,27 @@ fn push_record(out: &mut Vec<u8>, p: &Point) {
     out.extend_from_slice(&p.ring.to_le_bytes());
     out.extend_from_slice(&p.time.to_le_bytes());
     out.push(p.ret);
+    out.extend_from_slice(&p.label.to_le_bytes());
+    out.extend_from_slice(&p.instance.to_le_bytes());
+    for v in [p.velocity[0], p.velocity[1], p.velocity[2], p.radial_velocity] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+/// The points as packed records ([`RECORD`] order, no header): the body of a PLY or PCD file,
+/// and the bytes of a numpy array of [`super::point::numpy_dtype`].
+pub fn records(points: &[Point]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(RECORD_BYTES * points.len());
+    for p in points {
+        push_record(&mut out, p);
+    }
+    out
 }
 
 /// Header followed by one record per point.
 fn with_records(header: String, points: &[Point]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(header.len() + RECORD_BYTES * points.len());
-    out.extend_from_slice(header.as_bytes());
-    for p in points {
-        push_record(&mut out, p);
-    }
+    let mut out = header.into_bytes();
+    out.extend(records(points));
     out
 }
 
@@ -56,6 +68,7 @@ pub fn encode(format: crate::product::CloudFormat, points: &[Point]) -> Vec<u8> 
         crate::product::CloudFormat::Ply => encode_ply(points),
         crate::product::CloudFormat::Pcd => encode_pcd(points),
         crate::product::CloudFormat::Kitti => encode_kitti(points),
+        crate::product::CloudFormat::SemanticKitti => encode_labels(points),
     }
 }
 
@@ -95,18 +108,49 @@ pub fn encode_kitti(points: &[Point]) -> Vec<u8> {
     out
 }
 
+/// Encodes the points' labels as a SemanticKITTI `.label` file: one little-endian u32 per
+/// point, in the order of the `.bin` beside it, the class in the low 16 bits and the instance
+/// in the high 16.
+pub fn encode_labels(points: &[Point]) -> Vec<u8> {
+    points.iter().flat_map(|p| crate::scene::class::pack(p.label, p.instance).to_le_bytes()).collect()
+}
+
 #[cfg(test)]
 pub(super) mod tests {
     use super::*;
 
     /// A few points with extreme values in every member (the decoders' tests read them too).
     pub(crate) fn extremes() -> Vec<Point> {
-        let p = |x, y, z, intensity, ring, time, ret| Point { x, y, z, intensity, ring, time, ret };
+        let p = |x, y, z, intensity, ring, time, ret, label, instance, velocity: [f32; 3], radial_velocity| Point {
+            x,
+            y,
+            z,
+            intensity,
+            ring,
+            time,
+            ret,
+            label,
+            instance,
+            velocity,
+            radial_velocity,
+        };
         vec![
-            p(1.0, -2.0, 0.5, 0.25, 258, 1.0, 7),
-            p(0.0, -0.0, f32::MAX, f32::MIN, 0, 0.0, 0),
-            p(f32::NAN, f32::INFINITY, f32::NEG_INFINITY, f32::MIN_POSITIVE / 8.0, u16::MAX, -1e-30, u8::MAX),
-            p(f32::from_bits(0x7fc0_1234), f32::EPSILON, -123.456, 1e30, 31, 0.099_999, 1),
+            p(1.0, -2.0, 0.5, 0.25, 258, 1.0, 7, 0x0a0b, 0x0102, [2.0, -0.5, 0.0], -1.0),
+            p(0.0, -0.0, f32::MAX, f32::MIN, 0, 0.0, 0, 0, 0, [0.0, -0.0, f32::MAX], 0.0),
+            p(
+                f32::NAN,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::MIN_POSITIVE / 8.0,
+                u16::MAX,
+                -1e-30,
+                u8::MAX,
+                u16::MAX,
+                u16::MAX,
+                [f32::NAN, f32::INFINITY, f32::NEG_INFINITY],
+                f32::MIN_POSITIVE / 8.0,
+            ),
+            p(f32::from_bits(0x7fc0_1234), f32::EPSILON, -123.456, 1e30, 31, 0.099_999, 1, 1000, 7, [1e-3; 3], 3.5),
         ]
     }
 
@@ -121,15 +165,21 @@ pub(super) mod tests {
         property ushort ring\n\
         property float time\n\
         property uchar return\n\
+        property ushort label\n\
+        property ushort instance\n\
+        property float vx\n\
+        property float vy\n\
+        property float vz\n\
+        property float radial_velocity\n\
         end_header\n";
 
     const PCD_HEADER: [&str; 11] = [
         "# .PCD v0.7 - Point Cloud Data file format",
         "VERSION 0.7",
-        "FIELDS x y z intensity ring time return",
-        "SIZE 4 4 4 4 2 4 1",
-        "TYPE F F F F U F U",
-        "COUNT 1 1 1 1 1 1 1",
+        "FIELDS x y z intensity ring time return label instance vx vy vz radial_velocity",
+        "SIZE 4 4 4 4 2 4 1 2 2 4 4 4 4",
+        "TYPE F F F F U F U U U F F F F",
+        "COUNT 1 1 1 1 1 1 1 1 1 1 1 1 1",
         "WIDTH 4",
         "HEIGHT 1",
         "VIEWPOINT 0 0 0 1 0 0 0",
@@ -138,7 +188,7 @@ pub(super) mod tests {
     ];
 
     #[test]
-    fn record_layout_is_23_bytes() {
+    fn record_layout_is_43_bytes() {
         assert_eq!(RECORD.iter().map(|(_, s)| s.size()).sum::<usize>(), RECORD_BYTES);
         let mut out = Vec::new();
         push_record(&mut out, &extremes()[0]);
@@ -166,15 +216,16 @@ pub(super) mod tests {
         assert_eq!(encode_kitti(&extremes()).len(), 16 * 4);
     }
 
-    /// The first record of `[1.0, -2.0, 0.5, 0.25, 258, 1.0, 7]`, computed by hand:
-    /// 1.0 = 0x3f80_0000, -2.0 = 0xc000_0000, 0.5 = 0x3f00_0000, 0.25 = 0x3e80_0000,
-    /// 258 = 0x0102, all little endian.
+    /// The first record of `[1.0, -2.0, 0.5, 0.25, 258, 1.0, 7, 0x0a0b, 0x0102, [2.0, -0.5,
+    /// 0.0], -1.0]`, computed by hand: 1.0 = 0x3f80_0000, -2.0 = 0xc000_0000, 0.5 = 0x3f00_0000,
+    /// 0.25 = 0x3e80_0000, 258 = 0x0102, 2.0 = 0x4000_0000, -0.5 = 0xbf00_0000, -1.0 =
+    /// 0xbf80_0000, all little endian; its SemanticKITTI label is 0x0102_0a0b.
     #[test]
     fn ply_record_bytes_by_hand() {
         let bytes = encode_ply(&extremes());
         let record = &bytes[PLY_HEADER.len()..PLY_HEADER.len() + RECORD_BYTES];
         #[rustfmt::skip]
-        let expected: [u8; 23] = [
+        let expected: [u8; 43] = [
             0x00, 0x00, 0x80, 0x3f, // x = 1.0
             0x00, 0x00, 0x00, 0xc0, // y = -2.0
             0x00, 0x00, 0x00, 0x3f, // z = 0.5
@@ -182,11 +233,30 @@ pub(super) mod tests {
             0x02, 0x01,             // ring = 258
             0x00, 0x00, 0x80, 0x3f, // time = 1.0
             0x07,                   // return = 7
+            0x0b, 0x0a,             // label = 0x0a0b
+            0x02, 0x01,             // instance = 0x0102
+            0x00, 0x00, 0x00, 0x40, // vx = 2.0
+            0x00, 0x00, 0x00, 0xbf, // vy = -0.5
+            0x00, 0x00, 0x00, 0x00, // vz = 0.0
+            0x00, 0x00, 0x80, 0xbf, // radial_velocity = -1.0
         ];
         assert_eq!(record, expected);
         // PCD uses the same record.
         let pcd = encode_pcd(&extremes());
         let start = pcd.len() - 4 * RECORD_BYTES;
         assert_eq!(&pcd[start..start + RECORD_BYTES], expected);
+        assert_eq!(encode_labels(&extremes())[..4], [0x0b, 0x0a, 0x02, 0x01]);
+    }
+
+    /// The numpy dtype names the record's fields in order with their sizes.
+    #[test]
+    fn numpy_dtype_is_the_record() {
+        let d = super::super::point::numpy_dtype();
+        assert!(
+            d.starts_with("[('x', '<f4'), ('y', '<f4'), ('z', '<f4'), ('intensity', '<f4'), ('ring', '<u2')"),
+            "{d}"
+        );
+        assert!(d.ends_with("('vz', '<f4'), ('radial_velocity', '<f4')]"), "{d}");
+        assert_eq!(d.matches("'<f4'").count() * 4 + d.matches("'<u2'").count() * 2 + 1, RECORD_BYTES);
     }
 }

@@ -95,6 +95,21 @@ pub struct GpuLidarParams {
     pub _pad: [u32; 2],
 }
 
+/// One sub-ray's echo from one surface layer. WGSL twin: `LidarEcho` in
+/// `src/sensor/lidar/lidar.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuLidarEcho {
+    /// Path length to the surface, m.
+    pub range: f32,
+    /// Echo amplitude (0 = none).
+    pub amplitude: f32,
+    /// Triangle hit (`Hit.prim`); [`crate::layout::NO_HIT`] for none.
+    pub prim: u32,
+    /// Padding to 16 bytes.
+    pub _pad: u32,
+}
+
 /// One beam's result. WGSL twin: `LidarOut` in `src/sensor/lidar/lidar.wgsl`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
@@ -107,8 +122,12 @@ pub struct GpuLidarOut {
     pub range: [f32; 2],
     /// Returns reported (0, 1 or 2).
     pub count: u32,
-    /// Padding to 48 bytes.
+    /// Padding.
     pub _pad: u32,
+    /// Triangle of each return's strongest echo (its label), [`crate::layout::NO_HIT`] none.
+    pub prim: [u32; 2],
+    /// True path length to that echo's surface, m (before noise, quantisation or wrapping).
+    pub surface: [f32; 2],
 }
 
 #[cfg(test)]
@@ -161,6 +180,12 @@ mod tests {
                 ("phase_noise", phase_noise),
             ]
         );
-        check_layout!(&SHADER, "LidarOut", GpuLidarOut, [("p0", p0), ("p1", p1), ("range", range), ("count", count)]);
+        check_layout!(&SHADER, "LidarEcho", GpuLidarEcho, [("range", range), ("amplitude", amplitude), ("prim", prim)]);
+        check_layout!(
+            &SHADER,
+            "LidarOut",
+            GpuLidarOut,
+            [("p0", p0), ("p1", p1), ("range", range), ("count", count), ("prim", prim), ("surface", surface)]
+        );
     }
 }

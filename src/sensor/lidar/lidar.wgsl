@@ -50,6 +50,14 @@ struct LidarParams {
     _pad1: u32,
 }
 
+// Rust twin: GpuLidarEcho.
+struct LidarEcho {
+    range: f32,
+    amplitude: f32,
+    prim: u32,
+    _pad: u32,
+}
+
 // Rust twin: GpuLidarOut.
 struct LidarOut {
     p0: vec4<f32>,
@@ -57,6 +65,8 @@ struct LidarOut {
     range: vec2<f32>,
     count: u32,
     _pad: u32,
+    prim: vec2<u32>,
+    surface: vec2<f32>,
 }
 
 @group(0) @binding(0) var<uniform> lp: LidarParams;
@@ -67,8 +77,8 @@ struct LidarOut {
 @group(0) @binding(5) var<storage, read> materials: array<Material>;
 // Per sub-ray: path length so far (m), one-way throughput, footprint weight, unused.
 @group(0) @binding(6) var<storage, read_write> state: array<vec4<f32>>;
-// Per layer and sub-ray: echo range (m) and amplitude (0 = none).
-@group(0) @binding(7) var<storage, read_write> echoes: array<vec2<f32>>;
+// Per layer and sub-ray: echo range (m), amplitude (0 = none) and the triangle it came from.
+@group(0) @binding(7) var<storage, read_write> echoes: array<LidarEcho>;
 @group(0) @binding(8) var<storage, read_write> outs: array<LidarOut>;
 
 const TAU: f32 = 6.2831853;
@@ -170,7 +180,7 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     var r = rays[i];
     if h.prim == NO_HIT || st.y <= 0.0 {
         // Spent: the later layers' casts leave it at once (the host casts only live rays).
-        echoes[e] = vec2<f32>(0.0, 0.0);
+        echoes[e] = LidarEcho(0.0, 0.0, NO_HIT, 0u);
         state[i] = vec4<f32>(st.x, 0.0, st.z, 0.0);
         r.tmax = 0.0;
         rays[i] = r;
@@ -178,7 +188,7 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     }
     let range = st.x + h.t;
     let m = materials[h.material];
-    echoes[e] = vec2<f32>(range, echo_amplitude(m, abs(dot(h.normal, r.dir)), range, st));
+    echoes[e] = LidarEcho(range, echo_amplitude(m, abs(dot(h.normal, r.dir)), range, st), h.prim, 0u);
     if m.transmission > 0.0 && lp.layer + 1u < lp.layers {
         r.origin = r.origin + r.dir * (h.t + PASS_THROUGH);
         rays[i] = r;
@@ -259,34 +269,56 @@ fn form_returns(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     }
     let b = beams[bi];
     let count = lp.beam_count * lp.subrays;
+    // Range and amplitude of each echo, and of each the triangle, range and amplitude of its
+    // strongest part (merging sums echoes; the label is the strongest part's).
     var er: array<f32, MAX_ECHOES>;
     var ea: array<f32, MAX_ECHOES>;
+    var ep: array<u32, MAX_ECHOES>;
+    var es: array<f32, MAX_ECHOES>;
+    var em: array<f32, MAX_ECHOES>;
     var n = 0u;
     for (var l = 0u; l < lp.layers; l++) {
         for (var s = 0u; s < lp.subrays; s++) {
             let e = echoes[l * count + bi * lp.subrays + s];
-            if e.y > 0.0 && n < MAX_ECHOES {
+            if e.amplitude > 0.0 && n < MAX_ECHOES {
                 // Insertion by range keeps the list sorted.
                 var j = n;
-                while j > 0u && er[j - 1u] > e.x {
+                while j > 0u && er[j - 1u] > e.range {
                     er[j] = er[j - 1u];
                     ea[j] = ea[j - 1u];
+                    ep[j] = ep[j - 1u];
                     j--;
                 }
-                er[j] = e.x;
-                ea[j] = e.y;
+                er[j] = e.range;
+                ea[j] = e.amplitude;
+                ep[j] = e.prim;
                 n++;
             }
         }
     }
+    for (var j = 0u; j < n; j++) {
+        es[j] = er[j];
+        em[j] = ea[j];
+    }
     let key = rng_key(lp.seed, lp.frame, lp.sensor, b.index);
     let dir = beam_direction(b);
-    var out = LidarOut(vec4<f32>(f32_nan()), vec4<f32>(f32_nan()), vec2<f32>(f32_nan()), 0u, 0u);
+    var out = LidarOut(vec4<f32>(f32_nan()), vec4<f32>(f32_nan()), vec2<f32>(f32_nan()), 0u, 0u, vec2<u32>(NO_HIT), vec2<f32>(f32_nan()));
     if lp.ranging == 1u {
         let pr = phase_range(key, &er, &ea, n);
         out.range.x = pr.x;
         out.p0 = vec4<f32>(dir * pr.x, pr.y);
         out.count = select(0u, 1u, pr.y > 0.0);
+        if out.count > 0u {
+            // A phasor sum of every echo: the surface is the strongest echo's.
+            var k = 0u;
+            for (var j = 1u; j < n; j++) {
+                if ea[j] > ea[k] {
+                    k = j;
+                }
+            }
+            out.prim.x = ep[k];
+            out.surface.x = er[k];
+        }
         outs[bi] = out;
         return;
     }
@@ -299,9 +331,17 @@ fn form_returns(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
             let a = ea[nc - 1u] + ea[j];
             er[nc - 1u] = (er[nc - 1u] * ea[nc - 1u] + er[j] * ea[j]) / a;
             ea[nc - 1u] = a;
+            if em[j] > em[nc - 1u] {
+                ep[nc - 1u] = ep[j];
+                es[nc - 1u] = es[j];
+                em[nc - 1u] = em[j];
+            }
         } else {
             er[nc] = er[j];
             ea[nc] = ea[j];
+            ep[nc] = ep[j];
+            es[nc] = es[j];
+            em[nc] = em[j];
             nc++;
         }
         last = er[j];
@@ -311,6 +351,8 @@ fn form_returns(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         if ea[j] >= lp.threshold {
             er[kept] = er[j];
             ea[kept] = ea[j];
+            ep[kept] = ep[j];
+            es[kept] = es[j];
             kept++;
         }
     }
@@ -345,11 +387,15 @@ fn form_returns(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     out.range.x = r0;
     out.p0 = vec4<f32>(dir * r0, ea[first]);
     out.count = 1u;
+    out.prim.x = ep[first];
+    out.surface.x = es[first];
     if second != NO_HIT {
         let r1 = report(er[second] + lp.range_noise * rng_normal(key, 1u));
         out.range.y = r1;
         out.p1 = vec4<f32>(dir * r1, ea[second]);
         out.count = 2u;
+        out.prim.y = ep[second];
+        out.surface.y = es[second];
     }
     outs[bi] = out;
 }

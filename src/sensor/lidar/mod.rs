@@ -40,7 +40,15 @@
 //! Files per frame: `range.exr` and `intensity.exr` (rings × columns; `range2`/`intensity2`
 //! with dual returns), `range.png` (preview), `intensity.png` (16-bit, scaled to the frame's
 //! brightest return), and the points in the sensor frame at firing time as `.ply`, `.pcd`
-//! (fields x y z intensity ring time return) and KITTI `.bin` (x y z intensity).
+//! (fields x y z intensity ring time return label instance vx vy vz radial_velocity), KITTI
+//! `.bin` (x y z intensity) and SemanticKITTI `.label` (class | instance << 16 a point).
+//!
+//! Each return carries the truth of the surface it came from: the triangle of its strongest
+//! echo (merged echoes and a phase-shift lidar's phasor sum of several surfaces take the
+//! strongest part's) gives its class and instance, and the velocity of that surface point (at
+//! its true range along the beam, before noise, quantisation or wrapping) relative to the
+//! sensor, in the sensor frame at the firing time, follows from the rig's motion
+//! (`sensor::shared::truth`); `radial_velocity` is its part along the beam, positive receding.
 
 mod config;
 pub mod layout;

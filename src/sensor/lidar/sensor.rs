@@ -3,7 +3,7 @@
 
 use super::config::PatternSpec;
 use super::config::{LidarConfig, LidarKeys, Ranging, Returns};
-use super::layout::{GpuLidarOut, GpuLidarParams, GpuPoseSample};
+use super::layout::{GpuLidarEcho, GpuLidarOut, GpuLidarParams, GpuPoseSample};
 use super::pattern::Pattern;
 use super::twin;
 use crate::engine::Binding;
@@ -16,6 +16,7 @@ use crate::product::topic::PlanarScan;
 use crate::product::{CloudFormat, ImageF32, ImageRgb8, ImageU16, Point, Product, Topic};
 use crate::rays::{Layout, Query};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::shared::truth::{self, Truth};
 
 /// Pose samples over a scan (motion distortion is interpolated between them).
 const POSE_SAMPLES: usize = 1025;
@@ -45,6 +46,8 @@ pub struct Scan {
     pub pattern: Pattern,
     /// One result per beam.
     pub beams: Vec<GpuLidarOut>,
+    /// The returns with a finite range, labelled, in the sensor frame at their firing time.
+    pub points: Vec<Point>,
 }
 
 impl Lidar {
@@ -52,7 +55,7 @@ impl Lidar {
     pub fn new(engine: Engine, cfg: LidarConfig) -> Result<Lidar> {
         let pattern = cfg.build_pattern();
         let sub = pattern.beams.len() as u64 * cfg.subrays as u64;
-        let echo_bytes = sub * cfg.layers as u64 * 8;
+        let echo_bytes = sub * cfg.layers as u64 * std::mem::size_of::<GpuLidarEcho>() as u64;
         let ray_bytes = sub * std::mem::size_of::<GpuRay>() as u64;
         if ray_bytes.max(echo_bytes) > engine.max_binding_bytes() {
             return Err(Error::Limit(format!(
@@ -191,8 +194,49 @@ impl Lidar {
         }
         engine.dispatch(&self.returns_pass, &bind, beams)?;
         let bytes = engine.read_back(&self.outs, 0, beams as u64 * std::mem::size_of::<GpuLidarOut>() as u64)?;
-        Ok(Scan { pattern: self.pattern.clone(), beams: bytemuck::pod_collect_to_vec(&bytes) })
+        let beams: Vec<GpuLidarOut> = bytemuck::pod_collect_to_vec(&bytes);
+        let points = {
+            let _span = crate::profile::span("lidar: labelled points");
+            points(&self.pattern, &beams, &Truth::of(ctx))
+        };
+        Ok(Scan { pattern: self.pattern.clone(), beams, points })
     }
+}
+
+/// The returns of `beams` with a finite range, in the sensor frame at their firing time, with
+/// the class and instance of the surface each came from and that surface point's velocity
+/// relative to the sensor (at the true range of the surface, before noise and wrapping).
+fn points(pattern: &Pattern, beams: &[GpuLidarOut], truth: &Truth) -> Vec<Point> {
+    use rayon::prelude::*;
+    let per_beam = |(b, o): (&super::layout::GpuLidarBeam, &GpuLidarOut)| {
+        let mut out = [None, None];
+        let live = (0..o.count as usize).filter(|&r| o.range[r].is_finite());
+        let at = live.clone().next().map(|_| truth.sensor(b.time as f64));
+        for ret in live {
+            let (p, at) = (if ret == 0 { o.p0 } else { o.p1 }, at.as_ref().expect("a live return"));
+            let (label, instance) = truth.label(o.prim[ret]);
+            let dir = twin::beam_direction(b).as_dvec3();
+            let q = dir * o.surface[ret] as f64;
+            let v = truth.velocity(at, q, instance);
+            out[ret] = Some(Point {
+                x: p[0],
+                y: p[1],
+                z: p[2],
+                intensity: p[3],
+                ring: b.ring as u16,
+                time: b.time,
+                ret: ret as u8,
+                label,
+                instance,
+                velocity: v.as_vec3().to_array(),
+                radial_velocity: truth::radial(v, dir) as f32,
+            });
+        }
+        out
+    };
+    let per: Vec<[Option<Point>; 2]> =
+        pattern.beams.par_iter().zip(beams.par_iter()).with_min_len(1024).map(per_beam).collect();
+    per.into_iter().flatten().flatten().collect()
 }
 
 impl Scan {
@@ -216,27 +260,6 @@ impl Scan {
             data[(row * w + b.column) as usize] = v;
         }
         ImageF32 { width: w, height: h, channels: 1, data }
-    }
-
-    /// The points with a finite range, in the sensor frame at their firing time.
-    pub fn points(&self) -> Vec<Point> {
-        let mut pts = Vec::new();
-        for (b, o) in self.pattern.beams.iter().zip(&self.beams) {
-            for (ret, p) in [o.p0, o.p1].iter().enumerate().take(o.count as usize) {
-                if o.range[ret].is_finite() {
-                    pts.push(Point {
-                        x: p[0],
-                        y: p[1],
-                        z: p[2],
-                        intensity: p[3],
-                        ring: b.ring as u16,
-                        time: b.time,
-                        ret: ret as u8,
-                    });
-                }
-            }
-        }
-        pts
     }
 }
 
@@ -277,10 +300,10 @@ fn intensity_png(img: &ImageF32) -> ImageU16 {
 
 impl Sensor for Lidar {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
-        let scan = self.scan(ctx)?;
+        let mut scan = self.scan(ctx)?;
         let range = scan.image(0, false);
         let intensity = scan.image(0, true);
-        let points: std::sync::Arc<[Point]> = scan.points().into();
+        let points: std::sync::Arc<[Point]> = std::mem::take(&mut scan.points).into();
         let mut topics = Vec::new();
         if ctx.bag {
             topics.push(Topic::Points { topic: "points", frame: "", points: points.clone() });
@@ -299,6 +322,7 @@ impl Sensor for Lidar {
             cloud(CloudFormat::Ply),
             cloud(CloudFormat::Pcd),
             cloud(CloudFormat::Kitti),
+            cloud(CloudFormat::SemanticKitti),
         ];
         if self.cfg.returns == Returns::Dual && self.cfg.ranging == Ranging::Pulsed {
             out.push(Product::Exr { kind: "range2".into(), image: scan.image(1, false) });
@@ -386,10 +410,11 @@ impl SensorConfig for LidarConfig {
     }
 
     fn outputs(&self) -> Vec<String> {
-        let mut v: Vec<String> = ["range.exr", "range.png", "intensity.exr", "intensity.png", ".ply", ".pcd", ".bin"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
+        let mut v: Vec<String> =
+            ["range.exr", "range.png", "intensity.exr", "intensity.png", ".ply", ".pcd", ".bin", ".label"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
         if self.returns == Returns::Dual && self.ranging == Ranging::Pulsed {
             v.push("range2.exr".into());
             v.push("intensity2.exr".into());

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::cpu::rng::{rng_key, rng_normal, rng_uniform};
 use crate::engine::CpuBinding;
 use crate::layout::{GpuHit, GpuMaterial, GpuRay, NO_HIT};
-use crate::sensor::lidar::layout::{GpuLidarBeam, GpuLidarOut, GpuLidarParams, GpuPoseSample};
+use crate::sensor::lidar::layout::{GpuLidarBeam, GpuLidarEcho, GpuLidarOut, GpuLidarParams, GpuPoseSample};
 use crate::sensor::shared::twin::{flush_subnormal, normalize, v3};
 
 const SPEED_OF_LIGHT: f32 = crate::sensor::shared::physics::SPEED_OF_LIGHT as f32;
@@ -154,11 +154,11 @@ fn accumulate_one(
     h: &GpuHit,
     r: &mut GpuRay,
     st: &mut [f32; 4],
-    echo: &mut [f32; 2],
+    echo: &mut GpuLidarEcho,
 ) {
     let s = *st;
     if h.prim == NO_HIT || s[1] <= 0.0 {
-        *echo = [0.0, 0.0];
+        *echo = GpuLidarEcho { range: 0.0, amplitude: 0.0, prim: NO_HIT, _pad: 0 };
         *st = [s[0], 0.0, s[2], 0.0];
         r.tmax = 0.0;
         return;
@@ -166,7 +166,8 @@ fn accumulate_one(
     let range = s[0] + h.t;
     let m = &materials[h.material as usize];
     let d = v3(r.dir);
-    *echo = [range, echo_amplitude(lp, m, v3(h.normal).dot(d).abs(), range, s)];
+    let amplitude = echo_amplitude(lp, m, v3(h.normal).dot(d).abs(), range, s);
+    *echo = GpuLidarEcho { range, amplitude, prim: h.prim, _pad: 0 };
     if m.transmission > 0.0 && lp.layer + 1 < lp.layers {
         r.origin = (v3(r.origin) + d * (h.t + PASS_THROUGH)).to_array();
         *st = [range + PASS_THROUGH, s[1] * m.transmission, s[2], 0.0];
@@ -187,7 +188,7 @@ pub fn accumulate(_n: u32, b: &mut [CpuBinding]) {
     let rays = &mut rays.slice_mut::<GpuRay>()[..count];
     let state = &mut state.slice_mut::<[f32; 4]>()[..count];
     let e0 = lp.layer as usize * count;
-    let echoes = &mut echoes.slice_mut::<[f32; 2]>()[e0..e0 + count];
+    let echoes = &mut echoes.slice_mut::<GpuLidarEcho>()[e0..e0 + count];
     rays.par_iter_mut()
         .zip(state.par_iter_mut())
         .zip(echoes.par_iter_mut())
@@ -264,37 +265,62 @@ pub fn phase_range(lp: &GpuLidarParams, key: u32, er: &[f32], ea: &[f32]) -> Vec
 
 /// One invocation of `form_returns`: beam `bi`'s echoes (`echoes[l · count + bi · subrays +
 /// s]`) → its returns.
-fn beam_returns(lp: &GpuLidarParams, bi: usize, b: &GpuLidarBeam, echoes: &[[f32; 2]]) -> GpuLidarOut {
+fn beam_returns(lp: &GpuLidarParams, bi: usize, b: &GpuLidarBeam, echoes: &[GpuLidarEcho]) -> GpuLidarOut {
     let count = (lp.beam_count * lp.subrays) as usize;
     let sub = lp.subrays as usize;
+    // Range and amplitude of each echo, and of each the triangle, range and amplitude of its
+    // strongest part (merging sums echoes; the label is the strongest part's).
     let mut er = [0.0f32; MAX_ECHOES];
     let mut ea = [0.0f32; MAX_ECHOES];
+    let mut ep = [NO_HIT; MAX_ECHOES];
     let mut n = 0usize;
     for l in 0..lp.layers as usize {
         let base = l * count + bi * sub;
         for e in &echoes[base..base + sub] {
-            if e[1] > 0.0 && n < MAX_ECHOES {
+            if e.amplitude > 0.0 && n < MAX_ECHOES {
                 // Insertion by range keeps the list sorted.
                 let mut j = n;
-                while j > 0 && er[j - 1] > e[0] {
+                while j > 0 && er[j - 1] > e.range {
                     er[j] = er[j - 1];
                     ea[j] = ea[j - 1];
+                    ep[j] = ep[j - 1];
                     j -= 1;
                 }
-                er[j] = e[0];
-                ea[j] = e[1];
+                er[j] = e.range;
+                ea[j] = e.amplitude;
+                ep[j] = e.prim;
                 n += 1;
             }
         }
     }
+    let (mut es, mut em) = (er, ea);
     let key = rng_key(lp.seed, lp.frame, lp.sensor, b.index);
     let dir = beam_direction(b);
-    let mut out = GpuLidarOut { p0: [f32::NAN; 4], p1: [f32::NAN; 4], range: [f32::NAN; 2], count: 0, _pad: 0 };
+    let mut out = GpuLidarOut {
+        p0: [f32::NAN; 4],
+        p1: [f32::NAN; 4],
+        range: [f32::NAN; 2],
+        count: 0,
+        _pad: 0,
+        prim: [NO_HIT; 2],
+        surface: [f32::NAN; 2],
+    };
     if lp.ranging == 1 {
         let pr = phase_range(lp, key, &er[..n], &ea[..n]);
         out.range[0] = pr.x;
         out.p0 = (dir * pr.x).extend(pr.y).to_array();
         out.count = if pr.y > 0.0 { 1 } else { 0 };
+        if out.count > 0 {
+            // A phasor sum of every echo: the surface is the strongest echo's.
+            let mut k = 0;
+            for j in 1..n {
+                if ea[j] > ea[k] {
+                    k = j;
+                }
+            }
+            out.prim[0] = ep[k];
+            out.surface[0] = er[k];
+        }
         return out;
     }
     // Pulsed: merge echoes the pulse cannot separate (amplitude-weighted range), drop the
@@ -307,9 +333,17 @@ fn beam_returns(lp: &GpuLidarParams, bi: usize, b: &GpuLidarBeam, echoes: &[[f32
             let a = ea[nc - 1] + aj;
             er[nc - 1] = (er[nc - 1] * ea[nc - 1] + rj * aj) / a;
             ea[nc - 1] = a;
+            if em[j] > em[nc - 1] {
+                ep[nc - 1] = ep[j];
+                es[nc - 1] = es[j];
+                em[nc - 1] = em[j];
+            }
         } else {
             er[nc] = rj;
             ea[nc] = aj;
+            ep[nc] = ep[j];
+            es[nc] = es[j];
+            em[nc] = em[j];
             nc += 1;
         }
         last = rj;
@@ -319,6 +353,8 @@ fn beam_returns(lp: &GpuLidarParams, bi: usize, b: &GpuLidarBeam, echoes: &[[f32
         if ea[j] >= lp.threshold {
             er[kept] = er[j];
             ea[kept] = ea[j];
+            ep[kept] = ep[j];
+            es[kept] = es[j];
             kept += 1;
         }
     }
@@ -353,11 +389,15 @@ fn beam_returns(lp: &GpuLidarParams, bi: usize, b: &GpuLidarBeam, echoes: &[[f32
     out.range[0] = r0;
     out.p0 = (dir * r0).extend(ea[first]).to_array();
     out.count = 1;
+    out.prim[0] = ep[first];
+    out.surface[0] = es[first];
     if let Some(s) = second {
         let r1 = report(lp, er[s] + lp.range_noise * rng_normal(key, 1));
         out.range[1] = r1;
         out.p1 = (dir * r1).extend(ea[s]).to_array();
         out.count = 2;
+        out.prim[1] = ep[s];
+        out.surface[1] = es[s];
     }
     out
 }
@@ -369,7 +409,7 @@ pub fn form_returns(_n: u32, b: &mut [CpuBinding]) {
     };
     let lp: GpuLidarParams = params.uniform();
     let nb = lp.beam_count as usize;
-    let (beams, echoes) = (&beams.slice::<GpuLidarBeam>()[..nb], echoes.slice::<[f32; 2]>());
+    let (beams, echoes) = (&beams.slice::<GpuLidarBeam>()[..nb], echoes.slice::<GpuLidarEcho>());
     outs.slice_mut::<GpuLidarOut>()[..nb]
         .par_iter_mut()
         .enumerate()

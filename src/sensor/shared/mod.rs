@@ -1,6 +1,7 @@
 //! What several sensors use, and no sensor-specific code: pinhole intrinsics, the projector's
 //! casts and pattern, block matching, the transducer ring, the surface texture, physical
-//! constants, and the helpers every twin uses.
+//! constants, the ground truth of a reading (labels, velocities), and the helpers every twin
+//! uses.
 
 pub mod block_match;
 pub mod math;
@@ -9,4 +10,5 @@ pub mod pinhole;
 pub mod projector;
 pub mod texture;
 pub mod transducers;
+pub mod truth;
 pub mod twin;
