@@ -153,7 +153,7 @@ const FX: f64 = 16.0;
 const CY: f64 = 12.5;
 
 /// The per-frame files of the camera.
-const KINDS: [&str; 11] = [
+const KINDS: [&str; 14] = [
     "depth.exr",
     "depth_mm.png",
     "range.exr",
@@ -161,10 +161,13 @@ const KINDS: [&str; 11] = [
     "intensity.png",
     "normal.exr",
     "material.png",
-    "object.png",
+    "depth.png",
     "semantic.png",
     "semantic_color.png",
-    "depth.png",
+    "instance.png",
+    "instance_color.png",
+    "velocity.exr",
+    "flow.exr",
 ];
 
 /// A temporary directory with `floor.obj` and `floor.toml`.

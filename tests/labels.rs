@@ -117,3 +117,111 @@ fn bad_class_names_name_the_key() {
         assert!(err.contains("labels.toml") && err.contains(key) && err.contains("letters, digits"), "{err}");
     }
 }
+
+/// The labels scene seen while the rig turns, then drives: from t = 0 to 1 s it yaws 0.5 rad in
+/// place (the camera on the axis: a pure rotation), from 1 to 2 s it drives 2 m along world x
+/// at that heading. One frame a second, with a camera and a ToF camera of the same intrinsics.
+const MOVING: &str = r#"
+[[sensor]]
+name = "tof"
+kind = "tof"
+preset = "generic"
+width = 64
+height = 48
+hfov_deg = 90
+translation = [0, 0, 1]
+
+[trajectory]
+rate_hz = 1.0
+
+[[trajectory.keyframe]]
+t = 0.0
+translation = [0, 0, 0]
+rotation_deg = [0, 0, 0]
+
+[[trajectory.keyframe]]
+t = 1.0
+translation = [0, 0, 0]
+rotation_deg = [0, 0, 28.64788976]
+
+[[trajectory.keyframe]]
+t = 2.0
+translation = [2, 0, 0]
+rotation_deg = [0, 0, 28.64788976]
+"#;
+
+/// The camera's and the ToF camera's ground truth from the known motion, on both backends:
+/// - frame 0 (turning): the flow is the homography of the rotation, K·Rᵀ·K⁻¹, whatever the
+///   depth: each pixel's ray turned 0.5 rad about the world z axis, projected again (by hand
+///   from the intrinsics, fx = 32 px, principal point (32, 24));
+/// - frame 1 (driving at 2 m/s along world x, heading 0.5 rad): every surface point moves at
+///   −v relative to the camera, in the optical frame (x right = −body y, y down = −body z,
+///   z forward = body x): (−2 sin 0.5, 0, −2 cos 0.5) m/s;
+/// - the instance image is the scene entry + 1 (floor 1, wall 2), NaN where nothing is seen,
+///   and the ToF camera writes the camera's truth, pixel for pixel.
+#[test]
+fn camera_truth_follows_the_known_motion() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let text = SCENE.replace("[run]\nframes = 1", &format!("{MOVING}\n[run]\nframes = 2"));
+    let scene = write_scene(dir.path(), &text);
+    let (f, c) = (32.0f64, [32.0f64, 24.0]);
+    for backend in ["cpu", "gpu"] {
+        let out = dir.path().join(backend);
+        let run = render(&scene, &out, backend);
+        assert!(run.status.success(), "{backend}: {}", String::from_utf8_lossy(&run.stderr));
+        let file = |sensor: &str, frame: u32, suffix: &str| out.join(format!("labels/{sensor}/{frame:06}_{suffix}"));
+        let exr = |p: std::path::PathBuf| rangesim::output::exr::read(&p).unwrap_or_else(|e| panic!("{e}"));
+        let flow = exr(file("cam", 0, "flow.exr"));
+        assert_eq!((flow.width, flow.height, flow.channels), (64, 48, 2));
+        let (yaw, mut checked) = (0.5f64, 0);
+        for y in 0..48 {
+            for x in 0..64 {
+                let i = (y * 64 + x) as usize;
+                let (du, dv) = (flow.data[2 * i] as f64, flow.data[2 * i + 1] as f64);
+                let range = exr(file("cam", 0, "range.exr")).data[i];
+                if !range.is_finite() {
+                    assert!(du.is_nan() && dv.is_nan(), "{backend}: ({x}, {y}) sees nothing: flow NaN");
+                    continue;
+                }
+                // The pixel's ray in the body frame (x forward, y left, z up), turned by −yaw
+                // into the next frame's body frame, projected again.
+                let (ox, oy) = ((x as f64 + 0.5 - c[0]) / f, (y as f64 + 0.5 - c[1]) / f);
+                let body = glam::DVec3::new(1.0, -ox, -oy);
+                let next = glam::DQuat::from_rotation_z(-yaw) * body;
+                let (u, v) = (c[0] - f * next.y / next.x, c[1] - f * next.z / next.x);
+                let want = (u - (x as f64 + 0.5), v - (y as f64 + 0.5));
+                assert!(
+                    (du - want.0).abs() < 2e-3 && (dv - want.1).abs() < 2e-3,
+                    "{backend}: ({x}, {y}) flow ({du}, {dv}) vs {want:?}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 64 * 48 / 2, "{backend}: {checked} pixels with a flow");
+        let velocity = exr(file("cam", 1, "velocity.exr"));
+        let want = [-2.0 * yaw.sin(), 0.0, -2.0 * yaw.cos()];
+        let mut seen = 0;
+        for v in velocity.data.chunks_exact(3).filter(|v| v[0].is_finite()) {
+            assert!((0..3).all(|k| (v[k] as f64 - want[k]).abs() < 1e-5), "{backend}: velocity {v:?} vs {want:?}");
+            seen += 1;
+        }
+        assert!(seen > 64 * 48 / 2, "{backend}: {seen} pixels with a velocity");
+        let instance = rangesim::output::png::read_u16(&file("cam", 0, "instance.png")).expect("instance.png");
+        assert_eq!(instance.data[(40 * 64 + 32) as usize], 1, "{backend}: the floor is the first entry");
+        assert_eq!(instance.data[(30 * 64 + 32) as usize], 2, "{backend}: the wall is the second");
+        assert_eq!(instance.data[(2 * 64 + 32) as usize], 0, "{backend}: the sky is none");
+        // The ToF camera: the same truth as the camera (same intrinsics and pose).
+        for frame in 0..2 {
+            for name in ["semantic.png", "instance.png"] {
+                let a = rangesim::output::png::read_u16(&file("cam", frame, name)).expect("png");
+                let b = rangesim::output::png::read_u16(&file("tof", frame, name)).expect("tof png");
+                assert_eq!(a.data, b.data, "{backend}: tof {name} of frame {frame}");
+            }
+            for name in ["velocity.exr", "flow.exr"] {
+                let (a, b) = (exr(file("cam", frame, name)), exr(file("tof", frame, name)));
+                let same = a.data.iter().zip(&b.data).all(|(a, b)| (a.is_nan() && b.is_nan()) || (a - b).abs() < 1e-4);
+                assert!(same, "{backend}: tof {name} of frame {frame}");
+            }
+        }
+    }
+}

@@ -471,8 +471,8 @@ fn capture_writes_its_outputs_and_topics() {
         k.sort();
         k
     };
-    assert_eq!(kinds(true), ["amplitude", "depth"]);
-    assert_eq!(kinds(false), ["amplitude", "confidence", "depth_mm"]);
+    assert_eq!(kinds(true), ["amplitude", "depth", "flow", "velocity"]);
+    assert_eq!(kinds(false), ["amplitude", "confidence", "depth_mm", "instance", "semantic"]);
     let messages = rangesim::bag::topics::messages("test", 0.0, &cap.topics);
     let topics: Vec<&str> = messages.iter().map(|m| m.topic.as_str()).collect();
     for t in ["/test/depth/image_raw", "/test/depth/camera_info", "/test/ir/image_raw", "/test/points"] {

@@ -1,4 +1,6 @@
-//! OpenEXR float images: 32-bit float channels, "Y" (1 channel) or "R","G","B" (3 channels).
+//! OpenEXR float images: 32-bit float channels, "Y" (1 channel), "R","G" (2 channels: a
+//! vector field such as optical flow, which any viewer shows as red and green) or "R","G","B"
+//! (3 channels).
 //!
 //! Files are compressed losslessly (ZIP over 16 scan lines by default; the run's writer picks a
 //! compression per product kind, see [`crate::output::exr_compression`]), so every value, NaN
@@ -27,10 +29,11 @@ pub const DEFAULT_COMPRESSION: Compression = Compression::ZIP16;
 pub const LOSSLESS: [Compression; 5] =
     [Compression::Uncompressed, Compression::RLE, Compression::ZIP1, Compression::ZIP16, Compression::PIZ];
 
-/// Channel names for a 1- or 3-channel image, in interleaving order.
+/// Channel names for a 1-, 2- or 3-channel image, in interleaving order.
 fn channel_names(channels: u32) -> Option<&'static [&'static str]> {
     match channels {
         1 => Some(&["Y"]),
+        2 => Some(&["R", "G"]),
         3 => Some(&["R", "G", "B"]),
         _ => None,
     }
@@ -42,7 +45,7 @@ fn validate(path: &Path, image: &ImageF32) -> Result<&'static [&'static str]> {
         Error::format(
             path,
             format!(
-                "cannot write a {}-channel float image as EXR: only 1 (Y) or 3 (R,G,B) channels are supported",
+                "cannot write a {}-channel float image as EXR: only 1 (Y), 2 (R,G) or 3 (R,G,B) channels are supported",
                 image.channels
             ),
         )
@@ -117,8 +120,8 @@ pub fn write_with(path: &Path, image: &ImageF32, compression: Compression) -> Re
     atomic::write(path, &bytes)
 }
 
-/// Reads the first layer of an EXR file as a 1-channel (Y, or the only channel) or 3-channel
-/// (R,G,B) float image in row-major order. Half and integer channels are converted to f32.
+/// Reads the first layer of an EXR file as a 1-channel (Y, or the only channel), 2-channel
+/// (R,G) or 3-channel (R,G,B) float image in row-major order. Half and integer channels are converted to f32.
 pub fn read(path: &Path) -> Result<ImageF32> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     decode(path, &bytes)
@@ -140,13 +143,14 @@ pub fn decode(path: &Path, bytes: &[u8]) -> Result<ImageF32> {
 
     let planes: Vec<&FlatSamples> = match (find("R"), find("G"), find("B"), find("Y")) {
         (Some(r), Some(g), Some(b), _) => vec![&r.sample_data, &g.sample_data, &b.sample_data],
+        (Some(r), Some(g), None, None) => vec![&r.sample_data, &g.sample_data],
         (_, _, _, Some(y)) => vec![&y.sample_data],
         _ if list.len() == 1 => vec![&list[0].sample_data],
         _ => {
             let found: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
             return Err(Error::format(
                 path,
-                format!("first layer has channels [{}]; expected Y, R,G,B, or a single channel", found.join(", ")),
+                format!("first layer has channels [{}]; expected Y, R,G, R,G,B, or a single channel", found.join(", ")),
             ));
         }
     };
@@ -221,6 +225,19 @@ mod tests {
     }
 
     #[test]
+    fn round_trip_two_channels_bit_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("flow.exr");
+        let mut data = specials();
+        data.extend(specials().iter().map(|v| -v));
+        let image = ImageF32 { width: 4, height: 3, channels: 2, data };
+        write(&path, &image).unwrap();
+        let back = read(&path).unwrap();
+        assert_eq!((back.width, back.height, back.channels), (4, 3, 2));
+        assert_eq!(bits(&back.data), bits(&image.data));
+    }
+
+    #[test]
     fn larger_image_round_trips() {
         // More than one 16-line ZIP block, with a pattern that compresses.
         let (w, h) = (64u32, 48u32);
@@ -235,9 +252,9 @@ mod tests {
     fn rejects_unsupported_channel_counts_and_bad_sizes() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("x.exr");
-        let two = ImageF32 { width: 1, height: 1, channels: 2, data: vec![0.0; 2] };
-        let err = write(&path, &two).unwrap_err().to_string();
-        assert!(err.contains("2-channel") && err.contains("x.exr"), "{err}");
+        let four = ImageF32 { width: 1, height: 1, channels: 4, data: vec![0.0; 4] };
+        let err = write(&path, &four).unwrap_err().to_string();
+        assert!(err.contains("4-channel") && err.contains("x.exr"), "{err}");
         let short = ImageF32 { width: 2, height: 2, channels: 1, data: vec![0.0; 3] };
         assert!(write(&path, &short).is_err());
         let empty = ImageF32 { width: 0, height: 2, channels: 1, data: vec![] };

@@ -33,7 +33,9 @@ pub fn product_path(dir: &Path, sensor: &str, frame: u32, suffix: &str) -> PathB
 /// are stored as they are.
 pub fn exr_compression(kind: &str) -> exr::Compression {
     match kind {
-        "range" | "range2" | "intensity" | "intensity2" | "amplitude" => exr::Compression::Uncompressed,
+        "range" | "range2" | "intensity" | "intensity2" | "amplitude" | "velocity" | "flow" => {
+            exr::Compression::Uncompressed
+        }
         _ => exr::DEFAULT_COMPRESSION,
     }
 }

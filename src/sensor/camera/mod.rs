@@ -30,10 +30,17 @@
 //! honoured), or value noise (`[material."X"] texture = "noise"`); tex = 1 when untextured.
 //! Files per frame: `depth.exr`, `depth_mm.png` (16-bit millimetres, 0 = invalid),
 //! `range.exr`, `intensity.exr`, `intensity.png` (16-bit, 0..1 → 0..65535), `normal.exr`
-//! (optical frame), `material.png` and `object.png` (16-bit, index + 1, 0 = no hit),
-//! `semantic.png` (16-bit class id of each hit's surface, [`crate::scene::class`]; 0 =
-//! unlabeled or no hit) and its preview `semantic_color.png` (the classes' colours), `depth.png`
-//! (false-colour preview, red near, blue far, with a colour bar in metres below).
+//! (optical frame), `material.png` (16-bit, material index + 1, 0 = no hit), `depth.png`
+//! (false-colour preview, red near, blue far, with a colour bar in metres below), and the
+//! ground truth ([`Camera::truth`]): `semantic.png` (16-bit class id of each hit's surface,
+//! [`crate::scene::class`]; 0 = unlabeled or no hit), `instance.png` (16-bit instance id: 1 +
+//! the scene entry's index, 0 = no hit), their previews `semantic_color.png` (the classes'
+//! colours) and `instance_color.png` (a hue per instance), `velocity.exr` (3 channels: the
+//! velocity of each pixel's surface point relative to the camera, optical frame, m/s) and
+//! `flow.exr` (2 channels: the optical flow to the next frame, px, from the known motion:
+//! where the pixel's world point images one frame period later, minus the pixel centre). Both
+//! are NaN where the pixel sees nothing within range, the flow also where the point passes
+//! behind the camera.
 
 pub mod layout;
 pub mod twin;
@@ -50,8 +57,10 @@ use crate::product::topic::{optical, Pixels};
 use crate::product::Intrinsics;
 use crate::product::{ImageF32, ImageRgb8, ImageU16, Product, Topic};
 use crate::rays::{Layout, Query};
+use crate::scene::class;
 use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::shared::truth::Truth;
 
 /// Most pixels of one camera image.
 pub const MAX_PIXELS: u64 = 1 << 25;
@@ -151,7 +160,7 @@ impl CameraConfig {
     }
 }
 
-const OUTPUTS: [&str; 11] = [
+const OUTPUTS: [&str; 8] = [
     "depth.exr",
     "depth_mm.png",
     "range.exr",
@@ -159,11 +168,12 @@ const OUTPUTS: [&str; 11] = [
     "intensity.png",
     "normal.exr",
     "material.png",
-    "object.png",
-    "semantic.png",
-    "semantic_color.png",
     "depth.png",
 ];
+
+/// The ground-truth files of [`Camera::truth`], which the depth cameras write too.
+pub const TRUTH_OUTPUTS: [&str; 6] =
+    ["semantic.png", "semantic_color.png", "instance.png", "instance_color.png", "velocity.exr", "flow.exr"];
 
 impl SensorConfig for CameraConfig {
     fn kind(&self) -> &'static str {
@@ -197,7 +207,7 @@ impl SensorConfig for CameraConfig {
     }
 
     fn outputs(&self) -> Vec<String> {
-        OUTPUTS.iter().map(|s| s.to_string()).collect()
+        OUTPUTS.iter().chain(&TRUTH_OUTPUTS).map(|s| s.to_string()).collect()
     }
 
     fn frames(&self, name: &str) -> Vec<(String, Pose)> {
@@ -330,18 +340,88 @@ impl Camera {
     }
 }
 
-impl Sensor for Camera {
-    fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
-        let f = self.render(ctx)?;
-        let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
-        let plane = |data: Vec<f32>, channels| ImageF32 { width, height, channels, data };
-        let labels = |data: Vec<u16>| ImageU16 { width, height, data };
+impl Camera {
+    /// The ground truth of frame `f` (rendered at `ctx`): `semantic.png` (class ids) and
+    /// `instance.png` (instance ids) with their colour previews, `velocity.exr` (each pixel's
+    /// surface point relative to the camera, optical frame, m/s) and `flow.exr` (where that
+    /// point images in the next frame, minus where it images now, px). The depth cameras
+    /// publish the same from a camera of their own intrinsics.
+    pub fn truth(&self, ctx: &FrameCtx, f: &CameraFrame) -> Vec<Product> {
+        let k = &self.cfg.intrinsics;
+        let (width, height) = (k.width, k.height);
         // A hit's class follows from its material and object (0 = no hit, else index + 1).
         let class =
             |(&m, &o): (&u16, &u16)| if m == 0 { 0 } else { ctx.scene.labels.class(m as u32 - 1, o as u32 - 1) };
         let semantic: Vec<u16> = f.material.iter().zip(&f.object).map(class).collect();
-        let semantic_color =
-            ImageRgb8 { width, height, data: semantic.iter().flat_map(|&c| ctx.scene.classes.color(c)).collect() };
+        // Neighbouring pixels mostly share an id: the last one's colour is kept.
+        let colours = |ids: &[u16], colour: &dyn Fn(u16) -> [u8; 3]| {
+            let mut last = (0u16, colour(0));
+            let mut data = Vec::with_capacity(3 * ids.len());
+            for &c in ids {
+                if c != last.0 {
+                    last = (c, colour(c));
+                }
+                data.extend_from_slice(&last.1);
+            }
+            ImageRgb8 { width, height, data }
+        };
+        let semantic_color = colours(&semantic, &|c| ctx.scene.classes.color(c));
+        let instance_color = colours(&f.object, &|i| if i == 0 { [0; 3] } else { class::custom_color(i as usize - 1) });
+        // The world point each pixel sees: along its ray at the measured range.
+        let cam = self.cfg.params(&ctx.pose, 0, height);
+        let seen = |i: usize| {
+            let r = f.range[i];
+            r.is_finite().then(|| {
+                let ray = twin::camera_ray(&cam, i as u32);
+                let p = glam::Vec3::from_array(ray.origin) + glam::Vec3::from_array(ray.dir) * r;
+                (p.as_dvec3(), f.object[i])
+            })
+        };
+        let motion = Truth::of(ctx).image_motion(k, seen);
+        let image = |data: Vec<u16>| ImageU16 { width, height, data };
+        vec![
+            Product::Png16 { kind: "semantic".into(), image: image(semantic) },
+            Product::PngRgb { kind: "semantic_color".into(), image: semantic_color },
+            Product::Png16 { kind: "instance".into(), image: image(f.object.clone()) },
+            Product::PngRgb { kind: "instance_color".into(), image: instance_color },
+            Product::Exr {
+                kind: "velocity".into(),
+                image: ImageF32 { width, height, channels: 3, data: motion.velocity },
+            },
+            Product::Exr { kind: "flow".into(), image: ImageF32 { width, height, channels: 2, data: motion.flow } },
+        ]
+    }
+}
+
+/// The ground-truth view of a depth camera: a camera of its intrinsics at its optical frame,
+/// unlimited in range, whose [`Camera::truth`] files the depth camera writes beside its own
+/// (what each pixel sees, whether or not the sensor measured a depth there).
+pub struct TruthView(Camera);
+
+impl TruthView {
+    /// The view of `intrinsics` on `engine`.
+    pub fn new(engine: Engine, intrinsics: Intrinsics) -> TruthView {
+        TruthView(Camera::new(engine, CameraConfig { intrinsics, min_range_m: 0.0, max_range_m: f32::MAX as f64 }))
+    }
+
+    /// The truth files of the frame at `ctx` ([`TRUTH_OUTPUTS`]).
+    pub fn capture(&self, ctx: &FrameCtx) -> Result<Vec<Product>> {
+        let f = self.0.render(ctx)?;
+        let _span = crate::profile::span("camera: ground truth");
+        Ok(self.0.truth(ctx, &f))
+    }
+}
+
+impl Sensor for Camera {
+    fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
+        let f = self.render(ctx)?;
+        let truth = {
+            let _span = crate::profile::span("camera: ground truth");
+            self.truth(ctx, &f)
+        };
+        let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
+        let plane = |data: Vec<f32>, channels| ImageF32 { width, height, channels, data };
+        let labels = |data: Vec<u16>| ImageU16 { width, height, data };
         let depth = plane(f.depth, 1);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let intensity = plane(f.intensity, 1);
@@ -364,7 +444,7 @@ impl Sensor for Camera {
             ],
             false => Vec::new(),
         };
-        let products = vec![
+        let mut products = vec![
             Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Exr { kind: "depth".into(), image: depth },
             Product::Exr { kind: "range".into(), image: plane(f.range, 1) },
@@ -373,10 +453,8 @@ impl Sensor for Camera {
             Product::Exr { kind: "intensity".into(), image: intensity },
             Product::Exr { kind: "normal".into(), image: plane(f.normal, 3) },
             Product::Png16 { kind: "material".into(), image: labels(f.material) },
-            Product::Png16 { kind: "object".into(), image: labels(f.object) },
-            Product::Png16 { kind: "semantic".into(), image: labels(semantic) },
-            Product::PngRgb { kind: "semantic_color".into(), image: semantic_color },
         ];
+        products.extend(truth);
         Ok(Capture { products, topics })
     }
 }

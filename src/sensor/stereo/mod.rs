@@ -136,7 +136,7 @@ impl SensorConfig for StereoConfig {
     }
 
     fn outputs(&self) -> Vec<String> {
-        OUTPUTS.iter().map(|s| s.to_string()).collect()
+        OUTPUTS.iter().chain(&crate::sensor::camera::TRUTH_OUTPUTS).map(|s| s.to_string()).collect()
     }
 
     fn frames(&self, name: &str) -> Vec<(String, Pose)> {
@@ -151,6 +151,7 @@ impl SensorConfig for StereoConfig {
 
 /// A stereo pair with its passes and buffers (allocated once per run).
 pub struct Stereo {
+    truth: crate::sensor::camera::TruthView,
     cfg: StereoConfig,
     layout: BindLayout,
     passes: [Pass; 3],
@@ -203,6 +204,7 @@ impl Stereo {
             )
         };
         Ok(Stereo {
+            truth: crate::sensor::camera::TruthView::new(engine, cfg.intrinsics),
             passes: [
                 p("rangesim.stereo.rays", "make_rays", twin::make_rays),
                 p("rangesim.stereo.image", "shade", twin::shade),
@@ -360,7 +362,7 @@ impl Sensor for Stereo {
                 Topic::DepthCloud { topic: "points", frame: l, depth: depth.clone(), intrinsics: k },
             ];
         }
-        let products = vec![
+        let mut products = vec![
             Product::Png16 { kind: "left".into(), image: left },
             Product::Png16 { kind: "right".into(), image: right },
             Product::Exr { kind: "disparity".into(), image: img(f.disparity) },
@@ -369,6 +371,7 @@ impl Sensor for Stereo {
             Product::Png16 { kind: "valid".into(), image: valid },
             Product::Exr { kind: "depth".into(), image: depth },
         ];
+        products.extend(self.truth.capture(ctx)?);
         Ok(Capture { products, topics })
     }
 }

@@ -276,7 +276,8 @@ impl SensorConfig for StructuredLightConfig {
     }
 
     fn outputs(&self) -> Vec<String> {
-        ["ir.png", "depth.exr", "depth_mm.png", "valid.png"].iter().map(|s| s.to_string()).collect()
+        let own = ["ir.png", "depth.exr", "depth_mm.png", "valid.png"];
+        own.iter().chain(&crate::sensor::camera::TRUTH_OUTPUTS).map(|s| s.to_string()).collect()
     }
 
     fn frames(&self, name: &str) -> Vec<(String, crate::pose::Pose)> {
@@ -290,6 +291,7 @@ impl SensorConfig for StructuredLightConfig {
 
 /// A structured-light camera with its passes and buffers.
 pub struct StructuredLight {
+    truth: crate::sensor::camera::TruthView,
     cfg: StructuredLightConfig,
     layout: BindLayout,
     passes: [Pass; 3],
@@ -327,6 +329,7 @@ impl StructuredLight {
         let module = engine.shader(&layout::SHADER);
         let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         Ok(StructuredLight {
+            truth: crate::sensor::camera::TruthView::new(engine, cfg.intrinsics),
             passes: [
                 p("rangesim.structured_light.rays", "make_rays", twin::make_rays),
                 p("rangesim.structured_light.ir", "shade", twin::shade),
@@ -434,12 +437,13 @@ impl Sensor for StructuredLight {
             true => depth_camera(&depth_mm, ir.clone(), &depth, self.cfg.intrinsics),
             false => Vec::new(),
         };
-        let products = vec![
+        let mut products = vec![
             Product::Png16 { kind: "ir".into(), image: ir },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
             Product::Png16 { kind: "valid".into(), image: valid },
             Product::Exr { kind: "depth".into(), image: depth },
         ];
+        products.extend(self.truth.capture(ctx)?);
         Ok(Capture { products, topics })
     }
 }

@@ -375,10 +375,8 @@ impl SensorConfig for TofConfig {
     }
 
     fn outputs(&self) -> Vec<String> {
-        ["depth.exr", "depth_mm.png", "depth.png", "amplitude.exr", "amplitude.png", "confidence.png"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect()
+        let own = ["depth.exr", "depth_mm.png", "depth.png", "amplitude.exr", "amplitude.png", "confidence.png"];
+        own.iter().chain(&crate::sensor::camera::TRUTH_OUTPUTS).map(|s| s.to_string()).collect()
     }
 
     fn frames(&self, name: &str) -> Vec<(String, crate::pose::Pose)> {
@@ -392,6 +390,7 @@ impl SensorConfig for TofConfig {
 
 /// A time-of-flight camera with its passes and buffers (allocated once per run).
 pub struct Tof {
+    truth: crate::sensor::camera::TruthView,
     cfg: TofConfig,
     layout: BindLayout,
     passes: [Pass; 5],
@@ -462,6 +461,7 @@ impl Tof {
         let p = |label: &'static str, entry: &str, cpu| engine.pass(label, &module, entry, &layout, cpu);
         let s = |label: &str, size: u64| engine.storage(label, size);
         Ok(Tof {
+            truth: crate::sensor::camera::TruthView::new(engine, cfg.intrinsics),
             passes: [
                 p("rangesim.tof.rays", "make_rays", twin::make_rays),
                 p("rangesim.tof.accumulate", "accumulate", twin::accumulate),
@@ -576,7 +576,7 @@ impl Sensor for Tof {
             true => depth_camera(&depth_mm, png::to_u16_scaled(&amplitude, 1.0), &depth, k.intrinsics),
             false => Vec::new(),
         };
-        let products = vec![
+        let mut products = vec![
             Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
             Product::Png16 { kind: "amplitude".into(), image: png::to_u16_scaled(&amplitude, 65535.0 / brightest) },
@@ -584,6 +584,7 @@ impl Sensor for Tof {
             Product::Exr { kind: "depth".into(), image: depth },
             Product::Exr { kind: "amplitude".into(), image: amplitude },
         ];
+        products.extend(self.truth.capture(ctx)?);
         Ok(Capture { products, topics })
     }
 }
