@@ -377,3 +377,29 @@ fn curve_and_preset_from_the_scene_file() {
     assert_eq!(p["curve"], serde_json::json!([[0.2, 2.5], [1.0, 0.6], [1.5, 0.45]]));
     assert_eq!(d["curve_m_v"], serde_json::json!([[0.0, 0.0], [0.2, 2.5], [1.0, 0.6], [1.5, 0.45]]));
 }
+
+/// A reading carries the class and instance of the surface on its beam axis: two walls side
+/// by side (objects 0 and 1 of classes 50 and 51), the transducer turned to face each in turn
+/// (the beam axis ±0.3 m off the seam at 0.5 m), then facing nothing (0, 0); on both paths.
+#[test]
+fn readings_name_the_surface_on_the_axis() {
+    for backend in PATHS {
+        let mut tris = wall(DVec3::new(0.5, 0.5, 0.0), DVec3::NEG_X);
+        tris.extend(wall(DVec3::new(0.5, -0.5, 0.0), DVec3::NEG_X));
+        let mut scene = rangesim::scene::Scene {
+            triangles: tris,
+            material: vec![0; 4],
+            object: vec![0, 0, 1, 1],
+            materials: vec![ir_material("white", 0.9, 0.0, 20.0)],
+            ..Default::default()
+        };
+        scene.labels.object_class = vec![50, 51];
+        let w = world_of(scene, backend);
+        let cfg = quiet(IrProximityConfig::sharp_gp2y0a21yk());
+        for (yaw_deg, want) in [(31.0f64, (50, 1)), (-31.0, (51, 2)), (180.0, (0, 0))] {
+            let traj = still(Pose::from_rpy([0.0; 3], [0.0, 0.0, yaw_deg.to_radians()]));
+            let r = measure_at(&w, &cfg, &traj, 0.0, 0, 1)[0];
+            assert_eq!((r.class, r.instance), want, "{backend:?} yaw {yaw_deg}°: {r:?}");
+        }
+    }
+}

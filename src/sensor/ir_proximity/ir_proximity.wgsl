@@ -36,6 +36,10 @@ struct IrReading {
     depth: f32,
     signal: f32,
     true_depth: f32,
+    prim: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // The golden angle, rad: successive rays of the spiral turn by it.
@@ -137,7 +141,8 @@ fn measure(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
         inv_depth += diffuse / z + specular / z_mirror;
     }
     let signal = power / ip.p_ref;
-    var out = IrReading(ip.no_return_v, f32_nan(), signal, hits[j * ip.rays].t);
+    let axis = hits[j * ip.rays];
+    var out = IrReading(ip.no_return_v, f32_nan(), signal, axis.t, axis.prim, 0u, 0u, 0u);
     if power > 0.0 && signal >= ip.min_signal {
         out.depth = power / inv_depth;
         out.voltage = curve_voltage(out.depth);

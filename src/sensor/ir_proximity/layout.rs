@@ -74,6 +74,10 @@ pub struct GpuIrReading {
     pub signal: f32,
     /// True depth along the beam axis from the emitter, m; +inf when the axis meets nothing.
     pub true_depth: f32,
+    /// The triangle the axis meets (its label); `NO_HIT` when none.
+    pub prim: u32,
+    /// Padding to 32 bytes.
+    pub _pad: [u32; 3],
 }
 
 #[cfg(test)]
@@ -112,7 +116,7 @@ mod tests {
             &SHADER,
             "IrReading",
             GpuIrReading,
-            [("voltage", voltage), ("depth", depth), ("signal", signal), ("true_depth", true_depth)]
+            [("voltage", voltage), ("depth", depth), ("signal", signal), ("true_depth", true_depth), ("prim", prim)]
         );
     }
 }

@@ -85,7 +85,8 @@
 //! (150 → 20 cm) 1.8/2.05/2.3 V.
 //!
 //! Files per frame: `readings.csv` (index, voltage_v, distance_m, true_depth_m, signal,
-//! measured_at_s; `inf` where there is no distance or the axis meets nothing) and
+//! measured_at_s, class, instance; `inf` where there is no distance or the axis meets nothing;
+//! class and instance are the surface's on the beam axis, 0 for none) and
 //! `readings.json` (the same, null for inf, with the sensor's parameters). Bag: `/<name>/range`,
 //! one `sensor_msgs/Range` (INFRARED) per transducer in frame `<name>_<i>`.
 

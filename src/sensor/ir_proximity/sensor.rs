@@ -17,6 +17,7 @@ use crate::product::table::{Column, Table};
 use crate::product::topic::{Radiation, RangeSpec};
 use crate::product::{Product, Topic};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::shared::truth::Truth;
 
 /// One transducer's reading of a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,6 +36,10 @@ pub struct Reading {
     pub measured_at_s: f64,
     /// The transducer's world pose during that measurement (at its middle).
     pub pose: Pose,
+    /// Class of the surface on the beam axis (0: unlabeled or none).
+    pub class: u16,
+    /// Instance of that surface (1 + its scene entry's index; 0: none).
+    pub instance: u16,
 }
 
 /// An IR proximity sensor with its passes and buffers.
@@ -152,17 +157,23 @@ impl IrProximity {
         self.casts.run(ctx, &bind, rays, shadow_rays)?;
         engine.dispatch(measure, &bind, n)?;
         let out: Vec<GpuIrReading> = engine.read_vec(&self.readings, n as usize)?;
+        let truth = Truth::of(ctx);
         Ok(out
             .iter()
             .zip(poses)
-            .map(|(r, (t, pose))| Reading {
-                voltage_v: r.voltage as f64,
-                distance_m: self.curve.distance(r.voltage as f64, self.cfg.max_range_m),
-                depth_m: r.depth as f64,
-                true_depth_m: r.true_depth as f64,
-                signal: r.signal as f64,
-                measured_at_s: t,
-                pose,
+            .map(|(r, (t, pose))| {
+                let (class, instance) = truth.label(r.prim);
+                Reading {
+                    voltage_v: r.voltage as f64,
+                    distance_m: self.curve.distance(r.voltage as f64, self.cfg.max_range_m),
+                    depth_m: r.depth as f64,
+                    true_depth_m: r.true_depth as f64,
+                    signal: r.signal as f64,
+                    measured_at_s: t,
+                    pose,
+                    class,
+                    instance,
+                }
             })
             .collect())
     }
@@ -178,6 +189,8 @@ fn readings_table(readings: &[Reading]) -> Table {
         column("true_depth_m", 4, |r| r.true_depth_m),
         column("signal", 6, |r| r.signal),
         column("measured_at_s", 6, |r| r.measured_at_s),
+        Column::int("class", readings.iter().map(|r| r.class as i64)),
+        Column::int("instance", readings.iter().map(|r| r.instance as i64)),
     ])
 }
 
@@ -191,6 +204,7 @@ fn readings_json(cfg: &IrProximityConfig, readings: &[Reading]) -> serde_json::V
             serde_json::json!({
                 "index": i, "voltage_v": r.voltage_v, "distance_m": num(r.distance_m),
                 "true_depth_m": num(r.true_depth_m), "signal": r.signal, "measured_at_s": r.measured_at_s,
+                "class": r.class, "instance": r.instance,
             })
         })
         .collect();

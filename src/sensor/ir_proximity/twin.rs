@@ -110,8 +110,15 @@ fn reading(ip: &GpuIrParams, t: &GpuIrTransducer, c: &Casts, curve: &[[f32; 2]],
         inv_depth += diffuse / z + specular / z_mirror;
     }
     let signal = power / ip.p_ref;
-    let true_depth = c.hits[(j * ip.rays) as usize].t;
-    let mut out = GpuIrReading { voltage: ip.no_return_v, depth: f32::NAN, signal, true_depth };
+    let axis = &c.hits[(j * ip.rays) as usize];
+    let mut out = GpuIrReading {
+        voltage: ip.no_return_v,
+        depth: f32::NAN,
+        signal,
+        true_depth: axis.t,
+        prim: axis.prim,
+        _pad: [0; 3],
+    };
     if power > 0.0 && signal >= ip.min_signal {
         out.depth = power / inv_depth;
         out.voltage = curve_voltage(ip, curve, out.depth);
