@@ -269,8 +269,38 @@ fn sonar_paths_agree_in_room() {
     assert_eq!(g.readings, c.readings, "readings");
     assert_eq!(g.filtered, c.filtered, "filtered readings");
     assert_eq!(g.echo_count, c.echo_count, "echo counts");
+    assert_eq!(g.labels, c.labels, "the surfaces the readings came from");
     let worst = g.envelope.iter().zip(&c.envelope).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
     let (tg, tc) = (g.envelope.iter().sum::<f32>(), c.envelope.iter().sum::<f32>());
     assert!(worst <= 0.1, "envelope bins differ by up to {worst} thresholds");
     assert!((tg - tc).abs() <= 1e-3 * tg, "total echo energy {tg} vs {tc}");
+}
+
+/// A reading names the surface it came from: two smooth walls, one ahead at 1.5 m (object 0,
+/// class 50) and one on the left at 3 m (object 1, class 70); facing the first the reading is
+/// 1.5 m and labelled (50, 1); turned 90° to face the other it is 3 m and (70, 2); facing away,
+/// no echo and (0, 0). Both paths.
+#[test]
+fn readings_name_the_surface_they_came_from() {
+    for backend in BACKENDS {
+        let mut tris = wall(DVec3::new(1.5, 0.0, 0.0), DVec3::NEG_X, 1.0);
+        tris.extend(wall(DVec3::new(0.0, 3.0, 0.0), DVec3::NEG_Y, 1.5));
+        let mut scene = rangesim::scene::Scene {
+            triangles: tris,
+            material: vec![0; 4],
+            object: vec![0, 0, 1, 1],
+            materials: vec![acoustic("wall", 0.1)],
+            ..Default::default()
+        };
+        scene.labels.object_class = vec![50, 70];
+        let w = world_of(scene, backend);
+        for (yaw_deg, reading, label) in [(0.0f64, 1.5, (50, 1)), (90.0, 3.0, (70, 2)), (180.0, f64::INFINITY, (0, 0))]
+        {
+            let pose = Pose::from_rpy([0.0; 3], [0.0, 0.0, yaw_deg.to_radians()]);
+            let p = ping_sonar(&w, &polaroid(), pose, 1);
+            let r = p.readings[0];
+            assert!((r - reading).abs() <= 0.0101 || r == reading, "{backend:?} yaw {yaw_deg}°: reading {r}");
+            assert_eq!(p.labels[0], label, "{backend:?} yaw {yaw_deg}°: reading {r}");
+        }
+    }
 }

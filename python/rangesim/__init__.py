@@ -5,23 +5,29 @@
     frame = scene.render(0)                           # {sensor: {product: ndarray}}
     depth = frame["front"]["depth"]                   # float32 H x W, metres (REP 118 NaN/inf)
     points = frame["top"]["points"]                   # structured: x y z intensity ring time return
+                                                      #   label instance vx vy vz radial_velocity
     for i, frame in scene: ...                        # every frame in order
     scene.write("out", bag=True)                      # what `rangesim render --bag` writes
 
 Products per sensor kind, named as the files are (`<frame>_<product>.<ext>`):
 
 - camera: depth, range, intensity (float32 H x W), normal (float32 H x W x 3, optical frame),
-  depth_mm, material, object, semantic (uint16 H x W);
+  depth_mm, material (uint16 H x W), and the ground truth: semantic, instance (uint16 H x W:
+  class and instance ids), velocity (float32 H x W x 3, optical frame, m/s), flow (float32
+  H x W x 2, px to the next frame);
 - lidar: points, range, intensity (float32 rings x columns, highest ring on top), and range2,
   intensity2 with dual returns;
 - sonar: range (float32 1 x N: the filtered readings, +inf no echo), echo (float32 N x bins,
-  the envelopes), ranges (per transducer: angle, reading, true distance, echo count);
+  the envelopes), ranges (per transducer: angle, reading, true distance, echo count, and the
+  class and instance of the surface the reading came from);
 - structured_light: ir, depth_mm (uint16), depth (float32), valid (bool);
 - tof: depth, amplitude (float32), depth_mm, confidence (uint16);
 - stereo: left, right, depth_mm (uint16), disparity, depth (float32), valid (bool);
+- and the three depth cameras the camera's ground truth (semantic, instance, velocity, flow);
 - light_striper: image (uint16), profile (float32 rows: column, row, x, y, z, range);
 - ir_proximity: voltage, distance (+inf out of range or no reading), true_depth, signal,
-  measured_at (float64, one per transducer), readings (the same with the sensor's parameters).
+  measured_at, class, instance (float64, one per transducer), readings (the same with the
+  sensor's parameters).
 
 Rendering and casting release the GIL. Bad scenes and parameters raise ValueError, missing
 files FileNotFoundError (an OSError), with the messages the CLI prints.

@@ -19,7 +19,8 @@ import rangesim
 ROOT = Path(__file__).resolve().parents[2]
 ROOM = ROOT / "scenes/room.toml"
 # The room's ring of 8 infrared proximity sensors: per transducer, float64.
-IR_PRODUCTS = {k: (np.dtype(np.float64), (8,)) for k in ["voltage", "distance", "true_depth", "signal", "measured_at"]}
+IR_PRODUCTS = {k: (np.dtype(np.float64), (8,))
+               for k in ["voltage", "distance", "true_depth", "signal", "measured_at", "class", "instance"]}
 IR_PRODUCTS["readings"] = (None, None)
 BIN = os.environ.get("RANGESIM_BIN", str(ROOT / "target/debug/rangesim"))
 
@@ -72,16 +73,18 @@ def test_scene_description(scene):
 
 def test_shapes_and_dtypes_of_every_product(frames):
     f32, u16 = np.dtype(np.float32), np.dtype(np.uint16)
+    truth = {"semantic": (u16, (480, 640)), "instance": (u16, (480, 640)), "velocity": (f32, (480, 640, 3)),
+             "flow": (f32, (480, 640, 2))}
     want = {
         "front": {"depth": (f32, (480, 640)), "range": (f32, (480, 640)), "intensity": (f32, (480, 640)),
                   "normal": (f32, (480, 640, 3)), "depth_mm": (u16, (480, 640)), "material": (u16, (480, 640)),
-                  "object": (u16, (480, 640)), "semantic": (u16, (480, 640))},
+                  **truth},
         "top": {"range": (f32, (16, 1800)), "intensity": (f32, (16, 1800)), "points": (PLY_RECORD, None)},
         "planar": {"range": (f32, (1, 361)), "intensity": (f32, (1, 361)), "range2": (f32, (1, 361)),
                    "intensity2": (f32, (1, 361)), "points": (PLY_RECORD, None)},
         "sonar": {"range": (f32, (1, 16)), "echo": (f32, (16, 1070)), "ranges": (None, None)},
         "kinect": {"ir": (u16, (480, 640)), "depth_mm": (u16, (480, 640)), "depth": (f32, (480, 640)),
-                   "valid": (np.dtype(bool), (480, 640))},
+                   "valid": (np.dtype(bool), (480, 640)), **truth},
         "ir": IR_PRODUCTS,
         "odom": {"odometry": (None, None)},
     }

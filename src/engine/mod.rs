@@ -308,6 +308,11 @@ pub struct SceneBuffers {
     /// Every triangle's packed label (class low 16 bits, instance high 16), indexed by
     /// `Hit.prim` (host data, for the per-point and per-reading labels).
     pub prim_label: Arc<[u32]>,
+    /// `array<u32>`: each triangle's label id, an index into [`SceneBuffers::labels_by_id`]
+    /// (for passes that keep a label per bin, as the sonar's).
+    pub prim_label_id: Buffer,
+    /// The scene's distinct packed labels, ascending: label id → packed label.
+    pub labels_by_id: Vec<u32>,
     /// The classes' ids, names and preview colours.
     pub classes: crate::scene::class::Classes,
 }
@@ -323,6 +328,11 @@ impl SceneBuffers {
         let (mats, textures, texels) = texture_tables(scene);
         let uv: Vec<[f32; 2]> = scene.uv.iter().flatten().copied().collect();
         let or_one = |v: &[u8], n: usize| if v.is_empty() { vec![0u8; n] } else { v.to_vec() };
+        let prim_label = scene.prim_labels();
+        let mut labels_by_id = prim_label.clone();
+        labels_by_id.sort_unstable();
+        labels_by_id.dedup();
+        let ids: Vec<u32> = prim_label.iter().map(|l| labels_by_id.partition_point(|x| x < l) as u32).collect();
         SceneBuffers {
             materials: engine.storage_init("rangesim.materials", bytemuck::cast_slice(&mats)),
             prim_object: engine.storage_init("rangesim.prim_object", bytemuck::cast_slice(&scene.object)),
@@ -333,7 +343,9 @@ impl SceneBuffers {
             texels: engine.storage_init("rangesim.texels", &or_one(bytemuck::cast_slice(&texels), 4)),
             prim_uv: engine.storage_init("rangesim.prim_uv", &or_one(bytemuck::cast_slice(&uv), 8)),
             labels: scene.labels.clone(),
-            prim_label: scene.prim_labels().into(),
+            prim_label_id: engine.storage_init("rangesim.prim_label_id", &or_one(bytemuck::cast_slice(&ids), 4)),
+            labels_by_id,
+            prim_label: prim_label.into(),
             classes: scene.classes.clone(),
         }
     }

@@ -207,7 +207,9 @@ def test_semantic_kitti_labels(run):
             assert set(np.unique(raw & 0xFFFF)) <= set(ids), f"{sensor} {frame}: classes outside the manifest"
             assert (raw >> 16).min() >= 1, f"{sensor} {frame}: every return hit a scene entry"
     names = {ids[c] for c in np.unique(np.fromfile(run / "top/000000.label", dtype=np.uint32) & 0xFFFF)}
-    assert {"wall", "floor"} <= names, names
+    # The VLP-16 at 1.5 m sees the walls and the ceiling (its lowest ring, −15°, meets the floor
+    # only beyond 5.6 m, outside the room).
+    assert {"wall", "ceiling"} <= names, names
 
 
 def test_camera_images_and_info(decoded):

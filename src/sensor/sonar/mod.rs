@@ -37,9 +37,12 @@
 //!
 //! Energy units: a ray carries its share of the ping (Σ = 1 per emitter); an echo is
 //! ρ·lobe(ψ)·D_rx²·10^(−α·L/10)/L² for path length L. Readings are the first bin whose energy
-//! reaches the threshold after the dead zone, quantised down to the bin; none → +inf.
+//! reaches the threshold after the dead zone, quantised down to the bin; none → +inf. A
+//! reading names the surface it came from: the class and instance of its bin's strongest echo
+//! (kept per bin beside the envelope: each echo's energy in eighths of an octave above its
+//! surface's label id, by an atomic maximum; ties go to the larger id).
 //! Files per frame: `ranges.json`, `ranges.csv` (angle, reading, filtered reading, true axis
-//! distance, echo count per transducer), `range.exr` (1 × N readings), `echo.exr`
+//! distance, echo count, class and instance per transducer), `range.exr` (1 × N readings), `echo.exr`
 //! (transducers × bins) with an `echo.png` preview, and `polar.png`, a top-down view of the
 //! scene cut at the ring's height with every cone and reading drawn on it.
 

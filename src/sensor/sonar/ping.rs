@@ -83,6 +83,9 @@ pub struct Ping {
     pub axis_distance: Vec<f64>,
     /// Separate echoes above threshold after the dead zone, per transducer.
     pub echo_count: Vec<u32>,
+    /// The class and instance of the surface each raw reading came from (the strongest echo
+    /// of its bin); (0, 0) without a reading.
+    pub labels: Vec<(u16, u16)>,
     /// Echo energy per transducer and bin (in threshold units), transducers × bins.
     pub envelope: Vec<f32>,
     /// Bins per transducer.
@@ -110,7 +113,7 @@ impl Sonar {
             "rangesim.sonar",
             &[
                 Uniform, Read, ReadWrite, Read, Read, ReadWrite, ReadWrite, ReadWrite, Read, ReadWrite, ReadWrite,
-                ReadWrite,
+                ReadWrite, Read,
             ],
         );
         let module = engine.shader(&super::layout::SHADER);
@@ -131,11 +134,11 @@ impl Sonar {
             hits: engine.storage("rangesim.sonar.hits", paths * HIT),
             paths: engine.storage("rangesim.sonar.paths", paths * 16),
             shadows: engine.storage("rangesim.sonar.shadows", shadow_n * RAY),
-            contribs: engine.storage("rangesim.sonar.contribs", shadow_n * 8),
+            contribs: engine.storage("rangesim.sonar.contribs", shadow_n * 16),
             shadow_hits: engine.storage("rangesim.sonar.shadow_hits", shadow_n * HIT),
-            envelope: engine.storage("rangesim.sonar.envelope", n as u64 * bins as u64 * 4),
+            envelope: engine.storage("rangesim.sonar.envelope", 2 * n as u64 * bins as u64 * 4),
             scan: engine.storage("rangesim.sonar.scan", (2 * paths + scan_blocks(paths) + 1) * 4),
-            echoes: engine.storage("rangesim.sonar.echoes", shadow_n * 8),
+            echoes: engine.storage("rangesim.sonar.echoes", shadow_n * 16),
             chunk,
             bins,
             energy_norm: energy_norm(&cfg),
@@ -200,7 +203,7 @@ impl Sonar {
             })
             .collect();
         engine.write(&self.transducers, 0, bytemuck::cast_slice(&table));
-        let zeros = vec![0u8; self.cfg.count() as usize * self.bins as usize * 4];
+        let zeros = vec![0u8; 2 * self.cfg.count() as usize * self.bins as usize * 4];
         engine.write(&self.envelope, 0, &zeros);
         let bind = engine.bind(
             "rangesim.sonar",
@@ -218,6 +221,7 @@ impl Sonar {
                 &self.envelope,
                 &self.scan,
                 &self.echoes,
+                &ctx.scene.prim_label_id,
             ],
         );
         let n = self.cfg.count();
@@ -252,10 +256,11 @@ impl Sonar {
             }
             engine.dispatch(&self.reflect_pass, &bind, paths)?;
         }
-        let bytes = engine.read_back(&self.envelope, 0, n as u64 * self.bins as u64 * 4)?;
-        let units: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+        let bytes = engine.read_back(&self.envelope, 0, 2 * n as u64 * self.bins as u64 * 4)?;
+        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+        let (units, keys) = words.split_at(words.len() / 2);
         let axis_distance = self.axis_distances(ctx, &poses)?;
-        Ok(self.readings(poses, &units, axis_distance))
+        Ok(self.readings(poses, units, keys, &ctx.scene.labels_by_id, axis_distance))
     }
 
     /// Nearest surface along each acoustic axis (reference for the plot and the JSON).
@@ -272,17 +277,29 @@ impl Sonar {
         Ok(hits.iter().map(|h| h.t as f64).collect())
     }
 
-    /// Threshold detection on the envelopes, then the three-reading average.
-    fn readings(&mut self, poses: Vec<Pose>, units: &[u32], axis_distance: Vec<f64>) -> Ping {
+    /// Threshold detection on the envelopes, then the three-reading average; each reading's
+    /// surface is its bin's strongest echo's (`keys`: per bin the strongest echo's key, whose
+    /// low 24 bits index `labels_by_id`).
+    fn readings(
+        &mut self,
+        poses: Vec<Pose>,
+        units: &[u32],
+        keys: &[u32],
+        labels_by_id: &[u32],
+        axis_distance: Vec<f64>,
+    ) -> Ping {
         let bins = self.bins as usize;
         let res = self.cfg.resolution_m;
         let dead = (self.cfg.dead_zone_m / res).ceil() as usize;
         let on = ENVELOPE_SCALE as u32;
         let mut readings = Vec::new();
         let mut echo_count = Vec::new();
-        for env in units.chunks(bins) {
+        let mut labels = Vec::new();
+        for (env, keys) in units.chunks(bins).zip(keys.chunks(bins)) {
             let first = (dead..bins).find(|&b| env[b] >= on);
             readings.push(first.map_or(f64::INFINITY, |b| b as f64 * res));
+            let label = first.and_then(|b| labels_by_id.get((keys[b] & 0xFF_FFFF) as usize));
+            labels.push(crate::scene::class::unpack(label.copied().unwrap_or(0)));
             let edges = (dead..bins).filter(|&b| env[b] >= on && (b == dead || env[b - 1] < on)).count();
             echo_count.push(edges as u32);
         }
@@ -309,6 +326,7 @@ impl Sonar {
             filtered,
             axis_distance,
             echo_count,
+            labels,
             envelope: units.iter().map(|&u| (u as f64 / ENVELOPE_SCALE) as f32).collect(),
             bins: self.bins,
         }
@@ -328,6 +346,8 @@ impl Ping {
                     "filtered_m": num(self.filtered[i]),
                     "axis_distance_m": num(self.axis_distance[i]),
                     "echo_count": self.echo_count[i],
+                    "class": self.labels[i].0,
+                    "instance": self.labels[i].1,
                 })
             })
             .collect();
@@ -347,6 +367,8 @@ impl Ping {
             Column::fixed("filtered_m", 4, self.filtered.iter().copied()),
             Column::fixed("axis_distance_m", 4, self.axis_distance.iter().copied()),
             Column::int("echo_count", self.echo_count.iter().map(|&c| c as i64)),
+            Column::int("class", self.labels.iter().map(|l| l.0 as i64)),
+            Column::int("instance", self.labels.iter().map(|l| l.1 as i64)),
         ])
     }
 }
@@ -670,6 +692,7 @@ mod tests {
             axis_distance: readings.clone(),
             readings,
             echo_count: vec![1; n],
+            labels: vec![(0, 0); n],
             envelope: Vec::new(),
             bins: 0,
         }

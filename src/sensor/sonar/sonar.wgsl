@@ -8,7 +8,9 @@
 // scan_blocks and
 // scan_totals turn the counts into offsets (an exclusive prefix sum, in blocks of SCAN_BLOCK
 // paths), and scatter writes each path's marked echoes at its offset, in path then receiver
-// order. Includes types.wgsl, rng.wgsl and the shared math.wgsl. Rust side: mod.rs, config.rs
+// order. bin_echoes also keeps, per envelope bin, the strongest echo's label (its energy on a
+// log scale above the label's id, by atomicMax), so a reading names the surface it came from.
+// Includes types.wgsl, rng.wgsl and the shared math.wgsl. Rust side: mod.rs, config.rs
 // and ping.rs beside it; Rust twins: twin.rs.
 
 // Rust twin: GpuTransducer.
@@ -52,20 +54,23 @@ struct SonarParams {
 // Per (path, receiver of the chunk): visibility ray toward the receiver.
 // Compacted, in path then receiver order: visibility ray of each live echo.
 @group(0) @binding(6) var<storage, read_write> shadows: array<Ray>;
-// Compacted as `shadows`: energy of each live echo and its envelope word (receiver × bins +
-// bin, as f32 bits).
-@group(0) @binding(7) var<storage, read_write> contribs: array<vec2<f32>>;
+// Compacted as `shadows`: energy of each live echo, its envelope word (receiver × bins + bin)
+// and its surface's label id (both as f32 bits).
+@group(0) @binding(7) var<storage, read_write> contribs: array<vec4<f32>>;
 // Visibility results of the shadow rays.
 @group(0) @binding(8) var<storage, read> shadow_hits: array<Hit>;
-// Echo envelopes: receivers × bins, energy in units of threshold/1024.
+// Echo envelopes: receivers × bins, energy in units of threshold/1024; then, per word, the
+// strongest echo's key (label_key).
 @group(0) @binding(9) var<storage, read_write> envelope: array<atomic<u32>>;
 // The compaction's prefix sum: per path its live echoes, then its offset in its block; per
 // block (at paths + block) its total, then its offset; at paths + blocks the live echoes of
 // the chunk; then per path (at paths + blocks + 1 + path) the bit mask of its live echoes.
 @group(0) @binding(10) var<storage, read_write> scan: array<u32>;
-// Per (path, receiver of the chunk): energy and envelope word (as f32 bits) of a live echo,
-// written where count_echoes marks one (the other slots are stale).
-@group(0) @binding(11) var<storage, read_write> echoes: array<vec2<f32>>;
+// Per (path, receiver of the chunk): energy, envelope word and label id (as f32 bits) of a
+// live echo, written where count_echoes marks one (the other slots are stale).
+@group(0) @binding(11) var<storage, read_write> echoes: array<vec4<f32>>;
+// The label id of each triangle (into the scene's table of distinct labels).
+@group(0) @binding(12) var<storage, read> prim_label: array<u32>;
 
 const TAU: f32 = 6.2831853;
 const GOLDEN_ANGLE: f32 = 2.3999632;
@@ -220,11 +225,12 @@ fn count_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let b = bounce_of(i);
     var mask = 0u;
     if b.energy > 0.0 {
+        let label = prim_label[hits[i].prim];
         for (var c = 0u; c < sp.rx_count; c++) {
             let echo = echo_at(b, c);
             if echo.energy > 0.0 {
                 mask |= 1u << c;
-                echoes[i * sp.rx_count + c] = vec2<f32>(echo.energy, bitcast<f32>(echo.word));
+                echoes[i * sp.rx_count + c] = vec4<f32>(echo.energy, bitcast<f32>(echo.word), bitcast<f32>(label), 0.0);
             }
         }
     }
@@ -303,8 +309,19 @@ fn bin_echoes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     let c = contribs[i];
     let units = u32(min(c.x / sp.threshold * ENVELOPE_SCALE, 262144.0));
     if units > 0u {
-        atomicAdd(&envelope[bitcast<u32>(c.y)], units);
+        let word = bitcast<u32>(c.y);
+        atomicAdd(&envelope[word], units);
+        atomicMax(&envelope[sp.transducers * sp.bins + word], label_key(units, bitcast<u32>(c.z)));
     }
+}
+
+// The key of an echo of `units` from a surface of label id `label` (< 2^24): 8 log₂(units)
+// in eighths of an octave (integer: the highest set bit and the three below it) above the id,
+// so the strongest echo of a bin wins, ties by the larger id.
+fn label_key(units: u32, label: u32) -> u32 {
+    let top = firstLeadingBit(units);
+    let eighths = select((units << (31u - top)) >> 28u, 0u, top == 0u) & 7u;
+    return ((top * 8u + eighths) << 24u) | label;
 }
 
 // After a bounce's echoes are binned: continue every live path along the mirror direction,

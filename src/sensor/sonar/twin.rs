@@ -60,7 +60,7 @@ struct Inputs<'a> {
 
 impl<'a> Inputs<'a> {
     fn new(b: &'a [CpuBinding]) -> Inputs<'a> {
-        let [params, transducers, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 12 bindings") };
+        let [params, transducers, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 13 bindings") };
         Inputs {
             sp: params.uniform(),
             transducers: transducers.slice(),
@@ -101,7 +101,7 @@ fn sonar_ray(sp: &GpuSonarParams, transducers: &[GpuTransducer], i: u32) -> (Gpu
 
 /// `make_rays`: every emitter's rays and paths.
 pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
-    let [params, transducers, rays, _, _, paths, ..] = b else { panic!("sonar group has 12 bindings") };
+    let [params, transducers, rays, _, _, paths, ..] = b else { panic!("sonar group has 13 bindings") };
     let sp: GpuSonarParams = params.uniform();
     let transducers = transducers.slice::<GpuTransducer>();
     let n = (sp.transducers * sp.rays) as usize;
@@ -201,22 +201,24 @@ fn echo_at(s: &Inputs, b: &Bounce, c: u32) -> Echo {
 pub fn count_echoes(_n: u32, b: &mut [CpuBinding]) {
     let (inputs, rest) = b.split_at_mut(10);
     let s = Inputs::new(inputs);
-    let [scan, echoes] = rest else { panic!("sonar group has 12 bindings") };
+    let [scan, echoes, prim_label] = rest else { panic!("sonar group has 13 bindings") };
     let n = s.paths_n();
     let (counts, rest) = scan.slice_mut::<u32>().split_at_mut(n);
     let masks = &mut rest[scan_blocks_of(n) + 1..][..n];
     let rx = s.sp.rx_count as usize;
-    let echoes = &mut echoes.slice_mut::<[f32; 2]>()[..n * rx];
+    let echoes = &mut echoes.slice_mut::<[f32; 4]>()[..n * rx];
+    let prim_label = prim_label.slice::<u32>();
     counts.par_iter_mut().zip(masks).zip(echoes.par_chunks_mut(rx)).enumerate().for_each(
         |(i, ((live, mask), echoes))| {
             let b = bounce_of(&s, i);
             *mask = 0;
             if b.energy > 0.0 {
+                let label = f32::from_bits(prim_label[s.hits[i].prim as usize]);
                 for c in 0..s.sp.rx_count {
                     let echo = echo_at(&s, &b, c);
                     if echo.energy > 0.0 {
                         *mask |= 1 << c;
-                        echoes[c as usize] = [echo.energy, f32::from_bits(echo.word)];
+                        echoes[c as usize] = [echo.energy, f32::from_bits(echo.word), label, 0.0];
                     }
                 }
             }
@@ -263,9 +265,9 @@ fn scatter_path(
     s: &Inputs,
     i: usize,
     mut mask: u32,
-    echoes: &[[f32; 2]],
+    echoes: &[[f32; 4]],
     shadows: &mut [GpuRay],
-    contribs: &mut [[f32; 2]],
+    contribs: &mut [[f32; 4]],
 ) {
     if mask == 0 {
         return;
@@ -286,12 +288,12 @@ fn scatter_path(
 pub fn scatter(_n: u32, b: &mut [CpuBinding]) {
     let (inputs, rest) = b.split_at_mut(6);
     let s = Inputs::new(inputs);
-    let [shadows, contribs, _, _, scan, echoes] = rest else { panic!("sonar group has 12 bindings") };
-    let echoes = echoes.slice::<[f32; 2]>();
+    let [shadows, contribs, _, _, scan, echoes, _] = rest else { panic!("sonar group has 13 bindings") };
+    let echoes = echoes.slice::<[f32; 4]>();
     let n = s.paths_n();
     let blocks = scan_blocks_of(n);
     let scan = scan.slice::<u32>();
-    let (mut shadows, mut contribs) = (shadows.slice_mut::<GpuRay>(), contribs.slice_mut::<[f32; 2]>());
+    let (mut shadows, mut contribs) = (shadows.slice_mut::<GpuRay>(), contribs.slice_mut::<[f32; 4]>());
     let mut parts = Vec::with_capacity(blocks);
     for k in 0..blocks {
         let len = (scan[n + k + 1] - scan[n + k]) as usize;
@@ -312,13 +314,14 @@ pub fn scatter(_n: u32, b: &mut [CpuBinding]) {
 /// `bin_echoes`: every echo whose visibility ray reached its receiver, into the envelope
 /// (integer atomics: the sum is the same in any order).
 pub fn bin_echoes(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, _, _, _, _, _, contribs, shadow_hits, envelope, scan, _] = b else {
-        panic!("sonar group has 12 bindings")
+    let [params, _, _, _, _, _, _, contribs, shadow_hits, envelope, scan, _, _] = b else {
+        panic!("sonar group has 13 bindings")
     };
     let sp: GpuSonarParams = params.uniform();
     let n = (sp.transducers * sp.rays) as usize;
     let live = scan.slice::<u32>()[n + scan_blocks_of(n)] as usize;
-    let (contribs, shadow_hits) = (&contribs.slice::<[f32; 2]>()[..live], &shadow_hits.slice::<GpuHit>()[..live]);
+    let (contribs, shadow_hits) = (&contribs.slice::<[f32; 4]>()[..live], &shadow_hits.slice::<GpuHit>()[..live]);
+    let strongest = (sp.transducers * sp.bins) as usize;
     let words: &mut [u32] = envelope.slice_mut();
     // SAFETY: AtomicU32 has the size, alignment and bit validity of u32, and `words` is
     // borrowed exclusively for as long as `env` lives.
@@ -329,9 +332,20 @@ pub fn bin_echoes(_n: u32, b: &mut [CpuBinding]) {
         }
         let units = (c[0] / sp.threshold * ENVELOPE_SCALE).min(262144.0) as u32;
         if units > 0 {
-            env[c[1].to_bits() as usize].fetch_add(units, Ordering::Relaxed);
+            let word = c[1].to_bits() as usize;
+            env[word].fetch_add(units, Ordering::Relaxed);
+            env[strongest + word].fetch_max(label_key(units, c[2].to_bits()), Ordering::Relaxed);
         }
     });
+}
+
+/// As `label_key`: 8 log₂(units) in eighths of an octave above the label id, so the strongest
+/// echo of a bin wins (ties by the larger id).
+#[inline]
+pub fn label_key(units: u32, label: u32) -> u32 {
+    let top = 31 - units.leading_zeros();
+    let eighths = if top == 0 { 0 } else { ((units << (31 - top)) >> 28) & 7 };
+    ((top * 8 + eighths) << 24) | label
 }
 
 /// The continuation of path `i` along its mirror direction, as `reflect_paths`.
@@ -350,7 +364,7 @@ fn reflect_path(r: &GpuRay, h: &GpuHit, p: [f32; 4], materials: &[GpuMaterial]) 
 
 /// `reflect_paths`: every live path continues along its mirror direction.
 pub fn reflect_paths(_n: u32, b: &mut [CpuBinding]) {
-    let [params, _, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 12 bindings") };
+    let [params, _, rays, hits, materials, paths, ..] = b else { panic!("sonar group has 13 bindings") };
     let sp: GpuSonarParams = params.uniform();
     let n = (sp.transducers * sp.rays) as usize;
     let (hits, materials) = (&hits.slice::<GpuHit>()[..n], materials.slice::<GpuMaterial>());
