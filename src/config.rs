@@ -10,6 +10,13 @@
 //! rotation_deg = [0, 0, 0]      # roll, pitch, yaw (R = Rz·Ry·Rx); or `rotation` in radians
 //! scale = 1.0                   # or [sx, sy, sz]
 //! up = "y"                      # "y" (default, glTF and most OBJ) or "z"
+//! [[object]]                    # a labelled instance that may move (its own id)
+//! name = "car1"                 # unique
+//! path = "car.obj"              # its mesh, in its own frame (scale and up as a mesh's)
+//! class = "car"
+//! translation = [0, -5, 0]      # the pose at t = 0 (or the only pose)
+//! velocity = [0, 10, 0]         # m/s, world frame; with angular_velocity_deg = [0, 0, 20]
+//! # file = "car1.txt"           # or timed poses: a TUM file, or [[object.keyframe]] entries
 //! [material."Glass"]            # overrides by material name
 //! reflectivity = 0.1
 //! transmission = 0.9
@@ -41,10 +48,11 @@ use glam::{Mat4, Quat, Vec3};
 use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
-use crate::keys::table::{above, finite, int, key_table, numbers_above, Allowed};
+use crate::keys::table::{above, finite, int, key_table, numbers, numbers_above, Allowed};
 use crate::keys::{Ctx, PoseKeys};
-use crate::pose::{Pose, Trajectory};
+use crate::pose::{Pose, Trajectory, Twist};
 use crate::scene::class::Classes;
+use crate::scene::motion::Motion;
 use crate::scene::{MaterialOverride, MeshPlacement, UpAxis};
 use crate::sensor::{self, plugin::SensorConfig};
 
@@ -109,6 +117,7 @@ key_table! {
     pub struct SceneKeys("scene") {
         name: String, "–", "the file's stem", Allowed::Text("letters, digits, `_`, `-`, `.`"), "the run's name: its output folder";
         mesh: Vec<toml::Table>, "–", "none", Allowed::Tables(&MeshKeys::TABLE), "the meshes (`[[mesh]]`); at least one";
+        object: Vec<toml::Table>, "–", "none", Allowed::Tables(&ObjectKeys::TABLE), "labelled instances that may move (`[[object]]`)";
         material: toml::Table, "–", "none", Allowed::Map(&MaterialOverride::TABLE), "overrides of the mesh files' materials by name (`[material.\"Name\"]`)";
         sensor: Vec<toml::Table>, "–", "none", Allowed::Tables(&SensorKeys::TABLE), "the rig's sensors (`[[sensor]]`), each with its kind's keys";
         trajectory: toml::Table, "–", "the rig stays at the origin", Allowed::Table(&TrajectoryKeys::TABLE), "how the rig moves";
@@ -123,6 +132,22 @@ key_table! {
         scale: toml::Value, "–", "1", Allowed::AnyOf(&[above(0.0, 1e6), numbers_above(0.0, 1e6, 3, 3)]), "uniform `s` or per axis `[sx, sy, sz]`, each > 0";
         up: UpAxis, "–", "`y`", Allowed::Choice(&["y", "z"]), "the file's up axis (`y`: glTF and most OBJ)";
         class: String, "–", "`unlabeled`", Allowed::Text("a SemanticKITTI class (`car`, `person`, `road`, `sidewalk`, `building`, `vegetation`, `pole`…: its id) or a name of letters, digits, `-`, `_` (ids from 1000)"), "what its triangles are, in the semantic labels (a material's `class` wins)";
+        ..pose: PoseKeys;
+    }
+}
+
+key_table! {
+    /// An `[[object]]` entry: a mesh file as one labelled instance, standing still or moving.
+    pub struct ObjectKeys("object") {
+        name: String, "–", "required", Allowed::Text("unique; letters, digits, `_`, `-`, `.`"), "the object's name";
+        path: PathBuf, "–", "required", Allowed::Text("a glTF (`.glb`, `.gltf`) or OBJ file, relative to the scene file"), "its mesh, in the object's own frame";
+        scale: toml::Value, "–", "1", Allowed::AnyOf(&[above(0.0, 1e6), numbers_above(0.0, 1e6, 3, 3)]), "uniform `s` or per axis `[sx, sy, sz]`, each > 0";
+        up: UpAxis, "–", "`y`", Allowed::Choice(&["y", "z"]), "the file's up axis (`y`: glTF and most OBJ)";
+        class: String, "–", "`unlabeled`", Allowed::Text("a SemanticKITTI class (`car`, `person`, `bicycle`…) or a name of letters, digits, `-`, `_`"), "what it is, in the semantic labels (a material's `class` wins)";
+        velocity: [f64; 3], "m/s", "none", numbers(-1e4, 1e4, 3, 3), "constant velocity of its origin (world frame) from its pose at t = 0; not with `file` or keyframes";
+        angular_velocity_deg: [f64; 3], "°/s", "none", numbers(-1e5, 1e5, 3, 3), "constant angular velocity about its origin (world frame, the axis times the rate)";
+        file: PathBuf, "–", "none", Allowed::Text("a TUM file (`t tx ty tz qx qy qz qw`), relative to the scene file"), "its timed poses; not with keyframes or velocities";
+        keyframe: Vec<toml::Table>, "–", "none", Allowed::Tables(&KeyframeKeys::TABLE), "its poses at times, interpolated (`[[object.keyframe]]`)";
         ..pose: PoseKeys;
     }
 }
@@ -196,7 +221,9 @@ pub fn load(path: &Path) -> Result<RunConfig> {
     };
     check_file_name(&ctx, "name", &name)?;
     let mut classes = Classes::default();
-    let meshes = parse_meshes(&ctx, doc.remove("mesh"), dir, &mut classes)?;
+    let mut meshes = parse_meshes(&ctx, doc.remove("mesh"), dir, &mut classes)?;
+    let mut object_files = Vec::new();
+    meshes.extend(parse_objects(&ctx, doc.remove("object"), dir, &mut classes, &mut object_files)?);
     let materials = parse_materials(&ctx, doc.remove("material"))?;
     for (name, o) in &materials {
         if let Some(class) = &o.class {
@@ -215,6 +242,7 @@ pub fn load(path: &Path) -> Result<RunConfig> {
     check_frames(path, "run.frames", frames)?;
     let mut inputs: Vec<PathBuf> = meshes.iter().map(|m| m.path.clone()).collect();
     inputs.extend(trajectory_file);
+    inputs.extend(object_files);
     inputs.extend(sensors.iter().flat_map(|s| s.config.files()));
     let scene_hash = hash_files(&text, &inputs)?;
     Ok(RunConfig {
@@ -301,9 +329,84 @@ fn parse_meshes(ctx: &Ctx, v: Option<toml::Value>, dir: &Path, classes: &mut Cla
                 Some(name) => classes.resolve(name, &c)?,
                 None => crate::scene::class::UNLABELED,
             };
-            Ok(MeshPlacement { path, up: keys.up.unwrap_or(UpAxis::Y), transform, class })
+            Ok(MeshPlacement { path, up: keys.up.unwrap_or(UpAxis::Y), transform, class, object: None })
         })
         .collect()
+}
+
+/// The `[[object]]` entries as placements after the meshes (`files` gets their TUM files).
+fn parse_objects(
+    ctx: &Ctx,
+    v: Option<toml::Value>,
+    dir: &Path,
+    classes: &mut Classes,
+    files: &mut Vec<PathBuf>,
+) -> Result<Vec<MeshPlacement>> {
+    let mut out: Vec<MeshPlacement> = Vec::new();
+    for (i, mut t) in array_of_tables(ctx, "object", v)?.into_iter().enumerate() {
+        let c = ctx.at(&format!("object[{i}]"));
+        let pose = PoseKeys::take(&mut t, &c)?;
+        let keys = ObjectKeys::read(t, &c)?;
+        let Some(name) = keys.name else {
+            return Err(c.err("name", "missing field `name`: every [[object]] is named"));
+        };
+        check_file_name(&c, "name", &name)?;
+        if out.iter().any(|o| o.object.as_ref().is_some_and(|(n, _)| *n == name)) {
+            return Err(c.err("name", format!("{name:?} is used by another object; names must be unique")));
+        }
+        let Some(file) = keys.path else {
+            return Err(c.err("path", "missing field `path`: every [[object]] names its mesh file"));
+        };
+        let path = dir.join(&file);
+        if !path.is_file() {
+            return Err(c.err("path", format!("mesh file {} does not exist", path.display())));
+        }
+        let constant = keys.velocity.is_some() || keys.angular_velocity_deg.is_some();
+        let motion = match (keys.file, keys.keyframe, constant) {
+            (Some(_), Some(_), _) => {
+                return Err(c.err("file", "give `file` or `[[object.keyframe]]` entries, not both"))
+            }
+            (Some(_), _, true) | (_, Some(_), true) => {
+                return Err(
+                    c.err("velocity", "a constant velocity moves from the object's pose; not with `file` or keyframes")
+                )
+            }
+            (Some(f), None, false) => {
+                let tum = dir.join(&f);
+                if !tum.is_file() {
+                    return Err(c.err("file", format!("trajectory file {} does not exist", tum.display())));
+                }
+                let trajectory = Trajectory::read_tum(&tum)?;
+                files.push(tum);
+                Motion::Path(trajectory)
+            }
+            (None, Some(frames), false) => Motion::Path(Trajectory { keyframes: parse_keyframes(&c, frames)? }),
+            (None, None, true) => Motion::Constant {
+                start: pose,
+                twist: Twist {
+                    linear: glam::DVec3::from(keys.velocity.unwrap_or([0.0; 3])),
+                    angular: glam::DVec3::from(keys.angular_velocity_deg.unwrap_or([0.0; 3]).map(f64::to_radians)),
+                },
+            },
+            (None, None, false) => Motion::Still(pose),
+        };
+        if matches!(motion, Motion::Path(_)) && pose != Pose::IDENTITY {
+            return Err(c.err("translation", "timed poses place the object; give its pose in them, not here"));
+        }
+        let class = match &keys.class {
+            Some(name) => classes.resolve(name, &c)?,
+            None => crate::scene::class::UNLABELED,
+        };
+        let transform = Mat4::from_scale(parse_scale(&c, keys.scale)?);
+        out.push(MeshPlacement {
+            path,
+            up: keys.up.unwrap_or(UpAxis::Y),
+            transform,
+            class,
+            object: Some((name, motion)),
+        });
+    }
+    Ok(out)
 }
 
 fn parse_materials(ctx: &Ctx, v: Option<toml::Value>) -> Result<BTreeMap<String, MaterialOverride>> {
@@ -381,8 +484,14 @@ fn parse_trajectory(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<(Tr
         }
         return Ok((Trajectory::read_tum(&path)?, rate, Some(path)));
     }
+    let keyframes = parse_keyframes(&c, keys.keyframe.unwrap_or_default())?;
+    Ok((Trajectory { keyframes }, rate, None))
+}
+
+/// `[[….keyframe]]` tables under `c`: times strictly increasing, each with its pose.
+fn parse_keyframes(c: &Ctx, tables: Vec<toml::Table>) -> Result<Vec<(f64, Pose)>> {
     let mut keyframes: Vec<(f64, Pose)> = Vec::new();
-    for (i, mut t) in keys.keyframe.unwrap_or_default().into_iter().enumerate() {
+    for (i, mut t) in tables.into_iter().enumerate() {
         let kc = c.at(&format!("keyframe[{i}]"));
         let pose = PoseKeys::take(&mut t, &kc)?;
         let Some(time) = KeyframeKeys::read(t, &kc)?.t else {
@@ -393,7 +502,7 @@ fn parse_trajectory(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<(Tr
         }
         keyframes.push((time, pose));
     }
-    Ok((Trajectory { keyframes }, rate, None))
+    Ok(keyframes)
 }
 
 /// SHA-256 of the scene text and every file it reads (meshes, sensor tables).

@@ -128,7 +128,7 @@ impl Twist {
 }
 
 /// Timestamped keyframe poses of the rig, interpolated between keyframes and held at the ends.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trajectory {
     /// (time s, pose), strictly increasing in time; empty means the rig stays at the origin.
     pub keyframes: Vec<(f64, Pose)>,

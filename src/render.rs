@@ -275,6 +275,9 @@ pub struct Rig<'g> {
     ready_for: Vec<u32>,
     /// Whether the rig's `/tf` carries `world` → `base_link` (not when an odometry parents it).
     base_tf: bool,
+    /// With moving objects: the scene, the time its objects are placed at, and the backend
+    /// the cast stage is rebuilt on when a frame's time differs.
+    moving: Option<(Scene, f64, Backend)>,
 }
 
 impl<'g> Rig<'g> {
@@ -287,7 +290,23 @@ impl<'g> Rig<'g> {
         let sensors: Vec<_> = cfg.sensors.iter().map(|s| s.config.build(engine)).collect::<Result<_>>()?;
         let ready_for = vec![0; sensors.len()];
         let base_tf = !cfg.odometry_parents_base_link();
-        Ok(Rig { engine, caster, scene_buffers, sensors, ready_for, base_tf })
+        let moving = scene.objects.iter().any(|o| o.motion.moves()).then(|| (scene.clone(), 0.0, backend));
+        Ok(Rig { engine, caster, scene_buffers, sensors, ready_for, base_tf, moving })
+    }
+
+    /// Places the moving objects at time `t` (s) and rebuilds the cast stage's tree over them,
+    /// unless they are there already. The objects stand at that pose for the whole frame.
+    fn place_objects(&mut self, t: f64) -> Result<()> {
+        let Some((scene, at, backend)) = &mut self.moving else { return Ok(()) };
+        if *at == t {
+            return Ok(());
+        }
+        let _span = crate::profile::span("moving objects: placement and tree");
+        scene.place_at(t);
+        let accel = Arc::new(Accel::build(scene)?);
+        self.caster = Caster::new(self.engine.gpu(), accel, scene, *backend)?;
+        *at = t;
+        Ok(())
     }
 
     /// Brings every sensor with state across frames to where one process would have it before
@@ -311,6 +330,7 @@ impl<'g> Rig<'g> {
     fn capture_one(&mut self, cfg: &RunConfig, k: usize, i: u32, seed: u64, bag: bool) -> Result<Capture> {
         let spec = &cfg.sensors[k];
         let time_s = cfg.frame_time(i);
+        self.place_objects(time_s)?;
         let ctx = FrameCtx {
             engine: self.engine,
             caster: &self.caster,
@@ -416,11 +436,24 @@ fn manifest_json(
             json!({ "index": i, "time_s": cfg.frame_time(i), "rig_pose": pose_json(&rig), "sensor_poses": poses })
         })
         .collect();
+    // Every scene entry is an instance: the meshes' ids first, then the objects'.
+    let instances: Vec<_> = cfg
+        .meshes
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let (name, motion) = match &m.object {
+                Some((name, motion)) => (name.clone(), motion_kind(motion)),
+                None => (format!("mesh[{i}]"), "mesh"),
+            };
+            json!({ "id": crate::scene::instance_id(i as u32), "name": name, "class": m.class, "motion": motion })
+        })
+        .collect();
     json!({
         "tool": "rangesim", "version": env!("CARGO_PKG_VERSION"),
         "scene": cfg.name, "scene_file": cfg.path, "scene_hash": cfg.scene_hash,
         "seed": seed, "frame_count": frames, "rate_hz": cfg.rate_hz, "bag": bag,
-        "classes": cfg.classes.list(),
+        "classes": cfg.classes.list(), "instances": instances,
         "backend": caster.backend_name(), "passes": engine.name(), "adapter": engine.adapter(),
         "conventions": {
             "world": "right-handed, z up (REP 103)",
@@ -430,6 +463,16 @@ fn manifest_json(
         },
         "sensors": sensors, "frames": frame_list,
     })
+}
+
+/// How an instance moves, in the manifest's words.
+fn motion_kind(m: &crate::scene::motion::Motion) -> &'static str {
+    use crate::scene::motion::Motion;
+    match m {
+        Motion::Still(_) => "still",
+        Motion::Path(_) => "timed poses",
+        Motion::Constant { .. } => "constant velocity",
+    }
 }
 
 fn write_run_files(dir: &Path, doc: &mut serde_json::Value, cfg: &RunConfig, frames: u32) -> Result<()> {

@@ -6,7 +6,7 @@
 
 use serde_json::{json, Map, Value};
 
-use crate::config::{KeyframeKeys, MeshKeys, RunKeys, SceneKeys, SensorKeys, TrajectoryKeys};
+use crate::config::{KeyframeKeys, MeshKeys, ObjectKeys, RunKeys, SceneKeys, SensorKeys, TrajectoryKeys};
 use crate::keys::table::{allowed_text, Allowed, Key, KeyTable};
 use crate::scene::MaterialOverride;
 use crate::sensor::KINDS;
@@ -19,6 +19,7 @@ pub fn tables() -> Vec<(&'static str, &'static KeyTable)> {
     let mut out: Vec<(&'static str, &'static KeyTable)> = vec![
         ("scene", &SceneKeys::TABLE),
         ("mesh", &MeshKeys::TABLE),
+        ("object", &ObjectKeys::TABLE),
         ("material", &MaterialOverride::TABLE),
         ("trajectory", &TrajectoryKeys::TABLE),
         ("keyframe", &KeyframeKeys::TABLE),

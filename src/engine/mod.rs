@@ -313,6 +313,8 @@ pub struct SceneBuffers {
     pub prim_label_id: Buffer,
     /// The scene's distinct packed labels, ascending: label id → packed label.
     pub labels_by_id: Vec<u32>,
+    /// How each scene entry moves (host data), indexed by instance id − 1.
+    pub motions: Arc<[crate::scene::motion::Motion]>,
     /// The classes' ids, names and preview colours.
     pub classes: crate::scene::class::Classes,
 }
@@ -345,6 +347,7 @@ impl SceneBuffers {
             labels: scene.labels.clone(),
             prim_label_id: engine.storage_init("rangesim.prim_label_id", &or_one(bytemuck::cast_slice(&ids), 4)),
             labels_by_id,
+            motions: scene.motions().into(),
             prim_label: prim_label.into(),
             classes: scene.classes.clone(),
         }

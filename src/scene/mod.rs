@@ -9,6 +9,7 @@ pub mod class;
 pub mod gltf;
 pub mod material;
 pub mod mesh;
+pub mod motion;
 pub mod obj;
 pub mod texture;
 
@@ -68,6 +69,9 @@ pub struct Scene {
     /// the image's top left): empty when no material has an image texture, else one entry per
     /// triangle (zeros where the triangle's material has none), so untextured scenes pay nothing.
     pub uv: Vec<[[f32; 2]; 3]>,
+    /// The `[[object]]` entries, with their triangles placed at the time of [`Scene::place_at`]
+    /// (at t = 0 after loading).
+    pub objects: Vec<SceneObject>,
 }
 
 /// The classes of a scene's materials and objects, from which every triangle's class follows.
@@ -102,6 +106,33 @@ pub fn instance_id(object: u32) -> u16 {
 }
 
 impl Scene {
+    /// Places every object at its pose at time `t` (s); `false` when no object moves, and the
+    /// triangles stay as they are.
+    pub fn place_at(&mut self, t: f64) -> bool {
+        let mut moved = false;
+        for o in self.objects.iter().filter(|o| o.motion.moves()) {
+            let m = o.motion.pose_at(t);
+            let r = m.rotation.as_quat();
+            let at = glam::Mat4::from_rotation_translation(r, m.translation.as_vec3());
+            for (world, local) in self.triangles[o.range.clone()].iter_mut().zip(&o.local) {
+                *world = local.map(|v| at.transform_point3(v));
+            }
+            moved = true;
+        }
+        moved
+    }
+
+    /// The motion of every scene entry (the `[[mesh]]` entries stand still), indexed by
+    /// instance id − 1.
+    pub fn motions(&self) -> Vec<motion::Motion> {
+        let entries = self.labels.object_class.len();
+        let mut out = vec![motion::Motion::Still(crate::pose::Pose::IDENTITY); entries];
+        for o in &self.objects {
+            out[o.entry as usize] = o.motion.clone();
+        }
+        out
+    }
+
     /// Every triangle's packed label ([`Labels::packed`]), indexed as `Hit.prim`.
     pub fn prim_labels(&self) -> Vec<u32> {
         self.material.iter().zip(&self.object).map(|(&m, &o)| self.labels.packed(m, o)).collect()
@@ -138,6 +169,24 @@ pub struct MeshPlacement {
     pub transform: Mat4,
     /// Semantic class of its triangles ([`class`]).
     pub class: u16,
+    /// An `[[object]]`'s name and motion (`transform` then places the asset in the object's
+    /// own frame, and the motion places that frame in the world); `None` for a `[[mesh]]`.
+    pub object: Option<(String, motion::Motion)>,
+}
+
+/// Where an `[[object]]`'s triangles are in the scene and how it moves.
+#[derive(Debug, Clone)]
+pub struct SceneObject {
+    /// Its name.
+    pub name: String,
+    /// Its scene entry (instance id − 1).
+    pub entry: u32,
+    /// Its triangles in [`Scene::triangles`].
+    pub range: std::ops::Range<usize>,
+    /// The same triangles in the object's own frame.
+    pub local: Vec<[Vec3; 3]>,
+    /// Its motion.
+    pub motion: motion::Motion,
 }
 
 /// Loads every placed mesh and merges them into one world-space [`Scene`], with material
@@ -171,6 +220,7 @@ pub fn assemble(
             })
             .collect();
         let m = placement.transform * placement.up.to_z_up();
+        let first = scene.triangles.len();
         let with_uv = !mesh.uv.is_empty() || !scene.uv.is_empty();
         if with_uv {
             scene.uv.resize(scene.triangles.len(), [[0.0; 2]; 3]);
@@ -189,6 +239,25 @@ pub fn assemble(
             if with_uv {
                 scene.uv.push(mesh.uv.get(k).copied().unwrap_or_default());
             }
+        }
+        if let Some((name, motion)) = &placement.object {
+            let range = first..scene.triangles.len();
+            let local = scene.triangles[range.clone()].to_vec();
+            scene.objects.push(SceneObject {
+                name: name.clone(),
+                entry: object as u32,
+                range,
+                local,
+                motion: motion.clone(),
+            });
+        }
+    }
+    // The objects at t = 0 (a still one once and for all).
+    for o in &scene.objects {
+        let p = o.motion.pose_at(0.0);
+        let at = Mat4::from_rotation_translation(p.rotation.as_quat(), p.translation.as_vec3());
+        for (world, local) in scene.triangles[o.range.clone()].iter_mut().zip(&o.local) {
+            *world = local.map(|v| at.transform_point3(v));
         }
     }
     for mat in &mut scene.materials {

@@ -294,6 +294,7 @@ pub fn scene_of(
             up: rangesim::scene::UpAxis::Z,
             transform: glam::Mat4::IDENTITY,
             class: 0,
+            object: None,
         })
         .collect();
     rangesim::scene::assemble(&placements, overrides, &Default::default()).expect("scene").0

@@ -1,8 +1,9 @@
 //! Ground truth of what a sensor saw: the class and instance of the surface a ray hit (from
 //! the triangle, `Hit.prim`), that surface point's velocity relative to the sensor (from the
 //! rig's trajectory: the world stands still, so a point moves against the sensor as the sensor
-//! moves), and for images the optical flow to the next frame (where each pixel's world point
-//! images then). Every sensor labels its readings through this one place.
+//! moves, and an `[[object]]`'s points move with it too), and for images the optical flow to
+//! the next frame (where each pixel's world point, carried by its object's motion, images
+//! then). Every sensor labels its readings through this one place.
 
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
@@ -11,11 +12,13 @@ use crate::pose::{Pose, Trajectory, Twist};
 use crate::product::intrinsics::optical;
 use crate::product::Intrinsics;
 use crate::scene::class;
+use crate::scene::motion::Motion;
 use crate::sensor::plugin::FrameCtx;
 
 /// The truth of one frame of one sensor.
 pub struct Truth<'a> {
     labels: &'a [u32],
+    motions: &'a [Motion],
     trajectory: &'a Trajectory,
     mount: Pose,
     t0: f64,
@@ -56,6 +59,7 @@ impl<'a> Truth<'a> {
     pub fn of(ctx: &FrameCtx<'a>) -> Truth<'a> {
         Truth {
             labels: &ctx.scene.prim_label,
+            motions: &ctx.scene.motions,
             trajectory: ctx.trajectory,
             mount: ctx.mount,
             t0: ctx.time_s,
@@ -75,12 +79,36 @@ impl<'a> Truth<'a> {
         SensorMotion::new(rig.compose(&self.mount), self.trajectory.twist_at(t).of_mount(&rig, &self.mount))
     }
 
+    /// The motion of instance `instance` (`None` for 0, no surface, and for one that stands
+    /// still).
+    fn moving(&self, instance: u16) -> Option<&Motion> {
+        let m = self.motions.get((instance as usize).checked_sub(1)?)?;
+        m.moves().then_some(m)
+    }
+
     /// The velocity, in the sensor's frame, of the surface point at sensor-frame position `q`
-    /// on instance `_instance`, for the sensor at `at`: the static world moves against the
-    /// sensor.
-    pub fn velocity(&self, at: &SensorMotion, q: DVec3, _instance: u16) -> DVec3 {
-        // Twist::relative_velocity with no surface motion, in the sensor frame: −(v + ω × q).
-        -(at.body.linear + at.body.angular.cross(q))
+    /// on instance `instance`, for the sensor at `at`: the static world moves against the
+    /// sensor, and a moving object's point moves with it too (objects are placed at the frame's
+    /// time, and move at their velocity then).
+    pub fn velocity(&self, at: &SensorMotion, q: DVec3, instance: u16) -> DVec3 {
+        // Twist::relative_velocity in the sensor frame: Rᵀ v_surface − (v + ω × q).
+        let own = -(at.body.linear + at.body.angular.cross(q));
+        match self.moving(instance) {
+            None => own,
+            Some(m) => {
+                let p = at.pose.transform_point(q);
+                own + at.pose.rotation.inverse() * m.point_velocity(self.t0, p)
+            }
+        }
+    }
+
+    /// Where the world point `p` of instance `instance` seen at the frame's time is `dt` s
+    /// later (it stays unless its instance moves).
+    fn carried(&self, instance: u16, p: DVec3, dt: f64) -> DVec3 {
+        match self.moving(instance) {
+            None => p,
+            Some(m) => m.carry(self.t0, self.t0 + dt, p),
+        }
     }
 
     /// The motion of a pinhole image `k` taken at the frame's time: `seen(i)` is the world
@@ -100,7 +128,8 @@ impl<'a> Truth<'a> {
                 let q = to_body * (p - origin);
                 let v = to_optical * self.velocity(&at, q, instance);
                 velocity[3 * x..3 * x + 3].copy_from_slice(&v.as_vec3().to_array());
-                if let Some([u, w]) = k.project(to_optical * next.transform_point(p)) {
+                let later = self.carried(instance, p, self.period);
+                if let Some([u, w]) = k.project(to_optical * next.transform_point(later)) {
                     flow[2 * x] = (u - (x as f64 + 0.5)) as f32;
                     flow[2 * x + 1] = (w - (y as f64 + 0.5)) as f32;
                 }

@@ -1,0 +1,235 @@
+//! `[[object]]` entries: labelled instances that stand still or move (constant velocity,
+//! keyframes, a TUM file), placed at each frame's time. A 1 m box drives at 10 m/s past a
+//! planar lidar and a camera; its points and pixels carry its class and instance, its velocity
+//! and its optical flow, against the positions and speeds worked out by hand; bad entries are
+//! refused with the key named.
+
+use std::path::Path;
+use std::process::Command;
+
+/// A floor (the `[[mesh]]`, road) and a 1 m box (`car`, instance 2) starting with its centre
+/// at (5, −3, 0.5) and driving at 10 m/s along world y; a SICK LMS 200 and a 64 × 48 camera
+/// (fx = 32 px) at the origin, 0.5 m up, looking along x; 10 frames a second.
+const SCENE: &str = r#"
+name = "objects"
+
+[[mesh]]
+path = "floor.obj"
+up = "z"
+class = "road"
+
+[[object]]
+name = "car"
+path = "box.obj"
+up = "z"
+class = "car"
+translation = [5, -3, 0.5]
+velocity = [0, 10, 0]
+
+[[sensor]]
+name = "scan"
+kind = "lidar"
+preset = "sick_lms200"
+range_noise_m = 0
+range_resolution_m = 0
+translation = [0, 0, 0.5]
+
+[[sensor]]
+name = "cam"
+kind = "camera"
+width = 64
+height = 48
+hfov_deg = 90
+translation = [0, 0, 0.5]
+
+[trajectory]
+rate_hz = 10
+
+[run]
+frames = 3
+"#;
+
+const FLOOR: &str = "v -1 -30 0\nv 40 -30 0\nv 40 30 0\nv -1 30 0\nf 1 2 3\nf 1 3 4\n";
+
+/// A unit cube centred on its origin.
+const BOX: &str = "v -0.5 -0.5 -0.5\nv 0.5 -0.5 -0.5\nv 0.5 0.5 -0.5\nv -0.5 0.5 -0.5\n\
+                   v -0.5 -0.5 0.5\nv 0.5 -0.5 0.5\nv 0.5 0.5 0.5\nv -0.5 0.5 0.5\n\
+                   f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\n\
+                   f 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n";
+
+fn write(dir: &Path, scene: &str) -> std::path::PathBuf {
+    for (name, text) in [("floor.obj", FLOOR), ("box.obj", BOX), ("objects.toml", scene)] {
+        std::fs::write(dir.join(name), text).expect("write");
+    }
+    dir.join("objects.toml")
+}
+
+fn render(scene: &Path, out: &Path, backend: &str) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_rangesim"))
+        .args(["--quiet", "render"])
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .args(["--backend", backend])
+        .env("WGPU_BACKEND", "vulkan")
+        .output()
+        .expect("the rangesim binary runs")
+}
+
+#[test]
+fn a_moving_box_is_labelled_where_it_is_with_its_velocity_and_flow() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene = write(dir.path(), SCENE);
+    for backend in ["cpu", "gpu"] {
+        let out = dir.path().join(backend);
+        let run = render(&scene, &out, backend);
+        assert!(run.status.success(), "{backend}: {}", String::from_utf8_lossy(&run.stderr));
+        let root = out.join("objects");
+        let manifest: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(root.join("manifest.json")).expect("manifest"))
+                .expect("json");
+        let instances: Vec<(u64, &str, u64, &str)> = manifest["instances"]
+            .as_array()
+            .expect("instances")
+            .iter()
+            .map(|i| {
+                (
+                    i["id"].as_u64().unwrap(),
+                    i["name"].as_str().unwrap(),
+                    i["class"].as_u64().unwrap(),
+                    i["motion"].as_str().unwrap(),
+                )
+            })
+            .collect();
+        assert_eq!(instances, [(1, "mesh[0]", 40, "mesh"), (2, "car", 10, "constant velocity")], "{backend}");
+        for frame in 0..3u32 {
+            // The box's centre at the frame's time: y = −3 + 10·t, t = frame / 10.
+            let y = -3.0 + frame as f64;
+            let path = root.join(format!("scan/{frame:06}.ply"));
+            let points = rangesim::output::pointcloud::decode_ply(&path, &std::fs::read(&path).unwrap()).unwrap();
+            let on_box: Vec<_> = points.iter().filter(|p| p.instance == 2).collect();
+            // From the origin (y = 0, beside the box) the scanner sees the front face (x = 4.5,
+            // y within ±0.5 of the centre) and the side facing it (y = centre + 0.5, x 4.5 to 5.5).
+            assert!(on_box.len() >= 10, "{backend} frame {frame}: {} points on the box", on_box.len());
+            let (mut front, near) = (0, y + 0.5);
+            for p in &on_box {
+                assert_eq!(p.label, 10, "{backend}: the box is a car");
+                let (px, py) = (p.x as f64, p.y as f64);
+                let on_front = (px - 4.5).abs() < 1e-3 && (py - y).abs() <= 0.5 + 1e-3;
+                let on_side = (py - near).abs() < 1e-3 && (4.5 - 1e-3..=5.5 + 1e-3).contains(&px);
+                assert!(on_front || on_side, "{backend} frame {frame}: ({px}, {py}) is not on the box at y {y}");
+                front += on_front as usize;
+                // A still sensor: the point moves at the box's 10 m/s along y; radially 10·y/r.
+                let [vx, vy, vz] = p.velocity;
+                assert!(vx.abs() < 1e-5 && (vy - 10.0).abs() < 1e-5 && vz.abs() < 1e-5, "{backend}: {p:?}");
+                let r = (p.x * p.x + p.y * p.y + p.z * p.z).sqrt();
+                assert!((p.radial_velocity - 10.0 * p.y / r).abs() < 1e-4, "{backend}: {p:?}");
+            }
+            assert!(front >= 10, "{backend} frame {frame}: {front} points on the front face");
+            // The rest stands still before a still sensor.
+            assert!(
+                points.iter().filter(|p| p.instance != 2).all(|p| p.velocity == [0.0; 3]),
+                "{backend}: still points"
+            );
+            // The camera: the box's pixels are instance 2; they move at −10 m/s along optical
+            // x (image right is body −y) and flow −fx·1 m/4.5 m = −7.11 px in 0.1 s.
+            let file = |suffix: &str| root.join(format!("cam/{frame:06}_{suffix}"));
+            let instance = rangesim::output::png::read_u16(&file("instance.png")).expect("instance.png");
+            let velocity = rangesim::output::exr::read(&file("velocity.exr")).expect("velocity");
+            let flow = rangesim::output::exr::read(&file("flow.exr")).expect("flow");
+            let range = rangesim::output::exr::read(&file("range.exr")).expect("range");
+            let mut face = 0;
+            for i in 0..64 * 48 {
+                if instance.data[i] != 2 {
+                    continue;
+                }
+                let v = &velocity.data[3 * i..3 * i + 3];
+                assert!((v[0] + 10.0).abs() < 1e-4 && v[1].abs() < 1e-4 && v[2].abs() < 1e-4, "{backend}: {v:?}");
+                // Pixels on the front face (depth 4.5 m) flow exactly −32/4.5 px.
+                let (x, y_px) = ((i % 64) as f64 + 0.5, (i / 64) as f64 + 0.5);
+                let (ox, oy) = ((x - 32.0) / 32.0, (y_px - 24.0) / 32.0);
+                let depth = range.data[i] as f64 / (1.0 + ox * ox + oy * oy).sqrt();
+                if (depth - 4.5).abs() < 1e-3 {
+                    assert!(
+                        (flow.data[2 * i] as f64 + 32.0 / 4.5).abs() < 1e-3,
+                        "{backend}: flow {}",
+                        flow.data[2 * i]
+                    );
+                    assert!(flow.data[2 * i + 1].abs() < 1e-3, "{backend}: vertical flow {}", flow.data[2 * i + 1]);
+                    face += 1;
+                }
+            }
+            assert!(face >= 20, "{backend} frame {frame}: {face} pixels on the box's front face");
+        }
+    }
+}
+
+/// Objects given by keyframes and by a TUM file move as the rig's trajectory does: at the
+/// frame times between two poses they are interpolated, and a still object's points do not
+/// move.
+#[test]
+fn timed_poses_place_the_object_at_each_frame() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let keyframes = SCENE.replace(
+        "translation = [5, -3, 0.5]\nvelocity = [0, 10, 0]",
+        "[[object.keyframe]]\nt = 0.0\ntranslation = [5, -3, 0.5]\n\n[[object.keyframe]]\nt = 1.0\ntranslation = [5, 7, 0.5]",
+    );
+    std::fs::write(dir.path().join("car.txt"), "0 5 -3 0.5 0 0 0 1\n1 5 7 0.5 0 0 0 1\n").unwrap();
+    let tum = SCENE.replace("translation = [5, -3, 0.5]\nvelocity = [0, 10, 0]", "file = \"car.txt\"");
+    for text in [keyframes, tum] {
+        let scene = write(dir.path(), &text);
+        let out = dir.path().join("out");
+        let _ = std::fs::remove_dir_all(&out);
+        let run = render(&scene, &out, "cpu");
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        for frame in 0..3u32 {
+            let y = -3.0 + frame as f64;
+            let path = out.join(format!("objects/scan/{frame:06}.ply"));
+            let points = rangesim::output::pointcloud::decode_ply(&path, &std::fs::read(&path).unwrap()).unwrap();
+            let on_box: Vec<_> = points.iter().filter(|p| p.instance == 2).collect();
+            assert!(on_box.len() >= 10, "frame {frame}");
+            // The front face's far edge (y − 0.5) is where the box's points begin (0.5° steps:
+            // 4 cm apart at 4.5 m).
+            let low = on_box.iter().map(|p| p.y as f64).fold(f64::INFINITY, f64::min);
+            assert!(
+                (low - (y - 0.5)).abs() < 0.05,
+                "frame {frame}: the box's points begin at y {low}, want {}",
+                y - 0.5
+            );
+            assert!(on_box.iter().all(|p| (p.velocity[1] - 10.0).abs() < 1e-4), "frame {frame}: 10 m/s");
+        }
+    }
+}
+
+#[test]
+fn bad_objects_name_the_key() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cases = [
+        ("name = \"car\"\n", "", "object[0].name"),
+        ("velocity = [0, 10, 0]", "velocity = [0, 10, 0]\nfile = \"car.txt\"", "object[0].velocity"),
+        (
+            "velocity = [0, 10, 0]",
+            "[[object.keyframe]]\nt = 1.0\n[[object.keyframe]]\nt = 0.5",
+            "object[0].keyframe[1].t",
+        ),
+        ("velocity = [0, 10, 0]", "speed = 3", "speed"),
+        ("path = \"box.obj\"", "path = \"nothing.obj\"", "object[0].path"),
+        ("class = \"car\"", "class = \"a car\"", "object[0].class"),
+    ];
+    std::fs::write(dir.path().join("car.txt"), "0 5 -3 0.5 0 0 0 1\n").unwrap();
+    for (from, to, key) in cases {
+        let scene = write(dir.path(), &SCENE.replacen(from, to, 1));
+        let run = render(&scene, &dir.path().join("out"), "cpu");
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{to:?} was accepted");
+        assert!(err.contains("objects.toml") && err.contains(key), "{to:?}: {err}");
+    }
+    // Two objects of one name.
+    let twice = SCENE.replace(
+        "[[sensor]]\nname = \"scan\"",
+        "[[object]]\nname = \"car\"\npath = \"box.obj\"\n\n[[sensor]]\nname = \"scan\"",
+    );
+    let run = render(&write(dir.path(), &twice), &dir.path().join("out"), "cpu");
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success() && err.contains("object[1].name") && err.contains("unique"), "{err}");
+}
