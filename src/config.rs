@@ -231,6 +231,13 @@ pub fn load(path: &Path) -> Result<RunConfig> {
         }
     }
     let sensors = parse_sensors(&ctx, doc.remove("sensor"))?;
+    if meshes.iter().any(|m| m.object.is_some()) {
+        if let Some(i) = sensors.iter().position(|s| s.name == crate::objects::FOLDER) {
+            let why =
+                "is the folder of the objects' boxes in a scene with [[object]] entries; name the sensor otherwise";
+            return Err(ctx.at(&format!("sensor[{i}]")).err("name", format!("{:?} {why}", crate::objects::FOLDER)));
+        }
+    }
     let (trajectory, rate_hz, trajectory_file) = parse_trajectory(&ctx, doc.remove("trajectory"), dir)?;
     let run = match doc.remove("run") {
         Some(toml::Value::Table(t)) => RunKeys::read(t, &ctx.at("run"))?,

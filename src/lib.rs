@@ -17,6 +17,7 @@ pub mod gpu;
 pub mod keys;
 pub mod layout;
 pub mod merge;
+pub mod objects;
 pub mod output;
 pub mod pose;
 pub mod product;

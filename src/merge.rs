@@ -87,7 +87,7 @@ pub fn merge(dir: &Path) -> Result<MergeSummary> {
     frames.dedup_by_key(|f| f["index"].as_u64());
     let listed: Vec<u32> = frames.iter().filter_map(|f| f["index"].as_u64()).map(|i| i as u32).collect();
     let bag = doc["bag"].as_bool().unwrap_or(false);
-    let files: crate::render::SensorFiles = doc["sensors"]
+    let mut files: crate::render::SensorFiles = doc["sensors"]
         .as_array()
         .map(|s| {
             s.iter()
@@ -101,6 +101,11 @@ pub fn merge(dir: &Path) -> Result<MergeSummary> {
                 .collect()
         })
         .unwrap_or_default();
+    // A scene with objects writes their boxes with every frame.
+    let objects = doc["instances"].as_array().is_some_and(|v| v.iter().any(|i| i["motion"] != "mesh"));
+    if objects {
+        files.push((crate::objects::FOLDER.to_string(), vec![".json".to_string()]));
+    }
     let complete = |i: u32| listed.binary_search(&i).is_ok() && crate::render::frame_complete(dir, &files, i, bag);
     let missing: Vec<u32> = (0..count).filter(|&i| !complete(i)).collect();
     if !missing.is_empty() {

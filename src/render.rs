@@ -169,7 +169,10 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
         _ => write_run_files(&dir, &mut doc, cfg, frames)?,
     }
 
-    let files: SensorFiles = cfg.sensors.iter().map(|s| (s.name.clone(), s.config.outputs())).collect();
+    let mut files: SensorFiles = cfg.sensors.iter().map(|s| (s.name.clone(), s.config.outputs())).collect();
+    if cfg.meshes.iter().any(|m| m.object.is_some()) {
+        files.push((crate::objects::FOLDER.to_string(), vec![".json".to_string()]));
+    }
     let bar = progress(block.len() as u32, opts.quiet);
     let (mut rendered, mut skipped) = (0, 0);
     let tf = Instant::now();
@@ -196,11 +199,15 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
                 }
                 rig.warm_up(cfg, i, seed)?;
                 let frame = rig.capture(cfg, i, seed, opts.bag)?;
-                let files = frame
+                let mut files: Vec<_> = frame
                     .products
                     .into_iter()
                     .map(|(k, p)| (output::product_path(&dir, &cfg.sensors[k].name, i, &p.file_suffix()), p))
                     .collect();
+                if let Some(value) = frame.objects {
+                    let path = output::product_path(&dir, crate::objects::FOLDER, i, ".json");
+                    files.push((path, crate::product::Product::Json { kind: String::new(), value }));
+                }
                 let part = opts.bag.then(|| (bag::write::part_path(&dir, i), i, frame.messages));
                 if tx.send(Batch { files, part }).is_err() {
                     // The writer stopped on an error, which its join reports.
@@ -260,6 +267,8 @@ struct Batch {
 pub struct RigFrame {
     /// The files, by sensor index.
     pub products: Vec<(usize, crate::product::Product)>,
+    /// The objects of the frame (`objects/<frame:06>.json`), when the scene has any.
+    pub objects: Option<serde_json::Value>,
     /// The bag messages: the rig's, then each sensor's.
     pub messages: Vec<Message>,
 }
@@ -365,10 +374,17 @@ impl<'g> Rig<'g> {
             }
             out.messages.extend(bag::rig_messages(&cfg.trajectory, time_s, self.base_tf));
         }
+        let mut hits = Vec::new();
         for k in 0..self.sensors.len() {
             let capture = self.capture_one(cfg, k, i, seed, bag)?;
+            if !self.scene_buffers.boxes.is_empty() {
+                hits.push(crate::objects::hits(capture.products.iter()));
+            }
             out.products.extend(capture.products.into_iter().map(|p| (k, p)));
             out.messages.extend(bag::topics::messages(&cfg.sensors[k].name, time_s, &capture.topics));
+        }
+        if !self.scene_buffers.boxes.is_empty() {
+            out.objects = Some(crate::objects::frame_json(cfg, &self.scene_buffers.boxes, i, time_s, &hits));
         }
         Ok(out)
     }

@@ -153,7 +153,7 @@ const FX: f64 = 16.0;
 const CY: f64 = 12.5;
 
 /// The per-frame files of the camera.
-const KINDS: [&str; 14] = [
+const KINDS: [&str; 15] = [
     "depth.exr",
     "depth_mm.png",
     "range.exr",
@@ -168,6 +168,7 @@ const KINDS: [&str; 14] = [
     "instance_color.png",
     "velocity.exr",
     "flow.exr",
+    "label_2.txt",
 ];
 
 /// A temporary directory with `floor.obj` and `floor.toml`.
@@ -269,7 +270,10 @@ fn render_writes_the_run_and_resumes() {
         for kind in KINDS {
             let f = root.join("cam").join(format!("{frame:06}_{kind}"));
             assert!(f.is_file(), "missing {}", f.display());
-            assert!(std::fs::metadata(&f).unwrap().len() > 0, "empty {}", f.display());
+            // Without [[object]] entries the KITTI label file has no line (as KITTI's frames
+            // without objects).
+            let len = std::fs::metadata(&f).unwrap().len();
+            assert!(len > 0 || kind == "label_2.txt", "empty {}", f.display());
         }
     }
     let all = files_below(&out);

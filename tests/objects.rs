@@ -160,6 +160,50 @@ fn a_moving_box_is_labelled_where_it_is_with_its_velocity_and_flow() {
                 }
             }
             assert!(face >= 20, "{backend} frame {frame}: {face} pixels on the box's front face");
+            // objects.json: the box where it is, its velocity, and what each sensor saw of it.
+            let doc: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(root.join(format!("objects/{frame:06}.json"))).unwrap())
+                    .unwrap();
+            let car = &doc["objects"][0];
+            assert_eq!(
+                (car["name"].as_str(), car["instance"].as_u64(), car["class"].as_u64()),
+                (Some("car"), Some(2), Some(10))
+            );
+            let num = |v: &serde_json::Value| v.as_f64().unwrap();
+            let centre: Vec<f64> = car["box"]["centre"].as_array().unwrap().iter().map(num).collect();
+            assert!(
+                (centre[0] - 5.0).abs() < 1e-9 && (centre[1] - y).abs() < 1e-9 && (centre[2] - 0.5).abs() < 1e-9,
+                "{centre:?}"
+            );
+            let size: Vec<f64> = car["box"]["size"].as_array().unwrap().iter().map(num).collect();
+            assert!(size.iter().all(|s| (s - 1.0).abs() < 1e-6), "{size:?}");
+            let v: Vec<f64> = car["velocity_m_s"].as_array().unwrap().iter().map(num).collect();
+            assert!((v[1] - 10.0).abs() < 1e-9 && v[0].abs() < 1e-9, "{v:?}");
+            let in_scan: Vec<f64> = car["sensors"]["scan"]["centre"].as_array().unwrap().iter().map(num).collect();
+            assert!(
+                (in_scan[0] - 5.0).abs() < 1e-9 && (in_scan[1] - y).abs() < 1e-9 && in_scan[2].abs() < 1e-9,
+                "{in_scan:?}"
+            );
+            assert_eq!(car["sensors"]["scan"]["hits"].as_u64(), Some(on_box.len() as u64), "{backend}: scan hits");
+            let pixels = instance.data.iter().filter(|&&i| i == 2).count() as u64;
+            assert_eq!(car["sensors"]["cam"]["hits"].as_u64(), Some(pixels), "{backend}: camera hits");
+            // KITTI label_2: one Car, unoccluded and untruncated, its 2D box the bounds of its
+            // pixels, 1 × 1 × 1 m, its bottom centre at (−y, 0.5, 5) in the optical frame
+            // (x right, y down, z forward), heading along the optical z: rotation_y = −π/2.
+            let text = std::fs::read_to_string(file("label_2.txt")).expect("label_2.txt");
+            let lines: Vec<&str> = text.lines().collect();
+            assert_eq!(lines.len(), 1, "{backend}: {text}");
+            let f: Vec<&str> = lines[0].split(' ').collect();
+            assert_eq!((f.len(), f[0], f[1], f[2]), (15, "Car", "0.00", "0"), "{backend}: {text}");
+            let n = |j: usize| f[j].parse::<f64>().unwrap();
+            let cols: Vec<usize> = (0..64 * 48).filter(|&i| instance.data[i] == 2).map(|i| i % 64).collect();
+            let rows: Vec<usize> = (0..64 * 48).filter(|&i| instance.data[i] == 2).map(|i| i / 64).collect();
+            let bounds = [cols.iter().min(), rows.iter().min(), cols.iter().max(), rows.iter().max()];
+            let bounds = bounds.map(|b| *b.unwrap() as f64);
+            assert_eq!([n(4), n(5), n(6) - 1.0, n(7) - 1.0], bounds, "{backend}: 2D box {text}");
+            assert_eq!([n(8), n(9), n(10)], [1.0, 1.0, 1.0], "{backend}: dimensions");
+            assert!((n(11) + y).abs() < 0.006 && (n(12) - 0.5).abs() < 0.006 && (n(13) - 5.0).abs() < 0.006, "{text}");
+            assert!((n(14) + std::f64::consts::FRAC_PI_2).abs() < 0.006, "{backend}: rotation_y {text}");
         }
     }
 }
@@ -232,4 +276,43 @@ fn bad_objects_name_the_key() {
     let run = render(&write(dir.path(), &twice), &dir.path().join("out"), "cpu");
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success() && err.contains("object[1].name") && err.contains("unique"), "{err}");
+}
+
+/// A turning object: a 2 × 1 m box spinning at 90°/s about its centre, 6 m ahead. Its box's
+/// yaw in objects.json is π/2·t rad, and each lidar point on it moves at ω × (p − c)
+/// (the rotation part of a point's velocity), by hand.
+#[test]
+fn a_turning_object_turns_its_box_and_its_points_velocities() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let text = SCENE.replace(
+        "translation = [5, -3, 0.5]\nvelocity = [0, 10, 0]",
+        "translation = [6, 0, 0.5]\nscale = [2, 1, 1]\nangular_velocity_deg = [0, 0, 90]",
+    );
+    let scene = write(dir.path(), &text);
+    let out = dir.path().join("out");
+    let run = render(&scene, &out, "cpu");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    for frame in 0..3u32 {
+        let t = frame as f64 / 10.0;
+        let doc: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(format!("objects/objects/{frame:06}.json"))).unwrap(),
+        )
+        .unwrap();
+        let yaw = doc["objects"][0]["box"]["yaw_rad"].as_f64().unwrap();
+        assert!((yaw - std::f64::consts::FRAC_PI_2 * t).abs() < 1e-9, "frame {frame}: yaw {yaw}");
+        let size: Vec<f64> =
+            doc["objects"][0]["box"]["size"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        assert!((size[0] - 2.0).abs() < 1e-6 && (size[1] - 1.0).abs() < 1e-6, "{size:?}");
+        let path = out.join(format!("objects/scan/{frame:06}.ply"));
+        let points = rangesim::output::pointcloud::decode_ply(&path, &std::fs::read(&path).unwrap()).unwrap();
+        let on_box: Vec<_> = points.iter().filter(|p| p.instance == 2).collect();
+        assert!(on_box.len() >= 10, "frame {frame}: {} points", on_box.len());
+        let w = std::f64::consts::FRAC_PI_2;
+        for p in on_box {
+            // The sensor is at (0, 0, 0.5), unturned: p − c = (x − 6, y, 0); ω × that = w·(−y, x − 6, 0).
+            let want = [-w * p.y as f64, w * (p.x as f64 - 6.0), 0.0];
+            let got = p.velocity.map(|v| v as f64);
+            assert!((0..3).all(|k| (got[k] - want[k]).abs() < 1e-4), "frame {frame}: {got:?} vs {want:?}");
+        }
+    }
 }

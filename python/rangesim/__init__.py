@@ -29,6 +29,9 @@ Products per sensor kind, named as the files are (`<frame>_<product>.<ext>`):
   measured_at, class, instance (float64, one per transducer), readings (the same with the
   sensor's parameters).
 
+With `[[object]]` entries a frame also has `objects`: the frame's objects.json as a dict (per
+object its instance, class, 3D box in the world and per sensor, velocity and hits).
+
 Rendering and casting release the GIL. Bad scenes and parameters raise ValueError, missing
 files FileNotFoundError (an OSError), with the messages the CLI prints.
 """

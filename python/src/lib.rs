@@ -178,6 +178,10 @@ impl Scene {
         for (spec, list) in self.cfg.sensors.iter().zip(by_sensor) {
             out.set_item(&spec.name, products(py, list)?)?;
         }
+        // With [[object]] entries: the frame's objects (objects/<frame>.json) as a dict.
+        if let Some(objects) = &frame.objects {
+            out.set_item("objects", json_to_py(py, objects)?)?;
+        }
         Ok(out)
     }
 }

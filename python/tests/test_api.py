@@ -305,3 +305,47 @@ frames = 1
     right = bag["/d435/right/camera_info"][0]
     assert right.header.frame_id == "d435_right_optical"
     assert abs(right.p[3] + fb) < 1e-9 and bag["/d435/left/camera_info"][0].p[3] == 0.0
+
+
+def test_objects_move_and_are_boxed(tmp_path):
+    """A scene with a moving [[object]]: its frames carry `objects` (the boxes, as the CLI's
+    objects.json has them), and its lidar points on it carry its instance and velocity."""
+    floor = "v -1 -30 0\nv 40 -30 0\nv 40 30 0\nv -1 30 0\nf 1 2 3\nf 1 3 4\n"
+    box = ("v -0.5 -0.5 -0.5\nv 0.5 -0.5 -0.5\nv 0.5 0.5 -0.5\nv -0.5 0.5 -0.5\n"
+           "v -0.5 -0.5 0.5\nv 0.5 -0.5 0.5\nv 0.5 0.5 0.5\nv -0.5 0.5 0.5\n"
+           "f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n")
+    (tmp_path / "floor.obj").write_text(floor)
+    (tmp_path / "box.obj").write_text(box)
+    (tmp_path / "s.toml").write_text("""
+[[mesh]]
+path = "floor.obj"
+up = "z"
+
+[[object]]
+name = "car"
+path = "box.obj"
+up = "z"
+class = "car"
+translation = [5, -3, 0.5]
+velocity = [0, 10, 0]
+
+[[sensor]]
+name = "scan"
+kind = "lidar"
+preset = "sick_lms200"
+translation = [0, 0, 0.5]
+
+[run]
+frames = 2
+""")
+    scene = rangesim.Scene(tmp_path / "s.toml", backend="cpu")
+    for i in range(2):
+        frame = scene.render(i)
+        car = frame["objects"]["objects"][0]
+        assert (car["name"], car["instance"], car["class"]) == ("car", 2, 10)
+        np.testing.assert_allclose(car["box"]["centre"], [5, -3 + i, 0.5], atol=1e-9)
+        points = frame["scan"]["points"]
+        on = points[points["instance"] == 2]
+        assert len(on) == car["sensors"]["scan"]["hits"] > 5
+        np.testing.assert_allclose(on["vy"], 10.0, atol=1e-5)
+        assert set(on["label"]) == {10}

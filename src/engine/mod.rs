@@ -315,6 +315,8 @@ pub struct SceneBuffers {
     pub labels_by_id: Vec<u32>,
     /// How each scene entry moves (host data), indexed by instance id − 1.
     pub motions: Arc<[crate::scene::motion::Motion]>,
+    /// The objects' 3D boxes (host data).
+    pub boxes: Arc<[crate::scene::ObjectBox]>,
     /// The classes' ids, names and preview colours.
     pub classes: crate::scene::class::Classes,
 }
@@ -348,6 +350,7 @@ impl SceneBuffers {
             prim_label_id: engine.storage_init("rangesim.prim_label_id", &or_one(bytemuck::cast_slice(&ids), 4)),
             labels_by_id,
             motions: scene.motions().into(),
+            boxes: scene.object_boxes().into(),
             prim_label: prim_label.into(),
             classes: scene.classes.clone(),
         }

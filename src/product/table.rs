@@ -7,10 +7,21 @@
 pub struct Table {
     /// The text's separator: `,` (CSV) or ` ` (TUM trajectories).
     pub separator: char,
-    /// Whether the header line is a comment (`# ` first, as TUM files have it).
-    pub comment_header: bool,
+    /// How the header line is written.
+    pub header: Header,
     /// The columns, in file order.
     pub columns: Vec<Column>,
+}
+
+/// How a table's text begins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Header {
+    /// A line of the column names (CSV).
+    Names,
+    /// The names as a comment (`# ` first, as TUM files have it).
+    Comment,
+    /// None: the rows only (KITTI label files).
+    None,
 }
 
 /// One named column.
@@ -29,6 +40,8 @@ pub enum Values {
     Int(Vec<i64>),
     /// Reals with a fixed number of decimals; `inf` and `-inf` as such, NaN as an empty field.
     Fixed(usize, Vec<f64>),
+    /// Words (no separators inside).
+    Text(Vec<String>),
 }
 
 impl Values {
@@ -37,6 +50,7 @@ impl Values {
         match self {
             Values::Int(v) => v.len(),
             Values::Fixed(_, v) => v.len(),
+            Values::Text(v) => v.len(),
         }
     }
 
@@ -45,11 +59,12 @@ impl Values {
         self.len() == 0
     }
 
-    /// The values as reals.
+    /// The values as reals (words as NaN).
     pub fn to_f64(&self) -> Vec<f64> {
         match self {
             Values::Int(v) => v.iter().map(|&x| x as f64).collect(),
             Values::Fixed(_, v) => v.clone(),
+            Values::Text(v) => vec![f64::NAN; v.len()],
         }
     }
 
@@ -63,6 +78,7 @@ impl Values {
             Values::Fixed(decimals, v) => {
                 let _ = write!(out, "{:.*}", decimals, v[row]);
             }
+            Values::Text(v) => out.push_str(&v[row]),
         }
     }
 }
@@ -71,6 +87,11 @@ impl Column {
     /// An integer column.
     pub fn int(name: &'static str, values: impl IntoIterator<Item = i64>) -> Column {
         Column { name, values: Values::Int(values.into_iter().collect()) }
+    }
+
+    /// A column of words.
+    pub fn text(name: &'static str, values: Vec<String>) -> Column {
+        Column { name, values: Values::Text(values) }
     }
 
     /// A real column printed with `decimals` decimals.
@@ -82,7 +103,7 @@ impl Column {
 impl Table {
     /// A CSV table of `columns`.
     pub fn csv(columns: Vec<Column>) -> Table {
-        Table { separator: ',', comment_header: false, columns }
+        Table { separator: ',', header: Header::Names, columns }
     }
 
     /// The number of rows (the shortest column's length).
@@ -94,10 +115,10 @@ impl Table {
     pub fn header(&self) -> String {
         let names: Vec<&str> = self.columns.iter().map(|c| c.name).collect();
         let line = names.join(&self.separator.to_string());
-        if self.comment_header {
-            format!("# {line}")
-        } else {
-            line
+        match self.header {
+            Header::Names => line,
+            Header::Comment => format!("# {line}"),
+            Header::None => String::new(),
         }
     }
 
@@ -105,7 +126,9 @@ impl Table {
     pub fn text(&self) -> String {
         let sep = self.separator;
         let mut out = self.header();
-        out.push('\n');
+        if self.header != Header::None {
+            out.push('\n');
+        }
         for row in 0..self.rows() {
             for (i, c) in self.columns.iter().enumerate() {
                 if i > 0 {
@@ -131,7 +154,15 @@ mod tests {
             Column::fixed("t_s", 1, [-0.26, f64::NEG_INFINITY, 3.0]),
         ]);
         assert_eq!(t.text(), "index,x_m,t_s\n0,1.2346,-0.3\n1,inf,-inf\n2,,3.0\n");
-        let tum = Table { separator: ' ', comment_header: true, columns: vec![Column::fixed("timestamp", 2, [0.5])] };
+        let tum =
+            Table { separator: ' ', header: Header::Comment, columns: vec![Column::fixed("timestamp", 2, [0.5])] };
         assert_eq!(tum.text(), "# timestamp\n0.50\n");
+        let words = vec!["Car".to_string(), "Pedestrian".to_string()];
+        let kitti = Table {
+            separator: ' ',
+            header: Header::None,
+            columns: vec![Column::text("type", words), Column::int("n", [1, 2])],
+        };
+        assert_eq!(kitti.text(), "Car 1\nPedestrian 2\n");
     }
 }

@@ -122,6 +122,26 @@ impl Scene {
         moved
     }
 
+    /// Every object's oriented box in its own frame: centre and size of its triangles' bounds.
+    pub fn object_boxes(&self) -> Vec<ObjectBox> {
+        self.objects
+            .iter()
+            .map(|o| {
+                let mut it = o.local.iter().flatten();
+                let first = it.next().copied().unwrap_or(Vec3::ZERO);
+                let (lo, hi) = it.fold((first, first), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+                ObjectBox {
+                    name: o.name.clone(),
+                    instance: instance_id(o.entry),
+                    class: self.labels.object_class.get(o.entry as usize).copied().unwrap_or(class::UNLABELED),
+                    centre: ((lo + hi) * 0.5).as_dvec3(),
+                    size: (hi - lo).as_dvec3(),
+                    motion: o.motion.clone(),
+                }
+            })
+            .collect()
+    }
+
     /// The motion of every scene entry (the `[[mesh]]` entries stand still), indexed by
     /// instance id − 1.
     pub fn motions(&self) -> Vec<motion::Motion> {
@@ -172,6 +192,32 @@ pub struct MeshPlacement {
     /// An `[[object]]`'s name and motion (`transform` then places the asset in the object's
     /// own frame, and the motion places that frame in the world); `None` for a `[[mesh]]`.
     pub object: Option<(String, motion::Motion)>,
+}
+
+/// An object's oriented 3D box: the bounds of its triangles in its own frame, carried by its
+/// motion.
+#[derive(Debug, Clone)]
+pub struct ObjectBox {
+    /// The object's name.
+    pub name: String,
+    /// Its instance id.
+    pub instance: u16,
+    /// Its class id.
+    pub class: u16,
+    /// The box's centre in the object's frame, m.
+    pub centre: glam::DVec3,
+    /// The box's size along the object's x, y, z (length, width, height), m.
+    pub size: glam::DVec3,
+    /// How the object moves.
+    pub motion: motion::Motion,
+}
+
+impl ObjectBox {
+    /// The box at time `t`: its centre in the world and its rotation (the object's).
+    pub fn at(&self, t: f64) -> crate::pose::Pose {
+        let p = self.motion.pose_at(t);
+        crate::pose::Pose { translation: p.transform_point(self.centre), rotation: p.rotation }
+    }
 }
 
 /// Where an `[[object]]`'s triangles are in the scene and how it moves.

@@ -40,7 +40,8 @@
 //! `flow.exr` (2 channels: the optical flow to the next frame, px, from the known motion:
 //! where the pixel's world point images one frame period later, minus the pixel centre). Both
 //! are NaN where the pixel sees nothing within range, the flow also where the point passes
-//! behind the camera.
+//! behind the camera. `label_2.txt` holds a KITTI `label_2` line per `[[object]]` in view
+//! ([`crate::sensor::shared::truth::Truth::kitti_labels`]; empty without objects).
 
 pub mod layout;
 pub mod twin;
@@ -172,8 +173,15 @@ const OUTPUTS: [&str; 8] = [
 ];
 
 /// The ground-truth files of [`Camera::truth`], which the depth cameras write too.
-pub const TRUTH_OUTPUTS: [&str; 6] =
-    ["semantic.png", "semantic_color.png", "instance.png", "instance_color.png", "velocity.exr", "flow.exr"];
+pub const TRUTH_OUTPUTS: [&str; 7] = [
+    "semantic.png",
+    "semantic_color.png",
+    "instance.png",
+    "instance_color.png",
+    "velocity.exr",
+    "flow.exr",
+    "label_2.txt",
+];
 
 impl SensorConfig for CameraConfig {
     fn kind(&self) -> &'static str {
@@ -377,7 +385,9 @@ impl Camera {
                 (p.as_dvec3(), f.object[i])
             })
         };
-        let motion = Truth::of(ctx).image_motion(k, seen);
+        let truth = Truth::of(ctx);
+        let motion = truth.image_motion(k, seen);
+        let kitti = truth.kitti_labels(k, &ctx.pose, &f.object);
         let image = |data: Vec<u16>| ImageU16 { width, height, data };
         vec![
             Product::Png16 { kind: "semantic".into(), image: image(semantic) },
@@ -389,6 +399,7 @@ impl Camera {
                 image: ImageF32 { width, height, channels: 3, data: motion.velocity },
             },
             Product::Exr { kind: "flow".into(), image: ImageF32 { width, height, channels: 2, data: motion.flow } },
+            Product::Table { kind: "label_2".into(), table: kitti },
         ]
     }
 }

@@ -542,7 +542,7 @@ impl OdomFrame {
         let mut columns = vec![Column::fixed("timestamp", 9, frames.iter().map(|f| f.time_s))];
         columns.extend(["tx", "ty", "tz"].into_iter().enumerate().map(|(i, name)| Column::fixed(name, 6, t(i))));
         columns.extend(["qx", "qy", "qz", "qw"].into_iter().enumerate().map(|(i, name)| Column::fixed(name, 6, q(i))));
-        Table { separator: ' ', comment_header: true, columns }
+        Table { separator: ' ', header: crate::product::table::Header::Comment, columns }
     }
 
     fn json(&self) -> serde_json::Value {

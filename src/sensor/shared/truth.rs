@@ -10,15 +10,19 @@ use rayon::prelude::*;
 
 use crate::pose::{Pose, Trajectory, Twist};
 use crate::product::intrinsics::optical;
+use crate::product::table::{Column, Header, Table};
 use crate::product::Intrinsics;
-use crate::scene::class;
+use crate::scene::class::{self, Classes};
 use crate::scene::motion::Motion;
+use crate::scene::ObjectBox;
 use crate::sensor::plugin::FrameCtx;
 
 /// The truth of one frame of one sensor.
 pub struct Truth<'a> {
     labels: &'a [u32],
     motions: &'a [Motion],
+    boxes: &'a [ObjectBox],
+    classes: &'a Classes,
     trajectory: &'a Trajectory,
     mount: Pose,
     t0: f64,
@@ -60,6 +64,8 @@ impl<'a> Truth<'a> {
         Truth {
             labels: &ctx.scene.prim_label,
             motions: &ctx.scene.motions,
+            boxes: &ctx.scene.boxes,
+            classes: &ctx.scene.classes,
             trajectory: ctx.trajectory,
             mount: ctx.mount,
             t0: ctx.time_s,
@@ -136,6 +142,144 @@ impl<'a> Truth<'a> {
             }
         });
         motion
+    }
+}
+
+/// KITTI's object type for a class name: its own names where one matches, else the class's.
+fn kitti_type(class: &str) -> String {
+    match class {
+        "car" => "Car",
+        "truck" => "Truck",
+        "person" => "Pedestrian",
+        "bicyclist" => "Cyclist",
+        "on-rails" => "Tram",
+        "bus" | "other-vehicle" | "motorcycle" | "motorcyclist" | "bicycle" => "Misc",
+        other => other,
+    }
+    .to_string()
+}
+
+/// `a` wrapped into [−π, π].
+fn wrap_pi(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    a - tau * ((a + std::f64::consts::PI) / tau).floor()
+}
+
+/// Whether the ray from the origin along `d` meets the box of half sizes `half` centred at the
+/// origin of the frame `d` and `o` are given in (slab test; `o` the ray's origin).
+fn ray_meets_box(o: DVec3, d: DVec3, half: DVec3) -> bool {
+    let (mut near, mut far) = (0.0f64, f64::INFINITY);
+    for k in 0..3 {
+        if d[k].abs() < 1e-300 {
+            if o[k].abs() > half[k] {
+                return false;
+            }
+            continue;
+        }
+        let (a, b) = ((-half[k] - o[k]) / d[k], (half[k] - o[k]) / d[k]);
+        near = near.max(a.min(b));
+        far = far.min(a.max(b));
+    }
+    near <= far
+}
+
+impl Truth<'_> {
+    /// KITTI `label_2` lines (the object development kit's format: type, truncated, occluded,
+    /// alpha, 2D box left top right bottom, height width length, location x y z, rotation_y;
+    /// camera coordinates: the optical frame) of the objects a pinhole camera `k` at world pose
+    /// `pose` sees at the frame's time, from its `instance` image. The 2D box bounds the
+    /// object's visible pixels; `truncated` is the part of its projected 3D box outside the
+    /// image (1 when a corner is behind the camera); `occluded` is 0, 1 or 2 as the visible
+    /// pixels are ≥ 80 %, ≥ 40 % or less of the pixels whose rays meet its box (distortion
+    /// left out of that count); the location is the box's bottom centre.
+    pub fn kitti_labels(&self, k: &Intrinsics, pose: &Pose, instance: &[u16]) -> Table {
+        let (w, h) = (k.width as usize, k.height as usize);
+        let to_cam = pose.compose(&optical()).inverse();
+        let mut rows: Vec<[f64; 14]> = Vec::new();
+        let mut types = Vec::new();
+        for b in self.boxes {
+            let pixels: Vec<usize> = (0..w * h).filter(|&i| instance[i] == b.instance).collect();
+            if pixels.is_empty() {
+                continue;
+            }
+            let (xs, ys) = (pixels.iter().map(|i| i % w), pixels.iter().map(|i| i / w));
+            let left = xs.clone().min().unwrap_or(0) as f64;
+            let right = xs.max().unwrap_or(0) as f64 + 1.0;
+            let top = ys.clone().min().unwrap_or(0) as f64;
+            let bottom = ys.max().unwrap_or(0) as f64 + 1.0;
+            let world = b.at(self.t0);
+            let cam = to_cam.compose(&world);
+            let half = b.size * 0.5;
+            let corners: Vec<DVec3> = (0..8)
+                .map(|c| {
+                    let s = DVec3::new([-1.0, 1.0][c & 1], [-1.0, 1.0][(c >> 1) & 1], [-1.0, 1.0][c >> 2]);
+                    cam.transform_point(s * half)
+                })
+                .collect();
+            let projected: Option<Vec<[f64; 2]>> = corners.iter().map(|&c| k.project(c)).collect();
+            let truncated = match &projected {
+                None => 1.0,
+                Some(p) => {
+                    let (u0, u1) =
+                        p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q[0]), b.max(q[0])));
+                    let (v0, v1) =
+                        p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q[1]), b.max(q[1])));
+                    let area = (u1 - u0) * (v1 - v0);
+                    let inside = (u1.min(w as f64) - u0.max(0.0)).max(0.0) * (v1.min(h as f64) - v0.max(0.0)).max(0.0);
+                    if area > 0.0 {
+                        (1.0 - inside / area).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    }
+                }
+            };
+            // The pixels whose rays meet the box, in the box's frame.
+            let into_box = cam.inverse();
+            let o = into_box.translation;
+            let silhouette = (0..w * h)
+                .filter(|&i| {
+                    let d = DVec3::new(((i % w) as f64 + 0.5 - k.cx) / k.fx, ((i / w) as f64 + 0.5 - k.cy) / k.fy, 1.0);
+                    ray_meets_box(o, into_box.rotation * d, half)
+                })
+                .count()
+                .max(pixels.len());
+            let visible = pixels.len() as f64 / silhouette as f64;
+            let occluded = if visible >= 0.8 {
+                0.0
+            } else if visible >= 0.4 {
+                1.0
+            } else {
+                2.0
+            };
+            let heading = cam.rotation * DVec3::X;
+            let ry = wrap_pi((-heading.z).atan2(heading.x));
+            let bottom_centre = cam.transform_point(DVec3::new(0.0, 0.0, -half.z));
+            let alpha = wrap_pi(ry - cam.translation.x.atan2(cam.translation.z));
+            let name = self.classes.list().iter().find(|c| c.id == b.class).map_or("unlabeled", |c| c.name.as_str());
+            types.push(kitti_type(name));
+            let (l, wd, ht) = (b.size.x, b.size.y, b.size.z);
+            let c = bottom_centre;
+            rows.push([truncated, occluded, alpha, left, top, right, bottom, ht, wd, l, c.x, c.y, c.z, ry]);
+        }
+        let col = |name, decimals, j: usize| Column::fixed(name, decimals, rows.iter().map(|r| r[j]));
+        let columns = vec![
+            Column::text("type", types),
+            col("truncated", 2, 0),
+            Column::int("occluded", rows.iter().map(|r| r[1] as i64)),
+            col("alpha", 2, 2),
+            col("left", 2, 3),
+            col("top", 2, 4),
+            col("right", 2, 5),
+            col("bottom", 2, 6),
+            col("height", 2, 7),
+            col("width", 2, 8),
+            col("length", 2, 9),
+            col("x", 2, 10),
+            col("y", 2, 11),
+            col("z", 2, 12),
+            col("rotation_y", 2, 13),
+        ];
+        Table { separator: ' ', header: Header::None, columns }
     }
 }
 
