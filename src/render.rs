@@ -385,6 +385,9 @@ impl<'g> Rig<'g> {
         }
         if !self.scene_buffers.boxes.is_empty() {
             out.objects = Some(crate::objects::frame_json(cfg, &self.scene_buffers.boxes, i, time_s, &hits));
+            if bag {
+                out.messages.push(bag::objects_markers(time_s, &self.scene_buffers.boxes, &self.scene_buffers.classes));
+            }
         }
         Ok(out)
     }

@@ -225,6 +225,57 @@ pub fn rig_messages(trajectory: &Trajectory, t_s: f64, base_tf: bool) -> Vec<Mes
     }
 }
 
+/// The objects of a frame as a `visualization_msgs/MarkerArray` on `/objects` (world frame):
+/// a delete-all, then per object a box in its class's colour and its name above it (ids: the
+/// instance, and the instance + 65536 for the name).
+pub fn objects_markers(t_s: f64, boxes: &[crate::scene::ObjectBox], classes: &crate::scene::class::Classes) -> Message {
+    let marker =
+        |id: i32, kind: i32, action: i32, pose: &crate::pose::Pose, scale: [f64; 3], rgba: [f32; 4], text: String| {
+            msgs::Marker {
+                header: header(t_s, WORLD),
+                ns: "objects".into(),
+                id,
+                kind,
+                action,
+                pose: pose.into(),
+                scale: msgs::Vector3 { x: scale[0], y: scale[1], z: scale[2] },
+                color: msgs::ColorRgba { r: rgba[0], g: rgba[1], b: rgba[2], a: rgba[3] },
+                lifetime: msgs::Time { sec: 0, nanosec: 0 },
+                frame_locked: false,
+                points: Vec::new(),
+                colors: Vec::new(),
+                texture_resource: String::new(),
+                texture: msgs::CompressedImage::default(),
+                uv_coordinates: Vec::new(),
+                text,
+                mesh_resource: String::new(),
+                mesh_file: msgs::MeshFile::default(),
+                mesh_use_embedded_materials: false,
+            }
+        };
+    let origin = crate::pose::Pose::IDENTITY;
+    let mut markers =
+        vec![marker(0, msgs::MARKER_CUBE, msgs::MARKER_DELETE_ALL, &origin, [0.0; 3], [0.0; 4], String::new())];
+    for b in boxes {
+        let pose = b.at(t_s);
+        let [r, g, bl] = classes.color(b.class).map(|c| c as f32 / 255.0);
+        let (id, s) = (b.instance as i32, b.size);
+        markers.push(marker(
+            id,
+            msgs::MARKER_CUBE,
+            msgs::MARKER_ADD,
+            &pose,
+            [s.x, s.y, s.z],
+            [r, g, bl, 0.5],
+            String::new(),
+        ));
+        let above = crate::pose::Pose { translation: pose.translation + glam::DVec3::Z * (s.z * 0.5 + 0.3), ..origin };
+        let name = b.name.clone();
+        markers.push(marker(id + 65536, msgs::MARKER_TEXT, msgs::MARKER_ADD, &above, [0.0, 0.0, 0.4], [1.0; 4], name));
+    }
+    Message::new("/objects", stamp(t_s), &msgs::MarkerArray { markers })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

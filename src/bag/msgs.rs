@@ -154,8 +154,33 @@ msg_type!(
      float32 field_of_view\nfloat32 min_range\nfloat32 max_range\nfloat32 range\n"
 );
 
+msg_type!(DURATION, "builtin_interfaces/msg/Duration", [], "int32 sec\nuint32 nanosec\n");
+msg_type!(COLOR_RGBA, "std_msgs/msg/ColorRGBA", [], "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n");
+msg_type!(
+    COMPRESSED_IMAGE,
+    "sensor_msgs/msg/CompressedImage",
+    [HEADER],
+    "std_msgs/Header header\nstring format\nuint8[] data\n"
+);
+msg_type!(UV_COORDINATE, "visualization_msgs/msg/UVCoordinate", [], "float32 u\nfloat32 v\n");
+msg_type!(MESH_FILE, "visualization_msgs/msg/MeshFile", [], "string filename\nuint8[] data\n");
+msg_type!(
+    MARKER,
+    "visualization_msgs/msg/Marker",
+    [HEADER, POSE, VECTOR3, COLOR_RGBA, DURATION, POINT, COMPRESSED_IMAGE, UV_COORDINATE, MESH_FILE],
+    "int32 ARROW=0\nint32 CUBE=1\nint32 SPHERE=2\nint32 CYLINDER=3\nint32 LINE_STRIP=4\nint32 LINE_LIST=5\n\
+     int32 CUBE_LIST=6\nint32 SPHERE_LIST=7\nint32 POINTS=8\nint32 TEXT_VIEW_FACING=9\nint32 MESH_RESOURCE=10\n\
+     int32 TRIANGLE_LIST=11\nint32 ADD=0\nint32 MODIFY=0\nint32 DELETE=2\nint32 DELETEALL=3\n\
+     std_msgs/Header header\nstring ns\nint32 id\nint32 type\nint32 action\ngeometry_msgs/Pose pose\n\
+     geometry_msgs/Vector3 scale\nstd_msgs/ColorRGBA color\nbuiltin_interfaces/Duration lifetime\n\
+     bool frame_locked\ngeometry_msgs/Point[] points\nstd_msgs/ColorRGBA[] colors\nstring texture_resource\n\
+     sensor_msgs/CompressedImage texture\nvisualization_msgs/UVCoordinate[] uv_coordinates\nstring text\n\
+     string mesh_resource\nvisualization_msgs/MeshFile mesh_file\nbool mesh_use_embedded_materials\n"
+);
+msg_type!(MARKER_ARRAY, "visualization_msgs/msg/MarkerArray", [MARKER], "visualization_msgs/Marker[] markers\n");
+
 /// `builtin_interfaces/msg/Time`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Time {
     /// Seconds.
     pub sec: i32,
@@ -171,7 +196,7 @@ impl Time {
 }
 
 /// `std_msgs/msg/Header`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Header {
     /// Stamp.
     pub stamp: Time,
@@ -455,6 +480,107 @@ pub struct Range {
     pub range: f32,
 }
 
+/// `std_msgs/msg/ColorRGBA`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ColorRgba {
+    /// Red, 0..1.
+    pub r: f32,
+    /// Green.
+    pub g: f32,
+    /// Blue.
+    pub b: f32,
+    /// Opacity.
+    pub a: f32,
+}
+
+/// `sensor_msgs/msg/CompressedImage` (a marker's texture: empty here).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// Stamp and frame.
+    pub header: Header,
+    /// `jpeg`, `png`…
+    pub format: String,
+    /// The encoded image.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/msg/UVCoordinate`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct UvCoordinate {
+    /// u.
+    pub u: f32,
+    /// v.
+    pub v: f32,
+}
+
+/// `visualization_msgs/msg/MeshFile` (an embedded mesh: empty here).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct MeshFile {
+    /// Its name.
+    pub filename: String,
+    /// Its bytes.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/msg/Marker` (ROS 2 Humble's fields).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Marker {
+    /// Stamp and frame of the pose.
+    pub header: Header,
+    /// Namespace.
+    pub ns: String,
+    /// Id within the namespace.
+    pub id: i32,
+    /// [`MARKER_CUBE`], [`MARKER_TEXT`]…
+    pub kind: i32,
+    /// [`MARKER_ADD`] or [`MARKER_DELETE_ALL`].
+    pub action: i32,
+    /// Pose (Transform's layout: position, orientation).
+    pub pose: Transform,
+    /// Size, m (text: the height in z).
+    pub scale: Vector3,
+    /// Colour.
+    pub color: ColorRgba,
+    /// How long it stays (0: until replaced).
+    pub lifetime: Time,
+    /// Whether it follows its frame.
+    pub frame_locked: bool,
+    /// Points (line and list types).
+    pub points: Vec<Vector3>,
+    /// Per-point colours.
+    pub colors: Vec<ColorRgba>,
+    /// Texture URI.
+    pub texture_resource: String,
+    /// Embedded texture.
+    pub texture: CompressedImage,
+    /// Texture coordinates.
+    pub uv_coordinates: Vec<UvCoordinate>,
+    /// Text (text markers).
+    pub text: String,
+    /// Mesh URI.
+    pub mesh_resource: String,
+    /// Embedded mesh.
+    pub mesh_file: MeshFile,
+    /// Whether a mesh keeps its own materials.
+    pub mesh_use_embedded_materials: bool,
+}
+
+/// `visualization_msgs/msg/MarkerArray`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MarkerArray {
+    /// The markers.
+    pub markers: Vec<Marker>,
+}
+
+/// `Marker.type` of a box.
+pub const MARKER_CUBE: i32 = 1;
+/// `Marker.type` of a label facing the viewer.
+pub const MARKER_TEXT: i32 = 9;
+/// `Marker.action`: add or replace.
+pub const MARKER_ADD: i32 = 0;
+/// `Marker.action`: remove every marker of the namespace first.
+pub const MARKER_DELETE_ALL: i32 = 3;
+
 /// `Range.radiation_type` of a sonar.
 pub const ULTRASOUND: u8 = 0;
 /// `Range.radiation_type` of an infrared range sensor.
@@ -465,7 +591,7 @@ macro_rules! ros_msg {
 }
 ros_msg!(
     TfMessage => TF_MESSAGE, Odometry => ODOMETRY, Image => IMAGE, CameraInfo => CAMERA_INFO,
-    PointCloud2 => POINT_CLOUD2, LaserScan => LASER_SCAN, Range => RANGE
+    PointCloud2 => POINT_CLOUD2, LaserScan => LASER_SCAN, Range => RANGE, MarkerArray => MARKER_ARRAY
 );
 
 #[cfg(test)]

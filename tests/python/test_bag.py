@@ -327,3 +327,56 @@ frames = 2
         csv = np.genfromtxt(out / "irroom" / "ir" / f"{frame:06}_readings.csv", delimiter=",", names=True)
         got = np.array([r.range for r in ranges[3 * frame : 3 * frame + 3]], np.float32)
         np.testing.assert_allclose(got, csv["distance_m"].astype(np.float32), atol=1e-4)
+
+
+def test_objects_markers_decode(tmp_path):
+    """A moving [[object]] in a bag: /objects is a visualization_msgs/MarkerArray that rosbags
+    decodes with the bag's Humble definition; per frame a delete-all, the object's box (its
+    objects.json centre, orientation and size, in the world frame) and its name above it."""
+    box = ("v -0.5 -0.5 -0.5\nv 0.5 -0.5 -0.5\nv 0.5 0.5 -0.5\nv -0.5 0.5 -0.5\n"
+           "v -0.5 -0.5 0.5\nv 0.5 -0.5 0.5\nv 0.5 0.5 0.5\nv -0.5 0.5 0.5\n"
+           "f 1 3 2\nf 1 4 3\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 1 5\nf 4 5 8\n")
+    (tmp_path / "box.obj").write_text(box)
+    scene = tmp_path / "cars.toml"
+    scene.write_text(
+        f"""[[mesh]]
+path = "{ROOT / 'scenes/room.glb'}"
+up = "y"
+[[object]]
+name = "cart"
+path = "box.obj"
+up = "z"
+class = "car"
+scale = [2, 1, 1]
+translation = [2, 1, 0.5]
+velocity = [0.5, 0, 0]
+angular_velocity_deg = [0, 0, 30]
+[[sensor]]
+name = "top"
+kind = "lidar"
+preset = "vlp16"
+translation = [0.8, 0.8, 1.5]
+[run]
+frames = 3
+"""
+    )
+    binary = os.environ.get("RANGESIM_BIN", str(ROOT / "target/debug/rangesim"))
+    out = tmp_path / "out"
+    subprocess.run([binary, "--quiet", "render", str(scene), "--out", str(out), "--backend", "cpu", "--bag"], check=True)
+    with AnyReader([out / "cars" / "bag"]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/objects"]
+        assert [c.msgtype for c in conns] == ["visualization_msgs/msg/MarkerArray"]
+        arrays = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns)]
+    assert len(arrays) == 3
+    for frame, arr in enumerate(arrays):
+        doc = json.loads((out / "cars" / "objects" / f"{frame:06}.json").read_text())
+        cart = doc["objects"][0]
+        reset, cube, label = arr.markers
+        assert reset.action == 3 and cube.type == 1 and label.type == 9 and label.text == "cart"
+        assert cube.header.frame_id == "world" and cube.id == cart["instance"] == 2
+        p, q = cube.pose.position, cube.pose.orientation
+        np.testing.assert_allclose([p.x, p.y, p.z], cart["box"]["centre"], atol=1e-9)
+        np.testing.assert_allclose([q.x, q.y, q.z, q.w], cart["box"]["quaternion_xyzw"], atol=1e-12)
+        np.testing.assert_allclose([cube.scale.x, cube.scale.y, cube.scale.z], [2, 1, 1], atol=1e-6)
+        np.testing.assert_allclose(cart["box"]["centre"], [2 + 0.05 * frame, 1, 0.5], atol=1e-9)
+        assert cart["box"]["yaw_rad"] == pytest.approx(np.radians(3.0 * frame))
