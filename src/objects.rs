@@ -4,8 +4,7 @@
 
 use serde_json::{json, Value};
 
-use crate::config::RunConfig;
-use crate::pose::Pose;
+use crate::pose::{Pose, Trajectory};
 use crate::product::{CloudFormat, Product, Values};
 use crate::scene::ObjectBox;
 
@@ -38,9 +37,16 @@ fn pose_json(p: &Pose) -> Value {
     json!({ "centre": [t.x, t.y, t.z], "yaw_rad": x.y.atan2(x.x), "quaternion_xyzw": p.quat_xyzw() })
 }
 
-/// The objects of frame `frame` at time `t` (s): `hits[k]` is sensor `k`'s count per instance.
-pub fn frame_json(cfg: &RunConfig, boxes: &[ObjectBox], frame: u32, t: f64, hits: &[Vec<(u16, u64)>]) -> Value {
-    let rig = cfg.trajectory.pose_at(t);
+/// The objects of frame `frame` at time `t` (s) for a rig on `trajectory` with `sensors`
+/// (name, mount): `hits[k]` is sensor `k`'s count per instance.
+pub fn frame_json(
+    trajectory: &Trajectory,
+    sensors: &[(&str, Pose)],
+    boxes: &[ObjectBox],
+    (frame, t): (u32, f64),
+    hits: &[Vec<(u16, u64)>],
+) -> Value {
+    let rig = trajectory.pose_at(t);
     let objects: Vec<Value> = boxes
         .iter()
         .map(|b| {
@@ -49,15 +55,14 @@ pub fn frame_json(cfg: &RunConfig, boxes: &[ObjectBox], frame: u32, t: f64, hits
             let v = twist.point_velocity(b.motion.pose_at(t).translation, world.translation);
             let mut box_world = pose_json(&world);
             box_world["size"] = json!([b.size.x, b.size.y, b.size.z]);
-            let sensors: serde_json::Map<String, Value> = cfg
-                .sensors
+            let sensors: serde_json::Map<String, Value> = sensors
                 .iter()
                 .zip(hits)
-                .map(|(s, h)| {
-                    let local = rig.compose(&s.mount).inverse().compose(&world);
+                .map(|((name, mount), h)| {
+                    let local = rig.compose(mount).inverse().compose(&world);
                     let mut v = pose_json(&local);
                     v["hits"] = json!(h.iter().find(|(i, _)| *i == b.instance).map_or(0, |(_, n)| *n));
-                    (s.name.clone(), v)
+                    (name.to_string(), v)
                 })
                 .collect();
             json!({

@@ -384,7 +384,9 @@ impl<'g> Rig<'g> {
             out.messages.extend(bag::topics::messages(&cfg.sensors[k].name, time_s, &capture.topics));
         }
         if !self.scene_buffers.boxes.is_empty() {
-            out.objects = Some(crate::objects::frame_json(cfg, &self.scene_buffers.boxes, i, time_s, &hits));
+            let sensors: Vec<(&str, Pose)> = cfg.sensors.iter().map(|s| (s.name.as_str(), s.mount)).collect();
+            let boxes = &self.scene_buffers.boxes;
+            out.objects = Some(crate::objects::frame_json(&cfg.trajectory, &sensors, boxes, (i, time_s), &hits));
             if bag {
                 out.messages.push(bag::objects_markers(time_s, &self.scene_buffers.boxes, &self.scene_buffers.classes));
             }

@@ -380,3 +380,30 @@ frames = 3
         np.testing.assert_allclose([cube.scale.x, cube.scale.y, cube.scale.z], [2, 1, 1], atol=1e-6)
         np.testing.assert_allclose(cart["box"]["centre"], [2 + 0.05 * frame, 1, 0.5], atol=1e-9)
         assert cart["box"]["yaw_rad"] == pytest.approx(np.radians(3.0 * frame))
+
+
+def test_street_scene_and_its_layout(tmp_path):
+    """scenes/street.toml, one frame with its bag: every [[object]] is boxed in objects.json
+    and seen by the HDL-64E, the roof points name the cars and people (SemanticKITTI's car 10
+    and person 30), and every topic of scenes/street.foxglove.json is in the bag."""
+    binary = os.environ.get("RANGESIM_BIN", str(ROOT / "target/debug/rangesim"))
+    out = tmp_path / "out"
+    subprocess.run([binary, "--quiet", "render", str(ROOT / "scenes/street.toml"), "--out", str(out), "--frames", "1",
+                    "--backend", "cpu", "--bag"], check=True)
+    run = out / "street"
+    doc = json.loads((run / "objects" / "000000.json").read_text())
+    names = {o["name"]: o for o in doc["objects"]}
+    assert set(names) == {"car_east", "car_west", "car_turning", "walker_south", "walker_north", "walker_crossing"}
+    assert all(o["sensors"]["roof"]["hits"] > 0 for o in names.values()), {n: o["sensors"]["roof"] for n, o in names.items()}
+    ply = read_ply(run / "roof" / "000000.ply")
+    for o in names.values():
+        on = ply[ply["instance"] == o["instance"]]
+        assert len(on) == o["sensors"]["roof"]["hits"]
+        assert set(on["label"]) == {o["class"]} and o["class"] in (10, 30)
+    layout = json.loads((ROOT / "scenes/street.foxglove.json").read_text())
+    with AnyReader([run / "bag"]) as reader:
+        topics = {c.topic for c in reader.connections}
+    used = set()
+    for pid, cfg in layout["configById"].items():
+        used |= set(cfg.get("topics", {})) | ({cfg["imageMode"]["imageTopic"]} if "imageMode" in cfg else set())
+    assert "/objects" in used and used <= topics, used - topics
