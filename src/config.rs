@@ -13,6 +13,7 @@
 //! [[object]]                    # a labelled instance that may move (its own id)
 //! name = "car1"                 # unique
 //! path = "car.obj"              # its mesh, in its own frame (scale and up as a mesh's)
+//! # node = "chair_1"            # or one node of a glTF file, taken out of its [[mesh]]
 //! class = "car"
 //! translation = [0, -5, 0]      # the pose at t = 0 (or the only pose)
 //! velocity = [0, 10, 0]         # m/s, world frame; with angular_velocity_deg = [0, 0, 20]
@@ -53,7 +54,7 @@ use crate::keys::{Ctx, PoseKeys};
 use crate::pose::{Pose, Trajectory, Twist};
 use crate::scene::class::Classes;
 use crate::scene::motion::Motion;
-use crate::scene::{MaterialOverride, MeshPlacement, UpAxis};
+use crate::scene::{MaterialOverride, MeshPlacement, ObjectSpec, UpAxis};
 use crate::sensor::{self, plugin::SensorConfig};
 
 /// The validated run configuration of one scene file.
@@ -141,6 +142,7 @@ key_table! {
     pub struct ObjectKeys("object") {
         name: String, "–", "required", Allowed::Text("unique; letters, digits, `_`, `-`, `.`"), "the object's name";
         path: PathBuf, "–", "required", Allowed::Text("a glTF (`.glb`, `.gltf`) or OBJ file, relative to the scene file"), "its mesh, in the object's own frame";
+        node: String, "–", "the whole file", Allowed::Text("the name of a node of the glTF file"), "that node's subtree only, in the node's frame; a [[mesh]] of the same file leaves it out, and without a pose or motion it stands where the file has it";
         scale: toml::Value, "–", "1", Allowed::AnyOf(&[above(0.0, 1e6), numbers_above(0.0, 1e6, 3, 3)]), "uniform `s` or per axis `[sx, sy, sz]`, each > 0";
         up: UpAxis, "–", "`y`", Allowed::Choice(&["y", "z"]), "the file's up axis (`y`: glTF and most OBJ)";
         class: String, "–", "`unlabeled`", Allowed::Text("a SemanticKITTI class (`car`, `person`, `bicycle`…) or a name of letters, digits, `-`, `_`"), "what it is, in the semantic labels (a material's `class` wins)";
@@ -352,13 +354,14 @@ fn parse_objects(
     let mut out: Vec<MeshPlacement> = Vec::new();
     for (i, mut t) in array_of_tables(ctx, "object", v)?.into_iter().enumerate() {
         let c = ctx.at(&format!("object[{i}]"));
+        let posed = ["translation", "rotation_deg", "rotation"].iter().any(|k| t.contains_key(*k));
         let pose = PoseKeys::take(&mut t, &c)?;
         let keys = ObjectKeys::read(t, &c)?;
         let Some(name) = keys.name else {
             return Err(c.err("name", "missing field `name`: every [[object]] is named"));
         };
         check_file_name(&c, "name", &name)?;
-        if out.iter().any(|o| o.object.as_ref().is_some_and(|(n, _)| *n == name)) {
+        if out.iter().any(|o| o.object.as_ref().is_some_and(|o| o.name == name)) {
             return Err(c.err("name", format!("{name:?} is used by another object; names must be unique")));
         }
         let Some(file) = keys.path else {
@@ -397,7 +400,9 @@ fn parse_objects(
             },
             (None, None, false) => Motion::Still(pose),
         };
-        if matches!(motion, Motion::Path(_)) && pose != Pose::IDENTITY {
+        // Without a pose or a motion an object stands where its file puts it.
+        let motion = (posed || !matches!(motion, Motion::Still(_))).then_some(motion);
+        if matches!(motion, Some(Motion::Path(_))) && pose != Pose::IDENTITY {
             return Err(c.err("translation", "timed poses place the object; give its pose in them, not here"));
         }
         let class = match &keys.class {
@@ -405,13 +410,8 @@ fn parse_objects(
             None => crate::scene::class::UNLABELED,
         };
         let transform = Mat4::from_scale(parse_scale(&c, keys.scale)?);
-        out.push(MeshPlacement {
-            path,
-            up: keys.up.unwrap_or(UpAxis::Y),
-            transform,
-            class,
-            object: Some((name, motion)),
-        });
+        let object = Some(ObjectSpec { name, node: keys.node, motion });
+        out.push(MeshPlacement { path, up: keys.up.unwrap_or(UpAxis::Y), transform, class, object });
     }
     Ok(out)
 }

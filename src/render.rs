@@ -464,7 +464,7 @@ fn manifest_json(
         .enumerate()
         .map(|(i, m)| {
             let (name, motion) = match &m.object {
-                Some((name, motion)) => (name.clone(), motion_kind(motion)),
+                Some(o) => (o.name.clone(), o.motion.as_ref().map_or("still", motion_kind)),
                 None => (format!("mesh[{i}]"), "mesh"),
             };
             json!({ "id": crate::scene::instance_id(i as u32), "name": name, "class": m.class, "motion": motion })

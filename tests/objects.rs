@@ -316,3 +316,61 @@ fn a_turning_object_turns_its_box_and_its_points_velocities() {
         }
     }
 }
+
+/// A node of a loaded glTF as an object: the room's `chair_1` (a child of the turned
+/// `dining_set`) taken out of the room mesh and made an object of its own. Without a pose it
+/// stands where the file has it (its 84 triangles where the room alone has them, the room
+/// keeping every other triangle); with a velocity it moves from there; an unknown node and a
+/// node of an OBJ file are refused, naming the file and the node.
+#[test]
+fn a_gltf_node_becomes_an_object_where_it_stands() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene = |object: &str| {
+        let text = format!(
+            "[[mesh]]\npath = \"{room}\"\nup = \"y\"\n\n[[object]]\nname = \"chair\"\npath = \"{room}\"\nup = \"y\"\n\
+             class = \"chair\"\n{object}\n",
+            room = root.join("room.glb").display()
+        );
+        let path = dir.path().join("chair.toml");
+        std::fs::write(&path, text).unwrap();
+        rangesim::config::load(&path).and_then(|cfg| rangesim::render::load_scene(&cfg))
+    };
+    let alone = {
+        let path = dir.path().join("room.toml");
+        std::fs::write(&path, format!("[[mesh]]\npath = \"{}\"\nup = \"y\"\n", root.join("room.glb").display()))
+            .unwrap();
+        rangesim::render::load_scene(&rangesim::config::load(&path).unwrap()).unwrap()
+    };
+    let key = |t: &[glam::Vec3; 3]| {
+        t.map(|v| [(v.x * 1e4).round() as i64, (v.y * 1e4).round() as i64, (v.z * 1e4).round() as i64])
+    };
+    let still = scene("node = \"chair_1\"").expect("the chair as an object");
+    assert_eq!(still.triangles.len(), alone.triangles.len(), "the chair moves from the room into the object");
+    let object: Vec<_> = still.objects[0].range.clone().map(|i| key(&still.triangles[i])).collect();
+    assert_eq!(object.len(), 84, "chair_1 has 84 triangles");
+    let room: std::collections::HashSet<_> = alone.triangles.iter().map(key).collect();
+    assert!(object.iter().all(|t| room.contains(t)), "the chair stands where the file has it");
+    assert_eq!(still.object.iter().filter(|&&o| o == 1).count(), 84, "its triangles are instance 2's");
+    // Driving at 1 m/s along x: at t = 0.5 s every vertex is 0.5 m further along x.
+    let mut moving = scene("node = \"chair_1\"\nvelocity = [1, 0, 0]").expect("a moving chair");
+    let at0: Vec<_> = moving.objects[0].range.clone().map(|i| moving.triangles[i]).collect();
+    moving.place_at(0.5);
+    let at1: Vec<_> = moving.objects[0].range.clone().map(|i| moving.triangles[i]).collect();
+    for (a, b) in at0.iter().zip(&at1) {
+        for k in 0..3 {
+            assert!((b[k] - a[k] - glam::Vec3::new(0.5, 0.0, 0.0)).length() < 1e-5, "{a:?} → {b:?}");
+        }
+    }
+    let e = scene("node = \"throne\"").unwrap_err().to_string();
+    assert!(e.contains("room.glb") && e.contains("throne") && e.contains("chair_1"), "{e}");
+    let text = format!(
+        "[[mesh]]\npath = \"{room}\"\nup = \"y\"\n\n[[object]]\nname = \"car\"\npath = \"{car}\"\nnode = \"body\"\n",
+        room = root.join("room.glb").display(),
+        car = root.join("vehicle.obj").display()
+    );
+    let path = dir.path().join("obj.toml");
+    std::fs::write(&path, text).unwrap();
+    let e = rangesim::config::load(&path).and_then(|c| rangesim::render::load_scene(&c)).unwrap_err().to_string();
+    assert!(e.contains("vehicle.obj") && e.contains("not a glTF"), "{e}");
+}

@@ -25,13 +25,30 @@ use crate::scene::texture::{decode_luminance, LumaTexture, SurfaceTexture, Wrap}
 
 /// Loads a `.gltf` or `.glb` file: every triangle of the default scene, node transforms applied.
 pub fn load(path: &Path) -> Result<LoadedMesh> {
+    Ok(load_nodes(path, &Nodes::All)?.0)
+}
+
+/// Which nodes of a glTF file to load.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Nodes {
+    /// The whole default scene.
+    All,
+    /// The default scene without the named nodes' subtrees (they are objects of their own).
+    Except(Vec<String>),
+    /// Only the named node's subtree, in the node's own frame.
+    Only(String),
+}
+
+/// Loads the `nodes` of a glTF file; with [`Nodes::Only`], also the node's transform in the
+/// file's frame (identity otherwise).
+pub fn load_nodes(path: &Path, nodes: &Nodes) -> Result<(LoadedMesh, Mat4)> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let gltf::Gltf { document, blob } = parse(path, &bytes)?;
     let base = path.parent().unwrap_or_else(|| Path::new("."));
     let buffers = load_buffers(path, &document, base, blob)?;
     let mut loader = Loader::new(path, base, &document, &buffers);
-    loader.walk_scene()?;
-    Ok(loader.finish())
+    let at = loader.walk_scene(nodes)?;
+    Ok((loader.finish(), at))
 }
 
 /// Parses the JSON (or GLB container) and validates it without hitting gltf's panic paths.
@@ -282,24 +299,47 @@ impl<'a> Loader<'a> {
         self.doc.nodes().filter(|n| !is_child[n.index()]).collect()
     }
 
-    /// Walks the node tree depth first (parent × child), emitting every mesh instance.
-    fn walk_scene(&mut self) -> Result<()> {
+    /// Walks the node tree depth first (parent × child), emitting every mesh instance of the
+    /// selected nodes; with [`Nodes::Only`] the node's subtree is emitted in its own frame and
+    /// its transform in the file is returned.
+    fn walk_scene(&mut self, nodes: &Nodes) -> Result<Mat4> {
         let mut visited = vec![false; self.doc.nodes().len()];
-        let mut stack: Vec<(gltf::Node<'a>, Mat4)> =
-            self.roots().into_iter().rev().map(|n| (n, Mat4::IDENTITY)).collect();
-        while let Some((node, parent)) = stack.pop() {
+        let mut stack: Vec<(gltf::Node<'a>, Mat4, bool)> =
+            self.roots().into_iter().rev().map(|n| (n, Mat4::IDENTITY, false)).collect();
+        let named = |node: &gltf::Node, name: &str| node.name() == Some(name);
+        let mut found = None;
+        while let Some((node, parent, inside)) = stack.pop() {
             if std::mem::replace(&mut visited[node.index()], true) {
                 let msg = format!("{} is reached twice: the node hierarchy must be a tree", node_label(&node));
                 return Err(self.err(msg));
             }
-            let world = parent * self.local_matrix(&node)?;
-            if let Some(mesh) = node.mesh() {
+            let mut world = parent * self.local_matrix(&node)?;
+            let mut inside = inside;
+            match nodes {
+                Nodes::Except(names) if names.iter().any(|n| named(&node, n)) => continue,
+                Nodes::Only(name) if named(&node, name) => {
+                    if found.is_some() {
+                        return Err(self.err(format!("more than one node is named {name:?}; an object names one")));
+                    }
+                    found = Some(world);
+                    (world, inside) = (Mat4::IDENTITY, true);
+                }
+                _ => {}
+            }
+            let emit = inside || !matches!(nodes, Nodes::Only(_));
+            if let (Some(mesh), true) = (node.mesh(), emit) {
                 self.emit_mesh(&mesh, &world)?;
             }
             let children: Vec<_> = node.children().collect();
-            stack.extend(children.into_iter().rev().map(|c| (c, world)));
+            stack.extend(children.into_iter().rev().map(|c| (c, world, inside)));
         }
-        Ok(())
+        match nodes {
+            Nodes::Only(name) => found.ok_or_else(|| {
+                let names: Vec<&str> = self.doc.nodes().filter_map(|n| n.name()).collect();
+                self.err(format!("no node named {name:?}; its named nodes are {}", names.join(", ")))
+            }),
+            _ => Ok(Mat4::IDENTITY),
+        }
     }
 
     /// The node's TRS or matrix transform; non-finite values are an error.

@@ -189,9 +189,21 @@ pub struct MeshPlacement {
     pub transform: Mat4,
     /// Semantic class of its triangles ([`class`]).
     pub class: u16,
-    /// An `[[object]]`'s name and motion (`transform` then places the asset in the object's
-    /// own frame, and the motion places that frame in the world); `None` for a `[[mesh]]`.
-    pub object: Option<(String, motion::Motion)>,
+    /// What makes it an `[[object]]` (`transform` then places the asset in the object's own
+    /// frame, and the motion places that frame in the world); `None` for a `[[mesh]]`.
+    pub object: Option<ObjectSpec>,
+}
+
+/// An `[[object]]` entry's own keys.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectSpec {
+    /// Its name.
+    pub name: String,
+    /// The glTF node whose subtree it is (in the node's frame), instead of the whole file.
+    pub node: Option<String>,
+    /// How it moves; `None`: it stands where the file puts it (the node's place in the file, or
+    /// the file's origin at the world's).
+    pub motion: Option<motion::Motion>,
 }
 
 /// An object's oriented 3D box: the bounds of its triangles in its own frame, carried by its
@@ -250,8 +262,30 @@ pub fn assemble(
         let why = format!("{} meshes; a scene labels at most {MAX_INSTANCES} instances (16-bit ids)", placements.len());
         return Err(Error::Limit(why));
     }
+    // The nodes that objects take out of a file its [[mesh]] entries load.
+    let taken = |path: &Path| -> Vec<String> {
+        let same = |p: &Path| p == path || (p.canonicalize().ok().is_some_and(|a| path.canonicalize().ok() == Some(a)));
+        let objects = placements.iter().filter_map(|p| p.object.as_ref().map(|o| (p, o)));
+        objects.filter(|(p, _)| same(&p.path)).filter_map(|(_, o)| o.node.clone()).collect()
+    };
     for (object, placement) in placements.iter().enumerate() {
-        let mesh = load_mesh_file(&placement.path)?;
+        let node = placement.object.as_ref().and_then(|o| o.node.clone());
+        let gltf = matches!(placement.path.extension().and_then(|e| e.to_str()), Some("gltf" | "glb"));
+        let (mesh, node_at) = match (&node, gltf) {
+            (Some(_), false) => {
+                return Err(Error::format(
+                    &placement.path,
+                    "an object's `node` names a glTF node; this is not a glTF file",
+                ))
+            }
+            (Some(name), true) => gltf::load_nodes(&placement.path, &gltf::Nodes::Only(name.clone()))?,
+            (None, true) if placement.object.is_none() => {
+                let except = taken(&placement.path);
+                let nodes = if except.is_empty() { gltf::Nodes::All } else { gltf::Nodes::Except(except) };
+                gltf::load_nodes(&placement.path, &nodes)?
+            }
+            (None, _) => (load_mesh_file(&placement.path)?, Mat4::IDENTITY),
+        };
         for w in &mesh.warnings {
             warnings.push(format!("{}: {w}", placement.path.display()));
         }
@@ -265,7 +299,15 @@ pub fn assemble(
                 })
             })
             .collect();
-        let m = placement.transform * placement.up.to_z_up();
+        // A node's object frame is the node's in the file (its rigid part); its scale stays in
+        // the object's triangles.
+        let mut m = placement.transform * placement.up.to_z_up() * node_at;
+        let mut file_pose = crate::pose::Pose::IDENTITY;
+        if node.is_some() {
+            let (s, r, t) = m.to_scale_rotation_translation();
+            file_pose = crate::pose::Pose { translation: t.as_dvec3(), rotation: r.as_dquat().normalize() };
+            m = Mat4::from_scale(s);
+        }
         let first = scene.triangles.len();
         let with_uv = !mesh.uv.is_empty() || !scene.uv.is_empty();
         if with_uv {
@@ -286,16 +328,11 @@ pub fn assemble(
                 scene.uv.push(mesh.uv.get(k).copied().unwrap_or_default());
             }
         }
-        if let Some((name, motion)) = &placement.object {
+        if let Some(spec) = &placement.object {
             let range = first..scene.triangles.len();
             let local = scene.triangles[range.clone()].to_vec();
-            scene.objects.push(SceneObject {
-                name: name.clone(),
-                entry: object as u32,
-                range,
-                local,
-                motion: motion.clone(),
-            });
+            let motion = spec.motion.clone().unwrap_or(motion::Motion::Still(file_pose));
+            scene.objects.push(SceneObject { name: spec.name.clone(), entry: object as u32, range, local, motion });
         }
     }
     // The objects at t = 0 (a still one once and for all).
