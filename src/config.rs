@@ -111,6 +111,29 @@ pub struct SensorSpec {
     pub mount: Pose,
     /// The kind-specific configuration.
     pub config: Box<dyn SensorConfig>,
+    /// Whether it writes its ground-truth files ([`GROUND_TRUTH_FILES`]).
+    pub ground_truth: bool,
+}
+
+/// The files `ground_truth = false` leaves out: a camera's and a depth camera's truth images
+/// and KITTI labels, a lidar's SemanticKITTI labels (its points keep their label fields).
+pub const GROUND_TRUTH_FILES: [&str; 8] = [
+    "semantic.png",
+    "semantic_color.png",
+    "instance.png",
+    "instance_color.png",
+    "velocity.exr",
+    "flow.exr",
+    "label_2.txt",
+    ".label",
+];
+
+impl SensorSpec {
+    /// The file suffixes it writes each frame.
+    pub fn outputs(&self) -> Vec<String> {
+        let all = self.config.outputs();
+        all.into_iter().filter(|f| self.ground_truth || !GROUND_TRUTH_FILES.contains(&f.as_str())).collect()
+    }
 }
 
 key_table! {
@@ -159,6 +182,7 @@ key_table! {
     pub struct SensorKeys("sensor") {
         name: String, "–", "`sensor<i>`", Allowed::Text("unique; letters, digits, `_`, `-`, `.`"), "its output folder, topic prefix and frame";
         kind: String, "–", "required", Allowed::Text("a kind below"), "what sensor it is";
+        ground_truth: bool, "–", "true", Allowed::Bool, "write its ground-truth files: a camera's and a depth camera's semantic, instance, velocity, flow and KITTI label files, a lidar's .label (false saves their time and disk)";
         ..mount: PoseKeys;
     }
 }
@@ -459,6 +483,11 @@ fn parse_sensors(ctx: &Ctx, v: Option<toml::Value>) -> Result<Vec<SensorSpec>> {
                 ))
             }
         };
+        let ground_truth = match t.remove("ground_truth") {
+            None => true,
+            Some(toml::Value::Boolean(b)) => b,
+            Some(_) => return Err(c.err("ground_truth", "must be true or false")),
+        };
         let mount = PoseKeys::take(&mut t, &c)?;
         let config = sensor::parse_config(&kind, t, &c)?;
         config.check_mount(&mount, &c)?;
@@ -470,7 +499,7 @@ fn parse_sensors(ctx: &Ctx, v: Option<toml::Value>) -> Result<Vec<SensorSpec>> {
                 ));
             }
         }
-        specs.push(SensorSpec { name, mount, config });
+        specs.push(SensorSpec { name, mount, config, ground_truth });
     }
     Ok(specs)
 }

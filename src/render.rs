@@ -169,7 +169,7 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
         _ => write_run_files(&dir, &mut doc, cfg, frames)?,
     }
 
-    let mut files: SensorFiles = cfg.sensors.iter().map(|s| (s.name.clone(), s.config.outputs())).collect();
+    let mut files: SensorFiles = cfg.sensors.iter().map(|s| (s.name.clone(), s.outputs())).collect();
     if cfg.meshes.iter().any(|m| m.object.is_some()) {
         files.push((crate::objects::FOLDER.to_string(), vec![".json".to_string()]));
     }
@@ -354,6 +354,7 @@ impl<'g> Rig<'g> {
             sensor_index: k as u32,
             name: &spec.name,
             bag,
+            ground_truth: spec.ground_truth,
         };
         let _span = crate::profile::span_with("sensor frame", || spec.config.kind().to_string());
         let capture = self.sensors[k].capture(&ctx)?;
@@ -431,7 +432,8 @@ pub fn frame_complete(dir: &Path, sensors: &SensorFiles, frame: u32, bag: bool) 
 pub fn sensor_json(s: &SensorSpec) -> serde_json::Value {
     let mut v = json!({
         "name": s.name, "kind": s.config.kind(), "mount": pose_json(&s.mount),
-        "parameters": s.config.keys(), "derived": s.config.derived(), "files": s.config.outputs(),
+        "parameters": s.config.keys(), "derived": s.config.derived(), "files": s.outputs(),
+        "ground_truth": s.ground_truth,
     });
     let series = s.config.series();
     if !series.is_empty() {

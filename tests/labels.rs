@@ -225,3 +225,36 @@ fn camera_truth_follows_the_known_motion() {
         }
     }
 }
+
+/// `ground_truth = false` leaves a sensor's truth files out (and their work): the camera
+/// writes its own images only, the manifest says so and lists only those, and a rerun finds the
+/// frame complete without them.
+#[test]
+fn ground_truth_can_be_turned_off() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let text =
+        SCENE.replace("name = \"cam\"\nkind = \"camera\"", "name = \"cam\"\nkind = \"camera\"\nground_truth = false");
+    let scene = write_scene(dir.path(), &text);
+    let out = dir.path().join("out");
+    let run = render(&scene, &out, "cpu");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let files: Vec<String> = std::fs::read_dir(out.join("labels/cam"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(files.iter().any(|f| f.ends_with("_depth.exr")), "{files:?}");
+    for gone in rangesim::config::GROUND_TRUTH_FILES {
+        assert!(!files.iter().any(|f| f.ends_with(gone)), "{gone} written: {files:?}");
+    }
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("labels/manifest.json")).unwrap()).unwrap();
+    let cam = &manifest["sensors"][0];
+    assert_eq!(cam["ground_truth"], false);
+    assert_eq!(cam["files"].as_array().unwrap().len(), files.len(), "the manifest lists what was written");
+    let again = render(&scene, &out, "cpu");
+    assert!(again.status.success() && !String::from_utf8_lossy(&again.stderr).contains("error"));
+    let bad = write_scene(dir.path(), &SCENE.replace("kind = \"camera\"", "kind = \"camera\"\nground_truth = 1"));
+    let run = render(&bad, &out, "cpu");
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success() && err.contains("sensor[0].ground_truth") && err.contains("true or false"), "{err}");
+}

@@ -325,6 +325,7 @@ impl<'a> Still<'a> {
             sensor_index: 0,
             name: "bench",
             bag: false,
+            ground_truth: true,
         }
     }
 }

@@ -94,6 +94,8 @@ pub struct FrameCtx<'a> {
     pub name: &'a str,
     /// Whether the run writes a bag: the capture then also says what the frame publishes.
     pub bag: bool,
+    /// Whether the sensor writes its ground-truth files (`ground_truth`, default true).
+    pub ground_truth: bool,
 }
 
 /// What a sensor makes of one frame: its files, and what it publishes when the run writes a bag.

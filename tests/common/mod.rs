@@ -97,6 +97,7 @@ pub fn frame_ctx<'a>(w: &'a World, pose: Pose, trajectory: &'a Trajectory) -> Fr
         sensor_index: 0,
         name: "test",
         bag: false,
+        ground_truth: true,
     }
 }
 

@@ -415,8 +415,12 @@ impl TruthView {
         TruthView(Camera::new(engine, CameraConfig { intrinsics, min_range_m: 0.0, max_range_m: f32::MAX as f64 }))
     }
 
-    /// The truth files of the frame at `ctx` ([`TRUTH_OUTPUTS`]).
+    /// The truth files of the frame at `ctx` ([`TRUTH_OUTPUTS`]; none with `ground_truth =
+    /// false`, and nothing rendered).
     pub fn capture(&self, ctx: &FrameCtx) -> Result<Vec<Product>> {
+        if !ctx.ground_truth {
+            return Ok(Vec::new());
+        }
         let f = self.0.render(ctx)?;
         let _span = crate::profile::span("camera: ground truth");
         Ok(self.0.truth(ctx, &f))
@@ -426,9 +430,12 @@ impl TruthView {
 impl Sensor for Camera {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
-        let truth = {
-            let _span = crate::profile::span("camera: ground truth");
-            self.truth(ctx, &f)
+        let truth = match ctx.ground_truth {
+            true => {
+                let _span = crate::profile::span("camera: ground truth");
+                self.truth(ctx, &f)
+            }
+            false => Vec::new(),
         };
         let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
         let plane = |data: Vec<f32>, channels| ImageF32 { width, height, channels, data };

@@ -322,8 +322,10 @@ impl Sensor for Lidar {
             cloud(CloudFormat::Ply),
             cloud(CloudFormat::Pcd),
             cloud(CloudFormat::Kitti),
-            cloud(CloudFormat::SemanticKitti),
         ];
+        if ctx.ground_truth {
+            out.push(cloud(CloudFormat::SemanticKitti));
+        }
         if self.cfg.returns == Returns::Dual && self.cfg.ranging == Ranging::Pulsed {
             out.push(Product::Exr { kind: "range2".into(), image: scan.image(1, false) });
             out.push(Product::Exr { kind: "intensity2".into(), image: scan.image(1, true) });
