@@ -2,8 +2,11 @@
 //! material's wins), the manifest's `classes`, and the camera's `semantic.png` and its colour
 //! preview, on both backends, against the classes worked out from the geometry by hand.
 
+mod common;
+
+use common::render_cli as render;
+
 use std::path::Path;
-use std::process::Command;
 
 const SCENE: &str = r#"
 name = "labels"
@@ -43,18 +46,6 @@ fn write_scene(dir: &Path, scene: &str) -> std::path::PathBuf {
         std::fs::write(dir.join(name), text).expect("write");
     }
     dir.join("labels.toml")
-}
-
-fn render(scene: &Path, out: &Path, backend: &str) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_rangesim"))
-        .args(["--quiet", "render"])
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .args(["--backend", backend])
-        .env("WGPU_BACKEND", "vulkan")
-        .output()
-        .expect("the rangesim binary runs")
 }
 
 #[test]

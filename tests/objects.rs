@@ -4,8 +4,11 @@
 //! and its optical flow, against the positions and speeds worked out by hand; bad entries are
 //! refused with the key named.
 
+mod common;
+
+use common::render_cli as render;
+
 use std::path::Path;
-use std::process::Command;
 
 /// A floor (the `[[mesh]]`, road) and a 1 m box (`car`, instance 2) starting with its centre
 /// at (5, −3, 0.5) and driving at 10 m/s along world y; a SICK LMS 200 and a 64 × 48 camera
@@ -62,18 +65,6 @@ fn write(dir: &Path, scene: &str) -> std::path::PathBuf {
         std::fs::write(dir.join(name), text).expect("write");
     }
     dir.join("objects.toml")
-}
-
-fn render(scene: &Path, out: &Path, backend: &str) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_rangesim"))
-        .args(["--quiet", "render"])
-        .arg(scene)
-        .arg("--out")
-        .arg(out)
-        .args(["--backend", backend])
-        .env("WGPU_BACKEND", "vulkan")
-        .output()
-        .expect("the rangesim binary runs")
 }
 
 #[test]

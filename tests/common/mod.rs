@@ -361,3 +361,16 @@ pub fn shipped_scene(file: &str, sensor: &str) -> (Scene, Pose) {
 pub fn shipped(file: &str) -> Scene {
     rangesim::render::load_scene(&shipped_config(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
 }
+
+/// Runs `rangesim --quiet render SCENE --out OUT --backend BACKEND` (on Vulkan).
+pub fn render_cli(scene: &std::path::Path, out: &std::path::Path, backend: &str) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_rangesim"))
+        .args(["--quiet", "render"])
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .args(["--backend", backend])
+        .env("WGPU_BACKEND", "vulkan")
+        .output()
+        .expect("the rangesim binary runs")
+}
