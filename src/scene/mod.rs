@@ -106,20 +106,11 @@ pub fn instance_id(object: u32) -> u16 {
 }
 
 impl Scene {
-    /// Places every object at its pose at time `t` (s); `false` when no object moves, and the
-    /// triangles stay as they are.
-    pub fn place_at(&mut self, t: f64) -> bool {
-        let mut moved = false;
+    /// Places every moving object at its pose at time `t` (s); the still ones stay.
+    pub fn place_at(&mut self, t: f64) {
         for o in self.objects.iter().filter(|o| o.motion.moves()) {
-            let m = o.motion.pose_at(t);
-            let r = m.rotation.as_quat();
-            let at = glam::Mat4::from_rotation_translation(r, m.translation.as_vec3());
-            for (world, local) in self.triangles[o.range.clone()].iter_mut().zip(&o.local) {
-                *world = local.map(|v| at.transform_point3(v));
-            }
-            moved = true;
+            o.place(&mut self.triangles, t);
         }
-        moved
     }
 
     /// Every object's oriented box in its own frame: centre and size of its triangles' bounds.
@@ -232,6 +223,17 @@ impl ObjectBox {
     }
 }
 
+impl SceneObject {
+    /// Writes its triangles into `triangles` (the scene's) at its pose at time `t` (s).
+    fn place(&self, triangles: &mut [[Vec3; 3]], t: f64) {
+        let p = self.motion.pose_at(t);
+        let at = Mat4::from_rotation_translation(p.rotation.as_quat(), p.translation.as_vec3());
+        for (world, local) in triangles[self.range.clone()].iter_mut().zip(&self.local) {
+            *world = local.map(|v| at.transform_point3(v));
+        }
+    }
+}
+
 /// Where an `[[object]]`'s triangles are in the scene and how it moves.
 #[derive(Debug, Clone)]
 pub struct SceneObject {
@@ -337,11 +339,7 @@ pub fn assemble(
     }
     // The objects at t = 0 (a still one once and for all).
     for o in &scene.objects {
-        let p = o.motion.pose_at(0.0);
-        let at = Mat4::from_rotation_translation(p.rotation.as_quat(), p.translation.as_vec3());
-        for (world, local) in scene.triangles[o.range.clone()].iter_mut().zip(&o.local) {
-            *world = local.map(|v| at.transform_point3(v));
-        }
+        o.place(&mut scene.triangles, 0.0);
     }
     for mat in &mut scene.materials {
         if let Some(o) = overrides.get(&mat.name) {
