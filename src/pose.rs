@@ -117,13 +117,17 @@ impl Twist {
         Twist { linear: self.point_velocity(pose.translation, origin), angular: self.angular }
     }
 
-    /// The velocity, in the frame of a sensor at `sensor` moving with this twist, of the
-    /// surface point at sensor-frame position `q` that moves with world velocity `surface`
-    /// (zero for the static world): the time derivative of `q`,
-    /// Rᵀ(v_surface − v_sensor − ω × (p − c)) with p = c + R q.
-    pub fn relative_velocity(&self, sensor: &Pose, q: DVec3, surface: DVec3) -> DVec3 {
-        let arm = sensor.rotation * q;
-        sensor.rotation.inverse() * (surface - self.linear - self.angular.cross(arm))
+    /// This twist with both vectors in the frame of a body at `pose` (Rᵀv, Rᵀω).
+    pub fn in_frame(&self, pose: &Pose) -> Twist {
+        let back = pose.rotation.inverse();
+        Twist { linear: back * self.linear, angular: back * self.angular }
+    }
+
+    /// For a sensor whose twist in its own frame ([`Twist::in_frame`]) this is, the velocity of
+    /// the surface point at sensor-frame position `q` that moves at `surface` (sensor frame;
+    /// zero for the static world): the time derivative of `q`, `surface` − (v + ω × q).
+    pub fn seen_from(&self, q: DVec3, surface: DVec3) -> DVec3 {
+        surface - (self.linear + self.angular.cross(q))
     }
 }
 
@@ -292,7 +296,7 @@ mod tests {
             let q = |t: f64| at(t).inverse().transform_point(p);
             let numeric = (q(t + h) - q(t - h)) / (2.0 * h);
             let twist = tr.twist_at(t).of_mount(&tr.pose_at(t), &mount);
-            let analytic = twist.relative_velocity(&at(t), q(t), DVec3::ZERO);
+            let analytic = twist.in_frame(&at(t)).seen_from(q(t), DVec3::ZERO);
             assert!((numeric - analytic).length() < 1e-6, "t {t}: {numeric} vs {analytic}");
         }
     }

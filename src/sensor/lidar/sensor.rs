@@ -209,11 +209,11 @@ impl Lidar {
 fn points(pattern: &Pattern, beams: &[GpuLidarOut], truth: &Truth) -> Vec<Point> {
     use rayon::prelude::*;
     let per_beam = |(b, o): (&super::layout::GpuLidarBeam, &GpuLidarOut)| {
-        let mut out = [None, None];
-        let live = (0..o.count as usize).filter(|&r| o.range[r].is_finite());
-        let at = live.clone().next().map(|_| truth.sensor(b.time as f64));
-        for ret in live {
-            let (p, at) = (if ret == 0 { o.p0 } else { o.p1 }, at.as_ref().expect("a live return"));
+        let (mut out, mut at) = ([None, None], None);
+        for ret in (0..o.count as usize).filter(|&r| o.range[r].is_finite()) {
+            let p = if ret == 0 { o.p0 } else { o.p1 };
+            // The sensor's pose and twist at the beam's firing time, once per beam.
+            let at = &*at.get_or_insert_with(|| truth.sensor(b.time as f64));
             let (label, instance) = truth.label(o.prim[ret]);
             let dir = twin::beam_direction(b).as_dvec3();
             let q = dir * o.surface[ret] as f64;

@@ -8,21 +8,18 @@
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
+use crate::engine::SceneBuffers;
 use crate::pose::{Pose, Trajectory, Twist};
 use crate::product::intrinsics::optical;
 use crate::product::table::{Column, Header, Table};
 use crate::product::Intrinsics;
-use crate::scene::class::{self, Classes};
+use crate::scene::class;
 use crate::scene::motion::Motion;
-use crate::scene::ObjectBox;
 use crate::sensor::plugin::FrameCtx;
 
 /// The truth of one frame of one sensor.
 pub struct Truth<'a> {
-    labels: &'a [u32],
-    motions: &'a [Motion],
-    boxes: &'a [ObjectBox],
-    classes: &'a Classes,
+    scene: &'a SceneBuffers,
     trajectory: &'a Trajectory,
     mount: Pose,
     t0: f64,
@@ -45,16 +42,13 @@ pub struct ImageMotion {
 pub struct SensorMotion {
     /// The sensor's world pose.
     pub pose: Pose,
-    /// Its twist (world frame).
-    pub twist: Twist,
-    /// The twist in the sensor's own frame (Rᵀv, Rᵀω), for the static world's velocities.
+    /// Its twist in its own frame (Rᵀv, Rᵀω).
     body: Twist,
 }
 
 impl SensorMotion {
     fn new(pose: Pose, twist: Twist) -> SensorMotion {
-        let back = pose.rotation.inverse();
-        SensorMotion { pose, twist, body: Twist { linear: back * twist.linear, angular: back * twist.angular } }
+        SensorMotion { pose, body: twist.in_frame(&pose) }
     }
 }
 
@@ -62,10 +56,7 @@ impl<'a> Truth<'a> {
     /// The truth of `ctx`'s frame.
     pub fn of(ctx: &FrameCtx<'a>) -> Truth<'a> {
         Truth {
-            labels: &ctx.scene.prim_label,
-            motions: &ctx.scene.motions,
-            boxes: &ctx.scene.boxes,
-            classes: &ctx.scene.classes,
+            scene: ctx.scene,
             trajectory: ctx.trajectory,
             mount: ctx.mount,
             t0: ctx.time_s,
@@ -75,7 +66,7 @@ impl<'a> Truth<'a> {
 
     /// The (class, instance) of triangle `prim`; (0, 0) for a miss.
     pub fn label(&self, prim: u32) -> (u16, u16) {
-        class::unpack(self.labels.get(prim as usize).copied().unwrap_or(0))
+        class::unpack(self.scene.label(prim))
     }
 
     /// The sensor's pose and twist `dt` s after the frame's time.
@@ -88,7 +79,7 @@ impl<'a> Truth<'a> {
     /// The motion of instance `instance` (`None` for 0, no surface, and for one that stands
     /// still).
     fn moving(&self, instance: u16) -> Option<&Motion> {
-        let m = self.motions.get((instance as usize).checked_sub(1)?)?;
+        let m = self.scene.motions.get((instance as usize).checked_sub(1)?)?;
         m.moves().then_some(m)
     }
 
@@ -97,15 +88,11 @@ impl<'a> Truth<'a> {
     /// sensor, and a moving object's point moves with it too (objects are placed at the frame's
     /// time, and move at their velocity then).
     pub fn velocity(&self, at: &SensorMotion, q: DVec3, instance: u16) -> DVec3 {
-        // Twist::relative_velocity in the sensor frame: Rᵀ v_surface − (v + ω × q).
-        let own = -(at.body.linear + at.body.angular.cross(q));
-        match self.moving(instance) {
-            None => own,
-            Some(m) => {
-                let p = at.pose.transform_point(q);
-                own + at.pose.rotation.inverse() * m.point_velocity(self.t0, p)
-            }
-        }
+        let surface = match self.moving(instance) {
+            None => DVec3::ZERO,
+            Some(m) => at.pose.rotation.inverse() * m.point_velocity(self.t0, at.pose.transform_point(q)),
+        };
+        at.body.seen_from(q, surface)
     }
 
     /// Where the world point `p` of instance `instance` seen at the frame's time is `dt` s
@@ -197,7 +184,7 @@ impl Truth<'_> {
         let to_cam = pose.compose(&optical()).inverse();
         let mut rows: Vec<[f64; 14]> = Vec::new();
         let mut types = Vec::new();
-        for b in self.boxes {
+        for b in self.scene.boxes.iter() {
             let pixels: Vec<usize> = (0..w * h).filter(|&i| instance[i] == b.instance).collect();
             if pixels.is_empty() {
                 continue;
@@ -255,7 +242,8 @@ impl Truth<'_> {
             let ry = wrap_pi((-heading.z).atan2(heading.x));
             let bottom_centre = cam.transform_point(DVec3::new(0.0, 0.0, -half.z));
             let alpha = wrap_pi(ry - cam.translation.x.atan2(cam.translation.z));
-            let name = self.classes.list().iter().find(|c| c.id == b.class).map_or("unlabeled", |c| c.name.as_str());
+            let name =
+                self.scene.classes.list().iter().find(|c| c.id == b.class).map_or("unlabeled", |c| c.name.as_str());
             types.push(kitti_type(name));
             let (l, wd, ht) = (b.size.x, b.size.y, b.size.z);
             let c = bottom_centre;
