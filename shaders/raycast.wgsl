@@ -8,7 +8,15 @@ struct CastParams {
     width: u32,
     // Tile width in rays; the height is 64 / tile_width.
     tile_width: u32,
-    _pad: u32,
+    // Moving instances of a two-level scene (0: one tree).
+    instances: u32,
+    // 1 when the static world has a tree (root node 0).
+    world: u32,
+    // 1 when each ray has a time in `ray_times` (s after the cast's base time).
+    timed: u32,
+    // The base time as a fraction of the frame the instances sweep, and the fraction per s.
+    s0: f32,
+    scale: f32,
 }
 
 // Pipeline constant: 1 = any-hit (visibility) query, 0 = closest hit.
@@ -19,6 +27,9 @@ override ANY_HIT: bool = false;
 @group(0) @binding(2) var<storage, read> rays: array<Ray>;
 @group(0) @binding(3) var<storage, read_write> hits: array<Hit>;
 @group(0) @binding(4) var<uniform> params: CastParams;
+@group(0) @binding(5) var<storage, read> instances: array<Instance>;
+@group(0) @binding(6) var<storage, read> tlas_nodes: array<TlasNode>;
+@group(0) @binding(7) var<storage, read> ray_times: array<f32>;
 
 // The ray invocation `i` casts: in order, or with an image layout the workgroup's tile, so that
 // neighbouring invocations (one SIMD group) trace neighbouring rays. NO_HIT past the image.
@@ -48,5 +59,9 @@ fn cast_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if i >= params.count {
         return;
     }
-    hits[i] = trace_ray(rays[i], ANY_HIT);
+    var s = params.s0;
+    if params.timed != 0u {
+        s += ray_times[i] * params.scale;
+    }
+    hits[i] = trace_ray(rays[i], ANY_HIT, params.world != 0u, params.instances, clamp(s, 0.0, 1.0));
 }

@@ -1,12 +1,18 @@
 // The one BVH traversal every sensor uses (closest hit and any hit), over the compressed wide
-// BVH (Ylitie, Karras, Laine 2017). Needs bindings named `bvh_nodes: array<CwNode>` and
-// `bvh_triangles: array<Triangle>` in the including shader. CPU twin: src/cpu/reference.rs
-// (the BVH2 the wide tree is converted from, the same watertight triangle test).
+// BVH (Ylitie, Karras, Laine 2017), and over a two-level scene's instances (the static world's
+// tree, then the top-level tree over the moving instances, each entered through its inverse
+// transform: src/accel/instances.rs). Needs bindings named `bvh_nodes: array<CwNode>`,
+// `bvh_triangles: array<Triangle>`, `instances: array<Instance>` and `tlas_nodes:
+// array<TlasNode>` in the including shader. CPU twins: src/cpu/reference.rs (the BVH2 the wide
+// tree is converted from, the same watertight triangle test) and the native packet kernel
+// (src/cpu/packet/instances.rs for the instances).
 
 // Node groups on the stack: one per level of the wide tree (STACK_SIZE in src/accel/pack.rs).
 const STACK_SIZE: u32 = 32u;
 // Bound on node visits per ray: a corrupt BVH must not hang a driver without a watchdog.
 const MAX_VISITS: u32 = 1000000u;
+// Top-level nodes on the stack (TLAS_STACK in src/accel/instances.rs).
+const TLAS_STACK: u32 = 64u;
 
 // Safe reciprocal: keeps 0·inf out of the child-box test.
 fn safe_inv(x: f32) -> f32 {
@@ -124,34 +130,41 @@ fn intersect_triangle(o: vec3<f32>, sh: RayShear, tri: Triangle, tmin: f32, tmax
     return none;
 }
 
-// The nearest hit found so far: distance, barycentrics, triangle slot (NO_HIT for none).
+// The rotation of moving instance `xf` at fraction `s` of the frame: its rotations at the
+// start and end interpolated linearly and normalised (src/accel/instances.rs, Sweep::at).
+fn instance_rotation(xf: Instance, s: f32) -> vec4<f32> {
+    return normalize(xf.q0 * (1.0 - s) + xf.q1 * s);
+}
+
+// `v` rotated by unit quaternion `q` (x, y, z, w).
+fn rotate(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    let t = 2.0 * cross(q.xyz, v);
+    return v + q.w * t + cross(q.xyz, t);
+}
+
+// The nearest hit found so far: distance, barycentrics, triangle slot (NO_HIT for none), and
+// the instance slot of a moving instance's hit (NO_HIT: the static world's).
 struct Best {
     t: f32,
     u: f32,
     v: f32,
     tri: u32,
+    inst: u32,
 }
 
-// Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility).
-fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
-    // An empty interval (disabled rays use tmax = 0; NaN fails the test too) hits nothing. The
-    // box test must not see it: min/max return the non-NaN operand, so a NaN origin with
-    // tmax = tmin would enter every box.
-    if !(ray.tmax > ray.tmin) {
-        return miss_hit();
-    }
-    let o = ray.origin;
-    let d = ray.dir;
+// Walks the wide tree whose root is node `root` with the ray (o, d) in the tree's frame,
+// improving on `found`: the closest hit, or with `any_hit` the first hit found.
+fn trace_tree(root: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, found: Best, any_hit: bool) -> Best {
     let inv = vec3<f32>(safe_inv(d.x), safe_inv(d.y), safe_inv(d.z));
     let sh = ray_shear(d);
     // Octant bits, inverted, in every byte: slot ^ octant orders a node's children.
     let oct_inv4 = select(0x04040404u, 0u, d.x < 0.0) | select(0x02020202u, 0u, d.y < 0.0) |
         select(0x01010101u, 0u, d.z < 0.0);
-    var best = Best(ray.tmax, 0.0, 0.0, NO_HIT);
+    var best = found;
     var stack: array<vec2<u32>, STACK_SIZE>;
     var sp = 0u;
     // Node group: (first inner child, hit bits 24-31 | inner-slot mask 0-7); the root alone.
-    var group = vec2<u32>(0u, 0x80000000u);
+    var group = vec2<u32>(root, 0x80000000u);
     // Triangle group: (first triangle, bit per triangle still to test).
     var tris = vec2<u32>(0u);
     for (var visit = 0u; visit < MAX_VISITS; visit++) {
@@ -166,16 +179,16 @@ fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
                 sp++;
             }
             let n = bvh_nodes[index];
-            let mask = intersect_node(n, o, inv, oct_inv4, ray.tmin, best.t);
+            let mask = intersect_node(n, o, inv, oct_inv4, tmin, best.t);
             group = vec2<u32>(n.child_base, (mask & 0xff000000u) | (n.e_imask >> 24u));
             tris = vec2<u32>(n.prim_base, mask & 0x00ffffffu);
         }
         while tris.y != 0u {
             let k = firstLeadingBit(tris.y);
             tris.y &= ~(1u << k);
-            let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], ray.tmin, best.t);
+            let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], tmin, best.t);
             if h.x < best.t {
-                best = Best(h.x, h.y, h.z, tris.x + k);
+                best = Best(h.x, h.y, h.z, tris.x + k, found.inst);
             }
         }
         if any_hit && best.tri != NO_HIT {
@@ -189,13 +202,107 @@ fn trace_ray(ray: Ray, any_hit: bool) -> Hit {
             group = stack[sp];
         }
     }
+    return best;
+}
+
+// Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility), over
+// the static world's tree when `world`, then over the first `instance_count` instances: the
+// top-level tree is walked and each instance whose box the ray enters is traversed in its own
+// frame, where it is at the ray's time `s` (the fraction of the frame the instances sweep). One
+// call of `trace_tree` serves every tree, so the wide walk is compiled once.
+fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) -> Hit {
+    // An empty interval (disabled rays use tmax = 0; NaN fails the test too) hits nothing. The
+    // box test must not see it: min/max return the non-NaN operand, so a NaN origin with
+    // tmax = tmin would enter every box.
+    if !(ray.tmax > ray.tmin) {
+        return miss_hit();
+    }
+    var best = Best(ray.tmax, 0.0, 0.0, NO_HIT, NO_HIT);
+    let inv = vec3<f32>(safe_inv(ray.dir.x), safe_inv(ray.dir.y), safe_inv(ray.dir.z));
+    var stack: array<u32, TLAS_STACK>;
+    var sp = select(0u, 1u, instance_count > 0u);
+    stack[0] = 0u;
+    // The next tree to walk (its root node, NO_HIT for none), the instance it belongs to, and
+    // the ray in its frame; then the instances of the current top-level leaf still to enter.
+    var tree = select(NO_HIT, 0u, world);
+    var inst = NO_HIT;
+    var o = ray.origin;
+    var d = ray.dir;
+    var leaf = vec2<u32>(0u);
+    for (var visit = 0u; visit < MAX_VISITS; visit++) {
+        if tree != NO_HIT {
+            let before = best;
+            best = trace_tree(tree, o, d, ray.tmin, best, any_hit);
+            if best.tri != before.tri || best.t != before.t {
+                best.inst = inst;
+            }
+            if any_hit && best.tri != NO_HIT {
+                break;
+            }
+            tree = NO_HIT;
+        }
+        if leaf.x < leaf.y {
+            let k = leaf.x;
+            leaf.x++;
+            if instances[k].moves != 0u {
+                // Where the instance is at the ray's time.
+                let q = instance_rotation(instances[k], s);
+                let back = vec4<f32>(-q.xyz, q.w);
+                o = rotate(back, ray.origin - mix(instances[k].p0.xyz, instances[k].p1.xyz, s));
+                d = rotate(back, ray.dir);
+            } else {
+                let m = instances[k].to_local;
+                o = vec3<f32>(dot(m[0].xyz, ray.origin), dot(m[1].xyz, ray.origin), dot(m[2].xyz, ray.origin)) +
+                    vec3<f32>(m[0].w, m[1].w, m[2].w);
+                d = vec3<f32>(dot(m[0].xyz, ray.dir), dot(m[1].xyz, ray.dir), dot(m[2].xyz, ray.dir));
+            }
+            tree = instances[k].root;
+            inst = k;
+            continue;
+        }
+        if sp == 0u {
+            break;
+        }
+        sp--;
+        let n = tlas_nodes[stack[sp]];
+        let t0 = (n.lo - ray.origin) * inv;
+        let t1 = (n.hi - ray.origin) * inv;
+        let near = min(t0, t1);
+        let far = max(t0, t1);
+        let enter = max(max(near.x, near.y), max(near.z, ray.tmin));
+        let exit = min(min(far.x, far.y) * EXIT_PAD, min(far.z * EXIT_PAD, best.t));
+        if !(enter <= exit) {
+            continue;
+        }
+        if n.count == 0u {
+            if sp + 2u <= TLAS_STACK {
+                stack[sp] = n.first;
+                stack[sp + 1u] = n.first + 1u;
+                sp += 2u;
+            }
+        } else {
+            leaf = vec2<u32>(n.first, n.first + n.count);
+        }
+    }
     if best.tri == NO_HIT {
         return miss_hit();
     }
     let tri = bvh_triangles[best.tri];
     var nrm = normalize(cross(tri.v1 - tri.v0, tri.v2 - tri.v0));
-    if dot(nrm, d) > 0.0 {
+    var prim = tri.prim;
+    if best.inst != NO_HIT {
+        let xf = instances[best.inst];
+        if xf.moves != 0u {
+            nrm = rotate(instance_rotation(xf, s), nrm);
+        } else {
+            // Back to the world: the transpose of the world-to-instance rotation.
+            let m = xf.to_local;
+            nrm = nrm.x * m[0].xyz + nrm.y * m[1].xyz + nrm.z * m[2].xyz;
+        }
+        prim += xf.prim_base;
+    }
+    if dot(nrm, ray.dir) > 0.0 {
         nrm = -nrm;
     }
-    return Hit(best.t, tri.prim, best.u, best.v, nrm, tri.material);
+    return Hit(best.t, prim, best.u, best.v, nrm, tri.material);
 }

@@ -51,6 +51,35 @@ struct Triangle {
     prim: u32,
 }
 
+// One instance of a two-level scene (src/accel/instances.rs), in top-level leaf order. Rust
+// twin: GpuInstance.
+struct Instance {
+    // Rows of the world-to-instance transform at the frame's start: rotation in xyz,
+    // translation in w.
+    to_local: array<vec4<f32>, 3>,
+    // Root node of the instance's mesh tree in `bvh_nodes`.
+    root: u32,
+    // Scene index of the instance's first triangle (added to a hit's prim).
+    prim_base: u32,
+    // 1 when it moves within the frame: a ray sees it where it is at the ray's time.
+    moves: u32,
+    _pad: u32,
+    // Rotation (x, y, z, w) at the frame's start and end, translation at the start and end.
+    q0: vec4<f32>,
+    q1: vec4<f32>,
+    p0: vec4<f32>,
+    p1: vec4<f32>,
+}
+
+// A node of the top-level tree (BVH2): inner nodes have count 0 and children first, first + 1;
+// leaves hold instances first .. first + count. Rust twin: GpuTlasNode.
+struct TlasNode {
+    lo: vec3<f32>,
+    first: u32,
+    hi: vec3<f32>,
+    count: u32,
+}
+
 // A sensor material. Rust twin: GpuMaterial.
 struct Material {
     reflectivity: f32,

@@ -4,12 +4,15 @@
 
 use std::sync::Arc;
 
-use crate::accel::{pack, Accel};
-use crate::cpu::packet::PacketBvh;
+use obvhs::triangle::Triangle;
+
+use crate::accel::instances::{Instanced, Part, Tlas};
+use crate::accel::{pack, Accel, BuildStats};
+use crate::cpu::packet::{Clock, PacketBvh};
 use crate::error::{Error, Result};
-use crate::gpu::raycast::RayCaster;
 /// The cast core's shader (the WGSL backend's traversal).
 pub use crate::gpu::raycast::SHADER as RAYCAST_SHADER;
+use crate::gpu::raycast::{GpuClock, RayCaster};
 use crate::gpu::Gpu;
 use crate::layout::{GpuHit, GpuRay};
 pub use crate::rays::{Layout, Query};
@@ -34,10 +37,35 @@ enum Imp {
 
 /// The cast stage of a run: the scene's acceleration structure on the chosen backend.
 pub struct Caster {
-    accel: Arc<Accel>,
+    tree: Tree,
     imp: Imp,
     /// The CPU backend's hit vector for device casts, reused.
     hits: std::sync::Mutex<Vec<GpuHit>>,
+}
+
+/// What the backend casts against.
+enum Tree {
+    /// One tree over the whole scene.
+    One(Arc<Accel>),
+    /// A two-level scene, every triangle in the world frame as last placed, and the frame its
+    /// instances sweep (start and length, s).
+    Two { inst: Box<Instanced>, triangles: Vec<Triangle>, build: BuildStats, frame: (f64, f64) },
+}
+
+/// When the rays of a cast are: at scene time `base_s` (s; `None`: the frame's start), each
+/// plus its offset in `times` (s, one per ray) when given. Only moving objects care: each is
+/// cast where it is at its ray's time within the frame ([`Caster::place`]).
+#[derive(Debug, Clone, Copy)]
+pub struct When<T> {
+    /// The cast's base time, scene seconds.
+    pub base_s: Option<f64>,
+    /// Per ray, its time after the base, s.
+    pub times: Option<T>,
+}
+
+impl<T> When<T> {
+    /// Every ray at the frame's start.
+    pub const START: When<T> = When { base_s: None, times: None };
 }
 
 const HIT_BYTES: u64 = std::mem::size_of::<GpuHit>() as u64;
@@ -50,6 +78,59 @@ impl Caster {
         Self::with_materials(gpu, accel, &scene.material, &scene.object, backend)
     }
 
+    /// The cast stage of `scene` with its objects placed for the frame from `t` to `t +
+    /// length` (s): one tree when no object moves, else the two-level form
+    /// (src/accel/instances.rs), whose instances [`Caster::place`] moves frame by frame.
+    /// A ray at the frame's start sees the objects as `scene` has them placed at `t`; a ray
+    /// given a later time (`cast_*_at`) sees each where it is then.
+    pub fn for_scene(gpu: Option<&Gpu>, scene: &Scene, t: f64, length: f64, backend: Backend) -> Result<Caster> {
+        let Some(inst) = Instanced::from_scene(scene)? else {
+            return Self::new(gpu, Arc::new(Accel::build(scene)?), scene, backend);
+        };
+        let start = std::time::Instant::now();
+        let tlas = Tlas::build(&inst, &inst.poses_at(scene, t), &inst.poses_at(scene, t + length));
+        let imp = Imp::new(
+            backend,
+            gpu,
+            || PacketBvh::instanced(&inst, &tlas),
+            |gpu| RayCaster::instanced(gpu, &inst, &tlas),
+        )?;
+        let part = |p: &Part| p.accel.stats;
+        let parts = inst.world.iter().chain(&inst.meshes).map(part);
+        let build = parts.fold(BuildStats { triangles: 0, nodes: 0, max_depth: 0, build_s: 0.0 }, |a, b| BuildStats {
+            triangles: a.triangles + b.triangles,
+            nodes: a.nodes + b.nodes,
+            max_depth: a.max_depth.max(b.max_depth),
+            build_s: a.build_s + b.build_s,
+        });
+        let build = BuildStats { build_s: start.elapsed().as_secs_f64().max(build.build_s), ..build };
+        let triangles = scene.triangles.iter().map(to_triangle).collect();
+        let tree = Tree::Two { inst: Box::new(inst), triangles, build, frame: (t, length) };
+        Ok(Caster { tree, imp, hits: Default::default() })
+    }
+
+    /// Moves a two-level scene's instances to the frame from `t` to `t + length` (s), `scene`
+    /// placed at `t`; nothing for a single tree.
+    pub fn place(&mut self, gpu: Option<&Gpu>, scene: &Scene, t: f64, length: f64) -> Result<()> {
+        let Tree::Two { inst, triangles, frame, .. } = &mut self.tree else { return Ok(()) };
+        let tlas = Tlas::build(inst, &inst.poses_at(scene, t), &inst.poses_at(scene, t + length));
+        *frame = (t, length);
+        match &mut self.imp {
+            Imp::Cpu(cpu) => cpu.place(&tlas)?,
+            Imp::Gpu(rc) => {
+                let gpu = gpu.ok_or_else(|| Error::Gpu("a device cast without the device".into()))?;
+                rc.place(gpu, &tlas)?
+            }
+        }
+        for &o in &inst.objects {
+            let range = scene.objects[o].range.clone();
+            for (dst, src) in triangles[range.clone()].iter_mut().zip(&scene.triangles[range]) {
+                *dst = to_triangle(src);
+            }
+        }
+        Ok(())
+    }
+
     /// As [`Caster::new`], from per-triangle material and object indices.
     pub fn with_materials(
         gpu: Option<&Gpu>,
@@ -58,37 +139,34 @@ impl Caster {
         object: &[u32],
         backend: Backend,
     ) -> Result<Caster> {
-        let cpu = || -> Result<Imp> {
-            let _span = crate::profile::span("cpu backend: packing");
-            Ok(Imp::Cpu(PacketBvh::new(&accel, material)?))
-        };
-        let gpu = match (resolve(backend, gpu), gpu) {
-            (Backend::Cpu, _) => None,
-            (_, Some(g)) => Some(g),
-            (_, None) => {
-                return Err(Error::NoAdapter(format!(
-                    "`--backend gpu` needs a device: {}",
-                    crate::gpu::context::NO_ADAPTER_HINT
-                )))
-            }
-        };
-        let imp = match gpu {
-            None => cpu()?,
-            Some(gpu) => {
-                let span = crate::profile::span("gpu backend: packing + upload");
-                match pack::pack(&accel, material, object).and_then(|p| RayCaster::new(gpu, &p)) {
-                    Ok(rc) => Imp::Gpu(rc),
-                    // Auto: a scene the device cannot hold is cast on the CPU instead.
-                    Err(Error::Limit(why)) if backend == Backend::Auto => {
-                        drop(span);
-                        log::warn!("casting on the CPU backend: {why}");
-                        cpu()?
-                    }
-                    Err(e) => return Err(e),
-                }
-            }
-        };
-        Ok(Caster { accel, imp, hits: Default::default() })
+        let imp = Imp::new(
+            backend,
+            gpu,
+            || PacketBvh::new(&accel, material),
+            |gpu| pack::pack(&accel, material, object).and_then(|p| RayCaster::new(gpu, &p)),
+        )?;
+        Ok(Caster { tree: Tree::One(accel), imp, hits: Default::default() })
+    }
+
+    /// Every triangle of the scene in the world frame, as last placed, in scene order.
+    pub fn triangles(&self) -> &[Triangle] {
+        match &self.tree {
+            Tree::One(accel) => &accel.triangles,
+            Tree::Two { triangles, .. } => triangles,
+        }
+    }
+
+    /// The build figures (a two-level scene's: all its trees).
+    pub fn build_stats(&self) -> BuildStats {
+        match &self.tree {
+            Tree::One(accel) => accel.stats,
+            Tree::Two { build, .. } => *build,
+        }
+    }
+
+    /// Whether the scene is cast as two levels (moving instances over the static world).
+    pub fn is_two_level(&self) -> bool {
+        matches!(self.tree, Tree::Two { .. })
     }
 
     /// `"gpu"` or `"cpu"`.
@@ -97,11 +175,6 @@ impl Caster {
             Imp::Gpu(_) => "gpu",
             Imp::Cpu(_) => "cpu",
         }
-    }
-
-    /// The acceleration structure.
-    pub fn accel(&self) -> &Accel {
-        &self.accel
     }
 
     /// Casts `count` rays held in device buffer `rays`, laid out as `layout`, into device
@@ -116,17 +189,44 @@ impl Caster {
         query: Query,
         layout: Layout,
     ) -> Result<()> {
+        self.cast_device_at(gpu, rays, hits, count, query, layout, When::START)
+    }
+
+    /// As [`Caster::cast_device`], each ray at its time: `when.times`, when given, is a device
+    /// buffer of one f32 per ray.
+    #[allow(clippy::too_many_arguments)]
+    pub fn cast_device_at(
+        &self,
+        gpu: &Gpu,
+        rays: &wgpu::Buffer,
+        hits: &wgpu::Buffer,
+        count: u32,
+        query: Query,
+        layout: Layout,
+        when: When<&wgpu::Buffer>,
+    ) -> Result<()> {
+        let (s0, scale) = self.fraction(when.base_s);
         match &self.imp {
-            Imp::Gpu(rc) => rc.cast(gpu, rays, hits, count, query, layout),
+            Imp::Gpu(rc) => {
+                let clock = GpuClock { times: when.times, s0, scale };
+                rc.cast_timed(gpu, rays, hits, count, query, layout, clock)
+            }
             Imp::Cpu(cpu) => {
                 // The rays are traced straight from the mapped read-back; the hit vector is
                 // kept between casts.
+                let times = match when.times {
+                    Some(t) => Some(bytemuck::pod_collect_to_vec::<u8, f32>(&gpu.read_back(t, 0, count as u64 * 4)?)),
+                    None => None,
+                };
+                let clock = Clock { offsets: times.as_deref(), s0, scale };
                 let mut out = self.hits.lock().unwrap_or_else(|e| e.into_inner());
                 gpu.read_back_with(rays, 0, count as u64 * RAY_BYTES, |bytes| {
                     let _span = crate::profile::span("cast: cpu traversal");
                     match bytemuck::try_cast_slice::<u8, GpuRay>(bytes) {
-                        Ok(rays) => cpu.cast_into(rays, query, layout, &mut out),
-                        Err(_) => cpu.cast_into(&bytemuck::pod_collect_to_vec(bytes), query, layout, &mut out),
+                        Ok(rays) => cpu.cast_timed_into(rays, clock, query, layout, &mut out),
+                        Err(_) => {
+                            cpu.cast_timed_into(&bytemuck::pod_collect_to_vec(bytes), clock, query, layout, &mut out)
+                        }
                     }
                 })?;
                 let _span = crate::profile::span("cast: hits to the device");
@@ -152,31 +252,66 @@ impl Caster {
         layout: Layout,
         out: &mut Vec<GpuHit>,
     ) -> Result<()> {
+        self.cast_host_at(gpu, rays, When::START, query, layout, out)
+    }
+
+    /// As [`Caster::cast_host_into`], each ray at its time (`when.times`: one per ray).
+    pub fn cast_host_at(
+        &self,
+        gpu: Option<&Gpu>,
+        rays: &[GpuRay],
+        when: When<&[f32]>,
+        query: Query,
+        layout: Layout,
+        out: &mut Vec<GpuHit>,
+    ) -> Result<()> {
+        let (s0, scale) = self.fraction(when.base_s);
         match &self.imp {
             Imp::Gpu(rc) => {
                 let gpu = gpu.ok_or_else(|| Error::Gpu("a device cast without the device".into()))?;
-                *out = rc.cast_host(gpu, rays, query, layout)?
+                let times = when.times.map(|t| {
+                    gpu.storage_init("rangesim.ray_times", bytemuck::cast_slice(t), wgpu::BufferUsages::empty())
+                });
+                *out = rc.cast_host_timed(gpu, rays, GpuClock { times: times.as_ref(), s0, scale }, query, layout)?
             }
             Imp::Cpu(cpu) => {
                 let _span = crate::profile::span("cast: cpu traversal");
-                cpu.cast_into(rays, query, layout, out)
+                cpu.cast_timed_into(rays, Clock { offsets: when.times, s0, scale }, query, layout, out)
             }
         }
         Ok(())
     }
 
-    /// Casts rays in host memory into `out` (one hit per ray).
-    pub fn cast_slice(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut [GpuHit]) -> Result<()> {
+    /// Casts rays in host memory into `out` (one hit per ray), each at its time.
+    pub fn cast_slice(
+        &self,
+        rays: &[GpuRay],
+        when: When<&[f32]>,
+        query: Query,
+        layout: Layout,
+        out: &mut [GpuHit],
+    ) -> Result<()> {
+        let (s0, scale) = self.fraction(when.base_s);
         match &self.imp {
             Imp::Gpu(_) => {
                 return Err(Error::Gpu("host passes cast on the CPU backend; this caster is on the device".into()))
             }
             Imp::Cpu(cpu) => {
                 let _span = crate::profile::span("cast: cpu traversal");
-                cpu.cast_slice(rays, query, layout, out)
+                cpu.cast_slice(rays, Clock { offsets: when.times, s0, scale }, query, layout, out)
             }
         }
         Ok(())
+    }
+
+    /// The fraction of the frame the instances sweep at scene time `t` (s), and per second.
+    fn fraction(&self, t: Option<f64>) -> (f32, f32) {
+        match (&self.tree, t) {
+            (Tree::Two { frame: (start, length), .. }, Some(t)) if *length > 0.0 => {
+                (((t - start) / length) as f32, (1.0 / length) as f32)
+            }
+            _ => (0.0, 0.0),
+        }
     }
 
     /// Bytes of a hit buffer for `count` rays.
@@ -194,6 +329,47 @@ impl Backend {
             Backend::Auto => "auto",
         }
     }
+}
+
+impl Imp {
+    /// The backend `backend` resolves to on `gpu`, made by `cpu` or `device`; an error when the
+    /// GPU backend is asked for without a device.
+    fn new(
+        backend: Backend,
+        gpu: Option<&Gpu>,
+        cpu: impl FnOnce() -> Result<PacketBvh>,
+        device: impl FnOnce(&Gpu) -> Result<RayCaster>,
+    ) -> Result<Imp> {
+        let cpu = || {
+            let _span = crate::profile::span("cpu backend: packing");
+            cpu().map(Imp::Cpu)
+        };
+        let gpu = match (resolve(backend, gpu), gpu) {
+            (Backend::Cpu, _) => return cpu(),
+            (_, Some(g)) => g,
+            (_, None) => {
+                return Err(Error::NoAdapter(format!(
+                    "`--backend gpu` needs a device: {}",
+                    crate::gpu::context::NO_ADAPTER_HINT
+                )))
+            }
+        };
+        let span = crate::profile::span("gpu backend: packing + upload");
+        match device(gpu) {
+            Ok(rc) => Ok(Imp::Gpu(rc)),
+            // Auto: a scene the device cannot hold is cast on the CPU instead.
+            Err(Error::Limit(why)) if backend == Backend::Auto => {
+                drop(span);
+                log::warn!("casting on the CPU backend: {why}");
+                cpu()
+            }
+            Err(e) => Err(e),
+        }
+    }
+}
+
+fn to_triangle(t: &[glam::Vec3; 3]) -> Triangle {
+    Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }
 }
 
 /// Resolves `Auto`: a real GPU casts on the GPU; a software rasteriser (lavapipe) hands the

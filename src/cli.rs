@@ -113,6 +113,10 @@ enum Command {
         /// and 5M triangles: load, build, casts, a `render` frame, peak memory).
         #[arg(long)]
         scaling: bool,
+        /// Measure the moving world only: the street with 50 moving instances cast as two
+        /// levels against one flattened tree, and the top-level rebuild of 1000 instances.
+        #[arg(long, conflicts_with = "scaling")]
+        moving: bool,
     },
     /// Print the JSON Schema of the scene file (for editors: `rangesim schema > scene.schema.json`).
     Schema,
@@ -206,8 +210,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             cast(&mesh, &rays, &out, repeat, backend, query, layout)
         }
-        Command::Bench { scenes, quick, verbose, scaling } => {
-            let report = bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling })?;
+        Command::Bench { scenes, quick, verbose, scaling, moving } => {
+            let report = bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling, moving })?;
             println!("{}", report);
             Ok(())
         }

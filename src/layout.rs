@@ -156,6 +156,54 @@ pub struct GpuCastParams {
     pub width: u32,
     /// Tile width in rays (its height is 64 / width), when `width` > 0.
     pub tile_width: u32,
-    /// Padding to 16 bytes.
+    /// Moving instances of a two-level scene (0: one tree).
+    pub instances: u32,
+    /// 1 when the static world has a tree (root node 0), 0 when everything moves.
+    pub world: u32,
+    /// 1 when each ray has a time in the ray-time binding, 0 when all are at `s0`.
+    pub timed: u32,
+    /// The cast's base time as a fraction of the frame the instances sweep.
+    pub s0: f32,
+    /// Fraction of the frame per second of a ray's time.
+    pub scale: f32,
+}
+
+/// One instance of a two-level scene, in top-level leaf order. WGSL twin: `Instance` in
+/// `shaders/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuInstance {
+    /// Rows of the world-to-instance transform at the frame's start: rotation in xyz,
+    /// translation in w.
+    pub to_local: [[f32; 4]; 3],
+    /// Root node of the instance's mesh tree in the node buffer.
+    pub root: u32,
+    /// Scene index of the instance's first triangle (added to a hit's `prim`).
+    pub prim_base: u32,
+    /// 1 when the instance moves within the frame: a ray sees it at the ray's time.
+    pub moves: u32,
+    /// Padding.
     pub _pad: u32,
+    /// Rotation (x, y, z, w) at the frame's start and end (in the start's hemisphere).
+    pub q0: [f32; 4],
+    /// See `q0`.
+    pub q1: [f32; 4],
+    /// Translation at the frame's start (xyz; w unused) and end.
+    pub p0: [f32; 4],
+    /// See `p0`.
+    pub p1: [f32; 4],
+}
+
+/// A node of the top-level tree (BVH2). WGSL twin: `TlasNode` in `shaders/types.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuTlasNode {
+    /// Box minimum, metres.
+    pub lo: [f32; 3],
+    /// Inner node: its first child (the second follows); leaf: its first instance.
+    pub first: u32,
+    /// Box maximum, metres.
+    pub hi: [f32; 3],
+    /// Instances in the leaf; 0 for an inner node.
+    pub count: u32,
 }

@@ -5,13 +5,11 @@
 //! `OUT/<scene>/bag/` at the end ([`crate::bag::write`]).
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Instant;
 
 use rayon::prelude::*;
 use serde_json::json;
 
-use crate::accel::Accel;
 use crate::bag::{self, write::BagSummary, Message};
 use crate::cast::{Backend, Caster};
 use crate::config::{RunConfig, SensorSpec};
@@ -233,7 +231,7 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
         rendered,
         skipped,
         load_s,
-        build_s: rig.caster.accel().stats.build_s,
+        build_s: rig.caster.build_stats().build_s,
         frames_s: tf.elapsed().as_secs_f64(),
         backend: rig.caster.backend_name(),
         passes: engine.name(),
@@ -284,36 +282,35 @@ pub struct Rig<'g> {
     ready_for: Vec<u32>,
     /// Whether the rig's `/tf` carries `world` → `base_link` (not when an odometry parents it).
     base_tf: bool,
-    /// With moving objects: the scene, the time its objects are placed at, and the backend
-    /// the cast stage is rebuilt on when a frame's time differs.
-    moving: Option<(Scene, f64, Backend)>,
+    /// With moving objects: the scene, the time its objects are placed at, and the frame
+    /// period (the interval a frame's rays sweep them over).
+    moving: Option<(Scene, f64, f64)>,
 }
 
 impl<'g> Rig<'g> {
     /// Builds the BVH of `scene`, the cast stage on `backend` and every sensor of `cfg` on
     /// `engine`.
     pub fn new(engine: Engine<'g>, cfg: &RunConfig, scene: &Scene, backend: Backend) -> Result<Rig<'g>> {
-        let accel = Arc::new(Accel::build(scene)?);
-        let caster = Caster::new(engine.gpu(), accel, scene, backend)?;
+        let caster = Caster::for_scene(engine.gpu(), scene, 0.0, 1.0 / cfg.rate_hz, backend)?;
         let scene_buffers = SceneBuffers::new(&engine, scene);
         let sensors: Vec<_> = cfg.sensors.iter().map(|s| s.config.build(engine)).collect::<Result<_>>()?;
         let ready_for = vec![0; sensors.len()];
         let base_tf = !cfg.odometry_parents_base_link();
-        let moving = scene.objects.iter().any(|o| o.motion.moves()).then(|| (scene.clone(), 0.0, backend));
+        let moving = caster.is_two_level().then(|| (scene.clone(), 0.0, 1.0 / cfg.rate_hz));
         Ok(Rig { engine, caster, scene_buffers, sensors, ready_for, base_tf, moving })
     }
 
-    /// Places the moving objects at time `t` (s) and rebuilds the cast stage's tree over them,
-    /// unless they are there already. The objects stand at that pose for the whole frame.
+    /// Places the moving objects for the frame at time `t` (s), in the scene (at `t`) and in
+    /// the cast stage's top-level tree (over the frame period from `t`: a ray given its own
+    /// time sees each object where it is then), unless they are there already.
     fn place_objects(&mut self, t: f64) -> Result<()> {
-        let Some((scene, at, backend)) = &mut self.moving else { return Ok(()) };
+        let Some((scene, at, period)) = &mut self.moving else { return Ok(()) };
         if *at == t {
             return Ok(());
         }
-        let _span = crate::profile::span("moving objects: placement and tree");
+        let _span = crate::profile::span("moving objects: placement");
         scene.place_at(t);
-        let accel = Arc::new(Accel::build(scene)?);
-        self.caster = Caster::new(self.engine.gpu(), accel, scene, *backend)?;
+        self.caster.place(self.engine.gpu(), scene, t, *period)?;
         *at = t;
         Ok(())
     }

@@ -74,47 +74,6 @@ fn rays(n: usize, lo: f32, hi: f32, seed: u32) -> Vec<GpuRay> {
         .collect()
 }
 
-/// Smallest barycentric coordinate of `h`: near 0 means the ray grazes an edge.
-fn edge_margin(h: &GpuHit) -> f32 {
-    h.u.min(h.v).min(1.0 - h.u - h.v)
-}
-
-/// Compares `got` with `want` per ray; returns the number of edge-grazing disagreements.
-/// Hit points (from the barycentrics on `tris`) must agree within 10 µm + 1e-5 · t: the
-/// triangle tests differ (sheared 2D edges on the GPU and the reference, Plücker products in
-/// the packet kernel) and both round at the scale of the vertices' coordinates.
-fn compare(label: &str, tris: &[[Vec3; 3]], got: &[GpuHit], want: &[GpuHit]) -> usize {
-    let mut grazing = 0;
-    for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        if g.is_hit() != w.is_hit() {
-            let h = if g.is_hit() { g } else { w };
-            assert!(edge_margin(h) < 1e-5, "{label}: ray {i}: hit/miss differ away from an edge: {g:?} vs {w:?}");
-            grazing += 1;
-            continue;
-        }
-        if !g.is_hit() {
-            continue;
-        }
-        let tol = 1e-5 + 1e-5 * w.t.abs();
-        if (g.t - w.t).abs() > tol {
-            // Another, nearer surface found by one side: only allowed when grazing an edge.
-            assert!(edge_margin(g).min(edge_margin(w)) < 1e-5, "{label}: ray {i}: t {} vs {}: {g:?} {w:?}", g.t, w.t);
-            grazing += 1;
-            continue;
-        }
-        if g.prim == w.prim {
-            let [a, b, c] = tris[g.prim as usize];
-            let at = |h: &GpuHit| a + (b - a) * h.u + (c - a) * h.v;
-            let gap = at(g).distance(at(w));
-            assert!(gap < 1e-5 + 1e-5 * w.t, "{label}: ray {i}: hit points {gap} m apart: {g:?} {w:?}");
-            let dn: f32 = (0..3).map(|k| (g.normal[k] - w.normal[k]).abs()).sum();
-            assert!(dn < 1e-5, "{label}: ray {i}: normals {:?} vs {:?}", g.normal, w.normal);
-            assert_eq!(g.material, w.material, "{label}: ray {i}: material");
-        }
-    }
-    grazing
-}
-
 fn check_scene(scene: &Scene, rays: &[GpuRay]) {
     let gpu = gpu();
     let accel = Arc::new(Accel::build(scene).expect("build"));
@@ -126,7 +85,7 @@ fn check_scene(scene: &Scene, rays: &[GpuRay]) {
     for backend in [Backend::Gpu, Backend::Cpu] {
         let caster = Caster::new(Some(gpu), accel.clone(), scene, backend).expect("caster");
         let got = caster.cast_host(Some(gpu), rays, Query::Closest, Layout::Linear).expect("cast");
-        let grazing = compare(&format!("{backend:?} closest"), &scene.triangles, &got, &cpu_ref);
+        let grazing = compare(&format!("{backend:?} closest"), rays, &scene.triangles, &got, &cpu_ref);
         assert!(grazing <= allowed, "{backend:?}: {grazing} edge disagreements (allowed {allowed})");
         // Any-hit: hit/miss agrees with closest hit; the reported hit lies within (tmin, tmax).
         let any = caster.cast_host(Some(gpu), rays, Query::Any, Layout::Linear).expect("cast any");
@@ -155,7 +114,7 @@ fn reference_matches_brute_force() {
     let rs = rays(3000, -6.0, 6.0, 8);
     let bvh: Vec<_> = rs.iter().map(|r| reference::trace(&accel, &scene.material, r, Query::Closest)).collect();
     let brute: Vec<_> = rs.iter().map(|r| reference::trace_brute_force(&accel, &scene.material, r)).collect();
-    let grazing = compare("reference vs brute force", &scene.triangles, &bvh, &brute);
+    let grazing = compare("reference vs brute force", &rs, &scene.triangles, &bvh, &brute);
     assert!(grazing <= 3, "{grazing}");
     assert!(bvh.iter().filter(|h| h.is_hit()).count() > 300);
 }
@@ -365,7 +324,7 @@ fn cpu_packets_in_every_layout_and_isa_match_reference() {
                 }
                 _ => {}
             }
-            let grazing = compare(&format!("{label} {isa:?}"), &scene.triangles, &got, &want);
+            let grazing = compare(&format!("{label} {isa:?}"), batch, &scene.triangles, &got, &want);
             assert!(grazing <= allowed, "{label} {isa:?}: {grazing} edge disagreements");
             bvh.cast_into(batch, Query::Any, layout, &mut got);
             let differ = got.iter().zip(&want_any).filter(|(a, b)| a.is_hit() != b.is_hit()).count();

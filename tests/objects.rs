@@ -1,5 +1,5 @@
 //! `[[object]]` entries: labelled instances that stand still or move (constant velocity,
-//! keyframes, a TUM file), placed at each frame's time. A 1 m box drives at 10 m/s past a
+//! keyframes, a TUM file), placed at each ray's time. A 1 m box drives at 10 m/s past a
 //! planar lidar and a camera; its points and pixels carry its class and instance, its velocity
 //! and its optical flow, against the positions and speeds worked out by hand; bad entries are
 //! refused with the key named.
@@ -102,12 +102,15 @@ fn a_moving_box_is_labelled_where_it_is_with_its_velocity_and_flow() {
             // From the origin (y = 0, beside the box) the scanner sees the front face (x = 4.5,
             // y within ±0.5 of the centre) and the side facing it (y = centre + 0.5, x 4.5 to 5.5).
             assert!(on_box.len() >= 10, "{backend} frame {frame}: {} points on the box", on_box.len());
-            let (mut front, near) = (0, y + 0.5);
+            // Each beam meets the box where it is at the beam's firing time, p.time after the
+            // frame's: the scan (13 ms) sees it move by 13 cm.
+            let mut front = 0;
             for p in &on_box {
                 assert_eq!(p.label, 10, "{backend}: the box is a car");
                 let (px, py) = (p.x as f64, p.y as f64);
+                let y = y + 10.0 * p.time as f64;
                 let on_front = (px - 4.5).abs() < 1e-3 && (py - y).abs() <= 0.5 + 1e-3;
-                let on_side = (py - near).abs() < 1e-3 && (4.5 - 1e-3..=5.5 + 1e-3).contains(&px);
+                let on_side = (py - (y + 0.5)).abs() < 1e-3 && (4.5 - 1e-3..=5.5 + 1e-3).contains(&px);
                 assert!(on_front || on_side, "{backend} frame {frame}: ({px}, {py}) is not on the box at y {y}");
                 front += on_front as usize;
                 // A still sensor: the point moves at the box's 10 m/s along y; radially 10·y/r.
@@ -223,14 +226,11 @@ fn timed_poses_place_the_object_at_each_frame() {
             let points = rangesim::output::pointcloud::decode_ply(&path, &std::fs::read(&path).unwrap()).unwrap();
             let on_box: Vec<_> = points.iter().filter(|p| p.instance == 2).collect();
             assert!(on_box.len() >= 10, "frame {frame}");
-            // The front face's far edge (y − 0.5) is where the box's points begin (0.5° steps:
-            // 4 cm apart at 4.5 m).
-            let low = on_box.iter().map(|p| p.y as f64).fold(f64::INFINITY, f64::min);
-            assert!(
-                (low - (y - 0.5)).abs() < 0.05,
-                "frame {frame}: the box's points begin at y {low}, want {}",
-                y - 0.5
-            );
+            // The front face's far edge (y − 0.5, the box where it is at that beam's firing
+            // time) is where the box's points begin (0.5° steps: 4 cm apart at 4.5 m).
+            let first = on_box.iter().min_by(|a, b| a.y.total_cmp(&b.y)).expect("a point");
+            let (low, edge) = (first.y as f64, y + 10.0 * first.time as f64 - 0.5);
+            assert!((low - edge).abs() < 0.05, "frame {frame}: the box's points begin at y {low}, want {edge}");
             assert!(on_box.iter().all(|p| (p.velocity[1] - 10.0).abs() < 1e-4), "frame {frame}: 10 m/s");
         }
     }

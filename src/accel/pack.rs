@@ -11,6 +11,7 @@ use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::cwbvh::CwBvh;
 
 use crate::accel::bvh::padded_box;
+use crate::accel::instances::Part;
 use crate::accel::Accel;
 use crate::error::{Error, Result};
 use crate::layout::GpuTriangle;
@@ -36,6 +37,34 @@ pub struct PackedBvh {
 
 /// Packs `accel` with per-triangle materials and objects from `scene` (same triangle order).
 pub fn pack(accel: &Accel, material: &[u32], object: &[u32]) -> Result<PackedBvh> {
+    pack_with(accel, material, object, None)
+}
+
+/// Packs one part of a two-level scene: its triangles report the part's `prims`.
+pub fn pack_part(part: &Part) -> Result<PackedBvh> {
+    pack_with(&part.accel, &part.material, &part.object, Some(&part.prims))
+}
+
+/// Packs several trees into one node and one triangle buffer, each tree's indices offset by
+/// the ones before it; returns the root node of each.
+pub fn concat(trees: &[PackedBvh]) -> (PackedBvh, Vec<u32>) {
+    let mut out = PackedBvh { nodes: Vec::new(), triangles: Vec::new(), depth: 0 };
+    let mut roots = Vec::with_capacity(trees.len());
+    for t in trees {
+        let (node_base, tri_base) = (out.nodes.len() as u32, out.triangles.len() as u32);
+        roots.push(node_base);
+        out.nodes.extend(t.nodes.iter().map(|n| CwBvhNode {
+            child_base_idx: n.child_base_idx + node_base,
+            primitive_base_idx: n.primitive_base_idx + tri_base,
+            ..*n
+        }));
+        out.triangles.extend_from_slice(&t.triangles);
+        out.depth = out.depth.max(t.depth);
+    }
+    (out, roots)
+}
+
+fn pack_with(accel: &Accel, material: &[u32], object: &[u32], prims: Option<&[u32]>) -> Result<PackedBvh> {
     let cwbvh = bvh2_to_cwbvh(&single_triangle_leaves(accel), CWBVH_LEAF_TRIANGLES, true, false);
     let depth = depth(&cwbvh);
     if depth >= STACK_SIZE {
@@ -54,7 +83,7 @@ pub fn pack(accel: &Accel, material: &[u32], object: &[u32]) -> Result<PackedBvh
                 v1: t.v1.into(),
                 object: object.get(p as usize).copied().unwrap_or(0),
                 v2: t.v2.into(),
-                prim: p,
+                prim: prims.map_or(p, |v| v[p as usize]),
             }
         })
         .collect();

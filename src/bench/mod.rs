@@ -2,9 +2,12 @@
 //! rays/s of the cast core for a 640×480 camera and an HDL-64E-like scan (64 × 2048 rays) on
 //! the WGSL path, the native CPU backend and the CPU reference traversal side by side, each
 //! sensor's frame rate on both backends, and end-to-end frames/s of `render` (ray generation,
-//! cast, post-processing, readback and file writing). `--verbose` adds where a cast and a
-//! `render` frame spend their time; `--scaling` the growth with the triangle count.
+//! cast, post-processing, readback and file writing); then the moving street cast as two
+//! levels against one flattened tree, and the top-level rebuild (`moving.rs`). `--verbose`
+//! adds where a cast and a `render` frame spend their time; `--scaling` the growth with the
+//! triangle count.
 
+pub mod moving;
 pub mod scaling;
 pub mod synthetic;
 pub mod workload;
@@ -43,6 +46,8 @@ pub struct BenchOptions {
     pub verbose: bool,
     /// Runs the triangle-count scaling series instead of the scene workloads.
     pub scaling: bool,
+    /// Runs the moving-world figures only.
+    pub moving: bool,
 }
 
 /// One measured workload.
@@ -390,6 +395,12 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
         let _ = write!(s, "\njson: {}", serde_json::to_string(&rows).unwrap_or_default());
         return Ok(s);
     }
+    if opts.moving {
+        let moving = moving::run(&gpu, dir, opts.quick)?;
+        s.push_str(&moving::format(&moving));
+        let _ = write!(s, "\njson moving: {}", serde_json::to_string(&moving).unwrap_or_default());
+        return Ok(s);
+    }
     let mut configs = Vec::new();
     for name in SCENES {
         let path = dir.join(name);
@@ -404,6 +415,8 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     for f in &figures {
         format_scene(&mut s, f);
     }
+    let moving = moving::run(&gpu, dir, opts.quick)?;
+    s.push_str(&moving::format(&moving));
     if opts.verbose {
         let _ = writeln!(s, "\nprofile (while profiling, every GPU pass waits for the queue: times are its own)");
         profile_cast(&mut s, &gpu, &configs[0])?;
@@ -420,6 +433,7 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     }
     let _ = std::fs::remove_dir_all(&scratch);
     let _ = write!(s, "\njson: {}", serde_json::to_string(&figures).unwrap_or_default());
+    let _ = write!(s, "\njson moving: {}", serde_json::to_string(&moving).unwrap_or_default());
     Ok(s)
 }
 

@@ -28,7 +28,7 @@ pub use check::{PassDiff, TwinCheck};
 use pass::{gpu_group, run_twin, whole, BufImp};
 pub use pass::{BindLayout, Buffer, CpuBinding, CpuShader, Group, Pass, Shader};
 
-use crate::cast::Caster;
+use crate::cast::{Caster, When};
 use crate::error::{Error, Result};
 
 use crate::gpu::shaders::ShaderSource;
@@ -188,11 +188,33 @@ impl<'g> Engine<'g> {
         query: Query,
         layout: Layout,
     ) -> Result<()> {
+        self.cast_at(caster, rays, hits, count, query, layout, When::START)
+    }
+
+    /// As [`Engine::cast`], each ray at its time (`when.times`: a buffer of one f32 per ray).
+    #[allow(clippy::too_many_arguments)]
+    pub fn cast_at(
+        &self,
+        caster: &Caster,
+        rays: &Buffer,
+        hits: &Buffer,
+        count: u32,
+        query: Query,
+        layout: Layout,
+        when: When<&Buffer>,
+    ) -> Result<()> {
         match (&rays.imp, &hits.imp, self.gpu()) {
-            (BufImp::Gpu(r), BufImp::Gpu(h), Some(g)) => caster.cast_device(g, r, h, count, query, layout),
-            (BufImp::Host(_), BufImp::Host(_), _) => {
-                host_rays_hits(rays, hits, count, |rays, hits| caster.cast_slice(rays, query, layout, hits))
+            (BufImp::Gpu(r), BufImp::Gpu(h), Some(g)) => {
+                let times = match when.times.map(|t| &t.imp) {
+                    Some(BufImp::Gpu(t)) => Some(t),
+                    None => None,
+                    Some(BufImp::Host(_)) => return Err(Error::Gpu("a cast mixed device and host buffers".into())),
+                };
+                caster.cast_device_at(g, r, h, count, query, layout, When { base_s: when.base_s, times })
             }
+            (BufImp::Host(_), BufImp::Host(_), _) => with_times(when, count, |when| {
+                host_rays_hits(rays, hits, count, |rays, hits| caster.cast_slice(rays, when, query, layout, hits))
+            }),
             _ => Err(Error::Gpu("a cast mixed device and host buffers".into())),
         }
     }
@@ -202,28 +224,56 @@ impl<'g> Engine<'g> {
     /// leaves at the root); the host casts only the live ones, as a filtered list, and writes
     /// the misses of the others.
     pub fn cast_live(&self, caster: &Caster, rays: &Buffer, hits: &Buffer, count: u32, query: Query) -> Result<()> {
+        self.cast_live_at(caster, rays, hits, count, query, When::START)
+    }
+
+    /// As [`Engine::cast_live`], each ray at its time.
+    pub fn cast_live_at(
+        &self,
+        caster: &Caster,
+        rays: &Buffer,
+        hits: &Buffer,
+        count: u32,
+        query: Query,
+        when: When<&Buffer>,
+    ) -> Result<()> {
         let (BufImp::Host(_), BufImp::Host(_)) = (&rays.imp, &hits.imp) else {
-            return self.cast(caster, rays, hits, count, query, Layout::Linear);
+            return self.cast_at(caster, rays, hits, count, query, Layout::Linear, when);
         };
-        host_rays_hits(rays, hits, count, |rays, hits| Self::cast_live_slices(caster, rays, hits, query))
+        with_times(when, count, |when| {
+            host_rays_hits(rays, hits, count, |rays, hits| Self::cast_live_slices(caster, rays, hits, query, when))
+        })
     }
 
     /// The host side of [`Engine::cast_live`].
-    fn cast_live_slices(caster: &Caster, rays: &[GpuRay], hits: &mut [GpuHit], query: Query) -> Result<()> {
+    fn cast_live_slices(
+        caster: &Caster,
+        rays: &[GpuRay],
+        hits: &mut [GpuHit],
+        query: Query,
+        when: When<&[f32]>,
+    ) -> Result<()> {
         use rayon::prelude::*;
         let (n, count) = (rays.len(), rays.len() as u32);
         let live: Vec<u32> =
             (0..count).into_par_iter().filter(|&i| rays[i as usize].tmax > rays[i as usize].tmin).collect();
         if live.len() * 2 > n {
-            return caster.cast_slice(rays, query, Layout::Linear, hits);
+            return caster.cast_slice(rays, when, query, Layout::Linear, hits);
         }
         hits.par_iter_mut().with_min_len(4096).for_each(|h| *h = GpuHit::MISS);
         if live.is_empty() {
             return Ok(());
         }
         let list: Vec<GpuRay> = live.par_iter().map(|&i| rays[i as usize]).collect();
+        let times: Option<Vec<f32>> = when.times.map(|t| live.iter().map(|&i| t[i as usize]).collect());
         let mut out = vec![GpuHit::MISS; list.len()];
-        caster.cast_slice(&list, query, Layout::Linear, &mut out)?;
+        caster.cast_slice(
+            &list,
+            When { base_s: when.base_s, times: times.as_deref() },
+            query,
+            Layout::Linear,
+            &mut out,
+        )?;
         for (&i, hit) in live.iter().zip(out) {
             hits[i as usize] = hit;
         }
@@ -265,6 +315,14 @@ fn check_distinct(buffers: &[&Buffer]) -> Result<()> {
 }
 
 /// Runs `f` on the first `count` rays of host buffer `rays` and their hits in `hits`.
+/// Calls `f` with `when`'s host ray times (the first `count`) borrowed as f32.
+fn with_times<T>(when: When<&Buffer>, count: u32, f: impl FnOnce(When<&[f32]>) -> Result<T>) -> Result<T> {
+    let Some(buf) = when.times else { return f(When { base_s: when.base_s, times: None }) };
+    let guard = buf.host();
+    let times: &[f32] = bytemuck::cast_slice(&guard[..(count as usize).min(guard.len())]);
+    f(When { base_s: when.base_s, times: Some(times) })
+}
+
 fn host_rays_hits(
     rays: &Buffer,
     hits: &Buffer,

@@ -1,11 +1,12 @@
 //! The one ray-cast core on the GPU: BVH and triangles uploaded once, rays in, hits out, in
 //! batches that fit the device's binding and dispatch limits. Shader: `shaders/raycast.wgsl`.
 
-use crate::accel::pack::PackedBvh;
+use crate::accel::instances::{Instanced, Tlas};
+use crate::accel::pack::{self, PackedBvh};
 use crate::error::{Error, Result};
 use crate::gpu::context::{Binding, Gpu};
 use crate::gpu::shaders::{ShaderSource, TRAVERSE, TYPES};
-use crate::layout::{GpuCastParams, GpuHit, GpuRay};
+use crate::layout::{GpuCastParams, GpuHit, GpuInstance, GpuRay, GpuTlasNode};
 use crate::rays::{Layout, Query};
 
 const RAY_BYTES: u64 = std::mem::size_of::<GpuRay>() as u64;
@@ -18,11 +19,38 @@ pub const SHADER: ShaderSource = ShaderSource {
     includes: &[&TYPES, &TRAVERSE],
 };
 
+/// When the rays of a device cast are (see `Clock` of the packet kernel): `s0 + times[i] ·
+/// scale` of the frame, clamped to 0..1; `s0` for all without a ray-time buffer.
+#[derive(Debug, Clone, Copy)]
+pub struct GpuClock<'a> {
+    /// One f32 per ray: its time after the cast's base time, s.
+    pub times: Option<&'a wgpu::Buffer>,
+    /// The base time's fraction of the frame.
+    pub s0: f32,
+    /// Fraction of the frame per second.
+    pub scale: f32,
+}
+
+impl GpuClock<'_> {
+    /// Every ray at the frame's start.
+    pub const START: GpuClock<'static> = GpuClock { times: None, s0: 0.0, scale: 0.0 };
+}
+
 /// The WGSL traversal with the scene's BVH resident on the device.
 pub struct RayCaster {
     nodes: wgpu::Buffer,
     triangles: wgpu::Buffer,
     params: wgpu::Buffer,
+    /// A two-level scene's instances in top-level leaf order, and its top-level tree (one
+    /// unused element each for a single tree).
+    instances: wgpu::Buffer,
+    tlas: wgpu::Buffer,
+    /// Per instance (scene order): its mesh tree's root node and its first scene triangle.
+    slots: Vec<(u32, u32)>,
+    /// Whether node 0 is the static world's root.
+    world: bool,
+    /// Bound as the ray times of casts without them.
+    no_times: wgpu::Buffer,
     layout: wgpu::BindGroupLayout,
     closest: wgpu::ComputePipeline,
     any: wgpu::ComputePipeline,
@@ -32,6 +60,28 @@ pub struct RayCaster {
 impl RayCaster {
     /// Uploads the packed BVH and builds the cast pipelines.
     pub fn new(gpu: &Gpu, bvh: &PackedBvh) -> Result<RayCaster> {
+        Self::upload(gpu, bvh, true, Vec::new())
+    }
+
+    /// Uploads a two-level scene (the static world's tree, if any, then every mesh's) and
+    /// places its instances as `tlas` has them.
+    pub fn instanced(gpu: &Gpu, inst: &Instanced, tlas: &Tlas) -> Result<RayCaster> {
+        let mut trees = Vec::with_capacity(inst.meshes.len() + 1);
+        if let Some(w) = &inst.world {
+            trees.push(pack::pack_part(w)?);
+        }
+        for m in &inst.meshes {
+            trees.push(pack::pack_part(m)?);
+        }
+        let (packed, roots) = pack::concat(&trees);
+        let mesh_roots = &roots[inst.world.is_some() as usize..];
+        let slots = inst.instances.iter().map(|i| (mesh_roots[i.mesh as usize], i.prim_base)).collect();
+        let rc = Self::upload(gpu, &packed, inst.world.is_some(), slots)?;
+        rc.place(gpu, tlas)?;
+        Ok(rc)
+    }
+
+    fn upload(gpu: &Gpu, bvh: &PackedBvh, world: bool, slots: Vec<(u32, u32)>) -> Result<RayCaster> {
         let max = gpu.max_binding_bytes();
         let node_bytes = std::mem::size_of_val(bvh.nodes.as_slice()) as u64;
         let tri_bytes = std::mem::size_of_val(bvh.triangles.as_slice()) as u64;
@@ -48,20 +98,89 @@ impl RayCaster {
         let none = wgpu::BufferUsages::empty();
         let layout = gpu.layout(
             "rangesim.raycast",
-            &[Binding::Read, Binding::Read, Binding::Read, Binding::ReadWrite, Binding::Uniform],
+            &[
+                Binding::Read,
+                Binding::Read,
+                Binding::Read,
+                Binding::ReadWrite,
+                Binding::Uniform,
+                Binding::Read,
+                Binding::Read,
+                Binding::Read,
+            ],
         );
         let module = gpu.shader(&SHADER);
         // Rays per batch: what one binding holds, a multiple of 1024 so offsets stay aligned.
         let batch = ((max / HIT_BYTES.max(RAY_BYTES)).min(1 << 22) as u32 / 1024 * 1024).max(1024);
+        // A top-level BVH2 of n one-instance leaves has 2n − 1 nodes.
+        let n = slots.len().max(1) as u64;
         Ok(RayCaster {
             nodes: gpu.storage_init("rangesim.bvh_nodes", bytemuck::cast_slice(&bvh.nodes), none),
             triangles: gpu.storage_init("rangesim.bvh_triangles", bytemuck::cast_slice(&bvh.triangles), none),
             params: gpu.uniform("rangesim.cast_params", std::mem::size_of::<GpuCastParams>() as u64),
+            instances: gpu.storage("rangesim.instances", n * std::mem::size_of::<GpuInstance>() as u64),
+            tlas: gpu.storage("rangesim.tlas_nodes", (2 * n - 1) * std::mem::size_of::<GpuTlasNode>() as u64),
+            no_times: gpu.storage("rangesim.ray_times", 16),
+            slots,
+            world,
             closest: gpu.pipeline_with("rangesim.raycast.closest", &module, "cast_rays", &layout, &[("ANY_HIT", 0.0)]),
             any: gpu.pipeline_with("rangesim.raycast.any", &module, "cast_rays", &layout, &[("ANY_HIT", 1.0)]),
             layout,
             batch,
         })
+    }
+
+    /// Places the instances as `tlas` has them (a new frame): uploads the top-level tree and
+    /// the instances' transforms.
+    pub fn place(&self, gpu: &Gpu, tlas: &Tlas) -> Result<()> {
+        let nodes: Vec<GpuTlasNode> = tlas
+            .bvh2
+            .nodes
+            .iter()
+            .map(|n| GpuTlasNode {
+                lo: n.aabb.min.into(),
+                first: n.first_index,
+                hi: n.aabb.max.into(),
+                count: n.prim_count,
+            })
+            .collect();
+        if nodes.len() > 2 * self.slots.len().max(1) - 1 || tlas.to_local.len() != self.slots.len() {
+            return Err(Error::Limit(format!(
+                "a top-level tree of {} nodes over {} instances for a scene of {}",
+                nodes.len(),
+                tlas.to_local.len(),
+                self.slots.len()
+            )));
+        }
+        let instances: Vec<GpuInstance> = tlas
+            .bvh2
+            .primitive_indices
+            .iter()
+            .map(|&i| {
+                let xf = &tlas.to_local[i as usize];
+                let (m, t) = (xf.matrix3.transpose(), xf.translation);
+                let row = |k: usize| {
+                    let r = m.col(k);
+                    [r.x, r.y, r.z, t[k]]
+                };
+                let (root, prim_base) = self.slots[i as usize];
+                let sw = &tlas.sweep[i as usize];
+                GpuInstance {
+                    to_local: [row(0), row(1), row(2)],
+                    root,
+                    prim_base,
+                    moves: sw.moves() as u32,
+                    _pad: 0,
+                    q0: sw.q0.to_array(),
+                    q1: sw.q1.to_array(),
+                    p0: sw.p0.extend(0.0).to_array(),
+                    p1: sw.p1.extend(0.0).to_array(),
+                }
+            })
+            .collect();
+        gpu.queue.write_buffer(&self.tlas, 0, bytemuck::cast_slice(&nodes));
+        gpu.queue.write_buffer(&self.instances, 0, bytemuck::cast_slice(&instances));
+        Ok(())
     }
 
     /// Rays per dispatch (set from the device's binding limit).
@@ -87,6 +206,21 @@ impl RayCaster {
         query: Query,
         layout: Layout,
     ) -> Result<()> {
+        self.cast_timed(gpu, rays, hits, count, query, layout, GpuClock::START)
+    }
+
+    /// As [`RayCaster::cast`], each ray at its time on `clock`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn cast_timed(
+        &self,
+        gpu: &Gpu,
+        rays: &wgpu::Buffer,
+        hits: &wgpu::Buffer,
+        count: u32,
+        query: Query,
+        layout: Layout,
+        clock: GpuClock,
+    ) -> Result<()> {
         let pipeline = match query {
             Query::Closest => &self.closest,
             Query::Any => &self.any,
@@ -106,7 +240,16 @@ impl RayCaster {
                 let bands = n.div_ceil(width).div_ceil(64 / tile_width);
                 bands * width.div_ceil(tile_width) * 64
             };
-            let params = GpuCastParams { count: n, width, tile_width, _pad: 0 };
+            let params = GpuCastParams {
+                count: n,
+                width,
+                tile_width,
+                instances: self.slots.len() as u32,
+                world: self.world as u32,
+                timed: clock.times.is_some() as u32,
+                s0: clock.s0,
+                scale: clock.scale,
+            };
             gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
             fn range(buf: &wgpu::Buffer, first: u32, n: u32, stride: u64) -> wgpu::BindingResource<'_> {
                 wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -124,6 +267,12 @@ impl RayCaster {
                     range(rays, first, n, RAY_BYTES),
                     range(hits, first, n, HIT_BYTES),
                     self.params.as_entire_binding(),
+                    self.instances.as_entire_binding(),
+                    self.tlas.as_entire_binding(),
+                    match clock.times {
+                        Some(t) => range(t, first, n, 4),
+                        None => self.no_times.as_entire_binding(),
+                    },
                 ],
             );
             gpu.dispatch("rangesim.raycast", pipeline, &bind, invocations);
@@ -134,6 +283,18 @@ impl RayCaster {
 
     /// Casts rays from host memory and returns the hits in host memory.
     pub fn cast_host(&self, gpu: &Gpu, rays: &[GpuRay], query: Query, layout: Layout) -> Result<Vec<GpuHit>> {
+        self.cast_host_timed(gpu, rays, GpuClock::START, query, layout)
+    }
+
+    /// As [`RayCaster::cast_host`], each ray at its time on `clock`.
+    pub fn cast_host_timed(
+        &self,
+        gpu: &Gpu,
+        rays: &[GpuRay],
+        clock: GpuClock,
+        query: Query,
+        layout: Layout,
+    ) -> Result<Vec<GpuHit>> {
         if rays.is_empty() {
             return Ok(Vec::new());
         }
@@ -142,7 +303,7 @@ impl RayCaster {
         let ray_buf = gpu.storage_init("rangesim.rays", bytemuck::cast_slice(rays), wgpu::BufferUsages::empty());
         drop(span);
         let hit_buf = gpu.storage("rangesim.hits", count as u64 * HIT_BYTES);
-        self.cast(gpu, &ray_buf, &hit_buf, count, query, layout)?;
+        self.cast_timed(gpu, &ray_buf, &hit_buf, count, query, layout, clock)?;
         let bytes = gpu.read_back(&hit_buf, 0, count as u64 * HIT_BYTES)?;
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
@@ -190,8 +351,33 @@ mod tests {
             &SHADER,
             "CastParams",
             GpuCastParams,
-            [("count", count), ("width", width), ("tile_width", tile_width)]
+            [
+                ("count", count),
+                ("width", width),
+                ("tile_width", tile_width),
+                ("instances", instances),
+                ("world", world),
+                ("timed", timed),
+                ("s0", s0),
+                ("scale", scale)
+            ]
         );
+        check_layout!(
+            &SHADER,
+            "Instance",
+            GpuInstance,
+            [
+                ("to_local", to_local),
+                ("root", root),
+                ("prim_base", prim_base),
+                ("moves", moves),
+                ("q0", q0),
+                ("q1", q1),
+                ("p0", p0),
+                ("p1", p1)
+            ]
+        );
+        check_layout!(&SHADER, "TlasNode", GpuTlasNode, [("lo", lo), ("first", first), ("hi", hi), ("count", count)]);
         check_layout!(
             &SHADER,
             "Material",
@@ -215,6 +401,9 @@ mod tests {
         assert_eq!(size_of::<GpuHit>(), 32);
         assert_eq!(size_of::<GpuCwNode>(), 80);
         assert_eq!(size_of::<GpuTriangle>(), 48);
+        assert_eq!(size_of::<GpuInstance>(), 128);
+        assert_eq!(size_of::<GpuTlasNode>(), 32);
+        assert_eq!(size_of::<GpuCastParams>(), 32);
         assert_eq!(size_of::<GpuMaterial>(), 32);
         assert_eq!(size_of::<GpuTexture>(), 32);
     }

@@ -9,6 +9,7 @@ use rangesim::accel::Accel;
 use rangesim::cast::{Backend, Caster};
 use rangesim::engine::{Engine, SceneBuffers, TwinCheck};
 use rangesim::gpu::Gpu;
+use rangesim::layout::GpuHit;
 use rangesim::pose::{Pose, Trajectory};
 use rangesim::scene::{Material, Scene};
 use rangesim::sensor::camera::{Camera, CameraConfig, CameraFrame};
@@ -373,4 +374,58 @@ pub fn render_cli(scene: &std::path::Path, out: &std::path::Path, backend: &str)
         .env("WGPU_BACKEND", "vulkan")
         .output()
         .expect("the rangesim binary runs")
+}
+
+/// Smallest barycentric coordinate of `h`: near 0 means the ray grazes an edge.
+pub fn edge_margin(h: &GpuHit) -> f32 {
+    h.u.min(h.v).min(1.0 - h.u - h.v)
+}
+
+/// Compares `got` with `want`, the hits of `rays`, per ray; returns the number of
+/// edge-grazing disagreements. Distances and hit points (from the barycentrics on `tris`)
+/// must agree within (10 µm + 1e-5 · t) / max(|cos θ|, 0.01), θ between the ray and the
+/// normal: the triangle
+/// tests differ (sheared 2D edges on the GPU and the reference, Plücker products in the packet
+/// kernel, and a two-level cast tests a moving triangle in its own frame), both round at the
+/// scale of the vertices' coordinates, and the rounding of the plane distance and of the
+/// barycentrics grows as the ray grazes the plane (both divide by a product proportional to
+/// cos θ).
+pub fn compare(
+    label: &str,
+    rays: &[rangesim::layout::GpuRay],
+    tris: &[[Vec3; 3]],
+    got: &[GpuHit],
+    want: &[GpuHit],
+) -> usize {
+    let mut grazing = 0;
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        if g.is_hit() != w.is_hit() {
+            let h = if g.is_hit() { g } else { w };
+            assert!(edge_margin(h) < 1e-5, "{label}: ray {i}: hit/miss differ away from an edge: {g:?} vs {w:?}");
+            grazing += 1;
+            continue;
+        }
+        if !g.is_hit() {
+            continue;
+        }
+        // Rounding in the plane distance grows as 1 / cos θ too.
+        let cos = Vec3::from(rays[i].dir).dot(Vec3::from(w.normal)).abs().max(0.01);
+        let tol = (1e-5 + 1e-5 * w.t.abs()) / cos;
+        if (g.t - w.t).abs() > tol {
+            // Another, nearer surface found by one side: only allowed when grazing an edge.
+            assert!(edge_margin(g).min(edge_margin(w)) < 1e-5, "{label}: ray {i}: t {} vs {}: {g:?} {w:?}", g.t, w.t);
+            grazing += 1;
+            continue;
+        }
+        if g.prim == w.prim {
+            let [a, b, c] = tris[g.prim as usize];
+            let at = |h: &GpuHit| a + (b - a) * h.u + (c - a) * h.v;
+            let gap = at(g).distance(at(w));
+            assert!(gap < tol, "{label}: ray {i}: hit points {gap} m apart: {g:?} {w:?}");
+            let dn: f32 = (0..3).map(|k| (g.normal[k] - w.normal[k]).abs()).sum();
+            assert!(dn < 1e-5, "{label}: ray {i}: normals {:?} vs {:?}", g.normal, w.normal);
+            assert_eq!(g.material, w.material, "{label}: ray {i}: material");
+        }
+    }
+    grazing
 }

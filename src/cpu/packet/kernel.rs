@@ -14,12 +14,13 @@ macro_rules! isa_entry {
         fn $name<P: Iterator<Item = [u32; LANES]>>(
             &self,
             rays: &[GpuRay],
+            clock: Clock,
             out: &mut [MaybeUninit<GpuHit>],
             any: bool,
             packets: P,
             stack: &mut [Item],
         ) {
-            self.run_with::<{ $k }, P>(rays, out, any, packets, stack)
+            self.run_with::<{ $k }, P>(rays, clock, out, any, packets, stack)
         }
     };
 }
@@ -29,6 +30,7 @@ impl PacketBvh {
     fn run<P: Iterator<Item = [u32; LANES]>>(
         &self,
         rays: &[GpuRay],
+        clock: Clock,
         out: &mut [MaybeUninit<GpuHit>],
         query: Query,
         packets: P,
@@ -38,11 +40,11 @@ impl PacketBvh {
         match self.isa {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: `isa` is Avx512 only when `Isa::detect` found every feature enabled here.
-            Isa::Avx512 => unsafe { self.run_avx512(rays, out, any, packets, &mut stack) },
+            Isa::Avx512 => unsafe { self.run_avx512(rays, clock, out, any, packets, &mut stack) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for AVX2 and FMA.
-            Isa::Avx2 => unsafe { self.run_avx2(rays, out, any, packets, &mut stack) },
-            _ => self.run_with::<BASE, P>(rays, out, any, packets, &mut stack),
+            Isa::Avx2 => unsafe { self.run_avx2(rays, clock, out, any, packets, &mut stack) },
+            _ => self.run_with::<BASE, P>(rays, clock, out, any, packets, &mut stack),
         }
     }
 
@@ -54,6 +56,7 @@ impl PacketBvh {
     fn run_with<const K: u8, P: Iterator<Item = [u32; LANES]>>(
         &self,
         rays: &[GpuRay],
+        clock: Clock,
         out: &mut [MaybeUninit<GpuHit>],
         any: bool,
         packets: P,
@@ -62,15 +65,24 @@ impl PacketBvh {
         let p = &mut Packet::empty();
         for index in packets {
             p.load::<K>(rays, index, self.records);
+            if self.instances.is_some() {
+                p.s = index.map(|i| clock.at(i as usize));
+            }
             if p.live == 0 {
                 // Absent or disabled rays only: all misses.
             } else if any {
                 self.trace::<K, true>(p, stack);
+                if let Some(ins) = &self.instances {
+                    self.trace_instances::<K, true>(ins, p, stack);
+                }
             } else {
                 self.trace::<K, false>(p, stack);
+                if let Some(ins) = &self.instances {
+                    self.trace_instances::<K, false>(ins, p, stack);
+                }
             }
             #[cfg(target_arch = "x86_64")]
-            if p.rows && out.len() == rays.len() {
+            if p.rows && out.len() == rays.len() && self.instances.is_none() {
                 // SAFETY: as for the gather in `load`, with `out` as long as `rays`.
                 unsafe { transpose::scatter::<K>(self, p, out) };
                 continue;

@@ -34,6 +34,10 @@ struct Packet {
     u: Fx,
     v: Fx,
     prim: [u32; LANES],
+    /// Per lane, the instance of its hit (`NO_HIT`: the static world's tree).
+    inst: [u32; LANES],
+    /// Per lane, the ray's time as a fraction of the frame the moving instances sweep.
+    s: Fx,
     /// Ray index in the batch per lane; `u32::MAX` for an empty lane.
     index: [u32; LANES],
     neg: [bool; 3],
@@ -77,6 +81,8 @@ impl Packet {
             u: z,
             v: z,
             prim: [NO_HIT; LANES],
+            inst: [NO_HIT; LANES],
+            s: z,
             index: [u32::MAX; LANES],
             neg: [false; 3],
             mixed: [false; 3],

@@ -55,24 +55,44 @@ impl Packet {
         let lead = live.trailing_zeros() as usize;
         let lo = [raw.o[0][lead], raw.o[1][lead], raw.o[2][lead]];
         let ld = [raw.d[0][lead], raw.d[1][lead], raw.d[2][lead]];
-        let mut same_o = [u32::MAX; LANES];
-        let mut same_s = [[0u32; LANES]; 3];
         for k in 0..3 {
             for i in 0..LANES {
-                let o = pick(ok[i], raw.o[k][i], lo[k]);
-                let d = pick(ok[i], raw.d[k][i], ld[k]);
-                let inv = safe_inv(d);
-                p.o[k][i] = o;
-                p.d[k][i] = d;
-                p.inv[k][i] = inv;
-                p.oinv[k][i] = o * inv;
-                same_o[i] &= if o == lo[k] { u32::MAX } else { 0 };
-                same_s[k][i] = if (d < 0.0) == (ld[k] < 0.0) { u32::MAX } else { 0 };
+                p.o[k][i] = pick(ok[i], raw.o[k][i], lo[k]);
+                p.d[k][i] = pick(ok[i], raw.d[k][i], ld[k]);
             }
         }
         for i in 0..LANES {
             p.tmin[i] = pick(ok[i], raw.tmin[i], 0.0);
             p.far[i] = pick(ok[i], raw.tmax[i], f32::NEG_INFINITY);
+        }
+        p.live = live;
+        p.first = lead as u32;
+        p.tmin_lo = hmin(&p.tmin);
+        p.far_hi = hmax(&p.far);
+        p.orient::<K>();
+    }
+
+    /// Everything the traversal reads of the rays in `o` and `d` (live lanes in `live`, the
+    /// dead ones holding the first live lane's ray): reciprocals, signs, the shared origin and
+    /// the interval bounds over the lanes. Run on loading, and on entering and leaving an
+    /// instance's frame.
+    #[inline(always)]
+    fn orient<const K: u8>(&mut self) {
+        let p = self;
+        let lead = p.first as usize;
+        let lo = [p.o[0][lead], p.o[1][lead], p.o[2][lead]];
+        let ld = [p.d[0][lead], p.d[1][lead], p.d[2][lead]];
+        let mut same_o = [u32::MAX; LANES];
+        let mut same_s = [[0u32; LANES]; 3];
+        for k in 0..3 {
+            for i in 0..LANES {
+                let (o, d) = (p.o[k][i], p.d[k][i]);
+                let inv = safe_inv(d);
+                p.inv[k][i] = inv;
+                p.oinv[k][i] = o * inv;
+                same_o[i] &= if o == lo[k] { u32::MAX } else { 0 };
+                same_s[k][i] = if (d < 0.0) == (ld[k] < 0.0) { u32::MAX } else { 0 };
+            }
         }
         let all = Mask::MAX >> (Mask::BITS as usize - LANES);
         p.same_origin = lane_mask::<K>(&same_o) == all;
@@ -83,14 +103,10 @@ impl Packet {
         p.same_signs = p.mixed == [false; 3];
         p.neg = [ld[0] < 0.0, ld[1] < 0.0, ld[2] < 0.0];
         p.origin = lo;
-        p.live = live;
-        p.first = lead as u32;
         for k in 0..3 {
             let (o_lo, o_hi) = if p.same_origin { (lo[k], lo[k]) } else { (hmin(&p.o[k]), hmax(&p.o[k])) };
             p.bounds[k] = [o_lo, o_hi, hmin(&p.inv[k]), hmax(&p.inv[k])];
         }
-        p.tmin_lo = hmin(&p.tmin);
-        p.far_hi = hmax(&p.far);
     }
 }
 

@@ -25,6 +25,7 @@
 #[cfg(target_arch = "x86_64")]
 mod transpose;
 
+use crate::accel::instances::{Instance, Instanced, Sweep, Tlas};
 use crate::accel::Accel;
 use crate::error::{Error, Result};
 use crate::layout::{GpuHit, GpuRay, NO_HIT};
@@ -45,6 +46,37 @@ include!("triangle.rs");
 include!("traverse.rs");
 include!("load.rs");
 include!("kernel.rs");
+include!("instances.rs");
+
+/// When each ray of a cast is, as a fraction of the frame its moving instances sweep (0 at
+/// its start, 1 at its end): `s0 + offsets[i] · scale` clamped to 0..1, or `s0` for all rays
+/// without offsets.
+#[derive(Debug, Clone, Copy)]
+pub struct Clock<'a> {
+    /// Per ray, its time after the cast's base time, s.
+    pub offsets: Option<&'a [f32]>,
+    /// The base time's fraction of the frame.
+    pub s0: f32,
+    /// Fraction of the frame per second (1 / its length).
+    pub scale: f32,
+}
+
+impl<'a> Clock<'a> {
+    /// Every ray at the frame's start.
+    pub const START: Clock<'static> = Clock { offsets: None, s0: 0.0, scale: 0.0 };
+
+    /// The fraction of ray `i`.
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> f32 {
+        let dt = self.offsets.and_then(|o| o.get(i)).copied().unwrap_or(0.0);
+        (self.s0 + dt * self.scale).clamp(0.0, 1.0)
+    }
+
+    /// The clock of the rays from `start` on.
+    fn from(&self, start: usize) -> Clock<'a> {
+        Clock { offsets: self.offsets.map(|o| o.get(start..).unwrap_or(&[])), ..*self }
+    }
+}
 
 /// Packets per rayon task for linear batches.
 const PACKETS_PER_TASK: usize = 8;
@@ -52,6 +84,11 @@ const PACKETS_PER_TASK: usize = 8;
 impl PacketBvh {
     /// Re-packs `accel`'s BVH2 for packets; `material` gives each scene triangle's material.
     pub fn new(accel: &Accel, material: &[u32]) -> Result<PacketBvh> {
+        Self::build(accel, material, None)
+    }
+
+    /// As [`PacketBvh::new`]; a hit on triangle `p` reports `prims[p]` (all of them: `p`).
+    fn build(accel: &Accel, material: &[u32], prims: Option<&[u32]>) -> Result<PacketBvh> {
         let bvh = &accel.bvh2;
         let inner = bvh.nodes.iter().filter(|n| !n.is_leaf()).count().max(1);
         let mut packer =
@@ -69,11 +106,14 @@ impl PacketBvh {
         let mut tris = Vec::with_capacity(order.len());
         order
             .par_iter()
-            .map(|&p| Tri::new(&accel.triangles[p as usize], p, material.get(p as usize).copied().unwrap_or(0)))
+            .map(|&p| {
+                let id = prims.map_or(p, |v| v[p as usize]);
+                Tri::new(&accel.triangles[p as usize], id, material.get(p as usize).copied().unwrap_or(0))
+            })
             .collect_into_vec(&mut tris);
         // Each level down pushes at most WIDTH − 1 items and pops one.
         let stack = WIDTH * (accel.stats.max_depth + 2);
-        Ok(PacketBvh { nodes, tris, stack, isa: Isa::detect(), records: true })
+        Ok(PacketBvh { nodes, tris, stack, isa: Isa::detect(), records: true, instances: None })
     }
 
     /// Runs the kernel with instruction set `isa` instead of the detected one (tests compare
@@ -101,24 +141,37 @@ impl PacketBvh {
 
     /// Casts `rays` laid out as `layout` on all cores; the hits replace `out`'s contents.
     pub fn cast_into(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut Vec<GpuHit>) {
+        self.cast_timed_into(rays, Clock::START, query, layout, out)
+    }
+
+    /// As [`PacketBvh::cast_into`], each ray at its time on `clock`.
+    pub fn cast_timed_into(&self, rays: &[GpuRay], clock: Clock, query: Query, layout: Layout, out: &mut Vec<GpuHit>) {
         out.clear();
         out.reserve(rays.len());
-        self.cast_uninit(rays, query, layout, &mut out.spare_capacity_mut()[..rays.len()]);
+        self.cast_uninit(rays, clock, query, layout, &mut out.spare_capacity_mut()[..rays.len()]);
         // SAFETY: `cast_uninit` wrote all rays.len() elements.
         unsafe { out.set_len(rays.len()) };
     }
 
-    /// Casts `rays` into `out` (one hit per ray, `out.len() == rays.len()`).
-    pub fn cast_slice(&self, rays: &[GpuRay], query: Query, layout: Layout, out: &mut [GpuHit]) {
+    /// Casts `rays` into `out` (one hit per ray, `out.len() == rays.len()`), each at its time
+    /// on `clock`.
+    pub fn cast_slice(&self, rays: &[GpuRay], clock: Clock, query: Query, layout: Layout, out: &mut [GpuHit]) {
         assert_eq!(rays.len(), out.len(), "one hit per ray");
         // SAFETY: MaybeUninit<GpuHit> has GpuHit's layout, and `cast_uninit` only writes whole,
         // valid hits into it.
         let out = unsafe { &mut *(out as *mut [GpuHit] as *mut [MaybeUninit<GpuHit>]) };
-        self.cast_uninit(rays, query, layout, out);
+        self.cast_uninit(rays, clock, query, layout, out);
     }
 
     /// Writes every element of `spare` (`spare.len() == rays.len()`).
-    fn cast_uninit(&self, rays: &[GpuRay], query: Query, layout: Layout, spare: &mut [MaybeUninit<GpuHit>]) {
+    fn cast_uninit(
+        &self,
+        rays: &[GpuRay],
+        clock: Clock,
+        query: Query,
+        layout: Layout,
+        spare: &mut [MaybeUninit<GpuHit>],
+    ) {
         match layout {
             Layout::Image { width, tile_width } if width >= tile_width && tile_width >= 1 => {
                 let (w, tw) = (width as usize, (tile_width as usize).min(LANES));
@@ -132,7 +185,8 @@ impl PacketBvh {
                     (x, y) if y < th => (y * w + x) as u32,
                     _ => u32::MAX,
                 });
-                spare.par_chunks_mut(w * th).zip(rays.par_chunks(w * th)).for_each(|(o, r)| {
+                spare.par_chunks_mut(w * th).zip(rays.par_chunks(w * th)).enumerate().for_each(|(k, (o, r))| {
+                    let clock = clock.from(k * w * th);
                     let full = r.len() == w * th;
                     // Columns past the last ray (a width beyond the batch) hold no packet.
                     let tiles = (0..w.min(r.len()).div_ceil(tw)).map(|tx| {
@@ -151,12 +205,13 @@ impl PacketBvh {
                             })
                         }
                     });
-                    self.run(r, o, query, tiles);
+                    self.run(r, clock, o, query, tiles);
                 });
             }
             _ => {
                 let span = LANES * PACKETS_PER_TASK;
-                spare.par_chunks_mut(span).zip(rays.par_chunks(span)).for_each(|(o, r)| {
+                spare.par_chunks_mut(span).zip(rays.par_chunks(span)).enumerate().for_each(|(k, (o, r))| {
+                    let clock = clock.from(k * span);
                     let packets = (0..r.len().div_ceil(LANES)).map(|p| {
                         std::array::from_fn(|lane| {
                             let i = p * LANES + lane;
@@ -167,7 +222,7 @@ impl PacketBvh {
                             }
                         })
                     });
-                    self.run(r, o, query, packets);
+                    self.run(r, clock, o, query, packets);
                 });
             }
         }

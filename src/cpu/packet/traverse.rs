@@ -102,13 +102,13 @@ impl PacketBvh {
     /// Lane `lane`'s hit record (leaf slot → scene triangle, facing normal, material).
     #[inline(always)]
     fn hit(&self, p: &Packet, lane: usize) -> GpuHit {
-        let slot = p.prim[lane];
-        if slot == NO_HIT {
+        if p.prim[lane] == NO_HIT {
             return GpuHit::MISS;
         }
-        let tri = &self.tris[slot as usize];
-        let prim = tri.prim;
+        let (tri, base, rotation) = self.lane_triangle(p, lane);
+        let prim = base + tri.prim;
         let n = Vec3A::from(tri.n);
+        let n = rotation.map_or(n, |r| r * n);
         let d = Vec3A::new(p.d[0][lane], p.d[1][lane], p.d[2][lane]);
         let n = if n.dot(d) > 0.0 { -n } else { n };
         GpuHit { t: p.t[lane], prim, u: p.u[lane], v: p.v[lane], normal: n.into(), material: tri.material }

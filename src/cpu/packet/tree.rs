@@ -69,6 +69,8 @@ pub struct PacketBvh {
     /// Packets whose rows are runs of consecutive rays load and store whole records by SIMD
     /// transposes (AVX2, AVX-512); false: lane by lane (tests pin the transposes to it).
     records: bool,
+    /// With moving objects: their instances, traversed after this tree (the static world's).
+    instances: Option<Box<PacketInstances>>,
 }
 
 /// A packed child: its box (lo.xyz, hi.xyz), node index or first triangle, triangle count.

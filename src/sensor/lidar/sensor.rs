@@ -6,6 +6,7 @@ use super::config::{LidarConfig, LidarKeys, Ranging, Returns};
 use super::layout::{GpuLidarEcho, GpuLidarOut, GpuLidarParams, GpuPoseSample};
 use super::pattern::Pattern;
 use super::twin;
+use crate::cast::When;
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::{Error, Result};
@@ -33,6 +34,9 @@ pub struct Lidar {
     beams: Buffer,
     poses: Buffer,
     rays: Buffer,
+    /// Each sub-ray's firing time after the scan start, s (moving objects are cast where
+    /// they are then).
+    ray_times: Buffer,
     hits: Buffer,
     state: Buffer,
     echoes: Buffer,
@@ -81,6 +85,11 @@ impl Lidar {
             beams: engine.storage_init("rangesim.lidar.beams", bytemuck::cast_slice(&pattern.beams)),
             poses: engine.storage("rangesim.lidar.poses", pose_bytes),
             rays: engine.storage("rangesim.lidar.rays", ray_bytes),
+            ray_times: {
+                let n = cfg.subrays as usize;
+                let times: Vec<f32> = pattern.beams.iter().flat_map(|b| std::iter::repeat_n(b.time, n)).collect();
+                engine.storage_init("rangesim.lidar.ray_times", bytemuck::cast_slice(&times))
+            },
             hits: engine.storage("rangesim.lidar.hits", sub * std::mem::size_of::<GpuHit>() as u64),
             state: engine.storage("rangesim.lidar.state", sub * 16),
             echoes: engine.storage("rangesim.lidar.echoes", echo_bytes),
@@ -184,11 +193,12 @@ impl Lidar {
         engine.dispatch(&self.rays_pass, &bind, sub)?;
         for layer in 0..self.cfg.layers {
             write(layer);
+            let when = When { base_s: Some(ctx.time_s), times: Some(&self.ray_times) };
             if layer == 0 {
-                engine.cast(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, self.cast_layout())?;
+                engine.cast_at(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, self.cast_layout(), when)?;
             } else {
                 // Only the sub-rays that passed a transmissive surface continue.
-                engine.cast_live(ctx.caster, &self.rays, &self.hits, sub, Query::Closest)?;
+                engine.cast_live_at(ctx.caster, &self.rays, &self.hits, sub, Query::Closest, when)?;
             }
             engine.dispatch(&self.accumulate_pass, &bind, sub)?;
         }

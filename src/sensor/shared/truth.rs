@@ -40,6 +40,8 @@ pub struct ImageMotion {
 /// Where a sensor is at one instant and how it moves.
 #[derive(Debug, Clone, Copy)]
 pub struct SensorMotion {
+    /// The scene time, s.
+    pub time: f64,
     /// The sensor's world pose.
     pub pose: Pose,
     /// Its twist in its own frame (Rᵀv, Rᵀω).
@@ -47,8 +49,8 @@ pub struct SensorMotion {
 }
 
 impl SensorMotion {
-    fn new(pose: Pose, twist: Twist) -> SensorMotion {
-        SensorMotion { pose, body: twist.in_frame(&pose) }
+    fn new(time: f64, pose: Pose, twist: Twist) -> SensorMotion {
+        SensorMotion { time, pose, body: twist.in_frame(&pose) }
     }
 }
 
@@ -73,7 +75,7 @@ impl<'a> Truth<'a> {
     pub fn sensor(&self, dt: f64) -> SensorMotion {
         let t = self.t0 + dt;
         let rig = self.trajectory.pose_at(t);
-        SensorMotion::new(rig.compose(&self.mount), self.trajectory.twist_at(t).of_mount(&rig, &self.mount))
+        SensorMotion::new(t, rig.compose(&self.mount), self.trajectory.twist_at(t).of_mount(&rig, &self.mount))
     }
 
     /// The motion of instance `instance` (`None` for 0, no surface, and for one that stands
@@ -84,13 +86,12 @@ impl<'a> Truth<'a> {
     }
 
     /// The velocity, in the sensor's frame, of the surface point at sensor-frame position `q`
-    /// on instance `instance`, for the sensor at `at`: the static world moves against the
-    /// sensor, and a moving object's point moves with it too (objects are placed at the frame's
-    /// time, and move at their velocity then).
+    /// on instance `instance`, for the sensor at `at` (both at `at.time`): the static world
+    /// moves against the sensor, and a moving object's point moves with it too.
     pub fn velocity(&self, at: &SensorMotion, q: DVec3, instance: u16) -> DVec3 {
         let surface = match self.moving(instance) {
             None => DVec3::ZERO,
-            Some(m) => at.pose.rotation.inverse() * m.point_velocity(self.t0, at.pose.transform_point(q)),
+            Some(m) => at.pose.rotation.inverse() * m.point_velocity(at.time, at.pose.transform_point(q)),
         };
         at.body.seen_from(q, surface)
     }

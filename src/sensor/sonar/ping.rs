@@ -577,7 +577,7 @@ impl Sensor for Sonar {
         }
         let preview = png::stretch_rows(preview);
         let centre = ctx.pose.transform_point(DVec3::new(0.0, 0.0, self.cfg.transducers.height_m()));
-        let plot = polar_plot(&ping, &self.cfg, &ctx.caster.accel().triangles, centre);
+        let plot = polar_plot(&ping, &self.cfg, ctx.caster.triangles(), centre);
         let products = vec![
             Product::Json { kind: "ranges".into(), value: ping.json(&self.cfg, &ctx.pose) },
             Product::Table { kind: "ranges".into(), table: ping.table(&ctx.pose) },
