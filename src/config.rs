@@ -82,6 +82,8 @@ pub struct RunConfig {
     pub frames: u32,
     /// Seed of every noise source.
     pub seed: u64,
+    /// The glTF animation that moves the files' nodes (by name).
+    pub animation: Option<String>,
 }
 
 impl RunConfig {
@@ -146,6 +148,7 @@ key_table! {
         sensor: Vec<toml::Table>, "–", "none", Allowed::Tables(&SensorKeys::TABLE), "the rig's sensors (`[[sensor]]`), each with its kind's keys";
         trajectory: toml::Table, "–", "the rig stays at the origin", Allowed::Table(&TrajectoryKeys::TABLE), "how the rig moves";
         run: toml::Table, "–", "1 frame, or the whole trajectory; seed 0", Allowed::Table(&RunKeys::TABLE), "frames and seed";
+        animation: String, "–", "none", Allowed::Text("the name of an animation of a glTF file the scene loads"), "moves the nodes of every glTF file that has an animation of this name, looping (translation, rotation and constant-scale channels; STEP, LINEAR, CUBICSPLINE): each mesh node it moves is an instance of its own, `<entry>/<node>`, of the entry's class; an [[object]] naming a moved node follows it";
     }
 }
 
@@ -257,6 +260,11 @@ pub fn load(path: &Path) -> Result<RunConfig> {
         }
     }
     let sensors = parse_sensors(&ctx, doc.remove("sensor"))?;
+    let animation = match doc.remove("animation") {
+        Some(toml::Value::String(a)) if !a.is_empty() => Some(a),
+        Some(_) => return Err(ctx.err("animation", "must be the name of an animation (a non-empty string)")),
+        None => None,
+    };
     if meshes.iter().any(|m| m.object.is_some()) {
         if let Some(i) = sensors.iter().position(|s| s.name == crate::objects::FOLDER) {
             let why =
@@ -290,6 +298,7 @@ pub fn load(path: &Path) -> Result<RunConfig> {
         rate_hz,
         frames: frames as u32,
         seed: run.seed.unwrap_or(0),
+        animation,
     })
 }
 

@@ -83,7 +83,8 @@ pub struct RenderSummary {
 /// Loads and merges the meshes of `cfg`, logging each skipped-content warning once.
 pub fn load_scene(cfg: &RunConfig) -> Result<Scene> {
     let _span = crate::profile::span("scene load");
-    let (scene, warnings) = scene::assemble(&cfg.meshes, &cfg.materials, &cfg.classes)?;
+    let animation = cfg.animation.as_deref().map(|a| (cfg.path.as_path(), a));
+    let (scene, warnings) = scene::assemble(&cfg.meshes, &cfg.materials, &cfg.classes, animation)?;
     for w in warnings {
         log::warn!("{w}");
     }
@@ -161,7 +162,7 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
     let part = opts.shard.map(|s| crate::shard::part_path(&dir, s));
     let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed)
         || part.as_ref().is_some_and(|p| same_run(p, &cfg.scene_hash, seed));
-    let mut doc = manifest_json(cfg, frames, seed, opts.bag, &rig.caster, &engine);
+    let mut doc = manifest_json(cfg, &scene, frames, seed, opts.bag, &rig.caster, &engine);
     match (&part, opts.shard) {
         (Some(path), Some(shard)) => crate::shard::write_part(path, doc, shard, block.clone())?,
         _ => write_run_files(&dir, &mut doc, cfg, frames)?,
@@ -441,6 +442,7 @@ pub fn sensor_json(s: &SensorSpec) -> serde_json::Value {
 
 fn manifest_json(
     cfg: &RunConfig,
+    scene: &Scene,
     frames: u32,
     seed: u64,
     bag: bool,
@@ -456,18 +458,13 @@ fn manifest_json(
             json!({ "index": i, "time_s": cfg.frame_time(i), "rig_pose": pose_json(&rig), "sensor_poses": poses })
         })
         .collect();
-    // Every scene entry is an instance: the meshes' ids first, then the objects'.
-    let instances: Vec<_> = cfg
-        .meshes
+    // Every scene entry is an instance: the meshes' and objects' in file order, then the
+    // nodes an animation moves.
+    let instances: Vec<_> = scene
+        .entries
         .iter()
         .enumerate()
-        .map(|(i, m)| {
-            let (name, motion) = match &m.object {
-                Some(o) => (o.name.clone(), o.motion.as_ref().map_or("still", motion_kind)),
-                None => (format!("mesh[{i}]"), "mesh"),
-            };
-            json!({ "id": crate::scene::instance_id(i as u32), "name": name, "class": m.class, "motion": motion })
-        })
+        .map(|(i, e)| json!({ "id": crate::scene::instance_id(i as u32), "name": e.name, "class": e.class, "motion": e.motion }))
         .collect();
     json!({
         "tool": "rangesim", "version": env!("CARGO_PKG_VERSION"),
@@ -486,15 +483,6 @@ fn manifest_json(
 }
 
 /// How an instance moves, in the manifest's words.
-fn motion_kind(m: &crate::scene::motion::Motion) -> &'static str {
-    use crate::scene::motion::Motion;
-    match m {
-        Motion::Still(_) => "still",
-        Motion::Path(_) => "timed poses",
-        Motion::Constant { .. } => "constant velocity",
-    }
-}
-
 fn write_run_files(dir: &Path, doc: &mut serde_json::Value, cfg: &RunConfig, frames: u32) -> Result<()> {
     manifest::write_json(&dir.join("manifest.json"), doc)?;
     let poses: Vec<_> = (0..frames)

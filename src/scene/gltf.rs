@@ -14,18 +14,50 @@ use std::path::Path;
 use std::rc::Rc;
 use std::sync::Arc;
 
-use glam::{Mat4, Quat, Vec3};
+use glam::{DMat4, DQuat, DVec3, Mat4, Quat, Vec3};
 use gltf::accessor::{DataType, Dimensions};
 use gltf::mesh::{Mode, Semantic};
 
 use crate::error::{Error, Result};
+use crate::scene::animation::{Channel, Interpolation, Level, Track};
 use crate::scene::material::Material;
 use crate::scene::mesh::{is_usable_triangle, LoadedMesh};
 use crate::scene::texture::{decode_luminance, LumaTexture, SurfaceTexture, Wrap};
 
 /// Loads a `.gltf` or `.glb` file: every triangle of the default scene, node transforms applied.
 pub fn load(path: &Path) -> Result<LoadedMesh> {
-    Ok(load_nodes(path, &Nodes::All)?.0)
+    Ok(load_nodes(path, &Nodes::All, None)?.mesh)
+}
+
+/// What [`load_nodes`] hands over.
+#[derive(Debug, Default)]
+pub struct Loaded {
+    /// The triangles: the nodes' at rest in the file's frame; an animated part's in its node's
+    /// frame (see `parts`); with [`Nodes::Only`], the node's subtree in the node's frame.
+    pub mesh: LoadedMesh,
+    /// With [`Nodes::Only`], the node's transform in the file (identity otherwise).
+    pub node_at: Mat4,
+    /// With [`Nodes::Only`], the node's motion when the animation moves it.
+    pub node_track: Option<Track>,
+    /// Each mesh node the animation moves (not with [`Nodes::Only`]): its triangles in `mesh`
+    /// and its motion in the file's frame.
+    pub parts: Vec<AnimatedPart>,
+    /// Whether the file has the animation asked for.
+    pub has_animation: bool,
+    /// The file's animations' names.
+    pub animations: Vec<String>,
+}
+
+/// A mesh node an animation moves: its triangles (a range of [`Loaded::mesh`], in its frame)
+/// and its motion.
+#[derive(Debug)]
+pub struct AnimatedPart {
+    /// The node's label (`node 3 ('wheel')`) and name.
+    pub node: String,
+    /// Its triangles in the loaded mesh.
+    pub range: std::ops::Range<usize>,
+    /// Its motion, file frame (the track's `to_world` is the identity).
+    pub track: Track,
 }
 
 /// Which nodes of a glTF file to load.
@@ -39,16 +71,23 @@ pub enum Nodes {
     Only(String),
 }
 
-/// Loads the `nodes` of a glTF file; with [`Nodes::Only`], also the node's transform in the
-/// file's frame (identity otherwise).
-pub fn load_nodes(path: &Path, nodes: &Nodes) -> Result<(LoadedMesh, Mat4)> {
+/// Loads the `nodes` of a glTF file, with the nodes the named `animation` moves (when the file
+/// has it) apart; with [`Nodes::Only`], also the node's transform in the file's frame.
+pub fn load_nodes(path: &Path, nodes: &Nodes, animation: Option<&str>) -> Result<Loaded> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let gltf::Gltf { document, blob } = parse(path, &bytes)?;
     let base = path.parent().unwrap_or_else(|| Path::new("."));
     let buffers = load_buffers(path, &document, base, blob)?;
     let mut loader = Loader::new(path, base, &document, &buffers);
-    let at = loader.walk_scene(nodes)?;
-    Ok((loader.finish(), at))
+    let animations: Vec<String> =
+        document.animations().map(|a| a.name().map_or(format!("animation {}", a.index()), str::to_string)).collect();
+    let chosen = animation.and_then(|name| document.animations().find(|a| a.name() == Some(name)));
+    let has_animation = chosen.is_some();
+    if let Some(a) = chosen {
+        loader.read_animation(&a)?;
+    }
+    let (node_at, node_track, parts) = loader.walk_scene(nodes)?;
+    Ok(Loaded { mesh: loader.finish(), node_at, node_track, parts, has_animation, animations })
 }
 
 /// Parses the JSON (or GLB container) and validates it without hitting gltf's panic paths.
@@ -197,6 +236,14 @@ fn node_label(node: &gltf::Node) -> String {
     }
 }
 
+/// The chosen animation's channels of one node.
+#[derive(Debug, Default)]
+struct NodeChannels {
+    translation: Option<Channel<DVec3>>,
+    rotation: Option<Channel<DQuat>>,
+    scale: Option<Channel<DVec3>>,
+}
+
 /// One primitive, decoded once per mesh: triangles in the mesh's frame, a material slot and,
 /// when that material has an image texture, each corner's texture coordinates.
 struct DecodedPrimitive {
@@ -214,6 +261,7 @@ struct Skipped {
     leftover_indices: usize,
     textures: Vec<String>,
     no_texcoord: usize,
+    morph_channels: usize,
 }
 
 impl Skipped {
@@ -239,6 +287,9 @@ impl Skipped {
                 self.no_texcoord
             ));
         }
+        if self.morph_channels > 0 {
+            w.push(format!("skipped {} animation channels of morph-target weights", self.morph_channels));
+        }
         if !self.textures.is_empty() {
             w.push(format!(
                 "{} base colour textures could not be loaded, used luminance 1.0 ({})",
@@ -261,6 +312,9 @@ struct Loader<'a> {
     textures: HashMap<usize, (f32, Option<Arc<LumaTexture>>)>,
     skipped: Skipped,
     out: LoadedMesh,
+    /// The chosen animation's name, length and channels by node.
+    animation: Option<(String, f64)>,
+    channels: HashMap<usize, NodeChannels>,
 }
 
 impl<'a> Loader<'a> {
@@ -275,6 +329,8 @@ impl<'a> Loader<'a> {
             textures: HashMap::new(),
             skipped: Skipped::default(),
             out: LoadedMesh::default(),
+            animation: None,
+            channels: HashMap::new(),
         }
     }
 
@@ -301,20 +357,27 @@ impl<'a> Loader<'a> {
 
     /// Walks the node tree depth first (parent × child), emitting every mesh instance of the
     /// selected nodes; with [`Nodes::Only`] the node's subtree is emitted in its own frame and
-    /// its transform in the file is returned.
-    fn walk_scene(&mut self, nodes: &Nodes) -> Result<Mat4> {
+    /// its transform in the file is returned, with its track when the animation moves it. A
+    /// mesh node the animation moves (it or an ancestor is animated) is emitted in its own
+    /// frame, as an animated part.
+    fn walk_scene(&mut self, nodes: &Nodes) -> Result<(Mat4, Option<Track>, Vec<AnimatedPart>)> {
         let mut visited = vec![false; self.doc.nodes().len()];
-        let mut stack: Vec<(gltf::Node<'a>, Mat4, bool)> =
-            self.roots().into_iter().rev().map(|n| (n, Mat4::IDENTITY, false)).collect();
+        // (node, parent's world, inside the selected subtree, the chain of ancestors).
+        type Item<'n> = (gltf::Node<'n>, Mat4, bool, Vec<usize>);
+        let mut stack: Vec<Item<'a>> =
+            self.roots().into_iter().rev().map(|n| (n, Mat4::IDENTITY, false, Vec::new())).collect();
         let named = |node: &gltf::Node, name: &str| node.name() == Some(name);
-        let mut found = None;
-        while let Some((node, parent, inside)) = stack.pop() {
+        let (mut found, mut track, mut parts) = (None, None, Vec::new());
+        while let Some((node, parent, inside, mut chain)) = stack.pop() {
             if std::mem::replace(&mut visited[node.index()], true) {
                 let msg = format!("{} is reached twice: the node hierarchy must be a tree", node_label(&node));
                 return Err(self.err(msg));
             }
+            chain.push(node.index());
             let mut world = parent * self.local_matrix(&node)?;
             let mut inside = inside;
+            let chain_animated = chain.iter().any(|i| self.channels.contains_key(i));
+            let node_animated = self.channels.contains_key(&node.index());
             match nodes {
                 Nodes::Except(names) if names.iter().any(|n| named(&node, n)) => continue,
                 Nodes::Only(name) if named(&node, name) => {
@@ -322,24 +385,191 @@ impl<'a> Loader<'a> {
                         return Err(self.err(format!("more than one node is named {name:?}; an object names one")));
                     }
                     found = Some(world);
+                    if chain_animated {
+                        track = Some(self.track(&chain)?);
+                    }
                     (world, inside) = (Mat4::IDENTITY, true);
+                }
+                Nodes::Only(name) if inside && node_animated => {
+                    let msg = format!(
+                        "the animation moves {} inside the object's node {name:?}: an object is rigid; leave the \
+                         node to a [[mesh]] entry of the file, whose moving nodes become instances of their own",
+                        node_label(&node)
+                    );
+                    return Err(self.err(msg));
                 }
                 _ => {}
             }
             let emit = inside || !matches!(nodes, Nodes::Only(_));
+            let moving = !matches!(nodes, Nodes::Only(_)) && chain_animated;
             if let (Some(mesh), true) = (node.mesh(), emit) {
-                self.emit_mesh(&mesh, &world)?;
+                if moving {
+                    let start = self.out.triangles.len();
+                    self.emit_mesh(&mesh, &Mat4::IDENTITY)?;
+                    let range = start..self.out.triangles.len();
+                    parts.push(AnimatedPart { node: node_label(&node), range, track: self.track(&chain)? });
+                } else {
+                    self.emit_mesh(&mesh, &world)?;
+                }
             }
             let children: Vec<_> = node.children().collect();
-            stack.extend(children.into_iter().rev().map(|c| (c, world, inside)));
+            stack.extend(children.into_iter().rev().map(|c| (c, world, inside, chain.clone())));
         }
         match nodes {
-            Nodes::Only(name) => found.ok_or_else(|| {
-                let names: Vec<&str> = self.doc.nodes().filter_map(|n| n.name()).collect();
-                self.err(format!("no node named {name:?}; its named nodes are {}", names.join(", ")))
-            }),
-            _ => Ok(Mat4::IDENTITY),
+            Nodes::Only(name) => match found {
+                Some(at) => Ok((at, track, parts)),
+                None => {
+                    let names: Vec<&str> = self.doc.nodes().filter_map(|n| n.name()).collect();
+                    Err(self.err(format!("no node named {name:?}; its named nodes are {}", names.join(", "))))
+                }
+            },
+            _ => Ok((Mat4::IDENTITY, None, parts)),
         }
+    }
+
+    /// Reads the channels of animation `a` (validated first: the accessor reader indexes and
+    /// unwraps what it is given): times strictly increasing and finite, values finite, one
+    /// value per time (three for CUBICSPLINE). Morph-target weights are skipped.
+    fn read_animation(&mut self, a: &gltf::Animation) -> Result<()> {
+        let name = a.name().unwrap_or_default().to_string();
+        let mut duration = 0.0f64;
+        for ch in a.channels() {
+            let node = ch.target().node();
+            let ctx = format!("animation {name:?}, channel {} ({})", ch.index(), node_label(&node));
+            let sampler = ch.sampler();
+            let interpolation = match sampler.interpolation() {
+                gltf::animation::Interpolation::Step => Interpolation::Step,
+                gltf::animation::Interpolation::Linear => Interpolation::Linear,
+                gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+            };
+            let (input, output) = (sampler.input(), sampler.output());
+            if input.data_type() != DataType::F32 || input.dimensions() != Dimensions::Scalar {
+                return Err(self.err(format!("{ctx}: its input (times) must be SCALAR of FLOAT")));
+            }
+            self.check_accessor(&input, 4).map_err(|m| self.err(format!("{ctx}: input {m}")))?;
+            let property = ch.target().property();
+            let (dims, types): (Dimensions, &[DataType]) = match property {
+                gltf::animation::Property::Translation | gltf::animation::Property::Scale => {
+                    (Dimensions::Vec3, &[DataType::F32])
+                }
+                gltf::animation::Property::Rotation => {
+                    (Dimensions::Vec4, &[DataType::F32, DataType::I8, DataType::U8, DataType::I16, DataType::U16])
+                }
+                gltf::animation::Property::MorphTargetWeights => {
+                    self.skipped.morph_channels += 1;
+                    continue;
+                }
+            };
+            if output.dimensions() != dims || !types.contains(&output.data_type()) {
+                let msg = format!(
+                    "{ctx}: its output must be {dims:?} of {types:?}, found {:?} of {:?}",
+                    output.dimensions(),
+                    output.data_type()
+                );
+                return Err(self.err(msg));
+            }
+            let elem = output.data_type().size() * if dims == Dimensions::Vec3 { 3 } else { 4 };
+            self.check_accessor(&output, elem).map_err(|m| self.err(format!("{ctx}: output {m}")))?;
+            let reader = ch.reader(self.buffer_data());
+            let times: Vec<f64> = reader.read_inputs().map(|i| i.map(f64::from).collect()).unwrap_or_default();
+            if times.iter().any(|t| !t.is_finite() || *t < 0.0) || times.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(self.err(format!("{ctx}: its times must be finite, ≥ 0 and strictly increasing")));
+            }
+            let per = if interpolation == Interpolation::CubicSpline { 3 } else { 1 };
+            if output.count() != per * times.len() {
+                let msg = format!(
+                    "{ctx}: {} output values for {} times; {interpolation:?} needs {}",
+                    output.count(),
+                    times.len(),
+                    per * times.len()
+                );
+                return Err(self.err(msg));
+            }
+            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+            let path = self.path;
+            let bad = || Error::format(path, format!("{ctx}: its output contains a non-finite value"));
+            let entry = self.channels.entry(node.index()).or_default();
+            match reader.read_outputs() {
+                Some(gltf::animation::util::ReadOutputs::Translations(it)) => {
+                    let values: Vec<DVec3> = it.map(|v| Vec3::from(v).as_dvec3()).collect();
+                    if !values.iter().all(|v| finite(&v.to_array())) {
+                        return Err(bad());
+                    }
+                    entry.translation = Some(Channel { times: times.clone(), values, interpolation });
+                }
+                Some(gltf::animation::util::ReadOutputs::Scales(it)) => {
+                    let values: Vec<DVec3> = it.map(|v| Vec3::from(v).as_dvec3()).collect();
+                    if !values.iter().all(|v| finite(&v.to_array())) {
+                        return Err(bad());
+                    }
+                    entry.scale = Some(Channel { times: times.clone(), values, interpolation });
+                }
+                Some(gltf::animation::util::ReadOutputs::Rotations(r)) => {
+                    let values: Vec<DQuat> = r.into_f32().map(|q| Quat::from_array(q).as_dquat()).collect();
+                    if !values.iter().all(|q| finite(&q.to_array())) {
+                        return Err(bad());
+                    }
+                    let keys = values.iter().skip(per / 3).step_by(per);
+                    if keys.clone().any(|q| q.length_squared() == 0.0) {
+                        return Err(self.err(format!("{ctx}: a rotation keyframe is the zero quaternion")));
+                    }
+                    entry.rotation = Some(Channel { times: times.clone(), values, interpolation });
+                }
+                _ => return Err(self.err(format!("{ctx}: its output cannot be read"))),
+            }
+            duration = duration.max(times.last().copied().unwrap_or(0.0));
+        }
+        self.animation = Some((name, duration));
+        Ok(())
+    }
+
+    /// The motion of the node at the end of `chain` (root first) under the animation.
+    fn track(&self, chain: &[usize]) -> Result<Track> {
+        let (animation, duration) = self.animation.clone().unwrap_or_default();
+        let mut levels = Vec::with_capacity(chain.len());
+        for &i in chain {
+            let Some(node) = self.doc.nodes().nth(i) else {
+                return Err(self.err(format!("node {i} is out of range")));
+            };
+            let ch = self.channels.get(&i);
+            let level = match node.transform() {
+                gltf::scene::Transform::Matrix { .. } => {
+                    if ch.is_some() {
+                        let msg = format!(
+                            "{} is animated but given by a matrix: glTF animates TRS nodes only",
+                            node_label(&node)
+                        );
+                        return Err(self.err(msg));
+                    }
+                    let m = self.local_matrix(&node)?.as_dmat4();
+                    Level { matrix: Some(m), ..Level::rest(DVec3::ZERO, DQuat::IDENTITY, DVec3::ONE) }
+                }
+                gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
+                    let q = Quat::from_array(rotation).normalize().as_dquat();
+                    let mut l = Level::rest(Vec3::from(translation).as_dvec3(), q, Vec3::from(scale).as_dvec3());
+                    if let Some(c) = ch {
+                        l.translation_channel = c.translation.clone();
+                        l.rotation_channel = c.rotation.clone();
+                        l.scale_channel = c.scale.clone();
+                    }
+                    l
+                }
+            };
+            levels.push(level);
+        }
+        let node = chain.last().and_then(|&i| self.doc.nodes().nth(i)).map_or_else(String::new, |n| node_label(&n));
+        let track = Track { animation, node, levels, duration, to_world: DMat4::IDENTITY };
+        if let Err((t, scale)) = track.check_rigid() {
+            let msg = format!(
+                "animation {:?} scales {} over time (scale {scale:.6} at {t} s, {:.6} at 0 s): a moving instance is \
+                 rigid; animate its translation and rotation only",
+                track.animation,
+                track.node,
+                track.scale()
+            );
+            return Err(self.err(msg));
+        }
+        Ok(track)
     }
 
     /// The node's TRS or matrix transform; non-finite values are an error.

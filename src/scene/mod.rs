@@ -5,6 +5,7 @@
 //! ((x, y, z) → (x, −z, y)), applies each mesh entry's scale, rotation and translation, and
 //! applies the scene file's material overrides by name.
 
+pub mod animation;
 pub mod class;
 pub mod gltf;
 pub mod material;
@@ -69,9 +70,23 @@ pub struct Scene {
     /// the image's top left): empty when no material has an image texture, else one entry per
     /// triangle (zeros where the triangle's material has none), so untextured scenes pay nothing.
     pub uv: Vec<[[f32; 2]; 3]>,
-    /// The `[[object]]` entries, with their triangles placed at the time of [`Scene::place_at`]
-    /// (at t = 0 after loading).
+    /// The `[[object]]` entries and the animated parts of the `[[mesh]]` entries, with their
+    /// triangles placed at the time of [`Scene::place_at`] (at t = 0 after loading).
     pub objects: Vec<SceneObject>,
+    /// Every scene entry (instance id − 1): the `[[mesh]]` and `[[object]]` entries in file
+    /// order, then the mesh nodes an animation moves.
+    pub entries: Vec<Entry>,
+}
+
+/// One scene entry: an instance of the labels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Entry {
+    /// `mesh[i]`, an object's name, or `<entry>/<node>` for an animated node.
+    pub name: String,
+    /// Its class id.
+    pub class: u16,
+    /// `mesh`, or how it moves ([`motion::Motion::kind`]).
+    pub motion: &'static str,
 }
 
 /// The classes of a scene's materials and objects, from which every triangle's class follows.
@@ -252,10 +267,15 @@ pub struct SceneObject {
 /// Loads every placed mesh and merges them into one world-space [`Scene`], with material
 /// overrides applied by material name. Materials with the same name in different files are
 /// merged (first definition wins, then the override applies).
+///
+/// `animation` (the scene file and an animation's name) moves the nodes of every glTF file
+/// that has an animation of that name: each mesh node it moves becomes an instance of its own
+/// (`<entry>/<node>`, the entry's class), and an object naming an animated node follows it.
 pub fn assemble(
     placements: &[MeshPlacement],
     overrides: &std::collections::BTreeMap<String, MaterialOverride>,
     classes: &class::Classes,
+    animation: Option<(&Path, &str)>,
 ) -> Result<(Scene, Vec<String>)> {
     let mut scene = Scene::default();
     let mut warnings = Vec::new();
@@ -270,24 +290,54 @@ pub fn assemble(
         let objects = placements.iter().filter_map(|p| p.object.as_ref().map(|o| (p, o)));
         objects.filter(|(p, _)| same(&p.path)).filter_map(|(_, o)| o.node.clone()).collect()
     };
+    let (mut animated_files, mut names_seen) = (0usize, std::collections::BTreeSet::new());
+    // Each entry's name, class and kind of motion: the placements', then the animated parts'.
+    let mut entries: Vec<Entry> = placements
+        .iter()
+        .enumerate()
+        .map(|(i, p)| Entry {
+            name: p.object.as_ref().map_or_else(|| format!("mesh[{i}]"), |o| o.name.clone()),
+            class: p.class,
+            motion: match &p.object {
+                None => "mesh",
+                Some(o) => o.motion.as_ref().map_or("still", motion::Motion::kind),
+            },
+        })
+        .collect();
     for (object, placement) in placements.iter().enumerate() {
         let node = placement.object.as_ref().and_then(|o| o.node.clone());
         let gltf = matches!(placement.path.extension().and_then(|e| e.to_str()), Some("gltf" | "glb"));
-        let (mesh, node_at) = match (&node, gltf) {
+        let anim = animation.map(|(_, name)| name);
+        let loaded = match (&node, gltf) {
             (Some(_), false) => {
                 return Err(Error::format(
                     &placement.path,
                     "an object's `node` names a glTF node; this is not a glTF file",
                 ))
             }
-            (Some(name), true) => gltf::load_nodes(&placement.path, &gltf::Nodes::Only(name.clone()))?,
-            (None, true) if placement.object.is_none() => {
-                let except = taken(&placement.path);
+            (Some(name), true) => gltf::load_nodes(&placement.path, &gltf::Nodes::Only(name.clone()), anim)?,
+            (None, true) => {
+                let except = if placement.object.is_none() { taken(&placement.path) } else { Vec::new() };
                 let nodes = if except.is_empty() { gltf::Nodes::All } else { gltf::Nodes::Except(except) };
-                gltf::load_nodes(&placement.path, &nodes)?
+                gltf::load_nodes(&placement.path, &nodes, anim)?
             }
-            (None, _) => (load_mesh_file(&placement.path)?, Mat4::IDENTITY),
+            (None, false) => {
+                gltf::Loaded { mesh: load_mesh_file(&placement.path)?, node_at: Mat4::IDENTITY, ..Default::default() }
+            }
         };
+        animated_files += loaded.has_animation as usize;
+        names_seen.extend(loaded.animations.iter().cloned());
+        if placement.object.is_some() && node.is_none() && !loaded.parts.is_empty() {
+            return Err(Error::format(
+                &placement.path,
+                format!(
+                    "the animation moves {} of this object's file: an object is rigid; place the file as a [[mesh]], \
+                     whose moving nodes become instances of their own, or name one node as the object",
+                    loaded.parts[0].node
+                ),
+            ));
+        }
+        let mesh = &loaded.mesh;
         for w in &mesh.warnings {
             warnings.push(format!("{}: {w}", placement.path.display()));
         }
@@ -301,41 +351,100 @@ pub fn assemble(
                 })
             })
             .collect();
+        let placed = placement.transform * placement.up.to_z_up();
         // A node's object frame is the node's in the file (its rigid part); its scale stays in
-        // the object's triangles.
-        let mut m = placement.transform * placement.up.to_z_up() * node_at;
+        // the object's triangles. An animated node's frame follows its track.
+        let mut m = placed * loaded.node_at;
         let mut file_pose = crate::pose::Pose::IDENTITY;
-        if node.is_some() {
+        let mut node_motion = None;
+        if let Some(mut track) = loaded.node_track.clone() {
+            track.to_world = placed.as_dmat4();
+            m = Mat4::from_scale(track.scale().as_vec3());
+            node_motion = Some(motion::Motion::Animated(std::sync::Arc::new(track)));
+        } else if node.is_some() {
             let (s, r, t) = m.to_scale_rotation_translation();
             file_pose = crate::pose::Pose { translation: t.as_dvec3(), rotation: r.as_dquat().normalize() };
             m = Mat4::from_scale(s);
+        }
+        // Each animated part: its own entry, its triangles in its node's frame scaled as the
+        // node is, moving along its track.
+        let mut part_of = vec![None; mesh.triangles.len()];
+        let mut part_tracks = Vec::with_capacity(loaded.parts.len());
+        for part in &loaded.parts {
+            let mut track = part.track.clone();
+            track.to_world = placed.as_dmat4();
+            let entry = entries.len() as u32;
+            let base = entries[object].name.clone();
+            entries.push(Entry { name: format!("{base}/{}", part.node), class: placement.class, motion: "animation" });
+            part_of[part.range.clone()].iter_mut().for_each(|p| *p = Some(part_tracks.len()));
+            part_tracks.push((entry, Mat4::from_scale(track.scale().as_vec3()), track));
         }
         let first = scene.triangles.len();
         let with_uv = !mesh.uv.is_empty() || !scene.uv.is_empty();
         if with_uv {
             scene.uv.resize(scene.triangles.len(), [[0.0; 2]; 3]);
         }
-        for (k, (tri, mat)) in mesh.triangles.iter().zip(&mesh.material).enumerate() {
-            let world = tri.map(|v| m.transform_point3(v));
+        // The entry's own triangles first, then each part's, so that each object's triangles
+        // are one range.
+        let own = (0..mesh.triangles.len()).filter(|&k| part_of[k].is_none());
+        let order: Vec<usize> = own.chain(loaded.parts.iter().flat_map(|p| p.range.clone())).collect();
+        let mut ranges = vec![0..0; part_tracks.len()];
+        let mut own_end = first;
+        for k in order {
+            let (tri, mat) = (&mesh.triangles[k], mesh.material[k]);
+            let (xf, entry) = match part_of[k] {
+                Some(p) => (part_tracks[p].1, part_tracks[p].0),
+                None => (m, object as u32),
+            };
+            let world = tri.map(|v| xf.transform_point3(v));
             if !world.iter().all(|v| v.is_finite()) {
                 return Err(Error::format(
                     &placement.path,
                     "a vertex leaves the f32 range after the mesh's scale, rotation and translation",
                 ));
             }
+            let at = scene.triangles.len();
+            match part_of[k] {
+                Some(p) if ranges[p].is_empty() => ranges[p] = at..at + 1,
+                Some(p) => ranges[p].end = at + 1,
+                None => own_end = at + 1,
+            }
             scene.triangles.push(world);
-            scene.material.push(remap[*mat as usize]);
-            scene.object.push(object as u32);
+            scene.material.push(remap[mat as usize]);
+            scene.object.push(entry);
             if with_uv {
                 scene.uv.push(mesh.uv.get(k).copied().unwrap_or_default());
             }
         }
         if let Some(spec) = &placement.object {
-            let range = first..scene.triangles.len();
+            let range = first..own_end.max(first);
             let local = scene.triangles[range.clone()].to_vec();
-            let motion = spec.motion.clone().unwrap_or(motion::Motion::Still(file_pose));
+            let motion = spec.motion.clone().or(node_motion).unwrap_or(motion::Motion::Still(file_pose));
+            entries[object].motion = motion.kind();
             scene.objects.push(SceneObject { name: spec.name.clone(), entry: object as u32, range, local, motion });
         }
+        for ((entry, _, track), range) in part_tracks.into_iter().zip(ranges) {
+            let local = scene.triangles[range.clone()].to_vec();
+            let name = entries[entry as usize].name.clone();
+            let motion = motion::Motion::Animated(std::sync::Arc::new(track));
+            scene.objects.push(SceneObject { name, entry, range, local, motion });
+        }
+    }
+    if let Some((scene_file, name)) = animation {
+        if animated_files == 0 {
+            let have: Vec<String> = names_seen.into_iter().collect();
+            let have = if have.is_empty() {
+                "none of them has one".to_string()
+            } else {
+                format!("theirs: {}", have.join(", "))
+            };
+            let msg = format!("no glTF file of the scene has an animation named {name:?} ({have})");
+            return Err(Error::config(scene_file, "animation", msg));
+        }
+    }
+    if entries.len() > MAX_INSTANCES {
+        let why = format!("{} instances; a scene labels at most {MAX_INSTANCES} (16-bit ids)", entries.len());
+        return Err(Error::Limit(why));
     }
     // The objects at t = 0 (a still one once and for all).
     for o in &scene.objects {
@@ -360,8 +469,9 @@ pub fn assemble(
     let material_class = scene.materials.iter().map(|m| overrides.get(&m.name).and_then(|o| o.class.as_deref()));
     scene.labels = Labels {
         material_class: material_class.map(|c| c.and_then(|name| classes.id(name))).collect(),
-        object_class: placements.iter().map(|p| p.class).collect(),
+        object_class: entries.iter().map(|e| e.class).collect(),
     };
+    scene.entries = entries;
     scene.classes = classes.clone();
     Ok((scene, warnings))
 }

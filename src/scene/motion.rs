@@ -1,11 +1,12 @@
 //! How an `[[object]]` moves: it stands still, follows timed poses (keyframes or a TUM file,
 //! interpolated as the rig's trajectory is), or moves at a constant linear and angular
-//! velocity from its pose at t = 0. A motion gives the object's world pose and twist at any
+//! velocity from its pose at t = 0, or is driven by a glTF animation. A motion gives the object's world pose and twist at any
 //! time, from which its surface points' velocities and the optical flow follow.
 
 use glam::{DQuat, DVec3};
 
 use crate::pose::{Pose, Trajectory, Twist};
+use crate::scene::animation::Track;
 
 /// An object's motion.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,6 +23,8 @@ pub enum Motion {
         /// The constant twist.
         twist: Twist,
     },
+    /// A glTF node driven by an animation of its file, looping.
+    Animated(std::sync::Arc<Track>),
 }
 
 impl Motion {
@@ -31,6 +34,17 @@ impl Motion {
             Motion::Still(_) => false,
             Motion::Path(t) => t.keyframes.windows(2).any(|w| w[0].1 != w[1].1),
             Motion::Constant { twist, .. } => *twist != Twist::ZERO,
+            Motion::Animated(track) => track.moves(),
+        }
+    }
+
+    /// What the manifest calls it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Motion::Still(_) => "still",
+            Motion::Path(_) => "timed poses",
+            Motion::Constant { .. } => "constant velocity",
+            Motion::Animated(_) => "animation",
         }
     }
 
@@ -46,6 +60,7 @@ impl Motion {
                     rotation: (turn * start.rotation).normalize(),
                 }
             }
+            Motion::Animated(track) => track.pose_at(t),
         }
     }
 
@@ -55,6 +70,7 @@ impl Motion {
             Motion::Still(_) => Twist::ZERO,
             Motion::Path(tr) => tr.twist_at(t),
             Motion::Constant { twist, .. } => *twist,
+            Motion::Animated(track) => track.twist_at(t),
         }
     }
 

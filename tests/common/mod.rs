@@ -299,7 +299,7 @@ pub fn scene_of(
             object: None,
         })
         .collect();
-    rangesim::scene::assemble(&placements, overrides, &Default::default()).expect("scene").0
+    rangesim::scene::assemble(&placements, overrides, &Default::default(), None).expect("scene").0
 }
 
 /// Renders one stereo frame of `w` from sensor world pose `pose`.
