@@ -170,9 +170,15 @@ pub struct Tlas {
     pub rotation: Vec<Mat3A>,
     /// Per instance: its motion over the frame.
     pub sweep: Vec<Sweep>,
+    /// Deepest leaf of the tree (root = 0).
+    pub depth: usize,
     /// Wall time of the build, s.
     pub build_s: f64,
 }
+
+/// Top-level nodes a traversal stack holds (`TLAS_STACK` in `shaders/traverse.wgsl`; the
+/// packet kernel's walk holds more): a tree deeper than this less two cannot be cast.
+pub const TLAS_STACK: usize = 64;
 
 /// Sample times of an instance's sweep whose boxes are joined into its top-level box.
 const SWEEP_SAMPLES: usize = 5;
@@ -190,11 +196,20 @@ impl Tlas {
             .zip(&sweep)
             .map(|(i, sw)| swept_box(&inst.meshes[i.mesh as usize].accel.bvh2.nodes[0].aabb, sw))
             .collect();
-        let (bvh2, _) = sah::build(boxes.len(), |i| boxes[i], 1);
+        let (bvh2, depth) = sah::build(boxes.len(), |i| boxes[i], 1);
         let affine = |sw: &Sweep| Affine3A::from_rotation_translation(sw.q0, sw.p0);
         let to_local = sweep.iter().map(|sw| affine(sw).inverse()).collect();
         let rotation = sweep.iter().map(|sw| Mat3A::from_quat(sw.q0)).collect();
-        Tlas { bvh2, to_local, rotation, sweep, build_s: t0.elapsed().as_secs_f64() }
+        Tlas { bvh2, to_local, rotation, sweep, depth, build_s: t0.elapsed().as_secs_f64() }
+    }
+
+    /// Fails when the tree is too deep for the traversal stacks.
+    pub fn check_depth(&self) -> Result<()> {
+        if self.depth + 2 > TLAS_STACK {
+            let why = format!("a top-level tree {} levels deep: the traversal holds {}", self.depth, TLAS_STACK - 2);
+            return Err(crate::error::Error::Limit(why));
+        }
+        Ok(())
     }
 }
 

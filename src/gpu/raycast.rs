@@ -133,6 +133,7 @@ impl RayCaster {
     /// Places the instances as `tlas` has them (a new frame): uploads the top-level tree and
     /// the instances' transforms.
     pub fn place(&self, gpu: &Gpu, tlas: &Tlas) -> Result<()> {
+        tlas.check_depth()?;
         let nodes: Vec<GpuTlasNode> = tlas
             .bvh2
             .nodes

@@ -3,8 +3,8 @@
 // into the instance's frame and traverses the instance's mesh tree, with every lane's closest
 // hit so far as its bound. WGSL twin: `trace_ray` in shaders/traverse.wgsl.
 
-/// Deepest top-level tree the walk's stack holds.
-const TLAS_STACK: usize = 96;
+/// Top-level nodes the walk's stack holds (the WGSL one's; [`Tlas::check_depth`]).
+const TLAS_STACK: usize = crate::accel::instances::TLAS_STACK;
 
 /// The moving part of a two-level scene: each distinct mesh's eight-wide tree, the instances,
 /// and the frame's top-level tree.
@@ -56,10 +56,7 @@ impl PacketBvh {
         let Some(ins) = self.instances.as_deref_mut() else {
             return Err(Error::Limit("instances placed on a tree without instances".into()));
         };
-        let depth = tlas_depth(&tlas.bvh2);
-        if depth + 2 >= TLAS_STACK {
-            return Err(Error::Limit(format!("a top-level tree {depth} levels deep: at most {}", TLAS_STACK - 2)));
-        }
+        tlas.check_depth()?;
         ins.tlas.clear();
         ins.tlas.extend(tlas.bvh2.nodes.iter().map(|n| {
             let (a, b) = (n.aabb.min, n.aabb.max);
@@ -158,19 +155,4 @@ impl PacketBvh {
             _ => (&self.tris[slot], 0, None),
         }
     }
-}
-
-/// Deepest level of a BVH2 (root = 0).
-fn tlas_depth(bvh: &obvhs::bvh2::Bvh2) -> usize {
-    let mut max = 0;
-    let mut stack = vec![(0usize, 0usize)];
-    while let Some((i, d)) = stack.pop() {
-        let Some(n) = bvh.nodes.get(i) else { continue };
-        max = max.max(d);
-        if !n.is_leaf() {
-            stack.push((n.first_index as usize, d + 1));
-            stack.push((n.first_index as usize + 1, d + 1));
-        }
-    }
-    max
 }
