@@ -78,6 +78,10 @@ impl PacketBvh {
             return;
         }
         let (wo, wd) = (p.o, p.d);
+        // A packet whose rays share one time (a camera's, a sonar's) places each moving
+        // instance once for all its lanes.
+        let s0 = p.s[p.first as usize];
+        let one_time = p.s.iter().all(|&s| s == s0);
         let mut todo = [0u32; TLAS_STACK];
         let mut sp = 1;
         let mut moved = false;
@@ -95,11 +99,19 @@ impl PacketBvh {
             }
             for &i in &ins.order[first as usize..(first + count) as usize] {
                 let sweep = &ins.sweep[i as usize];
-                let xf = &ins.to_local[i as usize];
+                let placed;
+                let xf = if sweep.moves() && one_time {
+                    let (q, t) = sweep.at(s0);
+                    placed = glam::Affine3A::from_rotation_translation(q, t).inverse();
+                    &placed
+                } else {
+                    &ins.to_local[i as usize]
+                };
+                let per_lane = sweep.moves() && !one_time;
                 for l in 0..LANES {
                     let (o, d) = (Vec3A::new(wo[0][l], wo[1][l], wo[2][l]), Vec3A::new(wd[0][l], wd[1][l], wd[2][l]));
                     // An instance moving within the frame stands where it is at the lane's time.
-                    let (o, d) = if sweep.moves() {
+                    let (o, d) = if per_lane {
                         let (q, t) = sweep.at(p.s[l]);
                         let back = q.conjugate();
                         (back * (o - Vec3A::from(t)), back * d)
