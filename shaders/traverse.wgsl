@@ -245,11 +245,13 @@ fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) 
             let k = leaf.x;
             leaf.x++;
             if instances[k].moves != 0u {
-                // Where the instance is at the ray's time.
+                // Where the instance is at the ray's time (the direction is not renormalised:
+                // a hit's t stays the world's).
                 let q = instance_rotation(instances[k], s);
                 let back = vec4<f32>(-q.xyz, q.w);
-                o = rotate(back, ray.origin - mix(instances[k].p0.xyz, instances[k].p1.xyz, s));
-                d = rotate(back, ray.dir);
+                let scale = mix(instances[k].k0.xyz, instances[k].k1.xyz, s);
+                o = rotate(back, ray.origin - mix(instances[k].p0.xyz, instances[k].p1.xyz, s)) / scale;
+                d = rotate(back, ray.dir) / scale;
             } else {
                 let m = instances[k].to_local;
                 o = vec3<f32>(dot(m[0].xyz, ray.origin), dot(m[1].xyz, ray.origin), dot(m[2].xyz, ray.origin)) +
@@ -292,12 +294,12 @@ fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) 
     var prim = tri.prim;
     if best.inst != NO_HIT {
         let xf = instances[best.inst];
+        // Back to the world by the inverse transpose of the instance's transform.
         if xf.moves != 0u {
-            nrm = rotate(instance_rotation(xf, s), nrm);
+            nrm = normalize(rotate(instance_rotation(xf, s), nrm / mix(xf.k0.xyz, xf.k1.xyz, s)));
         } else {
-            // Back to the world: the transpose of the world-to-instance rotation.
             let m = xf.to_local;
-            nrm = nrm.x * m[0].xyz + nrm.y * m[1].xyz + nrm.z * m[2].xyz;
+            nrm = normalize(nrm.x * m[0].xyz + nrm.y * m[1].xyz + nrm.z * m[2].xyz);
         }
         prim += xf.prim_base;
     }

@@ -54,7 +54,7 @@ struct Triangle {
 // One instance of a two-level scene (src/accel/instances.rs), in top-level leaf order. Rust
 // twin: GpuInstance.
 struct Instance {
-    // Rows of the world-to-instance transform at the frame's start: rotation in xyz,
+    // Rows of the world-to-instance transform at the frame's start: its 3 × 3 part in xyz,
     // translation in w.
     to_local: array<vec4<f32>, 3>,
     // Root node of the instance's mesh tree in `bvh_nodes`.
@@ -64,11 +64,14 @@ struct Instance {
     // 1 when it moves within the frame: a ray sees it where it is at the ray's time.
     moves: u32,
     _pad: u32,
-    // Rotation (x, y, z, w) at the frame's start and end, translation at the start and end.
+    // Rotation (x, y, z, w) at the frame's start and end, translation and scale (along its
+    // axes) at the start and end.
     q0: vec4<f32>,
     q1: vec4<f32>,
     p0: vec4<f32>,
     p1: vec4<f32>,
+    k0: vec4<f32>,
+    k1: vec4<f32>,
 }
 
 // A node of the top-level tree (BVH2): inner nodes have count 0 and children first, first + 1;

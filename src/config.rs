@@ -148,7 +148,7 @@ key_table! {
         sensor: Vec<toml::Table>, "–", "none", Allowed::Tables(&SensorKeys::TABLE), "the rig's sensors (`[[sensor]]`), each with its kind's keys";
         trajectory: toml::Table, "–", "the rig stays at the origin", Allowed::Table(&TrajectoryKeys::TABLE), "how the rig moves";
         run: toml::Table, "–", "1 frame, or the whole trajectory; seed 0", Allowed::Table(&RunKeys::TABLE), "frames and seed";
-        animation: String, "–", "none", Allowed::Text("the name of an animation of a glTF file the scene loads"), "moves the nodes of every glTF file that has an animation of this name, looping (translation, rotation and constant-scale channels; STEP, LINEAR, CUBICSPLINE): each mesh node it moves is an instance of its own, `<entry>/<node>`, of the entry's class; an [[object]] naming a moved node follows it";
+        animation: String, "–", "none", Allowed::Text("the name of an animation of a glTF file the scene loads"), "moves the nodes of every glTF file that has an animation of this name, looping (translation, rotation and scale channels; STEP, LINEAR, CUBICSPLINE): each mesh node it moves is an instance of its own, `<entry>/<node>`, of the entry's class; an [[object]] naming a moved node follows it";
     }
 }
 

@@ -192,6 +192,10 @@ pub struct GpuInstance {
     pub p0: [f32; 4],
     /// See `p0`.
     pub p1: [f32; 4],
+    /// Scale along the instance's axes at the frame's start (xyz; w unused) and end.
+    pub k0: [f32; 4],
+    /// See `k0`.
+    pub k1: [f32; 4],
 }
 
 /// A node of the top-level tree (BVH2). WGSL twin: `TlasNode` in `shaders/types.wgsl`.

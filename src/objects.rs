@@ -52,9 +52,10 @@ pub fn frame_json(
         .map(|b| {
             let world = b.at(t);
             let twist = b.motion.twist_at(t);
-            let v = twist.point_velocity(b.motion.pose_at(t).translation, world.translation);
+            let v = b.motion.point_velocity(t, world.translation);
             let mut box_world = pose_json(&world);
-            box_world["size"] = json!([b.size.x, b.size.y, b.size.z]);
+            let size = b.size_at(t);
+            box_world["size"] = json!([size.x, size.y, size.z]);
             let sensors: serde_json::Map<String, Value> = sensors
                 .iter()
                 .zip(hits)

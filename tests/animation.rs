@@ -79,12 +79,21 @@ fn cube(h: [f32; 3]) -> (Vec<f32>, Vec<u16>) {
 
 const CART_V: f64 = 3.0;
 
+/// Which channels the test file has besides the plain ones.
+#[derive(Clone, Copy, PartialEq)]
+enum Variant {
+    Plain,
+    Grow,
+    Shear,
+}
+
 /// The test file, z up: ground (node 0); the cart (node 1) from (5, −3, 0.5) to (5, 3, 0.5)
 /// LINEAR over 2 s, its wheel (node 2, 1 m above it) turning 90° a second about z; the flag
 /// (node 3, at (−5, 0, 1)) turned 90° about z by STEP at 1 s; the post (node 4, at (0, −6,
-/// 1)) raised 1 m by a CUBICSPLINE with zero tangents over 2 s. `scale_channel` adds a
-/// channel that grows the flag, which the loader must refuse.
-fn write_file(dir: &Path, scale_channel: bool) -> PathBuf {
+/// 1)) raised 1 m by a CUBICSPLINE with zero tangents over 2 s. [`Variant::Grow`] grows the
+/// flag uniformly from 1 to 2 over 2 s; [`Variant::Shear`] stretches the cart along x, which
+/// shears its turning wheel, and which the loader must refuse.
+fn write_file(dir: &Path, variant: Variant) -> PathBuf {
     let mut d = Doc::default();
     let ground = d.floats("VEC3", &[-20.0, -20.0, 0.0, 20.0, -20.0, 0.0, 20.0, 20.0, 0.0, -20.0, 20.0, 0.0], 3);
     let ground_i = d.indices(&[0, 1, 2, 0, 2, 3]);
@@ -105,14 +114,17 @@ fn write_file(dir: &Path, scale_channel: bool) -> PathBuf {
         3,
     );
     let grow = d.floats("VEC3", &[1.0, 1.0, 1.0, 2.0, 2.0, 2.0], 3);
+    let stretch = d.floats("VEC3", &[1.0, 1.0, 1.0, 2.0, 1.0, 1.0], 3);
     let mut channels = vec![
         json!({"sampler": 0, "target": {"node": 1, "path": "translation"}}),
         json!({"sampler": 1, "target": {"node": 2, "path": "rotation"}}),
         json!({"sampler": 2, "target": {"node": 3, "path": "rotation"}}),
         json!({"sampler": 3, "target": {"node": 4, "path": "translation"}}),
     ];
-    if scale_channel {
-        channels.push(json!({"sampler": 4, "target": {"node": 3, "path": "scale"}}));
+    match variant {
+        Variant::Plain => {}
+        Variant::Grow => channels.push(json!({"sampler": 4, "target": {"node": 3, "path": "scale"}})),
+        Variant::Shear => channels.push(json!({"sampler": 5, "target": {"node": 1, "path": "scale"}})),
     }
     let prim = |p: usize, i: usize| json!({"primitives": [{"attributes": {"POSITION": p}, "indices": i}]});
     let doc = json!({
@@ -134,6 +146,7 @@ fn write_file(dir: &Path, scale_channel: bool) -> PathBuf {
                 {"input": t01, "output": flag_out, "interpolation": "STEP"},
                 {"input": t2, "output": post_out, "interpolation": "CUBICSPLINE"},
                 {"input": t2, "output": grow, "interpolation": "LINEAR"},
+                {"input": t2, "output": stretch, "interpolation": "LINEAR"},
             ]},
             {"name": "Idle", "channels": [{"sampler": 0, "target": {"node": 3, "path": "translation"}}],
              "samplers": [{"input": t2, "output": cart_out}]},
@@ -184,7 +197,7 @@ fn scene_file(dir: &Path, text: &str) -> PathBuf {
 #[test]
 fn animated_nodes_move_as_their_channels_say() {
     let dir = tempfile::tempdir().expect("temp dir");
-    write_file(dir.path(), false);
+    write_file(dir.path(), Variant::Plain);
     let cfg = rangesim::config::load(&scene_file(dir.path(), SCENE)).expect("config");
     let scene = rangesim::render::load_scene(&cfg).expect("scene");
     let names: Vec<&str> = scene.entries.iter().map(|e| e.name.as_str()).collect();
@@ -233,7 +246,7 @@ fn animated_nodes_move_as_their_channels_say() {
 #[test]
 fn a_lidar_sees_the_cart_where_the_animation_has_it() {
     let dir = tempfile::tempdir().expect("temp dir");
-    write_file(dir.path(), false);
+    write_file(dir.path(), Variant::Plain);
     let scene = scene_file(dir.path(), SCENE);
     for backend in ["cpu", "gpu"] {
         let out = dir.path().join(backend);
@@ -260,12 +273,12 @@ fn a_lidar_sees_the_cart_where_the_animation_has_it() {
     }
 }
 
-/// An unknown animation, a scale that changes, and an object that would not be rigid are
-/// refused, naming the scene key or the file and what is allowed.
+/// An unknown animation, a scale that shears a node, and an object that would not be rigid
+/// are refused, naming the scene key or the file and what is allowed.
 #[test]
 fn bad_animations_are_refused() {
     let dir = tempfile::tempdir().expect("temp dir");
-    write_file(dir.path(), false);
+    write_file(dir.path(), Variant::Plain);
     let load = |text: &str| {
         let cfg = rangesim::config::load(&scene_file(dir.path(), text)).expect("config");
         rangesim::render::load_scene(&cfg).map(|_| ()).unwrap_err().to_string()
@@ -281,12 +294,9 @@ fn bad_animations_are_refused() {
     let node = SCENE.replace("[[mesh]]\npath", &format!("{floor}[[object]]\nname = \"c\"\nnode = \"cart\"\npath"));
     let e = load(&node);
     assert!(e.contains("wheel") && e.contains("rigid"), "{e}");
-    write_file(dir.path(), true);
+    write_file(dir.path(), Variant::Shear);
     let e = load(SCENE);
-    assert!(
-        e.contains("anim.gltf") && e.contains("scales") && e.contains("flag") && e.contains("rotation only"),
-        "{e}"
-    );
+    assert!(e.contains("anim.gltf") && e.contains("shears") && e.contains("wheel") && e.contains("scale"), "{e}");
     let e = rangesim::config::load(&scene_file(dir.path(), &SCENE.replace("\"Drive\"", "3"))).unwrap_err().to_string();
     assert!(e.contains("animation") && e.contains("name of an animation"), "{e}");
 }
@@ -296,7 +306,7 @@ fn bad_animations_are_refused() {
 #[test]
 fn an_object_naming_an_animated_node_follows_it() {
     let dir = tempfile::tempdir().expect("temp dir");
-    write_file(dir.path(), false);
+    write_file(dir.path(), Variant::Plain);
     let text = SCENE.replace(
         "[[sensor]]",
         "[[object]]\nname = \"flag\"\npath = \"anim.gltf\"\nnode = \"flag\"\nup = \"z\"\nclass = \"pole\"\n\n[[sensor]]",
@@ -312,4 +322,78 @@ fn an_object_naming_an_animated_node_follows_it() {
     assert!((flag.motion.pose_at(0.5).translation - DVec3::new(-5.0, 0.0, 1.0)).length() < 1e-9);
     // The mesh entry's own moving nodes are the other three.
     assert_eq!(scene.objects.iter().filter(|o| o.name.starts_with("mesh[0]/")).count(), 3);
+}
+
+/// A scale channel scales its instance: the flag grows from 1 to 2 over 2 s (looping), so a
+/// ray from the side meets its face at y = −0.5·k(t); within a frame, a ray later in it meets
+/// the bigger flag; its box grows with it, and its points move with the growth. Both paths.
+#[test]
+fn a_scale_channel_scales_the_instance() {
+    use rangesim::cast::{Backend, Caster, Layout, Query, When};
+    use rangesim::layout::GpuRay;
+    let dir = tempfile::tempdir().expect("temp dir");
+    write_file(dir.path(), Variant::Grow);
+    let cfg = rangesim::config::load(&scene_file(dir.path(), SCENE)).expect("config");
+    let mut scene = rangesim::render::load_scene(&cfg).expect("scene");
+    let flag = scene.objects.iter().position(|o| o.name.ends_with("('flag')")).expect("flag");
+    let k = |t: f64| 1.0 + (t % 2.0) / 2.0;
+    for t in [0.0, 0.5, 1.5, 2.5] {
+        let got = scene.objects[flag].motion.scale_at(t);
+        assert!((got - DVec3::splat(k(t))).length() < 1e-9, "scale at {t}: {got}");
+    }
+    // The flag's face towards −y, from a ray along +y through its centre at (−5, 0, 1).
+    let ray = GpuRay::new([-5.0, -10.0, 1.0], [0.0, 1.0, 0.0], 0.0, f32::INFINITY);
+    for backend in [Backend::Cpu, Backend::Gpu] {
+        let gpu = common::gpu();
+        for t in [0.5, 1.5] {
+            scene.place_at(t);
+            let caster = Caster::for_scene(Some(gpu), &scene, t, 0.2, backend).expect("caster");
+            let hit = caster.cast_host(Some(gpu), &[ray], Query::Closest, Layout::Linear).expect("cast")[0];
+            let want = 10.0 - 0.5 * k(t);
+            assert!((hit.t as f64 - want).abs() < 1e-4, "{backend:?} at {t}: t {} want {want}", hit.t);
+            assert!((hit.normal[1] + 1.0).abs() < 1e-5, "{backend:?}: normal {:?}", hit.normal);
+            // 0.1 s later in the same frame.
+            let mut out = Vec::new();
+            let when = When { base_s: Some(t), times: Some(&[0.1f32][..]) };
+            caster.cast_host_at(Some(gpu), &[ray], when, Query::Closest, Layout::Linear, &mut out).expect("cast");
+            let want = 10.0 - 0.5 * k(t + 0.1);
+            assert!((out[0].t as f64 - want).abs() < 1e-4, "{backend:?} at {t} + 0.1: t {} want {want}", out[0].t);
+        }
+    }
+    // Frozen at 1.5 s, the two-level cast equals the scene flattened into one tree, ray for
+    // ray: a fan from above over the whole file.
+    scene.place_at(1.5);
+    let fan: Vec<GpuRay> = (0..4096)
+        .map(|i| {
+            let (a, e) = ((i % 64) as f32 / 64.0 * std::f32::consts::TAU, 0.2 + (i / 64) as f32 / 64.0 * 1.2);
+            GpuRay::new([0.0, 0.0, 4.0], [e.cos() * a.cos(), e.cos() * a.sin(), -e.sin()], 0.0, f32::INFINITY)
+        })
+        .collect();
+    let accel = std::sync::Arc::new(rangesim::accel::Accel::build(&scene).expect("build"));
+    let flat = Caster::new(None, accel, &scene, Backend::Cpu).expect("flat");
+    let want = flat.cast_host(None, &fan, Query::Closest, Layout::Linear).expect("cast");
+    for backend in [Backend::Cpu, Backend::Gpu] {
+        let gpu = common::gpu();
+        let two = Caster::for_scene(Some(gpu), &scene, 1.5, 0.0, backend).expect("two-level");
+        let got = two.cast_host(Some(gpu), &fan, Query::Closest, Layout::Linear).expect("cast");
+        // Rays along a shared edge (the ground's diagonal) may take either triangle.
+        let edge = |h: &rangesim::layout::GpuHit| h.u.min(h.v).min(1.0 - h.u - h.v) < 1e-5;
+        let differ = got
+            .iter()
+            .zip(&want)
+            .filter(|(g, w)| g.prim != w.prim || (g.is_hit() && (g.t - w.t).abs() > 1e-4 * w.t.max(1.0)))
+            .filter(|(g, w)| !(edge(g) && edge(w)))
+            .count();
+        assert!(differ <= 4, "{backend:?}: {differ} of {} rays differ from the flattened scene", fan.len());
+        assert!(
+            got.iter().any(|h| h.is_hit() && scene.object[h.prim as usize] == 4),
+            "{backend:?}: the fan sees the flag"
+        );
+    }
+    // The box grows; the face's point moves outwards at 0.5·dk/dt = 0.25 m/s.
+    let boxes = scene.object_boxes();
+    let b = boxes.iter().find(|b| b.name.ends_with("('flag')")).expect("box");
+    assert!((b.size_at(0.5) - DVec3::splat(1.25)).length() < 1e-6, "{:?}", b.size_at(0.5));
+    let v = scene.objects[flag].motion.point_velocity(0.5, DVec3::new(-5.0, -0.5 * k(0.5), 1.0));
+    assert!((v - DVec3::new(0.0, -0.25, 0.0)).length() < 1e-6, "{v}");
 }

@@ -107,9 +107,13 @@ impl Instanced {
         Ok(Some(Instanced { world, meshes, instances, objects: moving }))
     }
 
-    /// Each instance's world pose at time `t` (s).
-    pub fn poses_at(&self, scene: &Scene, t: f64) -> Vec<Pose> {
-        self.objects.iter().map(|&i| scene.objects[i].motion.pose_at(t)).collect()
+    /// Each instance's world pose and scale (along its own axes) at time `t` (s).
+    pub fn poses_at(&self, scene: &Scene, t: f64) -> Vec<(Pose, Vec3)> {
+        let at = |i: usize| {
+            let m = &scene.objects[i].motion;
+            (m.pose_at(t), m.scale_at(t).as_vec3())
+        };
+        self.objects.iter().map(|&i| at(i)).collect()
     }
 
     /// Triangles of all parts.
@@ -120,11 +124,11 @@ impl Instanced {
     }
 }
 
-/// An instance's motion over a frame: its world poses at the frame's start and end. A ray at
-/// fraction `s` of the frame sees the instance at the translation interpolated linearly and
-/// the rotation interpolated on the unit sphere (normalised linear interpolation of the
-/// quaternions, the end one on the start's side), as Embree's linear motion blur places an
-/// instance.
+/// An instance's motion over a frame: its world poses and scales at the frame's start and end.
+/// A ray at fraction `s` of the frame sees the instance at the translation and scale
+/// interpolated linearly and the rotation interpolated on the unit sphere (normalised linear
+/// interpolation of the quaternions, the end one on the start's side), as Embree's linear
+/// motion blur places an instance.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sweep {
     /// Rotation at the start (x, y, z, w).
@@ -135,28 +139,39 @@ pub struct Sweep {
     pub p0: Vec3,
     /// Translation at the end.
     pub p1: Vec3,
+    /// Scale along the instance's axes at the start (1: as its mesh).
+    pub k0: Vec3,
+    /// Scale at the end.
+    pub k1: Vec3,
 }
 
 impl Sweep {
-    /// The motion from `start` to `end`.
-    pub fn new(start: &Pose, end: &Pose) -> Sweep {
-        let q0 = start.rotation.as_quat().normalize();
-        let q1 = end.rotation.as_quat().normalize();
+    /// The motion from `start` to `end` (pose and scale each).
+    pub fn new(start: &(Pose, Vec3), end: &(Pose, Vec3)) -> Sweep {
+        let q0 = start.0.rotation.as_quat().normalize();
+        let q1 = end.0.rotation.as_quat().normalize();
         let q1 = if q0.dot(q1) < 0.0 { -q1 } else { q1 };
-        Sweep { q0, q1, p0: start.translation.as_vec3(), p1: end.translation.as_vec3() }
+        let (p0, p1) = (start.0.translation.as_vec3(), end.0.translation.as_vec3());
+        Sweep { q0, q1, p0, p1, k0: start.1, k1: end.1 }
     }
 
     /// Whether the instance moves within the frame.
     pub fn moves(&self) -> bool {
-        self.q0 != self.q1 || self.p0 != self.p1
+        self.q0 != self.q1 || self.p0 != self.p1 || self.k0 != self.k1
     }
 
-    /// The rotation and translation at fraction `s` (0..1) of the frame.
+    /// The rotation, translation and scale at fraction `s` (0..1) of the frame.
     #[inline(always)]
-    pub fn at(&self, s: f32) -> (Quat, Vec3) {
+    pub fn at(&self, s: f32) -> (Quat, Vec3, Vec3) {
         let q = (self.q0 * (1.0 - s) + self.q1 * s).normalize();
-        (q, self.p0 + (self.p1 - self.p0) * s)
+        (q, self.p0 + (self.p1 - self.p0) * s, self.k0 + (self.k1 - self.k0) * s)
     }
+}
+
+/// The matrix taking an instance's normals to the world: its rotation over its scale (the
+/// inverse transpose of rotation × scale), to be normalised after.
+pub fn normal_matrix(q: Quat, k: Vec3) -> Mat3A {
+    Mat3A::from_quat(q) * Mat3A::from_diagonal(k.recip())
 }
 
 /// The top-level tree of one frame: a BVH2 over the boxes the instances sweep during the
@@ -166,7 +181,7 @@ pub struct Tlas {
     pub bvh2: Bvh2,
     /// Per instance: world to object frame at the frame's start.
     pub to_local: Vec<Affine3A>,
-    /// Per instance: the rotation from its frame to the world at the frame's start (normals).
+    /// Per instance: its normals' matrix to the world at the frame's start ([`normal_matrix`]).
     pub rotation: Vec<Mat3A>,
     /// Per instance: its motion over the frame.
     pub sweep: Vec<Sweep>,
@@ -186,7 +201,7 @@ const SWEEP_SAMPLES: usize = 5;
 impl Tlas {
     /// Builds the top-level tree of `inst` with each instance moving from `start` to `end`
     /// over the frame (the same poses: standing still).
-    pub fn build(inst: &Instanced, start: &[Pose], end: &[Pose]) -> Tlas {
+    pub fn build(inst: &Instanced, start: &[(Pose, Vec3)], end: &[(Pose, Vec3)]) -> Tlas {
         let _span = crate::profile::span("two-level: top-level tree");
         let t0 = Instant::now();
         let sweep: Vec<Sweep> = start.iter().zip(end).map(|(a, b)| Sweep::new(a, b)).collect();
@@ -197,9 +212,9 @@ impl Tlas {
             .map(|(i, sw)| swept_box(&inst.meshes[i.mesh as usize].accel.bvh2.nodes[0].aabb, sw))
             .collect();
         let (bvh2, depth) = sah::build(boxes.len(), |i| boxes[i], 1);
-        let affine = |sw: &Sweep| Affine3A::from_rotation_translation(sw.q0, sw.p0);
+        let affine = |sw: &Sweep| Affine3A::from_scale_rotation_translation(sw.k0, sw.q0, sw.p0);
         let to_local = sweep.iter().map(|sw| affine(sw).inverse()).collect();
-        let rotation = sweep.iter().map(|sw| Mat3A::from_quat(sw.q0)).collect();
+        let rotation = sweep.iter().map(|sw| normal_matrix(sw.q0, sw.k0)).collect();
         Tlas { bvh2, to_local, rotation, sweep, depth, build_s: t0.elapsed().as_secs_f64() }
     }
 
@@ -222,10 +237,10 @@ fn swept_box(b: &Aabb, sw: &Sweep) -> Aabb {
     let mut out = Aabb::empty();
     let (mut step, mut last) = (0.0f32, sw.q0);
     for k in 0..samples {
-        let (q, p) = sw.at(k as f32 / (samples - 1).max(1) as f32);
+        let (q, p, scale) = sw.at(k as f32 / (samples - 1).max(1) as f32);
         step = step.max(2.0 * last.dot(q).abs().min(1.0).acos());
         last = q;
-        let xf = Affine3A::from_rotation_translation(q, p);
+        let xf = Affine3A::from_scale_rotation_translation(scale, q, p);
         for c in 0..8 {
             let corner = Vec3A::new(
                 if c & 1 == 0 { b.min.x } else { b.max.x },
@@ -235,7 +250,7 @@ fn swept_box(b: &Aabb, sw: &Sweep) -> Aabb {
             out.extend(xf.transform_point3a(corner));
         }
     }
-    let radius = b.min.abs().max(b.max.abs()).length();
+    let radius = b.min.abs().max(b.max.abs()).length() * sw.k0.max(sw.k1).max_element();
     let bulge = radius * (1.0 - (0.5 * step).cos());
     let pad = 1e-6 * out.min.abs().max(out.max.abs()).max_element() + 1e-9 + bulge;
     Aabb { min: out.min - Vec3A::splat(pad), max: out.max + Vec3A::splat(pad) }

@@ -259,7 +259,7 @@ pub fn objects_markers(t_s: f64, boxes: &[crate::scene::ObjectBox], classes: &cr
     for b in boxes {
         let pose = b.at(t_s);
         let [r, g, bl] = classes.color(b.class).map(|c| c as f32 / 255.0);
-        let (id, s) = (b.instance as i32, b.size);
+        let (id, s) = (b.instance as i32, b.size_at(t_s));
         markers.push(marker(
             id,
             msgs::MARKER_CUBE,

@@ -176,6 +176,8 @@ impl RayCaster {
                     q1: sw.q1.to_array(),
                     p0: sw.p0.extend(0.0).to_array(),
                     p1: sw.p1.extend(0.0).to_array(),
+                    k0: sw.k0.extend(1.0).to_array(),
+                    k1: sw.k1.extend(1.0).to_array(),
                 }
             })
             .collect();
@@ -375,7 +377,9 @@ mod tests {
                 ("q0", q0),
                 ("q1", q1),
                 ("p0", p0),
-                ("p1", p1)
+                ("p1", p1),
+                ("k0", k0),
+                ("k1", k1)
             ]
         );
         check_layout!(&SHADER, "TlasNode", GpuTlasNode, [("lo", lo), ("first", first), ("hi", hi), ("count", count)]);
@@ -402,7 +406,7 @@ mod tests {
         assert_eq!(size_of::<GpuHit>(), 32);
         assert_eq!(size_of::<GpuCwNode>(), 80);
         assert_eq!(size_of::<GpuTriangle>(), 48);
-        assert_eq!(size_of::<GpuInstance>(), 128);
+        assert_eq!(size_of::<GpuInstance>(), 160);
         assert_eq!(size_of::<GpuTlasNode>(), 32);
         assert_eq!(size_of::<GpuCastParams>(), 32);
         assert_eq!(size_of::<GpuMaterial>(), 32);

@@ -3,7 +3,9 @@
 //! rotation, `CUBICSPLINE` with the file's in and out tangents), looping over the animation's
 //! length, and the node's world transform at any time through its chain of ancestors. A mesh
 //! node whose world transform the animation moves becomes a moving instance whose motion is
-//! its [`Track`]. Sampling runs in f64, so that the velocities derived from it are clean.
+//! its [`Track`]: a pose and a scale along the node's axes (a transform that shears cannot be
+//! an instance's, and is refused). Sampling runs in f64, so that the velocities derived from
+//! it are clean.
 
 use glam::{DMat4, DQuat, DVec3, DVec4};
 
@@ -172,8 +174,9 @@ impl Level {
 
 /// An animated node's world motion: the chain of node transforms from a root of the file to
 /// the node, the animation's length (it loops), and the placement of the file in the world.
-/// The node's frame in the world is the rigid part of the placed chain; the scale it keeps
-/// (`scale`, constant: moving instances are rigid) is in the instance's triangles.
+/// The node's frame in the world is the rigid part of the placed chain; its scale at t = 0 is
+/// in the instance's triangles, and its scale relative to that ([`Track::scale_at`]) scales
+/// the instance over time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Track {
     /// The file's name of the animation.
@@ -217,9 +220,26 @@ impl Track {
         self.pose_scale(self.looped(t)).0
     }
 
-    /// The node's scale (its frame's, in the world): constant over the animation.
+    /// The node's scale at t = 0 (its frame's, in the world): what its instance's triangles
+    /// carry.
     pub fn scale(&self) -> DVec3 {
         self.pose_scale(0.0).1
+    }
+
+    /// The node's scale at scene time `t` relative to its scale at t = 0 (per axis of its
+    /// frame): what its instance is scaled by then.
+    pub fn scale_at(&self, t: f64) -> DVec3 {
+        self.pose_scale(self.looped(t)).1 / self.scale()
+    }
+
+    /// The rate of change of [`Track::scale_at`] at `t`, per second.
+    pub fn scale_rate(&self, t: f64) -> DVec3 {
+        let ta = self.looped(t);
+        let (a, b) = ((ta - DIFF_S).max(0.0), (ta + DIFF_S).min(self.duration.max(0.0)));
+        if b <= a {
+            return DVec3::ZERO;
+        }
+        (self.pose_scale(b).1 - self.pose_scale(a).1) / self.scale() / (b - a)
     }
 
     /// Its twist at scene time `t` (world frame: the origin's velocity and the angular
@@ -246,18 +266,23 @@ impl Track {
             })
     }
 
-    /// Checks that the node keeps its scale over the animation (a moving instance is rigid):
-    /// at every keyframe time and between them, within 1e-5 of its scale at t = 0. Returns
-    /// the time and scale of the first difference.
-    pub fn check_rigid(&self) -> std::result::Result<(), (f64, DVec3)> {
-        let s0 = self.scale();
+    /// Checks that the node's placed transform is a translation, a rotation and a scale along
+    /// its own axes at every keyframe time and between them (a non-uniform scale under a
+    /// turning parent shears, which an instance cannot), to 1e-5 of its size. Returns the
+    /// first time it is not.
+    pub fn check_affine(&self) -> std::result::Result<(), f64> {
         let mut times: Vec<f64> = self.levels.iter().flat_map(Level::times).collect();
+        times.push(0.0);
         times.sort_by(f64::total_cmp);
         let mids: Vec<f64> = times.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
         for t in times.into_iter().chain(mids) {
-            let s = self.pose_scale(t).1;
-            if (s - s0).abs().max_element() > 1e-5 * s0.abs().max_element().max(1.0) {
-                return Err((t, s));
+            let m = self.matrix(t);
+            let (s, r, tr) = m.to_scale_rotation_translation();
+            let back = DMat4::from_scale_rotation_translation(s, r, tr);
+            let size = s.abs().max_element().max(1e-9);
+            let off = (0..4).map(|c| (m.col(c) - back.col(c)).abs().max_element()).fold(0.0, f64::max);
+            if off > 1e-5 * size.max(1.0) {
+                return Err(t);
             }
         }
         Ok(())
@@ -324,7 +349,7 @@ mod tests {
             duration: 4.0,
             to_world: DMat4::IDENTITY,
         };
-        assert!(track.moves() && track.check_rigid().is_ok());
+        assert!(track.moves() && track.check_affine().is_ok());
         let p = track.pose_at(1.5);
         assert!((p.translation - DVec3::new(2.0, 0.0, 0.0)).length() < 1e-12);
         assert!(p.rotation.angle_between(quarter(1.5)) < 1e-9);

@@ -559,13 +559,11 @@ impl<'a> Loader<'a> {
         }
         let node = chain.last().and_then(|&i| self.doc.nodes().nth(i)).map_or_else(String::new, |n| node_label(&n));
         let track = Track { animation, node, levels, duration, to_world: DMat4::IDENTITY };
-        if let Err((t, scale)) = track.check_rigid() {
+        if let Err(t) = track.check_affine() {
             let msg = format!(
-                "animation {:?} scales {} over time (scale {scale:.6} at {t} s, {:.6} at 0 s): a moving instance is \
-                 rigid; animate its translation and rotation only",
-                track.animation,
-                track.node,
-                track.scale()
+                "animation {:?} shears {} at {t} s (a non-uniform scale under a turning parent): an instance is \
+                 placed by a translation, a rotation and a scale along its own axes",
+                track.animation, track.node
             );
             return Err(self.err(msg));
         }

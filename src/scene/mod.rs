@@ -234,7 +234,15 @@ impl ObjectBox {
     /// The box at time `t`: its centre in the world and its rotation (the object's).
     pub fn at(&self, t: f64) -> crate::pose::Pose {
         let p = self.motion.pose_at(t);
-        crate::pose::Pose { translation: p.transform_point(self.centre), rotation: p.rotation }
+        crate::pose::Pose {
+            translation: p.transform_point(self.centre * self.motion.scale_at(t)),
+            rotation: p.rotation,
+        }
+    }
+
+    /// Its size at time `t` (an animated scale grows it).
+    pub fn size_at(&self, t: f64) -> glam::DVec3 {
+        self.size * self.motion.scale_at(t)
     }
 }
 
@@ -242,7 +250,8 @@ impl SceneObject {
     /// Writes its triangles into `triangles` (the scene's) at its pose at time `t` (s).
     fn place(&self, triangles: &mut [[Vec3; 3]], t: f64) {
         let p = self.motion.pose_at(t);
-        let at = Mat4::from_rotation_translation(p.rotation.as_quat(), p.translation.as_vec3());
+        let k = self.motion.scale_at(t).as_vec3();
+        let at = Mat4::from_scale_rotation_translation(k, p.rotation.as_quat(), p.translation.as_vec3());
         for (world, local) in triangles[self.range.clone()].iter_mut().zip(&self.local) {
             *world = local.map(|v| at.transform_point3(v));
         }

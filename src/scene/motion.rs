@@ -74,14 +74,34 @@ impl Motion {
         }
     }
 
-    /// The world velocity at time `t` of the point fixed to the object that is at world `p`.
+    /// The object's scale at time `t` along its own axes, relative to its triangles' (1 but
+    /// for an animated scale).
+    pub fn scale_at(&self, t: f64) -> DVec3 {
+        match self {
+            Motion::Animated(track) => track.scale_at(t),
+            _ => DVec3::ONE,
+        }
+    }
+
+    /// The world velocity at time `t` of the point fixed to the object that is at world `p`:
+    /// v + ω × r, plus r's growth under an animated scale.
     pub fn point_velocity(&self, t: f64, p: DVec3) -> DVec3 {
-        self.twist_at(t).point_velocity(self.pose_at(t).translation, p)
+        let pose = self.pose_at(t);
+        let v = self.twist_at(t).point_velocity(pose.translation, p);
+        match self {
+            Motion::Animated(track) => {
+                let local = pose.rotation.inverse() * (p - pose.translation);
+                v + pose.rotation * (local * track.scale_rate(t) / track.scale_at(t))
+            }
+            _ => v,
+        }
     }
 
     /// Where the point fixed to the object that is at world `p` at time `t0` is at time `t1`.
     pub fn carry(&self, t0: f64, t1: f64, p: DVec3) -> DVec3 {
-        self.pose_at(t1).transform_point(self.pose_at(t0).inverse().transform_point(p))
+        let (a, b) = (self.pose_at(t0), self.pose_at(t1));
+        let local = a.inverse().transform_point(p) / self.scale_at(t0) * self.scale_at(t1);
+        b.transform_point(local)
     }
 }
 

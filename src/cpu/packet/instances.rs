@@ -101,8 +101,8 @@ impl PacketBvh {
                 let sweep = &ins.sweep[i as usize];
                 let placed;
                 let xf = if sweep.moves() && one_time {
-                    let (q, t) = sweep.at(s0);
-                    placed = glam::Affine3A::from_rotation_translation(q, t).inverse();
+                    let (q, t, k) = sweep.at(s0);
+                    placed = glam::Affine3A::from_scale_rotation_translation(k, q, t).inverse();
                     &placed
                 } else {
                     &ins.to_local[i as usize]
@@ -112,9 +112,9 @@ impl PacketBvh {
                     let (o, d) = (Vec3A::new(wo[0][l], wo[1][l], wo[2][l]), Vec3A::new(wd[0][l], wd[1][l], wd[2][l]));
                     // An instance moving within the frame stands where it is at the lane's time.
                     let (o, d) = if per_lane {
-                        let (q, t) = sweep.at(p.s[l]);
-                        let back = q.conjugate();
-                        (back * (o - Vec3A::from(t)), back * d)
+                        let (q, t, k) = sweep.at(p.s[l]);
+                        let (back, k) = (q.conjugate(), Vec3A::from(k));
+                        (back * (o - Vec3A::from(t)) / k, back * d / k)
                     } else {
                         (xf.transform_point3a(o), xf.matrix3 * d)
                     };
@@ -149,8 +149,8 @@ impl PacketBvh {
         }
     }
 
-    /// Lane `lane`'s triangle, the scene index its `prim` is offset by, and the rotation of
-    /// its normal into the world at the lane's time (none for the static world's).
+    /// Lane `lane`'s triangle, the scene index its `prim` is offset by, and the matrix of its
+    /// normal into the world at the lane's time (none for the static world's).
     #[inline(always)]
     fn lane_triangle(&self, p: &Packet, lane: usize) -> (&Tri, u32, Option<glam::Mat3A>) {
         let slot = p.prim[lane] as usize;

@@ -108,7 +108,7 @@ impl PacketBvh {
         let (tri, base, rotation) = self.lane_triangle(p, lane);
         let prim = base + tri.prim;
         let n = Vec3A::from(tri.n);
-        let n = rotation.map_or(n, |r| r * n);
+        let n = rotation.map_or(n, |r| (r * n).normalize());
         let d = Vec3A::new(p.d[0][lane], p.d[1][lane], p.d[2][lane]);
         let n = if n.dot(d) > 0.0 { -n } else { n };
         GpuHit { t: p.t[lane], prim, u: p.u[lane], v: p.v[lane], normal: n.into(), material: tri.material }

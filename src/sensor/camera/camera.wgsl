@@ -1,5 +1,6 @@
 // Pinhole camera passes (pipeline labels rangesim.camera.rays, rangesim.camera.image):
-// ray generation with Brown–Conrady distortion, and hits → depth, range, intensity, normal,
+// ray generation with Brown–Conrady distortion (each row from its own pose under a rolling
+// shutter), and hits → depth, range, intensity, normal,
 // labels; intensity = albedo·|cos θ|/r² with albedo ρ·tex (shared/texture.wgsl). Includes
 // types.wgsl, rng.wgsl and shared/texture.wgsl. Rust side: src/sensor/camera/mod.rs.
 
@@ -16,6 +17,14 @@ struct CameraParams {
     min_range: f32,
     max_range: f32,
     band: vec4<u32>,
+}
+
+// One row's camera pose under a rolling shutter. Rust twin: GpuCameraRow.
+struct CameraRow {
+    axis_x: vec4<f32>,
+    axis_y: vec4<f32>,
+    axis_z: vec4<f32>,
+    origin: vec4<f32>,
 }
 
 // Rust twin: GpuCameraPixel.
@@ -37,6 +46,16 @@ struct CameraPixel {
 @group(0) @binding(6) var<storage, read> textures: array<Texture>;
 @group(0) @binding(7) var<storage, read> texels: array<f32>;
 @group(0) @binding(8) var<storage, read> prim_uv: array<vec2<f32>>;
+@group(0) @binding(9) var<storage, read> rows: array<CameraRow>;
+
+// The camera's pose when image row `py` is exposed: its own under a rolling shutter, else the
+// frame's.
+fn row_pose(py: u32) -> CameraRow {
+    if cam.band.z != 0u {
+        return rows[py];
+    }
+    return CameraRow(cam.axis_x, cam.axis_y, cam.axis_z, cam.origin);
+}
 
 // Inverts Brown–Conrady (k1, k2, p1, p2; OpenCV convention): distorted normalised
 // coordinates → undistorted, by Newton's method with the analytic Jacobian (converges
@@ -84,8 +103,9 @@ fn make_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     let xd = vec2<f32>((f32(px) + 0.5 - f.z) / f.x, (f32(py) + 0.5 - f.w) / f.y);
     let xu = undistort(xd, cam.distortion);
     let d_opt = normalize(vec3<f32>(xu, 1.0));
-    let d = normalize(cam.axis_x.xyz * d_opt.x + cam.axis_y.xyz * d_opt.y + cam.axis_z.xyz * d_opt.z);
-    rays[i] = Ray(cam.origin.xyz, 0.0, d, f32_inf());
+    let at = row_pose(py);
+    let d = normalize(at.axis_x.xyz * d_opt.x + at.axis_y.xyz * d_opt.y + at.axis_z.xyz * d_opt.z);
+    rays[i] = Ray(at.origin.xyz, 0.0, d, f32_inf());
 }
 
 // REP 118 classification of a measured value v: −inf nearer than min, +inf beyond max.
@@ -112,12 +132,13 @@ fn make_image(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     }
     let ray = rays[i];
     let d = ray.dir;
+    let at = row_pose(cam.band.x + i / cam.width);
     let range = h.t;
-    let depth = h.t * dot(d, cam.axis_z.xyz);
+    let depth = h.t * dot(d, at.axis_z.xyz);
     let in_range = range >= cam.min_range && range <= cam.max_range;
     let cos_inc = abs(dot(h.normal, d));
     let rho = albedo(h, ray.origin + h.t * d);
     let intensity = select(0.0, rho * cos_inc / (range * range), in_range);
-    let n = vec3<f32>(dot(h.normal, cam.axis_x.xyz), dot(h.normal, cam.axis_y.xyz), dot(h.normal, cam.axis_z.xyz));
+    let n = vec3<f32>(dot(h.normal, at.axis_x.xyz), dot(h.normal, at.axis_y.xyz), dot(h.normal, at.axis_z.xyz));
     pixels[i] = CameraPixel(classify(depth), classify(range), intensity, h.material + 1u, n, prim_object[h.prim] + 1u);
 }

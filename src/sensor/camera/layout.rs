@@ -37,8 +37,24 @@ pub struct GpuCameraParams {
     pub min_range: f32,
     /// Farther returns are reported as +inf, metres.
     pub max_range: f32,
-    /// First image row of this band, rows in the band, unused, unused.
+    /// First image row of this band, rows in the band, 1 when each row has its own pose
+    /// (`rows`: a rolling shutter), unused.
     pub band: [u32; 4],
+}
+
+/// One image row's camera pose, for a rolling shutter (each row exposed at its own time).
+/// WGSL twin: `CameraRow` in `src/sensor/camera/camera.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuCameraRow {
+    /// World-from-optical rotation, columns (as `GpuCameraParams`), w unused.
+    pub axis_x: [f32; 4],
+    /// See `axis_x`.
+    pub axis_y: [f32; 4],
+    /// See `axis_x`.
+    pub axis_z: [f32; 4],
+    /// Camera centre, metres; w unused.
+    pub origin: [f32; 4],
 }
 
 /// One camera pixel's measurements. WGSL twin: `CameraPixel` in `src/sensor/camera/camera.wgsl`.
@@ -96,6 +112,12 @@ mod tests {
                 ("normal", normal),
                 ("object", object),
             ]
+        );
+        check_layout!(
+            &SHADER,
+            "CameraRow",
+            GpuCameraRow,
+            [("axis_x", axis_x), ("axis_y", axis_y), ("axis_z", axis_z), ("origin", origin)]
         );
     }
 }

@@ -22,6 +22,7 @@
 //! | `p2` | – | 0 | -10 to 10 | tangential distortion p2 |
 //! | `min_range_m` | m | 0 | 0 to 1000000 | nearer hits read −inf |
 //! | `max_range_m` | m | 100 | > 0 | farther hits read +inf; > `min_range_m` |
+//! | `rolling_shutter_s` | s | 0 (a global shutter) | 0 to 1 | a rolling shutter's readout time: row r is exposed r·T/height after the frame's time, from the camera's pose then, and sees moving objects where they are then |
 //!
 //! Intensity is albedo·|cos θ|·(1 m / r)²: a white, untextured Lambertian wall facing the
 //! camera at 1 m is 1. The albedo is ρ·tex (`src/sensor/shared/texture.wgsl`): the material's
@@ -42,10 +43,18 @@
 //! are NaN where the pixel sees nothing within range, the flow also where the point passes
 //! behind the camera. `label_2.txt` holds a KITTI `label_2` line per `[[object]]` in view
 //! ([`crate::sensor::shared::truth::Truth::kitti_labels`]; empty without objects).
+//!
+//! A rolling shutter (`rolling_shutter_s` = T > 0) exposes row r at t + r·T/height: its rays
+//! leave from the camera's pose then (the rig's trajectory at that time, with the mount) and
+//! meet moving objects where they are then, so a pan slants the verticals and a passing car
+//! leans, as on a CMOS sensor read out line by line. The truth follows each row's time: its
+//! velocity is at the row's exposure, and its flow is where the pixel's point images one frame
+//! period after it (the KITTI labels stay at the frame's time).
 
 pub mod layout;
 pub mod twin;
 
+use crate::cast::When;
 use crate::engine::Binding;
 use crate::engine::{BindLayout, Buffer, Engine, Pass};
 use crate::error::Result;
@@ -59,7 +68,7 @@ use crate::product::Intrinsics;
 use crate::product::{ImageF32, ImageRgb8, ImageU16, Product, Topic};
 use crate::rays::{Layout, Query};
 use crate::scene::class;
-use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel};
+use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel, GpuCameraRow};
 use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
 use crate::sensor::shared::truth::Truth;
 
@@ -82,6 +91,7 @@ key_table! {
         p2: f64, "–", "0", num(-10.0, 10.0), "tangential distortion p2";
         min_range_m: f64, "m", "0", num(0.0, 1e6), "nearer hits read −inf";
         max_range_m: f64, "m", "100", greater(0.0), "farther hits read +inf; > `min_range_m`";
+        rolling_shutter_s: f64, "s", "0 (a global shutter)", num(0.0, 1.0), "a rolling shutter's readout time: row r is exposed r·T/height after the frame's time, from the camera's pose then, and sees moving objects where they are then";
     }
 }
 
@@ -94,6 +104,8 @@ pub struct CameraConfig {
     pub min_range_m: f64,
     /// Maximum range, m.
     pub max_range_m: f64,
+    /// Readout time of a rolling shutter, s (0: a global shutter).
+    pub rolling_shutter_s: f64,
 }
 
 impl CameraConfig {
@@ -103,6 +115,7 @@ impl CameraConfig {
             intrinsics: Intrinsics::from_hfov(width, height, hfov_deg),
             min_range_m: 0.0,
             max_range_m: 100.0,
+            rolling_shutter_s: 0.0,
         }
     }
 
@@ -132,6 +145,7 @@ impl CameraConfig {
         }
         c.min_range_m = k.min_range_m.unwrap_or(0.0);
         c.max_range_m = k.max_range_m.unwrap_or(100.0);
+        c.rolling_shutter_s = k.rolling_shutter_s.unwrap_or(0.0);
         if c.max_range_m <= c.min_range_m {
             return Err(ctx.err(
                 "max_range_m",
@@ -156,8 +170,29 @@ impl CameraConfig {
             height: self.intrinsics.height,
             min_range: self.min_range_m as f32,
             max_range: self.max_range_m as f32,
-            band: [first_row, rows, 0, 0],
+            band: [first_row, rows, (self.rolling_shutter_s > 0.0) as u32, 0],
         }
+    }
+
+    /// Seconds between two rows' exposures.
+    fn line_s(&self) -> f64 {
+        self.rolling_shutter_s / self.intrinsics.height as f64
+    }
+
+    /// Under a rolling shutter, the camera's pose when each image row is exposed (the rig's
+    /// pose then, with the mount); empty for a global shutter.
+    fn row_poses(&self, ctx: &FrameCtx) -> Vec<GpuCameraRow> {
+        if self.rolling_shutter_s <= 0.0 {
+            return Vec::new();
+        }
+        (0..self.intrinsics.height)
+            .map(|r| {
+                let pose = ctx.trajectory.pose_at(ctx.time_s + r as f64 * self.line_s()).compose(&ctx.mount);
+                let [axis_x, axis_y, axis_z] = pose.optical_axes();
+                let o = pose.translation;
+                GpuCameraRow { axis_x, axis_y, axis_z, origin: [o.x as f32, o.y as f32, o.z as f32, 0.0] }
+            })
+            .collect()
     }
 }
 
@@ -206,6 +241,7 @@ impl SensorConfig for CameraConfig {
             p2,
             min_range_m: Some(self.min_range_m),
             max_range_m: Some(self.max_range_m),
+            rolling_shutter_s: Some(self.rolling_shutter_s),
         }
         .to_json()
     }
@@ -237,6 +273,10 @@ pub struct Camera {
     rays: Buffer,
     hits: Buffer,
     pixels: Buffer,
+    /// Under a rolling shutter: each image row's pose, and each band ray's time after the
+    /// frame's.
+    rows: Buffer,
+    times: Buffer,
     band_rows: u32,
 }
 
@@ -276,9 +316,13 @@ impl Camera {
                 Binding::Read,
                 Binding::Read,
                 Binding::Read,
+                Binding::Read,
             ],
         );
         let module = engine.shader(&layout::SHADER);
+        let rolling = cfg.rolling_shutter_s > 0.0;
+        let row_bytes =
+            if rolling { cfg.intrinsics.height as u64 } else { 1 } * std::mem::size_of::<GpuCameraRow>() as u64;
         Camera {
             rays_pass: engine.pass("rangesim.camera.rays", &module, "make_rays", &layout, twin::make_rays),
             image_pass: engine.pass("rangesim.camera.image", &module, "make_image", &layout, twin::make_image),
@@ -287,6 +331,8 @@ impl Camera {
             rays: engine.storage("rangesim.camera.rays", n * std::mem::size_of::<GpuRay>() as u64),
             hits: engine.storage("rangesim.camera.hits", n * std::mem::size_of::<GpuHit>() as u64),
             pixels: engine.storage("rangesim.camera.pixels", n * std::mem::size_of::<GpuCameraPixel>() as u64),
+            rows: engine.storage("rangesim.camera.rows", row_bytes),
+            times: engine.storage("rangesim.camera.times", if rolling { n * 4 } else { 4 }),
             band_rows,
             cfg,
         }
@@ -321,8 +367,13 @@ impl Camera {
                 &ctx.scene.textures,
                 &ctx.scene.texels,
                 &ctx.scene.prim_uv,
+                &self.rows,
             ],
         );
+        let row_poses = self.cfg.row_poses(ctx);
+        if !row_poses.is_empty() {
+            engine.write(&self.rows, 0, bytemuck::cast_slice(&row_poses));
+        }
         let mut row = 0;
         while row < h {
             let rows = self.band_rows.min(h - row);
@@ -330,7 +381,16 @@ impl Camera {
             let params = self.cfg.params(&ctx.pose, row, rows);
             engine.write(&self.params, 0, bytemuck::bytes_of(&params));
             engine.dispatch(&self.rays_pass, &bind, n)?;
-            engine.cast(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w))?;
+            if row_poses.is_empty() {
+                engine.cast(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w))?;
+            } else {
+                // Each ray at its row's exposure: moving objects are cast where they are then.
+                let line = self.cfg.line_s() as f32;
+                let times: Vec<f32> = (0..n).map(|i| (row + i / w) as f32 * line).collect();
+                engine.write(&self.times, 0, bytemuck::cast_slice(&times));
+                let when = When { base_s: Some(ctx.time_s), times: Some(&self.times) };
+                engine.cast_at(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w), when)?;
+            }
             engine.dispatch(&self.image_pass, &bind, n)?;
             let size = n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64;
             engine.read_back_with(&self.pixels, 0, size, |bytes| {
@@ -377,16 +437,18 @@ impl Camera {
         let instance_color = colours(&f.object, &|i| if i == 0 { [0; 3] } else { class::custom_color(i as usize - 1) });
         // The world point each pixel sees: along its ray at the measured range.
         let cam = self.cfg.params(&ctx.pose, 0, height);
+        let row_poses = self.cfg.row_poses(ctx);
         let seen = |i: usize| {
             let r = f.range[i];
             r.is_finite().then(|| {
-                let ray = twin::camera_ray(&cam, i as u32);
+                let ray = twin::camera_ray(&cam, &row_poses, i as u32);
                 let p = glam::Vec3::from_array(ray.origin) + glam::Vec3::from_array(ray.dir) * r;
                 (p.as_dvec3(), f.object[i])
             })
         };
         let truth = Truth::of(ctx);
-        let motion = truth.image_motion(k, seen);
+        let line = self.cfg.line_s();
+        let motion = truth.image_motion(k, |y| y as f64 * line, seen);
         let kitti = truth.kitti_labels(k, &ctx.pose, &f.object);
         let image = |data: Vec<u16>| ImageU16 { width, height, data };
         vec![
@@ -412,7 +474,8 @@ pub struct TruthView(Camera);
 impl TruthView {
     /// The view of `intrinsics` on `engine`.
     pub fn new(engine: Engine, intrinsics: Intrinsics) -> TruthView {
-        TruthView(Camera::new(engine, CameraConfig { intrinsics, min_range_m: 0.0, max_range_m: f32::MAX as f64 }))
+        let cfg = CameraConfig { intrinsics, min_range_m: 0.0, max_range_m: f32::MAX as f64, rolling_shutter_s: 0.0 };
+        TruthView(Camera::new(engine, cfg))
     }
 
     /// The truth files of the frame at `ctx` ([`TRUTH_OUTPUTS`]; none with `ground_truth =

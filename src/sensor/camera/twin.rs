@@ -1,4 +1,5 @@
-//! Twin of `src/sensor/camera/camera.wgsl`: camera rays with Brown–Conrady distortion, and hits →
+//! Twin of `src/sensor/camera/camera.wgsl`: camera rays with Brown–Conrady distortion (each row
+//! from its own pose under a rolling shutter), and hits →
 //! depth, range, intensity (albedo from [`super::texture`]), normal and labels.
 
 use glam::{Vec2, Vec3, Vec4};
@@ -6,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::engine::CpuBinding;
 use crate::layout::{GpuHit, GpuMaterial, GpuRay, NO_HIT};
-use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel};
+use crate::sensor::camera::layout::{GpuCameraParams, GpuCameraPixel, GpuCameraRow};
 use crate::sensor::shared::texture::{albedo, TextureData};
 use crate::sensor::shared::twin::{normalize, v3, xyz};
 
@@ -40,24 +41,39 @@ pub fn undistort(xd: Vec2, k: Vec4) -> Vec2 {
     p
 }
 
+/// The camera's pose when image row `py` is exposed (`row_pose` in the shader): the row's own
+/// under a rolling shutter, else the frame's.
+#[inline]
+pub fn row_pose(cam: &GpuCameraParams, rows: &[GpuCameraRow], py: u32) -> GpuCameraRow {
+    match rows.get(py as usize) {
+        Some(r) if cam.band[2] != 0 => *r,
+        _ => GpuCameraRow { axis_x: cam.axis_x, axis_y: cam.axis_y, axis_z: cam.axis_z, origin: cam.origin },
+    }
+}
+
 /// The ray of band pixel `i`.
 #[inline]
-pub fn camera_ray(cam: &GpuCameraParams, i: u32) -> GpuRay {
+pub fn camera_ray(cam: &GpuCameraParams, rows: &[GpuCameraRow], i: u32) -> GpuRay {
     let px = i % cam.width;
     let py = cam.band[0] + i / cam.width;
     let f = cam.intrinsics;
     let xd = Vec2::new((px as f32 + 0.5 - f[2]) / f[0], (py as f32 + 0.5 - f[3]) / f[1]);
     let xu = if cam.distortion == [0.0; 4] { xd } else { undistort(xd, Vec4::from_array(cam.distortion)) };
     let d_opt = normalize(xu.extend(1.0));
-    let d = normalize(xyz(cam.axis_x) * d_opt.x + xyz(cam.axis_y) * d_opt.y + xyz(cam.axis_z) * d_opt.z);
-    GpuRay::new(xyz(cam.origin).to_array(), d.to_array(), 0.0, f32::INFINITY)
+    let at = row_pose(cam, rows, py);
+    let d = normalize(xyz(at.axis_x) * d_opt.x + xyz(at.axis_y) * d_opt.y + xyz(at.axis_z) * d_opt.z);
+    GpuRay::new(xyz(at.origin).to_array(), d.to_array(), 0.0, f32::INFINITY)
 }
 
-/// `make_rays`: bindings (params, rays, …).
+/// `make_rays`: bindings (params, rays, …, rows).
 pub fn make_rays(_n: u32, b: &mut [CpuBinding]) {
     let cam: GpuCameraParams = b[0].uniform();
+    let rows: Vec<GpuCameraRow> = b[9].slice::<GpuCameraRow>().to_vec();
     let count = (cam.band[1] * cam.width) as usize;
-    b[1].slice_mut::<GpuRay>()[..count].par_iter_mut().enumerate().for_each(|(i, r)| *r = camera_ray(&cam, i as u32));
+    b[1].slice_mut::<GpuRay>()[..count]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(i, r)| *r = camera_ray(&cam, &rows, i as u32));
 }
 
 /// REP 118 classification of a measured value.
@@ -76,6 +92,7 @@ fn classify(cam: &GpuCameraParams, v: f32) -> f32 {
 #[inline]
 pub fn camera_pixel(
     cam: &GpuCameraParams,
+    at: &GpuCameraRow,
     ray: &GpuRay,
     h: &GpuHit,
     materials: &[GpuMaterial],
@@ -94,13 +111,13 @@ pub fn camera_pixel(
     }
     let d = v3(ray.dir);
     let range = h.t;
-    let depth = h.t * d.dot(xyz(cam.axis_z));
+    let depth = h.t * d.dot(xyz(at.axis_z));
     let in_range = range >= cam.min_range && range <= cam.max_range;
     let normal = v3(h.normal);
     let cos_inc = normal.dot(d).abs();
     let rho = albedo(tex, materials, h, v3(ray.origin) + h.t * d);
     let intensity = if in_range { rho * cos_inc / (range * range) } else { 0.0 };
-    let n = Vec3::new(normal.dot(xyz(cam.axis_x)), normal.dot(xyz(cam.axis_y)), normal.dot(xyz(cam.axis_z)));
+    let n = Vec3::new(normal.dot(xyz(at.axis_x)), normal.dot(xyz(at.axis_y)), normal.dot(xyz(at.axis_z)));
     GpuCameraPixel {
         depth: classify(cam, depth),
         range: classify(cam, range),
@@ -112,18 +129,21 @@ pub fn camera_pixel(
 }
 
 /// `make_image`: bindings (params, rays, hits, materials, prim_object, pixels, textures,
-/// texels, prim_uv).
+/// texels, prim_uv, rows).
 pub fn make_image(_n: u32, b: &mut [CpuBinding]) {
-    let [params, rays, hits, materials, prim_object, pixels, textures, texels, prim_uv] = b else {
-        panic!("camera group has 9 bindings")
+    let [params, rays, hits, materials, prim_object, pixels, textures, texels, prim_uv, rows] = b else {
+        panic!("camera group has 10 bindings")
     };
+    let rows = rows.slice::<GpuCameraRow>();
     let tex = TextureData::from_bindings(textures, texels, prim_uv);
     let cam: GpuCameraParams = params.uniform();
     let count = (cam.band[1] * cam.width) as usize;
     let (rays, hits) = (&rays.slice::<GpuRay>()[..count], &hits.slice::<GpuHit>()[..count]);
     let (materials, prim_object) = (materials.slice::<GpuMaterial>(), prim_object.slice::<u32>());
-    pixels.slice_mut::<GpuCameraPixel>()[..count]
-        .par_iter_mut()
-        .zip(rays.par_iter().zip(hits))
-        .for_each(|(p, (r, h))| *p = camera_pixel(&cam, r, h, materials, prim_object, &tex));
+    pixels.slice_mut::<GpuCameraPixel>()[..count].par_iter_mut().zip(rays.par_iter().zip(hits)).enumerate().for_each(
+        |(i, (p, (r, h)))| {
+            let at = row_pose(&cam, rows, cam.band[0] + i as u32 / cam.width);
+            *p = camera_pixel(&cam, &at, r, h, materials, prim_object, &tex)
+        },
+    );
 }

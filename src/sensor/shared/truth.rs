@@ -96,33 +96,42 @@ impl<'a> Truth<'a> {
         at.body.seen_from(q, surface)
     }
 
-    /// Where the world point `p` of instance `instance` seen at the frame's time is `dt` s
-    /// later (it stays unless its instance moves).
-    fn carried(&self, instance: u16, p: DVec3, dt: f64) -> DVec3 {
+    /// Where the world point `p` of instance `instance` seen `from` s after the frame's time
+    /// is a frame period later (it stays unless its instance moves).
+    fn carried(&self, instance: u16, p: DVec3, from: f64) -> DVec3 {
         match self.moving(instance) {
             None => p,
-            Some(m) => m.carry(self.t0, self.t0 + dt, p),
+            Some(m) => m.carry(self.t0 + from, self.t0 + from + self.period, p),
         }
     }
 
-    /// The motion of a pinhole image `k` taken at the frame's time: `seen(i)` is the world
-    /// point pixel `i` (row-major) sees and its instance, `None` for none.
-    pub fn image_motion(&self, k: &Intrinsics, seen: impl Fn(usize) -> Option<(DVec3, u16)> + Sync) -> ImageMotion {
-        let at = self.sensor(0.0);
-        let next = self.sensor(self.period).pose.inverse();
+    /// The motion of a pinhole image `k` whose row `y` is exposed `row_dt(y)` s after the
+    /// frame's time (0 for all rows: a global shutter): `seen(i)` is the world point pixel `i`
+    /// (row-major) sees and its instance, `None` for none. The flow is where the point images
+    /// from the camera one frame period after its row's exposure.
+    pub fn image_motion(
+        &self,
+        k: &Intrinsics,
+        row_dt: impl Fn(usize) -> f64 + Sync,
+        seen: impl Fn(usize) -> Option<(DVec3, u16)> + Sync,
+    ) -> ImageMotion {
         let to_optical = DMat3::from_quat(optical().rotation.inverse());
-        let to_body = DMat3::from_quat(at.pose.rotation.inverse());
-        let (origin, width) = (at.pose.translation, k.width as usize);
+        let width = k.width as usize;
         let n = width * k.height as usize;
         let mut motion = ImageMotion { velocity: vec![f32::NAN; 3 * n], flow: vec![f32::NAN; 2 * n] };
         let rows = motion.velocity.par_chunks_mut(3 * width).zip(motion.flow.par_chunks_mut(2 * width));
         rows.enumerate().for_each(|(y, (velocity, flow))| {
+            let dt = row_dt(y);
+            let at = self.sensor(dt);
+            let next = self.sensor(dt + self.period).pose.inverse();
+            let to_body = DMat3::from_quat(at.pose.rotation.inverse());
+            let origin = at.pose.translation;
             for x in 0..width {
                 let Some((p, instance)) = seen(y * width + x) else { continue };
                 let q = to_body * (p - origin);
                 let v = to_optical * self.velocity(&at, q, instance);
                 velocity[3 * x..3 * x + 3].copy_from_slice(&v.as_vec3().to_array());
-                let later = self.carried(instance, p, self.period);
+                let later = self.carried(instance, p, dt);
                 if let Some([u, w]) = k.project(to_optical * next.transform_point(later)) {
                     flow[2 * x] = (u - (x as f64 + 0.5)) as f32;
                     flow[2 * x + 1] = (w - (y as f64 + 0.5)) as f32;
@@ -197,7 +206,8 @@ impl Truth<'_> {
             let bottom = ys.max().unwrap_or(0) as f64 + 1.0;
             let world = b.at(self.t0);
             let cam = to_cam.compose(&world);
-            let half = b.size * 0.5;
+            let size = b.size_at(self.t0);
+            let half = size * 0.5;
             let corners: Vec<DVec3> = (0..8)
                 .map(|c| {
                     let s = DVec3::new([-1.0, 1.0][c & 1], [-1.0, 1.0][(c >> 1) & 1], [-1.0, 1.0][c >> 2]);
@@ -246,7 +256,7 @@ impl Truth<'_> {
             let name =
                 self.scene.classes.list().iter().find(|c| c.id == b.class).map_or("unlabeled", |c| c.name.as_str());
             types.push(kitti_type(name));
-            let (l, wd, ht) = (b.size.x, b.size.y, b.size.z);
+            let (l, wd, ht) = (size.x, size.y, size.z);
             let c = bottom_centre;
             rows.push([truncated, occluded, alpha, left, top, right, bottom, ht, wd, l, c.x, c.y, c.z, ry]);
         }
