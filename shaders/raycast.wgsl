@@ -21,6 +21,9 @@ struct CastParams {
 
 // Pipeline constant: 1 = any-hit (visibility) query, 0 = closest hit.
 override ANY_HIT: bool = false;
+// Pipeline constant: 1 for a two-level scene; 0 compiles the instance walk away, so a scene of
+// one tree casts as fast as before instances existed.
+override INSTANCED: bool = false;
 
 @group(0) @binding(0) var<storage, read> bvh_nodes: array<CwNode>;
 @group(0) @binding(1) var<storage, read> bvh_triangles: array<Triangle>;
@@ -63,5 +66,6 @@ fn cast_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if params.timed != 0u {
         s += ray_times[i] * params.scale;
     }
-    hits[i] = trace_ray(rays[i], ANY_HIT, params.world != 0u, params.instances, clamp(s, 0.0, 1.0));
+    let instance_count = select(0u, params.instances, INSTANCED);
+    hits[i] = trace_ray(rays[i], ANY_HIT, params.world != 0u, instance_count, clamp(s, 0.0, 1.0));
 }

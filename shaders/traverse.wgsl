@@ -152,21 +152,46 @@ struct Best {
     inst: u32,
 }
 
-// Walks the wide tree whose root is node `root` with the ray (o, d) in the tree's frame,
-// improving on `found`: the closest hit, or with `any_hit` the first hit found.
-fn trace_tree(root: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, found: Best, any_hit: bool) -> Best {
-    let inv = vec3<f32>(safe_inv(d.x), safe_inv(d.y), safe_inv(d.z));
-    let sh = ray_shear(d);
-    // Octant bits, inverted, in every byte: slot ^ octant orders a node's children.
-    let oct_inv4 = select(0x04040404u, 0u, d.x < 0.0) | select(0x02020202u, 0u, d.y < 0.0) |
-        select(0x01010101u, 0u, d.z < 0.0);
-    var best = found;
+// Octant bits of `d`, inverted, in every byte: slot ^ octant orders a node's children.
+fn octant_inv4(d: vec3<f32>) -> u32 {
+    return select(0x04040404u, 0u, d.x < 0.0) | select(0x02020202u, 0u, d.y < 0.0) | select(0x01010101u, 0u, d.z < 0.0);
+}
+
+// Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility), over
+// the static world's tree when `world`, then over the first `instance_count` instances: the
+// top-level tree is walked and each instance whose box the ray enters is traversed in its own
+// frame, where it is at the ray's time `s` (the fraction of the frame the instances sweep).
+// One loop takes one step a turn, in whichever tree the ray is (a wide node, a top-level node,
+// or entering an instance), so that rays of one SIMD group in different phases advance
+// together rather than wait on each other's whole walks (Aila and Laine 2009, if-if).
+fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) -> Hit {
+    // An empty interval (disabled rays use tmax = 0; NaN fails the test too) hits nothing. The
+    // box test must not see it: min/max return the non-NaN operand, so a NaN origin with
+    // tmax = tmin would enter every box.
+    if !(ray.tmax > ray.tmin) {
+        return miss_hit();
+    }
+    var best = Best(ray.tmax, 0.0, 0.0, NO_HIT, NO_HIT);
+    let world_inv = vec3<f32>(safe_inv(ray.dir.x), safe_inv(ray.dir.y), safe_inv(ray.dir.z));
+    // The ray in the frame of the tree being walked, and the instance it is (NO_HIT: the
+    // world's).
+    var o = ray.origin;
+    var inv = world_inv;
+    var sh = ray_shear(ray.dir);
+    var oct_inv4 = octant_inv4(ray.dir);
+    var inst = NO_HIT;
     var stack: array<vec2<u32>, STACK_SIZE>;
     var sp = 0u;
-    // Node group: (first inner child, hit bits 24-31 | inner-slot mask 0-7); the root alone.
-    var group = vec2<u32>(root, 0x80000000u);
+    // Node group: (first inner child, hit bits 24-31 | inner-slot mask 0-7); the world's root
+    // alone, when it has a tree.
+    var group = vec2<u32>(0u, select(0u, 0x80000000u, world));
     // Triangle group: (first triangle, bit per triangle still to test).
     var tris = vec2<u32>(0u);
+    // The top-level nodes still to visit, and the instances of the current leaf to enter.
+    var tlas: array<u32, TLAS_STACK>;
+    var tsp = select(0u, 1u, instance_count > 0u);
+    tlas[0] = 0u;
+    var leaf = vec2<u32>(0u);
     for (var visit = 0u; visit < MAX_VISITS; visit++) {
         if (group.y & 0xff000000u) != 0u {
             // Visit the nearest child left in the group; keep the rest for later.
@@ -179,71 +204,39 @@ fn trace_tree(root: u32, o: vec3<f32>, d: vec3<f32>, tmin: f32, found: Best, any
                 sp++;
             }
             let n = bvh_nodes[index];
-            let mask = intersect_node(n, o, inv, oct_inv4, tmin, best.t);
+            let mask = intersect_node(n, o, inv, oct_inv4, ray.tmin, best.t);
             group = vec2<u32>(n.child_base, (mask & 0xff000000u) | (n.e_imask >> 24u));
             tris = vec2<u32>(n.prim_base, mask & 0x00ffffffu);
         }
         while tris.y != 0u {
             let k = firstLeadingBit(tris.y);
             tris.y &= ~(1u << k);
-            let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], tmin, best.t);
+            let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], ray.tmin, best.t);
             if h.x < best.t {
-                best = Best(h.x, h.y, h.z, tris.x + k, found.inst);
+                best = Best(h.x, h.y, h.z, tris.x + k, inst);
             }
         }
         if any_hit && best.tri != NO_HIT {
             break;
         }
-        if (group.y & 0xff000000u) == 0u {
-            if sp == 0u {
-                break;
-            }
+        if (group.y & 0xff000000u) != 0u {
+            continue;
+        }
+        if sp > 0u {
             sp--;
             group = stack[sp];
+            continue;
         }
-    }
-    return best;
-}
-
-// Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility), over
-// the static world's tree when `world`, then over the first `instance_count` instances: the
-// top-level tree is walked and each instance whose box the ray enters is traversed in its own
-// frame, where it is at the ray's time `s` (the fraction of the frame the instances sweep). One
-// call of `trace_tree` serves every tree, so the wide walk is compiled once.
-fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) -> Hit {
-    // An empty interval (disabled rays use tmax = 0; NaN fails the test too) hits nothing. The
-    // box test must not see it: min/max return the non-NaN operand, so a NaN origin with
-    // tmax = tmin would enter every box.
-    if !(ray.tmax > ray.tmin) {
-        return miss_hit();
-    }
-    var best = Best(ray.tmax, 0.0, 0.0, NO_HIT, NO_HIT);
-    let inv = vec3<f32>(safe_inv(ray.dir.x), safe_inv(ray.dir.y), safe_inv(ray.dir.z));
-    var stack: array<u32, TLAS_STACK>;
-    var sp = select(0u, 1u, instance_count > 0u);
-    stack[0] = 0u;
-    // The next tree to walk (its root node, NO_HIT for none), the instance it belongs to, and
-    // the ray in its frame; then the instances of the current top-level leaf still to enter.
-    var tree = select(NO_HIT, 0u, world);
-    var inst = NO_HIT;
-    var o = ray.origin;
-    var d = ray.dir;
-    var leaf = vec2<u32>(0u);
-    for (var visit = 0u; visit < MAX_VISITS; visit++) {
-        if tree != NO_HIT {
-            let before = best;
-            best = trace_tree(tree, o, d, ray.tmin, best, any_hit);
-            if best.tri != before.tri || best.t != before.t {
-                best.inst = inst;
-            }
-            if any_hit && best.tri != NO_HIT {
-                break;
-            }
-            tree = NO_HIT;
+        // One tree only (a pipeline without instances compiles the rest away).
+        if instance_count == 0u {
+            break;
         }
+        // The tree is done: enter the current leaf's next instance, else take the next
+        // top-level node.
         if leaf.x < leaf.y {
             let k = leaf.x;
             leaf.x++;
+            var d = ray.dir;
             if instances[k].moves != 0u {
                 // Where the instance is at the ray's time (the direction is not renormalised:
                 // a hit's t stays the world's).
@@ -258,17 +251,20 @@ fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) 
                     vec3<f32>(m[0].w, m[1].w, m[2].w);
                 d = vec3<f32>(dot(m[0].xyz, ray.dir), dot(m[1].xyz, ray.dir), dot(m[2].xyz, ray.dir));
             }
-            tree = instances[k].root;
+            inv = vec3<f32>(safe_inv(d.x), safe_inv(d.y), safe_inv(d.z));
+            sh = ray_shear(d);
+            oct_inv4 = octant_inv4(d);
             inst = k;
+            group = vec2<u32>(instances[k].root, 0x80000000u);
             continue;
         }
-        if sp == 0u {
+        if tsp == 0u {
             break;
         }
-        sp--;
-        let n = tlas_nodes[stack[sp]];
-        let t0 = (n.lo - ray.origin) * inv;
-        let t1 = (n.hi - ray.origin) * inv;
+        tsp--;
+        let n = tlas_nodes[tlas[tsp]];
+        let t0 = (n.lo - ray.origin) * world_inv;
+        let t1 = (n.hi - ray.origin) * world_inv;
         let near = min(t0, t1);
         let far = max(t0, t1);
         let enter = max(max(near.x, near.y), max(near.z, ray.tmin));
@@ -277,10 +273,10 @@ fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) 
             continue;
         }
         if n.count == 0u {
-            if sp + 2u <= TLAS_STACK {
-                stack[sp] = n.first;
-                stack[sp + 1u] = n.first + 1u;
-                sp += 2u;
+            if tsp + 2u <= TLAS_STACK {
+                tlas[tsp] = n.first;
+                tlas[tsp + 1u] = n.first + 1u;
+                tsp += 2u;
             }
         } else {
             leaf = vec2<u32>(n.first, n.first + n.count);

@@ -114,6 +114,7 @@ impl RayCaster {
         let batch = ((max / HIT_BYTES.max(RAY_BYTES)).min(1 << 22) as u32 / 1024 * 1024).max(1024);
         // A top-level BVH2 of n one-instance leaves has 2n − 1 nodes.
         let n = slots.len().max(1) as u64;
+        let instanced = if slots.is_empty() { 0.0 } else { 1.0 };
         Ok(RayCaster {
             nodes: gpu.storage_init("rangesim.bvh_nodes", bytemuck::cast_slice(&bvh.nodes), none),
             triangles: gpu.storage_init("rangesim.bvh_triangles", bytemuck::cast_slice(&bvh.triangles), none),
@@ -123,8 +124,20 @@ impl RayCaster {
             no_times: gpu.storage("rangesim.ray_times", 16),
             slots,
             world,
-            closest: gpu.pipeline_with("rangesim.raycast.closest", &module, "cast_rays", &layout, &[("ANY_HIT", 0.0)]),
-            any: gpu.pipeline_with("rangesim.raycast.any", &module, "cast_rays", &layout, &[("ANY_HIT", 1.0)]),
+            closest: gpu.pipeline_with(
+                "rangesim.raycast.closest",
+                &module,
+                "cast_rays",
+                &layout,
+                &[("ANY_HIT", 0.0), ("INSTANCED", instanced)],
+            ),
+            any: gpu.pipeline_with(
+                "rangesim.raycast.any",
+                &module,
+                "cast_rays",
+                &layout,
+                &[("ANY_HIT", 1.0), ("INSTANCED", instanced)],
+            ),
             layout,
             batch,
         })
