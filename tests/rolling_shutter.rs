@@ -75,7 +75,10 @@ fn panning() -> Trajectory {
 
 /// One frame of `cfg` at scene time `t` (objects swept over 0.1 s from `t`).
 fn frame(w: &mut World, cfg: &CameraConfig, t: f64, traj: &Trajectory) -> CameraFrame {
-    let backend = if w.engine.gpu().is_some() { rangesim::cast::Backend::Gpu } else { rangesim::cast::Backend::Cpu };
+    let backend = match w.engine {
+        rangesim::engine::Engine::Gpu(_) => rangesim::cast::Backend::Gpu,
+        _ => rangesim::cast::Backend::Cpu,
+    };
     let mut scene = w.scene.clone();
     scene.place_at(t);
     w.caster = Caster::for_scene(w.engine.gpu(), &scene, t, 0.1, backend).expect("caster");
@@ -116,4 +119,15 @@ fn each_row_is_the_global_frame_at_its_time() {
         let still = frame(&mut w, &global, 0.0, &traj);
         assert!((column(&still, 95) - column(&still, 0)).abs() < 0.5, "{backend:?}: a global shutter keeps it upright");
     }
+}
+
+/// The rolling shutter's passes (each row's pose in the ray and image passes) against their
+/// twins, on the checked engine.
+#[test]
+fn rolling_rows_pin_the_passes_to_their_twins() {
+    let (mut w, check) = checked_world_of(scene());
+    let rolling = CameraConfig { rolling_shutter_s: READOUT_S, ..CameraConfig::from_hfov(128, 96, 90.0) };
+    let f = frame(&mut w, &rolling, 0.0, &panning());
+    assert!(f.object.contains(&3), "the car is in view");
+    assert_twins(check, &[("rangesim.camera.rays", 1e-6, 1e-5, 0), ("rangesim.camera.image", 1e-6, 1e-5, 0)]);
 }

@@ -26,6 +26,7 @@ fn check(label: &str, scene: &Scene, t: f64, length: f64, rays: &[GpuRay]) {
     let gpu = gpu();
     let accel = Arc::new(Accel::build(scene).expect("build"));
     let allowed = rays.len() / 1000 + 1;
+    let mut two_level = Vec::new();
     for backend in [Backend::Cpu, Backend::Gpu] {
         let flat = Caster::new(Some(gpu), accel.clone(), scene, backend).expect("caster");
         let want = flat.cast_host(Some(gpu), rays, Query::Closest, Layout::Linear).expect("cast");
@@ -45,6 +46,7 @@ fn check(label: &str, scene: &Scene, t: f64, length: f64, rays: &[GpuRay]) {
             let other = got.iter().zip(&want).filter(|(g, w)| g.is_hit() && w.is_hit() && g.prim != w.prim).count();
             assert!(other <= allowed, "{label} {backend:?}: {other} hits on another triangle");
         }
+        two_level.push(two.cast_host(Some(gpu), rays, Query::Closest, Layout::Linear).expect("cast"));
         let any = two.cast_host(Some(gpu), rays, Query::Any, Layout::Linear).expect("cast any");
         let differ = any.iter().zip(&want_any).filter(|(a, b)| a.is_hit() != b.is_hit()).count();
         assert!(differ <= allowed, "{label} {backend:?} any-hit: {differ} disagreements");
@@ -54,6 +56,11 @@ fn check(label: &str, scene: &Scene, t: f64, length: f64, rays: &[GpuRay]) {
             }
         }
     }
+    // The WGSL instance walk against its twin, the packet kernel's, directly.
+    let grazing = compare(&format!("{label} wgsl vs native"), rays, &scene.triangles, &two_level[1], &two_level[0]);
+    assert!(grazing <= allowed, "{label}: {grazing} edge disagreements between the two-level paths");
+    let other = two_level[1].iter().zip(&two_level[0]).filter(|(g, c)| g.is_hit() && c.is_hit() && g.prim != c.prim);
+    assert!(other.count() <= allowed, "{label}: the two-level paths hit other triangles");
 }
 
 /// A fan of `w` × `h` rays from `origin` about `axis` (x forward, z up), ±`half` radians.

@@ -70,7 +70,11 @@ impl Accel {
 /// A triangle's box grown by 16 ulps of its largest coordinate, so that rounding in a slab
 /// test never culls a box the ray touches (flat floors have zero-thickness boxes otherwise).
 pub(crate) fn padded_box(t: &Triangle) -> Aabb {
-    let b = t.aabb();
-    let pad = 1e-6 * b.min.abs().max(b.max.abs()).max_element() + 1e-9;
+    pad_box(t.aabb(), 0.0)
+}
+
+/// Box `b` grown by 16 ulps of its largest coordinate, and by `extra` (m).
+pub(crate) fn pad_box(b: Aabb, extra: f32) -> Aabb {
+    let pad = 1e-6 * b.min.abs().max(b.max.abs()).max_element() + 1e-9 + extra;
     Aabb { min: b.min - Vec3A::splat(pad), max: b.max + Vec3A::splat(pad) }
 }

@@ -8,7 +8,6 @@
 //! native packet kernel (`src/cpu/packet/instances.rs`).
 
 use std::collections::HashMap;
-use std::time::Instant;
 
 use glam::{Affine3A, Mat3A, Quat, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
@@ -115,13 +114,6 @@ impl Instanced {
         };
         self.objects.iter().map(|&i| at(i)).collect()
     }
-
-    /// Triangles of all parts.
-    pub fn triangle_count(&self) -> usize {
-        let mesh = |m: u32| self.meshes[m as usize].accel.triangles.len();
-        self.world.as_ref().map_or(0, |w| w.accel.triangles.len())
-            + self.instances.iter().map(|i| mesh(i.mesh)).sum::<usize>()
-    }
 }
 
 /// An instance's motion over a frame: its world poses and scales at the frame's start and end.
@@ -187,8 +179,6 @@ pub struct Tlas {
     pub sweep: Vec<Sweep>,
     /// Deepest leaf of the tree (root = 0).
     pub depth: usize,
-    /// Wall time of the build, s.
-    pub build_s: f64,
 }
 
 /// Top-level nodes a traversal stack holds (`TLAS_STACK` in `shaders/traverse.wgsl`; the
@@ -203,7 +193,6 @@ impl Tlas {
     /// over the frame (the same poses: standing still).
     pub fn build(inst: &Instanced, start: &[(Pose, Vec3)], end: &[(Pose, Vec3)]) -> Tlas {
         let _span = crate::profile::span("two-level: top-level tree");
-        let t0 = Instant::now();
         let sweep: Vec<Sweep> = start.iter().zip(end).map(|(a, b)| Sweep::new(a, b)).collect();
         let boxes: Vec<Aabb> = inst
             .instances
@@ -215,7 +204,7 @@ impl Tlas {
         let affine = |sw: &Sweep| Affine3A::from_scale_rotation_translation(sw.k0, sw.q0, sw.p0);
         let to_local = sweep.iter().map(|sw| affine(sw).inverse()).collect();
         let rotation = sweep.iter().map(|sw| normal_matrix(sw.q0, sw.k0)).collect();
-        Tlas { bvh2, to_local, rotation, sweep, depth, build_s: t0.elapsed().as_secs_f64() }
+        Tlas { bvh2, to_local, rotation, sweep, depth }
     }
 
     /// Fails when the tree is too deep for the traversal stacks.
@@ -251,7 +240,5 @@ fn swept_box(b: &Aabb, sw: &Sweep) -> Aabb {
         }
     }
     let radius = b.min.abs().max(b.max.abs()).length() * sw.k0.max(sw.k1).max_element();
-    let bulge = radius * (1.0 - (0.5 * step).cos());
-    let pad = 1e-6 * out.min.abs().max(out.max.abs()).max_element() + 1e-9 + bulge;
-    Aabb { min: out.min - Vec3A::splat(pad), max: out.max + Vec3A::splat(pad) }
+    crate::accel::bvh::pad_box(out, radius * (1.0 - (0.5 * step).cos()))
 }

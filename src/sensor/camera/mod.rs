@@ -273,8 +273,8 @@ pub struct Camera {
     rays: Buffer,
     hits: Buffer,
     pixels: Buffer,
-    /// Under a rolling shutter: each image row's pose, and each band ray's time after the
-    /// frame's.
+    /// Under a rolling shutter: each image row's pose, and each band ray's time after its
+    /// band's first row.
     rows: Buffer,
     times: Buffer,
     band_rows: u32,
@@ -332,7 +332,16 @@ impl Camera {
             hits: engine.storage("rangesim.camera.hits", n * std::mem::size_of::<GpuHit>() as u64),
             pixels: engine.storage("rangesim.camera.pixels", n * std::mem::size_of::<GpuCameraPixel>() as u64),
             rows: engine.storage("rangesim.camera.rows", row_bytes),
-            times: engine.storage("rangesim.camera.times", if rolling { n * 4 } else { 4 }),
+            // A band ray's time after its band's first row, the same every band and frame.
+            times: {
+                let line = cfg.line_s() as f32;
+                let times: Vec<f32> = if rolling {
+                    (0..n as u32).map(|i| (i / cfg.intrinsics.width) as f32 * line).collect()
+                } else {
+                    vec![0.0]
+                };
+                engine.storage_init("rangesim.camera.times", bytemuck::cast_slice(&times))
+            },
             band_rows,
             cfg,
         }
@@ -385,10 +394,8 @@ impl Camera {
                 engine.cast(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w))?;
             } else {
                 // Each ray at its row's exposure: moving objects are cast where they are then.
-                let line = self.cfg.line_s() as f32;
-                let times: Vec<f32> = (0..n).map(|i| (row + i / w) as f32 * line).collect();
-                engine.write(&self.times, 0, bytemuck::cast_slice(&times));
-                let when = When { base_s: Some(ctx.time_s), times: Some(&self.times) };
+                let band_s = ctx.time_s + row as f64 * self.cfg.line_s();
+                let when = When { base_s: Some(band_s), times: Some(&self.times) };
                 engine.cast_at(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w), when)?;
             }
             engine.dispatch(&self.image_pass, &bind, n)?;
