@@ -17,6 +17,12 @@ struct CastParams {
     // The base time as a fraction of the frame the instances sweep, and the fraction per s.
     s0: f32,
     scale: f32,
+    // The top-level tree's root node in `bvh_nodes` (after every mesh's tree), when there are
+    // instances.
+    tlas_root: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // Pipeline constant: 1 = any-hit (visibility) query, 0 = closest hit.
@@ -31,8 +37,7 @@ override INSTANCED: bool = false;
 @group(0) @binding(3) var<storage, read_write> hits: array<Hit>;
 @group(0) @binding(4) var<uniform> params: CastParams;
 @group(0) @binding(5) var<storage, read> instances: array<Instance>;
-@group(0) @binding(6) var<storage, read> tlas_nodes: array<TlasNode>;
-@group(0) @binding(7) var<storage, read> ray_times: array<f32>;
+@group(0) @binding(6) var<storage, read> ray_times: array<f32>;
 
 // The ray invocation `i` casts: in order, or with an image layout the workgroup's tile, so that
 // neighbouring invocations (one SIMD group) trace neighbouring rays. NO_HIT past the image.
@@ -66,6 +71,6 @@ fn cast_rays(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if params.timed != 0u {
         s += ray_times[i] * params.scale;
     }
-    let instance_count = select(0u, params.instances, INSTANCED);
-    hits[i] = trace_ray(rays[i], ANY_HIT, params.world != 0u, instance_count, clamp(s, 0.0, 1.0));
+    let tlas_root = select(NO_HIT, params.tlas_root, INSTANCED && params.instances > 0u);
+    hits[i] = trace_ray(rays[i], ANY_HIT, params.world != 0u, tlas_root, clamp(s, 0.0, 1.0));
 }

@@ -2,17 +2,15 @@
 // BVH (Ylitie, Karras, Laine 2017), and over a two-level scene's instances (the static world's
 // tree, then the top-level tree over the moving instances, each entered through its inverse
 // transform: src/accel/instances.rs). Needs bindings named `bvh_nodes: array<CwNode>`,
-// `bvh_triangles: array<Triangle>`, `instances: array<Instance>` and `tlas_nodes:
-// array<TlasNode>` in the including shader. CPU twins: src/cpu/reference.rs (the BVH2 the wide
-// tree is converted from, the same watertight triangle test) and the native packet kernel
-// (src/cpu/packet/instances.rs for the instances).
+// `bvh_triangles: array<Triangle>` and `instances: array<Instance>` in the including shader.
+// CPU twins: src/cpu/reference.rs (the BVH2 the wide tree is converted from, the same
+// watertight triangle test) and the native packet kernel (src/cpu/packet/instances.rs for the
+// instances, over the BVH2 the top-level wide tree is converted from).
 
 // Node groups on the stack: one per level of the wide tree (STACK_SIZE in src/accel/pack.rs).
 const STACK_SIZE: u32 = 32u;
 // Bound on node visits per ray: a corrupt BVH must not hang a driver without a watchdog.
 const MAX_VISITS: u32 = 1000000u;
-// Top-level nodes on the stack (TLAS_STACK in src/accel/instances.rs).
-const TLAS_STACK: u32 = 64u;
 
 // Safe reciprocal: keeps 0·inf out of the child-box test.
 fn safe_inv(x: f32) -> f32 {
@@ -157,64 +155,83 @@ fn octant_inv4(d: vec3<f32>) -> u32 {
     return select(0x04040404u, 0u, d.x < 0.0) | select(0x02020202u, 0u, d.y < 0.0) | select(0x01010101u, 0u, d.z < 0.0);
 }
 
-// Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility), over
-// the static world's tree when `world`, then over the first `instance_count` instances: the
-// top-level tree is walked and each instance whose box the ray enters is traversed in its own
-// frame, where it is at the ray's time `s` (the fraction of the frame the instances sweep).
-// One loop takes one step a turn, in whichever tree the ray is (a wide node, a top-level node,
-// or entering an instance), so that rays of one SIMD group in different phases advance
-// together rather than wait on each other's whole walks (Aila and Laine 2009, if-if).
-fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) -> Hit {
-    // An empty interval (disabled rays use tmax = 0; NaN fails the test too) hits nothing. The
-    // box test must not see it: min/max return the non-NaN operand, so a NaN origin with
-    // tmax = tmin would enter every box.
-    if !(ray.tmax > ray.tmin) {
+// A node group on the traversal stack: (first inner child, hit bits 24-31 | inner-slot mask
+// 0-7).
+alias Stack = array<vec2<u32>, STACK_SIZE>;
+
+// Visits the nearest child left in `group` (the rest kept on the stack) with the ray in the
+// tree's frame: `group` becomes the child's inner children the ray enters; returns its leaves
+// the ray enters, (first primitive, unary count at each leaf's offset).
+fn visit_node(group: ptr<function, vec2<u32>>, stack: ptr<function, Stack>, sp: ptr<function, u32>, o: vec3<f32>, inv: vec3<f32>, oct_inv4: u32, tmin: f32, tmax: f32) -> vec2<u32> {
+    let g = *group;
+    let bit = firstLeadingBit(g.y);
+    let slot = (bit - 24u) ^ (oct_inv4 & 0xffu);
+    let index = g.x + countOneBits(g.y & ~(0xffffffffu << slot));
+    let rest = vec2<u32>(g.x, g.y & ~(1u << bit));
+    if (rest.y & 0xff000000u) != 0u && *sp < STACK_SIZE {
+        (*stack)[*sp] = rest;
+        *sp += 1u;
+    }
+    let n = bvh_nodes[index];
+    let mask = intersect_node(n, o, inv, oct_inv4, tmin, tmax);
+    *group = vec2<u32>(n.child_base, (mask & 0xff000000u) | (n.e_imask >> 24u));
+    return vec2<u32>(n.prim_base, mask & 0x00ffffffu);
+}
+
+// Tests the triangles of leaf group `tris` (first triangle, bit per triangle) against the ray
+// in the tree's frame, keeping the nearest hit in `best` (of instance `inst`).
+fn test_triangles(tris: vec2<u32>, o: vec3<f32>, sh: RayShear, tmin: f32, best: ptr<function, Best>, inst: u32) {
+    var bits = tris.y;
+    while bits != 0u {
+        let k = firstLeadingBit(bits);
+        bits &= ~(1u << k);
+        let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], tmin, (*best).t);
+        if h.x < (*best).t {
+            *best = Best(h.x, h.y, h.z, tris.x + k, inst);
+        }
+    }
+}
+
+// The hit `best` found for `ray` (its instance's at fraction `s` of the frame), or a miss.
+fn hit_of(ray: Ray, best: Best, s: f32) -> Hit {
+    if best.tri == NO_HIT {
         return miss_hit();
     }
+    let tri = bvh_triangles[best.tri];
+    var nrm = normalize(cross(tri.v1 - tri.v0, tri.v2 - tri.v0));
+    var prim = tri.prim;
+    if best.inst != NO_HIT {
+        let xf = instances[best.inst];
+        // Back to the world by the inverse transpose of the instance's transform.
+        if xf.moves != 0u && s != 0.0 {
+            nrm = normalize(rotate(instance_rotation(xf, s), nrm / mix(xf.k0.xyz, xf.k1.xyz, s)));
+        } else {
+            let m = xf.to_local;
+            nrm = normalize(nrm.x * m[0].xyz + nrm.y * m[1].xyz + nrm.z * m[2].xyz);
+        }
+        prim += xf.prim_base;
+    }
+    if dot(nrm, ray.dir) > 0.0 {
+        nrm = -nrm;
+    }
+    return Hit(best.t, prim, best.u, best.v, nrm, tri.material);
+}
+
+// The nearest hit of `ray` (with `any_hit` the first found) in the static world's tree, rooted
+// at node 0, in a loop of its own: a scene without moving objects casts as fast as before
+// instances existed, and a two-level one walks the bulk of its triangles with the least state.
+fn walk_world(ray: Ray, any_hit: bool) -> Best {
     var best = Best(ray.tmax, 0.0, 0.0, NO_HIT, NO_HIT);
-    let world_inv = vec3<f32>(safe_inv(ray.dir.x), safe_inv(ray.dir.y), safe_inv(ray.dir.z));
-    // The ray in the frame of the tree being walked, and the instance it is (NO_HIT: the
-    // world's).
-    var o = ray.origin;
-    var inv = world_inv;
-    var sh = ray_shear(ray.dir);
-    var oct_inv4 = octant_inv4(ray.dir);
-    var inst = NO_HIT;
-    var stack: array<vec2<u32>, STACK_SIZE>;
+    let inv = vec3<f32>(safe_inv(ray.dir.x), safe_inv(ray.dir.y), safe_inv(ray.dir.z));
+    let sh = ray_shear(ray.dir);
+    let oct_inv4 = octant_inv4(ray.dir);
+    var stack: Stack;
     var sp = 0u;
-    // Node group: (first inner child, hit bits 24-31 | inner-slot mask 0-7); the world's root
-    // alone, when it has a tree.
-    var group = vec2<u32>(0u, select(0u, 0x80000000u, world));
-    // Triangle group: (first triangle, bit per triangle still to test).
-    var tris = vec2<u32>(0u);
-    // The top-level nodes still to visit, and the instances of the current leaf to enter.
-    var tlas: array<u32, TLAS_STACK>;
-    var tsp = select(0u, 1u, instance_count > 0u);
-    tlas[0] = 0u;
-    var leaf = vec2<u32>(0u);
+    var group = vec2<u32>(0u, 0x80000000u);
     for (var visit = 0u; visit < MAX_VISITS; visit++) {
         if (group.y & 0xff000000u) != 0u {
-            // Visit the nearest child left in the group; keep the rest for later.
-            let bit = firstLeadingBit(group.y);
-            let slot = (bit - 24u) ^ (oct_inv4 & 0xffu);
-            let index = group.x + countOneBits(group.y & ~(0xffffffffu << slot));
-            group.y &= ~(1u << bit);
-            if (group.y & 0xff000000u) != 0u && sp < STACK_SIZE {
-                stack[sp] = group;
-                sp++;
-            }
-            let n = bvh_nodes[index];
-            let mask = intersect_node(n, o, inv, oct_inv4, ray.tmin, best.t);
-            group = vec2<u32>(n.child_base, (mask & 0xff000000u) | (n.e_imask >> 24u));
-            tris = vec2<u32>(n.prim_base, mask & 0x00ffffffu);
-        }
-        while tris.y != 0u {
-            let k = firstLeadingBit(tris.y);
-            tris.y &= ~(1u << k);
-            let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], ray.tmin, best.t);
-            if h.x < best.t {
-                best = Best(h.x, h.y, h.z, tris.x + k, inst);
-            }
+            let tris = visit_node(&group, &stack, &sp, ray.origin, inv, oct_inv4, ray.tmin, best.t);
+            test_triangles(tris, ray.origin, sh, ray.tmin, &best, NO_HIT);
         }
         if any_hit && best.tri != NO_HIT {
             break;
@@ -222,22 +239,74 @@ fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) 
         if (group.y & 0xff000000u) != 0u {
             continue;
         }
-        if sp > 0u {
-            sp--;
-            group = stack[sp];
-            continue;
-        }
-        // One tree only (a pipeline without instances compiles the rest away).
-        if instance_count == 0u {
+        if sp == 0u {
             break;
         }
-        // The tree is done: enter the current leaf's next instance, else take the next
-        // top-level node.
-        if leaf.x < leaf.y {
-            let k = leaf.x;
-            leaf.x++;
+        sp--;
+        group = stack[sp];
+    }
+    return best;
+}
+
+// Casts `ray`: the closest hit, or with `any_hit` the first hit found (for visibility), over
+// the static world's tree when `world` (`walk_world`), then, when `tlas_root` is not NO_HIT,
+// over the moving instances: the top-level tree (a wide tree like the others, rooted at node
+// `tlas_root`, its leaves instances) is walked and each instance whose box the ray enters
+// before the nearest hit so far is traversed in its own frame, where it is at the ray's time
+// `s` (the fraction of the frame the instances sweep). That walk takes one step a turn, in
+// whichever tree the ray is (a node of the top-level tree or of a mesh's, or entering an
+// instance), so that rays of one SIMD group in different phases advance together rather than
+// wait on each other's whole walks (Aila and Laine 2009, if-if). One stack holds both trees'
+// node groups: an instance's above the top-level groups still to visit (STACK_SIZE bounds
+// both together, src/gpu/raycast.rs).
+fn trace_ray(ray: Ray, any_hit: bool, world: bool, tlas_root: u32, s: f32) -> Hit {
+    // An empty interval (disabled rays use tmax = 0; NaN fails the test too) hits nothing. The
+    // box test must not see it: min/max return the non-NaN operand, so a NaN origin with
+    // tmax = tmin would enter every box.
+    if !(ray.tmax > ray.tmin) {
+        return miss_hit();
+    }
+    var best = Best(ray.tmax, 0.0, 0.0, NO_HIT, NO_HIT);
+    if world {
+        best = walk_world(ray, any_hit);
+    }
+    if tlas_root == NO_HIT || (any_hit && best.tri != NO_HIT) {
+        return hit_of(ray, best, s);
+    }
+    // The ray in the frame of the tree being walked, and the instance it is (NO_HIT: the
+    // top-level tree's, the world's frame).
+    var o = ray.origin;
+    var inv = vec3<f32>(safe_inv(ray.dir.x), safe_inv(ray.dir.y), safe_inv(ray.dir.z));
+    var sh = ray_shear(ray.dir);
+    var oct_inv4 = octant_inv4(ray.dir);
+    var inst = NO_HIT;
+    // Whether the tree being walked is the top-level one.
+    var top = true;
+    var stack: Stack;
+    var sp = 0u;
+    // The stack depth below which the groups belong to the top-level tree (0 in it).
+    var base = 0u;
+    // Node group: (first inner child, hit bits 24-31 | inner-slot mask 0-7); the top-level
+    // root alone.
+    var group = vec2<u32>(tlas_root, 0x80000000u);
+    // Triangle group: (first triangle, bit per triangle still to test).
+    var tris = vec2<u32>(0u);
+    // The instances of the last top-level node's leaves still to enter: (first, bits).
+    var pending = vec2<u32>(0u);
+    for (var visit = 0u; visit < MAX_VISITS; visit++) {
+        if top && pending.y != 0u {
+            // Enter the next instance of the top-level leaves the ray hit; the node's inner
+            // children left wait on the stack below the instance's groups.
+            let bit = firstLeadingBit(pending.y);
+            pending.y &= ~(1u << bit);
+            let k = pending.x + bit;
+            if (group.y & 0xff000000u) != 0u && sp < STACK_SIZE {
+                stack[sp] = group;
+                sp++;
+            }
+            base = sp;
             var d = ray.dir;
-            if instances[k].moves != 0u {
+            if instances[k].moves != 0u && s != 0.0 {
                 // Where the instance is at the ray's time (the direction is not renormalised:
                 // a hit's t stays the world's).
                 let q = instance_rotation(instances[k], s);
@@ -255,52 +324,60 @@ fn trace_ray(ray: Ray, any_hit: bool, world: bool, instance_count: u32, s: f32) 
             sh = ray_shear(d);
             oct_inv4 = octant_inv4(d);
             inst = k;
+            top = false;
             group = vec2<u32>(instances[k].root, 0x80000000u);
-            continue;
         }
-        if tsp == 0u {
+        if (group.y & 0xff000000u) != 0u {
+            // Visit the nearest child left in the group; keep the rest for later.
+            let bit = firstLeadingBit(group.y);
+            let slot = (bit - 24u) ^ (oct_inv4 & 0xffu);
+            let index = group.x + countOneBits(group.y & ~(0xffffffffu << slot));
+            group.y &= ~(1u << bit);
+            if (group.y & 0xff000000u) != 0u && sp < STACK_SIZE {
+                stack[sp] = group;
+                sp++;
+            }
+            let n = bvh_nodes[index];
+            let mask = intersect_node(n, o, inv, oct_inv4, ray.tmin, best.t);
+            group = vec2<u32>(n.child_base, (mask & 0xff000000u) | (n.e_imask >> 24u));
+            let leaves = vec2<u32>(n.prim_base, mask & 0x00ffffffu);
+            if top {
+                pending = leaves;
+            } else {
+                tris = leaves;
+            }
+        }
+        while tris.y != 0u {
+            let k = firstLeadingBit(tris.y);
+            tris.y &= ~(1u << k);
+            let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], ray.tmin, best.t);
+            if h.x < best.t {
+                best = Best(h.x, h.y, h.z, tris.x + k, inst);
+            }
+        }
+        if any_hit && best.tri != NO_HIT {
             break;
         }
-        tsp--;
-        let n = tlas_nodes[tlas[tsp]];
-        let t0 = (n.lo - ray.origin) * world_inv;
-        let t1 = (n.hi - ray.origin) * world_inv;
-        let near = min(t0, t1);
-        let far = max(t0, t1);
-        let enter = max(max(near.x, near.y), max(near.z, ray.tmin));
-        let exit = min(min(far.x, far.y) * EXIT_PAD, min(far.z * EXIT_PAD, best.t));
-        if !(enter <= exit) {
+        if (group.y & 0xff000000u) != 0u || (top && pending.y != 0u) {
             continue;
         }
-        if n.count == 0u {
-            if tsp + 2u <= TLAS_STACK {
-                tlas[tsp] = n.first;
-                tlas[tsp + 1u] = n.first + 1u;
-                tsp += 2u;
-            }
-        } else {
-            leaf = vec2<u32>(n.first, n.first + n.count);
+        if sp > base {
+            sp--;
+            group = stack[sp];
+            continue;
         }
-    }
-    if best.tri == NO_HIT {
-        return miss_hit();
-    }
-    let tri = bvh_triangles[best.tri];
-    var nrm = normalize(cross(tri.v1 - tri.v0, tri.v2 - tri.v0));
-    var prim = tri.prim;
-    if best.inst != NO_HIT {
-        let xf = instances[best.inst];
-        // Back to the world by the inverse transpose of the instance's transform.
-        if xf.moves != 0u {
-            nrm = normalize(rotate(instance_rotation(xf, s), nrm / mix(xf.k0.xyz, xf.k1.xyz, s)));
-        } else {
-            let m = xf.to_local;
-            nrm = normalize(nrm.x * m[0].xyz + nrm.y * m[1].xyz + nrm.z * m[2].xyz);
+        // The tree is done: the top-level one is the last; after an instance's, back to the
+        // world's frame in the top-level tree.
+        if top {
+            break;
         }
-        prim += xf.prim_base;
+        o = ray.origin;
+        inv = vec3<f32>(safe_inv(ray.dir.x), safe_inv(ray.dir.y), safe_inv(ray.dir.z));
+        sh = ray_shear(ray.dir);
+        oct_inv4 = octant_inv4(ray.dir);
+        inst = NO_HIT;
+        top = true;
+        base = 0u;
     }
-    if dot(nrm, ray.dir) > 0.0 {
-        nrm = -nrm;
-    }
-    return Hit(best.t, prim, best.u, best.v, nrm, tri.material);
+    return hit_of(ray, best, s);
 }

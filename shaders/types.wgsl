@@ -74,15 +74,6 @@ struct Instance {
     k1: vec4<f32>,
 }
 
-// A node of the top-level tree (BVH2): inner nodes have count 0 and children first, first + 1;
-// leaves hold instances first .. first + count. Rust twin: GpuTlasNode.
-struct TlasNode {
-    lo: vec3<f32>,
-    first: u32,
-    hi: vec3<f32>,
-    count: u32,
-}
-
 // A sensor material. Rust twin: GpuMaterial.
 struct Material {
     reflectivity: f32,

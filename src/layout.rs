@@ -166,6 +166,10 @@ pub struct GpuCastParams {
     pub s0: f32,
     /// Fraction of the frame per second of a ray's time.
     pub scale: f32,
+    /// The top-level tree's root node (after every mesh's tree), when `instances` > 0.
+    pub tlas_root: u32,
+    /// Padding.
+    pub _pad: [u32; 3],
 }
 
 /// One instance of a two-level scene, in top-level leaf order. WGSL twin: `Instance` in
@@ -196,18 +200,4 @@ pub struct GpuInstance {
     pub k0: [f32; 4],
     /// See `k0`.
     pub k1: [f32; 4],
-}
-
-/// A node of the top-level tree (BVH2). WGSL twin: `TlasNode` in `shaders/types.wgsl`.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuTlasNode {
-    /// Box minimum, metres.
-    pub lo: [f32; 3],
-    /// Inner node: its first child (the second follows); leaf: its first instance.
-    pub first: u32,
-    /// Box maximum, metres.
-    pub hi: [f32; 3],
-    /// Instances in the leaf; 0 for an inner node.
-    pub count: u32,
 }

@@ -10,7 +10,8 @@ use std::sync::Arc;
 
 use common::*;
 use glam::{DVec3, Vec3};
-use rangesim::accel::instances::Instanced;
+use rangesim::accel::instances::{Instanced, Tlas};
+use rangesim::accel::pack;
 use rangesim::accel::Accel;
 use rangesim::cast::{Backend, Caster, Layout, Query};
 use rangesim::cpu::rng::{rng_key, rng_uniform};
@@ -91,6 +92,47 @@ fn street_two_level_equals_flattened() {
     // Sweeping the frame that starts there (every instance moving within it): rays at its
     // start see the same.
     check("street, a frame's sweep", &scene, t, 0.1, &rays);
+}
+
+/// The WGSL path's top-level tree: the street's instances' BVH2 converted to a wide tree holds
+/// each instance in exactly one leaf, whose (quantised) box contains the instance's swept box;
+/// and a top-level path with an instance's own fits the one traversal stack or is refused.
+#[test]
+fn the_wide_top_level_tree_holds_every_instance_once() {
+    let (mut scene, _) = shipped_scene("street.toml", "roof");
+    scene.place_at(1.7);
+    let inst = Instanced::from_scene(&scene).expect("instanced").expect("moving objects");
+    let tlas = Tlas::build(&inst, &inst.poses_at(&scene, 1.7), &inst.poses_at(&scene, 1.8));
+    let wide = pack::pack_tlas(&tlas);
+    let n = inst.instances.len();
+    assert!(wide.nodes.len() <= n, "{} nodes for {n} instances", wide.nodes.len());
+    let mut order = wide.order.clone();
+    order.sort_unstable();
+    assert_eq!(order, (0..n as u32).collect::<Vec<_>>(), "every instance in one leaf slot");
+    // Each instance's box (its BVH2 leaf's) inside the wide leaf that holds it.
+    let leaf_box = |i: u32| {
+        let k = tlas.bvh2.primitive_indices.iter().position(|&p| p == i).unwrap() as u32;
+        tlas.bvh2.nodes.iter().find(|b| b.prim_count > 0 && b.first_index == k).unwrap().aabb
+    };
+    let mut seen = 0;
+    for node in &wide.nodes {
+        for c in (0..8).filter(|&c| node.is_leaf(c) && !node.is_child_empty(c)) {
+            let (first, count) = node.child_primitives(c);
+            let b = node.child_aabb(c);
+            for slot in first..first + count {
+                let want = leaf_box(wide.order[slot as usize]);
+                assert!(
+                    b.min.cmple(want.min).all() && b.max.cmpge(want.max).all(),
+                    "leaf box {b:?} does not hold instance box {want:?}"
+                );
+                seen += 1;
+            }
+        }
+    }
+    assert_eq!(seen, n, "every leaf slot visited once");
+    let stack = rangesim::accel::pack::STACK_SIZE;
+    assert!(pack::check_stack(wide.depth, stack - 1 - wide.depth).is_ok());
+    assert!(pack::check_stack(wide.depth, stack - wide.depth).is_err(), "one level too many is refused");
 }
 
 /// One 12-triangle box instanced 1000 times (10 × 10 × 10, each turned its own way and moving)

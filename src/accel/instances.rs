@@ -4,8 +4,10 @@
 //! instances it; a top-level tree over the instances' world boxes is rebuilt each frame from
 //! their poses ([`Tlas::build`]). A ray enters an instance through the instance's inverse
 //! transform, so the instance's hits have the same distance as in the world (the transforms
-//! are rigid). Both cast backends traverse it: the WGSL core (`shaders/traverse.wgsl`) and the
-//! native packet kernel (`src/cpu/packet/instances.rs`).
+//! are rigid). Both cast backends traverse it: the native packet kernel walks the top-level
+//! BVH2 (`src/cpu/packet/instances.rs`); the WGSL core (`shaders/traverse.wgsl`) walks it
+//! converted to the meshes' compressed wide form ([`crate::accel::pack::pack_tlas`]), so one
+//! step tests eight instance boxes.
 
 use std::collections::HashMap;
 
@@ -181,8 +183,8 @@ pub struct Tlas {
     pub depth: usize,
 }
 
-/// Top-level nodes a traversal stack holds (`TLAS_STACK` in `shaders/traverse.wgsl`; the
-/// packet kernel's walk holds more): a tree deeper than this less two cannot be cast.
+/// Top-level nodes the packet kernel's walk holds: a tree deeper than this less two cannot be
+/// cast natively (the WGSL walk holds the wide tree converted from it: src/gpu/raycast.rs).
 pub const TLAS_STACK: usize = 64;
 
 /// Sample times of an instance's sweep whose boxes are joined into its top-level box.

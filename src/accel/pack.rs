@@ -11,7 +11,7 @@ use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::cwbvh::CwBvh;
 
 use crate::accel::bvh::padded_box;
-use crate::accel::instances::Part;
+use crate::accel::instances::{Part, Tlas};
 use crate::accel::Accel;
 use crate::error::{Error, Result};
 use crate::layout::GpuTriangle;
@@ -88,6 +88,39 @@ fn pack_with(accel: &Accel, material: &[u32], object: &[u32], prims: Option<&[u3
         })
         .collect();
     Ok(PackedBvh { nodes: cwbvh.nodes, triangles, depth })
+}
+
+/// A frame's top-level tree for the WGSL traversal: the BVH2 over the instances' swept boxes
+/// converted to a wide tree like the meshes' (so a step tests eight boxes), with one instance
+/// per leaf.
+#[derive(Debug, Clone)]
+pub struct PackedTlas {
+    /// CWBVH nodes, child indices from 0 (offset where the tree is stored).
+    pub nodes: Vec<CwBvhNode>,
+    /// Per leaf slot (a leaf's `primitive_base_idx` onwards): the instance's scene index.
+    pub order: Vec<u32>,
+    /// Deepest node level (root = 0).
+    pub depth: usize,
+}
+
+/// Packs the top-level tree of `tlas`.
+pub fn pack_tlas(tlas: &Tlas) -> PackedTlas {
+    let cwbvh = bvh2_to_cwbvh(&tlas.bvh2, 1, true, false);
+    let depth = depth(&cwbvh);
+    PackedTlas { nodes: cwbvh.nodes, order: cwbvh.primitive_indices, depth }
+}
+
+/// Fails when a two-level walk could overflow the WGSL traversal's one stack: it holds a
+/// top-level path (a group per level of a tree `tlas_depth` deep, and the group left at an
+/// instance's entry) under the instance's own (a mesh tree `mesh_depth` deep).
+pub fn check_stack(tlas_depth: usize, mesh_depth: usize) -> Result<()> {
+    if tlas_depth + 1 + mesh_depth > STACK_SIZE {
+        return Err(Error::Limit(format!(
+            "a top-level tree {tlas_depth} levels deep over meshes {mesh_depth} deep: the GPU traversal \
+             stack holds {STACK_SIZE} levels"
+        )));
+    }
+    Ok(())
 }
 
 /// The run's BVH2 with every leaf of several triangles split into a balanced subtree of

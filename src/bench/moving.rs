@@ -11,7 +11,7 @@ use glam::{DVec3, Mat4};
 
 use crate::accel::instances::{Instanced, Tlas};
 use crate::accel::Accel;
-use crate::bench::workload::{best_of, camera_rays, hdl64_rays};
+use crate::bench::workload::{best_of, camera_rays, hdl64_rays, paired};
 use crate::cast::{Backend, Caster, Layout, Query};
 use crate::config;
 use crate::error::{Error, Result};
@@ -40,6 +40,8 @@ pub struct MovingCast {
     pub flat_mrays: f64,
     /// Mrays/s, two levels.
     pub two_level_mrays: f64,
+    /// Two levels' rays/s over the flattened tree's: the median of casts paired in turn.
+    pub ratio: f64,
 }
 
 /// The moving-world figures.
@@ -101,7 +103,7 @@ pub fn with_traffic(scene: &Scene, n: usize) -> Result<Scene> {
 /// Measures the street (`dir/street.toml`) with [`STREET_INSTANCES`] moving instances and the
 /// top-level rebuild of [`TLAS_INSTANCES`].
 pub fn run(gpu: &Gpu, dir: &Path, quick: bool) -> Result<MovingFigures> {
-    let repeat = if quick { 1 } else { 5 };
+    let repeat = if quick { 1 } else { 9 };
     let cfg = config::load(&dir.join("street.toml"))?;
     let period = 1.0 / cfg.rate_hz;
     let mut scene = with_traffic(&crate::render::load_scene(&cfg)?, STREET_INSTANCES)?;
@@ -120,14 +122,18 @@ pub fn run(gpu: &Gpu, dir: &Path, quick: bool) -> Result<MovingFigures> {
         let two = Caster::for_scene(Some(gpu), &scene, AT_S, period, backend)?;
         for (name, rays, layout) in &workloads {
             let mrays = |s: f64| rays.len() as f64 / s / 1e6;
-            let (fs, _) = best_of(repeat, || flat.cast_host(Some(gpu), rays, Query::Closest, *layout))?;
-            let (ts, _) = best_of(repeat, || two.cast_host(Some(gpu), rays, Query::Closest, *layout))?;
+            let (fs, ts, slower) = paired(
+                repeat,
+                || flat.cast_host(Some(gpu), rays, Query::Closest, *layout),
+                || two.cast_host(Some(gpu), rays, Query::Closest, *layout),
+            )?;
             casts.push(MovingCast {
                 workload: name.to_string(),
                 backend: backend.name().into(),
                 rays: rays.len(),
                 flat_mrays: mrays(fs),
                 two_level_mrays: mrays(ts),
+                ratio: 1.0 / slower,
             });
         }
     }
@@ -167,7 +173,7 @@ pub fn format(f: &MovingFigures) -> String {
     );
     s += &format!(
         "  {:<16} {:>7} {:>8} {:>14} {:>14} {:>8}\n",
-        "workload", "path", "rays", "flat Mray/s", "2-level Mray/s", "ratio"
+        "workload", "path", "rays", "flat Mray/s", "2-level Mray/s", "paired"
     );
     for c in &f.casts {
         s += &format!(
@@ -177,7 +183,7 @@ pub fn format(f: &MovingFigures) -> String {
             c.rays,
             c.flat_mrays,
             c.two_level_mrays,
-            100.0 * c.two_level_mrays / c.flat_mrays
+            100.0 * c.ratio
         );
     }
     s += &format!(

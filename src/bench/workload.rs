@@ -39,6 +39,32 @@ pub fn hdl64_rays(origin: DVec3) -> Vec<GpuRay> {
         .collect()
 }
 
+/// `a` and `b` timed in turn `repeat` times after one warm-up call each, so that both see the
+/// machine at the same speed: the best time of each, and the median of the pairs' ratios of
+/// `b`'s time to `a`'s.
+pub fn paired<T, U>(
+    repeat: u32,
+    mut a: impl FnMut() -> Result<T>,
+    mut b: impl FnMut() -> Result<U>,
+) -> Result<(f64, f64, f64)> {
+    a()?;
+    b()?;
+    let (mut best_a, mut best_b, mut ratios) = (f64::INFINITY, f64::INFINITY, Vec::new());
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        a()?;
+        let ta = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        b()?;
+        let tb = t.elapsed().as_secs_f64();
+        best_a = best_a.min(ta);
+        best_b = best_b.min(tb);
+        ratios.push(tb / ta);
+    }
+    ratios.sort_by(f64::total_cmp);
+    Ok((best_a, best_b, ratios[ratios.len() / 2]))
+}
+
 /// Best of `repeat` timings of `f`, after one warm-up call; returns (seconds, last result).
 pub fn best_of<T>(repeat: u32, mut f: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
     let mut out = f()?;

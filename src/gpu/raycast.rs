@@ -2,11 +2,13 @@
 //! batches that fit the device's binding and dispatch limits. Shader: `shaders/raycast.wgsl`.
 
 use crate::accel::instances::{Instanced, Tlas};
+use obvhs::cwbvh::node::CwBvhNode;
+
 use crate::accel::pack::{self, PackedBvh};
 use crate::error::{Error, Result};
 use crate::gpu::context::{Binding, Gpu};
 use crate::gpu::shaders::{ShaderSource, TRAVERSE, TYPES};
-use crate::layout::{GpuCastParams, GpuHit, GpuInstance, GpuRay, GpuTlasNode};
+use crate::layout::{GpuCastParams, GpuHit, GpuInstance, GpuRay};
 use crate::rays::{Layout, Query};
 
 const RAY_BYTES: u64 = std::mem::size_of::<GpuRay>() as u64;
@@ -41,12 +43,15 @@ pub struct RayCaster {
     nodes: wgpu::Buffer,
     triangles: wgpu::Buffer,
     params: wgpu::Buffer,
-    /// A two-level scene's instances in top-level leaf order, and its top-level tree (one
-    /// unused element each for a single tree).
+    /// A two-level scene's instances in top-level leaf order (one unused element for a single
+    /// tree).
     instances: wgpu::Buffer,
-    tlas: wgpu::Buffer,
     /// Per instance (scene order): its mesh tree's root node and its first scene triangle.
     slots: Vec<(u32, u32)>,
+    /// Where the top-level tree starts in `nodes` (after every mesh's tree, room for one node
+    /// per instance), and the deepest mesh tree.
+    tlas_root: u32,
+    mesh_depth: usize,
     /// Whether node 0 is the static world's root.
     world: bool,
     /// Bound as the ray times of casts without them.
@@ -73,10 +78,16 @@ impl RayCaster {
         for m in &inst.meshes {
             trees.push(pack::pack_part(m)?);
         }
-        let (packed, roots) = pack::concat(&trees);
-        let mesh_roots = &roots[inst.world.is_some() as usize..];
-        let slots = inst.instances.iter().map(|i| (mesh_roots[i.mesh as usize], i.prim_base)).collect();
-        let rc = Self::upload(gpu, &packed, inst.world.is_some(), slots)?;
+        let world = inst.world.is_some() as usize;
+        let mesh_depth = trees[world..].iter().map(|t| t.depth).max().unwrap_or(0);
+        let (mut packed, roots) = pack::concat(&trees);
+        let slots = inst.instances.iter().map(|i| (roots[world + i.mesh as usize], i.prim_base)).collect();
+        // The top-level tree's room: a wide tree of n one-instance leaves has at most n nodes.
+        let tlas_root = packed.nodes.len() as u32;
+        packed.nodes.resize(packed.nodes.len() + inst.instances.len(), Default::default());
+        let mut rc = Self::upload(gpu, &packed, world == 1, slots)?;
+        rc.tlas_root = tlas_root;
+        rc.mesh_depth = mesh_depth;
         rc.place(gpu, tlas)?;
         Ok(rc)
     }
@@ -106,13 +117,11 @@ impl RayCaster {
                 Binding::Uniform,
                 Binding::Read,
                 Binding::Read,
-                Binding::Read,
             ],
         );
         let module = gpu.shader(&SHADER);
         // Rays per batch: what one binding holds, a multiple of 1024 so offsets stay aligned.
         let batch = ((max / HIT_BYTES.max(RAY_BYTES)).min(1 << 22) as u32 / 1024 * 1024).max(1024);
-        // A top-level BVH2 of n one-instance leaves has 2n − 1 nodes.
         let n = slots.len().max(1) as u64;
         let instanced = if slots.is_empty() { 0.0 } else { 1.0 };
         Ok(RayCaster {
@@ -120,9 +129,10 @@ impl RayCaster {
             triangles: gpu.storage_init("rangesim.bvh_triangles", bytemuck::cast_slice(&bvh.triangles), none),
             params: gpu.uniform("rangesim.cast_params", std::mem::size_of::<GpuCastParams>() as u64),
             instances: gpu.storage("rangesim.instances", n * std::mem::size_of::<GpuInstance>() as u64),
-            tlas: gpu.storage("rangesim.tlas_nodes", (2 * n - 1) * std::mem::size_of::<GpuTlasNode>() as u64),
             no_times: gpu.storage("rangesim.ray_times", 16),
             slots,
+            tlas_root: 0,
+            mesh_depth: 0,
             world,
             closest: gpu.pipeline_with(
                 "rangesim.raycast.closest",
@@ -143,32 +153,23 @@ impl RayCaster {
         })
     }
 
-    /// Places the instances as `tlas` has them (a new frame): uploads the top-level tree and
-    /// the instances' transforms.
+    /// Places the instances as `tlas` has them (a new frame): uploads the top-level tree (as a
+    /// wide tree after the meshes') and the instances' transforms in its leaf order.
     pub fn place(&self, gpu: &Gpu, tlas: &Tlas) -> Result<()> {
-        tlas.check_depth()?;
-        let nodes: Vec<GpuTlasNode> = tlas
-            .bvh2
-            .nodes
-            .iter()
-            .map(|n| GpuTlasNode {
-                lo: n.aabb.min.into(),
-                first: n.first_index,
-                hi: n.aabb.max.into(),
-                count: n.prim_count,
-            })
-            .collect();
-        if nodes.len() > 2 * self.slots.len().max(1) - 1 || tlas.to_local.len() != self.slots.len() {
+        let wide = pack::pack_tlas(tlas);
+        if wide.nodes.len() > self.slots.len().max(1) || tlas.to_local.len() != self.slots.len() {
             return Err(Error::Limit(format!(
                 "a top-level tree of {} nodes over {} instances for a scene of {}",
-                nodes.len(),
+                wide.nodes.len(),
                 tlas.to_local.len(),
                 self.slots.len()
             )));
         }
-        let instances: Vec<GpuInstance> = tlas
-            .bvh2
-            .primitive_indices
+        pack::check_stack(wide.depth, self.mesh_depth)?;
+        let nodes: Vec<_> =
+            wide.nodes.iter().map(|n| CwBvhNode { child_base_idx: n.child_base_idx + self.tlas_root, ..*n }).collect();
+        let instances: Vec<GpuInstance> = wide
+            .order
             .iter()
             .map(|&i| {
                 let xf = &tlas.to_local[i as usize];
@@ -194,7 +195,8 @@ impl RayCaster {
                 }
             })
             .collect();
-        gpu.queue.write_buffer(&self.tlas, 0, bytemuck::cast_slice(&nodes));
+        let at = self.tlas_root as u64 * std::mem::size_of::<CwBvhNode>() as u64;
+        gpu.queue.write_buffer(&self.nodes, at, bytemuck::cast_slice(&nodes));
         gpu.queue.write_buffer(&self.instances, 0, bytemuck::cast_slice(&instances));
         Ok(())
     }
@@ -265,6 +267,8 @@ impl RayCaster {
                 timed: clock.times.is_some() as u32,
                 s0: clock.s0,
                 scale: clock.scale,
+                tlas_root: self.tlas_root,
+                _pad: [0; 3],
             };
             gpu.queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
             fn range(buf: &wgpu::Buffer, first: u32, n: u32, stride: u64) -> wgpu::BindingResource<'_> {
@@ -284,7 +288,6 @@ impl RayCaster {
                     range(hits, first, n, HIT_BYTES),
                     self.params.as_entire_binding(),
                     self.instances.as_entire_binding(),
-                    self.tlas.as_entire_binding(),
                     match clock.times {
                         Some(t) => range(t, first, n, 4),
                         None => self.no_times.as_entire_binding(),
@@ -375,7 +378,8 @@ mod tests {
                 ("world", world),
                 ("timed", timed),
                 ("s0", s0),
-                ("scale", scale)
+                ("scale", scale),
+                ("tlas_root", tlas_root)
             ]
         );
         check_layout!(
@@ -395,7 +399,6 @@ mod tests {
                 ("k1", k1)
             ]
         );
-        check_layout!(&SHADER, "TlasNode", GpuTlasNode, [("lo", lo), ("first", first), ("hi", hi), ("count", count)]);
         check_layout!(
             &SHADER,
             "Material",
@@ -420,8 +423,7 @@ mod tests {
         assert_eq!(size_of::<GpuCwNode>(), 80);
         assert_eq!(size_of::<GpuTriangle>(), 48);
         assert_eq!(size_of::<GpuInstance>(), 160);
-        assert_eq!(size_of::<GpuTlasNode>(), 32);
-        assert_eq!(size_of::<GpuCastParams>(), 32);
+        assert_eq!(size_of::<GpuCastParams>(), 48);
         assert_eq!(size_of::<GpuMaterial>(), 32);
         assert_eq!(size_of::<GpuTexture>(), 32);
     }

@@ -3,7 +3,7 @@
 // into the instance's frame and traverses the instance's mesh tree, with every lane's closest
 // hit so far as its bound. WGSL twin: `trace_ray` in shaders/traverse.wgsl.
 
-/// Top-level nodes the walk's stack holds (the WGSL one's; [`Tlas::check_depth`]).
+/// Top-level nodes the walk's stack holds ([`Tlas::check_depth`]).
 const TLAS_STACK: usize = crate::accel::instances::TLAS_STACK;
 
 /// The moving part of a two-level scene: each distinct mesh's eight-wide tree, the instances,
