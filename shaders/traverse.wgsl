@@ -289,8 +289,6 @@ fn trace_ray(ray: Ray, any_hit: bool, world: bool, tlas_root: u32, s: f32) -> Hi
     // Node group: (first inner child, hit bits 24-31 | inner-slot mask 0-7); the top-level
     // root alone.
     var group = vec2<u32>(tlas_root, 0x80000000u);
-    // Triangle group: (first triangle, bit per triangle still to test).
-    var tris = vec2<u32>(0u);
     // The instances of the last top-level node's leaves still to enter: (first, bits).
     var pending = vec2<u32>(0u);
     for (var visit = 0u; visit < MAX_VISITS; visit++) {
@@ -328,31 +326,11 @@ fn trace_ray(ray: Ray, any_hit: bool, world: bool, tlas_root: u32, s: f32) -> Hi
             group = vec2<u32>(instances[k].root, 0x80000000u);
         }
         if (group.y & 0xff000000u) != 0u {
-            // Visit the nearest child left in the group; keep the rest for later.
-            let bit = firstLeadingBit(group.y);
-            let slot = (bit - 24u) ^ (oct_inv4 & 0xffu);
-            let index = group.x + countOneBits(group.y & ~(0xffffffffu << slot));
-            group.y &= ~(1u << bit);
-            if (group.y & 0xff000000u) != 0u && sp < STACK_SIZE {
-                stack[sp] = group;
-                sp++;
-            }
-            let n = bvh_nodes[index];
-            let mask = intersect_node(n, o, inv, oct_inv4, ray.tmin, best.t);
-            group = vec2<u32>(n.child_base, (mask & 0xff000000u) | (n.e_imask >> 24u));
-            let leaves = vec2<u32>(n.prim_base, mask & 0x00ffffffu);
+            let leaves = visit_node(&group, &stack, &sp, o, inv, oct_inv4, ray.tmin, best.t);
             if top {
                 pending = leaves;
             } else {
-                tris = leaves;
-            }
-        }
-        while tris.y != 0u {
-            let k = firstLeadingBit(tris.y);
-            tris.y &= ~(1u << k);
-            let h = intersect_triangle(o, sh, bvh_triangles[tris.x + k], ray.tmin, best.t);
-            if h.x < best.t {
-                best = Best(h.x, h.y, h.z, tris.x + k, inst);
+                test_triangles(leaves, o, sh, ray.tmin, &best, inst);
             }
         }
         if any_hit && best.tri != NO_HIT {

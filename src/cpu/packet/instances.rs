@@ -100,7 +100,8 @@ impl PacketBvh {
             for &i in &ins.order[first as usize..(first + count) as usize] {
                 let sweep = &ins.sweep[i as usize];
                 let placed;
-                let xf = if sweep.moves() && one_time {
+                // At the frame's start the stored start transform (as the WGSL walk takes it).
+                let xf = if sweep.moves() && one_time && s0 != 0.0 {
                     let (q, t, k) = sweep.at(s0);
                     placed = glam::Affine3A::from_scale_rotation_translation(k, q, t).inverse();
                     &placed

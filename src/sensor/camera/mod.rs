@@ -390,14 +390,11 @@ impl Camera {
             let params = self.cfg.params(&ctx.pose, row, rows);
             engine.write(&self.params, 0, bytemuck::bytes_of(&params));
             engine.dispatch(&self.rays_pass, &bind, n)?;
-            if row_poses.is_empty() {
-                engine.cast(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w))?;
-            } else {
-                // Each ray at its row's exposure: moving objects are cast where they are then.
-                let band_s = ctx.time_s + row as f64 * self.cfg.line_s();
-                let when = When { base_s: Some(band_s), times: Some(&self.times) };
-                engine.cast_at(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w), when)?;
-            }
+            // Each ray at its row's exposure (all at the frame's under a global shutter): moving
+            // objects are cast where they are then.
+            let band_s = ctx.time_s + row as f64 * self.cfg.line_s();
+            let when = When { base_s: Some(band_s), times: (!row_poses.is_empty()).then_some(&self.times) };
+            engine.cast_at(ctx.caster, &self.rays, &self.hits, n, Query::Closest, Layout::image(w), when)?;
             engine.dispatch(&self.image_pass, &bind, n)?;
             let size = n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64;
             engine.read_back_with(&self.pixels, 0, size, |bytes| {
