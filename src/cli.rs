@@ -1,4 +1,4 @@
-//! Command-line interface: `render`, `merge`, `info`, `adapters`, `cast`, `bench`, `schema`, `keys`.
+//! Command-line interface: `render`, `merge`, `info`, `adapters`, `cast`, `bench`, `map`, `schema`, `keys`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -12,6 +12,7 @@ use rangesim::cast::{Backend, Caster, Layout, Query};
 use rangesim::gpu::context;
 use rangesim::layout::GpuRay;
 use rangesim::render::{self, RenderOptions};
+use rangesim::sensor::occupancy_grid::truth;
 use rangesim::shard::Shard;
 use rangesim::{bench, config, scene};
 
@@ -118,6 +119,29 @@ enum Command {
         #[arg(long, conflicts_with = "scaling")]
         moving: bool,
     },
+    /// Write a scene's true occupancy map over a height band as ROS `map_server` files:
+    /// OUT/map.pgm (occupied 0, free 254) and OUT/map.yaml.
+    Map {
+        /// Scene file (.toml).
+        scene: PathBuf,
+        /// The height band, world z from Z0 to Z1 (m, Z1 above Z0): a cell is occupied where a
+        /// surface of the scene crosses it within the band.
+        #[arg(long, required = true, num_args = 2, value_names = ["Z0", "Z1"], allow_negative_numbers = true)]
+        band: Vec<f64>,
+        /// Cell side (m).
+        #[arg(long, default_value_t = 0.05)]
+        resolution: f64,
+        /// Grid size W H (m) from --origin; without them the grid covers the surfaces in the
+        /// band, one cell more each side.
+        #[arg(long, num_args = 2, value_names = ["W", "H"], requires = "origin")]
+        size: Option<Vec<f64>>,
+        /// World x, y (m) of the grid's lower-left corner, with --size.
+        #[arg(long, num_args = 2, value_names = ["X", "Y"], allow_negative_numbers = true, requires = "size")]
+        origin: Option<Vec<f64>>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Print the JSON Schema of the scene file (for editors: `rangesim schema > scene.schema.json`).
     Schema,
     /// Print the keys of a sensor kind (or of every kind and the scene file's own tables) as
@@ -215,6 +239,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             println!("{}", report);
             Ok(())
         }
+        Command::Map { scene, band, resolution, size, origin, out } => {
+            let band = pair("--band", &band)?;
+            let size_origin = match (size, origin) {
+                (Some(size), Some(origin)) => Some((pair("--size", &size)?, pair("--origin", &origin)?)),
+                _ => None,
+            };
+            map(&scene, band, resolution, size_origin, &out, cli.quiet)
+        }
         Command::Schema => {
             println!("{}", serde_json::to_string_pretty(&rangesim::schema::scene_schema())?);
             Ok(())
@@ -236,6 +268,52 @@ fn keys(kind: Option<&str>) -> anyhow::Result<()> {
             println!("{}## `{name}`\n", if i > 0 { "\n" } else { "" });
         }
         print!("{}", table.markdown());
+    }
+    Ok(())
+}
+
+/// The two values of a two-valued option.
+fn pair(flag: &str, values: &[f64]) -> anyhow::Result<[f64; 2]> {
+    match values {
+        [a, b] => Ok([*a, *b]),
+        _ => bail!("{flag}: expected two numbers, got {}", values.len()),
+    }
+}
+
+/// Writes the true map of `scene` over `band` into `out`/map.pgm and map.yaml; nothing is
+/// written unless the grid is valid and computed.
+fn map(
+    scene: &Path,
+    band: [f64; 2],
+    resolution: f64,
+    size_origin: Option<([f64; 2], [f64; 2])>,
+    out: &Path,
+    quiet: bool,
+) -> anyhow::Result<()> {
+    let cfg = config::load(scene)?;
+    let s = render::load_scene(&cfg)?;
+    let t = Instant::now();
+    let spec = truth::spec_for(&s.triangles, resolution, band, size_origin).with_context(|| {
+        format!(
+            "the grid of --band {} {} at --resolution {resolution} (z_min_m z_max_m, resolution_m)",
+            band[0], band[1]
+        )
+    })?;
+    let grid = truth::true_grid(&s.triangles, &spec);
+    let secs = t.elapsed().as_secs_f64();
+    let image = spec.pgm(|k| Some(if grid[k] { 1.0 } else { 0.0 }));
+    let pgm = out.join("map.pgm");
+    rangesim::output::atomic::write(&pgm, &rangesim::output::pgm(&image))?;
+    rangesim::output::atomic::write(&out.join("map.yaml"), spec.yaml("map.pgm").as_bytes())?;
+    if !quiet {
+        println!(
+            "map: {} x {} cells ({}), {} occupied, in {secs:.3} s: {}",
+            spec.width,
+            spec.height,
+            spec.cells(),
+            grid.iter().filter(|&&o| o).count(),
+            pgm.display()
+        );
     }
     Ok(())
 }

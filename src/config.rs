@@ -500,6 +500,19 @@ fn parse_sensors(ctx: &Ctx, v: Option<toml::Value>) -> Result<Vec<SensorSpec>> {
         let mount = PoseKeys::take(&mut t, &c)?;
         let config = sensor::parse_config(&kind, t, &c)?;
         config.check_mount(&mount, &c)?;
+        for (key, used, what) in config.uses() {
+            let Some(s) = specs.iter().find(|s| s.name == used) else {
+                let before: Vec<String> = specs.iter().map(|s| format!("{:?}", s.name)).collect();
+                let before = if before.is_empty() { "none".to_string() } else { before.join(", ") };
+                return Err(
+                    c.err(key, format!("{used:?} is not a sensor listed before this one (before it: {before})"))
+                );
+            };
+            if !what.contains(&s.config.gives()) {
+                let wanted: Vec<&str> = what.iter().map(|g| g.what()).collect();
+                return Err(c.err(key, format!("{used:?} is a {}; expected {}", s.config.kind(), wanted.join(" or "))));
+            }
+        }
         if config.parents_base_link() {
             if let Some(other) = specs.iter().find(|s| s.config.parents_base_link()) {
                 return Err(c.err(

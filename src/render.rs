@@ -19,7 +19,7 @@ use crate::gpu::Gpu;
 use crate::output::{self, manifest};
 use crate::pose::Pose;
 use crate::scene::{self, Scene};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor};
+use crate::sensor::plugin::{Capture, FrameCtx, Given, Sensor};
 use crate::shard::Shard;
 
 /// Frames whose files may wait for the writer thread.
@@ -318,23 +318,47 @@ impl<'g> Rig<'g> {
 
     /// Brings every sensor with state across frames to where one process would have it before
     /// frame `i`: when its last capture was not frame `i − 1`, it starts afresh and captures its
-    /// history frames before `i`, writing nothing.
+    /// history frames before `i`, writing nothing; so do the sensors it is built on
+    /// ([`SensorConfig::uses`](crate::sensor::plugin::SensorConfig::uses)), frame by frame
+    /// before it, so that it sees what they gave then.
     pub fn warm_up(&mut self, cfg: &RunConfig, i: u32, seed: u64) -> Result<()> {
         for k in 0..self.sensors.len() {
             let history = cfg.sensors[k].config.history_frames();
             if history == 0 || self.ready_for[k] == i {
                 continue;
             }
+            let used: Vec<usize> = cfg.sensors[k]
+                .config
+                .uses()
+                .iter()
+                .filter_map(|(_, name, _)| cfg.sensors[..k].iter().position(|s| &s.name == name))
+                .collect();
             self.sensors[k].reset();
+            for &u in &used {
+                self.sensors[u].reset();
+            }
             for j in i.saturating_sub(history)..i {
-                self.capture_one(cfg, k, j, seed, false)?;
+                let mut earlier = vec![Given::default(); k];
+                for &u in &used {
+                    let mut c = self.capture_one(cfg, u, j, seed, false, &earlier)?;
+                    earlier[u] = given(&cfg.sensors[u], &mut c);
+                }
+                self.capture_one(cfg, k, j, seed, false, &earlier)?;
             }
         }
         Ok(())
     }
 
-    /// Captures frame `i` of sensor `k`.
-    fn capture_one(&mut self, cfg: &RunConfig, k: usize, i: u32, seed: u64, bag: bool) -> Result<Capture> {
+    /// Captures frame `i` of sensor `k`, after the sensors before it gave `earlier`.
+    fn capture_one(
+        &mut self,
+        cfg: &RunConfig,
+        k: usize,
+        i: u32,
+        seed: u64,
+        bag: bool,
+        earlier: &[Given],
+    ) -> Result<Capture> {
         let spec = &cfg.sensors[k];
         let time_s = cfg.frame_time(i);
         self.place_objects(time_s)?;
@@ -353,6 +377,7 @@ impl<'g> Rig<'g> {
             name: &spec.name,
             bag,
             ground_truth: spec.ground_truth,
+            earlier,
         };
         let _span = crate::profile::span_with("sensor frame", || spec.config.kind().to_string());
         let capture = self.sensors[k].capture(&ctx)?;
@@ -374,8 +399,10 @@ impl<'g> Rig<'g> {
             out.messages.extend(bag::rig_messages(&cfg.trajectory, time_s, self.base_tf));
         }
         let mut hits = Vec::new();
+        let mut earlier: Vec<Given> = Vec::with_capacity(self.sensors.len());
         for k in 0..self.sensors.len() {
-            let capture = self.capture_one(cfg, k, i, seed, bag)?;
+            let mut capture = self.capture_one(cfg, k, i, seed, bag, &earlier)?;
+            earlier.push(given(&cfg.sensors[k], &mut capture));
             if !self.scene_buffers.boxes.is_empty() {
                 hits.push(crate::objects::hits(capture.products.iter()));
             }
@@ -392,6 +419,12 @@ impl<'g> Rig<'g> {
         }
         Ok(out)
     }
+}
+
+/// What sensor `spec` gave in `capture` (taken out of it), for the sensors after it.
+fn given(spec: &SensorSpec, capture: &mut Capture) -> Given {
+    let (readings, estimate) = (capture.readings.take(), capture.estimate.take());
+    Given { name: spec.name.clone(), mount: spec.mount, readings, estimate }
 }
 
 fn progress(frames: u32, quiet: bool) -> indicatif::ProgressBar {

@@ -119,6 +119,7 @@ fn value(a: &Allowed) -> Value {
         Allowed::Choice(c) => json!({ "enum": c }),
         Allowed::Bool => json!({ "type": "boolean" }),
         Allowed::Text(_) => json!({ "type": "string" }),
+        Allowed::Names(_) => json!({ "type": "array", "items": { "type": "string" }, "minItems": 1 }),
         Allowed::Points { lo, hi } => {
             let mut n = json!({ "type": "number" });
             bounds(&mut n, lo, hi, false, false);

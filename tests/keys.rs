@@ -127,6 +127,11 @@ fn every_presets_parameters_read_back() {
         ("ir_proximity", "array = [{ translation = [0, 0.1, 0], rotation = [0, 0.1, 1.5] }]"),
         ("light_striper", "fx = 200"),
         ("odometry", "preset = \"turtlebot3_burger\"\ncounting = \"single\""),
+        (
+            "occupancy_grid",
+            "source = [\"s7\", \"s0\"]\nmodel = \"log_odds\"\nsize_m = [4, 4]\norigin = [-2, -2]\ntolerance_m = 0.1\n\
+             clear_range_m = 3\nposes = \"odometry:s16\"",
+        ),
     ];
     // One scene of the cases, one of every kind with its defaults (a rig has one odometry).
     std::fs::write(dir.path().join("wall.obj"), "v 2 -1 0\nv 2 1 0\nv 2 0 2\nf 1 2 3\n").expect("mesh");
@@ -139,7 +144,9 @@ fn every_presets_parameters_read_back() {
         std::fs::write(&path, text).expect("scene");
         path
     };
-    let defaults: Vec<(&str, &str)> = KINDS.iter().map(|k| (k.name, "")).collect();
+    // A grid fuses a sensor before it: the defaults' lidar (s1).
+    let defaults: Vec<(&str, &str)> =
+        KINDS.iter().map(|k| (k.name, if k.name == "occupancy_grid" { "source = \"s1\"" } else { "" })).collect();
     let mut seen = parameters_read_back(&scene("presets", &cases));
     assert_eq!(seen.len(), cases.len());
     seen.extend(parameters_read_back(&scene("defaults", &defaults)));

@@ -121,6 +121,11 @@ fn products<'py>(py: Python<'py>, mut list: Vec<Product>) -> PyResult<Bound<'py,
                 }
             }
             Product::PngRgb { .. } => {}
+            Product::Pgm { kind, image } => {
+                let shape = [image.height as usize, image.width as usize];
+                out.set_item(kind, PyArray1::from_vec(py, image.data).reshape(shape)?)?;
+            }
+            Product::Text { .. } => {}
             Product::Cloud { format: CloudFormat::Ply, points: pts } => out.set_item("points", points(py, &pts)?)?,
             Product::Cloud { .. } => {}
             Product::Json { kind, value } => out.set_item(kind, json_to_py(py, &value)?)?,

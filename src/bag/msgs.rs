@@ -154,6 +154,20 @@ msg_type!(
      float32 field_of_view\nfloat32 min_range\nfloat32 max_range\nfloat32 range\n"
 );
 
+msg_type!(
+    MAP_META_DATA,
+    "nav_msgs/msg/MapMetaData",
+    [TIME, POSE],
+    "builtin_interfaces/Time map_load_time\nfloat32 resolution\nuint32 width\nuint32 height\n\
+     geometry_msgs/Pose origin\n"
+);
+msg_type!(
+    OCCUPANCY_GRID,
+    "nav_msgs/msg/OccupancyGrid",
+    [HEADER, MAP_META_DATA],
+    "std_msgs/Header header\nnav_msgs/MapMetaData info\nint8[] data\n"
+);
+
 msg_type!(DURATION, "builtin_interfaces/msg/Duration", [], "int32 sec\nuint32 nanosec\n");
 msg_type!(COLOR_RGBA, "std_msgs/msg/ColorRGBA", [], "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n");
 msg_type!(
@@ -330,6 +344,32 @@ pub struct Odometry {
     pub pose: PoseWithCovariance,
     /// Velocity of the body in `child_frame_id`.
     pub twist: TwistWithCovariance,
+}
+
+/// `nav_msgs/msg/MapMetaData`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MapMetaData {
+    /// When the map was made.
+    pub map_load_time: Time,
+    /// Cell side, m.
+    pub resolution: f32,
+    /// Cells along x.
+    pub width: u32,
+    /// Cells along y.
+    pub height: u32,
+    /// The pose of cell (0, 0)'s corner in the header's frame.
+    pub origin: Transform,
+}
+
+/// `nav_msgs/msg/OccupancyGrid`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct OccupancyGrid {
+    /// Stamp and the map's frame.
+    pub header: Header,
+    /// Its placement.
+    pub info: MapMetaData,
+    /// Cells row by row from (0, 0): P(occupied) in per cent, −1 unknown.
+    pub data: Vec<i8>,
 }
 
 /// `sensor_msgs/msg/Image`.
@@ -591,7 +631,8 @@ macro_rules! ros_msg {
 }
 ros_msg!(
     TfMessage => TF_MESSAGE, Odometry => ODOMETRY, Image => IMAGE, CameraInfo => CAMERA_INFO,
-    PointCloud2 => POINT_CLOUD2, LaserScan => LASER_SCAN, Range => RANGE, MarkerArray => MARKER_ARRAY
+    PointCloud2 => POINT_CLOUD2, LaserScan => LASER_SCAN, Range => RANGE, MarkerArray => MARKER_ARRAY,
+    OccupancyGrid => OCCUPANCY_GRID
 );
 
 #[cfg(test)]

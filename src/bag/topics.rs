@@ -127,6 +127,23 @@ pub fn messages(name: &str, t_s: f64, topics: &[Topic]) -> Vec<Message> {
             Topic::Odometry { topic: t, motion } => {
                 out.push(Message::new(topic(t), now, &odometry(h(&motion.frame), motion)));
             }
+            Topic::Map { topic: t, frame: f, resolution_m, width, height, origin, cells } => {
+                let m = msgs::OccupancyGrid {
+                    header: h(f),
+                    info: msgs::MapMetaData {
+                        map_load_time: now,
+                        resolution: *resolution_m as f32,
+                        width: *width,
+                        height: *height,
+                        origin: msgs::Transform {
+                            translation: msgs::Vector3 { x: origin[0], y: origin[1], z: 0.0 },
+                            rotation: msgs::Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
+                        },
+                    },
+                    data: cells.clone(),
+                };
+                out.push(Message::new(topic(t), now, &m));
+            }
             Topic::Transforms { topic: t, transforms } => {
                 let transforms = transforms
                     .iter()

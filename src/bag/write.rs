@@ -32,10 +32,12 @@ pub fn part_path(dir: &Path, frame: u32) -> PathBuf {
 }
 
 /// The QoS a topic is offered with, as rosbag2 stores it (a YAML list, Humble's fields and
-/// enum values): `/tf_static` keep-last 1, reliable, transient-local (late subscribers get the
-/// static frames); every other topic reliable and volatile.
+/// enum values): `/tf_static` and maps (`…/map`, as `map_server` offers them) keep-last 1,
+/// reliable, transient-local (late subscribers get the static frames and the latest map);
+/// every other topic reliable and volatile.
 pub fn qos(topic: &str) -> String {
-    let (history, depth, durability) = if topic == "/tf_static" { (1, 1, 1) } else { (3, 0, 2) };
+    let latched = topic == "/tf_static" || topic.ends_with("/map");
+    let (history, depth, durability) = if latched { (1, 1, 1) } else { (3, 0, 2) };
     let forever = "\n    sec: 2147483647\n    nsec: 4294967295";
     format!(
         "- history: {history}\n  depth: {depth}\n  reliability: 1\n  durability: {durability}\n  \

@@ -331,6 +331,7 @@ impl<'a> Still<'a> {
             name: "bench",
             bag: false,
             ground_truth: true,
+            earlier: &[],
         }
     }
 }

@@ -73,7 +73,11 @@ pub fn table(engine: Engine, cfg: &crate::config::RunConfig) -> Result<Vec<Write
                     push(&label, format!("png {c:?}"), t, output::PNG_COMPRESSION == c);
                 }
             }
-            Product::Cloud { .. } | Product::Table { .. } | Product::Json { .. } => {}
+            Product::Cloud { .. }
+            | Product::Table { .. }
+            | Product::Json { .. }
+            | Product::Pgm { .. }
+            | Product::Text { .. } => {}
         }
     }
     Ok(rows)

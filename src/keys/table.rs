@@ -66,6 +66,8 @@ pub enum Allowed {
     Map(&'static KeyTable),
     /// Any one of these (a number or an array of three).
     AnyOf(&'static [Allowed]),
+    /// An array of strings the parser checks itself (names of sensors): the text says what.
+    Names(&'static str),
     /// An array of tables, each with the keys of its own table.
     Tables(&'static KeyTable),
 }
@@ -214,7 +216,7 @@ pub fn allowed_text(allowed: &Allowed) -> String {
         }
         Allowed::Choice(c) => c.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", "),
         Allowed::Bool => "`true`, `false`".into(),
-        Allowed::Text(t) => t.into(),
+        Allowed::Text(t) | Allowed::Names(t) => t.into(),
         Allowed::Points { lo, hi } if lo.is_infinite() && hi.is_infinite() => "`[[x, y], …]`, each finite".into(),
         Allowed::Points { lo, hi } => format!("`[[x, y], …]`, each {}", range_text(lo, hi, false, false)),
         Allowed::Table(t) => format!("a table of {} keys: {}", t.name, key_list(t)),

@@ -59,8 +59,17 @@ pub fn write_product(path: &Path, product: &Product) -> Result<()> {
         Product::PngRgb { image, .. } => png::write_rgb8_with(path, image, PNG_COMPRESSION),
         Product::Cloud { format, points } => atomic::write(path, &pointcloud::encode(*format, points)),
         Product::Table { table, .. } => atomic::write(path, table.text().as_bytes()),
+        Product::Pgm { image, .. } => atomic::write(path, &pgm(image)),
+        Product::Text { text, .. } => atomic::write(path, text.as_bytes()),
         Product::Json { value, .. } => atomic::write(path, &serde_json::to_vec_pretty(value).unwrap_or_default()),
     }
+}
+
+/// A binary PGM (P5, maximum value 255) of `image`.
+pub fn pgm(image: &crate::product::ImageU8) -> Vec<u8> {
+    let mut out = format!("P5\n{} {}\n255\n", image.width, image.height).into_bytes();
+    out.extend_from_slice(&image.data);
+    out
 }
 
 /// Writes the run file of `series` for sensor `sensor` in run folder `dir` from its frames

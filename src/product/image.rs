@@ -24,6 +24,17 @@ pub struct ImageU16 {
     pub data: Vec<u16>,
 }
 
+/// An 8-bit grey image, row-major (occupancy grids in `map_server`'s PGM).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ImageU8 {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// `width × height` values, row 0 first.
+    pub data: Vec<u8>,
+}
+
 /// An 8-bit RGB image (previews for people), row-major.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImageRgb8 {

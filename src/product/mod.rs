@@ -11,7 +11,7 @@ pub mod topic;
 
 use std::sync::Arc;
 
-pub use image::{ImageF32, ImageRgb8, ImageU16};
+pub use image::{ImageF32, ImageRgb8, ImageU16, ImageU8};
 pub use intrinsics::Intrinsics;
 pub use point::Point;
 pub use table::{Column, Table, Values};
@@ -81,6 +81,22 @@ pub enum Product {
         /// The table.
         table: Table,
     },
+    /// 8-bit grey binary PGM (P5) → `<kind>.pgm` (a `map_server` map image).
+    Pgm {
+        /// File-name kind.
+        kind: String,
+        /// The image.
+        image: ImageU8,
+    },
+    /// Text → `<kind>.<ext>` (a `map_server` map's YAML).
+    Text {
+        /// File-name kind.
+        kind: String,
+        /// The extension.
+        ext: &'static str,
+        /// The text.
+        text: String,
+    },
     /// A JSON document → `<kind>.json` (pretty-printed).
     Json {
         /// File-name kind.
@@ -98,6 +114,8 @@ impl Product {
             Product::Png16 { kind, .. } | Product::PngRgb { kind, .. } => format!("{kind}.png"),
             Product::Cloud { format, .. } => format!(".{}", format.ext()),
             Product::Table { kind, table } => format!("{kind}.{}", if table.separator == ',' { "csv" } else { "txt" }),
+            Product::Pgm { kind, .. } => format!("{kind}.pgm"),
+            Product::Text { kind, ext, .. } => format!("{kind}.{ext}"),
             Product::Json { kind, .. } => format!("{kind}.json"),
         }
     }

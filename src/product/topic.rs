@@ -165,6 +165,25 @@ pub enum Topic {
         /// The estimate.
         motion: Estimate,
     },
+    /// An occupancy grid map (`nav_msgs/OccupancyGrid`) in `frame`: `width` × `height` cells of
+    /// `resolution_m`, row by row from the cell at `origin` (its lower-left corner, m), each
+    /// P(occupied) in per cent (0 to 100) or −1 unknown.
+    Map {
+        /// Topic.
+        topic: &'static str,
+        /// Frame.
+        frame: &'static str,
+        /// Cell side, m.
+        resolution_m: f64,
+        /// Cells along x.
+        width: u32,
+        /// Cells along y.
+        height: u32,
+        /// Cell (0, 0)'s lower-left corner, m.
+        origin: [f64; 2],
+        /// The cells.
+        cells: Vec<i8>,
+    },
     /// Transforms: (parent, child, pose of child in parent).
     Transforms {
         /// Topic.

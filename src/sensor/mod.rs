@@ -35,6 +35,7 @@ kinds! {
     light_striper,
     ir_proximity,
     odometry,
+    occupancy_grid,
 }
 
 /// The names of [`KINDS`], for messages.

@@ -53,6 +53,17 @@ pub trait SensorConfig: Debug + Send + Sync {
     fn check_mount(&self, _mount: &Pose, _ctx: &Ctx) -> Result<()> {
         Ok(())
     }
+    /// The sensors of the rig whose frames this one is built on (an occupancy grid's sources
+    /// and odometry): the key that names each, its name and what it may give. They must come
+    /// before this one in the rig.
+    fn uses(&self) -> Vec<(&'static str, String, &'static [Gives])> {
+        Vec::new()
+    }
+    /// What the sensor hands the sensors built on it each frame ([`Capture::readings`],
+    /// [`Capture::estimate`]).
+    fn gives(&self) -> Gives {
+        Gives::Nothing
+    }
     /// Whether the sensor publishes `base_link`'s parent on `/tf` in the bag (the odometry's
     /// `odom` → `base_link`); the rig's `world` → `base_link` then goes through it.
     fn parents_base_link(&self) -> bool {
@@ -96,6 +107,71 @@ pub struct FrameCtx<'a> {
     pub bag: bool,
     /// Whether the sensor writes its ground-truth files (`ground_truth`, default true).
     pub ground_truth: bool,
+    /// What the sensors before this one in the rig gave in this frame, by rig index (the
+    /// sensors this one [uses](SensorConfig::uses) among them).
+    pub earlier: &'a [Given],
+}
+
+/// What a sensor hands the sensors built on it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Gives {
+    /// Nothing.
+    Nothing,
+    /// Range readings along rays ([`Readings`], a lidar's).
+    Rays,
+    /// Range readings of cones ([`Readings`] with a half-angle: a sonar's, an IR sensor's).
+    Cones,
+    /// An estimate of the rig's pose (an odometry's).
+    Estimate,
+}
+
+impl Gives {
+    /// What a sensor that gives it is, in words.
+    pub fn what(self) -> &'static str {
+        match self {
+            Gives::Nothing => "a sensor that gives nothing to others",
+            Gives::Rays => "a range sensor with rays (kind \"lidar\")",
+            Gives::Cones => "a range sensor with cones (kind \"sonar\" or \"ir_proximity\")",
+            Gives::Estimate => "an odometry (kind \"odometry\")",
+        }
+    }
+}
+
+/// One range reading along a beam (a ray, or a cone's axis) in the sensor's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamReading {
+    /// Where the beam leaves, m.
+    pub origin: glam::DVec3,
+    /// Unit direction (a cone's axis).
+    pub axis: glam::DVec3,
+    /// The range read, m (+inf: no return).
+    pub range_m: f64,
+}
+
+/// A range sensor's readings of one frame, in its own frame.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Readings {
+    /// Half-angle of each beam's cone, rad (0: the beams are rays).
+    pub half_angle_rad: f64,
+    /// Greatest range, m.
+    pub max_range_m: f64,
+    /// Range resolution, m (a reading stands for the ranges within it).
+    pub resolution_m: f64,
+    /// The beams.
+    pub beams: Vec<BeamReading>,
+}
+
+/// What a sensor of the rig gave in a frame.
+#[derive(Debug, Clone, Default)]
+pub struct Given {
+    /// Its name.
+    pub name: String,
+    /// Its mount on the rig.
+    pub mount: Pose,
+    /// Its readings, if it is a range sensor.
+    pub readings: Option<Readings>,
+    /// Its estimate of the rig's world pose, if it is an odometry.
+    pub estimate: Option<Pose>,
 }
 
 /// What a sensor makes of one frame: its files, and what it publishes when the run writes a bag.
@@ -105,6 +181,10 @@ pub struct Capture {
     pub products: Vec<Product>,
     /// The frame's published messages (empty unless [`FrameCtx::bag`]).
     pub topics: Vec<Topic>,
+    /// A range sensor's readings, for the sensors built on it.
+    pub readings: Option<Readings>,
+    /// An odometry's estimate of the rig's world pose.
+    pub estimate: Option<Pose>,
 }
 
 /// A sensor ready to capture frames.

@@ -99,6 +99,7 @@ pub fn frame_ctx<'a>(w: &'a World, pose: Pose, trajectory: &'a Trajectory) -> Fr
         name: "test",
         bag: false,
         ground_truth: true,
+        earlier: &[],
     }
 }
 

@@ -540,7 +540,7 @@ impl Sensor for Camera {
             Product::Png16 { kind: "material".into(), image: labels(f.material) },
         ];
         products.extend(truth);
-        Ok(Capture { products, topics })
+        Ok(Capture { products, topics, ..Capture::default() })
     }
 }
 

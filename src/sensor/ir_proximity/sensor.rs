@@ -16,7 +16,7 @@ use crate::pose::Pose;
 use crate::product::table::{Column, Table};
 use crate::product::topic::{Radiation, RangeSpec};
 use crate::product::{Product, Topic};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::plugin::{BeamReading, Capture, FrameCtx, Gives, Readings, Sensor, SensorConfig};
 use crate::sensor::shared::truth::Truth;
 
 /// One transducer's reading of a frame.
@@ -235,13 +235,30 @@ impl Sensor for IrProximity {
             Product::Table { kind: "readings".into(), table: readings_table(&readings) },
             Product::Json { kind: "readings".into(), value: readings_json(&self.cfg, &readings) },
         ];
-        Ok(Capture { products, topics })
+        // The distances a user computes, along each transducer's axis from its emitter.
+        let half = self.cfg.baseline_m / 2.0;
+        let beams = self.cfg.transducers.local_poses().into_iter().zip(&readings).map(|(t, r)| BeamReading {
+            origin: t.transform_point(DVec3::new(0.0, -half, 0.0)),
+            axis: t.rotation * DVec3::X,
+            range_m: r.distance_m,
+        });
+        let given = Readings {
+            half_angle_rad: self.cfg.beam_half_angle_deg.to_radians(),
+            max_range_m: self.cfg.max_range_m,
+            resolution_m: 0.0,
+            beams: beams.collect(),
+        };
+        Ok(Capture { products, topics, readings: Some(given), estimate: None })
     }
 }
 
 impl SensorConfig for IrProximityConfig {
     fn kind(&self) -> &'static str {
         "ir_proximity"
+    }
+
+    fn gives(&self) -> Gives {
+        Gives::Cones
     }
 
     fn keys(&self) -> serde_json::Map<String, serde_json::Value> {

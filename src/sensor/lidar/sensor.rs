@@ -1,6 +1,8 @@
 //! The lidar's passes (WGSL or their twins) and per-frame capture: pose table, sub-rays, one cast per surface
 //! layer, echo accumulation, return formation, then images and point clouds.
 
+use glam::DVec3;
+
 use super::config::PatternSpec;
 use super::config::{LidarConfig, LidarKeys, Ranging, Returns};
 use super::layout::{GpuLidarEcho, GpuLidarOut, GpuLidarParams, GpuPoseSample};
@@ -16,7 +18,7 @@ use crate::output::png;
 use crate::product::topic::PlanarScan;
 use crate::product::{CloudFormat, ImageF32, ImageRgb8, ImageU16, Point, Product, Topic};
 use crate::rays::{Layout, Query};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::plugin::{BeamReading, Capture, FrameCtx, Gives, Readings, Sensor, SensorConfig};
 use crate::sensor::shared::truth::{self, Truth};
 
 /// Pose samples over a scan (motion distortion is interpolated between them).
@@ -340,7 +342,23 @@ impl Sensor for Lidar {
             out.push(Product::Exr { kind: "range2".into(), image: scan.image(1, false) });
             out.push(Product::Exr { kind: "intensity2".into(), image: scan.image(1, true) });
         }
-        Ok(Capture { products: out, topics })
+        // Each beam's first return along its direction from the sensor's origin.
+        let beams = scan.pattern.beams.iter().zip(&scan.beams).map(|(b, o)| {
+            let (az, el) = (b.azimuth as f64, b.elevation as f64);
+            let range = o.range[0] as f64;
+            BeamReading {
+                origin: DVec3::ZERO,
+                axis: DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin()),
+                range_m: if range.is_finite() && o.count > 0 { range } else { f64::INFINITY },
+            }
+        });
+        let readings = Readings {
+            half_angle_rad: 0.0,
+            max_range_m: self.cfg.max_range_m,
+            resolution_m: 0.0,
+            beams: beams.collect(),
+        };
+        Ok(Capture { products: out, topics, readings: Some(readings), estimate: None })
     }
 }
 
@@ -370,6 +388,10 @@ impl std::fmt::Debug for Lidar {
 impl SensorConfig for LidarConfig {
     fn kind(&self) -> &'static str {
         "lidar"
+    }
+
+    fn gives(&self) -> Gives {
+        Gives::Rays
     }
 
     fn keys(&self) -> serde_json::Map<String, serde_json::Value> {

@@ -395,7 +395,7 @@ impl Sensor for LightStriper {
             Product::Table { kind: "profile".into(), table: profile_table(&f.profile) },
             Product::PngRgb { kind: "profile".into(), image: profile_plot(&f.profile, &ctx.pose, floor_z(ctx)) },
         ];
-        Ok(Capture { products, topics })
+        Ok(Capture { products, topics, ..Capture::default() })
     }
 }
 

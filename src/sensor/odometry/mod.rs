@@ -84,7 +84,7 @@ use crate::pose::{BASE_LINK, WORLD};
 use crate::product::table::{Column, Table};
 use crate::product::topic::Estimate;
 use crate::product::{Product, Topic};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::plugin::{Capture, FrameCtx, Gives, Sensor, SensorConfig};
 
 /// How the encoders are counted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -598,6 +598,10 @@ impl SensorConfig for OdometryConfig {
         u32::MAX
     }
 
+    fn gives(&self) -> Gives {
+        Gives::Estimate
+    }
+
     fn series(&self) -> Vec<Series> {
         vec![
             Series { file: "ticks.csv".into(), from: "ticks.csv".into(), header: OdomFrame::ticks(&[]).header() },
@@ -649,7 +653,7 @@ impl Sensor for Odometry {
             Product::Table { kind: "odometry".into(), table: OdomFrame::tum(frames) },
         ];
         let topics = if ctx.bag { f.topics(&ctx.trajectory.pose_at(ctx.time_s)) } else { Vec::new() };
-        Ok(Capture { products, topics })
+        Ok(Capture { products, topics, readings: None, estimate: Some(f.world) })
     }
 
     fn reset(&mut self) {

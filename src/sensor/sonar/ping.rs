@@ -18,7 +18,7 @@ use crate::product::table::{Column, Table};
 use crate::product::topic::{Radiation, RangeSpec};
 use crate::product::{ImageF32, Product, Topic};
 use crate::rays::{Layout, Query};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::plugin::{BeamReading, Capture, FrameCtx, Gives, Readings, Sensor, SensorConfig};
 
 /// Envelope units per threshold (`ENVELOPE_SCALE` in `src/sensor/sonar/sonar.wgsl`).
 const ENVELOPE_SCALE: f64 = 1024.0;
@@ -586,13 +586,30 @@ impl Sensor for Sonar {
             Product::PngRgb { kind: "echo".into(), image: preview },
             Product::PngRgb { kind: "polar".into(), image: plot },
         ];
-        Ok(Capture { products, topics })
+        // The readings a grid fuses: each transducer's (averaged) reading along its axis.
+        let beams =
+            self.cfg.transducers.local_poses().into_iter().zip(&ping.filtered).map(|(t, &range_m)| BeamReading {
+                origin: t.translation,
+                axis: t.rotation * DVec3::X,
+                range_m,
+            });
+        let readings = Readings {
+            half_angle_rad: self.cfg.main_lobe_rad() / 2.0,
+            max_range_m: self.cfg.max_range_m,
+            resolution_m: self.cfg.resolution_m,
+            beams: beams.collect(),
+        };
+        Ok(Capture { products, topics, readings: Some(readings), estimate: None })
     }
 }
 
 impl SensorConfig for SonarConfig {
     fn kind(&self) -> &'static str {
         "sonar"
+    }
+
+    fn gives(&self) -> Gives {
+        Gives::Cones
     }
 
     fn keys(&self) -> serde_json::Map<String, serde_json::Value> {

@@ -372,7 +372,7 @@ impl Sensor for Stereo {
             Product::Exr { kind: "depth".into(), image: depth },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics })
+        Ok(Capture { products, topics, ..Capture::default() })
     }
 }
 

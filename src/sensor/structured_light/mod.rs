@@ -444,7 +444,7 @@ impl Sensor for StructuredLight {
             Product::Exr { kind: "depth".into(), image: depth },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics })
+        Ok(Capture { products, topics, ..Capture::default() })
     }
 }
 

@@ -585,7 +585,7 @@ impl Sensor for Tof {
             Product::Exr { kind: "amplitude".into(), image: amplitude },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics })
+        Ok(Capture { products, topics, ..Capture::default() })
     }
 }
 
