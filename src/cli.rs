@@ -118,6 +118,10 @@ enum Command {
         /// levels against one flattened tree, and the top-level rebuild of 1000 instances.
         #[arg(long, conflicts_with = "scaling")]
         moving: bool,
+        /// Measure the occupancy grids only: a 24-sonar ring's and a VLP-16 scan's update of a
+        /// frame on each path, and the room's true map.
+        #[arg(long, conflicts_with_all = ["scaling", "moving"])]
+        grids: bool,
     },
     /// Write a scene's true occupancy map over a height band as ROS `map_server` files:
     /// OUT/map.pgm (occupied 0, free 254) and OUT/map.yaml.
@@ -234,8 +238,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             cast(&mesh, &rays, &out, repeat, backend, query, layout)
         }
-        Command::Bench { scenes, quick, verbose, scaling, moving } => {
-            let report = bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling, moving })?;
+        Command::Bench { scenes, quick, verbose, scaling, moving, grids } => {
+            let report = bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling, moving, grids })?;
             println!("{}", report);
             Ok(())
         }

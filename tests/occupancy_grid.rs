@@ -115,6 +115,30 @@ fn a_wall_seen_from_many_poses_converges_to_its_cells() {
     assert_eq!(csv.lines().count(), 9, "{csv}");
 }
 
+/// The same wall seen by a time-of-flight camera (the Kinect v2 preset: 512 × 424, 70.6° wide,
+/// taken every 4 px: 0.55° apart, 1.4 cm at the wall) from (1, 0.6), 0.3 m up, facing +y: the
+/// wall's half-width it sees at 1.41 m is 1.41 · tan 35.3° = 1.0 m, so nearly all of it; its
+/// pixels map the wall within one cell (recall ≥ 0.9) and nothing off it; the floor, below the
+/// band, fills no cell.
+#[test]
+fn a_depth_camera_maps_the_wall_through_its_pixels() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "[[sensor]]\nname = \"kinect\"\nkind = \"tof\"\ntranslation = [0.0, 0.0, 0.3]\n\n\
+                [[sensor]]\nname = \"map\"\nkind = \"occupancy_grid\"\nsource = \"kinect\"\nsize_m = [3.0, 3.0]\n\
+                origin = [-0.5, 0.0]\nclear_range_m = 0.0\n\n[trajectory]\nrate_hz = 10.0\n\n\
+                [[trajectory.keyframe]]\nt = 0.0\ntranslation = [1.0, 0.6, 0.0]\nrotation_deg = [0.0, 0.0, 90.0]\n\n\
+                [[trajectory.keyframe]]\nt = 0.1\ntranslation = [1.0, 0.6, 0.0]\nrotation_deg = [0.0, 0.0, 90.0]\n";
+    let mut obj = obj_box([0.01, 2.01, 0.0], [1.99, 2.02, 1.0], 0);
+    obj += &obj_box([-0.5, -0.5, -0.02], [2.5, 2.5, 0.0], 8);
+    let path = scene(dir.path(), &obj, text);
+    let run = render_cpu(&path, &dir.path().join("out"));
+    let s = json(&run.join("map/000001_score.json"));
+    assert_eq!(s["true_occupied"], 40, "the floor lies below the band: {s:#}");
+    let recall = s["recall_within_1"].as_f64().unwrap();
+    assert!(recall >= 0.9, "recall within one cell {recall}: {s:#}");
+    assert_eq!(s["precision_within_1"].as_f64().unwrap(), 1.0, "an occupied cell off the wall: {s:#}");
+}
+
 /// A 24-sonar ring (Polaroid 6500) at the middle of a 4 m × 4 m room of 10 cm walls, 0.5 m
 /// up, mapped by Murphy's model over 5 frames: the walls' middles, which transducers face
 /// square on, come out occupied (P > 0.5); the transducers aimed into the corners meet the walls

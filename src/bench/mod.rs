@@ -7,6 +7,7 @@
 //! adds where a cast and a `render` frame spend their time; `--scaling` the growth with the
 //! triangle count.
 
+pub mod grid;
 pub mod moving;
 pub mod scaling;
 pub mod synthetic;
@@ -48,6 +49,8 @@ pub struct BenchOptions {
     pub scaling: bool,
     /// Runs the moving-world figures only.
     pub moving: bool,
+    /// Runs the occupancy-grid figures only.
+    pub grids: bool,
 }
 
 /// One measured workload.
@@ -396,6 +399,12 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
         let _ = write!(s, "\njson: {}", serde_json::to_string(&rows).unwrap_or_default());
         return Ok(s);
     }
+    if opts.grids {
+        let grids = grid::run(&gpu, dir, opts.quick)?;
+        s.push_str(&grid::format(&grids));
+        let _ = write!(s, "\njson grids: {}", serde_json::to_string(&grids).unwrap_or_default());
+        return Ok(s);
+    }
     if opts.moving {
         let moving = moving::run(&gpu, dir, opts.quick)?;
         s.push_str(&moving::format(&moving));
@@ -418,6 +427,8 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     }
     let moving = moving::run(&gpu, dir, opts.quick)?;
     s.push_str(&moving::format(&moving));
+    let grids = grid::run(&gpu, dir, opts.quick)?;
+    s.push_str(&grid::format(&grids));
     if opts.verbose {
         let _ = writeln!(s, "\nprofile (while profiling, every GPU pass waits for the queue: times are its own)");
         profile_cast(&mut s, &gpu, &configs[0])?;
@@ -435,6 +446,7 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     let _ = std::fs::remove_dir_all(&scratch);
     let _ = write!(s, "\njson: {}", serde_json::to_string(&figures).unwrap_or_default());
     let _ = write!(s, "\njson moving: {}", serde_json::to_string(&moving).unwrap_or_default());
+    let _ = write!(s, "\njson grids: {}", serde_json::to_string(&grids).unwrap_or_default());
     Ok(s)
 }
 

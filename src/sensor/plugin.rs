@@ -130,7 +130,7 @@ impl Gives {
     pub fn what(self) -> &'static str {
         match self {
             Gives::Nothing => "a sensor that gives nothing to others",
-            Gives::Rays => "a range sensor with rays (kind \"lidar\")",
+            Gives::Rays => "a range sensor with rays (kind \"lidar\", or a depth camera)",
             Gives::Cones => "a range sensor with cones (kind \"sonar\" or \"ir_proximity\")",
             Gives::Estimate => "an odometry (kind \"odometry\")",
         }

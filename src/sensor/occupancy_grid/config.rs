@@ -10,7 +10,7 @@ key_table! {
     pub struct OccupancyGridKeys("occupancy_grid") {
         source: toml::Value, "–", "required",
             Allowed::AnyOf(&[Allowed::Text("a sensor's name"), Allowed::Names("sensors' names")]),
-            "the range sensors whose readings it fuses (`sonar`, `lidar`, `ir_proximity`), listed before it in the rig";
+            "the range sensors whose readings it fuses (`sonar`, `lidar`, `ir_proximity`, or a depth camera: `structured_light`, `tof`, `stereo`), listed before it in the rig";
         model: String, "–", "`murphy` when every source has a cone (sonar, IR), else `log_odds`",
             Allowed::Choice(&["murphy", "log_odds"]),
             "`murphy`: Murphy's sonar model with Bayes' rule; `log_odds`: the beam model in log-odds (OctoMap's)";

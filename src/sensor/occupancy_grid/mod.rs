@@ -1,10 +1,12 @@
 //! Occupancy grids as a virtual sensor (`kind = "occupancy_grid"`): the readings of range
-//! sensors listed before it in the rig (sonar rings, lidars, IR rings) fused, frame by frame,
+//! sensors listed before it in the rig (sonar rings, lidars, IR rings, depth cameras) fused,
+//! frame by frame,
 //! into a grid of the world's xy plane, and scored against the scene's true map. Passes in
 //! `src/sensor/occupancy_grid/occupancy_grid.wgsl` (`rangesim.occupancy_grid.*`).
 //!
-//! **Placing the readings.** Each source's beams (a lidar's rays, a sonar's or an IR sensor's
-//! cones along their axes) are placed by the rig pose of the frame, the true one (`poses =
+//! **Placing the readings.** Each source's beams (a lidar's rays; a depth camera's pixels, every
+//! few pixels so that at most 20 000, as rays through their centres; a sonar's or an IR
+//! sensor's cones along their axes) are placed by the rig pose of the frame, the true one (`poses =
 //! "truth"`) or an odometry's estimate (`poses = "odometry:<name>"`, so its drift shows in the
 //! map), and cut to the height band `z_min_m`..`z_max_m` of the rig frame: the part of a ray
 //! inside it clears the cells under it and marks its end occupied only when the return lies in
@@ -79,7 +81,7 @@ pub mod truth;
 pub mod twin;
 
 pub use config::{Model, OccupancyGridConfig, OccupancyGridKeys, Poses};
-pub use sensor::OccupancyGrid;
+pub use sensor::{Fuser, OccupancyGrid};
 
 use crate::engine::Engine;
 use crate::error::Result;

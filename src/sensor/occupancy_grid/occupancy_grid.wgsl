@@ -66,9 +66,17 @@ fn cell_index(c: vec2<i32>) -> u32 {
     return u32(c.y) * params.width + u32(c.x);
 }
 
+// Sets `bit` of cell c: an atomic OR only when a load finds it clear (the cells near a
+// scanner are passed by most of its rays).
 fn mark(c: vec2<i32>, bit: u32) {
     let k = cell_index(c);
     if k != NEVER {
+        mark_at(k, bit);
+    }
+}
+
+fn mark_at(k: u32, bit: u32) {
+    if (atomicLoad(&marks[k]) & bit) == 0u {
         atomicOr(&marks[k], bit);
     }
 }
@@ -110,14 +118,32 @@ fn mark_rays(@builtin(global_invocation_id) gid: vec3<u32>) {
     var nx = select(NEVER, gap.x * ad.y, d.x != 0);
     var ny = select(NEVER, gap.y * ad.x, d.y != 0);
     let n = u32(abs(end.x - c.x) + abs(end.y - c.y));
-    for (var s = 0u; s < n; s++) {
-        mark(c, MARK_FREE);
-        if nx <= ny {
-            c.x += step.x;
-            nx += u32(SUB) * ad.y;
-        } else {
-            c.y += step.y;
-            ny += u32(SUB) * ad.x;
+    // A ray whose ends are on the grid stays on it (the grid is convex): its cells are stepped
+    // by index, without bounds checks.
+    let k0 = cell_index(c);
+    if k0 != NEVER && cell_index(end) != NEVER {
+        let sx = step.x;
+        let sy = step.y * i32(params.width);
+        let ix = u32(SUB) * ad.y;
+        let iy = u32(SUB) * ad.x;
+        var k = i32(k0);
+        for (var s = 0u; s < n; s++) {
+            mark_at(u32(k), MARK_FREE);
+            let x = nx <= ny;
+            k += select(sy, sx, x);
+            nx += select(0u, ix, x);
+            ny += select(iy, 0u, x);
+        }
+    } else {
+        for (var s = 0u; s < n; s++) {
+            mark(c, MARK_FREE);
+            if nx <= ny {
+                c.x += step.x;
+                nx += u32(SUB) * ad.y;
+            } else {
+                c.y += step.y;
+                ny += u32(SUB) * ad.x;
+            }
         }
     }
     mark(end, select(MARK_FREE, MARK_OCCUPIED, r.hit != 0u));

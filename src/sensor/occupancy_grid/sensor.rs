@@ -2,7 +2,8 @@
 //! or an odometry's), cut to the height band and turned into the passes' integer rays and
 //! cones; the passes' update; the map, its probabilities, its preview and its score.
 
-use glam::{DVec3, Vec3};
+use glam::{DAffine3, DVec3, Vec3};
+use rayon::prelude::*;
 
 use super::config::{Model, OccupancyGridConfig, Poses};
 use super::grid::GridSpec;
@@ -90,7 +91,7 @@ impl OccupancyGrid {
         })
     }
 
-    /// The sources' readings of this frame, in rig order of the source names.
+    /// The sources' readings of this frame, in the order of the source names.
     fn sources<'a>(&self, ctx: &'a FrameCtx) -> Result<Vec<(&'a Given, &'a Readings)>> {
         self.cfg
             .sources
@@ -140,16 +141,21 @@ impl OccupancyGrid {
                 bytes >> 20
             )));
         }
-        let model = c.model.unwrap_or(if sources.iter().all(|(_, r)| r.half_angle_rad > 0.0) {
-            Model::Murphy
-        } else {
-            Model::LogOdds
-        });
-        let e = ctx.engine;
+        let cones: Vec<bool> = sources.iter().map(|(_, r)| r.half_angle_rad > 0.0).collect();
+        let truth = truth::true_grid(&triangles, &spec);
+        Ok(State::new(ctx.engine, c, spec, truth, &cones))
+    }
+}
+
+impl State {
+    /// A grid over `spec` on `engine`, every cell at the prior, for sources of which `cones`
+    /// says which have cones (the model, when `cfg` leaves it, is Murphy's when all have).
+    fn new(e: Engine, c: &OccupancyGridConfig, spec: GridSpec, truth: Vec<bool>, cones: &[bool]) -> State {
+        let model = c.model.unwrap_or(if cones.iter().all(|&k| k) { Model::Murphy } else { Model::LogOdds });
         let prior = vec![fixed(logit(c.prior_occupied)); spec.cells()];
         let words = spec.cells() as u64 * 4;
-        Ok(State {
-            truth: truth::true_grid(&triangles, &spec),
+        State {
+            truth,
             model,
             cells: e.storage_init("rangesim.occupancy_grid.cells", bytemuck::cast_slice(&prior)),
             marks: e.storage("rangesim.occupancy_grid.marks", words),
@@ -157,12 +163,12 @@ impl OccupancyGrid {
             rays: e.storage("rangesim.occupancy_grid.rays", std::mem::size_of::<GpuGridRay>() as u64),
             cones: e.storage("rangesim.occupancy_grid.cones", std::mem::size_of::<GpuGridCone>() as u64),
             lut: e.storage("rangesim.occupancy_grid.lut", 16),
-            lut_at: vec![None; sources.len()],
+            lut_at: vec![None; cones.len()],
             lut_values: Vec::new(),
             trail: Vec::new(),
             scores: Vec::new(),
             spec,
-        })
+        }
     }
 }
 
@@ -209,6 +215,45 @@ fn sector_cells(spec: &GridSpec, o: [f64; 2], theta: f64, beta: f64, reach: f64)
     (i0 <= i1 && j0 <= j1).then_some([i0 as i32, j0 as i32, (i1 - i0 + 1) as i32, (j1 - j0 + 1) as i32])
 }
 
+/// Ray `b` of a source mounted at `mount` (its max range `max_range`, clearing `clear` m when
+/// it has no return) placed by `rig`: its part in the band (rig frame), on the world's plane.
+fn place_ray(
+    spec: &GridSpec,
+    band: [f64; 2],
+    rig: &DAffine3,
+    mount: &DAffine3,
+    b: &crate::sensor::plugin::BeamReading,
+    max_range: f64,
+    clear: f64,
+) -> Option<(GpuGridRay, Shape)> {
+    let origin = mount.transform_point3(b.origin);
+    let dir = mount.transform_vector3(b.axis);
+    let (len, hit) = match b.range_m.is_finite() && b.range_m <= max_range {
+        true => (b.range_m, true),
+        false if clear > 0.0 => (clear, false),
+        false => return None,
+    };
+    let end = origin + dir * len;
+    let (t0, t1) = clip_to_band(origin, end, band)?;
+    // A return outside the band clears the part inside it, and fills nothing.
+    let mut hit = hit && t1 >= 1.0;
+    let (a, mut z) = (origin + (end - origin) * t0, origin + (end - origin) * t1);
+    let reach_max = MAX_REACH_CELLS * spec.resolution_m;
+    if (z - a).length() > reach_max {
+        z = a + (z - a).normalize() * reach_max;
+        hit = false;
+    }
+    let (wa, wz) = (rig.transform_point3(a), rig.transform_point3(z));
+    let (pa, pz) = ([wa.x, wa.y], [wz.x, wz.y]);
+    let ray = GpuGridRay { o: to_sub(spec, pa), e: to_sub(spec, pz), hit: hit as u32, _pad: [0; 3] };
+    Some((ray, Shape::Ray(pa, pz, hit)))
+}
+
+/// `p` as an affine map (a matrix: cheaper than the quaternion per point).
+fn affine(p: &Pose) -> DAffine3 {
+    DAffine3::from_rotation_translation(p.rotation, p.translation)
+}
+
 /// A squared distance in sub-cells of `m` metres, saturated.
 fn sub2(m: f64, res: f64) -> u32 {
     let s = sub_cells(m.max(0.0), res).min(u16::MAX as i64) as u64;
@@ -241,11 +286,24 @@ impl OccupancyGrid {
                 )));
             }
             let world = rig.compose(&given.mount);
+            if !cone {
+                // Rays, each placed on its own (many: a lidar's scan, a depth camera's pixels).
+                let (rig, mount) = (affine(rig), affine(&given.mount));
+                let placed: Vec<(GpuGridRay, Shape)> = readings
+                    .beams
+                    .par_iter()
+                    .filter_map(|b| place_ray(&st.spec, c.band_m, &rig, &mount, b, readings.max_range_m, clear))
+                    .collect();
+                for (r, shape) in placed {
+                    rays.push(r);
+                    shapes.push(shape);
+                }
+                continue;
+            }
             for b in &readings.beams {
-                let origin = given.mount.transform_point(b.origin);
-                let dir = given.mount.rotation * b.axis;
                 let reading = (b.range_m.is_finite() && b.range_m <= readings.max_range_m).then_some(b.range_m);
-                if cone {
+                {
+                    let origin = given.mount.transform_point(b.origin);
                     if origin.z < c.band_m[0] || origin.z > c.band_m[1] {
                         continue;
                     }
@@ -289,30 +347,6 @@ impl OccupancyGrid {
                     });
                     total += n;
                     shapes.push(Shape::Cone(o, theta, beta, reading, reach));
-                } else {
-                    let (len, hit) = match reading {
-                        Some(r) => (r, true),
-                        None if clear > 0.0 => (clear, false),
-                        None => continue,
-                    };
-                    let end = origin + dir * len;
-                    let Some((t0, t1)) = clip_to_band(origin, end, c.band_m) else { continue };
-                    // A return outside the band clears the part inside it, and fills nothing.
-                    let mut hit = hit && t1 >= 1.0;
-                    let (a, mut z) = (origin + (end - origin) * t0, origin + (end - origin) * t1);
-                    if (z - a).length() > reach_max {
-                        z = a + (z - a).normalize() * reach_max;
-                        hit = false;
-                    }
-                    let (wa, wz) = (rig.transform_point(a), rig.transform_point(z));
-                    let (pa, pz) = ([wa.x, wa.y], [wz.x, wz.y]);
-                    rays.push(GpuGridRay {
-                        o: to_sub(&st.spec, pa),
-                        e: to_sub(&st.spec, pz),
-                        hit: hit as u32,
-                        _pad: [0; 3],
-                    });
-                    shapes.push(Shape::Ray(pa, pz, hit));
                 }
             }
         }
@@ -366,6 +400,51 @@ impl OccupancyGrid {
     }
 }
 
+impl OccupancyGrid {
+    /// One frame's update: the sources' beams placed by `rig` and fused; their shapes.
+    fn step(&self, engine: Engine, st: &mut State, rig: &Pose, sources: &[(&Given, &Readings)]) -> Result<Vec<Shape>> {
+        let FrameBeams { rays, cones, shapes, lut_changed } = self.beams(st, rig, sources)?;
+        if lut_changed {
+            st.lut = engine.storage_init("rangesim.occupancy_grid.lut", bytemuck::cast_slice(&st.lut_values));
+        }
+        self.update(engine, st, &rays, &cones)?;
+        Ok(shapes)
+    }
+}
+
+/// A grid fed directly with readings, without a run (for `rangesim bench`): the same passes
+/// and placement as the sensor's frames.
+pub struct Fuser<'e> {
+    engine: Engine<'e>,
+    grid: OccupancyGrid,
+    state: State,
+}
+
+impl<'e> Fuser<'e> {
+    /// A grid of `cfg` over `spec` on `engine` for sources of which `cones` says which have
+    /// cones.
+    pub fn new(engine: Engine<'e>, cfg: OccupancyGridConfig, spec: GridSpec, cones: &[bool]) -> Result<Fuser<'e>> {
+        let state = State::new(engine, &cfg, spec, Vec::new(), cones);
+        Ok(Fuser { engine, grid: OccupancyGrid::new(engine, cfg)?, state })
+    }
+
+    /// Fuses one frame of `sources` (their mounts and readings) placed by `rig`.
+    pub fn fuse(&mut self, rig: &Pose, sources: &[(&Given, &Readings)]) -> Result<()> {
+        self.grid.step(self.engine, &mut self.state, rig, sources).map(|_| ())
+    }
+
+    /// The first cell's log-odds: waits for the device to finish the updates.
+    pub fn probe(&self) -> Result<i32> {
+        Ok(self.engine.read_vec::<i32>(&self.state.cells, 1)?[0])
+    }
+
+    /// Each cell's P(occupied), row by row from (0, 0) (waits for the device).
+    pub fn probabilities(&self) -> Result<Vec<f32>> {
+        let cells: Vec<i32> = self.engine.read_vec(&self.state.cells, self.state.spec.cells())?;
+        Ok(cells.iter().map(|&q| probability(q) as f32).collect())
+    }
+}
+
 impl Sensor for OccupancyGrid {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let sources = self.sources(ctx)?;
@@ -375,11 +454,7 @@ impl Sensor for OccupancyGrid {
         let rig = self.rig_pose(ctx)?;
         let mut st = self.state.take().expect("placed above");
         let out = (|| {
-            let FrameBeams { rays, cones, shapes, lut_changed } = self.beams(&mut st, &rig, &sources)?;
-            if lut_changed {
-                st.lut = ctx.engine.storage_init("rangesim.occupancy_grid.lut", bytemuck::cast_slice(&st.lut_values));
-            }
-            self.update(ctx.engine, &mut st, &rays, &cones)?;
+            let shapes = self.step(ctx.engine, &mut st, &rig, &sources)?;
             st.trail.push([rig.translation.x, rig.translation.y]);
             let n = st.spec.cells();
             let cells: Vec<i32> = ctx.engine.read_vec(&st.cells, n)?;

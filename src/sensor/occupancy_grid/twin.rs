@@ -33,10 +33,20 @@ fn cell_index(p: &GpuGridParams, c: [i32; 2]) -> u32 {
     c[1] as u32 * p.width + c[0] as u32
 }
 
+/// Sets `bit` of cell `c` (`mark`): an atomic OR only when a load finds it clear (the cells
+/// near a scanner are passed by most of its rays).
 fn mark(p: &GpuGridParams, marks: &[AtomicU32], c: [i32; 2], bit: u32) {
     let k = cell_index(p, c);
     if k != NEVER {
-        marks[k as usize].fetch_or(bit, Ordering::Relaxed);
+        mark_at(marks, k as usize, bit);
+    }
+}
+
+/// Sets `bit` of cell index `k` (`mark_at`).
+#[inline]
+fn mark_at(marks: &[AtomicU32], k: usize, bit: u32) {
+    if marks[k].load(Ordering::Relaxed) & bit == 0 {
+        marks[k].fetch_or(bit, Ordering::Relaxed);
     }
 }
 
@@ -67,14 +77,31 @@ pub fn mark_rays(_n: u32, b: &mut [CpuBinding]) {
         let mut nx = if d[0] != 0 { gap[0].wrapping_mul(ad[1]) } else { NEVER };
         let mut ny = if d[1] != 0 { gap[1].wrapping_mul(ad[0]) } else { NEVER };
         let n = (end[0] - c[0]).unsigned_abs() + (end[1] - c[1]).unsigned_abs();
-        for _ in 0..n {
-            mark(&p, marks, c, MARK_FREE);
-            if nx <= ny {
-                c[0] += step[0];
-                nx = nx.wrapping_add(SUB as u32 * ad[1]);
-            } else {
-                c[1] += step[1];
-                ny = ny.wrapping_add(SUB as u32 * ad[0]);
+        // A ray whose ends are on the grid stays on it (the grid is convex): its cells are
+        // stepped by index, without bounds checks.
+        let (k0, k1) = (cell_index(&p, c), cell_index(&p, end));
+        if k0 != NEVER && k1 != NEVER {
+            let (sx, sy) = (step[0], step[1] * p.width as i32);
+            let (ix, iy) = (SUB as u32 * ad[1], SUB as u32 * ad[0]);
+            let mut k = k0 as i32;
+            for _ in 0..n {
+                mark_at(marks, k as usize, MARK_FREE);
+                // Branch-free: which boundary comes next follows the ray's slope, not a pattern.
+                let x = nx <= ny;
+                k += if x { sx } else { sy };
+                nx = nx.wrapping_add(if x { ix } else { 0 });
+                ny = ny.wrapping_add(if x { 0 } else { iy });
+            }
+        } else {
+            for _ in 0..n {
+                mark(&p, marks, c, MARK_FREE);
+                if nx <= ny {
+                    c[0] += step[0];
+                    nx = nx.wrapping_add(SUB as u32 * ad[1]);
+                } else {
+                    c[1] += step[1];
+                    ny = ny.wrapping_add(SUB as u32 * ad[0]);
+                }
             }
         }
         mark(&p, marks, end, if r.hit != 0 { MARK_OCCUPIED } else { MARK_FREE });

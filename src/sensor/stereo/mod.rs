@@ -76,7 +76,7 @@ pub mod twin;
 mod config;
 
 use crate::sensor::shared::block_match::BlockMatchKeys;
-use crate::sensor::shared::pinhole::PinholeKeys;
+use crate::sensor::shared::pinhole::{depth_readings, PinholeKeys};
 pub use config::{StereoConfig, StereoKeys};
 
 use glam::DVec3;
@@ -88,7 +88,7 @@ use crate::output::png;
 use crate::pose::Pose;
 use crate::product::topic::{optical, Pixels};
 use crate::product::{ImageF32, ImageU16, Product, Topic};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::plugin::{Capture, FrameCtx, Gives, Sensor, SensorConfig};
 use crate::sensor::shared::block_match::{BlockMatcher, MatchFrame};
 use crate::sensor::shared::projector::{dot_pattern, ProjectorCasts};
 use crate::sensor::stereo::layout::GpuStereoParams;
@@ -99,6 +99,10 @@ const OUTPUTS: [&str; 7] =
 impl SensorConfig for StereoConfig {
     fn kind(&self) -> &'static str {
         "stereo"
+    }
+
+    fn gives(&self) -> Gives {
+        Gives::Rays
     }
 
     fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
@@ -362,6 +366,7 @@ impl Sensor for Stereo {
                 Topic::DepthCloud { topic: "points", frame: l, depth: depth.clone(), intrinsics: k },
             ];
         }
+        let readings = depth_readings(&depth, &self.cfg.intrinsics, self.cfg.max_depth_m);
         let mut products = vec![
             Product::Png16 { kind: "left".into(), image: left },
             Product::Png16 { kind: "right".into(), image: right },
@@ -372,7 +377,7 @@ impl Sensor for Stereo {
             Product::Exr { kind: "depth".into(), image: depth },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics, ..Capture::default() })
+        Ok(Capture { products, topics, readings: Some(readings), estimate: None })
     }
 }
 

@@ -60,9 +60,9 @@ use crate::output::png;
 use crate::product::topic::{depth_camera, optical};
 use crate::product::Intrinsics;
 use crate::product::{ImageF32, ImageU16, Product};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
+use crate::sensor::plugin::{Capture, FrameCtx, Gives, Sensor, SensorConfig};
 use crate::sensor::shared::block_match::{check_search, BlockMatchConfig, BlockMatchKeys, BlockMatcher};
-use crate::sensor::shared::pinhole::PinholeKeys;
+use crate::sensor::shared::pinhole::{depth_readings, PinholeKeys};
 use crate::sensor::shared::projector::{dot_pattern, ProjectorCasts, MAX_LAYERS};
 use crate::sensor::structured_light::layout::GpuSlParams;
 
@@ -242,6 +242,10 @@ impl StructuredLightConfig {
 impl SensorConfig for StructuredLightConfig {
     fn kind(&self) -> &'static str {
         "structured_light"
+    }
+
+    fn gives(&self) -> Gives {
+        Gives::Rays
     }
 
     fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
@@ -437,6 +441,7 @@ impl Sensor for StructuredLight {
             true => depth_camera(&depth_mm, ir.clone(), &depth, self.cfg.intrinsics),
             false => Vec::new(),
         };
+        let readings = depth_readings(&depth, &self.cfg.intrinsics, self.cfg.max_depth_m);
         let mut products = vec![
             Product::Png16 { kind: "ir".into(), image: ir },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
@@ -444,7 +449,7 @@ impl Sensor for StructuredLight {
             Product::Exr { kind: "depth".into(), image: depth },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics, ..Capture::default() })
+        Ok(Capture { products, topics, readings: Some(readings), estimate: None })
     }
 }
 

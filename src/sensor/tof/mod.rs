@@ -85,8 +85,8 @@ use crate::product::topic::{depth_camera, optical};
 use crate::product::Intrinsics;
 use crate::product::{ImageF32, Product};
 use crate::rays::{Layout, Query};
-use crate::sensor::plugin::{Capture, FrameCtx, Sensor, SensorConfig};
-use crate::sensor::shared::pinhole::{focal, PinholeKeys};
+use crate::sensor::plugin::{Capture, FrameCtx, Gives, Sensor, SensorConfig};
+use crate::sensor::shared::pinhole::{depth_readings, focal, PinholeKeys};
 use crate::sensor::tof::layout::{GpuTofParams, GpuTofPixel};
 use twin::{MAX_CANDIDATES, MAX_FREQS, MAX_MULTIPATH};
 
@@ -339,6 +339,10 @@ impl SensorConfig for TofConfig {
         "tof"
     }
 
+    fn gives(&self) -> Gives {
+        Gives::Rays
+    }
+
     fn keys(&self) -> serde_json::Map<String, serde_json::Value> {
         TofKeys {
             preset: Some(self.preset.clone()),
@@ -576,6 +580,7 @@ impl Sensor for Tof {
             true => depth_camera(&depth_mm, png::to_u16_scaled(&amplitude, 1.0), &depth, k.intrinsics),
             false => Vec::new(),
         };
+        let readings = depth_readings(&depth, &k.intrinsics, k.max_range_m);
         let mut products = vec![
             Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
@@ -585,7 +590,7 @@ impl Sensor for Tof {
             Product::Exr { kind: "amplitude".into(), image: amplitude },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics, ..Capture::default() })
+        Ok(Capture { products, topics, readings: Some(readings), estimate: None })
     }
 }
 
