@@ -46,29 +46,6 @@ fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
 }
 
-/// A binary PGM's width, height and pixels.
-fn pgm(path: &Path) -> (usize, usize, Vec<u8>) {
-    let bytes = std::fs::read(path).unwrap();
-    let mut fields = Vec::new();
-    let mut at = 0;
-    while fields.len() < 4 {
-        while bytes[at].is_ascii_whitespace() {
-            at += 1;
-        }
-        let start = at;
-        while !bytes[at].is_ascii_whitespace() {
-            at += 1;
-        }
-        fields.push(String::from_utf8(bytes[start..at].to_vec()).unwrap());
-    }
-    assert_eq!(fields[0], "P5");
-    assert_eq!(fields[3], "255");
-    let (w, h): (usize, usize) = (fields[1].parse().unwrap(), fields[2].parse().unwrap());
-    let data = bytes[at + 1..].to_vec();
-    assert_eq!(data.len(), w * h);
-    (w, h, data)
-}
-
 /// A 1.98 m wall 1 cm thick (x 0.01..1.99, y 2.01..2.02, z 0..1: inside the cell row y 2.00..2.05 of a
 /// 5 cm grid on the origin (−0.5, 0)), seen by a SICK LMS200 (180°, 0.5° steps, 0.3 m up,
 /// facing +y) from 8 poses along x 0.3..1.7 at y 0.6: every wall cell lies within 1.45 m of
@@ -100,7 +77,7 @@ fn a_wall_seen_from_many_poses_converges_to_its_cells() {
     assert!(recall >= 0.95, "recall within one cell {recall}: {s:#}");
     assert_eq!(s["precision_within_1"].as_f64().unwrap(), 1.0, "an occupied cell off the wall: {s:#}");
     // The map_server image: row r is the grid's row 59 − r; the wall's row is j = 40.
-    let (w, h, px) = pgm(&run.join("map/000007_grid.pgm"));
+    let (w, h, px) = common::read_pgm(&run.join("map/000007_grid.pgm"));
     assert_eq!((w, h), (60, 60));
     let row = &px[(h - 1 - 40) * w..(h - 40) * w];
     let occupied = (10..50).filter(|&i| row[i] == 0).count();
@@ -170,7 +147,7 @@ fn a_sonar_ring_in_a_square_room_finds_the_walls_and_misses_the_corners() {
     let run = render_cpu(&path, &dir.path().join("out"));
     let s = json(&run.join("map/000004_score.json"));
     assert_eq!(s["model"], "murphy", "every source has cones: {s:#}");
-    let (w, h, px) = pgm(&run.join("map/000004_grid.pgm"));
+    let (w, h, px) = common::read_pgm(&run.join("map/000004_grid.pgm"));
     assert_eq!((w, h), (88, 88));
     // Cell (i, j) of world (x, y): i = ⌊(x + 0.2)/0.05⌋; the image row is h − 1 − j.
     let at = |x: f64, y: f64| px[(h - 1 - ((y + 0.2) / 0.05) as usize) * w + ((x + 0.2) / 0.05) as usize];

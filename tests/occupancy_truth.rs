@@ -8,6 +8,8 @@
 //! (1.0, 3.0) (the dining set reaches x 1.5 at most, the sofa y 0.97). The band 0.2..0.6 m
 //! cuts every wall, and the floor (top z = 0) and ceiling (z ≥ 2.7) stay out of it.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -33,23 +35,7 @@ struct Map {
 impl Map {
     /// Reads `dir`/map.pgm (P5: "P5\n<w> <h>\n255\n" and the bytes) and `dir`/map.yaml.
     fn read(dir: &Path) -> Map {
-        let bytes = std::fs::read(dir.join("map.pgm")).expect("map.pgm");
-        let mut fields = Vec::new();
-        let mut at = 0;
-        while fields.len() < 4 {
-            while bytes[at].is_ascii_whitespace() {
-                at += 1;
-            }
-            let start = at;
-            while !bytes[at].is_ascii_whitespace() {
-                at += 1;
-            }
-            fields.push(String::from_utf8(bytes[start..at].to_vec()).expect("an ASCII header"));
-        }
-        assert_eq!((fields[0].as_str(), fields[3].as_str()), ("P5", "255"), "header {fields:?}");
-        let (width, height) = (fields[1].parse().unwrap(), fields[2].parse().unwrap());
-        let pixels = bytes[at + 1..].to_vec();
-        assert_eq!(pixels.len(), width * height, "{width} × {height} pixels after the header");
+        let (width, height, pixels) = common::read_pgm(&dir.join("map.pgm"));
 
         let yaml = std::fs::read_to_string(dir.join("map.yaml")).expect("map.yaml");
         let value = |key: &str| {

@@ -430,3 +430,26 @@ pub fn compare(
     }
     grazing
 }
+
+/// A binary PGM read back by hand: "P5", width, height, "255" (whitespace apart), one
+/// whitespace byte, then width × height bytes, row 0 first. Returns (width, height, pixels).
+pub fn read_pgm(path: &std::path::Path) -> (usize, usize, Vec<u8>) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut fields = Vec::new();
+    let mut at = 0;
+    while fields.len() < 4 {
+        while bytes[at].is_ascii_whitespace() {
+            at += 1;
+        }
+        let start = at;
+        while !bytes[at].is_ascii_whitespace() {
+            at += 1;
+        }
+        fields.push(String::from_utf8(bytes[start..at].to_vec()).expect("an ASCII header"));
+    }
+    assert_eq!((fields[0].as_str(), fields[3].as_str()), ("P5", "255"), "header {fields:?}");
+    let (width, height): (usize, usize) = (fields[1].parse().unwrap(), fields[2].parse().unwrap());
+    let pixels = bytes[at + 1..].to_vec();
+    assert_eq!(pixels.len(), width * height, "{width} × {height} pixels after the header");
+    (width, height, pixels)
+}

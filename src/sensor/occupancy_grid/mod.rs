@@ -41,13 +41,14 @@
 //! bit for bit, in any order of updates. A beam reaches at most 4000 cells.
 //!
 //! **The true map** (`truth.rs`, also `rangesim map`): a cell is occupied where a triangle
-//! crosses its box in the band (an exact triangle–box overlap test), free elsewhere. Each frame
+//! crosses its box in the band (an exact triangle–box overlap test), free elsewhere; it is made
+//! once, on the grid's first frame, with any moving objects where they are then. Each frame
 //! is scored against it (`score.rs`): cells observed, accuracy on them, precision and recall of
 //! occupied cells exactly and within one cell, and the map's entropy.
 //!
 //! | key | unit | default | allowed | meaning |
 //! |---|---|---|---|---|
-//! | `source` | – | required | a sensor's name; or sensors' names | the range sensors whose readings it fuses (`sonar`, `lidar`, `ir_proximity`), listed before it in the rig |
+//! | `source` | – | required | a sensor's name; or sensors' names | the range sensors whose readings it fuses (`sonar`, `lidar`, `ir_proximity`, or a depth camera: `structured_light`, `tof`, `stereo`), listed before it in the rig |
 //! | `model` | – | `murphy` when every source has a cone (sonar, IR), else `log_odds` | `murphy`, `log_odds` | `murphy`: Murphy's sonar model with Bayes' rule; `log_odds`: the beam model in log-odds (OctoMap's) |
 //! | `poses` | – | `truth` | `truth` or `odometry:<name>` (an odometry listed before it) | the rig poses that place the readings: the true ones, or an odometry's estimate (its drift shows in the map) |
 //! | `resolution_m` | m | 0.05 | > 0 and ≤ 10 | cell side |
