@@ -170,6 +170,43 @@ fn a_sonar_ring_in_a_square_room_finds_the_walls_and_misses_the_corners() {
     assert!(accuracy > 0.7, "{s:#}");
 }
 
+/// Two sources in one grid: the sonar ring (cones) and a SICK LMS200 (rays) in the square room
+/// under log-odds; the cones mark their regions, the rays their cells, and the map holds the
+/// walls seen by either: the lidar's plane (0.3 m) and the ring's cones (0.5 m) both lie in the
+/// default band. The lidar, facing +x, sees the east wall's middle; the ring all four walls.
+#[test]
+fn one_grid_fuses_a_sonar_ring_and_a_lidar() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut obj = String::new();
+    for (k, (lo, hi)) in [
+        ([-0.1, -0.1, 0.0], [4.1, 0.0, 2.0]),
+        ([-0.1, 4.0, 0.0], [4.1, 4.1, 2.0]),
+        ([-0.1, 0.0, 0.0], [0.0, 4.0, 2.0]),
+        ([4.0, 0.0, 0.0], [4.1, 4.0, 2.0]),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        obj += &obj_box(lo, hi, 8 * k);
+    }
+    let text = "[[sensor]]\nname = \"ring\"\nkind = \"sonar\"\npreset = \"polaroid6500\"\n\
+                translation = [0.0, 0.0, 0.5]\nring = { count = 24, radius_m = 0.2 }\n\n\
+                [[sensor]]\nname = \"laser\"\nkind = \"lidar\"\npreset = \"sick_lms200\"\ntranslation = [0.0, 0.0, 0.3]\n\n\
+                [[sensor]]\nname = \"map\"\nkind = \"occupancy_grid\"\nsource = [\"ring\", \"laser\"]\n\
+                size_m = [4.4, 4.4]\norigin = [-0.2, -0.2]\n\n[trajectory]\nrate_hz = 10.0\n\n\
+                [[trajectory.keyframe]]\nt = 0.0\ntranslation = [2.0, 2.0, 0.0]\n\n\
+                [[trajectory.keyframe]]\nt = 0.4\ntranslation = [2.0, 2.0, 0.0]\n";
+    let run = render_cpu(&scene(dir.path(), &obj, text), &dir.path().join("out"));
+    let s = json(&run.join("map/000004_score.json"));
+    assert_eq!(s["model"], "log_odds", "a source with rays: {s:#}");
+    let (w, h, px) = common::read_pgm(&run.join("map/000004_grid.pgm"));
+    let at = |x: f64, y: f64| px[(h - 1 - ((y + 0.2) / 0.05) as usize) * w + ((x + 0.2) / 0.05) as usize];
+    assert_eq!(at(4.02, 2.0), 0, "the east wall's middle, seen by both");
+    assert_eq!(at(0.02, 2.0), 0, "the west wall's middle, behind the lidar: the ring's");
+    assert_eq!(at(3.0, 2.0), 254, "free before the east wall");
+    assert!(s["precision_within_1"].as_f64().unwrap() > 0.5, "{s:#}");
+}
+
 /// The grid's passes on the device and their twins on the same inputs agree bit for bit (the
 /// integer geometry and fixed-point log-odds leave no rounding to differ): the shipped
 /// room_mapping rig, its three grids (Murphy's, log-odds on the truth and on the odometry),

@@ -62,13 +62,12 @@ struct FrameBeams {
 /// A line of the score plot: its name, colour and value.
 type Series = (&'static str, [u8; 3], fn(&Score) -> f64);
 
-/// What one frame's beams look like on the preview.
-enum Shape {
-    /// A ray from a point to a point (world x, y), ending on a surface or not.
-    Ray([f64; 2], [f64; 2], bool),
-    /// A cone: apex, axis angle, half-angle (rad), the reading (m; none: no echo) and reach.
-    Cone([f64; 2], f64, f64, Option<f64>, f64),
-}
+/// A frame's cone as the preview draws it: apex (world x, y), axis angle, half-angle (rad),
+/// the reading (m; none: no echo) and the reach.
+struct Shape([f64; 2], f64, f64, Option<f64>, f64);
+
+/// Most of a frame's rays the preview draws (every k-th of a larger scan).
+const PREVIEW_RAYS: usize = 2000;
 
 impl OccupancyGrid {
     /// Builds the passes (the buffers wait for the first frame, which knows the extent).
@@ -225,7 +224,7 @@ fn place_ray(
     b: &crate::sensor::plugin::BeamReading,
     max_range: f64,
     clear: f64,
-) -> Option<(GpuGridRay, Shape)> {
+) -> Option<GpuGridRay> {
     let origin = mount.transform_point3(b.origin);
     let dir = mount.transform_vector3(b.axis);
     let (len, hit) = match b.range_m.is_finite() && b.range_m <= max_range {
@@ -244,9 +243,7 @@ fn place_ray(
         hit = false;
     }
     let (wa, wz) = (rig.transform_point3(a), rig.transform_point3(z));
-    let (pa, pz) = ([wa.x, wa.y], [wz.x, wz.y]);
-    let ray = GpuGridRay { o: to_sub(spec, pa), e: to_sub(spec, pz), hit: hit as u32, _pad: [0; 3] };
-    Some((ray, Shape::Ray(pa, pz, hit)))
+    Some(GpuGridRay { o: to_sub(spec, [wa.x, wa.y]), e: to_sub(spec, [wz.x, wz.y]), hit: hit as u32, _pad: [0; 3] })
 }
 
 /// `p` as an affine map (a matrix: cheaper than the quaternion per point).
@@ -289,15 +286,12 @@ impl OccupancyGrid {
             if !cone {
                 // Rays, each placed on its own (many: a lidar's scan, a depth camera's pixels).
                 let (rig, mount) = (affine(rig), affine(&given.mount));
-                let placed: Vec<(GpuGridRay, Shape)> = readings
+                let placed: Vec<GpuGridRay> = readings
                     .beams
                     .par_iter()
                     .filter_map(|b| place_ray(&st.spec, c.band_m, &rig, &mount, b, readings.max_range_m, clear))
                     .collect();
-                for (r, shape) in placed {
-                    rays.push(r);
-                    shapes.push(shape);
-                }
+                rays.extend(placed);
                 continue;
             }
             for b in &readings.beams {
@@ -346,7 +340,7 @@ impl OccupancyGrid {
                         _pad: [0; 4],
                     });
                     total += n;
-                    shapes.push(Shape::Cone(o, theta, beta, reading, reach));
+                    shapes.push(Shape(o, theta, beta, reading, reach));
                 }
             }
         }
@@ -401,14 +395,21 @@ impl OccupancyGrid {
 }
 
 impl OccupancyGrid {
-    /// One frame's update: the sources' beams placed by `rig` and fused; their shapes.
-    fn step(&self, engine: Engine, st: &mut State, rig: &Pose, sources: &[(&Given, &Readings)]) -> Result<Vec<Shape>> {
+    /// One frame's update: the sources' beams placed by `rig` and fused; the cones' shapes and
+    /// the rays, for the preview.
+    fn step(
+        &self,
+        engine: Engine,
+        st: &mut State,
+        rig: &Pose,
+        sources: &[(&Given, &Readings)],
+    ) -> Result<(Vec<Shape>, Vec<GpuGridRay>)> {
         let FrameBeams { rays, cones, shapes, lut_changed } = self.beams(st, rig, sources)?;
         if lut_changed {
             st.lut = engine.storage_init("rangesim.occupancy_grid.lut", bytemuck::cast_slice(&st.lut_values));
         }
         self.update(engine, st, &rays, &cones)?;
-        Ok(shapes)
+        Ok((shapes, rays))
     }
 }
 
@@ -454,7 +455,7 @@ impl Sensor for OccupancyGrid {
         let rig = self.rig_pose(ctx)?;
         let mut st = self.state.take().expect("placed above");
         let out = (|| {
-            let shapes = self.step(ctx.engine, &mut st, &rig, &sources)?;
+            let (shapes, rays) = self.step(ctx.engine, &mut st, &rig, &sources)?;
             st.trail.push([rig.translation.x, rig.translation.y]);
             let n = st.spec.cells();
             let cells: Vec<i32> = ctx.engine.read_vec(&st.cells, n)?;
@@ -464,7 +465,7 @@ impl Sensor for OccupancyGrid {
             let score = score::score(&st.spec, &st.truth, &p, &seen);
             st.scores.push((ctx.frame, score.clone()));
             let topics = if ctx.bag { vec![map_topic(&st.spec, &p, &seen)] } else { Vec::new() };
-            Ok((self.products(ctx, &st, &p, &seen, &shapes, &score), topics))
+            Ok((self.products(ctx, &st, &p, &seen, (&shapes, &rays), &score), topics))
         })();
         self.state = Some(st);
         let (products, topics) = out?;
@@ -504,7 +505,7 @@ impl OccupancyGrid {
         st: &State,
         p: &[f32],
         seen: &[bool],
-        shapes: &[Shape],
+        drawn: (&[Shape], &[GpuGridRay]),
         score: &Score,
     ) -> Vec<Product> {
         let spec = &st.spec;
@@ -533,7 +534,7 @@ impl OccupancyGrid {
                 kind: "probability".into(),
                 image: ImageF32 { width: spec.width, height: spec.height, channels: 1, data },
             },
-            Product::PngRgb { kind: "grid".into(), image: preview(st, p, seen, shapes) },
+            Product::PngRgb { kind: "grid".into(), image: preview(st, p, seen, drawn) },
             Product::Json { kind: "score".into(), value },
             Product::Text { kind: "score".into(), ext: "csv", text: format!("{}\n{row}\n", Score::csv_header()) },
             Product::PngRgb { kind: "score".into(), image: score_plot(&st.scores) },
@@ -544,7 +545,7 @@ impl OccupancyGrid {
 /// The grid as people look at it: free white, occupied black, greys between, never-seen cells
 /// blue-grey; the trajectory so far in red, this frame's rays (green) and cones (orange), and a
 /// metre scale below.
-fn preview(st: &State, p: &[f32], seen: &[bool], shapes: &[Shape]) -> ImageRgb8 {
+fn preview(st: &State, p: &[f32], seen: &[bool], (cones, rays): (&[Shape], &[GpuGridRay])) -> ImageRgb8 {
     let spec = &st.spec;
     let (w, h) = (spec.width as f64, spec.height as f64);
     let px_per_cell = (720.0 / w.max(h)).clamp(0.25, 8.0);
@@ -562,22 +563,22 @@ fn preview(st: &State, p: &[f32], seen: &[bool], shapes: &[Shape]) -> ImageRgb8 
             canvas.put(x as i64, y as i64, c);
         }
     }
-    for s in shapes {
-        match *s {
-            Shape::Ray(a, b, hit) => {
-                canvas.line(a, b, RAY, 1);
-                if hit {
-                    canvas.disc(b, 1.5, RAY);
-                }
-            }
-            Shape::Cone(o, theta, beta, reading, reach) => {
-                let r = reading.unwrap_or(reach);
-                for a in [theta - beta, theta + beta] {
-                    canvas.line(o, [o[0] + r * a.cos(), o[1] + r * a.sin()], CONE, 1);
-                }
-                canvas.arc(o, r, theta - beta, theta + beta, CONE, 1);
-            }
+    let world = |q: [i32; 2]| {
+        let k = spec.resolution_m / SUB as f64;
+        [spec.origin[0] + q[0] as f64 * k, spec.origin[1] + q[1] as f64 * k]
+    };
+    for r in rays.iter().step_by(rays.len().div_ceil(PREVIEW_RAYS).max(1)) {
+        canvas.line(world(r.o), world(r.e), RAY, 1);
+        if r.hit != 0 {
+            canvas.disc(world(r.e), 1.5, RAY);
         }
+    }
+    for &Shape(o, theta, beta, reading, reach) in cones {
+        let r = reading.unwrap_or(reach);
+        for a in [theta - beta, theta + beta] {
+            canvas.line(o, [o[0] + r * a.cos(), o[1] + r * a.sin()], CONE, 1);
+        }
+        canvas.arc(o, r, theta - beta, theta + beta, CONE, 1);
     }
     for pair in st.trail.windows(2) {
         canvas.line(pair[0], pair[1], TRAIL, 2);
