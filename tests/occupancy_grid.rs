@@ -207,6 +207,37 @@ fn one_grid_fuses_a_sonar_ring_and_a_lidar() {
     assert!(s["precision_within_1"].as_f64().unwrap() > 0.5, "{s:#}");
 }
 
+/// A grid fuses every frame since the run's start, so a shard that starts mid-run replays the
+/// frames before it, its sources' included, writing nothing: two shards write the same files as
+/// one process (the sonar's three-reading average and the odometry's state replayed with them).
+#[test]
+fn shards_of_a_grid_equal_one_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = "[[sensor]]\nname = \"ring\"\nkind = \"sonar\"\npreset = \"polaroid6500\"\naverage3 = true\n\
+                translation = [0.0, 0.0, 0.5]\nring = { count = 8, radius_m = 0.2 }\n\n\
+                [[sensor]]\nname = \"odom\"\nkind = \"odometry\"\n\n\
+                [[sensor]]\nname = \"map\"\nkind = \"occupancy_grid\"\nsource = \"ring\"\nposes = \"odometry:odom\"\n\
+                size_m = [4.4, 4.4]\norigin = [-0.2, -0.2]\n\n[trajectory]\nrate_hz = 10.0\n\n\
+                [[trajectory.keyframe]]\nt = 0.0\ntranslation = [1.5, 2.0, 0.0]\n\n\
+                [[trajectory.keyframe]]\nt = 0.5\ntranslation = [2.5, 2.0, 0.0]\n";
+    let path = scene(dir.path(), &obj_box([3.5, 0.5, 0.0], [3.6, 3.5, 1.0], 0), text);
+    let cfg = rangesim::config::load(&path).unwrap();
+    let one = dir.path().join("one");
+    render::render(&cfg, &RenderOptions { quiet: true, ..RenderOptions::new(&one, Backend::Cpu) }).unwrap();
+    let two = dir.path().join("two");
+    for k in [1, 0] {
+        let shard = Some(rangesim::shard::Shard { index: k, count: 2 });
+        render::render(&cfg, &RenderOptions { quiet: true, shard, ..RenderOptions::new(&two, Backend::Cpu) }).unwrap();
+    }
+    for i in 0..6 {
+        for file in ["grid.pgm", "probability.exr", "score.json"] {
+            let name = format!("grid/map/{i:06}_{file}");
+            let (a, b) = (std::fs::read(one.join(&name)).unwrap(), std::fs::read(two.join(&name)).unwrap());
+            assert!(a == b, "{name} differs between one process and two shards");
+        }
+    }
+}
+
 /// The grid's passes on the device and their twins on the same inputs agree bit for bit (the
 /// integer geometry and fixed-point log-odds leave no rounding to differ): the shipped
 /// room_mapping rig, its three grids (Murphy's, log-odds on the truth and on the odometry),
