@@ -1,16 +1,19 @@
 //! The occupancy grid's figures of `rangesim bench`: one frame's update of a 24-sonar ring into
 //! a 20 m × 20 m grid at 5 cm and of a VLP-16 scan (16 × 1800 beams) into a 40 m × 40 m one, on
 //! each engine (the native twins, the WGSL passes), and the true map of the room at 5 cm. The
-//! VLP-16 is mounted 1.5 m up, as the room's, with the grid's default band (0.05 to 2 m): its
-//! beams clear the band where they leave it; the same scan with every beam whole (no band) is
-//! the worst case.
+//! VLP-16 scans: the room's own (`top` in room.toml, 1.5 m up, its first frame) into the grid the
+//! room gives; a synthetic one in open space (every beam reading 3 to 18 m) 1.5 m up with the
+//! grid's default band (0.05 to 2 m: the beams clear the band where they leave it); and the
+//! same with every beam whole (no band), the worst case.
 
 use std::path::Path;
 use std::time::Instant;
 
 use glam::{DQuat, DVec3, Vec3};
 
+use crate::accel::Accel;
 use crate::bench::workload::best_of;
+use crate::cast::{Backend, Caster};
 use crate::config;
 use crate::engine::Engine;
 use crate::error::Result;
@@ -75,23 +78,56 @@ fn vlp16() -> Readings {
     Readings { half_angle_rad: 0.0, max_range_m: 100.0, resolution_m: 0.0, beams }
 }
 
-/// Times one frame's update of `readings` (mounted `height` m up, cut to `band`) into a `size` m
-/// square grid at 5 cm on `engine`.
+/// The room's VLP-16 (`top` in `dir/room.toml`) at the rig's first pose: its readings, its
+/// mount, the rig pose and the grid the room's triangles in the default band give.
+fn room_scan(dir: &Path) -> Result<(Readings, Pose, Pose, GridSpec)> {
+    let cfg = config::load(&dir.join("room.toml"))?;
+    let scene = crate::render::load_scene(&cfg)?;
+    let spec = cfg.sensors.iter().find(|s| s.name == "top").ok_or_else(|| {
+        crate::error::Error::Limit("the room's rig has no lidar \"top\" for the grid benchmark".into())
+    })?;
+    let rig = cfg.trajectory.pose_at(0.0);
+    let still = super::Still::new(Engine::Host, &scene, rig.compose(&spec.mount));
+    let caster = Caster::new(None, std::sync::Arc::new(Accel::build(&scene)?), &scene, Backend::Cpu)?;
+    let capture = spec.config.build(Engine::Host)?.capture(&still.ctx(&caster))?;
+    let readings = capture.readings.unwrap_or_default();
+    let band = OccupancyGridConfig::default().band_m;
+    let grid = truth::spec_for(&scene.triangles, 0.05, band, None)?;
+    Ok((readings, spec.mount, rig, grid))
+}
+
+/// Where a workload's readings are placed: the sensor's mount, the rig pose, the band and the
+/// grid.
+struct Placement {
+    mount: Pose,
+    rig: Pose,
+    band: [f64; 2],
+    spec: GridSpec,
+}
+
+impl Placement {
+    /// A sensor `height` m up on a rig at the origin, cut to `band`, on a `size` m square grid
+    /// centred on it at 5 cm.
+    fn centred(height: f64, band: [f64; 2], size: f64) -> Result<Placement> {
+        let mount = Pose { translation: DVec3::new(0.0, 0.0, height), rotation: DQuat::IDENTITY };
+        let spec = GridSpec::covering([-size / 2.0; 2], [size / 2.0; 2], 0.05, band)?;
+        Ok(Placement { mount, rig: Pose::IDENTITY, band, spec })
+    }
+}
+
+/// Times one frame's update of `readings` placed by `at` on `engine`.
 fn update(
     engine: Engine,
     name: &str,
     readings: &Readings,
-    (height, band): (f64, [f64; 2]),
-    size: f64,
+    at: &Placement,
     model: Model,
     repeat: u32,
 ) -> Result<GridUpdate> {
-    let spec = GridSpec::covering([-size / 2.0; 2], [size / 2.0; 2], 0.05, band)?;
+    let (spec, band, rig) = (at.spec, at.band, at.rig);
     let cfg = OccupancyGridConfig { model: Some(model), band_m: band, ..OccupancyGridConfig::default() };
     let mut fuser = Fuser::new(engine, cfg, spec, &[readings.half_angle_rad > 0.0])?;
-    let mount = Pose { translation: DVec3::new(0.0, 0.0, height), rotation: DQuat::IDENTITY };
-    let given = Given { name: name.into(), mount, readings: None, estimate: None };
-    let rig = Pose::IDENTITY;
+    let given = Given { name: name.into(), mount: at.mount, readings: None, estimate: None };
     let (s, _) = best_of(repeat, || {
         fuser.fuse(&rig, &[(&given, readings)])?;
         // Waits for the device: a read of one word.
@@ -115,13 +151,19 @@ pub fn run(gpu: &Gpu, dir: &Path, quick: bool) -> Result<GridFigures> {
     let scan = vlp16();
     let mut updates = Vec::new();
     let band = OccupancyGridConfig::default().band_m;
+    let (room, mount, rig, room_grid) = room_scan(dir)?;
+    let in_room = Placement { mount, rig, band, spec: room_grid };
+    let (ring_at, open, whole) = (
+        Placement::centred(0.5, band, 20.0)?,
+        Placement::centred(1.5, band, 40.0)?,
+        Placement::centred(0.0, [-100.0, 100.0], 40.0)?,
+    );
     for engine in [Engine::Host, Engine::Gpu(gpu)] {
         let ring = "sonar ring 24 at 0.5 m, Murphy";
-        updates.push(update(engine, ring, &sonar, (0.5, band), 20.0, Model::Murphy, repeat)?);
-        let lidar = "VLP-16 at 1.5 m, log-odds";
-        updates.push(update(engine, lidar, &scan, (1.5, band), 40.0, Model::LogOdds, repeat)?);
-        let whole = "VLP-16, whole beams (no band)";
-        updates.push(update(engine, whole, &scan, (0.0, [-100.0, 100.0]), 40.0, Model::LogOdds, repeat)?);
+        updates.push(update(engine, ring, &sonar, &ring_at, Model::Murphy, repeat)?);
+        updates.push(update(engine, "VLP-16 scan of the room", &room, &in_room, Model::LogOdds, repeat)?);
+        updates.push(update(engine, "VLP-16, open 3-18 m, 1.5 m up", &scan, &open, Model::LogOdds, repeat)?);
+        updates.push(update(engine, "VLP-16, open, whole beams", &scan, &whole, Model::LogOdds, repeat)?);
     }
     let cfg = config::load(&dir.join("room.toml"))?;
     let scene = crate::render::load_scene(&cfg)?;
