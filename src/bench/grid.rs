@@ -12,7 +12,7 @@ use std::time::Instant;
 use glam::{DQuat, DVec3, Vec3};
 
 use crate::accel::Accel;
-use crate::bench::workload::best_of;
+use crate::bench::workload::{best_of, Still};
 use crate::cast::{Backend, Caster};
 use crate::config;
 use crate::engine::Engine;
@@ -87,7 +87,7 @@ fn room_scan(dir: &Path) -> Result<(Readings, Pose, Pose, GridSpec)> {
         crate::error::Error::Limit("the room's rig has no lidar \"top\" for the grid benchmark".into())
     })?;
     let rig = cfg.trajectory.pose_at(0.0);
-    let still = super::Still::new(Engine::Host, &scene, rig.compose(&spec.mount));
+    let still = Still::new(Engine::Host, &scene, rig.compose(&spec.mount));
     let caster = Caster::new(None, std::sync::Arc::new(Accel::build(&scene)?), &scene, Backend::Cpu)?;
     let capture = spec.config.build(Engine::Host)?.capture(&still.ctx(&caster))?;
     let readings = capture.readings.unwrap_or_default();

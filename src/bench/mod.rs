@@ -25,12 +25,12 @@ use crate::accel::Accel;
 use crate::cast::{Backend, Caster, Layout, Query};
 use crate::config::{self, RunConfig};
 use crate::cpu::reference;
-use crate::engine::{Engine, SceneBuffers};
+use crate::engine::Engine;
 use crate::error::{Error, Result};
 use crate::gpu::Gpu;
 use crate::layout::{GpuHit, GpuRay};
-use crate::pose::Pose;
 use crate::render::{self, RenderOptions};
+use workload::Still;
 pub use workload::{best_of, camera_rays, hdl64_rays};
 
 /// Shipped scenes measured, in order.
@@ -299,44 +299,6 @@ fn sonar_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String, f64)>> {
 /// Seconds per call by path → calls per second.
 fn per_second(times: Vec<(String, f64)>) -> Vec<(String, f64)> {
     times.into_iter().map(|(name, s)| (name, 1.0 / s)).collect()
-}
-
-/// A rig standing at one pose, for timing one sensor: the scene's buffers on one engine, a
-/// trajectory that holds the pose, the frame context.
-struct Still<'a> {
-    engine: Engine<'a>,
-    scene: SceneBuffers,
-    trajectory: crate::pose::Trajectory,
-    pose: Pose,
-}
-
-impl<'a> Still<'a> {
-    fn new(engine: Engine<'a>, scene: &crate::scene::Scene, pose: Pose) -> Self {
-        let trajectory = crate::pose::Trajectory { keyframes: vec![(0.0, pose)] };
-        Still { engine, scene: SceneBuffers::new(&engine, scene), trajectory, pose }
-    }
-
-    /// Frame 0 of a sensor at the pose (as its world pose, and as the rig pose with an identity
-    /// mount), seed 1.
-    fn ctx<'b>(&'b self, caster: &'b Caster) -> crate::sensor::plugin::FrameCtx<'b> {
-        crate::sensor::plugin::FrameCtx {
-            engine: self.engine,
-            caster,
-            scene: &self.scene,
-            frame: 0,
-            time_s: 0.0,
-            frame_period_s: 0.1,
-            pose: self.pose,
-            trajectory: &self.trajectory,
-            mount: Pose::IDENTITY,
-            seed: 1,
-            sensor_index: 0,
-            name: "bench",
-            bag: false,
-            ground_truth: true,
-            earlier: &[],
-        }
-    }
 }
 
 /// Builds a sensor with `make` on every path's engine and times `op` on it (best of

@@ -5,6 +5,8 @@ use std::time::Instant;
 
 use glam::DVec3;
 
+use crate::cast::Caster;
+use crate::engine::{Engine, SceneBuffers};
 use crate::error::Result;
 use crate::layout::GpuRay;
 use crate::pose::Pose;
@@ -75,4 +77,43 @@ pub fn best_of<T>(repeat: u32, mut f: impl FnMut() -> Result<T>) -> Result<(f64,
         best = best.min(t.elapsed().as_secs_f64());
     }
     Ok((best, out))
+}
+
+/// A rig standing at one pose, for timing one sensor: the scene's buffers on one engine, a
+/// trajectory that holds the pose, the frame context.
+pub struct Still<'a> {
+    /// The engine its sensors run on.
+    pub engine: Engine<'a>,
+    scene: SceneBuffers,
+    trajectory: crate::pose::Trajectory,
+    pose: Pose,
+}
+
+impl<'a> Still<'a> {
+    pub fn new(engine: Engine<'a>, scene: &crate::scene::Scene, pose: Pose) -> Self {
+        let trajectory = crate::pose::Trajectory { keyframes: vec![(0.0, pose)] };
+        Still { engine, scene: SceneBuffers::new(&engine, scene), trajectory, pose }
+    }
+
+    /// Frame 0 of a sensor at the pose (as its world pose, and as the rig pose with an identity
+    /// mount), seed 1.
+    pub fn ctx<'b>(&'b self, caster: &'b Caster) -> crate::sensor::plugin::FrameCtx<'b> {
+        crate::sensor::plugin::FrameCtx {
+            engine: self.engine,
+            caster,
+            scene: &self.scene,
+            frame: 0,
+            time_s: 0.0,
+            frame_period_s: 0.1,
+            pose: self.pose,
+            trajectory: &self.trajectory,
+            mount: Pose::IDENTITY,
+            seed: 1,
+            sensor_index: 0,
+            name: "bench",
+            bag: false,
+            ground_truth: true,
+            earlier: &[],
+        }
+    }
 }
