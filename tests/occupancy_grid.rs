@@ -26,6 +26,17 @@ fn obj_box(lo: [f64; 3], hi: [f64; 3], base: usize) -> String {
     s
 }
 
+/// A 4 m × 4 m room (interior x, y 0..4) of 10 cm walls 2 m high, as an OBJ.
+fn square_room() -> String {
+    let walls = [
+        ([-0.1, -0.1, 0.0], [4.1, 0.0, 2.0]),
+        ([-0.1, 4.0, 0.0], [4.1, 4.1, 2.0]),
+        ([-0.1, 0.0, 0.0], [0.0, 4.0, 2.0]),
+        ([4.0, 0.0, 0.0], [4.1, 4.0, 2.0]),
+    ];
+    walls.iter().enumerate().map(|(k, (lo, hi))| obj_box(*lo, *hi, 8 * k)).collect()
+}
+
 /// Writes `scene.toml` (with `text` after a mesh of `obj`) into `dir`.
 fn scene(dir: &Path, obj: &str, text: &str) -> PathBuf {
     std::fs::write(dir.join("world.obj"), obj).unwrap();
@@ -125,18 +136,7 @@ fn a_depth_camera_maps_the_wall_through_its_pixels() {
 #[test]
 fn a_sonar_ring_in_a_square_room_finds_the_walls_and_misses_the_corners() {
     let dir = tempfile::tempdir().unwrap();
-    let mut obj = String::new();
-    for (k, (lo, hi)) in [
-        ([-0.1, -0.1, 0.0], [4.1, 0.0, 2.0]),
-        ([-0.1, 4.0, 0.0], [4.1, 4.1, 2.0]),
-        ([-0.1, 0.0, 0.0], [0.0, 4.0, 2.0]),
-        ([4.0, 0.0, 0.0], [4.1, 4.0, 2.0]),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        obj += &obj_box(lo, hi, 8 * k);
-    }
+    let obj = square_room();
     let text = "[[sensor]]\nname = \"ring\"\nkind = \"sonar\"\npreset = \"polaroid6500\"\n\
                 translation = [0.0, 0.0, 0.5]\nring = { count = 24, radius_m = 0.2 }\n\n\
                 [[sensor]]\nname = \"map\"\nkind = \"occupancy_grid\"\nsource = \"ring\"\nsize_m = [4.4, 4.4]\n\
@@ -177,18 +177,7 @@ fn a_sonar_ring_in_a_square_room_finds_the_walls_and_misses_the_corners() {
 #[test]
 fn one_grid_fuses_a_sonar_ring_and_a_lidar() {
     let dir = tempfile::tempdir().unwrap();
-    let mut obj = String::new();
-    for (k, (lo, hi)) in [
-        ([-0.1, -0.1, 0.0], [4.1, 0.0, 2.0]),
-        ([-0.1, 4.0, 0.0], [4.1, 4.1, 2.0]),
-        ([-0.1, 0.0, 0.0], [0.0, 4.0, 2.0]),
-        ([4.0, 0.0, 0.0], [4.1, 4.0, 2.0]),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        obj += &obj_box(lo, hi, 8 * k);
-    }
+    let obj = square_room();
     let text = "[[sensor]]\nname = \"ring\"\nkind = \"sonar\"\npreset = \"polaroid6500\"\n\
                 translation = [0.0, 0.0, 0.5]\nring = { count = 24, radius_m = 0.2 }\n\n\
                 [[sensor]]\nname = \"laser\"\nkind = \"lidar\"\npreset = \"sick_lms200\"\ntranslation = [0.0, 0.0, 0.3]\n\n\
