@@ -349,3 +349,27 @@ frames = 2
         assert len(on) == car["sensors"]["scan"]["hits"] > 5
         np.testing.assert_allclose(on["vy"], 10.0, atol=1e-5)
         assert set(on["label"]) == {10}
+
+
+def test_occupancy_grids_as_arrays_in_any_order():
+    """scenes/room_mapping.toml's grids through the package: the map_server image as a uint8
+    array, P(occupied) as float32 with NaN exactly where the image says unknown-and-never-seen,
+    the score as a dict; a fresh scene's frame 4 (the grid fuses every frame before it, so it
+    replays them) equals frame 4 rendered in order."""
+    path = ROOT / "scenes/room_mapping.toml"
+    in_order = rangesim.Scene(path, backend="cpu")
+    frames = [in_order.render(i) for i in range(5)]
+    grid = frames[4]["lidar_grid"]
+    assert grid["grid"].dtype == np.uint8 and grid["probability"].dtype == np.float32
+    assert grid["grid"].shape == grid["probability"].shape
+    assert set(np.unique(grid["grid"])) <= {0, 205, 254}
+    unseen = np.isnan(grid["probability"])
+    assert unseen.any() and (grid["grid"][unseen] == 205).all()
+    seen = grid["probability"][~unseen]
+    assert np.all(grid["grid"][~unseen][seen > 0.65] == 0) and np.all(grid["grid"][~unseen][seen < 0.196] == 254)
+    assert grid["score"]["model"] == "log_odds" and grid["score"]["frame"] == 4
+    assert frames[4]["sonar_grid"]["score"]["model"] == "murphy"
+    jumped = rangesim.Scene(path, backend="cpu").render(4)
+    for name in ["sonar_grid", "lidar_grid", "odometry_grid"]:
+        np.testing.assert_array_equal(jumped[name]["grid"], frames[4][name]["grid"])
+        np.testing.assert_array_equal(jumped[name]["probability"], frames[4][name]["probability"])
