@@ -286,6 +286,8 @@ pub struct Rig<'g> {
     /// With moving objects: the scene, the time its objects are placed at, and the frame
     /// period (the interval a frame's rays sweep them over).
     moving: Option<(Scene, f64, f64)>,
+    /// Per sensor: whether a sensor after it uses it (it then hands over its readings).
+    used: Vec<bool>,
 }
 
 impl<'g> Rig<'g> {
@@ -298,7 +300,12 @@ impl<'g> Rig<'g> {
         let ready_for = vec![0; sensors.len()];
         let base_tf = !cfg.odometry_parents_base_link();
         let moving = caster.is_two_level().then(|| (scene.clone(), 0.0, 1.0 / cfg.rate_hz));
-        Ok(Rig { engine, caster, scene_buffers, sensors, ready_for, base_tf, moving })
+        let used = cfg
+            .sensors
+            .iter()
+            .map(|s| cfg.sensors.iter().any(|o| o.config.uses().iter().any(|(_, name, _)| *name == s.name)))
+            .collect();
+        Ok(Rig { engine, caster, scene_buffers, sensors, ready_for, base_tf, moving, used })
     }
 
     /// Places the moving objects for the frame at time `t` (s), in the scene (at `t`) and in
@@ -378,6 +385,7 @@ impl<'g> Rig<'g> {
             bag,
             ground_truth: spec.ground_truth,
             earlier,
+            give: self.used[k],
         };
         let _span = crate::profile::span_with("sensor frame", || spec.config.kind().to_string());
         let capture = self.sensors[k].capture(&ctx)?;

@@ -114,6 +114,7 @@ impl<'a> Still<'a> {
             bag: false,
             ground_truth: true,
             earlier: &[],
+            give: false,
         }
     }
 }

@@ -110,6 +110,9 @@ pub struct FrameCtx<'a> {
     /// What the sensors before this one in the rig gave in this frame, by rig index (the
     /// sensors this one [uses](SensorConfig::uses) among them).
     pub earlier: &'a [Given],
+    /// Whether a sensor after this one uses it: only then does it hand over its readings
+    /// ([`Capture::readings`]).
+    pub give: bool,
 }
 
 /// What a sensor hands the sensors built on it.

@@ -100,6 +100,7 @@ pub fn frame_ctx<'a>(w: &'a World, pose: Pose, trajectory: &'a Trajectory) -> Fr
         bag: false,
         ground_truth: true,
         earlier: &[],
+        give: false,
     }
 }
 

@@ -242,13 +242,13 @@ impl Sensor for IrProximity {
             axis: t.rotation * DVec3::X,
             range_m: r.distance_m,
         });
-        let given = Readings {
+        let given = ctx.give.then(|| Readings {
             half_angle_rad: self.cfg.beam_half_angle_deg.to_radians(),
             max_range_m: self.cfg.max_range_m,
             resolution_m: 0.0,
             beams: beams.collect(),
-        };
-        Ok(Capture { products, topics, readings: Some(given), estimate: None })
+        });
+        Ok(Capture { products, topics, readings: given, estimate: None })
     }
 }
 

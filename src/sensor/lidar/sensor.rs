@@ -352,13 +352,13 @@ impl Sensor for Lidar {
                 range_m: if range.is_finite() && o.count > 0 { range } else { f64::INFINITY },
             }
         });
-        let readings = Readings {
+        let readings = ctx.give.then(|| Readings {
             half_angle_rad: 0.0,
             max_range_m: self.cfg.max_range_m,
             resolution_m: 0.0,
             beams: beams.collect(),
-        };
-        Ok(Capture { products: out, topics, readings: Some(readings), estimate: None })
+        });
+        Ok(Capture { products: out, topics, readings, estimate: None })
     }
 }
 

@@ -27,17 +27,13 @@ key_table! {
             "half-width of a cone's region I about its reading";
         max_occupied: f64, "–", "0.98", between(0.5, 1.0), "Murphy's Max_occupied: the most certain region I gets";
         prior_occupied: f64, "–", "0.5", between(0.0, 1.0), "P(occupied) of a cell before any reading";
-        l_occupied: f64, "–", "0.847 (logit 0.7, OctoMap's hit)", greater_zero(), "log-odds of a cell a beam ends in";
+        l_occupied: f64, "–", "0.847 (logit 0.7, OctoMap's hit)", above(0.0, 20.0), "log-odds of a cell a beam ends in";
         l_free: f64, "–", "−0.405 (logit 0.4, OctoMap's miss)", below_zero(), "log-odds of a cell a beam passes";
         l_min: f64, "–", "−1.992 (logit 0.12, OctoMap's clamping)", num(-20.0, 0.0), "least log-odds a cell keeps";
         l_max: f64, "–", "3.476 (logit 0.97, OctoMap's clamping)", num(0.0, 20.0), "greatest log-odds a cell keeps";
         clear_range_m: f64, "m", "the source's max range", at_least(0.0),
             "how far a beam without a return clears (0: not at all)";
     }
-}
-
-const fn greater_zero() -> Allowed {
-    Allowed::Number { lo: 0.0, hi: 20.0, lo_open: true, hi_open: false }
 }
 
 const fn below_zero() -> Allowed {

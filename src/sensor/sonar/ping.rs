@@ -593,13 +593,13 @@ impl Sensor for Sonar {
                 axis: t.rotation * DVec3::X,
                 range_m,
             });
-        let readings = Readings {
+        let readings = ctx.give.then(|| Readings {
             half_angle_rad: self.cfg.main_lobe_rad() / 2.0,
             max_range_m: self.cfg.max_range_m,
             resolution_m: self.cfg.resolution_m,
             beams: beams.collect(),
-        };
-        Ok(Capture { products, topics, readings: Some(readings), estimate: None })
+        });
+        Ok(Capture { products, topics, readings, estimate: None })
     }
 }
 

@@ -366,7 +366,7 @@ impl Sensor for Stereo {
                 Topic::DepthCloud { topic: "points", frame: l, depth: depth.clone(), intrinsics: k },
             ];
         }
-        let readings = depth_readings(&depth, &self.cfg.intrinsics, self.cfg.max_depth_m);
+        let readings = ctx.give.then(|| depth_readings(&depth, &self.cfg.intrinsics, self.cfg.max_depth_m));
         let mut products = vec![
             Product::Png16 { kind: "left".into(), image: left },
             Product::Png16 { kind: "right".into(), image: right },
@@ -377,7 +377,7 @@ impl Sensor for Stereo {
             Product::Exr { kind: "depth".into(), image: depth },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics, readings: Some(readings), estimate: None })
+        Ok(Capture { products, topics, readings, estimate: None })
     }
 }
 

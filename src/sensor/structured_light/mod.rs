@@ -441,7 +441,7 @@ impl Sensor for StructuredLight {
             true => depth_camera(&depth_mm, ir.clone(), &depth, self.cfg.intrinsics),
             false => Vec::new(),
         };
-        let readings = depth_readings(&depth, &self.cfg.intrinsics, self.cfg.max_depth_m);
+        let readings = ctx.give.then(|| depth_readings(&depth, &self.cfg.intrinsics, self.cfg.max_depth_m));
         let mut products = vec![
             Product::Png16 { kind: "ir".into(), image: ir },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
@@ -449,7 +449,7 @@ impl Sensor for StructuredLight {
             Product::Exr { kind: "depth".into(), image: depth },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics, readings: Some(readings), estimate: None })
+        Ok(Capture { products, topics, readings, estimate: None })
     }
 }
 

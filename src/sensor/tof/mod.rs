@@ -580,7 +580,7 @@ impl Sensor for Tof {
             true => depth_camera(&depth_mm, png::to_u16_scaled(&amplitude, 1.0), &depth, k.intrinsics),
             false => Vec::new(),
         };
-        let readings = depth_readings(&depth, &k.intrinsics, k.max_range_m);
+        let readings = ctx.give.then(|| depth_readings(&depth, &k.intrinsics, k.max_range_m));
         let mut products = vec![
             Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
@@ -590,7 +590,7 @@ impl Sensor for Tof {
             Product::Exr { kind: "amplitude".into(), image: amplitude },
         ];
         products.extend(self.truth.capture(ctx)?);
-        Ok(Capture { products, topics, readings: Some(readings), estimate: None })
+        Ok(Capture { products, topics, readings, estimate: None })
     }
 }
 
