@@ -89,8 +89,10 @@ fn room_scan(dir: &Path) -> Result<(Readings, Pose, Pose, GridSpec)> {
     let rig = cfg.trajectory.pose_at(0.0);
     let still = Still::new(Engine::Host, &scene, rig.compose(&spec.mount));
     let caster = Caster::new(None, std::sync::Arc::new(Accel::build(&scene)?), &scene, Backend::Cpu)?;
-    let capture = spec.config.build(Engine::Host)?.capture(&still.ctx(&caster))?;
-    let readings = capture.readings.unwrap_or_default();
+    let capture = spec.config.build(Engine::Host)?.capture(&still.giving_ctx(&caster))?;
+    let readings = capture.readings.filter(|r| !r.beams.is_empty()).ok_or_else(|| {
+        crate::error::Error::Limit("the room's lidar \"top\" gave no readings for the grid benchmark".into())
+    })?;
     let band = OccupancyGridConfig::default().band_m;
     let grid = truth::spec_for(&scene.triangles, 0.05, band, None)?;
     Ok((readings, spec.mount, rig, grid))

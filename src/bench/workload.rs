@@ -117,4 +117,10 @@ impl<'a> Still<'a> {
             give: false,
         }
     }
+
+    /// As [`Still::ctx`], for a range sensor asked for its readings (as when a later sensor of
+    /// the rig uses them).
+    pub fn giving_ctx<'b>(&'b self, caster: &'b Caster) -> crate::sensor::plugin::FrameCtx<'b> {
+        crate::sensor::plugin::FrameCtx { give: true, ..self.ctx(caster) }
+    }
 }
