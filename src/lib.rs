@@ -16,6 +16,7 @@ pub mod error;
 pub mod gpu;
 pub mod keys;
 pub mod layout;
+pub mod matching;
 pub mod merge;
 pub mod objects;
 pub mod output;
