@@ -1,4 +1,4 @@
-//! Command-line interface: `render`, `merge`, `info`, `adapters`, `cast`, `bench`, `map`, `schema`, `keys`.
+//! Command-line interface: `render`, `merge`, `info`, `adapters`, `cast`, `bench`, `map`, `match`, `schema`, `keys`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -122,6 +122,10 @@ enum Command {
         /// frame on each path, and the room's true map.
         #[arg(long, conflicts_with_all = ["scaling", "moving"])]
         grids: bool,
+        /// Measure scan matching only: one planar and one VLP-16 ICP match of the room's scans,
+        /// beside Open3D's on the same clouds when its Python imports it.
+        #[arg(long, conflicts_with_all = ["scaling", "moving", "grids"])]
+        matching: bool,
     },
     /// Write a scene's true occupancy map over a height band as ROS `map_server` files:
     /// OUT/map.pgm (occupied 0, free 254) and OUT/map.yaml.
@@ -145,6 +149,33 @@ enum Command {
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Match a finished run's lidar scans by ICP (seeded by an odometry), against the
+    /// encoders-only estimate and the truth: trajectories, ATE/RPE, lines and maps in
+    /// OUT/<scene>/match/.
+    Match {
+        /// The run's folder (OUT/<scene>, with its manifest.json).
+        dir: PathBuf,
+        /// The lidar whose scans are matched.
+        #[arg(long)]
+        lidar: String,
+        /// The odometry that seeds the matches and is the encoders-only estimate.
+        #[arg(long)]
+        odometry: Option<String>,
+        /// scan-to-scan, or scan-to-map after it.
+        #[arg(long, value_enum, default_value = "scan-to-map")]
+        mode: rangesim::matching::track::Mode,
+        /// ICP's error metric: point-to-plane (point to line for a planar scanner) or
+        /// point-to-point.
+        #[arg(long, value_enum, default_value = "point-to-plane")]
+        metric: rangesim::matching::icp::Metric,
+        /// Voxel side of the scans' sub-sampling, m (default: none for a planar scanner, 0.3
+        /// for a multi-beam one).
+        #[arg(long)]
+        voxel: Option<f64>,
+        /// Where the maps are fused: cpu, gpu or auto (as for render).
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: Backend,
     },
     /// Print the JSON Schema of the scene file (for editors: `rangesim schema > scene.schema.json`).
     Schema,
@@ -238,8 +269,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             cast(&mesh, &rays, &out, repeat, backend, query, layout)
         }
-        Command::Bench { scenes, quick, verbose, scaling, moving, grids } => {
-            let report = bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling, moving, grids })?;
+        Command::Bench { scenes, quick, verbose, scaling, moving, grids, matching } => {
+            let report = bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling, moving, grids, matching })?;
             println!("{}", report);
             Ok(())
         }
@@ -250,6 +281,22 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 _ => None,
             };
             map(&scene, band, resolution, size_origin, &out, cli.quiet)
+        }
+        Command::Match { dir, lidar, odometry, mode, metric, voxel, backend } => {
+            let opts = rangesim::matching::MatchOptions {
+                lidar,
+                odometry,
+                mode,
+                metric,
+                voxel_m: voxel,
+                ..Default::default()
+            };
+            let gpu = render::open_device(backend)?;
+            let r = rangesim::matching::match_run(rangesim::engine::Engine::new(gpu.as_ref()), &dir, &opts)?;
+            if !cli.quiet {
+                print!("{}", rangesim::matching::summary(&r));
+            }
+            Ok(())
         }
         Command::Schema => {
             println!("{}", serde_json::to_string_pretty(&rangesim::schema::scene_schema())?);

@@ -32,7 +32,15 @@ Products per sensor kind, named as the files are (`<frame>_<product>.<ext>`):
 With `[[object]]` entries a frame also has `objects`: the frame's objects.json as a dict (per
 object its instance, class, 3D box in the world and per sensor, velocity and hits).
 
-Rendering and casting release the GIL. Bad scenes and parameters raise ValueError, missing
+Scan matching on a finished run (what `rangesim match` does) and ICP on arrays:
+
+    r = rangesim.match_run("out/room_matching", "planar", odometry="odom")
+    r["metrics"]["icp"]["ate_aligned"]["rmse"]        # metrics.json as a dict
+    r["icp"], r["odometry"], r["truth"]               # float64 N x 8: t x y z qx qy qz qw
+    m = rangesim.icp(source, target, np.eye(4), max_correspondence=0.3, metric="point_to_plane")
+    m["transformation"]                               # 4 x 4, source into the target frame
+
+Rendering, casting and matching release the GIL. Bad scenes and parameters raise ValueError, missing
 files FileNotFoundError (an OSError), with the messages the CLI prints.
 """
 
@@ -40,8 +48,10 @@ import numpy as _np
 
 from ._rangesim import Frames, Scene, __version__
 from ._rangesim import cast as _cast
+from ._rangesim import icp as _icp
+from ._rangesim import match_run as _match_run
 
-__all__ = ["Scene", "Frames", "cast", "__version__"]
+__all__ = ["Scene", "Frames", "cast", "icp", "match_run", "__version__"]
 
 
 def cast(vertices, faces, origins, directions, query="closest", backend="auto"):
@@ -71,3 +81,29 @@ def cast(vertices, faces, origins, directions, query="closest", backend="auto"):
         if a.ndim != 2:
             raise ValueError(f"{name} must be N x 3, got {a.shape}")
     return _cast(v, f, o, d, query=query, backend=backend)
+
+
+def icp(source, target, init, max_correspondence, metric="point_to_point", planar=False, max_iterations=30,
+        normal_radius=0.5, normal_max_nn=30):
+    """Registers `source` (N x 3) onto `target` (M x 3) by ICP from the 4 x 4 `init`, as Open3D's
+    `registration_icp` does (correspondences within `max_correspondence` m; fitness and inlier
+    RMSE as it defines them; stops when both change by less than 1e-6 or after `max_iterations`).
+    `metric`: "point_to_point" (closed-form SVD step) or "point_to_plane" (target normals from
+    `normal_max_nn` neighbours within `normal_radius` m); `planar` matches in the x-y plane (x, y,
+    yaw). Returns a dict: transformation (4 x 4), fitness, inlier_rmse, iterations; a match that
+    fails raises RuntimeError saying why."""
+    s = _np.ascontiguousarray(source, dtype=_np.float64)
+    t = _np.ascontiguousarray(target, dtype=_np.float64)
+    i = _np.ascontiguousarray(init, dtype=_np.float64)
+    if s.ndim != 2 or t.ndim != 2 or i.ndim != 2:
+        raise ValueError("source must be N x 3, target M x 3 and init 4 x 4")
+    return _icp(s, t, i, float(max_correspondence), metric=metric, planar=planar, max_iterations=int(max_iterations),
+                normal_radius=float(normal_radius), normal_max_nn=int(normal_max_nn))
+
+
+def match_run(run_dir, lidar, odometry=None, mode="scan_to_map", metric="point_to_plane", voxel=None, backend="auto"):
+    """Matches the scans of lidar `lidar` in the finished run `run_dir` by ICP, seeded by the
+    odometry `odometry`, as `rangesim match` does, and writes `run_dir/match/`. Returns a dict:
+    metrics (metrics.json), truth, icp and odometry (None without one) as float64 N x 8 TUM rows,
+    fitness (float64 per frame)."""
+    return _match_run(str(run_dir), lidar, odometry=odometry, mode=mode, metric=metric, voxel=voxel, backend=backend)

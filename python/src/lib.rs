@@ -1,7 +1,7 @@
 //! `rangesim._rangesim`: the simulator as a Python module (pyo3). A [`Scene`] loads and checks a
 //! scene file and builds its rig once; `render(i)` captures frame `i` into numpy arrays with the
 //! GIL released, the same products the CLI writes as files. [`cast`] is the ray-cast core on
-//! arrays. `rangesim/__init__.py` is the Python face (dtype conversion, docs).
+//! arrays; [`match_run`] and [`icp`] are scan matching. `rangesim/__init__.py` is the Python face (dtype conversion, docs).
 
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
@@ -387,11 +387,129 @@ fn cast<'py>(
     Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, prim)))
 }
 
+/// A trajectory as float64 N × 8 rows `t x y z qx qy qz qw` (TUM's columns).
+fn tum_array<'py>(py: Python<'py>, t: &rangesim::matching::trajectory::Trajectory) -> PyResult<Bound<'py, PyAny>> {
+    let mut data = Vec::with_capacity(t.poses.len() * 8);
+    for (s, p) in t.stamps.iter().zip(&t.poses) {
+        let (_, q, x) = p.to_scale_rotation_translation();
+        data.extend_from_slice(&[*s, x.x, x.y, x.z, q.x, q.y, q.z, q.w]);
+    }
+    Ok(PyArray1::from_vec(py, data).reshape(vec![t.poses.len(), 8])?.into_any())
+}
+
+fn metric(name: &str) -> PyResult<rangesim::matching::icp::Metric> {
+    use rangesim::matching::icp::Metric;
+    match name {
+        "point_to_plane" => Ok(Metric::PointToPlane),
+        "point_to_point" => Ok(Metric::PointToPoint),
+        _ => Err(PyValueError::new_err(format!("metric {name:?}: expected \"point_to_plane\" or \"point_to_point\""))),
+    }
+}
+
+/// Matches a finished run's lidar scans by ICP as `rangesim match` does, and writes
+/// `run_dir/match/`. Returns a dict: `metrics` (metrics.json), `truth`, `icp` and `odometry`
+/// (None without one) as float64 N × 8 TUM rows, and `fitness` (float64 per frame).
+#[pyfunction]
+#[pyo3(name = "match_run", signature = (run_dir, lidar, odometry = None, mode = "scan_to_map", metric = "point_to_plane", voxel = None, backend = "auto"))]
+#[allow(clippy::too_many_arguments)]
+fn match_run<'py>(
+    py: Python<'py>,
+    run_dir: PathBuf,
+    lidar: String,
+    odometry: Option<String>,
+    mode: &str,
+    metric: &str,
+    voxel: Option<f64>,
+    backend: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    use rangesim::matching::{track::Mode, MatchOptions};
+    let mode = match mode {
+        "scan_to_map" => Mode::ScanToMap,
+        "scan_to_scan" => Mode::ScanToScan,
+        _ => return Err(PyValueError::new_err(format!("mode {mode:?}: expected \"scan_to_map\" or \"scan_to_scan\""))),
+    };
+    let opts =
+        MatchOptions { lidar, odometry, mode, metric: self::metric(metric)?, voxel_m: voxel, ..Default::default() };
+    let gpu = device(self::backend(backend)?)?;
+    let r = py.detach(|| rangesim::matching::match_run(Engine::new(gpu), &run_dir, &opts)).map_err(py_err)?;
+    let d = PyDict::new(py);
+    d.set_item("metrics", json_to_py(py, &r.metrics)?)?;
+    d.set_item("truth", tum_array(py, &r.truth)?)?;
+    d.set_item("icp", tum_array(py, &r.icp)?)?;
+    d.set_item("odometry", r.odometry.as_ref().map(|o| tum_array(py, o)).transpose()?)?;
+    d.set_item("fitness", PyArray1::from_vec(py, r.steps.iter().map(|s| s.fitness).collect()))?;
+    Ok(d)
+}
+
+/// Registers float64 N × 3 `source` points onto `target` by ICP from the 4 × 4 `init`.
+/// Returns a dict: `transformation` (4 × 4), `fitness`, `inlier_rmse`, `iterations`; a match
+/// that fails raises RuntimeError with the reason.
+#[pyfunction]
+#[pyo3(signature = (source, target, init, max_correspondence, metric = "point_to_point", planar = false, max_iterations = 30, normal_radius = 0.5, normal_max_nn = 30))]
+#[allow(clippy::too_many_arguments)]
+fn icp<'py>(
+    py: Python<'py>,
+    source: PyReadonlyArray2<'py, f64>,
+    target: PyReadonlyArray2<'py, f64>,
+    init: PyReadonlyArray2<'py, f64>,
+    max_correspondence: f64,
+    metric: &str,
+    planar: bool,
+    max_iterations: u32,
+    normal_radius: f64,
+    normal_max_nn: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    use rangesim::matching::icp::{self as m, IcpParams};
+    let cloud = |name: &str, a: &PyReadonlyArray2<'py, f64>| -> PyResult<Vec<glam::DVec3>> {
+        let a = a.as_array();
+        if a.shape()[1] != 3 {
+            return Err(PyValueError::new_err(format!("{name} must be N × 3, got {:?}", a.shape())));
+        }
+        Ok(a.outer_iter().map(|r| glam::DVec3::new(r[0], r[1], r[2])).collect())
+    };
+    let (src, tgt) = (cloud("source", &source)?, cloud("target", &target)?);
+    let i = init.as_array();
+    if i.shape() != [4, 4] {
+        return Err(PyValueError::new_err(format!("init must be 4 × 4, got {:?}", i.shape())));
+    }
+    let col = |c: usize| glam::DVec3::new(i[[0, c]], i[[1, c]], i[[2, c]]);
+    let init = glam::DAffine3::from_cols(col(0), col(1), col(2), col(3));
+    let params = IcpParams {
+        metric: self::metric(metric)?,
+        planar,
+        max_correspondence_m: max_correspondence,
+        max_iterations,
+        normal_radius_m: normal_radius,
+        normal_max_nn,
+        ..IcpParams::default()
+    };
+    let result = py.detach(|| {
+        params.check()?;
+        let t = m::Target::new(&tgt, &params)?;
+        Ok::<_, Error>(m::align(&t, &src, init, &params))
+    });
+    let r = result.map_err(py_err)?.map_err(|f| PyRuntimeError::new_err(f.to_string()))?;
+    let mut rows = Vec::with_capacity(16);
+    let cols = [r.pose.matrix3.x_axis, r.pose.matrix3.y_axis, r.pose.matrix3.z_axis, r.pose.translation];
+    for row in 0..3 {
+        rows.extend(cols.iter().map(|c| c[row]));
+    }
+    rows.extend_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+    let d = PyDict::new(py);
+    d.set_item("transformation", PyArray1::from_vec(py, rows).reshape(vec![4, 4])?)?;
+    d.set_item("fitness", r.fitness)?;
+    d.set_item("inlier_rmse", r.inlier_rmse)?;
+    d.set_item("iterations", r.iterations)?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _rangesim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scene>()?;
     m.add_class::<Frames>()?;
     m.add_function(wrap_pyfunction!(cast, m)?)?;
+    m.add_function(wrap_pyfunction!(match_run, m)?)?;
+    m.add_function(wrap_pyfunction!(icp, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -8,6 +8,7 @@
 //! triangle count.
 
 pub mod grid;
+pub mod matching;
 pub mod moving;
 pub mod scaling;
 pub mod synthetic;
@@ -51,6 +52,8 @@ pub struct BenchOptions {
     pub moving: bool,
     /// Runs the occupancy-grid figures only.
     pub grids: bool,
+    /// Runs the scan-matching figures only.
+    pub matching: bool,
 }
 
 /// One measured workload.
@@ -367,6 +370,12 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
         let _ = write!(s, "\njson grids: {}", serde_json::to_string(&grids).unwrap_or_default());
         return Ok(s);
     }
+    if opts.matching {
+        let figures = matching::run(dir, opts.quick)?;
+        s.push_str(&matching::format(&figures));
+        let _ = write!(s, "\njson matching: {}", serde_json::to_string(&figures).unwrap_or_default());
+        return Ok(s);
+    }
     if opts.moving {
         let moving = moving::run(&gpu, dir, opts.quick)?;
         s.push_str(&moving::format(&moving));
@@ -391,6 +400,8 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     s.push_str(&moving::format(&moving));
     let grids = grid::run(&gpu, dir, opts.quick)?;
     s.push_str(&grid::format(&grids));
+    let matches = matching::run(dir, opts.quick)?;
+    s.push_str(&matching::format(&matches));
     if opts.verbose {
         let _ = writeln!(s, "\nprofile (while profiling, every GPU pass waits for the queue: times are its own)");
         profile_cast(&mut s, &gpu, &configs[0])?;
@@ -409,6 +420,7 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     let _ = write!(s, "\njson: {}", serde_json::to_string(&figures).unwrap_or_default());
     let _ = write!(s, "\njson moving: {}", serde_json::to_string(&moving).unwrap_or_default());
     let _ = write!(s, "\njson grids: {}", serde_json::to_string(&grids).unwrap_or_default());
+    let _ = write!(s, "\njson matching: {}", serde_json::to_string(&matches).unwrap_or_default());
     Ok(s)
 }
 

@@ -444,6 +444,18 @@ impl<'e> Fuser<'e> {
         let cells: Vec<i32> = self.engine.read_vec(&self.state.cells, self.state.spec.cells())?;
         Ok(cells.iter().map(|&q| probability(q) as f32).collect())
     }
+
+    /// Each cell's P(occupied) and whether a reading has reached it, row by row from (0, 0)
+    /// (waits for the device).
+    pub fn map(&self) -> Result<(Vec<f32>, Vec<bool>)> {
+        let marks: Vec<u32> = self.engine.read_vec(&self.state.marks, self.state.spec.cells())?;
+        Ok((self.probabilities()?, marks.iter().map(|&m| m & MARK_SEEN != 0).collect()))
+    }
+
+    /// The grid's cells and band.
+    pub fn spec(&self) -> &GridSpec {
+        &self.state.spec
+    }
 }
 
 impl Sensor for OccupancyGrid {
