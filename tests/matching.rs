@@ -64,7 +64,7 @@ fn icp_recovers_the_motion_between_two_room_scans() {
     let mount = affine(&info.sensors[0].mount);
     let (s0, s1) = (affine(&info.rig[0]) * mount, affine(&info.rig[1]) * mount);
     let truth = s0.inverse() * s1;
-    let (target, source) = (info.scan("planar", 0).unwrap(), info.scan("planar", 1).unwrap());
+    let (target, source) = (info.scan("planar", 0).unwrap().0, info.scan("planar", 1).unwrap().0);
     assert!(source.len() > 300, "{} returns", source.len());
     let off =
         DAffine3::from_rotation_translation(DQuat::from_rotation_z(10f64.to_radians()), DVec3::new(0.16, -0.12, 0.0));

@@ -4,7 +4,9 @@
 //!
 //! The lidar's scans are registered by ICP ([`icp`]), each onto the scan before it and then
 //! onto a local map of the last scans ([`track`]), every match seeded by the odometry's motion
-//! since the last frame (without an odometry, by the last estimated motion). A planar scanner
+//! since the last frame (without an odometry, by the last estimated motion). With an odometry,
+//! each scan's motion distortion (every return is in the sensor's frame at its own firing time)
+//! is undone first by the odometry's motion over the frame. A planar scanner
 //! (one ring) is matched in its plane (x, y, yaw; point to line), a multi-beam one in 3-D
 //! (point to plane, its scans sub-sampled in voxels). A match that fails (too few
 //! correspondences, too low a fitness, no convergence) is reported, and the pose falls back on
@@ -133,14 +135,15 @@ fn trajectory_of(times: &[f64], rig: &[Pose]) -> Trajectory {
 fn params(opts: &MatchOptions, planar: bool) -> TrackParams {
     let voxel_m = opts.voxel_m.unwrap_or(if planar { 0.0 } else { 0.3 });
     let preset = if planar { IcpParams::PLANAR } else { IcpParams::LIDAR_3D };
-    let scan = IcpParams { metric: opts.metric, max_correspondence_m: if planar { 0.3 } else { 1.0 }, voxel_m, ..preset };
-    let map = IcpParams { max_correspondence_m: if planar { 0.1 } else { 0.5 }, ..scan };
+    let scan =
+        IcpParams { metric: opts.metric, max_correspondence_m: if planar { 0.3 } else { 1.0 }, voxel_m, ..preset };
+    let map = IcpParams { max_correspondence_m: if planar { 0.1 } else { 0.3 }, ..scan };
     TrackParams {
         mode: opts.mode,
         scan,
         map,
         map_scans: if planar { 20 } else { 10 },
-        map_voxel_m: if planar { 0.02 } else { voxel_m.max(0.1) },
+        map_voxel_m: if planar { 0.02 } else { 0.1 },
     }
 }
 
@@ -154,8 +157,9 @@ pub fn match_run(engine: Engine, dir: &Path, opts: &MatchOptions) -> Result<Matc
         None => None,
     };
     let planar = lidar.rings == Some(1);
-    let scans: Vec<Vec<DVec3>> = (0..info.times.len()).map(|i| info.scan(&lidar.name, i)).collect::<Result<_>>()?;
-    for (i, s) in scans.iter().enumerate() {
+    let timed: Vec<(Vec<DVec3>, Vec<f64>)> =
+        (0..info.times.len()).map(|i| info.scan(&lidar.name, i)).collect::<Result<_>>()?;
+    for (i, (s, _)) in timed.iter().enumerate() {
         if s.len() < 10 {
             let path = dir.join(&lidar.name).join(format!("{i:06}.pcd"));
             return Err(Error::format(path, format!("{} returns: too few points to match (at least 10)", s.len())));
@@ -170,6 +174,19 @@ pub fn match_run(engine: Engine, dir: &Path, opts: &MatchOptions) -> Result<Matc
     let mount = affine(&lidar.mount);
     let start = affine(&info.rig[0]) * mount;
     let seeds: Option<Vec<DAffine3>> = odometry.as_ref().map(|o| o.iter().map(|p| affine(p) * mount).collect());
+    // Each scan's motion distortion undone by the odometry's motion over its frame.
+    let period = 1.0 / info.rate_hz;
+    let scans: Vec<Vec<DVec3>> = timed
+        .iter()
+        .enumerate()
+        .map(|(k, (points, times))| match &seeds {
+            Some(s) => {
+                let (a, b) = if k + 1 < s.len() { (k, k + 1) } else { (k - 1, k) };
+                run::deskew(points, times, s[a].inverse() * s[b], period)
+            }
+            None => points.clone(),
+        })
+        .collect();
     let p = params(opts, planar);
     p.scan.check()?;
     let (sensor_poses, steps) = track::track(&scans, start, seeds.as_deref(), &p);
@@ -227,6 +244,7 @@ pub fn match_run(engine: Engine, dir: &Path, opts: &MatchOptions) -> Result<Matc
         built.iter().map(|m| (m.name.clone(), serde_json::to_value(&m.score).unwrap_or_default())).collect();
     let metrics = json!({
         "run": dir, "lidar": lidar.name, "odometry": opts.odometry, "planar": planar, "mode": opts.mode,
+        "deskewed": seeds.is_some(),
         "metric": opts.metric, "frames": info.times.len(),
         "path_length_m": truth.path_length(),
         "definitions": {

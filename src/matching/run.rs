@@ -134,16 +134,17 @@ impl RunInfo {
         }
     }
 
-    /// Frame `i`'s scan of lidar `name`: its first returns, in the sensor's frame (`.pcd`).
-    pub fn scan(&self, name: &str, i: usize) -> Result<Vec<DVec3>> {
+    /// Frame `i`'s scan of lidar `name`: its first returns, in the sensor's frame at each
+    /// return's firing time (`.pcd`), and those times after the frame's, s.
+    pub fn scan(&self, name: &str, i: usize) -> Result<(Vec<DVec3>, Vec<f64>)> {
         let path = self.dir.join(name).join(format!("{i:06}.pcd"));
         let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
         let points = decode_pcd(&path, &bytes)?;
         Ok(points
             .iter()
             .filter(|p| p.ret == 0 && p.x.is_finite() && p.y.is_finite() && p.z.is_finite())
-            .map(|p| DVec3::new(p.x as f64, p.y as f64, p.z as f64))
-            .collect())
+            .map(|p| (DVec3::new(p.x as f64, p.y as f64, p.z as f64), p.time as f64))
+            .unzip())
     }
 
     /// The odometry `name`'s estimate of the rig's world pose at each frame
@@ -175,4 +176,41 @@ pub fn affine(p: &Pose) -> DAffine3 {
 pub fn pose_of(a: &DAffine3) -> Pose {
     let (_, rotation, translation) = a.to_scale_rotation_translation();
     Pose { translation, rotation: rotation.normalize() }
+}
+
+/// `points` fired at `times_s` after the frame's time, in the sensor's frame at the frame's time,
+/// for a sensor that moves by `motion` (its frame at the next frame's time in its frame at
+/// this one's) over `period_s` at a constant velocity: the motion distortion of a scan undone
+/// (each point moved by the part of the motion its time has seen).
+pub fn deskew(points: &[DVec3], times_s: &[f64], motion: DAffine3, period_s: f64) -> Vec<DVec3> {
+    let (_, q, t) = motion.to_scale_rotation_translation();
+    points
+        .iter()
+        .zip(times_s)
+        .map(|(&p, &time)| {
+            let s = (time / period_s).clamp(0.0, 1.0);
+            glam::DQuat::IDENTITY.slerp(q, s) * p + t * s
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sensor driving 1 m forward and turning 90° over a 0.1 s frame: a return fired at the
+    /// frame's time stays, one fired at 0.05 s is moved by half the motion (0.5 m, 45°), one at
+    /// the period's end by all of it; times past the period are held at its end.
+    #[test]
+    fn deskew_by_hand() {
+        let motion =
+            DAffine3::from_rotation_translation(glam::DQuat::from_rotation_z(std::f64::consts::FRAC_PI_2), DVec3::X);
+        let p = DVec3::new(2.0, 0.0, 0.5);
+        let out = deskew(&[p, p, p, p], &[0.0, 0.05, 0.1, 0.3], motion, 0.1);
+        let h = std::f64::consts::FRAC_1_SQRT_2 * 2.0;
+        let want = [p, DVec3::new(0.5 + h, h, 0.5), DVec3::new(1.0, 2.0, 0.5), DVec3::new(1.0, 2.0, 0.5)];
+        for (o, w) in out.iter().zip(want) {
+            assert!(o.distance(w) < 1e-12, "{o} vs {w}");
+        }
+    }
 }
