@@ -176,6 +176,9 @@ enum Command {
         /// Where the maps are fused: cpu, gpu or auto (as for render).
         #[arg(long, value_enum, default_value = "auto")]
         backend: Backend,
+        /// The run's scene file (default: as its manifest.json names it, from this folder).
+        #[arg(long)]
+        scene: Option<PathBuf>,
     },
     /// Print the JSON Schema of the scene file (for editors: `rangesim schema > scene.schema.json`).
     Schema,
@@ -282,13 +285,14 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             map(&scene, band, resolution, size_origin, &out, cli.quiet)
         }
-        Command::Match { dir, lidar, odometry, mode, metric, voxel, backend } => {
+        Command::Match { dir, lidar, odometry, mode, metric, voxel, backend, scene } => {
             let opts = rangesim::matching::MatchOptions {
                 lidar,
                 odometry,
                 mode,
                 metric,
                 voxel_m: voxel,
+                scene,
                 ..Default::default()
             };
             let gpu = render::open_device(backend)?;

@@ -214,6 +214,11 @@ fn bad_input_is_refused() {
             .unwrap()
             .to_string();
     assert!(e.contains("manifest.json"), "{e}");
+    // A scene file that is not there.
+    let opts =
+        MatchOptions { lidar: "planar".into(), scene: Some(dir.path().join("nowhere.toml")), ..Default::default() };
+    let e = match_run(engine, &run, &opts).err().unwrap().to_string();
+    assert!(e.contains("nowhere.toml"), "{e}");
     // A scan with too few returns.
     let pcd = run.join("planar").join("000001.pcd");
     let bytes = std::fs::read(&pcd).unwrap();

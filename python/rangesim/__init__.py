@@ -101,9 +101,12 @@ def icp(source, target, init, max_correspondence, metric="point_to_point", plana
                 normal_radius=float(normal_radius), normal_max_nn=int(normal_max_nn))
 
 
-def match_run(run_dir, lidar, odometry=None, mode="scan_to_map", metric="point_to_plane", voxel=None, backend="auto"):
+def match_run(run_dir, lidar, odometry=None, mode="scan_to_map", metric="point_to_plane", voxel=None, backend="auto",
+              scene=None):
     """Matches the scans of lidar `lidar` in the finished run `run_dir` by ICP, seeded by the
     odometry `odometry`, as `rangesim match` does, and writes `run_dir/match/`. Returns a dict:
     metrics (metrics.json), truth, icp and odometry (None without one) as float64 N x 8 TUM rows,
-    fitness (float64 per frame)."""
-    return _match_run(str(run_dir), lidar, odometry=odometry, mode=mode, metric=metric, voxel=voxel, backend=backend)
+    fitness (float64 per frame). `scene`: the run's scene file, when its manifest's relative path
+    does not reach it from the current folder."""
+    return _match_run(str(run_dir), lidar, odometry=odometry, mode=mode, metric=metric, voxel=voxel, backend=backend,
+                      scene=None if scene is None else str(scene))

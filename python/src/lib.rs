@@ -410,7 +410,7 @@ fn metric(name: &str) -> PyResult<rangesim::matching::icp::Metric> {
 /// `run_dir/match/`. Returns a dict: `metrics` (metrics.json), `truth`, `icp` and `odometry`
 /// (None without one) as float64 N × 8 TUM rows, and `fitness` (float64 per frame).
 #[pyfunction]
-#[pyo3(name = "match_run", signature = (run_dir, lidar, odometry = None, mode = "scan_to_map", metric = "point_to_plane", voxel = None, backend = "auto"))]
+#[pyo3(name = "match_run", signature = (run_dir, lidar, odometry = None, mode = "scan_to_map", metric = "point_to_plane", voxel = None, backend = "auto", scene = None))]
 #[allow(clippy::too_many_arguments)]
 fn match_run<'py>(
     py: Python<'py>,
@@ -421,6 +421,7 @@ fn match_run<'py>(
     metric: &str,
     voxel: Option<f64>,
     backend: &str,
+    scene: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use rangesim::matching::{track::Mode, MatchOptions};
     let mode = match mode {

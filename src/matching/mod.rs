@@ -68,6 +68,8 @@ pub struct MatchOptions {
     pub voxel_m: Option<f64>,
     /// Cell side of the maps, m.
     pub resolution_m: f64,
+    /// The run's scene file (`None`: as its manifest names it).
+    pub scene: Option<PathBuf>,
 }
 
 impl Default for MatchOptions {
@@ -79,6 +81,7 @@ impl Default for MatchOptions {
             metric: Metric::PointToPlane,
             voxel_m: None,
             resolution_m: 0.05,
+            scene: None,
         }
     }
 }
@@ -157,6 +160,7 @@ pub fn match_run(engine: Engine, dir: &Path, opts: &MatchOptions) -> Result<Matc
         None => None,
     };
     let planar = lidar.rings == Some(1);
+    let cfg = crate::config::load(&resolve_scene(dir, &info.scene_file, opts.scene.as_deref())?)?;
     let timed: Vec<(Vec<DVec3>, Vec<f64>)> =
         (0..info.times.len()).map(|i| info.scan(&lidar.name, i)).collect::<Result<_>>()?;
     for (i, (s, _)) in timed.iter().enumerate() {
@@ -200,7 +204,6 @@ pub fn match_run(engine: Engine, dir: &Path, opts: &MatchOptions) -> Result<Matc
     let odometry_errors = odom.as_ref().map(|o| errors(&truth, o, frames_per_s)).transpose()?;
 
     // The maps: the scene cut in a band about the scanner (planar) or above the floor.
-    let cfg = crate::config::load(&resolve_scene(dir, &info.scene_file))?;
     let scene = crate::render::load_scene(&cfg)?;
     let triangles: Vec<[glam::Vec3; 3]> = scene.triangles.clone();
     let height = lidar.mount.translation.z;
@@ -271,13 +274,25 @@ pub fn match_run(engine: Engine, dir: &Path, opts: &MatchOptions) -> Result<Matc
     Ok(MatchReport { dir: out, truth, odometry: odom, icp, odometry_errors, icp_errors, steps, metrics })
 }
 
-/// The scene file of a run: as the manifest names it, else beside the run's folder's parent
-/// (a run moved with its scene).
-fn resolve_scene(dir: &Path, scene: &Path) -> PathBuf {
-    if scene.is_file() || scene.is_absolute() {
-        return scene.to_path_buf();
+/// The scene file of a run: `given`, else as the manifest names it (relative to the current
+/// folder, as `rangesim render` was given it); refused clearly when it is not there.
+fn resolve_scene(dir: &Path, scene: &Path, given: Option<&Path>) -> Result<PathBuf> {
+    if let Some(g) = given {
+        return Ok(g.to_path_buf());
     }
-    dir.join(scene)
+    if scene.is_file() {
+        return Ok(scene.to_path_buf());
+    }
+    Err(Error::config(
+        dir.join("manifest.json"),
+        "scene_file",
+        format!(
+            "the run's scene file {} is not found from {}: run from the folder the run was rendered in, or give \
+             the scene file (--scene)",
+            scene.display(),
+            std::env::current_dir().map(|d| d.display().to_string()).unwrap_or_default()
+        ),
+    ))
 }
 
 fn matches_csv(times: &[f64], steps: &[Step]) -> String {
