@@ -310,9 +310,16 @@ fn lines_csv(scans: &[Vec<DVec3>], info: &RunInfo, mount: &Pose, triangles: &[[g
     let mut s =
         String::from("frame,method,line,alpha_deg,r_m,points,rms_m,x0,y0,x1,y1,wall_distance_m,wall_angle_deg\n");
     let split = lines::SplitMergeParams { closed: false, ..Default::default() };
+    // The scene's cut at the scanner's height, made again only when that height changes (a
+    // planar rig keeps it the whole run).
+    let mut cut: Option<(f64, Vec<[DVec2; 2]>)> = None;
     for (i, scan) in scans.iter().enumerate() {
         let sensor = affine(&info.rig[i].compose(mount));
-        let walls = walls::section(triangles, sensor.translation.z);
+        let z = sensor.translation.z;
+        if cut.as_ref().is_none_or(|(h, _)| (h - z).abs() > 1e-9) {
+            cut = Some((z, walls::section(triangles, z)));
+        }
+        let walls = &cut.as_ref().expect("made above").1;
         let pts: Vec<DVec2> = scan.iter().map(|p| p.truncate()).collect();
         let found: [(&str, Vec<lines::LineFit>); 2] = [
             ("split_merge", lines::split_and_merge(&pts, &split)?.into_iter().map(|l| l.fit).collect()),
@@ -325,7 +332,7 @@ fn lines_csv(scans: &[Vec<DVec3>], info: &RunInfo, mount: &Pose, triangles: &[[g
             for (n, l) in ls.iter().enumerate() {
                 let w = |q: DVec2| sensor.transform_point3(q.extend(0.0)).truncate();
                 let (a, b) = (w(l.start), w(l.end));
-                let e = walls::nearest_wall(&walls, a, b);
+                let e = walls::nearest_wall(walls, a, b);
                 let _ = writeln!(
                     s,
                     "{i},{method},{n},{:.4},{:.5},{},{:.5},{:.4},{:.4},{:.4},{:.4},{},{}",
