@@ -13,6 +13,7 @@ pub mod config;
 pub mod cpu;
 pub mod engine;
 pub mod error;
+pub mod fit;
 pub mod gpu;
 pub mod keys;
 pub mod layout;

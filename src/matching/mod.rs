@@ -23,14 +23,13 @@
 //!   three maps' scores against the scene's true map.
 //! - `matches.csv`: per frame, the match's fitness, inlier RMSE, iterations and failure.
 //! - `lines.csv` (planar scans): per scan, the lines split and merge and RANSAC find
-//!   ([`lines`]), each with its fit and its distance and angle to the nearest true wall (the
+//!   ([`crate::fit`]), each with its fit and its distance and angle to the nearest true wall (the
 //!   scene cut at the scanner's height, [`walls`]); `planes.csv` (3-D scans): the planes
 //!   RANSAC finds.
 //! - `maps.png`: the scans fused into occupancy grids by the encoders-only poses, the
 //!   scan-matched poses and the true poses, side by side ([`maps`]).
 
 pub mod icp;
-pub mod lines;
 pub mod maps;
 pub mod run;
 pub mod track;
@@ -45,6 +44,7 @@ use serde_json::json;
 
 use crate::engine::Engine;
 use crate::error::{Error, Result};
+use crate::fit;
 use crate::output::atomic;
 use crate::pose::Pose;
 use icp::{IcpParams, Metric};
@@ -309,7 +309,7 @@ fn matches_csv(times: &[f64], steps: &[Step]) -> String {
 fn lines_csv(scans: &[Vec<DVec3>], info: &RunInfo, mount: &Pose, triangles: &[[glam::Vec3; 3]]) -> Result<String> {
     let mut s =
         String::from("frame,method,line,alpha_deg,r_m,points,rms_m,x0,y0,x1,y1,wall_distance_m,wall_angle_deg\n");
-    let split = lines::SplitMergeParams { closed: false, ..Default::default() };
+    let split = fit::SplitMergeParams { closed: false, ..Default::default() };
     // The scene's cut at the scanner's height, made again only when that height changes (a
     // planar rig keeps it the whole run).
     let mut cut: Option<(f64, Vec<[DVec2; 2]>)> = None;
@@ -321,11 +321,11 @@ fn lines_csv(scans: &[Vec<DVec3>], info: &RunInfo, mount: &Pose, triangles: &[[g
         }
         let walls = &cut.as_ref().expect("made above").1;
         let pts: Vec<DVec2> = scan.iter().map(|p| p.truncate()).collect();
-        let found: [(&str, Vec<lines::LineFit>); 2] = [
-            ("split_merge", lines::split_and_merge(&pts, &split)?.into_iter().map(|l| l.fit).collect()),
+        let found: [(&str, Vec<fit::LineFit>); 2] = [
+            ("split_merge", fit::split_and_merge(&pts, &split)?.into_iter().map(|l| l.fit).collect()),
             (
                 "ransac",
-                lines::ransac_lines(&pts, &lines::RansacParams::LINES, i as u32)?.into_iter().map(|l| l.fit).collect(),
+                fit::ransac_lines(&pts, &fit::RansacParams::LINES, i as u32)?.into_iter().map(|l| l.fit).collect(),
             ),
         ];
         for (method, ls) in found {
@@ -358,7 +358,7 @@ fn planes_csv(scans: &[Vec<DVec3>], info: &RunInfo, mount: &Pose) -> Result<Stri
     let mut s = String::from("frame,plane,nx,ny,nz,d_m,inliers,rms_m\n");
     for (i, scan) in scans.iter().enumerate() {
         let sensor = affine(&info.rig[i].compose(mount));
-        for (n, p) in lines::ransac_planes(scan, &lines::RansacParams::PLANES, i as u32)?.iter().enumerate() {
+        for (n, p) in fit::ransac_planes(scan, &fit::RansacParams::PLANES, i as u32)?.iter().enumerate() {
             let normal = sensor.transform_vector3(p.fit.normal);
             let d = p.fit.d_m + normal.dot(sensor.translation);
             let _ = writeln!(
