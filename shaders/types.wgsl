@@ -84,7 +84,13 @@ struct Material {
     acoustic_roughness: f32,
     // Index into `textures` (shared/texture.wgsl), or NO_TEXTURE.
     texture: u32,
-    _pad: f32,
+    // Visible albedo, linear, 8 bits a channel (red in the low byte): material_color.
+    color: u32,
+}
+
+// A material's visible albedo (Rust: layout::unpack_color): each channel its byte / 255.
+fn material_color(m: Material) -> vec3<f32> {
+    return vec3<f32>(f32(m.color & 255u), f32((m.color >> 8u) & 255u), f32((m.color >> 16u) & 255u)) / 255.0;
 }
 
 const NO_TEXTURE: u32 = 0xffffffffu;

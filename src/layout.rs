@@ -98,8 +98,20 @@ pub struct GpuMaterial {
     pub acoustic_roughness: f32,
     /// Index into the scene's `textures`, or [`NO_TEXTURE`] (uniform ρ).
     pub texture: u32,
-    /// Padding to 32 bytes.
-    pub _pad: f32,
+    /// Visible albedo, linear, 8 bits a channel: red in bits 0–7, green 8–15, blue 16–23
+    /// ([`pack_color`]).
+    pub color: u32,
+}
+
+/// A linear colour (each channel clamped to 0..1) in 8 bits a channel, as `GpuMaterial::color`
+/// holds it: channel c is `round(255 v)` in bits 8c..8c+7.
+pub fn pack_color(c: [f32; 3]) -> u32 {
+    c.iter().enumerate().map(|(i, v)| ((v.clamp(0.0, 1.0) * 255.0).round() as u32) << (8 * i)).sum()
+}
+
+/// `GpuMaterial::color` unpacked: each channel its byte ÷ 255 (WGSL: `material_color`).
+pub fn unpack_color(c: u32) -> [f32; 3] {
+    [0, 1, 2].map(|i| ((c >> (8 * i)) & 255) as f32 / 255.0)
 }
 
 /// `GpuMaterial::texture` of an untextured material.
@@ -141,7 +153,7 @@ impl From<&crate::scene::Material> for GpuMaterial {
             acoustic_reflectivity: m.acoustic_reflectivity,
             acoustic_roughness: m.acoustic_roughness,
             texture: NO_TEXTURE,
-            _pad: 0.0,
+            color: pack_color(m.color),
         }
     }
 }

@@ -411,6 +411,7 @@ mod tests {
                 ("acoustic_reflectivity", acoustic_reflectivity),
                 ("acoustic_roughness", acoustic_roughness),
                 ("texture", texture),
+                ("color", color),
             ]
         );
     }

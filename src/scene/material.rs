@@ -1,6 +1,6 @@
 //! Sensor materials: what each sensor needs to know about a surface, and how glTF/MTL map to it.
 
-use crate::keys::table::{above, at_least, key_table, num, Allowed, KeyValue};
+use crate::keys::table::{above, at_least, key_table, num, numbers, Allowed, KeyValue};
 use crate::scene::texture::SurfaceTexture;
 
 /// A surface as the sensors see it. All values are dimensionless.
@@ -20,6 +20,9 @@ pub struct Material {
     pub acoustic_reflectivity: f32,
     /// Acoustic roughness, 0 (mirror) .. 1 (fully diffuse): width of the back-scatter lobe.
     pub acoustic_roughness: f32,
+    /// Visible albedo, linear red, green and blue, 0..1 each (the colour cameras'; the light
+    /// striper's RGB camera sees it under white ambient light and under its laser's colour).
+    pub color: [f32; 3],
     /// What the camera sees across the surface (mean 1, so `reflectivity` stays the mean).
     #[serde(skip)]
     pub texture: SurfaceTexture,
@@ -35,6 +38,7 @@ impl Default for Material {
             transmission: 0.0,
             acoustic_reflectivity: 0.9,
             acoustic_roughness: 0.1,
+            color: [0.5; 3],
             texture: SurfaceTexture::None,
         }
     }
@@ -48,7 +52,9 @@ impl Material {
     /// - specularity = max(metallic, (1 − roughness)²);
     /// - specular exponent = 2/α² − 2 with α = roughness² (Blinn-Phong equivalent of GGX),
     ///   clamped to 1..10 000;
-    /// - transmission = `KHR_materials_transmission` factor, or 1 − alpha for alpha BLEND.
+    /// - transmission = `KHR_materials_transmission` factor, or 1 − alpha for alpha BLEND;
+    /// - colour = the base colour's red, green and blue × the base texture's mean luminance
+    ///   (the texture itself modulates every channel alike: its texels are luminance).
     pub fn from_pbr(
         name: &str,
         base_color: [f32; 4],
@@ -68,6 +74,7 @@ impl Material {
             transmission: transmission.clamp(0.0, 1.0),
             acoustic_reflectivity: 0.9,
             acoustic_roughness: (0.05 + 0.5 * roughness).clamp(0.0, 1.0),
+            color: [0, 1, 2].map(|c| (base_color[c] * texture_luminance).clamp(0.0, 1.0)),
             texture: SurfaceTexture::None,
         }
     }
@@ -82,6 +89,7 @@ key_table! {
         transmission: f32, "–", "from the mesh file", num(0.0, 1.0), "transmission T of glass";
         acoustic_reflectivity: f32, "–", "0.9", num(0.0, 1.0), "share of sound energy reflected";
         acoustic_roughness: f32, "–", "from the mesh file", num(0.0, 1.0), "width of the sonar's reflection lobe (0: a mirror)";
+        color: [f64; 3], "–", "the mesh's base colour (glTF) or `Kd` (MTL)", numbers(0.0, 1.0, 3, 3), "visible albedo `[r, g, b]`, linear, of the colour cameras";
         texture: TextureChoice, "–", "`image` with a glTF base-colour texture, else `none`", Allowed::Choice(&["image", "noise", "none"]), "the camera's texture: the mesh's image, value noise, or uniform ρ";
         texture_scale_m: f32, "m", "0.01", above(0.0, 1e3), "noise cell size; only with `texture = \"noise\"`";
         texture_contrast: f32, "–", "0.5", num(0.0, 1.0), "noise contrast c: tex = 1 + c·(2n − 1); only with `texture = \"noise\"`";
@@ -122,6 +130,9 @@ impl MaterialOverride {
         set(&mut m.transmission, self.transmission);
         set(&mut m.acoustic_reflectivity, self.acoustic_reflectivity);
         set(&mut m.acoustic_roughness, self.acoustic_roughness);
+        if let Some(c) = self.color {
+            m.color = c.map(|v| v as f32);
+        }
         match self.texture {
             Some(TextureChoice::None) => m.texture = SurfaceTexture::None,
             Some(TextureChoice::Noise) => {

@@ -6,7 +6,7 @@ use glam::{IVec3, Vec2, Vec3};
 use crate::cpu::rng::pcg_hash;
 use crate::engine::wgsl::Include;
 use crate::engine::CpuBinding;
-use crate::layout::{GpuHit, GpuMaterial, GpuTexture, NO_TEXTURE, TEXTURE_NOISE};
+use crate::layout::{unpack_color, GpuHit, GpuMaterial, GpuTexture, NO_TEXTURE, TEXTURE_NOISE};
 
 const WRAP_CLAMP: u32 = 1;
 const WRAP_MIRROR: u32 = 2;
@@ -106,23 +106,36 @@ pub fn value_noise(q: Vec3) -> f32 {
     y0 * (1.0 - s.z) + y1 * s.z
 }
 
-/// `albedo`: ρ·tex at hit `h` (a hit, not a miss), whose world-space point is `p`.
+/// `texture_factor`: the material's texture at hit `h` (a hit, not a miss), whose world-space
+/// point is `p`; 1 for an untextured material. Mean 1 over a surface.
 #[inline]
-pub fn albedo(d: &TextureData, materials: &[GpuMaterial], h: &GpuHit, p: Vec3) -> f32 {
+pub fn texture_factor(d: &TextureData, materials: &[GpuMaterial], h: &GpuHit, p: Vec3) -> f32 {
     let m = &materials[h.material as usize];
     if m.texture == NO_TEXTURE {
-        return m.reflectivity;
+        return 1.0;
     }
     let t = &d.textures[m.texture as usize];
     if t.kind == TEXTURE_NOISE {
         let n = value_noise(p / t.scale);
-        return m.reflectivity * (1.0 + t.contrast * (2.0 * n - 1.0));
+        return 1.0 + t.contrast * (2.0 * n - 1.0);
     }
     let k = 3 * h.prim as usize;
     let uv = Vec2::from(d.prim_uv[k]) * (1.0 - h.u - h.v)
         + Vec2::from(d.prim_uv[k + 1]) * h.u
         + Vec2::from(d.prim_uv[k + 2]) * h.v;
-    m.reflectivity * sample_image(d, t, uv)
+    sample_image(d, t, uv)
+}
+
+/// `albedo`: ρ·tex at hit `h` (a hit, not a miss), whose world-space point is `p`.
+#[inline]
+pub fn albedo(d: &TextureData, materials: &[GpuMaterial], h: &GpuHit, p: Vec3) -> f32 {
+    materials[h.material as usize].reflectivity * texture_factor(d, materials, h, p)
+}
+
+/// `albedo_rgb`: the visible albedo (the material's colour × tex) at hit `h`, point `p`.
+#[inline]
+pub fn albedo_rgb(d: &TextureData, materials: &[GpuMaterial], h: &GpuHit, p: Vec3) -> Vec3 {
+    Vec3::from(unpack_color(materials[h.material as usize].color)) * texture_factor(d, materials, h, p)
 }
 
 /// The WGSL side (`albedo`, the image and noise textures).

@@ -104,18 +104,28 @@ fn texture_value_noise(q: vec3<f32>) -> f32 {
     return y0 * (1.0 - s.z) + y1 * s.z;
 }
 
-// ρ·tex at hit h, whose world-space point is p.
-fn albedo(h: Hit, p: vec3<f32>) -> f32 {
+// The material's texture at hit h, whose world-space point is p; 1 untextured. Mean 1.
+fn texture_factor(h: Hit, p: vec3<f32>) -> f32 {
     let m = materials[h.material];
     if m.texture == NO_TEXTURE {
-        return m.reflectivity;
+        return 1.0;
     }
     let t = textures[m.texture];
     if t.kind == TEXTURE_NOISE {
         let n = texture_value_noise(p / t.scale);
-        return m.reflectivity * (1.0 + t.contrast * (2.0 * n - 1.0));
+        return 1.0 + t.contrast * (2.0 * n - 1.0);
     }
     let k = 3u * h.prim;
     let uv = prim_uv[k] * (1.0 - h.u - h.v) + prim_uv[k + 1u] * h.u + prim_uv[k + 2u] * h.v;
-    return m.reflectivity * texture_sample_image(t, uv);
+    return texture_sample_image(t, uv);
+}
+
+// ρ·tex at hit h, whose world-space point is p.
+fn albedo(h: Hit, p: vec3<f32>) -> f32 {
+    return materials[h.material].reflectivity * texture_factor(h, p);
+}
+
+// The visible albedo (the material's colour × tex) at hit h, point p.
+fn albedo_rgb(h: Hit, p: vec3<f32>) -> vec3<f32> {
+    return material_color(materials[h.material]) * texture_factor(h, p);
 }
