@@ -371,6 +371,15 @@ fn material_reflectivity_above_one() {
 }
 
 #[test]
+fn material_color_out_of_range_or_short() {
+    let f = Fixture::new();
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[material.\"Glass\"]\ncolor = [1.5, 0.0, 0.0]\n"));
+    assert_names(&msg, &["Glass", "color", "0 to 1"]);
+    let msg = f.load_err(&format!("{MESH}{CAMERA}[material.\"Glass\"]\ncolor = [0.5, 0.5]\n"));
+    assert_names(&msg, &["Glass", "color", "3"]);
+}
+
+#[test]
 fn material_texture_unknown() {
     let f = Fixture::new();
     let msg = f.load_err(&format!("{MESH}{CAMERA}[material.\"Wall\"]\ntexture = \"marble\"\n"));

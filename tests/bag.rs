@@ -366,24 +366,40 @@ fn bag_of_every_sensor_kind_matches_the_files() {
         assert!(valid > 0);
         assert_eq!(cloud.width as usize, valid);
 
-        // Light striper: the profile's points (the CSV's x y z, to its printed precision).
+        // Light striper: the profile's points with their stripe, segment and class (the CSV's
+        // x y z to its printed precision, and its stripe, segment and class).
         let cloud: msgs::PointCloud2 = one(&messages, "/striper/profile", frame);
+        let names: Vec<&str> = cloud.fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, ["x", "y", "z", "stripe", "segment", "class"]);
+        assert_eq!(cloud.point_step, 18);
         let csv = std::fs::read_to_string(file("striper", "profile.csv")).unwrap();
-        let rows: Vec<Vec<f32>> = csv
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        let classes = ["flat", "obstacle", "hole", "gap", "unknown"];
+        let rows: Vec<(Vec<f32>, [u16; 3])> = csv
             .lines()
             .skip(1)
             .filter_map(|l| {
                 let v: Vec<&str> = l.split(',').collect();
-                (!v[2].is_empty()).then(|| v[2..5].iter().map(|x| x.parse().unwrap()).collect())
+                (!v[at("x_m")].is_empty()).then(|| {
+                    let tags = [
+                        v[at("stripe")].parse().unwrap(),
+                        v[at("segment")].parse().unwrap(),
+                        classes.iter().position(|c| *c == v[at("class")]).unwrap() as u16,
+                    ];
+                    (v[at("x_m")..=at("z_m")].iter().map(|x| x.parse().unwrap()).collect(), tags)
+                })
             })
             .collect();
         assert!(!rows.is_empty());
         assert_eq!(cloud.width as usize, rows.len());
-        for (row, b) in rows.iter().zip(cloud.data.chunks_exact(12)) {
+        for ((row, tags), b) in rows.iter().zip(cloud.data.chunks_exact(18)) {
             for (k, want) in row.iter().enumerate() {
                 let got = f32::from_le_bytes(b[4 * k..4 * k + 4].try_into().unwrap());
                 assert!((got - want).abs() < 1e-4, "{got} vs {want}");
             }
+            let got: Vec<u16> = (0..3).map(|k| u16::from_le_bytes([b[12 + 2 * k], b[13 + 2 * k]])).collect();
+            assert_eq!(got, tags, "stripe, segment and class");
         }
 
         // IR proximity: one Range per transducer (INFRARED), in its frame, reading the CSV's

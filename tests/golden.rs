@@ -256,3 +256,68 @@ fn depth_cameras_stereo() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Light-striper goldens of `scenes/box_and_pit.toml` (three red stripes over a floor with a
+/// box and a pit, an RGB camera finding them by colour), from the sensor's own files: the
+/// camera image (`image.exr`, its luminance), each stripe's height above the RANSAC floor per
+/// image column (`profile.csv`'s `height_m`, 3 × 320, NaN where no stripe), and the
+/// `profile.png` plot, as its luminance (0–255).
+#[test]
+fn box_and_pit_light_striper() {
+    use rangesim::product::table::Values;
+    use rangesim::product::Product;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/box_and_pit.toml");
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let spec = &cfg.sensors[0];
+    let pose = cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&spec.mount);
+    let mut failures = Vec::new();
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let w = world_of(rangesim::render::load_scene(&cfg).expect("scene"), backend);
+        let mut sensor = spec.config.build(w.engine).expect("striper");
+        let traj = rangesim::pose::Trajectory::default();
+        let mut ctx = frame_ctx(&w, pose, &traj);
+        ctx.seed = cfg.seed;
+        let capture = sensor.capture(&ctx).expect("capture");
+        let luma = |r: f32, g: f32, b: f32| 0.2126 * r + 0.7152 * g + 0.0722 * b;
+        let mut planes = Vec::new();
+        for p in capture.products {
+            match p {
+                Product::Exr { kind, image } if kind == "image" => {
+                    let data = image.data.chunks_exact(3).map(|c| luma(c[0], c[1], c[2])).collect();
+                    let tol =
+                        Tolerance { abs: 1e-4, rel: 1e-3, max_outliers: (image.width * image.height / 100) as usize };
+                    planes.push(("image", ImageF32 { channels: 1, data, ..image }, tol));
+                }
+                Product::Table { kind, table } if kind == "profile" => {
+                    let height = table.columns.iter().find(|c| c.name == "height_m").expect("height_m");
+                    let Values::Fixed(_, v) = &height.values else { panic!("height_m is real") };
+                    let data: Vec<f32> = v[..3 * 320].iter().map(|&h| h as f32).collect();
+                    let seen = data.iter().filter(|h| h.is_finite()).count();
+                    assert!(seen > 3 * 320 * 9 / 10, "{backend:?}: the stripes in {seen} columns");
+                    planes.push((
+                        "heights",
+                        ImageF32 { width: 320, height: 3, channels: 1, data },
+                        Tolerance { abs: 1e-3, rel: 0.0, max_outliers: 10 },
+                    ));
+                }
+                Product::PngRgb { kind, image } if kind == "profile" => {
+                    let data =
+                        image.data.chunks_exact(3).map(|c| luma(c[0] as f32, c[1] as f32, c[2] as f32)).collect();
+                    let tol =
+                        Tolerance { abs: 1.0, rel: 0.0, max_outliers: (image.width * image.height / 60) as usize };
+                    planes.push((
+                        "profile",
+                        ImageF32 { width: image.width, height: image.height, channels: 1, data },
+                        tol,
+                    ));
+                }
+                _ => {}
+            }
+        }
+        assert_eq!(planes.len(), 3, "{backend:?}: image.exr, profile.csv and profile.png");
+        for (plane, image, tol) in planes {
+            record(&mut failures, backend, &format!("light_striper/box_and_pit_{plane}"), &image, &tol);
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

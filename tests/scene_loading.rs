@@ -348,6 +348,7 @@ fn materials_map_base_colour_transmission_and_blend() {
     let mat = |i: usize| &mesh.materials[mesh.material[i] as usize];
     assert_eq!(mat(0).name, "Paint");
     assert!(approx(mat(0).reflectivity, 0.4706), "{}", mat(0).reflectivity);
+    assert_eq!(mat(0).color, [0.8, 0.4, 0.2], "the visible colour is the base colour");
     assert!(approx(mat(0).specularity, 0.0));
     assert_eq!(mat(0).transmission, 0.0);
     assert_eq!(mat(1).name, "Glass");
@@ -389,10 +390,32 @@ fn base_colour_texture_luminance_and_missing_texture() {
     let mesh = load(&write_json(dir.path(), "textured.gltf", &embedded(&bin, extra)));
     let mat = |i: usize| &mesh.materials[mesh.material[i] as usize];
     assert!(approx(mat(0).reflectivity, 0.5), "{}", mat(0).reflectivity);
+    assert!(mat(0).color.iter().all(|&c| approx(c, 0.5)), "white × the texture's mean: {:?}", mat(0).color);
     assert!(approx(mat(1).reflectivity, 0.4706), "{}", mat(1).reflectivity);
     assert_eq!(mesh.warnings.len(), 2, "{:?}", mesh.warnings);
     assert!(mesh.warnings[0].contains("TEXCOORD"), "{:?}", mesh.warnings);
     assert!(mesh.warnings[1].contains("missing.png"), "{:?}", mesh.warnings);
+}
+
+/// `[material."Brick"] color` overrides the MTL's Kd for the colour cameras and leaves the
+/// near-infrared reflectivity (from Kd's luminance) alone; the GPU word holds it in 8 bits a
+/// channel (0.1, 0.2, 0.3 → 26, 51, 77 → 0.10196, 0.2, 0.30196).
+#[test]
+fn material_color_override() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "wall.mtl", b"newmtl Brick\nKd 0.8 0.4 0.2\n");
+    write(dir.path(), "wall.obj", b"mtllib wall.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nusemtl Brick\nf 1 2 3\n");
+    let toml = "[[mesh]]\npath = \"wall.obj\"\n[material.\"Brick\"]\ncolor = [0.1, 0.2, 0.3]\n\
+                [[sensor]]\nkind = \"camera\"\n";
+    let path = write(dir.path(), "scene.toml", toml.as_bytes());
+    let cfg = rangesim::config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let scene = rangesim::render::load_scene(&cfg).expect("scene");
+    let brick = scene.materials.iter().find(|m| m.name == "Brick").expect("Brick");
+    assert_eq!(brick.color, [0.1, 0.2, 0.3]);
+    assert!(approx(brick.reflectivity, 0.4706), "{}", brick.reflectivity);
+    let word = rangesim::layout::GpuMaterial::from(brick).color;
+    assert_eq!(word, 26 | 51 << 8 | 77 << 16);
+    assert_eq!(rangesim::layout::unpack_color(word), [26.0 / 255.0, 0.2, 77.0 / 255.0]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -415,6 +438,7 @@ fn obj_with_mtl_maps_kd_ns_and_dissolve() {
     let brick = &mesh.materials[mesh.material[0] as usize];
     assert_eq!(brick.name, "Brick");
     assert!(approx(brick.reflectivity, 0.4706), "{}", brick.reflectivity);
+    assert_eq!(brick.color, [0.8, 0.4, 0.2], "the visible colour is Kd");
     assert!(approx(brick.transmission, 0.75));
     assert!((brick.specularity - 0.7372).abs() < 1e-3, "{}", brick.specularity);
     let grey = &mesh.materials[mesh.material[2] as usize];

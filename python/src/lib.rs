@@ -18,6 +18,7 @@ use rangesim::error::Error;
 use rangesim::gpu::Gpu;
 use rangesim::layout::GpuRay;
 use rangesim::output::pointcloud::{self, Point};
+use rangesim::product::table::Values;
 use rangesim::product::{CloudFormat, Product, Table};
 use rangesim::render::{self, RenderOptions, Rig};
 
@@ -77,12 +78,19 @@ fn points<'py>(py: Python<'py>, pts: &[Point]) -> PyResult<Bound<'py, PyAny>> {
     np.call_method1("frombuffer", (buf, dtype))
 }
 
-/// A table's columns as one float32 rows × columns array (empty fields NaN).
-fn table_array<'py>(py: Python<'py>, table: &Table) -> PyResult<Bound<'py, PyAny>> {
-    let columns: Vec<Vec<f64>> = table.columns.iter().map(|c| c.values.to_f64()).collect();
-    let rows = table.rows();
-    let data = (0..rows).flat_map(|r| columns.iter().map(move |c| c[r] as f32)).collect();
-    f32_array(py, data, vec![rows, columns.len()])
+/// A table as `{column: array}` named as the CSV's header: integers as int64, reals as float64
+/// (empty fields NaN), words as numpy strings.
+fn table_dict<'py>(py: Python<'py>, table: &Table) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let np = py.import("numpy")?;
+    for c in &table.columns {
+        match &c.values {
+            Values::Int(v) => out.set_item(c.name, PyArray1::from_vec(py, v.clone()))?,
+            Values::Fixed(_, v) => out.set_item(c.name, PyArray1::from_vec(py, v.clone()))?,
+            Values::Text(v) => out.set_item(c.name, np.call_method1("array", (v.clone(),))?)?,
+        }
+    }
+    Ok(out)
 }
 
 /// A table's columns as float64 arrays named by the header without its unit suffix
@@ -94,7 +102,8 @@ fn table_columns(table: &Table) -> Vec<(String, Vec<f64>)> {
 
 /// A sensor's frame products as `{product: array}`: float images (EXR) as float32 H×W (or
 /// H×W×C), 16-bit images as uint16 (`valid` as bool), points as a structured array, the sonar's
-/// per-transducer JSON as Python objects, a profile table as float32 rows, an IR proximity
+/// per-transducer JSON as Python objects, the light striper's tables (profile, segments, floor,
+/// crossings) as `{column: array}`, an IR proximity
 /// sensor's readings table as one float64 array per column. Previews (8-bit PNGs)
 /// and the other encodings of the points (PCD, KITTI) are left out; where a float and a 16-bit
 /// file share a name (`intensity`), the float one is kept.
@@ -129,7 +138,11 @@ fn products<'py>(py: Python<'py>, mut list: Vec<Product>) -> PyResult<Bound<'py,
             Product::Cloud { format: CloudFormat::Ply, points: pts } => out.set_item("points", points(py, &pts)?)?,
             Product::Cloud { .. } => {}
             Product::Json { kind, value } => out.set_item(kind, json_to_py(py, &value)?)?,
-            Product::Table { kind, table } if kind == "profile" => out.set_item(kind, table_array(py, &table)?)?,
+            Product::Table { kind, table }
+                if ["profile", "segments", "floor", "crossings"].contains(&kind.as_str()) =>
+            {
+                out.set_item(kind, table_dict(py, &table)?)?
+            }
             Product::Table { kind, table } if kind == "readings" => {
                 for (name, column) in table_columns(&table) {
                     out.set_item(name, PyArray1::from_vec(py, column))?;

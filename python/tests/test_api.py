@@ -373,3 +373,50 @@ def test_occupancy_grids_as_arrays_in_any_order():
     for name in ["sonar_grid", "lidar_grid", "odometry_grid"]:
         np.testing.assert_array_equal(jumped[name]["grid"], frames[4][name]["grid"])
         np.testing.assert_array_equal(jumped[name]["probability"], frames[4][name]["probability"])
+
+
+def test_light_striper_verdict_tables_and_bag(tmp_path):
+    """scenes/box_and_pit.toml through the package: the RGB camera's linear image (H x W x 3),
+    the verdict's tables as {column: array} (every red stripe reads flat, obstacle of 0.10 m,
+    flat, hole of 0.20 m, flat; the floor 0.8 m below), the grid's crossings, and the profile's
+    PointCloud2 in the bag (decoded by rosbags) carrying each point's stripe, segment and class
+    as the profile table has them."""
+    from rosbags.highlevel import AnyReader
+
+    scene = rangesim.Scene(ROOT / "scenes/box_and_pit.toml", backend="cpu")
+    frame = scene.render(0)
+    striper = frame["striper"]
+    assert striper["image"].shape == (240, 320, 3) and striper["image"].dtype == np.float32
+    seg = striper["segments"]
+    for k in range(3):
+        mine = seg["stripe"] == k
+        classes = [c for c in seg["class"][mine] if c != "gap"]
+        assert [c for i, c in enumerate(classes) if i == 0 or c != classes[i - 1]] == [
+            "flat", "obstacle", "flat", "hole", "flat"], classes
+        box = mine & (seg["class"] == "obstacle")
+        assert abs(seg["height_m"][box][0] - 0.10) < 0.01
+        pit = mine & (seg["class"] == "hole")
+        assert abs(seg["height_m"][pit][0] + 0.20) < 0.01
+    assert abs(striper["floor"]["offset_m"][0] + 0.8) < 0.005
+    crossings = frame["grid"]["crossings"]
+    assert len(crossings["stripe"]) == 15 and np.isfinite(crossings["x_m"]).sum() >= 10
+
+    run = Path(scene.write(tmp_path / "out", bag=True))
+    with AnyReader([run / "bag"]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/striper/profile"]
+        msg = reader.deserialize(next(reader.messages(connections=conns))[2], conns[0].msgtype)
+    names = [f.name for f in msg.fields]
+    assert names == ["x", "y", "z", "stripe", "segment", "class"]
+    dtype = np.dtype({"names": names, "formats": ["<f4"] * 3 + ["<u2"] * 3,
+                      "offsets": [f.offset for f in msg.fields], "itemsize": msg.point_step})
+    cloud = np.frombuffer(bytes(msg.data), dtype=dtype)
+    profile = striper["profile"]
+    seen = np.isfinite(profile["x_m"])
+    assert len(cloud) == seen.sum()
+    np.testing.assert_allclose(cloud["x"], profile["x_m"][seen], atol=1e-4)
+    np.testing.assert_array_equal(cloud["stripe"], profile["stripe"][seen])
+    stripes = profile["kind"][seen] == "stripe"
+    np.testing.assert_array_equal(cloud["segment"][stripes], profile["segment"][seen][stripes])
+    codes = {"flat": 0, "obstacle": 1, "hole": 2, "gap": 3, "unknown": 4}
+    np.testing.assert_array_equal(cloud["class"][stripes], [codes[c] for c in profile["class"][seen][stripes]])
+    assert (cloud["segment"][~stripes] == 65535).all()

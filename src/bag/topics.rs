@@ -47,6 +47,20 @@ fn lidar_cloud(header: Header, points: &[Point]) -> msgs::PointCloud2 {
     point_cloud(header, &LIDAR_FIELDS, LIDAR_POINT_BYTES, data)
 }
 
+/// Points with 16-bit tags as a `PointCloud2`: x, y, z (float32) then each tag (uint16);
+/// points with a non-finite coordinate are left out.
+fn tagged_cloud(header: Header, points: &[[f32; 3]], tags: &[(&'static str, Vec<u16>)]) -> msgs::PointCloud2 {
+    let mut fields: Vec<Field> = vec![("x", 0, msgs::FLOAT32), ("y", 4, msgs::FLOAT32), ("z", 8, msgs::FLOAT32)];
+    fields.extend(tags.iter().enumerate().map(|(i, (name, _))| (*name, 12 + 2 * i as u32, msgs::UINT16)));
+    let step = 12 + 2 * tags.len() as u32;
+    let mut data = Vec::with_capacity(points.len() * step as usize);
+    for (i, p) in points.iter().enumerate().filter(|(_, p)| p.iter().all(|v| v.is_finite())) {
+        data.extend(p.iter().flat_map(|v| v.to_le_bytes()));
+        data.extend(tags.iter().flat_map(|(_, values)| values[i].to_le_bytes()));
+    }
+    point_cloud(header, &fields, step, data)
+}
+
 fn odometry(h: Header, m: &Estimate) -> msgs::Odometry {
     let vec3 = |v: [f64; 3]| msgs::Vector3 { x: v[0], y: v[1], z: v[2] };
     msgs::Odometry {
@@ -87,6 +101,9 @@ pub fn messages(name: &str, t_s: f64, topics: &[Topic]) -> Vec<Message> {
             }
             Topic::Xyz { topic: t, frame: f, points } => {
                 out.push(Message::new(topic(t), now, &xyz_cloud(h(f), points.iter().copied())));
+            }
+            Topic::Tagged { topic: t, frame: f, points, tags } => {
+                out.push(Message::new(topic(t), now, &tagged_cloud(h(f), points, tags)));
             }
             Topic::Points { topic: t, frame: f, points } => {
                 out.push(Message::new(topic(t), now, &lidar_cloud(h(f), points)));

@@ -130,6 +130,18 @@ pub enum Topic {
         /// The points, m.
         points: Vec<[f32; 3]>,
     },
+    /// Finite `x y z` points, each with unsigned 16-bit tags (name, one value per point): a
+    /// `PointCloud2` of x, y, z (float32) then each tag (uint16).
+    Tagged {
+        /// Topic.
+        topic: &'static str,
+        /// Frame.
+        frame: &'static str,
+        /// The points, m.
+        points: Vec<[f32; 3]>,
+        /// The tags, as many values each as there are points.
+        tags: Vec<(&'static str, Vec<u16>)>,
+    },
     /// Lidar returns with every field of [`Point`].
     Points {
         /// Topic.
