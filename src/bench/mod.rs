@@ -100,6 +100,10 @@ pub struct SceneFigures {
     pub sonar_pings_per_s: Vec<(String, f64)>,
     /// Kinect v1 frames/s at 640 × 480 (camera and projector rays, IR, block matching) per path.
     pub structured_light_fps: Vec<(String, f64)>,
+    /// Light striper frames/s at 640 × 480 (a red grid of 5 stripes and 5 crossing sheets: rays
+    /// and shadow rays through glass, the RGB image, per-line peaks, crossings, and the
+    /// verdict) per path.
+    pub light_striper_fps: Vec<(String, f64)>,
     /// Kinect v2 time-of-flight frames/s at 512 × 424 (2 × 2 sub-rays, glass layers, 4
     /// multipath samples, taps, unwrapping) per path.
     pub tof_fps: Vec<(String, f64)>,
@@ -225,6 +229,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
     let lidar = lidar_figures(&paths, repeat)?;
     let sonar_pings_per_s = sonar_figures(&paths, repeat)?;
     let structured_light_fps = structured_light_figures(&paths, repeat)?;
+    let light_striper_fps = light_striper_figures(&paths, repeat)?;
     let tof_fps = tof_figures(&paths, repeat)?;
     let stereo_fps = stereo_figures(&paths, repeat)?;
     let render_fps = vec![
@@ -245,6 +250,7 @@ fn bench_scene(gpu: &Gpu, cfg: &RunConfig, quick: bool) -> Result<SceneFigures> 
         lidar,
         sonar_pings_per_s,
         structured_light_fps,
+        light_striper_fps,
         tof_fps,
         stereo_fps,
     })
@@ -267,6 +273,31 @@ fn structured_light_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String,
     use crate::sensor::structured_light::{StructuredLight, StructuredLightConfig};
     let make = |e: Engine| StructuredLight::new(e, StructuredLightConfig::kinect_v1());
     Ok(per_second(per_path(paths, repeat, make, |sl, ctx| sl.render(ctx))?))
+}
+
+/// Frames/s of a 640 × 480 light striper projecting a red grid (5 stripes 6° apart, 5 crossing
+/// sheets 8° apart, depths 0.5–3 m), the verdict included.
+fn light_striper_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String, f64)>> {
+    use crate::sensor::light_striper::{LightStriper, LightStriperConfig, Pattern};
+    let cfg = LightStriperConfig {
+        intrinsics: crate::product::Intrinsics::from_hfov(640, 480, 70.0),
+        pattern: Pattern::Grid,
+        stripes: 5,
+        stripe_pitch_deg: 15.0,
+        stripe_spacing_deg: 6.0,
+        columns: 5,
+        column_spacing_deg: 8.0,
+        depth_m: [0.5, 3.0],
+        color: Some([1.0, 0.0, 0.0]),
+        ambient: 0.2,
+        ..LightStriperConfig::default()
+    };
+    cfg.check_sheets().map_err(|(key, why)| crate::error::Error::Limit(format!("bench striper `{key}`: {why}")))?;
+    let make = |e: Engine| LightStriper::new(e, cfg.clone());
+    Ok(per_second(per_path(paths, repeat, make, |ls, ctx| {
+        let f = ls.render(ctx)?;
+        ls.judge(&f, &ctx.pose, 1)
+    })?))
 }
 
 /// Frames/s of a 512 × 424 Kinect v2 time-of-flight camera (its preset: sub-rays, layers,
@@ -536,6 +567,7 @@ fn format_scene(s: &mut String, f: &SceneFigures) {
     }
     row(s, "sonar 24-ring x4096 rays x3 bounces", "pings/s", &f.sonar_pings_per_s);
     row(s, "structured light 640x480 (Kinect v1)", "frames/s", &f.structured_light_fps);
+    row(s, "light striper 640x480 (red grid 5+5)", "frames/s", &f.light_striper_fps);
     row(s, "time of flight 512x424 (Kinect v2)", "frames/s", &f.tof_fps);
     for (preset, what) in
         [("realsense_d435", "stereo 848x480 (D435, projector)"), ("generic", "stereo 1280x720 (generic, passive)")]
