@@ -275,23 +275,29 @@ fn structured_light_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String,
     Ok(per_second(per_path(paths, repeat, make, |sl, ctx| sl.render(ctx))?))
 }
 
-/// Frames/s of a 640 × 480 light striper projecting a red grid (5 stripes 6° apart, 5 crossing
-/// sheets 8° apart, depths 0.5–3 m), the verdict included.
-fn light_striper_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String, f64)>> {
-    use crate::sensor::light_striper::{LightStriper, LightStriperConfig, Pattern};
-    let cfg = LightStriperConfig {
+/// The bench's light striper: 640 × 480, a red grid of 5 stripes 7° apart and 5 crossing
+/// sheets 8° apart, working depths 0.6–2 m.
+fn striper_grid() -> crate::sensor::light_striper::LightStriperConfig {
+    use crate::sensor::light_striper::{LightStriperConfig, Pattern};
+    LightStriperConfig {
         intrinsics: crate::product::Intrinsics::from_hfov(640, 480, 70.0),
         pattern: Pattern::Grid,
         stripes: 5,
         stripe_pitch_deg: 15.0,
-        stripe_spacing_deg: 6.0,
+        stripe_spacing_deg: 7.0,
         columns: 5,
         column_spacing_deg: 8.0,
-        depth_m: [0.5, 3.0],
+        depth_m: [0.6, 2.0],
         color: Some([1.0, 0.0, 0.0]),
         ambient: 0.2,
         ..LightStriperConfig::default()
-    };
+    }
+}
+
+/// Frames/s of [`striper_grid`], the verdict included.
+fn light_striper_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String, f64)>> {
+    use crate::sensor::light_striper::LightStriper;
+    let cfg = striper_grid();
     cfg.check_sheets().map_err(|(key, why)| crate::error::Error::Limit(format!("bench striper `{key}`: {why}")))?;
     let make = |e: Engine| LightStriper::new(e, cfg.clone());
     Ok(per_second(per_path(paths, repeat, make, |ls, ctx| {
@@ -567,7 +573,7 @@ fn format_scene(s: &mut String, f: &SceneFigures) {
     }
     row(s, "sonar 24-ring x4096 rays x3 bounces", "pings/s", &f.sonar_pings_per_s);
     row(s, "structured light 640x480 (Kinect v1)", "frames/s", &f.structured_light_fps);
-    row(s, "light striper 640x480 (red grid 5+5)", "frames/s", &f.light_striper_fps);
+    row(s, "light striper 640x480 (red grid 5+5 sheets)", "frames/s", &f.light_striper_fps);
     row(s, "time of flight 512x424 (Kinect v2)", "frames/s", &f.tof_fps);
     for (preset, what) in
         [("realsense_d435", "stereo 848x480 (D435, projector)"), ("generic", "stereo 1280x720 (generic, passive)")]
@@ -577,4 +583,13 @@ fn format_scene(s: &mut String, f: &SceneFigures) {
         row(s, what, "frames/s", &v);
     }
     row(s, &format!("render, end to end (auto: {})", f.auto_path), "frames/s", &f.render_fps);
+}
+
+#[cfg(test)]
+mod tests {
+    /// The bench's striper is a pattern the sensor accepts (its sheets' bands do not overlap).
+    #[test]
+    fn the_bench_striper_is_a_valid_pattern() {
+        super::striper_grid().check_sheets().unwrap_or_else(|(key, why)| panic!("{key}: {why}"));
+    }
 }
