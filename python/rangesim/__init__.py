@@ -24,7 +24,8 @@ Products per sensor kind, named as the files are (`<frame>_<product>.<ext>`):
 - tof: depth, amplitude (float32), depth_mm, confidence (uint16);
 - stereo: left, right, depth_mm (uint16), disparity, depth (float32), valid (bool);
 - and the three depth cameras the camera's ground truth (semantic, instance, velocity, flow);
-- light_striper: image (uint16 H x W; an RGB camera's is an 8-bit preview, left out), and as
+- light_striper: image (uint16 H x W; with a coloured laser the RGB camera's linear colour,
+  float32 H x W x 3), and as
   {column: array} as the CSVs have them: profile (stripe, kind, line, u_px, v_px, x_m, y_m,
   z_m, range_m, contrast, height_m, segment, class), segments, floor and, for a grid,
   crossings;
