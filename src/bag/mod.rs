@@ -151,8 +151,21 @@ pub fn point_cloud(header: Header, fields: &[Field], point_step: u32, data: Vec<
 
 /// A cloud of `x`, `y`, `z` (float32, 12 bytes a point) from finite points.
 pub fn xyz_cloud(header: Header, points: impl Iterator<Item = [f32; 3]>) -> msgs::PointCloud2 {
-    let data = points.filter(|p| p.iter().all(|v| v.is_finite())).flatten().flat_map(f32::to_le_bytes).collect();
-    point_cloud(header, &[("x", 0, msgs::FLOAT32), ("y", 4, msgs::FLOAT32), ("z", 8, msgs::FLOAT32)], 12, data)
+    tagged_cloud(header, &points.collect::<Vec<_>>(), &[])
+}
+
+/// Points with 16-bit tags as a `PointCloud2`: x, y, z (float32) then each tag (uint16);
+/// points with a non-finite coordinate are left out.
+pub fn tagged_cloud(header: Header, points: &[[f32; 3]], tags: &[(&'static str, Vec<u16>)]) -> msgs::PointCloud2 {
+    let mut fields: Vec<Field> = vec![("x", 0, msgs::FLOAT32), ("y", 4, msgs::FLOAT32), ("z", 8, msgs::FLOAT32)];
+    fields.extend(tags.iter().enumerate().map(|(i, (name, _))| (*name, 12 + 2 * i as u32, msgs::UINT16)));
+    let step = 12 + 2 * tags.len() as u32;
+    let mut data = Vec::with_capacity(points.len() * step as usize);
+    for (i, p) in points.iter().enumerate().filter(|(_, p)| p.iter().all(|v| v.is_finite())) {
+        data.extend(p.iter().flat_map(|v| v.to_le_bytes()));
+        data.extend(tags.iter().flat_map(|(_, values)| values[i].to_le_bytes()));
+    }
+    point_cloud(header, &fields, step, data)
 }
 
 /// The cloud of a depth image's finite pixels back-projected through `k` (z along the optical

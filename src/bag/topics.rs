@@ -2,7 +2,9 @@
 //! frame to its message, names it after the sensor and stamps it.
 
 use super::msgs::{self, Header};
-use super::{camera_info, depth_cloud, header, image_f32, image_u16, point_cloud, stamp, xyz_cloud, Field, Message};
+use super::{
+    camera_info, depth_cloud, header, image_f32, image_u16, point_cloud, stamp, tagged_cloud, xyz_cloud, Field, Message,
+};
 use crate::product::topic::{Estimate, Pixels, Radiation, Topic};
 use crate::product::Point;
 
@@ -45,20 +47,6 @@ fn lidar_cloud(header: Header, points: &[Point]) -> msgs::PointCloud2 {
         }
     }
     point_cloud(header, &LIDAR_FIELDS, LIDAR_POINT_BYTES, data)
-}
-
-/// Points with 16-bit tags as a `PointCloud2`: x, y, z (float32) then each tag (uint16);
-/// points with a non-finite coordinate are left out.
-fn tagged_cloud(header: Header, points: &[[f32; 3]], tags: &[(&'static str, Vec<u16>)]) -> msgs::PointCloud2 {
-    let mut fields: Vec<Field> = vec![("x", 0, msgs::FLOAT32), ("y", 4, msgs::FLOAT32), ("z", 8, msgs::FLOAT32)];
-    fields.extend(tags.iter().enumerate().map(|(i, (name, _))| (*name, 12 + 2 * i as u32, msgs::UINT16)));
-    let step = 12 + 2 * tags.len() as u32;
-    let mut data = Vec::with_capacity(points.len() * step as usize);
-    for (i, p) in points.iter().enumerate().filter(|(_, p)| p.iter().all(|v| v.is_finite())) {
-        data.extend(p.iter().flat_map(|v| v.to_le_bytes()));
-        data.extend(tags.iter().flat_map(|(_, values)| values[i].to_le_bytes()));
-    }
-    point_cloud(header, &fields, step, data)
 }
 
 fn odometry(h: Header, m: &Estimate) -> msgs::Odometry {

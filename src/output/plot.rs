@@ -82,17 +82,22 @@ impl Canvas {
         }
     }
 
-    /// Pixel width of `s` drawn at `scale` (ASCII, one 8-px cell per character).
+    /// Pixel width of `s` drawn at `scale` (one 8-px cell per character).
     pub fn text_width(s: &str, scale: u32) -> u32 {
         s.chars().count() as u32 * GLYPH_PX * scale
     }
 
     /// Draws `s` with its top-left corner at pixel (`x`, `y`), each font pixel a `scale` ×
-    /// `scale` square (crisp at any integer scale). Characters outside ASCII show as '?'.
+    /// `scale` square (crisp at any integer scale). ASCII and Latin-1 (`°`, `±`, `×`…) are drawn;
+    /// other characters show as '?'.
     pub fn text(&mut self, x: i64, y: i64, s: &str, c: [u8; 3], scale: u32) {
         let k = scale.max(1) as i64;
         for (i, ch) in s.chars().enumerate() {
-            let glyph = font8x8::legacy::BASIC_LEGACY[if ch.is_ascii() { ch as usize } else { '?' as usize }];
+            let glyph = match ch as usize {
+                a @ 0..=0x7f => font8x8::legacy::BASIC_LEGACY[a],
+                l @ 0xa0..=0xff => font8x8::legacy::LATIN_LEGACY[l - 0xa0],
+                _ => font8x8::legacy::BASIC_LEGACY['?' as usize],
+            };
             let x0 = x + i as i64 * GLYPH_PX as i64 * k;
             for (row, bits) in glyph.iter().enumerate() {
                 for col in 0..8 {

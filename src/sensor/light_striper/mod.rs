@@ -453,6 +453,17 @@ impl LightStriperConfig {
     pub fn profile_len(&self) -> u32 {
         self.stripes * self.intrinsics.width + self.columns * self.intrinsics.height
     }
+
+    /// Profile entry `e`'s sheet (stripes first, then the crossing sheets) and image line (a
+    /// stripe's column, a crossing sheet's row).
+    pub fn entry(&self, e: usize) -> (usize, usize) {
+        let (w, h, stripes) = (self.intrinsics.width as usize, self.intrinsics.height as usize, self.stripes as usize);
+        if e < stripes * w {
+            (e / w, e % w)
+        } else {
+            (stripes + (e - stripes * w) / h, (e - stripes * w) % h)
+        }
+    }
 }
 
 impl SensorConfig for LightStriperConfig {
@@ -581,11 +592,6 @@ impl LightStriper {
         })
     }
 
-    /// The configuration.
-    pub fn config(&self) -> &LightStriperConfig {
-        &self.cfg
-    }
-
     /// Renders the camera image and extracts the stripes and crossings.
     pub fn render(&self, ctx: &FrameCtx) -> Result<StripeFrame> {
         let engine = ctx.engine;
@@ -662,20 +668,18 @@ fn if_found(p: &GpuStripePoint, v: f32) -> f64 {
     }
 }
 
+/// The verdict on profile entry `e`: its height above the floor and its segment; none for a
+/// crossing sheet's entry.
+fn judged(cfg: &LightStriperConfig, verdict: &Verdict, e: usize) -> Option<(f64, u32)> {
+    let (k, c) = cfg.entry(e);
+    (k < cfg.stripes as usize).then(|| (verdict.heights[k][c], verdict.segment_of[k][c]))
+}
+
 /// `profile.csv`: one row per stripe and column, then per crossing sheet and row.
 fn profile_table(cfg: &LightStriperConfig, profile: &[GpuStripePoint], verdict: &Verdict) -> Table {
-    let (w, h, stripes) = (cfg.intrinsics.width as usize, cfg.intrinsics.height as usize, cfg.stripes as usize);
-    let at = |e: usize| {
-        if e < stripes * w {
-            (e / w, e % w)
-        } else {
-            (stripes + (e - stripes * w) / h, (e - stripes * w) % h)
-        }
-    };
-    let judged = |e: usize| {
-        let (k, c) = at(e);
-        (k < stripes).then(|| (verdict.heights[k][c], verdict.segment_of[k][c]))
-    };
+    let stripes = cfg.stripes as usize;
+    let at = |e: usize| cfg.entry(e);
+    let judged = |e: usize| judged(cfg, verdict, e);
     let class = (0..profile.len())
         .map(|e| match judged(e) {
             Some((_, s)) if profile[e].seen() => verdict.segments[s as usize].class.name().to_string(),
@@ -739,6 +743,28 @@ fn crossings_table(cfg: &LightStriperConfig, crossings: &[GpuStripePoint], verdi
     Table::csv(columns)
 }
 
+/// The bag's profile: the triangulated points with their stripe, segment and class (65535
+/// for a crossing sheet's, which the verdict does not judge).
+fn profile_topic(cfg: &LightStriperConfig, profile: &[GpuStripePoint], verdict: &Verdict) -> Topic {
+    let seen: Vec<usize> = (0..profile.len()).filter(|&e| profile[e].seen()).collect();
+    let segment = |e: usize| judged(cfg, verdict, e).map(|j| j.1);
+    Topic::Tagged {
+        topic: "profile",
+        frame: "",
+        points: seen.iter().map(|&e| [profile[e].point[0], profile[e].point[1], profile[e].point[2]]).collect(),
+        tags: vec![
+            ("stripe", seen.iter().map(|&e| cfg.entry(e).0 as u16).collect()),
+            ("segment", seen.iter().map(|&e| segment(e).map_or(u16::MAX, |s| s as u16)).collect()),
+            (
+                "class",
+                seen.iter()
+                    .map(|&e| segment(e).map_or(u16::MAX, |s| verdict.segments[s as usize].class.code()))
+                    .collect(),
+            ),
+        ],
+    }
+}
+
 /// A linear value 0..1 in 8-bit sRGB.
 fn srgb8(v: f32) -> u8 {
     let v = v.clamp(0.0, 1.0);
@@ -771,34 +797,7 @@ impl Sensor for LightStriper {
         let c = &self.cfg;
         let mut topics = Vec::new();
         if ctx.bag {
-            let w = c.intrinsics.width as usize;
-            let seen: Vec<usize> = (0..f.profile.len()).filter(|&e| f.profile[e].seen()).collect();
-            let judged = |e: usize| (e < c.stripes as usize * w).then(|| verdict.segment_of[e / w][e % w]);
-            let stripe = |e: usize| {
-                if e < c.stripes as usize * w {
-                    e / w
-                } else {
-                    c.stripes as usize + (e - c.stripes as usize * w) / c.intrinsics.height as usize
-                }
-            };
-            topics.push(Topic::Tagged {
-                topic: "profile",
-                frame: "",
-                points: seen
-                    .iter()
-                    .map(|&e| [f.profile[e].point[0], f.profile[e].point[1], f.profile[e].point[2]])
-                    .collect(),
-                tags: vec![
-                    ("stripe", seen.iter().map(|&e| stripe(e) as u16).collect()),
-                    ("segment", seen.iter().map(|&e| judged(e).map_or(u16::MAX, |s| s as u16)).collect()),
-                    (
-                        "class",
-                        seen.iter()
-                            .map(|&e| judged(e).map_or(u16::MAX, |s| verdict.segments[s as usize].class.code()))
-                            .collect(),
-                    ),
-                ],
-            });
+            topics.push(profile_topic(c, &f.profile, &verdict));
         }
         let mut products = image_products(c, &f.image);
         products.extend([

@@ -145,7 +145,7 @@ impl Panel<'_> {
             Some(p) => format!("stripe {}  (pitch {}°)", self.stripe, degrees(p)),
             None => format!("stripe {}", self.stripe),
         };
-        text(&mut c, l as i64, 10, &title, INK, TEXT_SCALE);
+        c.text(l as i64, 10, &title, INK, TEXT_SCALE);
         let (Some(heights), Some(of), Some(_)) =
             (self.verdict.heights.get(self.stripe), self.verdict.segment_of.get(self.stripe), self.verdict.floor)
         else {
@@ -258,28 +258,6 @@ fn axes(c: &mut Canvas, xt: &[f64], xstep: f64, ht: &[f64], hstep: f64) {
 fn degrees(p: f64) -> String {
     let s = format!("{p:.1}");
     s.strip_suffix(".0").map_or_else(|| s.clone(), str::to_string)
-}
-
-/// [`Canvas::text`] that also draws '°' (the bitmap font's Latin-1 glyph; the canvas's own
-/// text is ASCII).
-fn text(c: &mut Canvas, x: i64, y: i64, s: &str, colour: [u8; 3], scale: u32) {
-    let (k, cell) = (scale.max(1) as i64, (GLYPH_PX * scale.max(1)) as i64);
-    let degree = font8x8::legacy::LATIN_LEGACY[0xB0 - 0xA0];
-    let mut x0 = x;
-    for (i, piece) in s.split('°').enumerate() {
-        if i > 0 {
-            for (row, bits) in degree.iter().enumerate() {
-                for col in 0..8 {
-                    if bits & (1 << col) != 0 {
-                        c.fill(x0 + col * k, y + row as i64 * k, k as u32, k as u32, colour);
-                    }
-                }
-            }
-            x0 += cell;
-        }
-        c.text(x0, y, piece, colour, scale);
-        x0 += Canvas::text_width(piece, scale) as i64;
-    }
 }
 
 #[cfg(test)]
