@@ -368,8 +368,8 @@ fn grid_crossings_on_a_flat_floor() {
 /// S) + ε) above it; on the red wall the background already scores (0.8 − 0.1) A / (A + ε) and
 /// the peak stands C_r = (0.8 (A + S) − 0.1 A) / (0.8 (A + S) + 0.2 A + ε) − that above it. With
 /// S measured per column from the white wall's contrast, the red wall's contrast is C_r within
-/// 5 % on average, about half of white's, so with a threshold between the two the red line is
-/// found in far fewer columns.
+/// 5 % on average (measured 0.125 against 0.124 predicted, white's 0.199), so with a threshold
+/// between the two (0.16) the red line is found in far fewer columns (measured 0 against 315).
 #[test]
 fn red_line_on_a_red_wall_is_found_less_often() {
     let pose = rangesim::pose::Pose::from_rpy([0.0, 0.0, 0.5], [0.0, 0.0, 0.0]);
