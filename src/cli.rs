@@ -126,6 +126,10 @@ enum Command {
         /// beside Open3D's on the same clouds when its Python imports it.
         #[arg(long, conflicts_with_all = ["scaling", "moving", "grids"])]
         matching: bool,
+        /// Profile only the `render` frames of this scene, stage by stage, on both paths (8
+        /// frames; 2 with --quick).
+        #[arg(long, value_name = "SCENE", conflicts_with_all = ["scaling", "moving", "grids", "matching"])]
+        profile: Option<PathBuf>,
     },
     /// Write a scene's true occupancy map over a height band as ROS `map_server` files:
     /// OUT/map.pgm (occupied 0, free 254) and OUT/map.yaml.
@@ -272,8 +276,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             };
             cast(&mesh, &rays, &out, repeat, backend, query, layout)
         }
-        Command::Bench { scenes, quick, verbose, scaling, moving, grids, matching } => {
-            let report = bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling, moving, grids, matching })?;
+        Command::Bench { scenes, quick, verbose, scaling, moving, grids, matching, profile } => {
+            let report =
+                bench::run(&scenes, bench::BenchOptions { quick, verbose, scaling, moving, grids, matching, profile })?;
             println!("{}", report);
             Ok(())
         }

@@ -156,16 +156,22 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
     let t0 = Instant::now();
     let scene = load_scene(cfg)?;
     let load_s = t0.elapsed().as_secs_f64();
-    let mut rig = Rig::new(engine, cfg, &scene, opts.backend)?;
+    let mut rig = {
+        let _span = crate::profile::span("render: rig set-up");
+        Rig::new(engine, cfg, &scene, opts.backend)?
+    };
     let dir = opts.out.join(&cfg.name);
     let block = opts.shard.map_or(0..frames, |s| s.frames(frames));
     let part = opts.shard.map(|s| crate::shard::part_path(&dir, s));
     let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed)
         || part.as_ref().is_some_and(|p| same_run(p, &cfg.scene_hash, seed));
     let mut doc = manifest_json(cfg, &scene, frames, seed, opts.bag, &rig.caster, &engine);
-    match (&part, opts.shard) {
-        (Some(path), Some(shard)) => crate::shard::write_part(path, doc, shard, block.clone())?,
-        _ => write_run_files(&dir, &mut doc, cfg, frames)?,
+    {
+        let _span = crate::profile::span("render: run files");
+        match (&part, opts.shard) {
+            (Some(path), Some(shard)) => crate::shard::write_part(path, doc, shard, block.clone())?,
+            _ => write_run_files(&dir, &mut doc, cfg, frames)?,
+        }
     }
 
     let mut files: SensorFiles = cfg.sensors.iter().map(|s| (s.name.clone(), s.outputs())).collect();
@@ -198,6 +204,7 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
                 }
                 rig.warm_up(cfg, i, seed)?;
                 let frame = rig.capture(cfg, i, seed, opts.bag)?;
+                let naming = crate::profile::span("render: the frame's file names");
                 let mut files: Vec<_> = frame
                     .products
                     .into_iter()
@@ -208,6 +215,8 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
                     files.push((path, crate::product::Product::Json { kind: String::new(), value }));
                 }
                 let part = opts.bag.then(|| (bag::write::part_path(&dir, i), i, frame.messages));
+                drop(naming);
+                let _span = crate::profile::span("render: waiting for the writer");
                 if tx.send(Batch { files, part }).is_err() {
                     // The writer stopped on an error, which its join reports.
                     break;
@@ -218,10 +227,12 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
             Ok(())
         })();
         drop(tx);
+        let _span = crate::profile::span("render: waiting for the writer");
         let written = writer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
         captured.and(written)
     })?;
     bar.finish_and_clear();
+    let _span = crate::profile::span("render: run files");
     if opts.shard.is_none() {
         write_series(&dir, cfg.sensors.iter().map(|s| (s.name.as_str(), s.config.series())), frames)?;
     }
@@ -387,7 +398,7 @@ impl<'g> Rig<'g> {
             earlier,
             give: self.used[k],
         };
-        let _span = crate::profile::span_with("sensor frame", || spec.config.kind().to_string());
+        let _span = crate::profile::frame_span("sensor frame", || spec.config.kind().to_string());
         let capture = self.sensors[k].capture(&ctx)?;
         self.ready_for[k] = i + 1;
         Ok(capture)

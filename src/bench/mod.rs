@@ -40,7 +40,7 @@ const SCENES: [&str; 2] = ["room.toml", "yard.toml"];
 const MILLION: usize = 1_000_000;
 
 /// What `rangesim bench` runs.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct BenchOptions {
     /// One repeat instead of three (a quick look, not a measurement).
     pub quick: bool,
@@ -54,6 +54,8 @@ pub struct BenchOptions {
     pub grids: bool,
     /// Runs the scan-matching figures only.
     pub matching: bool,
+    /// Profiles only the `render` frames of this scene file, stage by stage.
+    pub profile: Option<std::path::PathBuf>,
 }
 
 /// One measured workload.
@@ -413,6 +415,11 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
         let _ = write!(s, "\njson matching: {}", serde_json::to_string(&figures).unwrap_or_default());
         return Ok(s);
     }
+    if let Some(path) = &opts.profile {
+        let _ = writeln!(s, "\nprofile (while profiling, every GPU pass waits for the queue: times are its own)");
+        profile_render(&mut s, &gpu, &config::load(path)?, if opts.quick { 2 } else { 8 })?;
+        return Ok(s);
+    }
     if opts.moving {
         let moving = moving::run(&gpu, dir, opts.quick)?;
         s.push_str(&moving::format(&moving));
@@ -450,7 +457,7 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
         );
         s.push_str(&writers::format(&rows));
         for cfg in &configs {
-            profile_render(&mut s, &gpu, cfg)?;
+            profile_render(&mut s, &gpu, cfg, 2)?;
         }
     }
     let _ = std::fs::remove_dir_all(&scratch);
@@ -461,17 +468,32 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     Ok(s)
 }
 
-/// Appends the profile table `rows` of an operation that took `total_s`.
-fn format_profile(s: &mut String, title: &str, total_s: f64, rows: &[(String, f64, u64)]) {
+/// Appends the profile `table` of an operation that took `total_s` on the thread that ran it:
+/// each stage's whole and own time (the whole less the stages inside it), and how much of the
+/// wall named stages account for.
+fn format_profile(s: &mut String, title: &str, total_s: f64, table: &crate::profile::Table) {
     let _ = writeln!(s, "\n  {title}: {:.1} ms wall", total_s * 1e3);
-    for (stage, secs, calls) in rows {
+    let _ = writeln!(s, "    {:<52} {:>10} {:>10} {:>7} {:>7}", "stage", "whole ms", "own ms", "calls", "own %");
+    let line = |s: &mut String, r: &crate::profile::Row, indent: usize| {
+        let stage = format!("{:indent$}{}", "", r.stage);
         let _ = writeln!(
             s,
-            "    {stage:<44} {:>9.2} ms {calls:>6} call(s) {:>6.1}%",
-            secs * 1e3,
-            100.0 * secs / total_s.max(1e-12)
+            "    {stage:<52} {:>10.2} {:>10.2} {:>7} {:>6.1}%{}",
+            r.total_s * 1e3,
+            r.self_s * 1e3,
+            r.calls,
+            100.0 * r.self_s / total_s.max(1e-12),
+            if r.frame { "  (own = unnamed)" } else { "" }
         );
+    };
+    // Each frame span, then the stages that ran inside it.
+    for r in table.rows.iter().filter(|r| r.frame_of.is_none()) {
+        line(s, r, 0);
+        for inner in table.rows.iter().filter(|i| i.frame_of.as_deref() == Some(r.stage.as_str())) {
+            line(s, inner, 2);
+        }
     }
+    let _ = writeln!(s, "    named: {:.1}% of the wall", 100.0 * table.named_share(total_s));
 }
 
 /// Where one cast of the scene's camera rays goes, on each backend: building, packing,
@@ -489,40 +511,41 @@ fn profile_cast(s: &mut String, gpu: &Gpu, cfg: &RunConfig) -> Result<()> {
         caster.cast_host(Some(gpu), &cam, Query::Closest, Layout::image(640))?;
         let total = t.elapsed().as_secs_f64();
         crate::profile::enable(false);
-        let rows = crate::profile::take();
+        let table = crate::profile::take();
         format_profile(
             s,
             &format!("{}: build + one 640x480 camera cast, {} backend", cfg.name, backend.name()),
             total,
-            &rows,
+            &table,
         );
     }
     Ok(())
 }
 
-/// Where two `render` frames of the scene's rig go on the native path and on the WGSL passes
-/// (around the native cast), files written.
-fn profile_render(s: &mut String, gpu: &Gpu, cfg: &RunConfig) -> Result<()> {
+/// Where `frames` `render` frames of the scene's rig go on the native path and on the WGSL
+/// passes (around the native cast), files written.
+fn profile_render(s: &mut String, gpu: &Gpu, cfg: &RunConfig, frames: u32) -> Result<()> {
     for (engine, path) in [(Engine::Host, PATHS[2]), (Engine::Gpu(gpu), PATHS[1])] {
         let out = std::env::temp_dir().join(format!("rangesim-bench-profile-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
-        let opts = RenderOptions { frames: Some(2), ..RenderOptions::new(&out, Backend::Cpu) };
+        let opts = RenderOptions { frames: Some(frames), ..RenderOptions::new(&out, Backend::Cpu) };
         crate::profile::enable(true);
         let t = Instant::now();
         let summary = render::render_on(engine, cfg, &opts);
         let total = t.elapsed().as_secs_f64();
         crate::profile::enable(false);
-        let rows = crate::profile::take();
+        let table = crate::profile::take();
         let _ = std::fs::remove_dir_all(&out);
         let summary = summary?;
         let title = format!(
-            "{}: render of 2 frames, {path} path (load {:.1} ms, build {:.1} ms, frames {:.1} ms; file writing overlaps the next frame)",
+            "{}: render of {frames} frames ({:.1} frames/s), {path} path (load {:.1} ms, build {:.1} ms, frames {:.1} ms; file writing overlaps the next frame)",
             cfg.name,
+            frames as f64 / summary.frames_s,
             summary.load_s * 1e3,
             summary.build_s * 1e3,
             summary.frames_s * 1e3
         );
-        format_profile(s, &title, total, &rows);
+        format_profile(s, &title, total, &table);
     }
     Ok(())
 }

@@ -398,6 +398,7 @@ impl Camera {
             engine.dispatch(&self.image_pass, &bind, n)?;
             let size = n as u64 * std::mem::size_of::<GpuCameraPixel>() as u64;
             engine.read_back_with(&self.pixels, 0, size, |bytes| {
+                let _span = crate::profile::span("camera: pixels to planes");
                 let px: &[GpuCameraPixel] = bytemuck::cast_slice(bytes);
                 out.depth.extend(px.iter().map(|p| p.depth));
                 out.range.extend(px.iter().map(|p| p.range));
@@ -504,6 +505,7 @@ impl Sensor for Camera {
             }
             false => Vec::new(),
         };
+        let _span = crate::profile::span("camera: images and previews");
         let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
         let plane = |data: Vec<f32>, channels| ImageF32 { width, height, channels, data };
         let labels = |data: Vec<u16>| ImageU16 { width, height, data };

@@ -171,7 +171,10 @@ impl Lidar {
     /// Scans once: every beam's returns.
     pub fn scan(&self, ctx: &FrameCtx) -> Result<Scan> {
         let engine = ctx.engine;
-        let (table, dt) = self.pose_table(ctx);
+        let (table, dt) = {
+            let _span = crate::profile::span("lidar: firing poses");
+            self.pose_table(ctx)
+        };
         engine.write(&self.poses, 0, bytemuck::cast_slice(&table));
         let bind = engine.bind(
             "rangesim.lidar",
@@ -313,6 +316,7 @@ fn intensity_png(img: &ImageF32) -> ImageU16 {
 impl Sensor for Lidar {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let mut scan = self.scan(ctx)?;
+        let _span = crate::profile::span("lidar: images and previews");
         let range = scan.image(0, false);
         let intensity = scan.image(0, true);
         let points: std::sync::Arc<[Point]> = std::mem::take(&mut scan.points).into();

@@ -431,6 +431,7 @@ impl StructuredLight {
 impl Sensor for StructuredLight {
     fn capture(&mut self, ctx: &FrameCtx) -> Result<Capture> {
         let f = self.render(ctx)?;
+        let images = crate::profile::span("structured light: images and previews");
         let (width, height) = (self.cfg.intrinsics.width, self.cfg.intrinsics.height);
         let img = |data| ImageF32 { width, height, channels: 1, data };
         let depth = img(f.depth);
@@ -448,6 +449,7 @@ impl Sensor for StructuredLight {
             Product::Png16 { kind: "valid".into(), image: valid },
             Product::Exr { kind: "depth".into(), image: depth },
         ];
+        drop(images);
         products.extend(self.truth.capture(ctx)?);
         Ok(Capture { products, topics, readings, estimate: None })
     }
