@@ -187,7 +187,17 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
         let (tx, rx) = std::sync::mpsc::sync_channel::<Batch>(WRITE_QUEUE);
         let writer = scope.spawn(move || -> Result<()> {
             for batch in rx {
-                batch.files.par_iter().try_for_each(|(path, p)| output::write_product(path, p))?;
+                // Encoded on the worker threads; written and synced here, where waiting on the
+                // disk holds up no frame.
+                let encoded: Vec<(PathBuf, Vec<u8>)> = batch
+                    .files
+                    .into_par_iter()
+                    .map(|(path, p)| output::encode_product(&path, &p).map(|bytes| (path, bytes)))
+                    .collect::<Result<_>>()?;
+                {
+                    let _span = crate::profile::span("write + sync");
+                    output::atomic::write_all(&encoded)?;
+                }
                 // The part last: a frame with its part has all its files.
                 if let Some((path, frame, messages)) = batch.part {
                     output::atomic::write(&path, &bag::write::encode_part(&path, frame, &messages)?)?;

@@ -3,6 +3,11 @@
 //! A reader (or a resumed run) therefore sees either the old file, no file, or the complete new
 //! file, never a half-written one. The temporary name is `.<file>.tmp-<pid>-<counter>` in the
 //! target's directory, so the rename never crosses a file system.
+//!
+//! [`write_all`] does the same for a frame's files together: every temporary is written and
+//! synced before any is renamed, and each folder is synced once, after its renames. A file's
+//! sync waits on the disk, so `render`'s writer thread calls it, not the worker threads that
+//! encode.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};
@@ -33,12 +38,7 @@ pub fn write_with(path: &Path, f: impl FnOnce(&mut BufWriter<File>) -> io::Resul
     };
     fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
 
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(file_name);
-    tmp_name.push(format!(".tmp-{}-{n}", std::process::id()));
-    let tmp = dir.join(tmp_name);
-
+    let tmp = temporary(&dir, file_name);
     let file = OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| Error::io(path, e))?;
     match fill_and_rename(file, &tmp, path, f) {
         Ok(()) => {
@@ -52,6 +52,60 @@ pub fn write_with(path: &Path, f: impl FnOnce(&mut BufWriter<File>) -> io::Resul
             Err(Error::io(path, e))
         }
     }
+}
+
+/// A fresh temporary name in `dir` for a file named `file_name`.
+fn temporary(dir: &Path, file_name: &std::ffi::OsStr) -> PathBuf {
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let mut tmp_name = std::ffi::OsString::from(".");
+    tmp_name.push(file_name);
+    tmp_name.push(format!(".tmp-{}-{n}", std::process::id()));
+    dir.join(tmp_name)
+}
+
+/// Writes every `(path, bytes)` of `files` atomically, as [`write`] does one: all are written
+/// under temporary names and synced, then renamed into place, then their folders synced once
+/// each. On an error no temporary is left, the files not yet renamed keep their old content
+/// (or stay absent), and the error names the file.
+pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
+    let mut staged: Vec<(PathBuf, &Path)> = Vec::with_capacity(files.len());
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    let result = (|| -> Result<()> {
+        for (path, bytes) in files {
+            let file_name = path
+                .file_name()
+                .ok_or_else(|| Error::io(path, io::Error::new(io::ErrorKind::InvalidInput, "not a file path")))?;
+            let dir = match path.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+                _ => PathBuf::from("."),
+            };
+            if !dirs.contains(&dir) {
+                fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+                dirs.push(dir.clone());
+            }
+            let tmp = temporary(&dir, file_name);
+            let mut file = OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| Error::io(path, e))?;
+            staged.push((tmp, path));
+            file.write_all(bytes).map_err(|e| Error::io(path, e))?;
+        }
+        for (tmp, path) in &staged {
+            File::open(tmp).and_then(|f| f.sync_all()).map_err(|e| Error::io(path, e))?;
+        }
+        while let Some((tmp, path)) = staged.first() {
+            fs::rename(tmp, path).map_err(|e| Error::io(path, e))?;
+            staged.remove(0);
+        }
+        Ok(())
+    })();
+    for (tmp, _) in &staged {
+        let _ = fs::remove_file(tmp);
+    }
+    if result.is_ok() {
+        for dir in &dirs {
+            sync_dir(dir);
+        }
+    }
+    result
 }
 
 /// Runs the writer, flushes and syncs the temporary, then renames it over the target.
@@ -131,6 +185,33 @@ mod tests {
         assert!(res.is_err());
         assert_eq!(fs::read(&path).unwrap(), b"old");
         assert!(others(dir.path(), "out.txt").is_empty());
+    }
+
+    #[test]
+    fn writes_a_batch_and_replaces_old_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("x/a.bin"), dir.path().join("y/b.txt"));
+        write(&b, b"old").unwrap();
+        write_all(&[(a.clone(), b"first".to_vec()), (b.clone(), b"second".to_vec())]).unwrap();
+        assert_eq!(fs::read(&a).unwrap(), b"first");
+        assert_eq!(fs::read(&b).unwrap(), b"second");
+        assert!(others(&dir.path().join("x"), "a.bin").is_empty());
+        assert!(others(&dir.path().join("y"), "b.txt").is_empty());
+    }
+
+    #[test]
+    fn a_failing_batch_renames_nothing_and_leaves_no_temp() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, blocked) = (dir.path().join("a.bin"), dir.path().join("file/b.bin"));
+        write(&a, b"old").unwrap();
+        // A file where the second target's folder should be: it cannot be created.
+        write(&dir.path().join("file"), b"in the way").unwrap();
+        let err = write_all(&[(a.clone(), b"new".to_vec()), (blocked, b"never".to_vec())]).unwrap_err();
+        assert!(err.to_string().contains("file"), "{err}");
+        assert_eq!(fs::read(&a).unwrap(), b"old", "nothing is renamed before every file is written");
+        let mut left = others(dir.path(), "");
+        left.sort();
+        assert_eq!(left, ["a.bin", "file"]);
     }
 
     #[test]

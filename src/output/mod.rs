@@ -46,7 +46,12 @@ pub const PNG_COMPRESSION: png::CompressionType = png::CompressionType::Fast;
 
 /// Encodes and writes one product to `path` atomically.
 pub fn write_product(path: &Path, product: &Product) -> Result<()> {
-    let _span = crate::profile::span_with("encode + write", || {
+    atomic::write(path, &encode_product(path, product)?)
+}
+
+/// The bytes of the file `path` of one product.
+pub fn encode_product(path: &Path, product: &Product) -> Result<Vec<u8>> {
+    let _span = crate::profile::span_with("encode", || {
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         match name.split_once('_') {
             Some((_, kind)) => kind.to_string(),
@@ -54,14 +59,14 @@ pub fn write_product(path: &Path, product: &Product) -> Result<()> {
         }
     });
     match product {
-        Product::Exr { kind, image } => exr::write_with(path, image, exr_compression(kind)),
-        Product::Png16 { image, .. } => png::write_u16_with(path, image, PNG_COMPRESSION),
-        Product::PngRgb { image, .. } => png::write_rgb8_with(path, image, PNG_COMPRESSION),
-        Product::Cloud { format, points } => atomic::write(path, &pointcloud::encode(*format, points)),
-        Product::Table { table, .. } => atomic::write(path, table.text().as_bytes()),
-        Product::Pgm { image, .. } => atomic::write(path, &pgm(image)),
-        Product::Text { text, .. } => atomic::write(path, text.as_bytes()),
-        Product::Json { value, .. } => atomic::write(path, &serde_json::to_vec_pretty(value).unwrap_or_default()),
+        Product::Exr { kind, image } => exr::encode_with(path, image, exr_compression(kind)),
+        Product::Png16 { image, .. } => png::encode_u16(path, image, PNG_COMPRESSION),
+        Product::PngRgb { image, .. } => png::encode_rgb8(path, image, PNG_COMPRESSION),
+        Product::Cloud { format, points } => Ok(pointcloud::encode(*format, points)),
+        Product::Table { table, .. } => Ok(table.text().into_bytes()),
+        Product::Pgm { image, .. } => Ok(pgm(image)),
+        Product::Text { text, .. } => Ok(text.clone().into_bytes()),
+        Product::Json { value, .. } => Ok(serde_json::to_vec_pretty(value).unwrap_or_default()),
     }
 }
 
