@@ -417,7 +417,9 @@ pub fn run(dir: &Path, opts: BenchOptions) -> Result<String> {
     }
     if let Some(path) = &opts.profile {
         let _ = writeln!(s, "\nprofile (while profiling, every GPU pass waits for the queue: times are its own)");
-        profile_render(&mut s, &gpu, &config::load(path)?, if opts.quick { 2 } else { 8 })?;
+        let cfg = config::load(path)?;
+        profile_render(&mut s, &gpu, &cfg, if opts.quick { 2 } else { 8 })?;
+        profile_workloads(&mut s, &cfg)?;
         return Ok(s);
     }
     if opts.moving {
@@ -550,6 +552,48 @@ fn profile_render(s: &mut String, gpu: &Gpu, cfg: &RunConfig, frames: u32) -> Re
     Ok(())
 }
 
+/// Where one frame of each heavy sensor workload of `bench` goes in the scene of `cfg`, on
+/// the native path (after one warm-up frame).
+fn profile_workloads(s: &mut String, cfg: &RunConfig) -> Result<()> {
+    use crate::sensor::lidar::{Lidar, LidarConfig};
+    use crate::sensor::sonar::{Ring, Sonar, SonarConfig};
+    use crate::sensor::stereo::{Stereo, StereoConfig};
+    use crate::sensor::tof::{Tof, TofConfig};
+    let scene = render::load_scene(cfg)?;
+    let caster = Caster::new(None, Arc::new(Accel::build(&scene)?), &scene, Backend::Cpu)?;
+    let pose =
+        cfg.sensors.first().map(|s| cfg.trajectory.pose_at(cfg.frame_time(0)).compose(&s.mount)).unwrap_or_default();
+    let still = Still::new(Engine::Host, &scene, pose);
+    let ctx = still.ctx(&caster);
+    let mut one = |title: &str, op: &mut dyn FnMut() -> Result<()>| -> Result<()> {
+        op()?;
+        crate::profile::enable(true);
+        let t = Instant::now();
+        let done = op();
+        let total = t.elapsed().as_secs_f64();
+        crate::profile::enable(false);
+        let table = crate::profile::take();
+        done?;
+        format_profile(s, &format!("{}: one frame of {title}, native path", cfg.name), total, &table);
+        Ok(())
+    };
+    let tof = Tof::new(Engine::Host, TofConfig::kinect_v2())?;
+    one(TOF_ROW, &mut || tof.render(&ctx).map(drop))?;
+    for (preset, what) in [(StereoConfig::realsense_d435(), STEREO_ROWS[0]), (StereoConfig::generic(), STEREO_ROWS[1])]
+    {
+        let mut stereo = Stereo::new(Engine::Host, preset)?;
+        one(what, &mut || stereo.render(&ctx).map(drop))?;
+    }
+    let mut sc = SonarConfig::polaroid6500();
+    sc.transducers.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
+    let mut sonar = Sonar::new(Engine::Host, sc)?;
+    one(SONAR_ROW, &mut || sonar.ping(&ctx).map(drop))?;
+    let mut lc = LidarConfig::hdl64e();
+    lc.subrays = 7;
+    let lidar = Lidar::new(Engine::Host, lc)?;
+    one("lidar hdl64e x7 sub-rays", &mut || lidar.scan(&ctx).map(drop))
+}
+
 /// Appends the figures of one scene.
 fn format_scene(s: &mut String, f: &SceneFigures) {
     let _ = writeln!(
@@ -576,12 +620,20 @@ fn format_scene(s: &mut String, f: &SceneFigures) {
             c.cpu_mrays / c.reference_mrays
         );
     }
-    let _ = writeln!(s, "  sensor pipelines, per path ({}); native/ratio = native ÷ wgsl+cpu-cast", PATHS.join(" | "));
+    let _ = writeln!(
+        s,
+        "  sensor pipelines, per path ({}); native/ratio = native ÷ wgsl+cpu-cast; target: the native figure \
+         asked of a 2-core AVX-512 machine at about 4.5 GHz",
+        PATHS.join(" | ")
+    );
     let row = |s: &mut String, what: &str, unit: &str, v: &[(String, f64)]| {
         let get = |p: &str| v.iter().find(|(n, _)| n == p).map_or(f64::NAN, |x| x.1);
+        let target = target(&f.scene, what).map_or(String::new(), |t| {
+            format!("  target ≥ {t} ({})", if get(PATHS[2]) >= t { "met" } else { "not met" })
+        });
         let _ = writeln!(
             s,
-            "  {what:<40} {:>9.2} {:>9.2} {:>9.2} {unit:<9} native {:>6.1}x",
+            "  {what:<44} {:>9.2} {:>9.2} {:>9.2} {unit:<9} native {:>6.1}x{target}",
             get(PATHS[0]),
             get(PATHS[1]),
             get(PATHS[2]),
@@ -594,22 +646,60 @@ fn format_scene(s: &mut String, f: &SceneFigures) {
             f.lidar.iter().filter(|l| l.workload == w).map(|l| (l.backend.clone(), l.scans_per_s)).collect();
         row(s, &format!("lidar {w}"), "scans/s", &v);
     }
-    row(s, "sonar 24-ring x4096 rays x3 bounces", "pings/s", &f.sonar_pings_per_s);
+    row(s, SONAR_ROW, "pings/s", &f.sonar_pings_per_s);
     row(s, "structured light 640x480 (Kinect v1)", "frames/s", &f.structured_light_fps);
     row(s, "light striper 640x480 (red grid 5+5 sheets)", "frames/s", &f.light_striper_fps);
-    row(s, "time of flight 512x424 (Kinect v2)", "frames/s", &f.tof_fps);
-    for (preset, what) in
-        [("realsense_d435", "stereo 848x480 (D435, projector)"), ("generic", "stereo 1280x720 (generic, passive)")]
-    {
+    row(s, TOF_ROW, "frames/s", &f.tof_fps);
+    for (preset, what) in [("realsense_d435", STEREO_ROWS[0]), ("generic", STEREO_ROWS[1])] {
         let v: Vec<(String, f64)> =
             f.stereo_fps.iter().filter(|r| r.preset == preset).map(|r| (r.backend.clone(), r.fps)).collect();
         row(s, what, "frames/s", &v);
     }
-    row(s, &format!("render, end to end (auto: {})", f.auto_path), "frames/s", &f.render_fps);
+    row(s, &format!("{RENDER_ROW} (auto: {})", f.auto_path), "frames/s", &f.render_fps);
+}
+
+const SONAR_ROW: &str = "sonar 24-ring x4096 rays x3 bounces";
+const TOF_ROW: &str = "time of flight 512x424 (Kinect v2)";
+const STEREO_ROWS: [&str; 2] = ["stereo 848x480 (D435, projector)", "stereo 1280x720 (generic, passive)"];
+const RENDER_ROW: &str = "render, end to end";
+
+/// The native rate asked of row `what` of scene `scene` (frames, pings or scans per second on
+/// a 2-core AVX-512 machine at about 4.5 GHz), where one is set.
+fn target(scene: &str, what: &str) -> Option<f64> {
+    let room = |w: &str| match w {
+        _ if w.starts_with(RENDER_ROW) => Some(10.0),
+        TOF_ROW => Some(15.0),
+        _ if w == STEREO_ROWS[0] => Some(15.0),
+        _ if w == STEREO_ROWS[1] => Some(5.0),
+        SONAR_ROW => Some(25.0),
+        "lidar hdl64e x7 sub-rays" => Some(60.0),
+        _ => None,
+    };
+    match scene {
+        "room" => room(what),
+        "yard" if what.starts_with(RENDER_ROW) => Some(25.0),
+        _ => None,
+    }
 }
 
 #[cfg(test)]
 mod tests {
+    /// Each row the speed targets name has its target, on its scene only.
+    #[test]
+    fn targets_sit_beside_their_rows() {
+        use super::{target, RENDER_ROW, SONAR_ROW, STEREO_ROWS, TOF_ROW};
+        assert_eq!(target("room", &format!("{RENDER_ROW} (auto: native)")), Some(10.0));
+        assert_eq!(target("yard", &format!("{RENDER_ROW} (auto: native)")), Some(25.0));
+        assert_eq!(target("room", TOF_ROW), Some(15.0));
+        assert_eq!(target("room", STEREO_ROWS[0]), Some(15.0));
+        assert_eq!(target("room", STEREO_ROWS[1]), Some(5.0));
+        assert_eq!(target("room", SONAR_ROW), Some(25.0));
+        assert_eq!(target("room", "lidar hdl64e x7 sub-rays"), Some(60.0));
+        assert_eq!(target("room", "lidar hdl64e x1 sub-rays"), None);
+        assert_eq!(target("yard", TOF_ROW), None);
+        assert_eq!(target("terrain", &format!("{RENDER_ROW} (auto: native)")), None);
+    }
+
     /// The bench's striper is a pattern the sensor accepts (its sheets' bands do not overlap).
     #[test]
     fn the_bench_striper_is_a_valid_pattern() {

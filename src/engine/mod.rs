@@ -254,6 +254,8 @@ impl<'g> Engine<'g> {
         when: When<&[f32]>,
     ) -> Result<()> {
         use rayon::prelude::*;
+        // Its own time is the compaction; the cast inside has its own span.
+        let _span = crate::profile::span("cast: live rays");
         let (n, count) = (rays.len(), rays.len() as u32);
         let live: Vec<u32> =
             (0..count).into_par_iter().filter(|&i| rays[i as usize].tmax > rays[i as usize].tmin).collect();

@@ -84,7 +84,8 @@ pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
                 dirs.push(dir.clone());
             }
             let tmp = temporary(&dir, file_name);
-            let mut file = OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| Error::io(path, e))?;
+            let mut file =
+                OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| Error::io(path, e))?;
             staged.push((tmp, path));
             file.write_all(bytes).map_err(|e| Error::io(path, e))?;
         }

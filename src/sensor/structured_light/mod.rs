@@ -421,6 +421,7 @@ impl StructuredLight {
         self.casts.run(ctx, &bind, rays, Some(projector))?;
         engine.dispatch(shade, &bind, n)?;
         self.matcher.run(engine, &self.ir)?;
+        let _span = crate::profile::span("structured light: readback");
         let ir: Vec<f32> = engine.read_vec(&self.ir, n as usize)?;
         let m = self.matcher.read(engine)?;
         let (depth, disparity, valid) = (m.depth, m.disparity, m.valid);
