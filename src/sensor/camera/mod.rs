@@ -440,21 +440,26 @@ impl Camera {
         };
         let semantic_color = colours(&semantic, &|c| ctx.scene.classes.color(c));
         let instance_color = colours(&f.object, &|i| if i == 0 { [0; 3] } else { class::custom_color(i as usize - 1) });
-        // The world point each pixel sees: along its ray at the measured range.
+        // The point each pixel sees, in the optical frame of its row's exposure: along its
+        // ray at the measured range.
         let cam = self.cfg.params(&ctx.pose, 0, height);
-        let row_poses = self.cfg.row_poses(ctx);
         let seen = |i: usize| {
             let r = f.range[i];
             r.is_finite().then(|| {
-                let ray = twin::camera_ray(&cam, &row_poses, i as u32);
-                let p = glam::Vec3::from_array(ray.origin) + glam::Vec3::from_array(ray.dir) * r;
-                (p.as_dvec3(), f.object[i])
+                let (px, py) = (i as u32 % width, i as u32 / width);
+                (twin::optical_direction(&cam, px, py).as_dvec3() * r as f64, f.object[i])
             })
         };
         let truth = Truth::of(ctx);
         let line = self.cfg.line_s();
-        let motion = truth.image_motion(k, |y| y as f64 * line, seen);
-        let kitti = truth.kitti_labels(k, &ctx.pose, &f.object);
+        let motion = {
+            let _span = crate::profile::span("truth: image motion");
+            truth.image_motion(k, |y| y as f64 * line, seen)
+        };
+        let kitti = {
+            let _span = crate::profile::span("truth: KITTI labels");
+            truth.kitti_labels(k, &ctx.pose, &f.object)
+        };
         let image = |data: Vec<u16>| ImageU16 { width, height, data };
         vec![
             Product::Png16 { kind: "semantic".into(), image: image(semantic) },

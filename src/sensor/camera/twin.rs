@@ -51,15 +51,22 @@ pub fn row_pose(cam: &GpuCameraParams, rows: &[GpuCameraRow], py: u32) -> GpuCam
     }
 }
 
+/// The unit direction of pixel (`px`, `py`) in the camera's optical frame (x right, y down,
+/// z forward), through the lens's distortion.
+#[inline]
+pub fn optical_direction(cam: &GpuCameraParams, px: u32, py: u32) -> Vec3 {
+    let f = cam.intrinsics;
+    let xd = Vec2::new((px as f32 + 0.5 - f[2]) / f[0], (py as f32 + 0.5 - f[3]) / f[1]);
+    let xu = if cam.distortion == [0.0; 4] { xd } else { undistort(xd, Vec4::from_array(cam.distortion)) };
+    normalize(xu.extend(1.0))
+}
+
 /// The ray of band pixel `i`.
 #[inline]
 pub fn camera_ray(cam: &GpuCameraParams, rows: &[GpuCameraRow], i: u32) -> GpuRay {
     let px = i % cam.width;
     let py = cam.band[0] + i / cam.width;
-    let f = cam.intrinsics;
-    let xd = Vec2::new((px as f32 + 0.5 - f[2]) / f[0], (py as f32 + 0.5 - f[3]) / f[1]);
-    let xu = if cam.distortion == [0.0; 4] { xd } else { undistort(xd, Vec4::from_array(cam.distortion)) };
-    let d_opt = normalize(xu.extend(1.0));
+    let d_opt = optical_direction(cam, px, py);
     let at = row_pose(cam, rows, py);
     let d = normalize(xyz(at.axis_x) * d_opt.x + xyz(at.axis_y) * d_opt.y + xyz(at.axis_z) * d_opt.z);
     GpuRay::new(xyz(at.origin).to_array(), d.to_array(), 0.0, f32::INFINITY)

@@ -106,33 +106,51 @@ impl<'a> Truth<'a> {
     }
 
     /// The motion of a pinhole image `k` whose row `y` is exposed `row_dt(y)` s after the
-    /// frame's time (0 for all rows: a global shutter): `seen(i)` is the world point pixel `i`
-    /// (row-major) sees and its instance, `None` for none. The flow is where the point images
-    /// from the camera one frame period after its row's exposure.
+    /// frame's time (0 for all rows: a global shutter): `seen(i)` is the point pixel `i`
+    /// (row-major) sees, in the optical frame of the camera at its row's exposure, and its
+    /// instance; `None` for none. The flow is where the point images from the camera one frame
+    /// period after its row's exposure.
+    ///
+    /// The static world, most of an image, is worked out in the camera's frame with one
+    /// matrix per row: the velocity is −(v + ω × q) and the point a period later M·q + t, with
+    /// the camera's twist and its motion over the period in the optical frame. A point of a
+    /// moving instance goes through the world, where its instance carries it.
     pub fn image_motion(
         &self,
         k: &Intrinsics,
         row_dt: impl Fn(usize) -> f64 + Sync,
         seen: impl Fn(usize) -> Option<(DVec3, u16)> + Sync,
     ) -> ImageMotion {
-        let to_optical = DMat3::from_quat(optical().rotation.inverse());
+        let from_optical = DMat3::from_quat(optical().rotation);
+        let to_optical = from_optical.transpose();
         let width = k.width as usize;
         let n = width * k.height as usize;
         let mut motion = ImageMotion { velocity: vec![f32::NAN; 3 * n], flow: vec![f32::NAN; 2 * n] };
+        // Whether each instance moves (0: no surface), asked once rather than per pixel.
+        let moves: Vec<bool> = std::iter::once(false).chain(self.scene.motions.iter().map(|m| m.moves())).collect();
         let rows = motion.velocity.par_chunks_mut(3 * width).zip(motion.flow.par_chunks_mut(2 * width));
         rows.enumerate().for_each(|(y, (velocity, flow))| {
             let dt = row_dt(y);
             let at = self.sensor(dt);
             let next = self.sensor(dt + self.period).pose.inverse();
-            let to_body = DMat3::from_quat(at.pose.rotation.inverse());
-            let origin = at.pose.translation;
+            // The static world in the optical frame: the twist, and the point a period later.
+            let (linear, angular) = (to_optical * at.body.linear, to_optical * at.body.angular);
+            let later = next.compose(&at.pose);
+            let m = to_optical * DMat3::from_quat(later.rotation) * from_optical;
+            let t = to_optical * later.translation;
             for x in 0..width {
-                let Some((p, instance)) = seen(y * width + x) else { continue };
-                let q = to_body * (p - origin);
-                let v = to_optical * self.velocity(&at, q, instance);
+                let Some((q, instance)) = seen(y * width + x) else { continue };
+                let (v, then) = match moves.get(instance as usize).copied().unwrap_or(false) {
+                    false => (-(linear + angular.cross(q)), m * q + t),
+                    true => {
+                        let body = from_optical * q;
+                        let p = at.pose.transform_point(body);
+                        let carried = self.carried(instance, p, dt);
+                        (to_optical * self.velocity(&at, body, instance), to_optical * next.transform_point(carried))
+                    }
+                };
                 velocity[3 * x..3 * x + 3].copy_from_slice(&v.as_vec3().to_array());
-                let later = self.carried(instance, p, dt);
-                if let Some([u, w]) = k.project(to_optical * next.transform_point(later)) {
+                if let Some([u, w]) = k.project(then) {
                     flow[2 * x] = (u - (x as f64 + 0.5)) as f32;
                     flow[2 * x + 1] = (w - (y as f64 + 0.5)) as f32;
                 }
