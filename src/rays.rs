@@ -24,6 +24,11 @@ pub enum Layout {
         /// Rays per packet row, 1 to 64.
         tile_width: u32,
     },
+    /// Rays in no useful order: bounces off scattered points in random directions, and their
+    /// shadow rays. The CPU backend sorts each run of them by direction before it makes
+    /// packets (a standard ray-reordering step), so that a packet's rays head the same way
+    /// from nearby points; the device casts them as [`Layout::Linear`].
+    Scattered,
 }
 
 impl Layout {

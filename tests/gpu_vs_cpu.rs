@@ -284,6 +284,8 @@ fn cpu_packets_in_every_layout_and_isa_match_reference() {
         ("fan as one row wider than the batch", &fan, Layout::image(1_000_000_000)),
         ("fan linear", &fan, Layout::Linear),
         ("random", &random, Layout::Linear),
+        ("fan reordered by direction", &fan, Layout::Scattered),
+        ("random reordered by direction", &random, Layout::Scattered),
     ] {
         let want: Vec<GpuHit> =
             batch.iter().map(|r| reference::trace(&accel, &scene.material, r, Query::Closest)).collect();

@@ -168,6 +168,7 @@ fn measure(
         reference_mrays: mrays(rs),
         layout: match layout {
             Layout::Linear => "linear".into(),
+            Layout::Scattered => "scattered".into(),
             Layout::Image { width, tile_width } => format!("{width}-wide image, tiles {tile_width} wide"),
         },
     })

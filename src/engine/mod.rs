@@ -227,6 +227,19 @@ impl<'g> Engine<'g> {
         self.cast_live_at(caster, rays, hits, count, query, When::START)
     }
 
+    /// As [`Engine::cast_live`], for rays in no useful order (bounces and their shadow rays):
+    /// the CPU backend reorders them by direction first ([`Layout::Scattered`]).
+    pub fn cast_scattered(
+        &self,
+        caster: &Caster,
+        rays: &Buffer,
+        hits: &Buffer,
+        count: u32,
+        query: Query,
+    ) -> Result<()> {
+        self.cast_live_in(caster, rays, hits, count, query, When::START, Layout::Scattered)
+    }
+
     /// As [`Engine::cast_live`], each ray at its time.
     pub fn cast_live_at(
         &self,
@@ -237,11 +250,27 @@ impl<'g> Engine<'g> {
         query: Query,
         when: When<&Buffer>,
     ) -> Result<()> {
+        self.cast_live_in(caster, rays, hits, count, query, when, Layout::Linear)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn cast_live_in(
+        &self,
+        caster: &Caster,
+        rays: &Buffer,
+        hits: &Buffer,
+        count: u32,
+        query: Query,
+        when: When<&Buffer>,
+        layout: Layout,
+    ) -> Result<()> {
         let (BufImp::Host(_), BufImp::Host(_)) = (&rays.imp, &hits.imp) else {
-            return self.cast_at(caster, rays, hits, count, query, Layout::Linear, when);
+            return self.cast_at(caster, rays, hits, count, query, layout, when);
         };
         with_times(when, count, |when| {
-            host_rays_hits(rays, hits, count, |rays, hits| Self::cast_live_slices(caster, rays, hits, query, when))
+            host_rays_hits(rays, hits, count, |rays, hits| {
+                Self::cast_live_slices(caster, rays, hits, query, when, layout)
+            })
         })
     }
 
@@ -252,6 +281,7 @@ impl<'g> Engine<'g> {
         hits: &mut [GpuHit],
         query: Query,
         when: When<&[f32]>,
+        layout: Layout,
     ) -> Result<()> {
         use rayon::prelude::*;
         // Its own time is the compaction; the cast inside has its own span.
@@ -260,7 +290,7 @@ impl<'g> Engine<'g> {
         let live: Vec<u32> =
             (0..count).into_par_iter().filter(|&i| rays[i as usize].tmax > rays[i as usize].tmin).collect();
         if live.len() * 2 > n {
-            return caster.cast_slice(rays, when, query, Layout::Linear, hits);
+            return caster.cast_slice(rays, when, query, layout, hits);
         }
         hits.par_iter_mut().with_min_len(4096).for_each(|h| *h = GpuHit::MISS);
         if live.is_empty() {
@@ -269,13 +299,7 @@ impl<'g> Engine<'g> {
         let list: Vec<GpuRay> = live.par_iter().map(|&i| rays[i as usize]).collect();
         let times: Option<Vec<f32>> = when.times.map(|t| live.iter().map(|&i| t[i as usize]).collect());
         let mut out = vec![GpuHit::MISS; list.len()];
-        caster.cast_slice(
-            &list,
-            When { base_s: when.base_s, times: times.as_deref() },
-            query,
-            Layout::Linear,
-            &mut out,
-        )?;
+        caster.cast_slice(&list, When { base_s: when.base_s, times: times.as_deref() }, query, layout, &mut out)?;
         for (&i, hit) in live.iter().zip(out) {
             hits[i as usize] = hit;
         }

@@ -80,6 +80,9 @@ impl<'a> Clock<'a> {
 
 /// Packets per rayon task for linear batches.
 const PACKETS_PER_TASK: usize = 8;
+/// Packets a task makes of scattered rays ([`Layout::Scattered`]): enough rays that each
+/// direction bin fills a few packets.
+const SCATTERED_PACKETS_PER_TASK: usize = 512;
 
 impl PacketBvh {
     /// Re-packs `accel`'s BVH2 for packets; `material` gives each scene triangle's material.
@@ -208,6 +211,17 @@ impl PacketBvh {
                     self.run(r, clock, o, query, tiles);
                 });
             }
+            Layout::Scattered => {
+                let span = LANES * SCATTERED_PACKETS_PER_TASK;
+                spare.par_chunks_mut(span).zip(rays.par_chunks(span)).enumerate().for_each(|(k, (o, r))| {
+                    let clock = clock.from(k * span);
+                    let order = by_direction(r);
+                    let packets = order
+                        .chunks(LANES)
+                        .map(|c| std::array::from_fn(|lane| c.get(lane).copied().unwrap_or(u32::MAX)));
+                    self.run(r, clock, o, query, packets);
+                });
+            }
             _ => {
                 let span = LANES * PACKETS_PER_TASK;
                 spare.par_chunks_mut(span).zip(rays.par_chunks(span)).enumerate().for_each(|(k, (o, r))| {
@@ -232,6 +246,51 @@ impl PacketBvh {
     }
 }
 
+/// Direction bins of [`by_direction`]: the six faces of the cube about the origin, each cut
+/// into `DIRECTION_CELLS` × `DIRECTION_CELLS` cells.
+const DIRECTION_CELLS: usize = 6;
+const DIRECTION_BINS: usize = 6 * DIRECTION_CELLS * DIRECTION_CELLS;
+
+/// The bin of direction `d`: the cube face its largest component points to, and the cell of
+/// the face the other two fall in.
+#[inline]
+fn direction_bin(d: [f32; 3]) -> usize {
+    let a = d.map(f32::abs);
+    let axis = if a[0] >= a[1] && a[0] >= a[2] {
+        0
+    } else if a[1] >= a[2] {
+        1
+    } else {
+        2
+    };
+    if !(a[axis] > 0.0) {
+        return 0;
+    }
+    let face = 2 * axis + (d[axis] < 0.0) as usize;
+    let cell = |c: f32| (((c / a[axis] + 1.0) * 0.5 * DIRECTION_CELLS as f32) as usize).min(DIRECTION_CELLS - 1);
+    let (u, v) = (d[(axis + 1) % 3], d[(axis + 2) % 3]);
+    (face * DIRECTION_CELLS + cell(u)) * DIRECTION_CELLS + cell(v)
+}
+
+/// The indices of `rays` ordered by direction bin, stably (a counting sort): rays of one bin
+/// keep their order, which in a batch laid out by pixel or by path keeps their origins near.
+fn by_direction(rays: &[GpuRay]) -> Vec<u32> {
+    let bins: Vec<u8> = rays.iter().map(|r| direction_bin(r.dir) as u8).collect();
+    let mut start = [0u32; DIRECTION_BINS + 1];
+    for &b in &bins {
+        start[b as usize + 1] += 1;
+    }
+    for b in 0..DIRECTION_BINS {
+        start[b + 1] += start[b];
+    }
+    let mut order = vec![0u32; rays.len()];
+    for (i, &b) in bins.iter().enumerate() {
+        order[start[b as usize] as usize] = i as u32;
+        start[b as usize] += 1;
+    }
+    order
+}
+
 /// Column and row of `lane` in a tile `width` lanes wide. Where the tile divides into 4 × 4
 /// blocks, each group of 16 lanes is one block (row-major block order), so that a leaf met by
 /// a corner of the tile costs one group's tests; otherwise the lanes run row by row.
@@ -245,5 +304,39 @@ fn tile_lane(width: usize, lane: usize) -> (usize, usize) {
         ((g % blocks) * SIDE + l % SIDE, (g / blocks) * SIDE + l / SIDE)
     } else {
         (lane % width, lane / width)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each cube face and cell has its bin; a batch's order is a permutation that groups the
+    /// bins and keeps each bin's rays in their order.
+    #[test]
+    fn rays_are_ordered_by_direction_bin_stably() {
+        assert_eq!(direction_bin([1.0, 0.0, 0.0]), 3 * DIRECTION_CELLS + 3);
+        assert_eq!(direction_bin([-1.0, -0.99, 0.99]) / (DIRECTION_CELLS * DIRECTION_CELLS), 1);
+        assert_eq!(direction_bin([0.1, 0.2, -0.9]) / (DIRECTION_CELLS * DIRECTION_CELLS), 5);
+        assert_eq!(direction_bin([0.0, 0.0, 0.0]), 0);
+        assert_eq!(direction_bin([f32::NAN, 0.0, 0.0]), 0);
+        assert!((0..1000).all(|i| {
+            let a = i as f32 * 0.37;
+            direction_bin([a.cos(), a.sin(), (a * 1.7).sin()]) < DIRECTION_BINS
+        }));
+        let rays: Vec<GpuRay> = (0..500)
+            .map(|i| {
+                let a = i as f32 * 2.399;
+                GpuRay::new([0.0; 3], [a.cos(), a.sin(), 0.3 * (a * 0.5).cos()], 0.0, 1.0)
+            })
+            .collect();
+        let order = by_direction(&rays);
+        let mut seen = order.clone();
+        seen.sort();
+        assert_eq!(seen, (0..500).collect::<Vec<u32>>());
+        for w in order.windows(2) {
+            let (a, b) = (direction_bin(rays[w[0] as usize].dir), direction_bin(rays[w[1] as usize].dir));
+            assert!(a < b || (a == b && w[0] < w[1]), "bins {a} then {b}, rays {} then {}", w[0], w[1]);
+        }
     }
 }

@@ -232,7 +232,10 @@ impl Sonar {
         write(0, 0, self.chunk);
         engine.dispatch(&self.rays_pass, &bind, paths)?;
         for bounce in 0..self.cfg.max_bounces {
-            engine.cast(ctx.caster, &self.rays, &self.hits, paths, Query::Closest, Layout::Linear)?;
+            // The first casts leave the transducers as cones; later ones leave scattered
+            // reflections.
+            let layout = if bounce == 0 { Layout::Linear } else { Layout::Scattered };
+            engine.cast(ctx.caster, &self.rays, &self.hits, paths, Query::Closest, layout)?;
             let mut first = 0;
             while first < n {
                 let count = self.chunk.min(n - first);
@@ -249,7 +252,8 @@ impl Sonar {
                 )?;
                 if total > 0 {
                     engine.dispatch(&self.scatter_pass, &bind, paths)?;
-                    engine.cast(ctx.caster, &self.shadows, &self.shadow_hits, total, Query::Any, Layout::Linear)?;
+                    // From scattered echo points toward the receivers.
+                    engine.cast(ctx.caster, &self.shadows, &self.shadow_hits, total, Query::Any, Layout::Scattered)?;
                     engine.dispatch(&self.bin_pass, &bind, total)?;
                 }
                 first += count;
