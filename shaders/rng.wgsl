@@ -23,3 +23,13 @@ fn rng_normal(key: u32, n: u32) -> f32 {
     let u2 = rng_uniform(key, 2u * n + 1u);
     return sqrt(-2.0 * log(u1)) * cos(6.2831853 * u2);
 }
+
+// Both standard normal numbers of Box–Muller on draws 2n, 2n+1: the first is
+// rng_normal(key, n), the second its sine partner.
+fn rng_normal_pair(key: u32, n: u32) -> vec2<f32> {
+    let u1 = max(rng_uniform(key, 2u * n), 1.0 / 16777216.0);
+    let u2 = rng_uniform(key, 2u * n + 1u);
+    let r = sqrt(-2.0 * log(u1));
+    let a = 6.2831853 * u2;
+    return vec2<f32>(r * cos(a), r * sin(a));
+}

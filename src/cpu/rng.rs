@@ -26,6 +26,17 @@ pub fn rng_normal(key: u32, n: u32) -> f32 {
     (-2.0 * u1.ln()).sqrt() * (6.2831853 * u2).cos()
 }
 
+/// Both standard normal numbers of Box–Muller on draws 2n, 2n+1 of stream `key`, as
+/// `rng_normal_pair` in the shader: the first is [`rng_normal`]`(key, n)`, the second its
+/// sine partner, independent of it.
+pub fn rng_normal_pair(key: u32, n: u32) -> (f32, f32) {
+    let u1 = rng_uniform(key, 2 * n).max(1.0 / 16777216.0);
+    let u2 = rng_uniform(key, 2 * n + 1);
+    let r = (-2.0 * u1.ln()).sqrt();
+    let a = 6.2831853 * u2;
+    (r * a.cos(), r * a.sin())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,7 +10,14 @@ use crate::sensor::shared;
 pub const SHADER: ShaderSource = ShaderSource {
     name: "tof.wgsl",
     body: include_str!("tof.wgsl"),
-    includes: &[&wgsl::TYPES, &wgsl::RNG, &shared::projector::SHADOW, &shared::texture::WGSL, &shared::physics::WGSL],
+    includes: &[
+        &wgsl::TYPES,
+        &wgsl::RNG,
+        &shared::math::WGSL,
+        &shared::projector::SHADOW,
+        &shared::texture::WGSL,
+        &shared::physics::WGSL,
+    ],
 };
 
 /// Time-of-flight camera parameters. WGSL twin: `TofParams` in `src/sensor/tof/tof.wgsl`.

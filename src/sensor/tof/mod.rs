@@ -49,7 +49,8 @@
 //!   cosine at p and leaves π) and sent on by p (ρ_p/π), in the units of the direct return.
 //!   Every bounce is treated as diffuse. Concave corners then read too far (Fuchs 2010).
 //! - the four taps A_k = B + a·cos(φ + k·π/2), k = 0..3, B = ambient·t + Σa (the light's own
-//!   offset), each with shot noise (Gaussian, variance A_k electrons) and read noise σ_r;
+//!   offset), each with shot noise (Gaussian, variance A_k electrons) and read noise σ_r,
+//!   drawn as the one Gaussian of their summed variance A_k + σ_r² (the two are independent);
 //!   a tap at the full well saturates the pixel. Then φ = atan2(A3 − A1, A0 − A2),
 //!   a = ½·√((A3 − A1)² + (A0 − A2)²) and d_f = c·φ/(4π·f) in the ambiguity range c/(2f).
 //!   The phase noise is σ_φ = √(B + σ_r²)/(√2·a) (A0 − A2 and A3 − A1 each have variance
@@ -529,6 +530,7 @@ impl Tof {
         engine.dispatch(rays, &bind, sub)?;
         for layer in 0..c.layers {
             write(layer);
+            let _span = crate::profile::span("tof: sub-rays cast");
             if layer == 0 {
                 engine.cast(
                     ctx.caster,
@@ -542,13 +544,17 @@ impl Tof {
                 // Only the sub-rays that passed a transmissive surface continue.
                 engine.cast_live(ctx.caster, &self.rays, &self.hits, sub, Query::Closest)?;
             }
+            drop(_span);
             engine.dispatch(accumulate, &bind, sub)?;
         }
         if bounce > 0 {
             engine.dispatch(bounce_rays, &bind, bounce)?;
-            engine.cast_live(ctx.caster, &self.bounces, &self.bounce_hits, bounce, Query::Closest)?;
+            let span = crate::profile::span("tof: multipath bounces cast");
+            engine.cast_scattered(ctx.caster, &self.bounces, &self.bounce_hits, bounce, Query::Closest)?;
+            drop(span);
             engine.dispatch(visibility_rays, &bind, bounce)?;
-            engine.cast_live(ctx.caster, &self.lights, &self.light_hits, bounce, Query::Any)?;
+            let _span = crate::profile::span("tof: bounce visibility cast");
+            engine.cast_scattered(ctx.caster, &self.lights, &self.light_hits, bounce, Query::Any)?;
         }
         engine.dispatch(resolve, &bind, pixels)?;
         let px: Vec<GpuTofPixel> = engine.read_vec(&self.pixels, pixels as usize)?;

@@ -172,8 +172,8 @@ fn accumulate(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     let rho = albedo(h, r.origin + r.dir * h.t);
     let a = direct_amplitude(m, rho, abs(dot(h.normal, r.dir)), range, st);
     for (var f = 0u; f < min(tp.freq_count, MAX_FREQS); f++) {
-        let phi = phase_of(f, range);
-        acc[i * ACC_STRIDE + f] += a * vec2<f32>(cos(phi), sin(phi));
+        let sc = sin_cos(phase_of(f, range));
+        acc[i * ACC_STRIDE + f] += a * sc.yx;
     }
     acc[i * ACC_STRIDE + MAX_FREQS].x += a;
     if m.transmission > 0.0 && tp.layer + 1u < tp.layers {
@@ -301,13 +301,15 @@ fn resolve(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
         let path = dq + h.t + length(p.xyz - tp.origin.xyz);
         let a = tp.gain * p.w * albedo(h, q) * cos_q / (dq * dq) / f32(m);
         for (var f = 0u; f < nf; f++) {
-            let phi = phase_of(f, 0.5 * path);
-            ph[f] += a * vec2<f32>(cos(phi), sin(phi));
+            let sc = sin_cos(phase_of(f, 0.5 * path));
+            ph[f] += a * sc.yx;
         }
         offset += a;
     }
     // Four taps A_k = B + a·cos(φ + kπ/2) per frequency, B = ambient + the light's offset;
-    // shot noise (variance = electrons), read noise, saturation at the full well.
+    // shot noise (variance = electrons) and read noise, independent Gaussians drawn as one of
+    // their summed variance, both normals of each Box–Muller pair used; saturation at the
+    // full well.
     let key = rng_key(tp.seed, tp.frame, tp.sensor, i);
     let base = tp.ambient + offset;
     var saturated = false;
@@ -318,10 +320,11 @@ fn resolve(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     var hi = 0u;
     for (var f = 0u; f < nf; f++) {
         var taps = array<f32, 4>(base + ph[f].x, base - ph[f].y, base - ph[f].x, base + ph[f].y);
+        let noise = array<vec2<f32>, 2>(rng_normal_pair(key, 2u * f), rng_normal_pair(key, 2u * f + 1u));
         for (var k = 0u; k < 4u; k++) {
             let clean = taps[k];
-            let shot = sqrt(max(clean, 0.0)) * rng_normal(key, 4u * f + k);
-            let t = clean + shot + tp.read_noise * rng_normal(key, 16u + 4u * f + k);
+            let sigma = sqrt(max(clean, 0.0) + tp.read_noise * tp.read_noise);
+            let t = clean + sigma * noise[k / 2u][k % 2u];
             if t >= tp.full_well {
                 saturated = true;
             }

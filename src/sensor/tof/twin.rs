@@ -5,9 +5,10 @@
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 
-use crate::cpu::rng::{rng_key, rng_normal, rng_uniform};
+use crate::cpu::rng::{rng_key, rng_normal_pair, rng_uniform};
 use crate::engine::CpuBinding;
 use crate::layout::{GpuHit, GpuMaterial, GpuRay, NO_HIT};
+use crate::sensor::shared::math::sin_cos;
 use crate::sensor::shared::projector::twin::shadow_ray_to;
 use crate::sensor::shared::texture::{albedo, TextureData};
 use crate::sensor::shared::twin::{flush_subnormal, normalize, v3, xyz};
@@ -128,7 +129,8 @@ fn accumulate_one(
     let a = direct_amplitude(tp, m, rho, v3(h.normal).dot(d).abs(), range, s);
     for (f, p) in acc.iter_mut().enumerate().take((tp.freq_count as usize).min(MAX_FREQS)) {
         let phi = phase_of(tp, f, range);
-        *p = (Vec2::from_array(*p) + a * Vec2::new(phi.cos(), phi.sin())).to_array();
+        let (sin, cos) = sin_cos(phi);
+        *p = (Vec2::from_array(*p) + a * Vec2::new(cos, sin)).to_array();
     }
     acc[MAX_FREQS][0] += a;
     if m.transmission > 0.0 && tp.layer + 1 < tp.layers {
@@ -287,8 +289,8 @@ fn resolve_pixel(tp: &GpuTofParams, inp: &ResolveInput, i: u32) -> GpuTofPixel {
         let path = dq + h.t + (xyz(p) - origin).length();
         let a = tp.gain * p[3] * albedo(&inp.tex, inp.materials, h, q) * cos_q / (dq * dq) / m as f32;
         for (f, v) in ph.iter_mut().enumerate().take(nf) {
-            let phi = phase_of(tp, f, 0.5 * path);
-            *v += a * Vec2::new(phi.cos(), phi.sin());
+            let (sin, cos) = sin_cos(phase_of(tp, f, 0.5 * path));
+            *v += a * Vec2::new(cos, sin);
         }
         offset += a;
     }
@@ -302,11 +304,11 @@ fn resolve_pixel(tp: &GpuTofParams, inp: &ResolveInput, i: u32) -> GpuTofPixel {
     let mut hi = 0usize;
     for f in 0..nf {
         let mut taps = [base + ph[f].x, base - ph[f].y, base - ph[f].x, base + ph[f].y];
-        for (k, tap) in taps.iter_mut().enumerate() {
+        let (pair0, pair1) = (rng_normal_pair(key, 2 * f as u32), rng_normal_pair(key, 2 * f as u32 + 1));
+        let noise = [pair0.0, pair0.1, pair1.0, pair1.1];
+        for (tap, n) in taps.iter_mut().zip(noise) {
             let clean = *tap;
-            let k = k as u32;
-            let shot = clean.max(0.0).sqrt() * rng_normal(key, 4 * f as u32 + k);
-            let t = clean + shot + tp.read_noise * rng_normal(key, 16 + 4 * f as u32 + k);
+            let t = clean + (clean.max(0.0) + tp.read_noise * tp.read_noise).sqrt() * n;
             if t >= tp.full_well {
                 saturated = true;
             }
