@@ -29,13 +29,7 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 /// If `f` fails (or flushing, syncing or renaming does), the temporary file is removed, the
 /// target is left as it was (absent or with its old content) and the error names `path`.
 pub fn write_with(path: &Path, f: impl FnOnce(&mut BufWriter<File>) -> io::Result<()>) -> Result<()> {
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| Error::io(path, io::Error::new(io::ErrorKind::InvalidInput, "not a file path")))?;
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let (dir, file_name) = folder_and_name(path)?;
     fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
 
     let tmp = temporary(&dir, file_name);
@@ -52,6 +46,19 @@ pub fn write_with(path: &Path, f: impl FnOnce(&mut BufWriter<File>) -> io::Resul
             Err(Error::io(path, e))
         }
     }
+}
+
+/// The folder `path` is in (`.` for a bare name) and its file name; an error for a path
+/// without one.
+fn folder_and_name(path: &Path) -> Result<(PathBuf, &std::ffi::OsStr)> {
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| Error::io(path, io::Error::new(io::ErrorKind::InvalidInput, "not a file path")))?;
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    Ok((dir, file_name))
 }
 
 /// A fresh temporary name in `dir` for a file named `file_name`.
@@ -72,13 +79,7 @@ pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
     let mut dirs: Vec<PathBuf> = Vec::new();
     let result = (|| -> Result<()> {
         for (path, bytes) in files {
-            let file_name = path
-                .file_name()
-                .ok_or_else(|| Error::io(path, io::Error::new(io::ErrorKind::InvalidInput, "not a file path")))?;
-            let dir = match path.parent() {
-                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-                _ => PathBuf::from("."),
-            };
+            let (dir, file_name) = folder_and_name(path)?;
             if !dirs.contains(&dir) {
                 fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
                 dirs.push(dir.clone());

@@ -263,7 +263,8 @@ fn direction_bin(d: [f32; 3]) -> usize {
     } else {
         2
     };
-    if !(a[axis] > 0.0) {
+    // Zero or NaN: any bin will do.
+    if a[axis].partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return 0;
     }
     let face = 2 * axis + (d[axis] < 0.0) as usize;
