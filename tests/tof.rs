@@ -407,16 +407,18 @@ fn paths_agree_in_the_room() {
 /// 80 × 66, 2 × 2 sub-rays, 3 layers through the glass, 4 multipath samples). Tolerances:
 /// - `rays` (rays, state, acc, surface): exact; the shader's arithmetic in its order (the
 ///   sub-pixel position, the rotation, a division by the length).
-/// - `accumulate`: the phasors go through `cos` and `sin` of phases up to 2π, which lavapipe
-///   and Rust's libm round a few ULP apart (|Δ| ≤ 1e-6 of amplitudes up to ~1e4 e⁻, so 0.01 e⁻
-///   + 1e-5 relative); the continued origins may go through a multiply-add lavapipe fuses.
+/// - `accumulate`: the phasors go through the shared `sin_cos` (Cephes' polynomials written
+///   out on both paths), whose multiply-adds lavapipe may fuse, a few ULP apart (|Δ| ≤ 1e-6 of
+///   amplitudes up to ~1e4 e⁻, so 0.01 e⁻ + 1e-5 relative); the continued origins may go
+///   through a multiply-add lavapipe fuses too.
 ///   Amplitudes below the smallest normal float are 0 on both paths, but a phasor component
 ///   (amplitude × cos or sin) of a faint glancing return off a glossy pane can still land
 ///   there, which lavapipe flushes: two words a dispatch allowed (one seen).
 /// - `bounce_rays`: the directions go through `sqrt`, `cos` and `sin` (1e-6).
 /// - `visibility_rays`: the shared `shadow_ray_to`; the directions through a length (1e-6).
-/// - `resolve`: the noise draws go through `log` and `cos`, the multipath phasors through
-///   `cos` and `sin`, the phase through `atan2`: distances and depths within 1e-5 m relative,
+/// - `resolve`: the noise draws go through `log`, `cos` and `sin` (both normals of a
+///   Box–Muller pair), the multipath phasors through the shared `sin_cos`, the phase through
+///   `atan2`: distances and depths within 1e-5 m relative,
 ///   amplitudes within 1e-5; a near tie may tip a status or a threshold: a few words allowed.
 #[test]
 fn tof_twins_match_wgsl() {

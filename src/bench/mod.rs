@@ -332,11 +332,25 @@ fn stereo_figures(paths: &[Path3], repeat: u32) -> Result<Vec<StereoFigures>> {
 
 /// Pings/s of a Polaroid 24-ring (4096 rays per transducer, 3 bounces, simultaneous firing).
 fn sonar_figures(paths: &[Path3], repeat: u32) -> Result<Vec<(String, f64)>> {
-    use crate::sensor::sonar::{Ring, Sonar, SonarConfig};
-    let mut cfg = SonarConfig::polaroid6500();
-    cfg.transducers.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
+    use crate::sensor::sonar::Sonar;
+    let cfg = sonar_ring24();
     let make = |e: Engine| Sonar::new(e, cfg.clone());
     Ok(per_second(per_path(paths, repeat, make, |sonar, ctx| sonar.ping(ctx))?))
+}
+
+/// The bench's sonar ([`SONAR_ROW`]): a ring of 24 Polaroid 6500 transducers, 0.2 m in radius.
+fn sonar_ring24() -> crate::sensor::sonar::SonarConfig {
+    use crate::sensor::sonar::{Ring, SonarConfig};
+    let mut cfg = SonarConfig::polaroid6500();
+    cfg.transducers.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
+    cfg
+}
+
+/// The bench's HDL-64E with `subrays` sub-rays a beam.
+fn hdl64e(subrays: u32) -> crate::sensor::lidar::LidarConfig {
+    let mut cfg = crate::sensor::lidar::LidarConfig::hdl64e();
+    cfg.subrays = subrays;
+    cfg
 }
 
 /// Seconds per call by path → calls per second.
@@ -365,11 +379,10 @@ fn per_path<S, T>(
 
 /// HDL-64E scans with 1 and 7 sub-rays per beam from `pose`, on each path.
 fn lidar_figures(paths: &[Path3], repeat: u32) -> Result<Vec<LidarFigures>> {
-    use crate::sensor::lidar::{Lidar, LidarConfig};
+    use crate::sensor::lidar::Lidar;
     let mut out = Vec::new();
     for subrays in [1, 7] {
-        let mut lc = LidarConfig::hdl64e();
-        lc.subrays = subrays;
+        let lc = hdl64e(subrays);
         let rays = 64 * 2048 * subrays as usize;
         let make = |e: Engine| Lidar::new(e, lc.clone());
         for (backend, s) in per_path(paths, repeat, make, |lidar, ctx| lidar.scan(ctx))? {
@@ -556,8 +569,8 @@ fn profile_render(s: &mut String, gpu: &Gpu, cfg: &RunConfig, frames: u32) -> Re
 /// Where one frame of each heavy sensor workload of `bench` goes in the scene of `cfg`, on
 /// the native path (after one warm-up frame).
 fn profile_workloads(s: &mut String, cfg: &RunConfig) -> Result<()> {
-    use crate::sensor::lidar::{Lidar, LidarConfig};
-    use crate::sensor::sonar::{Ring, Sonar, SonarConfig};
+    use crate::sensor::lidar::Lidar;
+    use crate::sensor::sonar::Sonar;
     use crate::sensor::stereo::{Stereo, StereoConfig};
     use crate::sensor::tof::{Tof, TofConfig};
     let scene = render::load_scene(cfg)?;
@@ -585,13 +598,9 @@ fn profile_workloads(s: &mut String, cfg: &RunConfig) -> Result<()> {
         let mut stereo = Stereo::new(Engine::Host, preset)?;
         one(what, &mut || stereo.render(&ctx).map(drop))?;
     }
-    let mut sc = SonarConfig::polaroid6500();
-    sc.transducers.ring = Some(Ring { count: 24, radius_m: 0.2, height_m: 0.0, start_deg: 0.0 });
-    let mut sonar = Sonar::new(Engine::Host, sc)?;
+    let mut sonar = Sonar::new(Engine::Host, sonar_ring24())?;
     one(SONAR_ROW, &mut || sonar.ping(&ctx).map(drop))?;
-    let mut lc = LidarConfig::hdl64e();
-    lc.subrays = 7;
-    let lidar = Lidar::new(Engine::Host, lc)?;
+    let lidar = Lidar::new(Engine::Host, hdl64e(7))?;
     one("lidar hdl64e x7 sub-rays", &mut || lidar.scan(&ctx).map(drop))
 }
 

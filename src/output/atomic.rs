@@ -75,8 +75,11 @@ fn temporary(dir: &Path, file_name: &std::ffi::OsStr) -> PathBuf {
 /// each. On an error no temporary is left, the files not yet renamed keep their old content
 /// (or stay absent), and the error names the file.
 pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
-    let mut staged: Vec<(PathBuf, &Path)> = Vec::with_capacity(files.len());
+    // Each temporary, its target and its open file (synced through it); the first `renamed`
+    // are in place.
+    let mut staged: Vec<(PathBuf, &Path, File)> = Vec::with_capacity(files.len());
     let mut dirs: Vec<PathBuf> = Vec::new();
+    let mut renamed = 0;
     let result = (|| -> Result<()> {
         for (path, bytes) in files {
             let (dir, file_name) = folder_and_name(path)?;
@@ -85,21 +88,23 @@ pub fn write_all(files: &[(PathBuf, Vec<u8>)]) -> Result<()> {
                 dirs.push(dir.clone());
             }
             let tmp = temporary(&dir, file_name);
-            let mut file =
-                OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| Error::io(path, e))?;
-            staged.push((tmp, path));
-            file.write_all(bytes).map_err(|e| Error::io(path, e))?;
+            let file = OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(|e| Error::io(path, e))?;
+            // Staged before it is written, so that a failed write still removes it.
+            staged.push((tmp, path, file));
+            if let Some((_, _, file)) = staged.last_mut() {
+                file.write_all(bytes).map_err(|e| Error::io(path, e))?;
+            }
         }
-        for (tmp, path) in &staged {
-            File::open(tmp).and_then(|f| f.sync_all()).map_err(|e| Error::io(path, e))?;
+        for (_, path, file) in &staged {
+            file.sync_all().map_err(|e| Error::io(path, e))?;
         }
-        while let Some((tmp, path)) = staged.first() {
+        for (tmp, path, _) in &staged {
             fs::rename(tmp, path).map_err(|e| Error::io(path, e))?;
-            staged.remove(0);
+            renamed += 1;
         }
         Ok(())
     })();
-    for (tmp, _) in &staged {
+    for (tmp, _, _) in &staged[renamed..] {
         let _ = fs::remove_file(tmp);
     }
     if result.is_ok() {

@@ -111,13 +111,7 @@ pub fn encode_with(path: &Path, image: &ImageF32, compression: Compression) -> R
 
 /// Writes `image` to `path` as a ZIP-compressed 32-bit float EXR, atomically.
 pub fn write(path: &Path, image: &ImageF32) -> Result<()> {
-    write_with(path, image, DEFAULT_COMPRESSION)
-}
-
-/// Writes `image` to `path` with `compression`, atomically.
-pub fn write_with(path: &Path, image: &ImageF32, compression: Compression) -> Result<()> {
-    let bytes = encode_with(path, image, compression)?;
-    atomic::write(path, &bytes)
+    atomic::write(path, &encode_with(path, image, DEFAULT_COMPRESSION)?)
 }
 
 /// Reads the first layer of an EXR file as a 1-channel (Y, or the only channel), 2-channel

@@ -72,22 +72,12 @@ pub fn encode_rgb8(path: &Path, image: &ImageRgb8, compression: CompressionType)
 
 /// Writes a 16-bit greyscale PNG atomically (default compression).
 pub fn write_u16(path: &Path, image: &ImageU16) -> Result<()> {
-    write_u16_with(path, image, CompressionType::Default)
-}
-
-/// Writes a 16-bit greyscale PNG with `compression`, atomically.
-pub fn write_u16_with(path: &Path, image: &ImageU16, compression: CompressionType) -> Result<()> {
-    atomic::write(path, &encode_u16(path, image, compression)?)
+    atomic::write(path, &encode_u16(path, image, CompressionType::Default)?)
 }
 
 /// Writes an 8-bit RGB PNG atomically (default compression).
 pub fn write_rgb8(path: &Path, image: &ImageRgb8) -> Result<()> {
-    write_rgb8_with(path, image, CompressionType::Default)
-}
-
-/// Writes an 8-bit RGB PNG with `compression`, atomically.
-pub fn write_rgb8_with(path: &Path, image: &ImageRgb8, compression: CompressionType) -> Result<()> {
-    atomic::write(path, &encode_rgb8(path, image, compression)?)
+    atomic::write(path, &encode_rgb8(path, image, CompressionType::Default)?)
 }
 
 /// Reads a 16-bit greyscale PNG (as written by [`write_u16`]).
