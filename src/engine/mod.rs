@@ -107,6 +107,16 @@ impl<'g> Engine<'g> {
         }
     }
 
+    /// As [`Engine::storage_init`] from words: on the host they become the buffer, not a copy.
+    pub fn storage_words(&self, label: &str, mut words: Vec<u32>) -> Buffer {
+        if self.gpu().is_some() {
+            return self.storage_init(label, bytemuck::cast_slice(&words));
+        }
+        let size = 4 * words.len() as u64;
+        words.resize(words.len().max(4), 0);
+        Buffer { label: label.into(), size, imp: BufImp::Host(Mutex::new(words)) }
+    }
+
     /// A uniform buffer of `size` bytes.
     pub fn uniform(&self, label: &str, size: u64) -> Buffer {
         match self.gpu() {
@@ -416,11 +426,17 @@ impl SceneBuffers {
         let (mats, textures, texels) = texture_tables(scene);
         let uv: Vec<[f32; 2]> = scene.uv.iter().flatten().copied().collect();
         let or_one = |v: &[u8], n: usize| if v.is_empty() { vec![0u8; n] } else { v.to_vec() };
-        let prim_label = scene.prim_labels();
-        let mut labels_by_id = prim_label.clone();
-        labels_by_id.sort_unstable();
-        labels_by_id.dedup();
-        let ids: Vec<u32> = prim_label.iter().map(|l| labels_by_id.partition_point(|x| x < l) as u32).collect();
+        // Collected straight into the shared slice (a slice iterator's length is known).
+        let labels = &scene.labels;
+        let prim_label: Arc<[u32]> =
+            scene.material.iter().zip(&scene.object).map(|(&m, &o)| labels.packed(m, o)).collect();
+        // A scene has few distinct labels: no per-triangle copy to sort.
+        let labels_by_id: Vec<u32> =
+            prim_label.iter().copied().collect::<std::collections::BTreeSet<_>>().into_iter().collect();
+        let mut ids: Vec<u32> = prim_label.iter().map(|l| labels_by_id.partition_point(|x| x < l) as u32).collect();
+        if ids.is_empty() {
+            ids.push(0);
+        }
         SceneBuffers {
             materials: engine.storage_init("rangesim.materials", bytemuck::cast_slice(&mats)),
             prim_object: engine.storage_init("rangesim.prim_object", bytemuck::cast_slice(&scene.object)),
@@ -431,11 +447,11 @@ impl SceneBuffers {
             texels: engine.storage_init("rangesim.texels", &or_one(bytemuck::cast_slice(&texels), 4)),
             prim_uv: engine.storage_init("rangesim.prim_uv", &or_one(bytemuck::cast_slice(&uv), 8)),
             labels: scene.labels.clone(),
-            prim_label_id: engine.storage_init("rangesim.prim_label_id", &or_one(bytemuck::cast_slice(&ids), 4)),
+            prim_label_id: engine.storage_words("rangesim.prim_label_id", ids),
             labels_by_id,
             motions: scene.motions().into(),
             boxes: scene.object_boxes().into(),
-            prim_label: prim_label.into(),
+            prim_label,
             classes: scene.classes.clone(),
         }
     }

@@ -21,7 +21,7 @@ use gltf::mesh::{Mode, Semantic};
 use crate::error::{Error, Result};
 use crate::scene::animation::{Channel, Interpolation, Level, Track};
 use crate::scene::material::Material;
-use crate::scene::mesh::{is_usable_triangle, LoadedMesh};
+use crate::scene::mesh::{append, is_usable_triangle, LoadedMesh};
 use crate::scene::texture::{decode_luminance, LumaTexture, SurfaceTexture, Wrap};
 
 /// Loads a `.gltf` or `.glb` file: every triangle of the default scene, node transforms applied.
@@ -76,6 +76,8 @@ pub enum Nodes {
 pub fn load_nodes(path: &Path, nodes: &Nodes, animation: Option<&str>) -> Result<Loaded> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let gltf::Gltf { document, blob } = parse(path, &bytes)?;
+    // The binary chunk is copied into `blob`: the file's bytes are done with.
+    drop(bytes);
     let base = path.parent().unwrap_or_else(|| Path::new("."));
     let buffers = load_buffers(path, &document, base, blob)?;
     let mut loader = Loader::new(path, base, &document, &buffers);
@@ -308,6 +310,8 @@ struct Loader<'a> {
     doc: &'a gltf::Document,
     buffers: &'a [Vec<u8>],
     meshes: HashMap<usize, Rc<Vec<DecodedPrimitive>>>,
+    /// Per mesh, the nodes that instance it.
+    mesh_uses: Vec<usize>,
     material_slots: HashMap<Option<usize>, u32>,
     textures: HashMap<usize, (f32, Option<Arc<LumaTexture>>)>,
     skipped: Skipped,
@@ -325,6 +329,10 @@ impl<'a> Loader<'a> {
             doc,
             buffers,
             meshes: HashMap::new(),
+            mesh_uses: doc.nodes().filter_map(|n| n.mesh()).fold(vec![0; doc.meshes().len()], |mut u, m| {
+                u[m.index()] += 1;
+                u
+            }),
             material_slots: HashMap::new(),
             textures: HashMap::new(),
             skipped: Skipped::default(),
@@ -588,8 +596,16 @@ impl<'a> Loader<'a> {
         Ok(m)
     }
 
-    /// Appends one instance of `mesh`, transformed by `world`.
+    /// Appends one instance of `mesh`, transformed by `world`. A mesh one node instances is
+    /// placed where it was decoded and moved along; one several nodes share is decoded once.
     fn emit_mesh(&mut self, mesh: &gltf::Mesh, world: &Mat4) -> Result<()> {
+        let mirrored = world.determinant() < 0.0;
+        if self.mesh_uses[mesh.index()] <= 1 && !self.meshes.contains_key(&mesh.index()) {
+            for prim in self.decode_mesh(mesh)? {
+                self.emit_owned(prim, world, mirrored);
+            }
+            return Ok(());
+        }
         let prims = match self.meshes.get(&mesh.index()) {
             Some(p) => Rc::clone(p),
             None => {
@@ -598,31 +614,74 @@ impl<'a> Loader<'a> {
                 p
             }
         };
-        let mirrored = world.determinant() < 0.0;
         for prim in prims.iter() {
             let with_uv = prim.uv.is_some() || !self.out.uv.is_empty();
             if with_uv {
                 self.out.uv.resize(self.out.triangles.len(), [[0.0; 2]; 3]);
             }
             for (k, tri) in prim.triangles.iter().enumerate() {
-                let mut t = tri.map(|v| world.transform_point3(v));
-                let mut uv = prim.uv.as_ref().map_or([[0.0; 2]; 3], |uv| uv[k]);
-                if mirrored {
-                    t.swap(1, 2);
-                    uv.swap(1, 2);
-                }
-                if is_usable_triangle(&t) {
-                    self.out.triangles.push(t);
-                    self.out.material.push(prim.material);
-                    if with_uv {
-                        self.out.uv.push(uv);
-                    }
-                } else {
-                    self.skipped.unusable_triangles += 1;
+                let uv = prim.uv.as_ref().map_or([[0.0; 2]; 3], |uv| uv[k]);
+                let Some((t, uv)) = self.placed(tri, uv, world, mirrored) else { continue };
+                self.out.triangles.push(t);
+                self.out.material.push(prim.material);
+                if with_uv {
+                    self.out.uv.push(uv);
                 }
             }
         }
         Ok(())
+    }
+
+    /// As [`Loader::emit_mesh`] for one primitive of a mesh used once: its own buffers,
+    /// placed in place and compacted, become (or join) the output.
+    fn emit_owned(&mut self, prim: DecodedPrimitive, world: &Mat4, mirrored: bool) {
+        let DecodedPrimitive { mut triangles, material, mut uv } = prim;
+        let with_uv = uv.is_some() || !self.out.uv.is_empty();
+        let mut kept = 0;
+        for k in 0..triangles.len() {
+            let corners = uv.as_ref().map_or([[0.0; 2]; 3], |uv| uv[k]);
+            let Some((t, corners)) = self.placed(&triangles[k], corners, world, mirrored) else { continue };
+            triangles[kept] = t;
+            if let Some(uv) = uv.as_mut() {
+                uv[kept] = corners;
+            }
+            kept += 1;
+        }
+        triangles.truncate(kept);
+        if with_uv {
+            self.out.uv.resize(self.out.triangles.len(), [[0.0; 2]; 3]);
+            match uv {
+                Some(mut uv) => {
+                    uv.truncate(kept);
+                    append(&mut self.out.uv, uv);
+                }
+                None => self.out.uv.resize(self.out.triangles.len() + kept, [[0.0; 2]; 3]),
+            }
+        }
+        self.out.material.resize(self.out.material.len() + kept, material);
+        append(&mut self.out.triangles, triangles);
+    }
+
+    /// Triangle `tri` (texture corners `uv`) placed by `world`, its winding kept when `world`
+    /// mirrors; `None`, counted, when the placed triangle is unusable.
+    fn placed(
+        &mut self,
+        tri: &[Vec3; 3],
+        mut uv: [[f32; 2]; 3],
+        world: &Mat4,
+        mirrored: bool,
+    ) -> Option<([Vec3; 3], [[f32; 2]; 3])> {
+        let mut t = tri.map(|v| world.transform_point3(v));
+        if mirrored {
+            t.swap(1, 2);
+            uv.swap(1, 2);
+        }
+        if is_usable_triangle(&t) {
+            Some((t, uv))
+        } else {
+            self.skipped.unusable_triangles += 1;
+            None
+        }
     }
 
     fn decode_mesh(&mut self, mesh: &gltf::Mesh) -> Result<Vec<DecodedPrimitive>> {

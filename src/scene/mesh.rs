@@ -25,3 +25,13 @@ pub struct LoadedMesh {
 pub fn is_usable_triangle(t: &[Vec3; 3]) -> bool {
     t.iter().all(|v| v.is_finite()) && (t[1] - t[0]).cross(t[2] - t[0]).length_squared() > 0.0
 }
+
+/// Appends `more` to `to`, taking `more`'s buffer when `to` is empty: a large mesh's
+/// triangles are moved along the loader, not copied.
+pub(crate) fn append<T: Copy>(to: &mut Vec<T>, more: Vec<T>) {
+    if to.is_empty() {
+        *to = more;
+    } else {
+        to.extend_from_slice(&more);
+    }
+}

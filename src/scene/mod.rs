@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec3};
 
 pub use material::{Material, MaterialOverride, TextureChoice};
+use mesh::append;
 pub use mesh::{is_usable_triangle, LoadedMesh};
 pub use texture::{LumaTexture, SurfaceTexture, Wrap};
 
@@ -157,11 +158,6 @@ impl Scene {
             out[o.entry as usize] = o.motion.clone();
         }
         out
-    }
-
-    /// Every triangle's packed label ([`Labels::packed`]), indexed as `Hit.prim`.
-    pub fn prim_labels(&self) -> Vec<u32> {
-        self.material.iter().zip(&self.object).map(|(&m, &o)| self.labels.packed(m, o)).collect()
     }
 }
 
@@ -317,7 +313,7 @@ pub fn assemble(
         let node = placement.object.as_ref().and_then(|o| o.node.clone());
         let gltf = matches!(placement.path.extension().and_then(|e| e.to_str()), Some("gltf" | "glb"));
         let anim = animation.map(|(_, name)| name);
-        let loaded = match (&node, gltf) {
+        let mut loaded = match (&node, gltf) {
             (Some(_), false) => {
                 return Err(Error::format(
                     &placement.path,
@@ -346,7 +342,7 @@ pub fn assemble(
                 ),
             ));
         }
-        let mesh = &loaded.mesh;
+        let mesh = &mut loaded.mesh;
         for w in &mesh.warnings {
             warnings.push(format!("{}: {w}", placement.path.display()));
         }
@@ -377,7 +373,6 @@ pub fn assemble(
         }
         // Each animated part: its own entry, its triangles in its node's frame scaled as the
         // node is, moving along its track.
-        let mut part_of = vec![None; mesh.triangles.len()];
         let mut part_tracks = Vec::with_capacity(loaded.parts.len());
         for part in &loaded.parts {
             let mut track = part.track.clone();
@@ -385,7 +380,6 @@ pub fn assemble(
             let entry = entries.len() as u32;
             let base = entries[object].name.clone();
             entries.push(Entry { name: format!("{base}/{}", part.node), class: placement.class, motion: "animation" });
-            part_of[part.range.clone()].iter_mut().for_each(|p| *p = Some(part_tracks.len()));
             part_tracks.push((entry, Mat4::from_scale(track.scale().as_vec3()), track));
         }
         let first = scene.triangles.len();
@@ -393,37 +387,69 @@ pub fn assemble(
         if with_uv {
             scene.uv.resize(scene.triangles.len(), [[0.0; 2]; 3]);
         }
-        // The entry's own triangles first, then each part's, so that each object's triangles
-        // are one range.
-        let own = (0..mesh.triangles.len()).filter(|&k| part_of[k].is_none());
-        let order: Vec<usize> = own.chain(loaded.parts.iter().flat_map(|p| p.range.clone())).collect();
+        let far = || {
+            Error::format(
+                &placement.path,
+                "a vertex leaves the f32 range after the mesh's scale, rotation and translation",
+            )
+        };
         let mut ranges = vec![0..0; part_tracks.len()];
-        let mut own_end = first;
-        for k in order {
-            let (tri, mat) = (&mesh.triangles[k], mesh.material[k]);
-            let (xf, entry) = match part_of[k] {
-                Some(p) => (part_tracks[p].1, part_tracks[p].0),
-                None => (m, object as u32),
-            };
-            let world = tri.map(|v| xf.transform_point3(v));
-            if !world.iter().all(|v| v.is_finite()) {
-                return Err(Error::format(
-                    &placement.path,
-                    "a vertex leaves the f32 range after the mesh's scale, rotation and translation",
-                ));
+        let own_end;
+        if loaded.parts.is_empty() {
+            // Every triangle the entry's own: placed where it lies and moved into the scene,
+            // not copied (the first file's buffer becomes the scene's).
+            for t in mesh.triangles.iter_mut() {
+                *t = t.map(|v| m.transform_point3(v));
+                if !t.iter().all(|v| v.is_finite()) {
+                    return Err(far());
+                }
             }
-            let at = scene.triangles.len();
-            match part_of[k] {
-                Some(p) if ranges[p].is_empty() => ranges[p] = at..at + 1,
-                Some(p) => ranges[p].end = at + 1,
-                None => own_end = at + 1,
+            for k in mesh.material.iter_mut() {
+                *k = remap[*k as usize];
             }
-            scene.triangles.push(world);
-            scene.material.push(remap[mat as usize]);
-            scene.object.push(entry);
             if with_uv {
-                scene.uv.push(mesh.uv.get(k).copied().unwrap_or_default());
+                let n = mesh.triangles.len();
+                scene.uv.extend((0..n).map(|k| mesh.uv.get(k).copied().unwrap_or_default()));
             }
+            scene.object.resize(first + mesh.triangles.len(), object as u32);
+            append(&mut scene.triangles, std::mem::take(&mut mesh.triangles));
+            append(&mut scene.material, std::mem::take(&mut mesh.material));
+            own_end = scene.triangles.len();
+        } else {
+            // The entry's own triangles first, then each part's, so that each object's
+            // triangles are one range.
+            let mut part_of = vec![u32::MAX; mesh.triangles.len()];
+            for (p, part) in loaded.parts.iter().enumerate() {
+                part_of[part.range.clone()].iter_mut().for_each(|x| *x = p as u32);
+            }
+            let own = (0..mesh.triangles.len()).filter(|&k| part_of[k] == u32::MAX);
+            let order: Vec<usize> = own.chain(loaded.parts.iter().flat_map(|p| p.range.clone())).collect();
+            let mut end = first;
+            for k in order {
+                let (tri, mat) = (&mesh.triangles[k], mesh.material[k]);
+                let part = (part_of[k] != u32::MAX).then_some(part_of[k] as usize);
+                let (xf, entry) = match part {
+                    Some(p) => (part_tracks[p].1, part_tracks[p].0),
+                    None => (m, object as u32),
+                };
+                let world = tri.map(|v| xf.transform_point3(v));
+                if !world.iter().all(|v| v.is_finite()) {
+                    return Err(far());
+                }
+                let at = scene.triangles.len();
+                match part {
+                    Some(p) if ranges[p].is_empty() => ranges[p] = at..at + 1,
+                    Some(p) => ranges[p].end = at + 1,
+                    None => end = at + 1,
+                }
+                scene.triangles.push(world);
+                scene.material.push(remap[mat as usize]);
+                scene.object.push(entry);
+                if with_uv {
+                    scene.uv.push(mesh.uv.get(k).copied().unwrap_or_default());
+                }
+            }
+            own_end = end;
         }
         if let Some(spec) = &placement.object {
             let range = first..own_end.max(first);
