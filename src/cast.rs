@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use obvhs::triangle::Triangle;
+use glam::Vec3;
 
 use crate::accel::instances::{Instanced, Part, Tlas};
 use crate::accel::{pack, Accel, BuildStats};
@@ -45,11 +45,12 @@ pub struct Caster {
 
 /// What the backend casts against.
 enum Tree {
-    /// One tree over the whole scene.
-    One(Arc<Accel>),
+    /// One tree over the whole scene: its build figures, and the build itself unless the CPU
+    /// backend's packet tree took it apart (its records then hold the only triangles).
+    One { build: BuildStats, accel: Option<Arc<Accel>> },
     /// A two-level scene, every triangle in the world frame as last placed, and the frame its
     /// instances sweep (start and length, s).
-    Two { inst: Box<Instanced>, triangles: Vec<Triangle>, build: BuildStats, frame: (f64, f64) },
+    Two { inst: Box<Instanced>, triangles: Vec<[Vec3; 3]>, build: BuildStats, frame: (f64, f64) },
 }
 
 /// When the rays of a cast are: at scene time `base_s` (s; `None`: the frame's start), each
@@ -104,7 +105,7 @@ impl Caster {
             build_s: a.build_s + b.build_s,
         });
         let build = BuildStats { build_s: start.elapsed().as_secs_f64().max(build.build_s), ..build };
-        let triangles = scene.triangles.iter().map(to_triangle).collect();
+        let triangles = scene.triangles.clone();
         let tree = Tree::Two { inst: Box::new(inst), triangles, build, frame: (t, length) };
         Ok(Caster { tree, imp, hits: Default::default() })
     }
@@ -124,9 +125,7 @@ impl Caster {
         }
         for &o in &inst.objects {
             let range = scene.objects[o].range.clone();
-            for (dst, src) in triangles[range.clone()].iter_mut().zip(&scene.triangles[range]) {
-                *dst = to_triangle(src);
-            }
+            triangles[range.clone()].copy_from_slice(&scene.triangles[range]);
         }
         Ok(())
     }
@@ -145,22 +144,52 @@ impl Caster {
             || PacketBvh::new(&accel, material),
             |gpu| pack::pack(&accel, material, object).and_then(|p| RayCaster::new(gpu, &p)),
         )?;
-        Ok(Caster { tree: Tree::One(accel), imp, hits: Default::default() })
+        Ok(Caster { tree: Tree::One { build: accel.stats, accel: Some(accel) }, imp, hits: Default::default() })
     }
 
-    /// Every triangle of the scene in the world frame, as last placed, in scene order.
-    pub fn triangles(&self) -> &[Triangle] {
-        match &self.tree {
-            Tree::One(accel) => &accel.triangles,
-            Tree::Two { triangles, .. } => triangles,
+    /// As [`Caster::for_scene`], but a scene whose objects do not move gives its triangles to
+    /// the cast stage instead of having them copied: `scene.triangles` is left empty
+    /// ([`Caster::triangles`] holds them). On the CPU backend the build is then taken apart as
+    /// its packet tree is made, so that the triangles, the BVH2 and the packet tree are never
+    /// all alive at once: what lets a run's memory stay near the packet tree's own.
+    pub fn for_scene_taking(
+        gpu: Option<&Gpu>,
+        scene: &mut Scene,
+        t: f64,
+        length: f64,
+        backend: Backend,
+    ) -> Result<Caster> {
+        if scene.objects.iter().any(|o| o.motion.moves()) {
+            return Self::for_scene(gpu, scene, t, length, backend);
+        }
+        let accel = Accel::from_triangles(std::mem::take(&mut scene.triangles))?;
+        // The build's boxes and node blocks, freed on every worker, go back before the packet
+        // tree is made beside the BVH2.
+        crate::heap::trim();
+        if resolve(backend, gpu) != Backend::Cpu {
+            return Self::with_materials(gpu, Arc::new(accel), &scene.material, &scene.object, backend);
+        }
+        let build = accel.stats;
+        let imp = Imp::new(Backend::Cpu, gpu, || PacketBvh::from_accel(accel, &scene.material), |_| unreachable!())?;
+        Ok(Caster { tree: Tree::One { build, accel: None }, imp, hits: Default::default() })
+    }
+
+    /// Every triangle of the scene in the world frame, as last placed: in scene order, except
+    /// where the CPU backend's packet tree holds the only copy ([`Caster::for_scene_taking`]),
+    /// in its record order.
+    pub fn triangles(&self) -> Box<dyn ExactSizeIterator<Item = [Vec3; 3]> + '_> {
+        match (&self.tree, &self.imp) {
+            (Tree::One { accel: Some(accel), .. }, _) => Box::new(accel.triangles.iter().copied()),
+            (Tree::One { accel: None, .. }, Imp::Cpu(cpu)) => Box::new(cpu.triangles()),
+            (Tree::One { accel: None, .. }, Imp::Gpu(_)) => Box::new(std::iter::empty()),
+            (Tree::Two { triangles, .. }, _) => Box::new(triangles.iter().copied()),
         }
     }
 
     /// The build figures (a two-level scene's: all its trees).
     pub fn build_stats(&self) -> BuildStats {
         match &self.tree {
-            Tree::One(accel) => accel.stats,
-            Tree::Two { build, .. } => *build,
+            Tree::One { build, .. } | Tree::Two { build, .. } => *build,
         }
     }
 
@@ -366,10 +395,6 @@ impl Imp {
             Err(e) => Err(e),
         }
     }
-}
-
-fn to_triangle(t: &[glam::Vec3; 3]) -> Triangle {
-    Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }
 }
 
 /// Resolves `Auto`: a real GPU casts on the GPU; a software rasteriser (lavapipe) hands the

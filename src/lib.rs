@@ -15,6 +15,7 @@ pub mod engine;
 pub mod error;
 pub mod fit;
 pub mod gpu;
+pub mod heap;
 pub mod keys;
 pub mod layout;
 pub mod matching;

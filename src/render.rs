@@ -91,6 +91,8 @@ pub fn load_scene(cfg: &RunConfig) -> Result<Scene> {
     if scene.triangles.is_empty() {
         return Err(Error::EmptyScene(cfg.path.clone()));
     }
+    // The files' buffers, decoded and freed, go back before the BVH build needs the room.
+    crate::heap::trim();
     Ok(scene)
 }
 
@@ -158,14 +160,14 @@ pub fn render_on(engine: Engine, cfg: &RunConfig, opts: &RenderOptions) -> Resul
     let load_s = t0.elapsed().as_secs_f64();
     let mut rig = {
         let _span = crate::profile::span("render: rig set-up");
-        Rig::new(engine, cfg, &scene, opts.backend)?
+        Rig::new(engine, cfg, scene, opts.backend)?
     };
     let dir = opts.out.join(&cfg.name);
     let block = opts.shard.map_or(0..frames, |s| s.frames(frames));
     let part = opts.shard.map(|s| crate::shard::part_path(&dir, s));
     let resumable = same_run(&dir.join("manifest.json"), &cfg.scene_hash, seed)
         || part.as_ref().is_some_and(|p| same_run(p, &cfg.scene_hash, seed));
-    let mut doc = manifest_json(cfg, &scene, frames, seed, opts.bag, &rig.caster, &engine);
+    let mut doc = manifest_json(cfg, rig.entries(), frames, seed, opts.bag, &rig.caster, &engine);
     {
         let _span = crate::profile::span("render: run files");
         match (&part, opts.shard) {
@@ -307,26 +309,39 @@ pub struct Rig<'g> {
     /// With moving objects: the scene, the time its objects are placed at, and the frame
     /// period (the interval a frame's rays sweep them over).
     moving: Option<(Scene, f64, f64)>,
+    /// The scene's entries (instance id − 1).
+    entries: Vec<crate::scene::Entry>,
     /// Per sensor: whether a sensor after it uses it (it then hands over its readings).
     used: Vec<bool>,
 }
 
 impl<'g> Rig<'g> {
     /// Builds the BVH of `scene`, the cast stage on `backend` and every sensor of `cfg` on
-    /// `engine`.
-    pub fn new(engine: Engine<'g>, cfg: &RunConfig, scene: &Scene, backend: Backend) -> Result<Rig<'g>> {
-        let caster = Caster::for_scene(engine.gpu(), scene, 0.0, 1.0 / cfg.rate_hz, backend)?;
-        let scene_buffers = SceneBuffers::new(&engine, scene);
+    /// `engine`. The rig keeps the scene where objects move; else the cast stage takes its
+    /// triangles over ([`Caster::for_scene_taking`]) and the rest is dropped once the scene
+    /// buffers hold what the passes read, so that no copy of the triangles outlives the set-up.
+    pub fn new(engine: Engine<'g>, cfg: &RunConfig, mut scene: Scene, backend: Backend) -> Result<Rig<'g>> {
+        let period = 1.0 / cfg.rate_hz;
+        let caster = Caster::for_scene_taking(engine.gpu(), &mut scene, 0.0, period, backend)?;
+        let scene_buffers = SceneBuffers::new(&engine, &scene);
         let sensors: Vec<_> = cfg.sensors.iter().map(|s| s.config.build(engine)).collect::<Result<_>>()?;
         let ready_for = vec![0; sensors.len()];
         let base_tf = !cfg.odometry_parents_base_link();
-        let moving = caster.is_two_level().then(|| (scene.clone(), 0.0, 1.0 / cfg.rate_hz));
+        let entries = scene.entries.clone();
+        let moving = caster.is_two_level().then_some((scene, 0.0, period));
+        crate::heap::trim();
         let used = cfg
             .sensors
             .iter()
             .map(|s| cfg.sensors.iter().any(|o| o.config.uses().iter().any(|(_, name, _)| *name == s.name)))
             .collect();
-        Ok(Rig { engine, caster, scene_buffers, sensors, ready_for, base_tf, moving, used })
+        Ok(Rig { engine, caster, scene_buffers, sensors, ready_for, base_tf, moving, entries, used })
+    }
+
+    /// The scene's entries (instance id − 1): its `[[mesh]]` and `[[object]]` entries, then
+    /// the nodes an animation moves.
+    pub fn entries(&self) -> &[crate::scene::Entry] {
+        &self.entries
     }
 
     /// Places the moving objects for the frame at time `t` (s), in the scene (at `t`) and in
@@ -504,7 +519,7 @@ pub fn sensor_json(s: &SensorSpec) -> serde_json::Value {
 
 fn manifest_json(
     cfg: &RunConfig,
-    scene: &Scene,
+    entries: &[crate::scene::Entry],
     frames: u32,
     seed: u64,
     bag: bool,
@@ -522,8 +537,7 @@ fn manifest_json(
         .collect();
     // Every scene entry is an instance: the meshes' and objects' in file order, then the
     // nodes an animation moves.
-    let instances: Vec<_> = scene
-        .entries
+    let instances: Vec<_> = entries
         .iter()
         .enumerate()
         .map(|(i, e)| json!({ "id": crate::scene::instance_id(i as u32), "name": e.name, "class": e.class, "motion": e.motion }))

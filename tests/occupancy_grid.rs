@@ -237,7 +237,7 @@ fn grid_twins_match_wgsl_bit_for_bit() {
     let scene = render::load_scene(&cfg).unwrap();
     let check: &'static TwinCheck = Box::leak(Box::default());
     let engine = Engine::Checked(common::gpu(), check);
-    let mut rig = Rig::new(engine, &cfg, &scene, Backend::Gpu).unwrap();
+    let mut rig = Rig::new(engine, &cfg, scene, Backend::Gpu).unwrap();
     for i in 0..3 {
         rig.capture(&cfg, i, 1, false).unwrap();
     }

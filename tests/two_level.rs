@@ -207,7 +207,9 @@ fn thousand_instances_equal_thousand_copies() {
     let want: Vec<GpuHit> = flat.cast_host(None, &rays, Query::Closest, Layout::Linear).expect("cast");
     let got = two.cast_host(None, &rays, Query::Closest, Layout::Linear).expect("cast");
     assert!(compare("1000 boxes at 2 s", &rays, &scene.triangles, &got, &want) <= rays.len() / 1000 + 1);
-    assert_eq!(two.triangles()[12 * 999].v0, flat.triangles()[12 * 999].v0, "placed triangles follow the frame");
+    let placed = two.triangles().nth(12 * 999).expect("a triangle");
+    assert_eq!(placed, flat.triangles().nth(12 * 999).expect("a triangle"), "placed triangles follow the frame");
+    assert_eq!(placed, scene.triangles[12 * 999], "in scene order");
 }
 
 /// A VLP-16 at rest, and a 2 × 0.5 × 2 m box 8 m to its left driving away from it at 10 m/s

@@ -219,7 +219,7 @@ impl Scene {
                     return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
                 }
                 let scene = render::load_scene(&cfg)?;
-                let rig = Rig::new(engine, &cfg, &scene, backend)?;
+                let rig = Rig::new(engine, &cfg, scene, backend)?;
                 Ok((cfg, rig))
             })
             .map_err(py_err)?;

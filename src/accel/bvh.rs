@@ -4,11 +4,9 @@
 
 use std::time::Instant;
 
-use glam::Vec3A;
+use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
-use obvhs::triangle::Triangle;
-use rayon::prelude::*;
 
 use crate::accel::sah;
 use crate::error::{Error, Result};
@@ -30,10 +28,10 @@ pub struct BuildStats {
     pub build_s: f64,
 }
 
-/// The scene's triangles in obvhs form with their BVH2.
+/// The scene's triangles with their BVH2.
 pub struct Accel {
-    /// Triangles in scene order (obvhs layout, 16-byte lanes).
-    pub triangles: Vec<Triangle>,
+    /// Triangles in scene order.
+    pub triangles: Vec<[Vec3; 3]>,
     /// The BVH2 (leaf ranges index `bvh2.primitive_indices`).
     pub bvh2: Bvh2,
     /// Build figures.
@@ -41,24 +39,25 @@ pub struct Accel {
 }
 
 impl Accel {
-    /// Builds the BVH2 of `scene`. Fails on an empty scene.
+    /// Builds the BVH2 of `scene` (over a copy of its triangles). Fails on an empty scene.
     pub fn build(scene: &Scene) -> Result<Accel> {
         Self::build_triangles(&scene.triangles)
     }
 
-    /// Builds the BVH2 of raw triangles (vertices in any frame).
-    pub fn build_triangles(tris: &[[glam::Vec3; 3]]) -> Result<Accel> {
+    /// Builds the BVH2 of raw triangles (vertices in any frame), over a copy of them.
+    pub fn build_triangles(tris: &[[Vec3; 3]]) -> Result<Accel> {
+        Self::from_triangles(tris.to_vec())
+    }
+
+    /// Builds the BVH2 of `triangles`, which the result keeps: nothing is copied.
+    pub fn from_triangles(triangles: Vec<[Vec3; 3]>) -> Result<Accel> {
         let _span = crate::profile::span("bvh2 build");
-        if tris.is_empty() {
+        if triangles.is_empty() {
             return Err(Error::Limit("a BVH needs at least one triangle".into()));
         }
-        if tris.len() >= (1 << 31) {
-            return Err(Error::Limit(format!("{} triangles: at most 2^31 are supported", tris.len())));
+        if triangles.len() >= (1 << 31) {
+            return Err(Error::Limit(format!("{} triangles: at most 2^31 are supported", triangles.len())));
         }
-        let triangles: Vec<Triangle> = tris
-            .par_iter()
-            .map(|t| Triangle { v0: Vec3A::from(t[0]), v1: Vec3A::from(t[1]), v2: Vec3A::from(t[2]) })
-            .collect();
         let start = Instant::now();
         let (bvh2, max_depth) = sah::build(triangles.len(), |i| padded_box(&triangles[i]), MAX_LEAF_TRIANGLES);
         let build_s = start.elapsed().as_secs_f64();
@@ -69,8 +68,8 @@ impl Accel {
 
 /// A triangle's box grown by 16 ulps of its largest coordinate, so that rounding in a slab
 /// test never culls a box the ray touches (flat floors have zero-thickness boxes otherwise).
-pub(crate) fn padded_box(t: &Triangle) -> Aabb {
-    pad_box(t.aabb(), 0.0)
+pub(crate) fn padded_box(t: &[Vec3; 3]) -> Aabb {
+    pad_box(Aabb::from_points(&t.map(Vec3A::from)), 0.0)
 }
 
 /// Box `b` grown by 16 ulps of its largest coordinate, and by `extra` (m).

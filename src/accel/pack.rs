@@ -78,11 +78,11 @@ fn pack_with(accel: &Accel, material: &[u32], object: &[u32], prims: Option<&[u3
         .map(|&p| {
             let t = &accel.triangles[p as usize];
             GpuTriangle {
-                v0: t.v0.into(),
+                v0: t[0].into(),
                 material: material.get(p as usize).copied().unwrap_or(0),
-                v1: t.v1.into(),
+                v1: t[1].into(),
                 object: object.get(p as usize).copied().unwrap_or(0),
-                v2: t.v2.into(),
+                v2: t[2].into(),
                 prim: prims.map_or(p, |v| v[p as usize]),
             }
         })

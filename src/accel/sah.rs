@@ -227,9 +227,10 @@ pub fn build(count: usize, bounds_of: impl Fn(usize) -> Aabb + Sync, max_leaf: u
         })
         .collect_into_vec(&mut refs);
     let bounds = enclose(&refs, corners);
-    let mut scratch: Vec<Ref> = bytemuck::zeroed_vec(count);
     let mut primitive_indices = vec![0u32; count];
-    let (top, depth) = top(&mut refs, &mut scratch, &mut primitive_indices, 0, bounds, max_leaf.max(1) as usize);
+    let (top, depth) = top(&mut refs, &mut primitive_indices, 0, bounds, max_leaf.max(1) as usize);
+    // The boxes are done with before the node list is laid out.
+    drop(refs);
     // obvhs sizes its traversal stacks from `max_depth`: deeper than the tree.
     let max_depth = DEFAULT_MAX_STACK_DEPTH.max(depth + 1);
     (Bvh2 { nodes: flatten(top), primitive_indices, max_depth, ..Default::default() }, depth)
@@ -264,39 +265,38 @@ fn centroid(r: &Ref) -> (Vec4, Vec4) {
 }
 
 /// How a node ends: a leaf, or a split after the first `n_left` primitives, which the split
-/// has written reordered into the scratch range.
+/// has reordered to come first.
 enum Split {
     Leaf,
     At { left: Bounds, right: Bounds, n_left: usize },
 }
 
-/// Decides the node of primitives `src` with box `bounds`; when it splits, writes them
-/// partitioned into `dst`.
-fn split(src: &[Ref], dst: &mut [Ref], bounds: &Bounds, max_leaf: usize) -> Split {
-    let n = src.len();
+/// Decides the node of primitives `refs` with box `bounds`; when it splits, reorders them in
+/// place, the left side's first.
+fn split(refs: &mut [Ref], bounds: &Bounds, max_leaf: usize) -> Split {
+    let n = refs.len();
     if n == 1 {
         return Split::Leaf;
     }
-    let c = enclose(src, centroid);
+    let c = enclose(refs, centroid);
     let (best, slabs) = match n {
-        ..=16 => binned::<4>(src, &c),
-        ..=128 => binned::<8>(src, &c),
-        ..=1024 => binned::<16>(src, &c),
-        _ => binned::<BINS>(src, &c),
+        ..=16 => binned::<4>(refs, &c),
+        ..=128 => binned::<8>(refs, &c),
+        ..=1024 => binned::<16>(refs, &c),
+        _ => binned::<BINS>(refs, &c),
     };
     let area = bounds.half_area();
     match best {
         Some(b) if n <= max_leaf && n as f32 * area <= TRAVERSAL_COST * area + b.cost => Split::Leaf,
         Some(Choice { axis, at, left, right, .. }) => {
-            let n_left = partition(src, dst, |r| slabs.slabs(r.centroid2())[axis] < at as u32);
+            let n_left = partition(refs, |r| slabs.slabs(r.centroid2())[axis] < at as u32);
             Split::At { left, right, n_left }
         }
         // Every centroid in one slab on every axis: coincident centroids.
         None if n <= max_leaf => Split::Leaf,
         None => {
-            dst.copy_from_slice(src);
             let n_left = n / 2;
-            Split::At { left: enclose(&src[..n_left], corners), right: enclose(&src[n_left..], corners), n_left }
+            Split::At { left: enclose(&refs[..n_left], corners), right: enclose(&refs[n_left..], corners), n_left }
         }
     }
 }
@@ -313,20 +313,17 @@ fn binned<const B: usize>(refs: &[Ref], c: &Bounds) -> (Option<Choice>, Slabs) {
     (bins.best(), slabs)
 }
 
-/// Writes `src` into `dst` with those `left` accepts first (in order) and the others after
-/// (in reverse order); returns the number on the left. Branch-free: each primitive is
-/// written at both ends and only one end's cursor moves, so that a split the branch
-/// predictor cannot guess costs nothing extra.
-fn partition(src: &[Ref], dst: &mut [Ref], left: impl Fn(&Ref) -> bool) -> usize {
-    debug_assert_eq!(src.len(), dst.len());
-    let (mut l, mut r) = (0, dst.len());
-    for x in src {
-        // l + (len − r) primitives are placed, fewer than len, so l < r.
-        let go_left = left(x) as usize;
-        dst[l] = *x;
-        dst[r - 1] = *x;
+/// Reorders `refs` in place with those `left` accepts first (in order) and the others after;
+/// returns the number on the left. Branch-free: every primitive is swapped with the first
+/// one not on the left, and only whether the left side grows depends on the test, so that a
+/// split the branch predictor cannot guess costs nothing extra.
+fn partition(refs: &mut [Ref], left: impl Fn(&Ref) -> bool) -> usize {
+    let mut l = 0;
+    for i in 0..refs.len() {
+        // refs[..l] are on the left, refs[l..i] on the right.
+        let go_left = left(&refs[i]) as usize;
+        refs.swap(l, i);
         l += go_left;
-        r -= 1 - go_left;
     }
     l
 }
@@ -343,30 +340,20 @@ enum Top {
     Block(Vec<Bvh2Node>),
 }
 
-/// Builds the subtree of the primitives in `src` (`dst` is scratch of the same length, and
-/// `prims` their slots in `primitive_indices`, which start at `first`); returns it with its
-/// depth.
-fn top(
-    src: &mut [Ref],
-    dst: &mut [Ref],
-    prims: &mut [u32],
-    first: usize,
-    bounds: Bounds,
-    max_leaf: usize,
-) -> (Top, usize) {
-    let (n_left, left, right) = match split(src, dst, &bounds, max_leaf) {
-        Split::At { left, right, n_left } if n_left.min(src.len() - n_left) >= TASK_MIN => (n_left, left, right),
+/// Builds the subtree of the primitives in `refs` (`prims` their slots in
+/// `primitive_indices`, which start at `first`); returns it with its depth.
+fn top(refs: &mut [Ref], prims: &mut [u32], first: usize, bounds: Bounds, max_leaf: usize) -> (Top, usize) {
+    let (n_left, left, right) = match split(refs, &bounds, max_leaf) {
+        Split::At { left, right, n_left } if n_left.min(refs.len() - n_left) >= TASK_MIN => (n_left, left, right),
         root => {
-            let (nodes, depth) = serial(src, dst, prims, first, bounds, root, max_leaf);
+            let (nodes, depth) = serial(refs, prims, first, bounds, root, max_leaf);
             return (Top::Block(nodes), depth);
         }
     };
-    // The children's primitives are in `dst` now; `src` is their scratch.
-    let (ls, rs) = src.split_at_mut(n_left);
-    let (ld, rd) = dst.split_at_mut(n_left);
+    let (lr, rr) = refs.split_at_mut(n_left);
     let (lp, rp) = prims.split_at_mut(n_left);
     let ((l, dl), (r, dr)) =
-        rayon::join(|| top(ld, ls, lp, first, left, max_leaf), || top(rd, rs, rp, first + n_left, right, max_leaf));
+        rayon::join(|| top(lr, lp, first, left, max_leaf), || top(rr, rp, first + n_left, right, max_leaf));
     (Top::Inner { bounds, kids: Box::new([l, r]) }, 1 + dl.max(dr))
 }
 
@@ -432,31 +419,31 @@ fn moved(n: &Bvh2Node, shift: u32) -> Bvh2Node {
 /// deep as it has primitives); `root` is the split already decided for `bounds`. Returns the
 /// block and its depth.
 fn serial(
-    a: &mut [Ref],
-    b: &mut [Ref],
+    refs: &mut [Ref],
     prims: &mut [u32],
     first: usize,
     bounds: Bounds,
     root: Split,
     max_leaf: usize,
 ) -> (Vec<Bvh2Node>, usize) {
-    let mut nodes = Vec::with_capacity(a.len());
+    // A leaf holds at least one primitive, so a block has fewer than 2 · n nodes; most
+    // leaves hold more than one, and what is reserved and never touched costs no memory.
+    let mut nodes = Vec::with_capacity(2 * refs.len());
     nodes.push(Bvh2Node::new(bounds.aabb(), 0, 0));
-    // (slot, start, end, box, whether the range's primitives are in `b`, level).
-    let mut stack = vec![(0usize, 0usize, a.len(), bounds, false, 0usize)];
+    // (slot, start, end, box, level).
+    let mut stack = vec![(0usize, 0usize, refs.len(), bounds, 0usize)];
     let mut root = Some(root);
     let mut depth = 0;
-    while let Some((slot, start, end, bounds, in_b, level)) = stack.pop() {
+    while let Some((slot, start, end, bounds, level)) = stack.pop() {
         depth = depth.max(level);
-        let (src, dst) =
-            if in_b { (&mut b[start..end], &mut a[start..end]) } else { (&mut a[start..end], &mut b[start..end]) };
+        let range = &mut refs[start..end];
         let decided = match root.take() {
             Some(s) => s,
-            None => split(src, dst, &bounds, max_leaf),
+            None => split(range, &bounds, max_leaf),
         };
         match decided {
             Split::Leaf => {
-                for (p, r) in prims[start..end].iter_mut().zip(src.iter()) {
+                for (p, r) in prims[start..end].iter_mut().zip(range.iter()) {
                     *p = r.prim();
                 }
                 nodes[slot] = Bvh2Node::new(bounds.aabb(), (end - start) as u32, (first + start) as u32);
@@ -466,8 +453,8 @@ fn serial(
                 nodes[slot] = Bvh2Node::new(bounds.aabb(), 0, child as u32);
                 nodes.push(Bvh2Node::new(left.aabb(), 0, 0));
                 nodes.push(Bvh2Node::new(right.aabb(), 0, 0));
-                stack.push((child + 1, start + n_left, end, right, !in_b, level + 1));
-                stack.push((child, start, start + n_left, left, !in_b, level + 1));
+                stack.push((child + 1, start + n_left, end, right, level + 1));
+                stack.push((child, start, start + n_left, left, level + 1));
             }
         }
     }

@@ -42,7 +42,7 @@ fn best_ms(mut f: impl FnMut() -> Result<usize>) -> Result<(f64, usize)> {
 /// Encodes every image product of frame 0 of `cfg` (rendered on `engine`) every way.
 pub fn table(engine: Engine, cfg: &crate::config::RunConfig) -> Result<Vec<WriterRow>> {
     let scene = crate::render::load_scene(cfg)?;
-    let mut rig = Rig::new(engine, cfg, &scene, crate::cast::Backend::Cpu)?;
+    let mut rig = Rig::new(engine, cfg, scene, crate::cast::Backend::Cpu)?;
     let products = rig.capture(cfg, 0, cfg.seed, false)?.products;
     let path = Path::new("bench");
     let mut rows = Vec::new();

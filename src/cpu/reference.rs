@@ -20,8 +20,8 @@ pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> Gpu
     let indices = &bvh.primitive_indices;
     let mut test = |r: &Ray, id: usize| {
         let p = indices[id];
-        let t = &accel.triangles[p as usize];
-        match intersect_triangle(o, &sh, t.v0, t.v1, t.v2, ray.tmin, r.tmax) {
+        let [v0, v1, v2] = accel.triangles[p as usize].map(Vec3A::from);
+        match intersect_triangle(o, &sh, v0, v1, v2, ray.tmin, r.tmax) {
             Some((th, u, v)) => {
                 best = Some((th, u, v, p));
                 th
@@ -44,13 +44,13 @@ pub fn trace(accel: &Accel, material: &[u32], ray: &GpuRay, query: Query) -> Gpu
 /// The hit record of `(t, u, v, prim)`, or the miss record.
 pub(crate) fn make_hit(accel: &Accel, material: &[u32], d: Vec3A, best: Option<(f32, f32, f32, u32)>) -> GpuHit {
     let Some((t, u, v, p)) = best else { return GpuHit::MISS };
-    let tri = &accel.triangles[p as usize];
+    let [v0, v1, v2] = accel.triangles[p as usize].map(Vec3A::from);
     GpuHit {
         t,
         prim: p,
         u,
         v,
-        normal: facing_normal(tri.v0, tri.v1, tri.v2, d).into(),
+        normal: facing_normal(v0, v1, v2, d).into(),
         material: material.get(p as usize).copied().unwrap_or(0),
     }
 }
@@ -63,7 +63,8 @@ pub fn trace_brute_force(accel: &Accel, material: &[u32], ray: &GpuRay) -> GpuHi
     let mut best: Option<(f32, f32, f32, u32)> = None;
     for (p, t) in accel.triangles.iter().enumerate() {
         let tmax = best.map_or(ray.tmax, |b| b.0);
-        if let Some((th, u, v)) = intersect_triangle(o, &sh, t.v0, t.v1, t.v2, ray.tmin, tmax) {
+        let [v0, v1, v2] = t.map(Vec3A::from);
+        if let Some((th, u, v)) = intersect_triangle(o, &sh, v0, v1, v2, ray.tmin, tmax) {
             best = Some((th, u, v, p as u32));
         }
     }

@@ -29,6 +29,8 @@ impl PacketBvh {
             None => PacketBvh {
                 nodes: vec![Node::EMPTY],
                 tris: Vec::new(),
+                prims: Vec::new(),
+                materials: Vec::new(),
                 stack: WIDTH * 2,
                 isa: Isa::detect(),
                 records: true,
@@ -150,10 +152,10 @@ impl PacketBvh {
         }
     }
 
-    /// Lane `lane`'s triangle, the scene index its `prim` is offset by, and the matrix of its
-    /// normal into the world at the lane's time (none for the static world's).
+    /// Lane `lane`'s triangle, its scene index and material, and the matrix of its normal into
+    /// the world at the lane's time (none for the static world's).
     #[inline(always)]
-    fn lane_triangle(&self, p: &Packet, lane: usize) -> (&Tri, u32, Option<glam::Mat3A>) {
+    fn lane_triangle(&self, p: &Packet, lane: usize) -> (&Tri, u32, u32, Option<glam::Mat3A>) {
         let slot = p.prim[lane] as usize;
         match (&self.instances, p.inst[lane]) {
             (Some(ins), i) if i != NO_HIT => {
@@ -163,9 +165,10 @@ impl PacketBvh {
                 } else {
                     ins.rotation[i as usize]
                 };
-                (&ins.meshes[inst.mesh as usize].tris[slot], inst.prim_base, Some(rotation))
+                let mesh = &ins.meshes[inst.mesh as usize];
+                (&mesh.tris[slot], inst.prim_base + mesh.prims[slot], mesh.materials[slot], Some(rotation))
             }
-            _ => (&self.tris[slot], 0, None),
+            _ => (&self.tris[slot], self.prims[slot], self.materials[slot], None),
         }
     }
 }

@@ -78,6 +78,99 @@ impl<'a> Clock<'a> {
     }
 }
 
+/// The eight-wide nodes of `bvh`, depth first; their leaf children index the slots, which
+/// follow `bvh.primitive_indices`.
+fn wide_nodes(bvh: &obvhs::bvh2::Bvh2) -> Result<Vec<Node>> {
+    let inner = bvh.nodes.iter().filter(|n| !n.is_leaf()).count().max(1);
+    // Never more wide nodes than inner BVH2 nodes (the pages never touched cost nothing).
+    let mut packer = Packer { bvh, nodes: Vec::with_capacity(inner) };
+    if bvh.nodes[0].is_leaf() {
+        // A one-leaf tree: a root whose only child is the leaf.
+        packer.nodes.push(Node::EMPTY);
+        let leaf = packer.child(0)?;
+        packer.set(0, 0, leaf);
+    } else {
+        packer.inner(0)?;
+    }
+    Ok(packer.nodes)
+}
+
+/// Fails when a tree of `count` triangles is more than the kernel can address.
+fn check_records(count: usize) -> Result<()> {
+    if count > MAX_RECORDS {
+        let why = format!("{count} triangles in one tree: the CPU backend casts at most {MAX_RECORDS}");
+        return Err(Error::Limit(why));
+    }
+    Ok(())
+}
+
+/// Most triangle records in one tree: the AVX-512 hit records gather a record's normal at
+/// i32 offsets of 8 bytes, six to a record.
+const MAX_RECORDS: usize = i32::MAX as usize / 6;
+
+/// The triangle records of `triangles` in the order `order` gives (scene indices), written on
+/// all cores (as are their pages' first touches).
+fn records(triangles: &[[glam::Vec3; 3]], order: &[u32]) -> Vec<Tri> {
+    let mut tris = Vec::with_capacity(order.len());
+    order.par_iter().map(|&p| Tri::new(&triangles[p as usize])).collect_into_vec(&mut tris);
+    tris
+}
+
+/// The records of `triangles` in slot order (`order[slot]`: the slot's scene index), made
+/// in the triangles' own buffer: it grows by a third (in place where the allocator can), each
+/// triangle is widened by its normal from the last to the first (a record never overwrites a
+/// triangle not yet read), and the records are then put in slot order by following the
+/// permutation's cycles, one flag a record. The triangles and the records never both take
+/// room, at the price of one serial pass.
+fn records_in_place(triangles: Vec<[glam::Vec3; 3]>, order: &[u32]) -> Vec<Tri> {
+    let n = triangles.len();
+    debug_assert_eq!(order.len(), n);
+    let mut v: Vec<f32> = bytemuck::allocation::cast_vec(triangles);
+    v.reserve_exact(3 * n);
+    v.resize(12 * n, 0.0);
+    for i in (0..n).rev() {
+        v.copy_within(9 * i..9 * i + 9, 12 * i);
+        let t: &[glam::Vec3; 3] = bytemuck::from_bytes(bytemuck::cast_slice(&v[12 * i..12 * i + 9]));
+        let normal = Tri::new(t).n;
+        v[12 * i + 9..12 * i + 12].copy_from_slice(&normal);
+    }
+    let mut tris: Vec<Tri> = match bytemuck::allocation::try_cast_vec(v) {
+        Ok(tris) => tris,
+        // A capacity the allocator rounded to no whole number of records.
+        Err((_, v)) => bytemuck::cast_slice(&v).to_vec(),
+    };
+    permute_in_place(&mut tris, order);
+    tris
+}
+
+/// Puts `v` in the order `order` gives (`v[k]` becomes the old `v[order[k]]`; `order` is a
+/// permutation) by following its cycles, one flag an element.
+fn permute_in_place<T: Copy>(v: &mut [T], order: &[u32]) {
+    let mut placed = vec![false; v.len()];
+    for start in 0..v.len() {
+        if placed[start] {
+            continue;
+        }
+        let first = v[start];
+        let mut k = start;
+        loop {
+            placed[k] = true;
+            let j = order[k] as usize;
+            if j == start {
+                v[k] = first;
+                break;
+            }
+            v[k] = v[j];
+            k = j;
+        }
+    }
+}
+
+/// The material of each slot, from each scene triangle's (`order`: the slots' scene indices).
+fn slot_materials(order: &[u32], material: &[u32]) -> Vec<u32> {
+    order.par_iter().map(|&p| material.get(p as usize).copied().unwrap_or(0)).collect()
+}
+
 /// Packets per rayon task for linear batches.
 const PACKETS_PER_TASK: usize = 8;
 /// Packets a task makes of scattered rays ([`Layout::Scattered`]): enough rays that each
@@ -90,33 +183,45 @@ impl PacketBvh {
         Self::build(accel, material, None)
     }
 
+    /// As [`PacketBvh::new`], taking `accel` apart on the way, so that no two of its BVH2's
+    /// nodes, its triangles and the records take room at once: the wide nodes are made first
+    /// and the BVH2's nodes freed (its order becomes the slots' scene indices), then the
+    /// records are made in the triangles' own buffer ([`records_in_place`]).
+    pub fn from_accel(accel: Accel, material: &[u32]) -> Result<PacketBvh> {
+        let Accel { triangles, mut bvh2, stats } = accel;
+        check_records(triangles.len())?;
+        let order = std::mem::take(&mut bvh2.primitive_indices);
+        let nodes = wide_nodes(&bvh2)?;
+        drop(bvh2);
+        crate::heap::trim();
+        let tris = records_in_place(triangles, &order);
+        let materials = slot_materials(&order, material);
+        Ok(Self::assemble(nodes, stats.max_depth, tris, order, materials))
+    }
+
     /// As [`PacketBvh::new`]; a hit on triangle `p` reports `prims[p]` (all of them: `p`).
     fn build(accel: &Accel, material: &[u32], prims: Option<&[u32]>) -> Result<PacketBvh> {
-        let bvh = &accel.bvh2;
-        let inner = bvh.nodes.iter().filter(|n| !n.is_leaf()).count().max(1);
-        let mut packer =
-            Packer { accel, nodes: Vec::with_capacity(inner), order: Vec::with_capacity(bvh.primitive_indices.len()) };
-        if bvh.nodes[0].is_leaf() {
-            // A one-leaf tree: a root whose only child is the leaf.
-            packer.nodes.push(Node::EMPTY);
-            let leaf = packer.child(0)?;
-            packer.set(0, 0, leaf);
-        } else {
-            packer.inner(0)?;
-        }
-        let Packer { nodes, order, .. } = packer;
-        // The triangles in leaf order, written on all cores (as are their pages' first touches).
-        let mut tris = Vec::with_capacity(order.len());
-        order
-            .par_iter()
-            .map(|&p| {
-                let id = prims.map_or(p, |v| v[p as usize]);
-                Tri::new(&accel.triangles[p as usize], id, material.get(p as usize).copied().unwrap_or(0))
-            })
-            .collect_into_vec(&mut tris);
+        check_records(accel.triangles.len())?;
+        let order = &accel.bvh2.primitive_indices;
+        let (tris, materials) = (records(&accel.triangles, order), slot_materials(order, material));
+        let ids = match prims {
+            Some(v) => order.par_iter().map(|&p| v[p as usize]).collect(),
+            None => order.clone(),
+        };
+        Ok(Self::assemble(wide_nodes(&accel.bvh2)?, accel.stats.max_depth, tris, ids, materials))
+    }
+
+    /// The tree of wide nodes `nodes` from a BVH2 `max_depth` deep, over records `tris`, whose
+    /// hits report `prims` and `materials`.
+    fn assemble(nodes: Vec<Node>, max_depth: usize, tris: Vec<Tri>, prims: Vec<u32>, materials: Vec<u32>) -> PacketBvh {
         // Each level down pushes at most WIDTH − 1 items and pops one.
-        let stack = WIDTH * (accel.stats.max_depth + 2);
-        Ok(PacketBvh { nodes, tris, stack, isa: Isa::detect(), records: true, instances: None })
+        let stack = WIDTH * (max_depth + 2);
+        PacketBvh { nodes, tris, prims, materials, stack, isa: Isa::detect(), records: true, instances: None }
+    }
+
+    /// Every triangle of the tree's scene (not its instances'), in record order.
+    pub fn triangles(&self) -> impl ExactSizeIterator<Item = [glam::Vec3; 3]> + '_ {
+        self.tris.iter().map(Tri::vertices)
     }
 
     /// Runs the kernel with instruction set `isa` instead of the detected one (tests compare
@@ -311,6 +416,52 @@ fn tile_lane(width: usize, lane: usize) -> (usize, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Records made in the triangles' own buffer equal the records gathered into a new one,
+    /// field for field, for a permutation of long and short cycles and fixed points; and the
+    /// taken-apart tree casts as the borrowed one, hit for hit.
+    #[test]
+    fn records_made_in_place_equal_the_gathered_ones() {
+        use crate::cpu::rng::{rng_key, rng_uniform};
+        let n = 5000u32;
+        let u = |i: u32, k: u32| rng_uniform(rng_key(31, i, k, 0), 0);
+        let tris: Vec<[glam::Vec3; 3]> = (0..n)
+            .map(|i| {
+                let o = glam::Vec3::new(u(i, 0), u(i, 1), u(i, 2)) * 20.0;
+                [o, o + glam::Vec3::new(u(i, 3), 0.0, u(i, 4)), o + glam::Vec3::new(0.0, u(i, 5), u(i, 6))]
+            })
+            .collect();
+        // A shuffle (one long cycle and others), with every tenth element left in place.
+        let mut order: Vec<u32> = (0..n).collect();
+        for i in (1..n as usize).rev() {
+            let j = (u(i as u32, 7) * (i + 1) as f32) as usize % (i + 1);
+            if i % 10 != 0 && j % 10 != 0 {
+                order.swap(i, j);
+            }
+        }
+        let want = records(&tris, &order);
+        let got = records_in_place(tris.clone(), &order);
+        assert_eq!(got.len(), want.len());
+        for (k, (g, w)) in got.iter().zip(&want).enumerate() {
+            assert_eq!(bytemuck::bytes_of(g), bytemuck::bytes_of(w), "record {k}");
+        }
+        let material: Vec<u32> = (0..n).map(|i| i % 7).collect();
+        let accel = Accel::from_triangles(tris).unwrap();
+        let borrowed = PacketBvh::new(&accel, &material).unwrap();
+        let taken = PacketBvh::from_accel(accel, &material).unwrap();
+        let rays: Vec<GpuRay> = (0..4096u32)
+            .map(|i| {
+                let o = glam::Vec3::new(u(i, 8), u(i, 9), u(i, 10)) * 24.0 - 2.0;
+                let d = (glam::Vec3::new(u(i, 11), u(i, 12), u(i, 13)) - 0.5).normalize_or(glam::Vec3::X);
+                GpuRay::new(o.into(), d.into(), 0.0, f32::INFINITY)
+            })
+            .collect();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        borrowed.cast_into(&rays, Query::Closest, Layout::Linear, &mut a);
+        taken.cast_into(&rays, Query::Closest, Layout::Linear, &mut b);
+        assert!(a.iter().filter(|h| h.prim != NO_HIT).count() > 100, "the rays hit the triangles");
+        assert_eq!(bytemuck::cast_slice::<_, u8>(&a), bytemuck::cast_slice::<_, u8>(&b));
+    }
 
     /// Each cube face and cell has its bin; a batch's order is a permutation that groups the
     /// bins and keeps each bin's rays in their order.

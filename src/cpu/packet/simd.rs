@@ -132,6 +132,16 @@ fn prefetch_lines<T>(ptr: *const T, lines: usize) {
     }
 }
 
+/// Prefetches every cache line of the `count` records from `ptr` on.
+#[inline(always)]
+fn prefetch_records<T>(ptr: *const T, count: usize) {
+    let line = ptr.cast::<u8>().wrapping_sub(ptr as usize & 63);
+    let bytes = (ptr as usize & 63) + count * std::mem::size_of::<T>();
+    for j in 0..bytes.div_ceil(64) {
+        prefetch(line.wrapping_add(64 * j));
+    }
+}
+
 /// Whether a subtree whose entry is bounded below by `dist` lies beyond `far` (every lane's
 /// closest hit), with the interval cull's margin.
 #[inline(always)]

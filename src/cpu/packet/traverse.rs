@@ -50,7 +50,7 @@ impl PacketBvh {
                         if m == 0 {
                             continue;
                         }
-                        prefetch_lines(self.tris.as_ptr().wrapping_add(index as usize), count as usize);
+                        prefetch_records(self.tris.as_ptr().wrapping_add(index as usize), count as usize);
                         m
                     };
                     let item = Item { lanes, index, count, dist: enter[c] };
@@ -105,12 +105,11 @@ impl PacketBvh {
         if p.prim[lane] == NO_HIT {
             return GpuHit::MISS;
         }
-        let (tri, base, rotation) = self.lane_triangle(p, lane);
-        let prim = base + tri.prim;
+        let (tri, prim, material, rotation) = self.lane_triangle(p, lane);
         let n = Vec3A::from(tri.n);
         let n = rotation.map_or(n, |r| (r * n).normalize());
         let d = Vec3A::new(p.d[0][lane], p.d[1][lane], p.d[2][lane]);
         let n = if n.dot(d) > 0.0 { -n } else { n };
-        GpuHit { t: p.t[lane], prim, u: p.u[lane], v: p.v[lane], normal: n.into(), material: tri.material }
+        GpuHit { t: p.t[lane], prim, u: p.u[lane], v: p.v[lane], normal: n.into(), material }
     }
 }

@@ -38,32 +38,42 @@ impl Node {
     }
 }
 
-/// A triangle in leaf order, 64 bytes: vertices, the unit normal of (v1 − v0) × (v2 − v0) (the
-/// plane of the distance test and the hit's normal), the scene index and the material, so that
-/// a hit's record reads no other line.
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(64))]
+/// A triangle in leaf order, 48 bytes: vertices and the unit normal of (v1 − v0) × (v2 − v0)
+/// (the plane of the distance test and the hit's normal). Its scene index and material are
+/// the tree's, by slot ([`PacketBvh::prims`], [`PacketBvh::materials`]): in the record they
+/// would cost a third more memory for what only a hit reads.
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
 struct Tri {
     a: [f32; 3],
     b: [f32; 3],
     c: [f32; 3],
     n: [f32; 3],
-    prim: u32,
-    material: u32,
 }
 
 impl Tri {
-    /// Scene triangle `prim`, of material `material`.
-    fn new(t: &obvhs::triangle::Triangle, prim: u32, material: u32) -> Tri {
-        let n = (t.v1 - t.v0).cross(t.v2 - t.v0).normalize_or_zero();
-        Tri { a: t.v0.into(), b: t.v1.into(), c: t.v2.into(), n: n.into(), prim, material }
+    /// A record of triangle `t`.
+    fn new(t: &[glam::Vec3; 3]) -> Tri {
+        let [a, b, c] = t.map(Vec3A::from);
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        Tri { a: a.into(), b: b.into(), c: c.into(), n: n.into() }
+    }
+
+    /// The triangle's vertices.
+    fn vertices(&self) -> [glam::Vec3; 3] {
+        [self.a.into(), self.b.into(), self.c.into()]
     }
 }
 
-/// The packet traversal's scene: nodes, triangles in leaf order, and their scene indices.
+/// The packet traversal's scene: nodes, triangles in leaf order, and by slot their scene
+/// indices and materials.
 pub struct PacketBvh {
     nodes: Vec<Node>,
     tris: Vec<Tri>,
+    /// Per triangle slot, the scene index a hit on it reports.
+    prims: Vec<u32>,
+    /// Per triangle slot, its material.
+    materials: Vec<u32>,
     stack: usize,
     isa: Isa,
     /// Packets whose rows are runs of consecutive rays load and store whole records by SIMD
@@ -72,22 +82,21 @@ pub struct PacketBvh {
     /// With moving objects: their instances, traversed after this tree (the static world's).
     instances: Option<Box<PacketInstances>>,
 }
-
 /// A packed child: its box (lo.xyz, hi.xyz), node index or first triangle, triangle count.
 type Child = ([f32; 6], u32, u16);
 
-/// Re-packs the obvhs BVH2 as an eight-wide tree, depth first: a subtree's nodes and its
-/// leaves' triangles lie together in memory.
+/// Re-packs the obvhs BVH2 as an eight-wide tree, depth first: a subtree's nodes lie
+/// together in memory. A leaf child keeps the BVH2 leaf's range of `primitive_indices`, which
+/// is the triangle records' order (a subtree's triangles lie together too, since the build
+/// gives each subtree a contiguous range).
 struct Packer<'a> {
-    accel: &'a Accel,
+    bvh: &'a obvhs::bvh2::Bvh2,
     nodes: Vec<Node>,
-    /// Scene index of each triangle slot, in leaf order.
-    order: Vec<u32>,
 }
 
 impl Packer<'_> {
     fn aabb(&self, i: usize) -> [f32; 6] {
-        let a = &self.accel.bvh2.nodes[i].aabb;
+        let a = &self.bvh.nodes[i].aabb;
         [a.min.x, a.min.y, a.min.z, a.max.x, a.max.y, a.max.z]
     }
 
@@ -98,7 +107,7 @@ impl Packer<'_> {
     fn inner(&mut self, i: usize) -> Result<u32> {
         let slot = self.nodes.len();
         self.nodes.push(Node::EMPTY);
-        let bvh = &self.accel.bvh2.nodes;
+        let bvh = &self.bvh.nodes;
         let f = bvh[i].first_index as usize;
         let (mut kids, mut n) = ([0usize; WIDTH], 2);
         (kids[0], kids[1]) = (f, f + 1);
@@ -133,18 +142,15 @@ impl Packer<'_> {
         n.used |= 1 << c;
     }
 
-    /// Packs obvhs node `i` as a child: a leaf's triangles are appended, an inner node packed.
+    /// Packs obvhs node `i` as a child: a leaf keeps its range, an inner node is packed.
     fn child(&mut self, i: usize) -> Result<Child> {
         let b = self.aabb(i);
-        let n = &self.accel.bvh2.nodes[i];
+        let n = &self.bvh.nodes[i];
         if !n.is_leaf() {
             return Ok((b, self.inner(i)?, 0));
         }
         let count = u16::try_from(n.prim_count)
             .map_err(|_| Error::Limit(format!("a BVH leaf holds {} triangles: at most 65535", n.prim_count)))?;
-        let first = self.order.len() as u32;
-        let range = n.first_index as usize..(n.first_index + n.prim_count) as usize;
-        self.order.extend_from_slice(&self.accel.bvh2.primitive_indices[range]);
-        Ok((b, first, count))
+        Ok((b, n.first_index, count))
     }
 }

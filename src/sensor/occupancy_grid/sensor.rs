@@ -123,8 +123,7 @@ impl OccupancyGrid {
     /// band), the true map, the model and the buffers, every cell at the prior.
     fn place(&self, ctx: &FrameCtx, sources: &[(&Given, &Readings)]) -> Result<State> {
         let c = &self.cfg;
-        let triangles: Vec<[Vec3; 3]> =
-            ctx.caster.triangles().iter().map(|t| [t.v0.into(), t.v1.into(), t.v2.into()]).collect();
+        let triangles: Vec<[Vec3; 3]> = ctx.caster.triangles().collect();
         let ground = ctx.trajectory.pose_at(ctx.trajectory.start()).translation.z;
         let band = [c.band_m[0] + ground, c.band_m[1] + ground];
         let spec = truth::spec_for(&triangles, c.resolution_m, band, c.area)?;

@@ -378,10 +378,10 @@ impl Ping {
 }
 
 /// Cross-section of the scene with the horizontal plane z = `z`: segments (x0, y0, x1, y1).
-fn floor_plan(triangles: &[obvhs::triangle::Triangle], z: f32) -> Vec<[f64; 4]> {
+fn floor_plan(triangles: impl IntoIterator<Item = [glam::Vec3; 3]>, z: f32) -> Vec<[f64; 4]> {
     let mut segs = Vec::new();
     for t in triangles {
-        let v = [t.v0, t.v1, t.v2];
+        let v = t.map(Vec3A::from);
         let mut pts: Vec<Vec3A> = Vec::with_capacity(2);
         for k in 0..3 {
             let (a, b) = (v[k], v[(k + 1) % 3]);
@@ -439,7 +439,7 @@ const TRANSDUCER: [u8; 3] = [0, 0, 200];
 fn polar_plot(
     ping: &Ping,
     cfg: &SonarConfig,
-    triangles: &[obvhs::triangle::Triangle],
+    triangles: impl IntoIterator<Item = [glam::Vec3; 3]>,
     centre: DVec3,
 ) -> crate::product::ImageRgb8 {
     let plan = floor_plan(triangles, centre.z as f32);
@@ -677,19 +677,15 @@ impl SensorConfig for SonarConfig {
 mod tests {
     use super::*;
     use glam::DQuat;
-    use obvhs::triangle::Triangle;
 
     /// The four walls of a 6 × 4 m room (x 0..6, y 0..4) from z = 0 to 2.7 m, two triangles each.
-    fn room() -> Vec<Triangle> {
+    fn room() -> Vec<[glam::Vec3; 3]> {
         let corners = [[0.0, 0.0], [6.0, 0.0], [6.0, 4.0], [0.0, 4.0]];
-        let p = |c: [f32; 2], z: f32| Vec3A::new(c[0], c[1], z);
+        let p = |c: [f32; 2], z: f32| glam::Vec3::new(c[0], c[1], z);
         (0..4)
             .flat_map(|k| {
                 let (a, b) = (corners[k], corners[(k + 1) % 4]);
-                [
-                    Triangle { v0: p(a, 0.0), v1: p(b, 0.0), v2: p(b, 2.7) },
-                    Triangle { v0: p(a, 0.0), v1: p(b, 2.7), v2: p(a, 2.7) },
-                ]
+                [[p(a, 0.0), p(b, 0.0), p(b, 2.7)], [p(a, 0.0), p(b, 2.7), p(a, 2.7)]]
             })
             .collect()
     }
@@ -727,7 +723,7 @@ mod tests {
     #[test]
     fn polar_view_fits_the_scene_cut() {
         let centre = DVec3::new(0.8, 0.8, 0.5);
-        let plan = floor_plan(&room(), 0.5);
+        let plan = floor_plan(room(), 0.5);
         assert_eq!(plan.len(), 8, "each wall triangle is cut once");
         let ping = ring_ping(centre, 16);
         let origins: Vec<[f64; 2]> = ping.poses.iter().map(|p| [p.translation.x, p.translation.y]).collect();
@@ -737,7 +733,7 @@ mod tests {
         let (lo, hi) = polar_view(&plan, &origins, [0.8, 0.8], 2.0);
         assert!(near(lo, [-0.3, -0.3]) && near(hi, [3.1, 3.1]), "{lo:?} {hi:?}");
 
-        let img = polar_plot(&ping, &SonarConfig::polaroid6500(), &room(), centre);
+        let img = polar_plot(&ping, &SonarConfig::polaroid6500(), room(), centre);
         assert_eq!(img.width, 800);
         assert!(img.height > 558 && img.height < 800, "map 558 px and a legend: {}", img.height);
         let px = |x: u32, y: u32| {

@@ -13,9 +13,8 @@ use crate::layout::{GpuHit, GpuRay, NO_HIT};
 /// Lanes per register.
 const HALF: usize = 8;
 
-/// What a miss reads in place of its triangle: a zero normal, no scene triangle and no
-/// material, the fields of [`GpuHit::MISS`].
-static MISS: Tri = Tri { a: [0.0; 3], b: [0.0; 3], c: [0.0; 3], n: [0.0; 3], prim: NO_HIT, material: NO_HIT };
+/// What a miss reads in place of its triangle: a zero normal, the field of [`GpuHit::MISS`].
+static MISS: Tri = Tri { a: [0.0; 3], b: [0.0; 3], c: [0.0; 3], n: [0.0; 3] };
 
 /// Element f of row j becomes element j of row f (its own inverse).
 #[inline(always)]
@@ -83,8 +82,8 @@ pub(in crate::cpu::packet) unsafe fn gather_rows(index: &[u32; LANES], rays: &[G
 }
 
 /// Writes the packet's hit records by rows of four, as the AVX-512 form does: each
-/// lane's triangle record's second half (normal, scene triangle, material) is loaded
-/// whole and transposed into fields.
+/// lane's triangle record's second half (the normal) is loaded whole and transposed into
+/// fields, beside its slot's scene triangle and material.
 ///
 /// # Safety
 /// As [`gather_rows`], with `out` indexed like the rays.
@@ -94,15 +93,24 @@ pub(in crate::cpu::packet) unsafe fn scatter_rows(bvh: &PacketBvh, p: &Packet, o
     let load = |a: &[f32; LANES], at: usize| _mm256_loadu_ps(a[at..].as_ptr());
     for h in 0..LANES / HALF {
         let at = HALF * h;
-        // Dwords 8–15 of each record: c.z, the normal, prim, material, padding.
+        // Dwords 4–11 of each record: b.yz, c, the normal.
         let mut rec = [_mm256_setzero_ps(); 8];
+        let (mut prim, mut material) = ([NO_HIT; 8], [NO_HIT; 8]);
         for (j, r) in rec.iter_mut().enumerate() {
             let slot = p.prim[at + j];
-            let t = if slot == NO_HIT { &MISS } else { bvh.tris.get_unchecked(slot as usize) };
-            *r = _mm256_loadu_ps((t as *const Tri).cast::<f32>().add(8));
+            let t = if slot == NO_HIT {
+                &MISS
+            } else {
+                (prim[j], material[j]) =
+                    (*bvh.prims.get_unchecked(slot as usize), *bvh.materials.get_unchecked(slot as usize));
+                bvh.tris.get_unchecked(slot as usize)
+            };
+            *r = _mm256_loadu_ps((t as *const Tri).cast::<f32>().add(4));
         }
         let tri = transpose(rec);
-        let (n, prim, material) = ([tri[1], tri[2], tri[3]], tri[4], tri[5]);
+        let n = [tri[5], tri[6], tri[7]];
+        let prim = _mm256_loadu_ps(prim.as_ptr().cast());
+        let material = _mm256_loadu_ps(material.as_ptr().cast());
         let slot = _mm256_loadu_si256(p.prim[at..].as_ptr().cast());
         let miss = _mm256_castsi256_ps(_mm256_cmpeq_epi32(slot, _mm256_set1_epi32(NO_HIT as i32)));
         let d = [load(&p.d[0], at), load(&p.d[1], at), load(&p.d[2], at)];

@@ -190,21 +190,15 @@ pub(super) unsafe fn scatter_rows(bvh: &PacketBvh, p: &Packet, out: &mut [MaybeU
         let load = |a: &[f32; 64]| _mm512_loadu_ps(a[at..].as_ptr());
         let slot = _mm512_loadu_si512(p.prim[at..].as_ptr().cast());
         let hit = _mm512_cmpneq_epi32_mask(slot, _mm512_set1_epi32(NO_HIT as i32));
-        // Dword offsets into the 16-dword triangle records: normal at 9–11, prim 12,
-        // material 13.
-        let rec = _mm512_slli_epi32::<4>(slot);
-        let field = |k: i32, miss: __m512i| {
-            let at = _mm512_add_epi32(rec, _mm512_set1_epi32(k));
-            _mm512_mask_i32gather_epi32::<4>(miss, hit, at, tris)
-        };
+        // The 48-byte records as eights of bytes: record `slot` starts at 6 · slot, and its
+        // normal's component k is read from the base moved by 9 + k dwords, so that the index
+        // stays within i32 for 2^31 / 6 records.
+        let rec = _mm512_mullo_epi32(slot, _mm512_set1_epi32(6));
         let zero = _mm512_setzero_si512();
         let none = _mm512_set1_epi32(NO_HIT as i32);
-        let n = [
-            _mm512_castsi512_ps(field(9, zero)),
-            _mm512_castsi512_ps(field(10, zero)),
-            _mm512_castsi512_ps(field(11, zero)),
-        ];
-        let (prim, material) = (field(12, none), field(13, none));
+        let n = [9, 10, 11].map(|k| _mm512_castsi512_ps(_mm512_mask_i32gather_epi32::<8>(zero, hit, rec, tris.add(k))));
+        let by_slot = |v: &[u32]| _mm512_mask_i32gather_epi32::<4>(none, hit, slot, v.as_ptr().cast());
+        let (prim, material) = (by_slot(&bvh.prims), by_slot(&bvh.materials));
         let d = [load(&p.d[0]), load(&p.d[1]), load(&p.d[2])];
         // Unfused, in glam's order, so that the turn agrees with `PacketBvh::hit` bit for bit.
         let xy = _mm512_add_ps(_mm512_mul_ps(n[0], d[0]), _mm512_mul_ps(n[1], d[1]));
