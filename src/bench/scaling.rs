@@ -20,7 +20,7 @@ use crate::pose::Pose;
 use crate::render::{self, RenderOptions};
 
 /// Triangle counts of `--scaling`.
-pub const SIZES: [usize; 3] = [100_000, 1_000_000, 5_000_000];
+pub const SIZES: [usize; 4] = [100_000, 1_000_000, 5_000_000, 20_000_000];
 
 /// One scene size.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -51,9 +51,16 @@ pub struct ScalingRow {
     pub render_frame_s: f64,
     /// `render`'s load + build + frame, s.
     pub render_total_s: f64,
-    /// Peak resident memory of the process during `render`, bytes.
+    /// Peak resident memory of the process during a run's set-up (the scene loaded, the BVH
+    /// built, the cast stage and scene buffers made: what grows with the scene), bytes.
+    pub setup_peak_bytes: u64,
+    /// (peak during the set-up − resident before it) / triangles.
+    pub setup_bytes_per_triangle: f64,
+    /// Peak resident memory of the process during `render` (the set-up and one frame with its
+    /// files), bytes.
     pub peak_rss_bytes: u64,
-    /// (peak during `render` − resident before it) / triangles.
+    /// (peak during `render` − resident before it) / triangles: the set-up's and the frame's
+    /// working set (images, clouds and encoded files, the same whatever the scene) together.
     pub bytes_per_triangle: f64,
 }
 
@@ -156,7 +163,14 @@ fn measure(gpu: &Gpu, dir: &Path, triangles: usize, repeat: u32) -> Result<Scali
     };
     let stats = accel.stats;
     drop((scene, accel, out, cam, scan));
+    crate::heap::trim();
     let before = proc_status("VmRSS:").unwrap_or(0);
+    reset_peak();
+    let rig = crate::render::Rig::new(crate::engine::Engine::Host, &cfg, render::load_scene(&cfg)?, Backend::Auto)?;
+    let setup_peak = proc_status("VmHWM:").unwrap_or(0);
+    drop(rig);
+    crate::heap::trim();
+    let before = before.min(proc_status("VmRSS:").unwrap_or(before));
     reset_peak();
     let opts = RenderOptions { frames: Some(1), ..RenderOptions::new(dir.join("out"), Backend::Auto) };
     let t = Instant::now();
@@ -176,6 +190,8 @@ fn measure(gpu: &Gpu, dir: &Path, triangles: usize, repeat: u32) -> Result<Scali
         gpu_note,
         render_frame_s: summary.frames_s,
         render_total_s,
+        setup_peak_bytes: setup_peak,
+        setup_bytes_per_triangle: setup_peak.saturating_sub(before) as f64 / n as f64,
         peak_rss_bytes: peak,
         bytes_per_triangle: peak.saturating_sub(before) as f64 / n as f64,
     })
@@ -195,7 +211,7 @@ pub fn format(rows: &[ScalingRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:>10} {:>7} {:>8} {:>11} {:>5} {:>8} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>8}",
+        "{:>10} {:>7} {:>8} {:>11} {:>5} {:>8} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>8} {:>8}",
         "triangles",
         "load s",
         "build s",
@@ -207,6 +223,8 @@ pub fn format(rows: &[ScalingRow]) -> String {
         "cam gpu",
         "frame s",
         "render s",
+        "set-up MB",
+        "B/tri",
         "peak MB",
         "B/tri"
     );
@@ -214,7 +232,7 @@ pub fn format(rows: &[ScalingRow]) -> String {
         let gpu = r.camera_gpu_mrays.map_or("-".to_string(), |m| format!("{m:.2}"));
         let _ = writeln!(
             s,
-            "{:>10} {:>7.2} {:>8.3} {:>11.2} {:>5} {:>8.3} {:>10.2} {:>10.2} {:>10} {:>9.3} {:>9.2} {:>8.0} {:>8.0}",
+            "{:>10} {:>7.2} {:>8.3} {:>11.2} {:>5} {:>8.3} {:>10.2} {:>10.2} {:>10} {:>9.3} {:>9.2} {:>9.0} {:>9.0} {:>8.0} {:>8.0}",
             r.triangles,
             r.load_s,
             r.build_s,
@@ -226,6 +244,8 @@ pub fn format(rows: &[ScalingRow]) -> String {
             gpu,
             r.render_frame_s,
             r.render_total_s,
+            r.setup_peak_bytes as f64 / 1e6,
+            r.setup_bytes_per_triangle,
             r.peak_rss_bytes as f64 / 1e6,
             r.bytes_per_triangle
         );
@@ -233,7 +253,11 @@ pub fn format(rows: &[ScalingRow]) -> String {
             let _ = writeln!(s, "{:>10}   WGSL path not measured: {note}", "");
         }
     }
-    let _ = write!(s, "(cam/hdl columns in Mrays/s; the camera looks along +x from 1.8 m, the scan from 2 m)");
+    let _ = write!(
+        s,
+        "(cam/hdl columns in Mrays/s; the camera looks along +x from 1.8 m, the scan from 2 m; set-up: load, build, \
+         cast stage and scene buffers, target <= 120 B/tri at 5M; peak: the set-up and one frame with its files)"
+    );
     s
 }
 

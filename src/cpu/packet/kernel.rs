@@ -84,7 +84,7 @@ impl PacketBvh {
             #[cfg(target_arch = "x86_64")]
             if p.rows && out.len() == rays.len() && self.instances.is_none() {
                 // SAFETY: as for the gather in `load`, with `out` as long as `rays`.
-                unsafe { transpose::scatter::<K>(self, p, out) };
+                unsafe { transpose::scatter(self, p, out) };
                 continue;
             }
             for lane in 0..LANES {
