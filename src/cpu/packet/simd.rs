@@ -124,14 +124,6 @@ fn prefetch<T>(ptr: *const T) {
     let _ = ptr;
 }
 
-/// Asks for `lines` cache lines of `T` from `ptr` on (64-byte `T`s or wider).
-#[inline(always)]
-fn prefetch_lines<T>(ptr: *const T, lines: usize) {
-    for j in 0..lines {
-        prefetch(ptr.cast::<u8>().wrapping_add(64 * j));
-    }
-}
-
 /// Prefetches every cache line of the `count` records from `ptr` on.
 #[inline(always)]
 fn prefetch_records<T>(ptr: *const T, count: usize) {

@@ -43,7 +43,7 @@ impl PacketBvh {
                     let (index, count) = (n.index[c], n.count[c] as u32);
                     let lanes = if count == 0 {
                         let Some(f) = p.enters::<K>(&b, first) else { continue };
-                        prefetch_lines(self.nodes.as_ptr().wrapping_add(index as usize), 4);
+                        prefetch_records(self.nodes.as_ptr().wrapping_add(index as usize), 1);
                         Mask::MAX << f
                     } else {
                         let m = p.entering::<K>(&b, first);

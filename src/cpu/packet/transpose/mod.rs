@@ -62,8 +62,8 @@ pub(super) unsafe fn gather<const K: u8>(index: &[u32; LANES], rays: &[GpuRay], 
 /// Writes the packet's hit records by rows of four, on both kernel variants by the AVX2 form
 /// ([`avx2::scatter_rows`]): its eight-lane loads of whole triangle records and one shuffle
 /// transpose beat sixteen-lane gathers of their fields, which the 48-byte records would need
-/// at three scales (measured on the AMD EPYC of the README: 5–10 % of a 1M-triangle camera
-/// cast).
+/// (measured on the AMD EPYC of the README: 4–16 % of a 1M-triangle camera cast, over two
+/// paired runs).
 ///
 /// # Safety
 /// As [`gather_rows`], with `out` indexed like the rays, on a CPU that runs AVX2.
