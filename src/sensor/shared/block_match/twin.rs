@@ -20,36 +20,48 @@ use crate::sensor::shared::twin::LANES;
 /// Disparities one search can hold, as `MAX_DISPARITIES` in the shader.
 const MAX_DISPARITIES: i32 = 256;
 /// `reference_norms`: bindings (params, image, reference, …). The reference from the image,
-/// with the window norm and sum of every interior pixel (0 elsewhere).
+/// with the window norm and sum of every interior pixel (0 elsewhere). One task per row, the
+/// pixels as the vector lanes, each summing its window in the shader's order.
 pub fn reference_norms(_n: u32, b: &mut [CpuBinding]) {
     let [params, image, reference, ..] = b else { panic!("block-match group has 5 bindings") };
     let bm: GpuMatchParams = params.uniform();
-    let (w, h, hw) = (bm.width as i32, bm.height as i32, bm.half_window as i32);
-    let count = (w * h) as usize;
-    let r = &image.slice::<f32>()[..count];
-    let n = ((2 * hw + 1) * (2 * hw + 1)) as f32;
-    reference.slice_mut::<[f32; 4]>()[..count].par_chunks_mut(w as usize).enumerate().for_each(|(y, row)| {
-        let y = y as i32;
-        for (x, p) in row.iter_mut().enumerate() {
-            let x = x as i32;
-            *p = [r[(y * w + x) as usize], 0.0, 0.0, 0.0];
-            if x < hw || y < hw || x >= w - hw || y >= h - hw {
-                continue;
-            }
-            let mut s = 0.0f32;
-            let mut ss = 0.0f32;
-            for dy in -hw..=hw {
-                for dx in -hw..=hw {
-                    let v = r[((y + dy) * w + x + dx) as usize];
-                    s += v;
-                    ss += v * v;
-                }
-            }
-            p[1] = (ss - s * s / n).max(0.0).sqrt();
-            p[2] = s;
-        }
-    });
+    let (w, h) = (bm.width as usize, bm.height as usize);
+    let r = &image.slice::<f32>()[..w * h];
+    reference.slice_mut::<[f32; 4]>()[..w * h]
+        .par_chunks_mut(w)
+        .enumerate()
+        .for_each_init(|| (Vec::new(), Vec::new()), |(s, ss), (y, row)| norms_row(&bm, r, y, s, ss, row));
 }
+
+with_isa!(norms_row(bm: &GpuMatchParams, r: &[f32], y: usize, s: &mut Vec<f32>, ss: &mut Vec<f32>, row: &mut [[f32; 4]]) {
+    let (w, h, hw) = (bm.width as usize, bm.height as usize, bm.half_window as usize);
+    for (p, v) in row.iter_mut().zip(&r[y * w..(y + 1) * w]) {
+        *p = [*v, 0.0, 0.0, 0.0];
+    }
+    if y < hw || y + hw >= h || 2 * hw >= w {
+        return;
+    }
+    // Pixels hw..w − hw; window pixel (dx, dy) of pixel x is column x + dx − hw of row y + dy − hw.
+    let count = w - 2 * hw;
+    s.clear();
+    s.resize(count, 0.0);
+    ss.clear();
+    ss.resize(count, 0.0);
+    for dy in 0..2 * hw + 1 {
+        let src = &r[(y + dy - hw) * w..(y + dy - hw + 1) * w];
+        for dx in 0..2 * hw + 1 {
+            for ((s, ss), v) in s.iter_mut().zip(ss.iter_mut()).zip(&src[dx..dx + count]) {
+                *s += v;
+                *ss += v * v;
+            }
+        }
+    }
+    let n = ((2 * hw + 1) * (2 * hw + 1)) as f32;
+    for ((p, s), ss) in row[hw..w - hw].iter_mut().zip(s.iter()).zip(ss.iter()) {
+        p[1] = (ss - s * s / n).max(0.0).sqrt();
+        p[2] = *s;
+    }
+});
 
 /// Disparities searched, as `disparities()`.
 fn disparities(bm: &GpuMatchParams) -> usize {
@@ -76,12 +88,81 @@ fn mirrored_reference(
     out
 }
 
-/// Blocks of lanes `correlate` sums side by side.
+/// Blocks of lanes `correlate` sums side by side (independent chains).
 const GROUP: usize = 4;
 
-/// Disparities a `correlate` ring slot holds: `nd` rounded up to whole groups of blocks.
+/// Disparities a `correlate` ring slot holds: `nd` rounded up to whole blocks of lanes.
 fn ring_lanes(nd: usize) -> usize {
-    nd.div_ceil(GROUP * LANES) * GROUP * LANES
+    nd.div_ceil(LANES) * LANES
+}
+
+/// Runs `f::<B>(block)` over the blocks `blocks`, GROUP at a time, then the rest together.
+macro_rules! by_groups {
+    ($blocks:expr, $f:ident($($arg:expr),*)) => {{
+        let blocks: std::ops::Range<usize> = $blocks;
+        let mut b = blocks.start;
+        while b + GROUP <= blocks.end {
+            $f::<GROUP>(b, $($arg),*);
+            b += GROUP;
+        }
+        match blocks.end - b {
+            1 => $f::<1>(b, $($arg),*),
+            2 => $f::<2>(b, $($arg),*),
+            3 => $f::<3>(b, $($arg),*),
+            _ => {}
+        }
+    }};
+}
+
+/// Column `c`'s products for the `B` blocks of lanes from `block`, summed over the window's
+/// `win` rows in order, into `slot`: lane k reads the mirrored row at `j0 + k`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn column_products<const B: usize>(
+    block: usize,
+    win: usize,
+    image_rows: &[f32],
+    w: usize,
+    c: usize,
+    mirrored_rows: &[f32],
+    len: usize,
+    j0: usize,
+    slot: &mut [f32],
+) {
+    let k0 = block * LANES;
+    let mut acc = [[0f32; LANES]; B];
+    for dy in 0..win {
+        let a = image_rows[dy * w + c];
+        let m = dy * len + j0 + k0;
+        let r = &mirrored_rows[m..m + B * LANES];
+        for (b, acc) in acc.iter_mut().enumerate() {
+            for l in 0..LANES {
+                acc[l] += a * r[b * LANES + l];
+            }
+        }
+    }
+    for (b, acc) in acc.iter().enumerate() {
+        slot[k0 + b * LANES..k0 + (b + 1) * LANES].copy_from_slice(acc);
+    }
+}
+
+/// The window sums of the `B` blocks of lanes from `block`: the `win` ring slots (each `ndp`
+/// lanes) summed in ring order, into `sums`.
+#[inline(always)]
+fn window_sums<const B: usize>(block: usize, win: usize, ring: &[f32], ndp: usize, sums: &mut [f32]) {
+    let k0 = block * LANES;
+    let mut sum = [[0f32; LANES]; B];
+    for j in 0..win {
+        let r = &ring[j * ndp + k0..j * ndp + k0 + B * LANES];
+        for (b, sum) in sum.iter_mut().enumerate() {
+            for l in 0..LANES {
+                sum[l] += r[b * LANES + l];
+            }
+        }
+    }
+    for (b, sum) in sum.iter().enumerate() {
+        sums[k0 + b * LANES..k0 + (b + 1) * LANES].copy_from_slice(sum);
+    }
 }
 
 /// What every row of one `correlate` call reads: the parameters, the IR image, and the
@@ -95,20 +176,26 @@ struct CorrelateInput<'a> {
     pad: usize,
 }
 
-with_isa!(correlate_row(input: &CorrelateInput<'_>, y: usize, ring: &mut [f32], out: &mut [f32]) {
+with_isa!(correlate_row(input: &CorrelateInput<'_>, y: usize, ring: &mut [f32], sums: &mut [f32], out: &mut [f32]) {
     // The common windows with their loops unrolled.
     match input.bm.half_window {
-        4 => correlate_row_win::<9>(input, y, ring, out),
-        3 => correlate_row_win::<7>(input, y, ring, out),
-        2 => correlate_row_win::<5>(input, y, ring, out),
-        5 => correlate_row_win::<11>(input, y, ring, out),
-        _ => correlate_row_win::<0>(input, y, ring, out),
+        4 => correlate_row_win::<9>(input, y, ring, sums, out),
+        3 => correlate_row_win::<7>(input, y, ring, sums, out),
+        2 => correlate_row_win::<5>(input, y, ring, sums, out),
+        5 => correlate_row_win::<11>(input, y, ring, sums, out),
+        _ => correlate_row_win::<0>(input, y, ring, sums, out),
     }
 });
 
 /// One row (`y`) of `correlate` for a window `WIN` wide (0: any, from the parameters).
 #[inline(always)]
-fn correlate_row_win<const WIN: usize>(input: &CorrelateInput<'_>, y: usize, ring: &mut [f32], out: &mut [f32]) {
+fn correlate_row_win<const WIN: usize>(
+    input: &CorrelateInput<'_>,
+    y: usize,
+    ring: &mut [f32],
+    sums: &mut [f32],
+    out: &mut [f32],
+) {
     let CorrelateInput { bm, image, mirrored, mirrored_y0, pad } = *input;
     let (w, hw) = (bm.width as usize, bm.half_window as usize);
     let win = if WIN == 0 { 2 * hw + 1 } else { WIN };
@@ -117,24 +204,24 @@ fn correlate_row_win<const WIN: usize>(input: &CorrelateInput<'_>, y: usize, rin
     let len = w + 2 * pad;
     // Lane k of column c reads the mirrored row at w − 1 + pad − c + disp_min + k.
     let base = (w - 1 + pad) as isize + bm.disp_min as isize;
+    // The window's rows of the image and of the mirrored reference, from its top row down.
+    let top = y - hw;
+    let image_rows = &image[top * w..(top + win) * w];
+    let mirrored_rows = &mirrored[(top - mirrored_y0) * len..(top - mirrored_y0 + win) * len];
+    let k_max = nd as isize - 1;
     for c in 0..w {
-        // Column c's products at every disparity, summed over the window's rows in order;
-        // GROUP blocks of lanes at a time, so that their sums are independent chains.
+        // Column c's products, at the disparities of the pixels whose windows hold it
+        // (x = c − hw..=c + hw): lanes max(0, c − w + 1 − disp_min) ..= min(nd − 1, c − disp_min),
+        // in whole blocks. The other lanes of its slot keep older values, which only lanes
+        // outside every such pixel's range sum.
+        let ci = c as isize;
+        let lo = (ci - w as isize + 1 - bm.disp_min as isize).max(0);
+        let hi = (ci - bm.disp_min as isize).min(k_max);
         let slot = &mut ring[(c % win) * ndp..(c % win + 1) * ndp];
-        let j0 = (base - c as isize) as usize;
-        for (g, acc_out) in slot.chunks_exact_mut(GROUP * LANES).enumerate() {
-            let mut acc = [0f32; GROUP * LANES];
-            for dy in 0..win {
-                let yy = y + dy - hw;
-                let a = image[yy * w + c];
-                let m = (yy - mirrored_y0) * len + j0 + g * GROUP * LANES;
-                let r: &[f32; GROUP * LANES] = mirrored[m..m + GROUP * LANES].try_into().unwrap();
-                for l in 0..GROUP * LANES {
-                    acc[l] += a * r[l];
-                }
-            }
-            let acc_out: &mut [f32; GROUP * LANES] = acc_out.try_into().unwrap();
-            *acc_out = acc;
+        if lo <= hi {
+            let j0 = (base - ci) as usize;
+            let blocks = lo as usize / LANES..hi as usize / LANES + 1;
+            by_groups!(blocks, column_products(win, image_rows, w, c, mirrored_rows, len, j0, slot));
         }
         // Column c completes the window of pixel x = c − hw.
         if c < 2 * hw {
@@ -146,30 +233,10 @@ fn correlate_row_win<const WIN: usize>(input: &CorrelateInput<'_>, y: usize, rin
         if k_lo > k_hi {
             continue;
         }
-        let dst = &mut out[x as usize * nd..(x as usize + 1) * nd];
-        for g in 0..ndp / (GROUP * LANES) {
-            let mut sum = [0f32; GROUP * LANES];
-            for j in 0..win {
-                let o = j * ndp + g * GROUP * LANES;
-                let r: &[f32; GROUP * LANES] = ring[o..o + GROUP * LANES].try_into().unwrap();
-                for l in 0..GROUP * LANES {
-                    sum[l] += r[l];
-                }
-            }
-            for (bl, sum) in sum.chunks_exact(LANES).enumerate() {
-                let kb = g * GROUP + bl;
-                let lo = (kb * LANES).max(k_lo as usize);
-                let hi = ((kb + 1) * LANES).min(k_hi as usize + 1);
-                if lo == kb * LANES && hi == lo + LANES {
-                    let d: &mut [f32; LANES] = (&mut dst[lo..lo + LANES]).try_into().unwrap();
-                    d.copy_from_slice(sum);
-                } else {
-                    for k in lo..hi {
-                        dst[k] = sum[k - kb * LANES];
-                    }
-                }
-            }
-        }
+        // The window sums of the blocks holding the pixel's range, then that range copied out.
+        let (k_lo, k_hi) = (k_lo as usize, k_hi as usize + 1);
+        by_groups!(k_lo / LANES..(k_hi - 1) / LANES + 1, window_sums(win, ring, ndp, sums));
+        out[x as usize * nd + k_lo..x as usize * nd + k_hi].copy_from_slice(&sums[k_lo..k_hi]);
     }
 }
 
@@ -194,10 +261,10 @@ pub fn correlate(_n: u32, b: &mut [CpuBinding]) {
     let mirrored = mirrored_reference(&bm, reference, y0 - hw..y1 + hw, pad);
     let input = CorrelateInput { bm: &bm, image, mirrored: &mirrored, mirrored_y0: y0 - hw, pad };
     let cross = cross.slice_mut::<f32>();
-    cross[(y0 - row0) * w * nd..(y1 - row0) * w * nd]
-        .par_chunks_mut(w * nd)
-        .enumerate()
-        .for_each_init(|| vec![0f32; (2 * hw + 1) * ndp], |ring, (r, out)| correlate_row(&input, y0 + r, ring, out));
+    cross[(y0 - row0) * w * nd..(y1 - row0) * w * nd].par_chunks_mut(w * nd).enumerate().for_each_init(
+        || (vec![0f32; (2 * hw + 1) * ndp], vec![0f32; ndp]),
+        |(ring, sums), (r, out)| correlate_row(&input, y0 + r, ring, sums, out),
+    );
 }
 
 /// The normalised cross-correlation from a window sum, as `ncc`: with the image window made
@@ -251,31 +318,20 @@ fn search(
 ) -> (usize, f32, f32) {
     let (sums, ref_norm, ref_sum) = (&sums[..count], &ref_norm[..count], &ref_sum[..count]);
     let v = &mut v[..count.div_ceil(LANES) * LANES];
-    // One pass over the disparities, LANES at a time: the correlations, and per lane the
-    // largest (strict `>` from −2, as the scan) with its first index. Lanes past the range
-    // hold −2, which never beats the initial −2.
+    // The correlations, then one pass over them LANES at a time: per lane the largest (strict
+    // `>` from −2, as the scan) with its first index. Lanes past the range hold −2, which
+    // never beats the initial −2.
+    for (((o, s), rn), rs) in v.iter_mut().zip(sums).zip(ref_norm).zip(ref_sum) {
+        *o = ncc(*s, mean, norm_a, *rn, *rs);
+    }
+    v[count..].fill(-2.0);
     let mut lane_best = [-2f32; LANES];
     let mut lane_k = [0u32; LANES];
-    for (cb, out) in v.chunks_exact_mut(LANES).enumerate() {
-        let j0 = cb * LANES;
-        let mut c = [-2f32; LANES];
-        if j0 + LANES <= count {
-            let s: &[f32; LANES] = sums[j0..j0 + LANES].try_into().unwrap();
-            let rn: &[f32; LANES] = ref_norm[j0..j0 + LANES].try_into().unwrap();
-            let rs: &[f32; LANES] = ref_sum[j0..j0 + LANES].try_into().unwrap();
-            for l in 0..LANES {
-                c[l] = ncc(s[l], mean, norm_a, rn[l], rs[l]);
-            }
-        } else {
-            for l in 0..count - j0 {
-                c[l] = ncc(sums[j0 + l], mean, norm_a, ref_norm[j0 + l], ref_sum[j0 + l]);
-            }
-        }
-        out.copy_from_slice(&c);
+    for (cb, c) in v.chunks_exact(LANES).enumerate() {
         for l in 0..LANES {
             let better = c[l] > lane_best[l];
             lane_best[l] = if better { c[l] } else { lane_best[l] };
-            lane_k[l] = if better { (j0 + l) as u32 } else { lane_k[l] };
+            lane_k[l] = if better { (cb * LANES + l) as u32 } else { lane_k[l] };
         }
     }
     // The scan keeps the first index reaching the maximum: the least among the lanes holding
