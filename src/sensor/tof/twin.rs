@@ -11,7 +11,7 @@ use crate::layout::{GpuHit, GpuMaterial, GpuRay, NO_HIT};
 use crate::sensor::shared::math::sin_cos;
 use crate::sensor::shared::projector::twin::shadow_ray_to;
 use crate::sensor::shared::texture::{albedo, TextureData};
-use crate::sensor::shared::twin::{flush_subnormal, normalize, v3, xyz};
+use crate::sensor::shared::twin::{flush_subnormal, normalize, v3, with_isa, xyz};
 use crate::sensor::tof::layout::{GpuTofParams, GpuTofPixel};
 
 const SPEED_OF_LIGHT: f32 = crate::sensor::shared::physics::SPEED_OF_LIGHT as f32;
@@ -254,6 +254,7 @@ struct ResolveInput<'a> {
 }
 
 /// One invocation of `resolve`: pixel `i`.
+#[inline(always)]
 fn resolve_pixel(tp: &GpuTofParams, inp: &ResolveInput, i: u32) -> GpuTofPixel {
     let n = tp.samples;
     let nf = (tp.freq_count as usize).min(MAX_FREQS);
@@ -327,16 +328,25 @@ fn resolve_pixel(tp: &GpuTofParams, inp: &ResolveInput, i: u32) -> GpuTofPixel {
     let r_hi = ambiguity(tp, hi);
     let mut best_cost = f32::INFINITY;
     let mut best = dist[hi];
-    for w in 0..tp.candidates.min(MAX_CANDIDATES) {
-        let cand = dist[hi] + w as f32 * r_hi;
-        let mut cost = 0.0f32;
+    // The candidates' costs CHUNK at a time with the candidates as the vector lanes (each summed
+    // over the frequencies in order, as the shader's loop), then scanned in order.
+    const CHUNK: usize = 16;
+    let candidates = tp.candidates.min(MAX_CANDIDATES) as usize;
+    for w0 in (0..candidates).step_by(CHUNK) {
+        let cand: [f32; CHUNK] = std::array::from_fn(|l| dist[hi] + (w0 + l) as f32 * r_hi);
+        let mut cost = [0.0f32; CHUNK];
         for (f, &df) in dist.iter().enumerate().take(nf) {
-            let e = wrap_signed(TAU * (df - cand) / ambiguity(tp, f));
-            cost += e * e;
+            let ra = ambiguity(tp, f);
+            for l in 0..CHUNK {
+                let e = wrap_signed(TAU * (df - cand[l]) / ra);
+                cost[l] += e * e;
+            }
         }
-        if cost < best_cost {
-            best_cost = cost;
-            best = cand;
+        for l in 0..CHUNK.min(candidates - w0) {
+            if cost[l] < best_cost {
+                best_cost = cost[l];
+                best = cand[l];
+            }
         }
     }
     let mut unwrapped = [0.0f32; MAX_FREQS];
@@ -392,9 +402,15 @@ pub fn resolve(_n: u32, b: &mut [CpuBinding]) {
         light_hits: light_hits.slice(),
     };
     let count = (tp.width * tp.height) as usize;
+    const PIXELS: usize = 256;
     pixels.slice_mut::<GpuTofPixel>()[..count]
-        .par_iter_mut()
+        .par_chunks_mut(PIXELS)
         .enumerate()
-        .with_min_len(256)
-        .for_each(|(i, px)| *px = resolve_pixel(&tp, &inp, i as u32));
+        .for_each(|(k, out)| resolve_pixels(&tp, &inp, k * PIXELS, out));
 }
+
+with_isa!(resolve_pixels(tp: &GpuTofParams, inp: &ResolveInput, first: usize, out: &mut [GpuTofPixel]) {
+    for (k, px) in out.iter_mut().enumerate() {
+        *px = resolve_pixel(tp, inp, (first + k) as u32);
+    }
+});
