@@ -114,54 +114,35 @@ macro_rules! by_groups {
     }};
 }
 
-/// Column `c`'s products for the `B` blocks of lanes from `block`, summed over the window's
-/// `win` rows in order, into `slot`: lane k reads the mirrored row at `j0 + k`.
+/// For the `B` blocks of lanes from `block`: Σ over rows r < `rows` of `weight(r)` ×
+/// `data[r · stride + offset + k]`, lane k by lane in row order, into `dst[k]`. A column's
+/// products (the mirrored reference rows weighted by the image column) and a window's sums (the
+/// ring's slots, weight 1, which is exact) both.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn column_products<const B: usize>(
+fn strided_sums<const B: usize>(
     block: usize,
-    win: usize,
-    image_rows: &[f32],
-    w: usize,
-    c: usize,
-    mirrored_rows: &[f32],
-    len: usize,
-    j0: usize,
-    slot: &mut [f32],
+    rows: usize,
+    data: &[f32],
+    stride: usize,
+    offset: usize,
+    weight: impl Fn(usize) -> f32,
+    dst: &mut [f32],
 ) {
     let k0 = block * LANES;
     let mut acc = [[0f32; LANES]; B];
-    for dy in 0..win {
-        let a = image_rows[dy * w + c];
-        let m = dy * len + j0 + k0;
-        let r = &mirrored_rows[m..m + B * LANES];
+    for r in 0..rows {
+        let a = weight(r);
+        let m = r * stride + offset + k0;
+        let v = &data[m..m + B * LANES];
         for (b, acc) in acc.iter_mut().enumerate() {
             for l in 0..LANES {
-                acc[l] += a * r[b * LANES + l];
+                acc[l] += a * v[b * LANES + l];
             }
         }
     }
     for (b, acc) in acc.iter().enumerate() {
-        slot[k0 + b * LANES..k0 + (b + 1) * LANES].copy_from_slice(acc);
-    }
-}
-
-/// The window sums of the `B` blocks of lanes from `block`: the `win` ring slots (each `ndp`
-/// lanes) summed in ring order, into `sums`.
-#[inline(always)]
-fn window_sums<const B: usize>(block: usize, win: usize, ring: &[f32], ndp: usize, sums: &mut [f32]) {
-    let k0 = block * LANES;
-    let mut sum = [[0f32; LANES]; B];
-    for j in 0..win {
-        let r = &ring[j * ndp + k0..j * ndp + k0 + B * LANES];
-        for (b, sum) in sum.iter_mut().enumerate() {
-            for l in 0..LANES {
-                sum[l] += r[b * LANES + l];
-            }
-        }
-    }
-    for (b, sum) in sum.iter().enumerate() {
-        sums[k0 + b * LANES..k0 + (b + 1) * LANES].copy_from_slice(sum);
+        dst[k0 + b * LANES..k0 + (b + 1) * LANES].copy_from_slice(acc);
     }
 }
 
@@ -221,7 +202,7 @@ fn correlate_row_win<const WIN: usize>(
         if lo <= hi {
             let j0 = (base - ci) as usize;
             let blocks = lo as usize / LANES..hi as usize / LANES + 1;
-            by_groups!(blocks, column_products(win, image_rows, w, c, mirrored_rows, len, j0, slot));
+            by_groups!(blocks, strided_sums(win, mirrored_rows, len, j0, |dy| image_rows[dy * w + c], slot));
         }
         // Column c completes the window of pixel x = c − hw.
         if c < 2 * hw {
@@ -235,7 +216,7 @@ fn correlate_row_win<const WIN: usize>(
         }
         // The window sums of the blocks holding the pixel's range, then that range copied out.
         let (k_lo, k_hi) = (k_lo as usize, k_hi as usize + 1);
-        by_groups!(k_lo / LANES..(k_hi - 1) / LANES + 1, window_sums(win, ring, ndp, sums));
+        by_groups!(k_lo / LANES..(k_hi - 1) / LANES + 1, strided_sums(win, ring, ndp, 0, |_| 1.0, sums));
         out[x as usize * nd + k_lo..x as usize * nd + k_hi].copy_from_slice(&sums[k_lo..k_hi]);
     }
 }
