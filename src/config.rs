@@ -240,13 +240,39 @@ fn parse_scale(c: &Ctx, v: Option<toml::Value>) -> Result<Vec3> {
 /// Reads and validates a scene file.
 pub fn load(path: &Path) -> Result<RunConfig> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut doc: toml::Table = toml::from_str(&text).map_err(|e| Error::format(path, e.to_string()))?;
-    let ctx = Ctx::new(path);
-    SceneKeys::TABLE.check_known(&doc, &ctx)?;
+    let doc: toml::Table = toml::from_str(&text).map_err(|e| Error::format(path, e.to_string()))?;
+    let name = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned());
     let dir = path.parent().unwrap_or(Path::new("."));
+    from_table(doc, &text, path, dir, &name)
+}
+
+/// Validates a scene given as TOML text (the file's schema): `origin` names it in errors
+/// (as `<string>`), relative paths resolve against `dir`, and its name is `scene` unless it
+/// gives one.
+pub fn from_str(text: &str, origin: &Path, dir: &Path) -> Result<RunConfig> {
+    let doc: toml::Table = toml::from_str(text).map_err(|e| Error::format(origin, e.to_string()))?;
+    from_table(doc, text, origin, dir, "scene")
+}
+
+/// Validates a scene given as a JSON value of the file's schema (tables as objects, arrays of
+/// tables as arrays of objects), as [`from_str`] does; JSON `null` has no TOML form and is
+/// refused where it stands.
+pub fn from_json(value: &serde_json::Value, origin: &Path, dir: &Path) -> Result<RunConfig> {
+    let doc = toml::Table::try_from(value).map_err(|e| {
+        let why = if value.is_object() { e.to_string() } else { "expected a table (a dict) at the top".into() };
+        Error::format(origin, why)
+    })?;
+    let text = toml::to_string(&doc).map_err(|e| Error::format(origin, e.to_string()))?;
+    from_table(doc, &text, origin, dir, "scene")
+}
+
+/// Validates the parsed scene `doc` (read from `text`, hashed with the files it loads).
+fn from_table(mut doc: toml::Table, text: &str, path: &Path, dir: &Path, default_name: &str) -> Result<RunConfig> {
+    let ctx = Ctx::in_dir(path, dir);
+    SceneKeys::TABLE.check_known(&doc, &ctx)?;
     let name = match doc.remove("name") {
         Some(v) => ctx.parse::<String>(v).map_err(|_| ctx.err("name", "must be a string"))?,
-        None => path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned()),
+        None => default_name.to_string(),
     };
     check_file_name(&ctx, "name", &name)?;
     let mut classes = Classes::default();
@@ -285,7 +311,7 @@ pub fn load(path: &Path) -> Result<RunConfig> {
     inputs.extend(trajectory_file);
     inputs.extend(object_files);
     inputs.extend(sensors.iter().flat_map(|s| s.config.files()));
-    let scene_hash = hash_files(&text, &inputs)?;
+    let scene_hash = hash_files(text, &inputs)?;
     Ok(RunConfig {
         path: path.to_path_buf(),
         name,
@@ -423,7 +449,7 @@ fn parse_objects(
                 files.push(tum);
                 Motion::Path(trajectory)
             }
-            (None, Some(frames), false) => Motion::Path(Trajectory { keyframes: parse_keyframes(&c, frames)? }),
+            (None, Some(frames), false) => Motion::Path(Trajectory::new(parse_keyframes(&c, frames)?)),
             (None, None, true) => Motion::Constant {
                 start: pose,
                 twist: Twist {
@@ -543,7 +569,7 @@ fn parse_trajectory(ctx: &Ctx, v: Option<toml::Value>, dir: &Path) -> Result<(Tr
         return Ok((Trajectory::read_tum(&path)?, rate, Some(path)));
     }
     let keyframes = parse_keyframes(&c, keys.keyframe.unwrap_or_default())?;
-    Ok((Trajectory { keyframes }, rate, None))
+    Ok((Trajectory::new(keyframes), rate, None))
 }
 
 /// `[[….keyframe]]` tables under `c`: times strictly increasing, each with its pose.

@@ -871,3 +871,45 @@ fn unwritable_frame_file_is_an_error_naming_it() {
     let partial: Vec<_> = files_below(&out).into_iter().filter(|p| p.extension().is_some_and(|e| e == "exr")).collect();
     assert!(partial.is_empty(), "no frame file can exist: {partial:?}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Scenes given as text or JSON (Python's Scene.from_toml / from_dict)
+// ---------------------------------------------------------------------------------------------
+
+/// Asserts that `msg` holds every one of `parts` (a scene without a file names what stands for it).
+fn names(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "error does not mention {p:?}: {msg}");
+    }
+}
+
+/// A scene given as text resolves its relative paths against the folder given, is named
+/// `scene` unless it says otherwise, and names `<string>` in its errors; one given as JSON
+/// reads as its TOML form does, and refuses what TOML cannot hold (a null) by name.
+#[test]
+fn scenes_from_text_and_json() {
+    let fx = Fixture::new();
+    let text = format!("{MESH}{CAMERA}");
+    let cfg = rangesim::config::from_str(&text, Path::new("<string>"), fx.dir.path()).unwrap();
+    assert_eq!((cfg.name.as_str(), cfg.meshes[0].path.clone()), ("scene", fx.path("plane.obj")));
+    let from_file = rangesim::config::load(&fx.file("s.toml", &text)).unwrap();
+    assert_eq!(cfg.scene_hash, from_file.scene_hash, "the same text and files hash alike");
+    let elsewhere = rangesim::config::from_str(&text, Path::new("<string>"), Path::new("/nonexistent")).unwrap_err();
+    names(&elsewhere.to_string(), &["<string>", "mesh[0].path", "/nonexistent/plane.obj"]);
+    let bad = rangesim::config::from_str("[[sensor]\n", Path::new("<string>"), fx.dir.path()).unwrap_err();
+    names(&bad.to_string(), &["<string>"]);
+
+    let json = serde_json::json!({
+        "name": "from_json",
+        "mesh": [{ "path": "plane.obj" }],
+        "sensor": [{ "name": "cam", "kind": "camera", "width": 8, "height": 6 }],
+    });
+    let cfg = rangesim::config::from_json(&json, Path::new("<dict>"), fx.dir.path()).unwrap();
+    assert_eq!((cfg.name.as_str(), cfg.sensors[0].name.as_str()), ("from_json", "cam"));
+    let null = serde_json::json!({ "mesh": [{ "path": "plane.obj", "scale": null }] });
+    let e = rangesim::config::from_json(&null, Path::new("<dict>"), fx.dir.path()).unwrap_err();
+    names(&e.to_string(), &["<dict>"]);
+    let list = serde_json::json!([1, 2]);
+    let e = rangesim::config::from_json(&list, Path::new("<dict>"), fx.dir.path()).unwrap_err();
+    names(&e.to_string(), &["<dict>", "a table"]);
+}

@@ -9,16 +9,23 @@ use crate::error::{Error, Result};
 /// Context for config errors: the file and the key path under construction.
 #[derive(Debug, Clone)]
 pub struct Ctx<'a> {
-    /// The scene file.
+    /// The scene file (or what stands for it: `<string>` for a scene given as text).
     pub path: &'a Path,
+    /// The folder its relative paths resolve against (the file's own, or a given one).
+    pub dir: &'a Path,
     /// Dotted key prefix, e.g. `sensor[0]`.
     pub key: String,
 }
 
 impl<'a> Ctx<'a> {
-    /// A context for `path` at the top level.
+    /// A context for the file `path` at the top level, its relative paths resolving against
+    /// the file's folder.
     pub fn new(path: &'a Path) -> Self {
-        Ctx { path, key: String::new() }
+        Ctx { path, dir: path.parent().unwrap_or(Path::new(".")), key: String::new() }
+    }
+    /// A context for `path`, its relative paths resolving against `dir`.
+    pub fn in_dir(path: &'a Path, dir: &'a Path) -> Self {
+        Ctx { path, dir, key: String::new() }
     }
     /// Child context `prefix.key`.
     pub fn at(&self, key: &str) -> Ctx<'a> {
@@ -27,7 +34,7 @@ impl<'a> Ctx<'a> {
             (false, true) => format!("{}{key}", self.key),
             (false, false) => format!("{}.{key}", self.key),
         };
-        Ctx { path: self.path, key }
+        Ctx { path: self.path, dir: self.dir, key }
     }
     /// An error at this context's key (or at `key` below it when non-empty).
     pub fn err(&self, key: &str, message: impl Into<String>) -> Error {

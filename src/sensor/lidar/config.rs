@@ -1,5 +1,4 @@
 //! The lidar's configuration: its keys, presets and their checks.
-use std::path::Path;
 
 use serde::Deserialize;
 
@@ -397,7 +396,7 @@ fn parse_pattern(k: &LidarKeys, preset: &PatternSpec, ctx: &Ctx) -> Result<Patte
             Ok(PatternSpec::Rotating { elevations_deg: el, offsets_s: off, step_deg: step })
         }
         file => {
-            let path = ctx.path.parent().unwrap_or(Path::new(".")).join(file);
+            let path = ctx.dir.join(file);
             let text = std::fs::read_to_string(&path).map_err(|e| {
                 ctx.err(
                     "pattern",
