@@ -159,7 +159,7 @@ impl Caster {
         length: f64,
         backend: Backend,
     ) -> Result<Caster> {
-        if scene.objects.iter().any(|o| o.motion.moves()) {
+        if scene.objects.iter().any(|o| o.placed()) {
             return Self::for_scene(gpu, scene, t, length, backend);
         }
         let accel = Accel::from_triangles(std::mem::take(&mut scene.triangles))?;

@@ -27,6 +27,7 @@ pub mod product;
 pub mod profile;
 pub mod rays;
 pub mod render;
+pub mod rig;
 pub mod scene;
 pub mod schema;
 pub mod sensor;

@@ -131,21 +131,66 @@ impl Twist {
     }
 }
 
-/// Timestamped keyframe poses of the rig, interpolated between keyframes and held at the ends.
+/// Timestamped keyframe poses of the rig, interpolated between keyframes, held before the
+/// first and, unless it moves on at a twist ([`Trajectory::then`]), after the last.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trajectory {
     /// (time s, pose), strictly increasing in time; empty means the rig stays at the origin.
     pub keyframes: Vec<(f64, Pose)>,
+    /// The twist (world frame) the rig keeps after the last keyframe: zero for a trajectory
+    /// that ends there; a rig stepped pose by pose ([`Trajectory::step`]) keeps its last
+    /// step's, so that a frame's own sweep (a scan, a rolling shutter) sees it move on.
+    pub then: Twist,
 }
 
 impl Trajectory {
+    /// A trajectory through `keyframes` that ends at the last.
+    pub fn new(keyframes: Vec<(f64, Pose)>) -> Trajectory {
+        Trajectory { keyframes, then: Twist::ZERO }
+    }
+
+    /// Adds the pose `pose` at time `t` (after the last keyframe's), the rig moving on from it
+    /// at `then`, or (`None`) at the velocities of the step to it (at rest after a first pose).
+    /// Errors when `t` is not after the last keyframe.
+    pub fn step(&mut self, t: f64, pose: Pose, then: Option<Twist>) -> std::result::Result<(), String> {
+        if !t.is_finite() {
+            return Err(format!("time {t} is not a finite number of seconds"));
+        }
+        if let Some(&(last, _)) = self.keyframes.last() {
+            if t <= last {
+                return Err(format!("time {t} s is not after the last pose's ({last} s)"));
+            }
+        }
+        self.keyframes.push((t, pose));
+        self.then = match then {
+            Some(w) => w,
+            None => {
+                let n = self.keyframes.len();
+                if n < 2 {
+                    Twist::ZERO
+                } else {
+                    self.twist_at(self.keyframes[n - 2].0)
+                }
+            }
+        };
+        Ok(())
+    }
+
     /// Rig pose at time `t` (s).
     pub fn pose_at(&self, t: f64) -> Pose {
         let k = &self.keyframes;
         match k.len() {
             0 => Pose::IDENTITY,
             _ if t <= k[0].0 => k[0].1,
-            n if t >= k[n - 1].0 => k[n - 1].1,
+            n if t == k[n - 1].0 || (t > k[n - 1].0 && self.then == Twist::ZERO) => k[n - 1].1,
+            n if t > k[n - 1].0 => {
+                let (t0, p0) = k[n - 1];
+                let dt = t - t0;
+                Pose {
+                    translation: p0.translation + self.then.linear * dt,
+                    rotation: (DQuat::from_scaled_axis(self.then.angular * dt) * p0.rotation).normalize(),
+                }
+            }
             _ => {
                 let i = k.partition_point(|(kt, _)| *kt <= t);
                 let (t0, p0) = k[i - 1];
@@ -199,17 +244,20 @@ impl Trajectory {
         if keyframes.is_empty() {
             return Err("no poses: expected lines of `t tx ty tz qx qy qz qw`".into());
         }
-        Ok(Trajectory { keyframes })
+        Ok(Trajectory::new(keyframes))
     }
 
     /// The rig's twist at time `t` (s): the world-frame velocities of the segment that holds
     /// `t` (a keyframe time belongs to the segment it starts). Interpolation is linear in
     /// position and a slerp in rotation, so each segment moves at a constant linear and angular
-    /// velocity; before the first and after the last keyframe the rig rests.
+    /// velocity; before the first keyframe the rig rests, after the last it keeps
+    /// [`Trajectory::then`].
     pub fn twist_at(&self, t: f64) -> Twist {
         let k = &self.keyframes;
-        if k.len() < 2 || t < k[0].0 || t >= k[k.len() - 1].0 {
-            return Twist::ZERO;
+        match k.last() {
+            Some(&(last, _)) if t >= last => return self.then,
+            _ if k.len() < 2 || t < k[0].0 => return Twist::ZERO,
+            _ => {}
         }
         let i = k.partition_point(|(kt, _)| *kt <= t);
         let ((t0, p0), (t1, p1)) = (k[i - 1], k[i]);
@@ -259,9 +307,8 @@ mod tests {
     /// Halfway between (0,0,0, yaw 0) at t=0 and (2,0,0, yaw 90°) at t=2: (1,0,0), yaw 45°.
     #[test]
     fn trajectory_interpolates_and_clamps() {
-        let tr = Trajectory {
-            keyframes: vec![(0.0, Pose::IDENTITY), (2.0, Pose::from_rpy([2.0, 0.0, 0.0], [0.0, 0.0, FRAC_PI_2]))],
-        };
+        let tr =
+            Trajectory::new(vec![(0.0, Pose::IDENTITY), (2.0, Pose::from_rpy([2.0, 0.0, 0.0], [0.0, 0.0, FRAC_PI_2]))]);
         let mid = tr.pose_at(1.0);
         assert!((mid.translation - DVec3::new(1.0, 0.0, 0.0)).length() < 1e-12);
         assert!((mid.rpy()[2] - FRAC_PI_2 / 2.0).abs() < 1e-12);
@@ -269,23 +316,43 @@ mod tests {
         assert_eq!(tr.pose_at(5.0), tr.keyframes[1].1);
     }
 
+    /// A path stepped pose by pose goes through each pose exactly at its time and, after the
+    /// last, moves on at the last step's twist (or the one given): from yaw 0.3 at (1, 2) to
+    /// yaw 0.5 at (1.5, 2) in 0.5 s is 1 m/s along x and 0.4 rad/s about z.
+    #[test]
+    fn a_stepped_path_moves_on_at_its_last_twist() {
+        let mut tr = Trajectory::default();
+        let a = Pose::from_rpy([1.0, 2.0, 0.0], [0.0, 0.0, 0.3]);
+        tr.step(0.0, a, None).unwrap();
+        assert_eq!((tr.then, tr.pose_at(0.5)), (Twist::ZERO, a), "one pose: at rest");
+        let b = Pose::from_rpy([1.5, 2.0, 0.0], [0.0, 0.0, 0.5]);
+        tr.step(0.5, b, None).unwrap();
+        assert_eq!(tr.pose_at(0.5), b);
+        let later = tr.pose_at(1.0);
+        assert!((later.translation - DVec3::new(2.0, 2.0, 0.0)).length() < 1e-12);
+        assert!((later.rpy()[2] - 0.7).abs() < 1e-12);
+        assert!((tr.then.linear - DVec3::X).length() < 1e-12 && (tr.then.angular.z - 0.4).abs() < 1e-12);
+        assert_eq!(tr.twist_at(0.7), tr.then);
+        assert!(tr.step(0.5, b, None).unwrap_err().contains("not after"));
+        assert!(tr.step(f64::NAN, b, None).is_err());
+        let up = Twist { linear: DVec3::Y, angular: DVec3::ZERO };
+        tr.step(1.0, b, Some(up)).unwrap();
+        assert!((tr.pose_at(2.0).translation - (b.translation + DVec3::Y)).length() < 1e-12);
+    }
+
     /// The twist is the derivative of the pose: a static point's sensor-frame position, moved
     /// by a small step of the trajectory (central differences), changes at the relative
     /// velocity; a 90° turn in 2 s is π/4 rad/s about z.
     #[test]
     fn twist_is_the_derivative_of_the_pose() {
-        let tr = Trajectory {
-            keyframes: vec![
-                (0.0, Pose::IDENTITY),
-                (2.0, Pose::from_rpy([2.0, 1.0, 0.5], [0.1, -0.2, FRAC_PI_2])),
-                (3.0, Pose::from_rpy([2.0, 3.0, 0.5], [0.0, 0.0, 3.0])),
-            ],
-        };
+        let tr = Trajectory::new(vec![
+            (0.0, Pose::IDENTITY),
+            (2.0, Pose::from_rpy([2.0, 1.0, 0.5], [0.1, -0.2, FRAC_PI_2])),
+            (3.0, Pose::from_rpy([2.0, 3.0, 0.5], [0.0, 0.0, 3.0])),
+        ]);
         let w = tr.twist_at(1.0);
         assert!((w.linear - DVec3::new(1.0, 0.5, 0.25)).length() < 1e-12);
-        let z = Trajectory {
-            keyframes: vec![(0.0, Pose::IDENTITY), (2.0, Pose::from_rpy([0.0; 3], [0.0, 0.0, FRAC_PI_2]))],
-        };
+        let z = Trajectory::new(vec![(0.0, Pose::IDENTITY), (2.0, Pose::from_rpy([0.0; 3], [0.0, 0.0, FRAC_PI_2]))]);
         assert!((z.twist_at(0.5).angular - DVec3::new(0.0, 0.0, FRAC_PI_2 / 2.0)).length() < 1e-12);
         assert_eq!(z.twist_at(2.0), Twist::ZERO, "at rest after the last keyframe");
         let mount = Pose::from_rpy([0.3, -0.1, 0.8], [0.0, 0.2, 0.4]);

@@ -13,13 +13,13 @@ use serde_json::json;
 use crate::bag::{self, write::BagSummary, Message};
 use crate::cast::{Backend, Caster};
 use crate::config::{RunConfig, SensorSpec};
-use crate::engine::{Engine, SceneBuffers};
+use crate::engine::Engine;
 use crate::error::{Error, Result};
 use crate::gpu::Gpu;
 use crate::output::{self, manifest};
 use crate::pose::Pose;
+use crate::rig::Rig;
 use crate::scene::{self, Scene};
-use crate::sensor::plugin::{Capture, FrameCtx, Given, Sensor};
 use crate::shard::Shard;
 
 /// Frames whose files may wait for the writer thread.
@@ -282,193 +282,6 @@ pub fn write_series<'a>(
 struct Batch {
     files: Vec<(PathBuf, crate::product::Product)>,
     part: Option<(PathBuf, u32, Vec<Message>)>,
-}
-
-/// One frame of the rig: (sensor index, product) and, with a bag, the frame's messages.
-#[derive(Debug, Default)]
-pub struct RigFrame {
-    /// The files, by sensor index.
-    pub products: Vec<(usize, crate::product::Product)>,
-    /// The objects of the frame (`objects/<frame:06>.json`), when the scene has any.
-    pub objects: Option<serde_json::Value>,
-    /// The bag messages: the rig's, then each sensor's.
-    pub messages: Vec<Message>,
-}
-
-/// A run's cast stage, scene buffers and sensors on one engine: captures frames in memory.
-pub struct Rig<'g> {
-    engine: Engine<'g>,
-    /// The cast stage.
-    pub caster: Caster,
-    scene_buffers: SceneBuffers,
-    sensors: Vec<Box<dyn Sensor>>,
-    /// The frame each sensor's state is ready for (the one after the last it captured).
-    ready_for: Vec<u32>,
-    /// Whether the rig's `/tf` carries `world` → `base_link` (not when an odometry parents it).
-    base_tf: bool,
-    /// With moving objects: the scene, the time its objects are placed at, and the frame
-    /// period (the interval a frame's rays sweep them over).
-    moving: Option<(Scene, f64, f64)>,
-    /// The scene's entries (instance id − 1).
-    entries: Vec<crate::scene::Entry>,
-    /// Per sensor: whether a sensor after it uses it (it then hands over its readings).
-    used: Vec<bool>,
-}
-
-impl<'g> Rig<'g> {
-    /// Builds the BVH of `scene`, the cast stage on `backend` and every sensor of `cfg` on
-    /// `engine`. The rig keeps the scene where objects move; else the cast stage takes its
-    /// triangles over ([`Caster::for_scene_taking`]) and the rest is dropped once the scene
-    /// buffers hold what the passes read, so that no copy of the triangles outlives the set-up.
-    pub fn new(engine: Engine<'g>, cfg: &RunConfig, mut scene: Scene, backend: Backend) -> Result<Rig<'g>> {
-        let period = 1.0 / cfg.rate_hz;
-        let caster = Caster::for_scene_taking(engine.gpu(), &mut scene, 0.0, period, backend)?;
-        let scene_buffers = SceneBuffers::new(&engine, &scene);
-        let sensors: Vec<_> = cfg.sensors.iter().map(|s| s.config.build(engine)).collect::<Result<_>>()?;
-        let ready_for = vec![0; sensors.len()];
-        let base_tf = !cfg.odometry_parents_base_link();
-        let entries = scene.entries.clone();
-        let moving = caster.is_two_level().then_some((scene, 0.0, period));
-        crate::heap::trim();
-        let used = cfg
-            .sensors
-            .iter()
-            .map(|s| cfg.sensors.iter().any(|o| o.config.uses().iter().any(|(_, name, _)| *name == s.name)))
-            .collect();
-        Ok(Rig { engine, caster, scene_buffers, sensors, ready_for, base_tf, moving, entries, used })
-    }
-
-    /// The scene's entries (instance id − 1): its `[[mesh]]` and `[[object]]` entries, then
-    /// the nodes an animation moves.
-    pub fn entries(&self) -> &[crate::scene::Entry] {
-        &self.entries
-    }
-
-    /// Places the moving objects for the frame at time `t` (s), in the scene (at `t`) and in
-    /// the cast stage's top-level tree (over the frame period from `t`: a ray given its own
-    /// time sees each object where it is then), unless they are there already.
-    fn place_objects(&mut self, t: f64) -> Result<()> {
-        let Some((scene, at, period)) = &mut self.moving else { return Ok(()) };
-        if *at == t {
-            return Ok(());
-        }
-        let _span = crate::profile::span("moving objects: placement");
-        scene.place_at(t);
-        self.caster.place(self.engine.gpu(), scene, t, *period)?;
-        *at = t;
-        Ok(())
-    }
-
-    /// Brings every sensor with state across frames to where one process would have it before
-    /// frame `i`: when its last capture was not frame `i − 1`, it starts afresh and captures its
-    /// history frames before `i`, writing nothing; so do the sensors it is built on
-    /// ([`SensorConfig::uses`](crate::sensor::plugin::SensorConfig::uses)), frame by frame
-    /// before it, so that it sees what they gave then.
-    pub fn warm_up(&mut self, cfg: &RunConfig, i: u32, seed: u64) -> Result<()> {
-        for k in 0..self.sensors.len() {
-            let history = cfg.sensors[k].config.history_frames();
-            if history == 0 || self.ready_for[k] == i {
-                continue;
-            }
-            let used: Vec<usize> = cfg.sensors[k]
-                .config
-                .uses()
-                .iter()
-                .filter_map(|(_, name, _)| cfg.sensors[..k].iter().position(|s| &s.name == name))
-                .collect();
-            self.sensors[k].reset();
-            for &u in &used {
-                self.sensors[u].reset();
-            }
-            for j in i.saturating_sub(history)..i {
-                let mut earlier = vec![Given::default(); k];
-                for &u in &used {
-                    let mut c = self.capture_one(cfg, u, j, seed, false, &earlier)?;
-                    earlier[u] = given(&cfg.sensors[u], &mut c);
-                }
-                self.capture_one(cfg, k, j, seed, false, &earlier)?;
-            }
-        }
-        Ok(())
-    }
-
-    /// Captures frame `i` of sensor `k`, after the sensors before it gave `earlier`.
-    fn capture_one(
-        &mut self,
-        cfg: &RunConfig,
-        k: usize,
-        i: u32,
-        seed: u64,
-        bag: bool,
-        earlier: &[Given],
-    ) -> Result<Capture> {
-        let spec = &cfg.sensors[k];
-        let time_s = cfg.frame_time(i);
-        self.place_objects(time_s)?;
-        let ctx = FrameCtx {
-            engine: self.engine,
-            caster: &self.caster,
-            scene: &self.scene_buffers,
-            frame: i,
-            time_s,
-            frame_period_s: 1.0 / cfg.rate_hz,
-            pose: cfg.trajectory.pose_at(time_s).compose(&spec.mount),
-            trajectory: &cfg.trajectory,
-            mount: spec.mount,
-            seed,
-            sensor_index: k as u32,
-            name: &spec.name,
-            bag,
-            ground_truth: spec.ground_truth,
-            earlier,
-            give: self.used[k],
-        };
-        let _span = crate::profile::frame_span("sensor frame", || spec.config.kind().to_string());
-        let capture = self.sensors[k].capture(&ctx)?;
-        self.ready_for[k] = i + 1;
-        Ok(capture)
-    }
-
-    /// Captures frame `i` of every sensor, and with `bag` its messages: `/tf_static` on frame 0,
-    /// then the rig's `/tf` and ground-truth odometry, then the sensors'.
-    pub fn capture(&mut self, cfg: &RunConfig, i: u32, seed: u64, bag: bool) -> Result<RigFrame> {
-        let time_s = cfg.frame_time(i);
-        let mut out = RigFrame::default();
-        if bag {
-            if i == 0 {
-                let frames: Vec<_> =
-                    cfg.sensors.iter().map(|s| (s.name.clone(), s.mount, s.config.frames(&s.name))).collect();
-                out.messages.push(bag::tf_static(time_s, &frames));
-            }
-            out.messages.extend(bag::rig_messages(&cfg.trajectory, time_s, self.base_tf));
-        }
-        let mut hits = Vec::new();
-        let mut earlier: Vec<Given> = Vec::with_capacity(self.sensors.len());
-        for k in 0..self.sensors.len() {
-            let mut capture = self.capture_one(cfg, k, i, seed, bag, &earlier)?;
-            earlier.push(given(&cfg.sensors[k], &mut capture));
-            if !self.scene_buffers.boxes.is_empty() {
-                hits.push(crate::objects::hits(capture.products.iter()));
-            }
-            out.products.extend(capture.products.into_iter().map(|p| (k, p)));
-            out.messages.extend(bag::topics::messages(&cfg.sensors[k].name, time_s, &capture.topics));
-        }
-        if !self.scene_buffers.boxes.is_empty() {
-            let sensors: Vec<(&str, Pose)> = cfg.sensors.iter().map(|s| (s.name.as_str(), s.mount)).collect();
-            let boxes = &self.scene_buffers.boxes;
-            out.objects = Some(crate::objects::frame_json(&cfg.trajectory, &sensors, boxes, (i, time_s), &hits));
-            if bag {
-                out.messages.push(bag::objects_markers(time_s, &self.scene_buffers.boxes, &self.scene_buffers.classes));
-            }
-        }
-        Ok(out)
-    }
-}
-
-/// What sensor `spec` gave in `capture` (taken out of it), for the sensors after it.
-fn given(spec: &SensorSpec, capture: &mut Capture) -> Given {
-    let (readings, estimate) = (capture.readings.take(), capture.estimate.take());
-    Given { name: spec.name.clone(), mount: spec.mount, readings, estimate }
 }
 
 fn progress(frames: u32, quiet: bool) -> indicatif::ProgressBar {

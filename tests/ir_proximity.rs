@@ -226,7 +226,7 @@ fn noise_has_the_configured_spread() {
 fn frames_report_the_last_completed_measurement() {
     let mut cfg = quiet(IrProximityConfig::sharp_gp2y0a21yk());
     cfg.phase_s = Some(0.01);
-    let traj = Trajectory { keyframes: vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([-0.2, 0.0, 0.0], [0.0; 3]))] };
+    let traj = Trajectory::new(vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([-0.2, 0.0, 0.0], [0.0; 3]))]);
     for backend in PATHS {
         let w = facing_wall(0.5, ir_material("white", 0.9, 0.0, 20.0), backend);
         let a = measure_at(&w, &cfg, &traj, 0.1, 1, 1)[0];

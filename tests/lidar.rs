@@ -239,8 +239,7 @@ fn motion_distortion_follows_firing_time() {
         let w = world(wall(20.0).to_vec(), vec![0, 0], vec![mat("wall", 0.5)], backend);
         let mut cfg = planar(1.0, 1.0);
         cfg.pattern = PatternSpec::Rotating { elevations_deg: vec![0.0], offsets_s: vec![0.0], step_deg: 1.0 };
-        let traj =
-            Trajectory { keyframes: vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([10.0, 0.0, 0.0], [0.0; 3]))] };
+        let traj = Trajectory::new(vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([10.0, 0.0, 0.0], [0.0; 3]))]);
         let scan = scan_lidar(&w, &cfg, &traj, Pose::IDENTITY, 1);
         let pts = &scan.points;
         let ahead: Vec<_> = pts.iter().filter(|p| p.x > 0.0 && p.y.abs() < p.x).collect();

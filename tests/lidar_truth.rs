@@ -102,18 +102,14 @@ fn every_point_is_labelled_with_the_face_it_hit() {
 /// inside one segment of each trajectory.
 #[test]
 fn velocities_are_the_derivative_of_the_static_world_in_the_sensor_frame() {
-    let straight = Trajectory {
-        keyframes: vec![
-            (-1.0, Pose::from_rpy([-2.0, 0.0, 0.0], [0.0; 3])),
-            (1.0, Pose::from_rpy([2.0, 0.0, 0.0], [0.0; 3])),
-        ],
-    };
-    let turning = Trajectory {
-        keyframes: vec![
-            (-1.0, Pose::from_rpy([-1.0, -0.5, 0.0], [0.0, 0.0, -0.2])),
-            (1.0, Pose::from_rpy([2.0, 1.0, 0.2], [0.0, 0.0, 0.6])),
-        ],
-    };
+    let straight = Trajectory::new(vec![
+        (-1.0, Pose::from_rpy([-2.0, 0.0, 0.0], [0.0; 3])),
+        (1.0, Pose::from_rpy([2.0, 0.0, 0.0], [0.0; 3])),
+    ]);
+    let turning = Trajectory::new(vec![
+        (-1.0, Pose::from_rpy([-1.0, -0.5, 0.0], [0.0, 0.0, -0.2])),
+        (1.0, Pose::from_rpy([2.0, 1.0, 0.2], [0.0, 0.0, 0.6])),
+    ]);
     let up = Pose::from_rpy([0.0, 0.0, 1.0], [0.0; 3]);
     let offset = Pose::from_rpy([0.3, 0.2, 0.9], [0.0, 0.05, 0.7]);
     for backend in PATHS {

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 
 use rangesim::cast::Backend;
 use rangesim::engine::{Engine, TwinCheck};
-use rangesim::render::{self, RenderOptions, Rig};
+use rangesim::render::{self, RenderOptions};
+use rangesim::rig::Rig;
 use serde_json::Value;
 
 /// A box `lo`..`hi` (z up) as 12 triangles of an OBJ, vertices offset by `base`.

@@ -102,12 +102,10 @@ fn noise_free_odometry_equals_the_truth_within_the_ticks() {
     let cfg = exact();
     let m = cfg.metres_per_count();
     assert!((m - TAU * 0.05 / 4096.0).abs() < 1e-15);
-    let line = Trajectory {
-        keyframes: vec![
-            (0.0, Pose::from_rpy([0.0, 0.0, 0.0], [0.0, 0.0, 0.5])),
-            (10.0, Pose::from_rpy([5.0 * 0.5f64.cos(), 5.0 * 0.5f64.sin(), 0.0], [0.0, 0.0, 0.5])),
-        ],
-    };
+    let line = Trajectory::new(vec![
+        (0.0, Pose::from_rpy([0.0, 0.0, 0.0], [0.0, 0.0, 0.5])),
+        (10.0, Pose::from_rpy([5.0 * 0.5f64.cos(), 5.0 * 0.5f64.sin(), 0.0], [0.0, 0.0, 0.5])),
+    ]);
     for (name, traj, frames) in
         [("line", line, 100), ("circle", circle(dir.path()), 125), ("eight", eight(dir.path()), 200)]
     {
@@ -188,14 +186,14 @@ fn noisy_end_pose_spread_matches_the_predicted_covariance() {
 /// far and no turn; an effective track 10 % wider turns the odometry 1/1.1 as far on the spot.
 #[test]
 fn systematic_errors_drift_as_computed() {
-    let line = Trajectory { keyframes: vec![(0.0, Pose::IDENTITY), (10.0, Pose::from_rpy([5.0, 0.0, 0.0], [0.0; 3]))] };
+    let line = Trajectory::new(vec![(0.0, Pose::IDENTITY), (10.0, Pose::from_rpy([5.0, 0.0, 0.0], [0.0; 3]))]);
     let end = |cfg: OdometryConfig, traj: &Trajectory| run(&cfg, traj, 10.0, 100, 0).pop().unwrap();
     let f = end(OdometryConfig { radius_error: [0.01, 0.0], ..exact() }, &line);
     let want = 5.0 * (1.0 - 1.0 / 1.01) / 0.3;
     assert!((f.pose.theta - want).abs() < 1e-3, "heading {} vs {want}", f.pose.theta);
     let f = end(OdometryConfig { slip: [0.02, 0.02], ..exact() }, &line);
     assert!((f.pose.x - 5.1).abs() < 1e-3 && f.pose.theta.abs() < 1e-3, "{:?}", f.pose);
-    let spin = Trajectory { keyframes: vec![(0.0, Pose::IDENTITY), (10.0, Pose::from_rpy([0.0; 3], [0.0, 0.0, 2.0]))] };
+    let spin = Trajectory::new(vec![(0.0, Pose::IDENTITY), (10.0, Pose::from_rpy([0.0; 3], [0.0, 0.0, 2.0]))]);
     let f = end(OdometryConfig { track_error: 0.1, ..exact() }, &spin);
     assert!(
         (f.pose.theta - 2.0 * 1.1).abs() < 1e-3,
@@ -210,9 +208,10 @@ fn systematic_errors_drift_as_computed() {
 #[test]
 fn sideways_motion_warns_with_the_times() {
     let cfg = exact();
-    let slide = Trajectory {
-        keyframes: vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([0.5, 0.0, 0.0], [0.0, 0.0, 10f64.to_radians()]))],
-    };
+    let slide = Trajectory::new(vec![
+        (0.0, Pose::IDENTITY),
+        (1.0, Pose::from_rpy([0.5, 0.0, 0.0], [0.0, 0.0, 10f64.to_radians()])),
+    ]);
     let s = cfg.sideways(&slide, 0.0, 1.0, 10.0);
     assert_eq!(s.len(), 1, "{s:?}");
     let (a, b, v) = s[0];
@@ -220,8 +219,7 @@ fn sideways_motion_warns_with_the_times() {
     assert!((v - 0.5 * 10f64.to_radians().sin()).abs() < 0.002, "{v}");
     let w = cfg.warnings("odom", &slide, 0.0, 1.0, 10.0);
     assert!(w.len() == 1 && w[0].contains("sideways") && w[0].contains("0.1"), "{w:?}");
-    let forward =
-        Trajectory { keyframes: vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([0.5, 0.0, 0.0], [0.0; 3]))] };
+    let forward = Trajectory::new(vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([0.5, 0.0, 0.0], [0.0; 3]))]);
     assert!(cfg.warnings("odom", &forward, 0.0, 1.0, 10.0).is_empty());
 }
 

@@ -64,13 +64,14 @@ fn scene() -> Scene {
         range: first..n,
         local,
         motion: Motion::Constant { start, twist: Twist { linear: DVec3::new(0.0, 10.0, 0.0), angular: DVec3::ZERO } },
+        driven: false,
     });
     s
 }
 
 /// The rig turning about z at YAW_RATE from t = 0.
 fn panning() -> Trajectory {
-    Trajectory { keyframes: vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([0.0; 3], [0.0, 0.0, YAW_RATE]))] }
+    Trajectory::new(vec![(0.0, Pose::IDENTITY), (1.0, Pose::from_rpy([0.0; 3], [0.0, 0.0, YAW_RATE]))])
 }
 
 /// One frame of `cfg` at scene time `t` (objects swept over 0.1 s from `t`).

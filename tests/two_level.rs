@@ -179,6 +179,7 @@ fn thousand_instances_equal_thousand_copies() {
             range: range.clone(),
             local: local.clone(),
             motion: Motion::Constant { start, twist },
+            driven: false,
         });
         scene.triangles.extend(local.iter().copied());
         scene.material.extend(std::iter::repeat_n(0, local.len()));
@@ -247,6 +248,7 @@ fn a_box_crossing_a_vlp16_sweep_is_sheared_by_its_motion() {
         range: 2..2 + local.len(),
         local,
         motion: Motion::Constant { start, twist: Twist { linear: DVec3::new(0.0, v, 0.0), angular: DVec3::ZERO } },
+        driven: false,
     });
     let mut cfg = rangesim::sensor::lidar::LidarConfig::vlp16();
     cfg.subrays = 1;

@@ -59,7 +59,7 @@ impl Instanced {
     /// object moves (the scene then keeps one tree). Objects whose triangles and materials are
     /// equal share one mesh.
     pub fn from_scene(scene: &Scene) -> Result<Option<Instanced>> {
-        let moving: Vec<usize> = (0..scene.objects.len()).filter(|&i| scene.objects[i].motion.moves()).collect();
+        let moving: Vec<usize> = (0..scene.objects.len()).filter(|&i| scene.objects[i].placed()).collect();
         if moving.is_empty() {
             return Ok(None);
         }

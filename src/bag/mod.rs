@@ -314,7 +314,7 @@ mod tests {
     fn rig_velocity_in_the_body_frame() {
         // 1 m/s along world y, facing +y (yaw 90°) at t = 1: forward in base_link; turning 0.5 rad/s.
         let k = |t: f64| (t, Pose::from_rpy([0.0, t, 0.0], [0.0, 0.0, std::f64::consts::FRAC_PI_2 + 0.5 * (t - 1.0)]));
-        let traj = Trajectory { keyframes: vec![k(0.0), k(2.0)] };
+        let traj = Trajectory::new(vec![k(0.0), k(2.0)]);
         let m = rig_messages(&traj, 1.0, true);
         assert_eq!(m[1].topic, "/ground_truth/odom");
         // Twist's linear x sits after the header (8 + 4 + 6 "world\0" = 18), the child

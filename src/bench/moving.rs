@@ -94,6 +94,7 @@ pub fn with_traffic(scene: &Scene, n: usize) -> Result<Scene> {
             range: first..out.triangles.len(),
             local: src.local.clone(),
             motion: Motion::Constant { start, twist },
+            driven: false,
         });
         k += 1;
     }

@@ -166,7 +166,7 @@ fn measure(gpu: &Gpu, dir: &Path, triangles: usize, repeat: u32) -> Result<Scali
     crate::heap::trim();
     let before = proc_status("VmRSS:").unwrap_or(0);
     reset_peak();
-    let rig = crate::render::Rig::new(crate::engine::Engine::Host, &cfg, render::load_scene(&cfg)?, Backend::Auto)?;
+    let rig = crate::rig::Rig::new(crate::engine::Engine::Host, &cfg, render::load_scene(&cfg)?, Backend::Auto)?;
     let setup_peak = proc_status("VmHWM:").unwrap_or(0);
     drop(rig);
     crate::heap::trim();

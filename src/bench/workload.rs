@@ -91,7 +91,7 @@ pub struct Still<'a> {
 
 impl<'a> Still<'a> {
     pub fn new(engine: Engine<'a>, scene: &crate::scene::Scene, pose: Pose) -> Self {
-        let trajectory = crate::pose::Trajectory { keyframes: vec![(0.0, pose)] };
+        let trajectory = crate::pose::Trajectory::new(vec![(0.0, pose)]);
         Still { engine, scene: SceneBuffers::new(&engine, scene), trajectory, pose }
     }
 

@@ -11,7 +11,7 @@ use crate::engine::Engine;
 use crate::error::Result;
 use crate::output::{self, exr, png};
 use crate::product::Product;
-use crate::render::Rig;
+use crate::rig::Rig;
 
 /// One product encoded one way.
 #[derive(Debug, Clone, serde::Serialize)]

@@ -122,9 +122,10 @@ pub fn instance_id(object: u32) -> u16 {
 }
 
 impl Scene {
-    /// Places every moving object at its pose at time `t` (s); the still ones stay.
+    /// Places every object that moves (or that a caller places) at its pose at time `t` (s);
+    /// the still ones stay.
     pub fn place_at(&mut self, t: f64) {
-        for o in self.objects.iter().filter(|o| o.motion.moves()) {
+        for o in self.objects.iter().filter(|o| o.placed()) {
             o.place(&mut self.triangles, t);
         }
     }
@@ -243,6 +244,12 @@ impl ObjectBox {
 }
 
 impl SceneObject {
+    /// Whether it is placed frame by frame (it moves, or a caller places it), not baked into
+    /// the scene's static tree.
+    pub fn placed(&self) -> bool {
+        self.driven || self.motion.moves()
+    }
+
     /// Writes its triangles into `triangles` (the scene's) at its pose at time `t` (s).
     fn place(&self, triangles: &mut [[Vec3; 3]], t: f64) {
         let p = self.motion.pose_at(t);
@@ -267,6 +274,9 @@ pub struct SceneObject {
     pub local: Vec<[Vec3; 3]>,
     /// Its motion.
     pub motion: motion::Motion,
+    /// Whether a caller places it from frame to frame (Python's `Scene.set_object_pose`): it
+    /// is then an instance of the two-level tree even while it rests.
+    pub driven: bool,
 }
 
 /// Loads every placed mesh and merges them into one world-space [`Scene`], with material
@@ -456,13 +466,20 @@ pub fn assemble(
             let local = scene.triangles[range.clone()].to_vec();
             let motion = spec.motion.clone().or(node_motion).unwrap_or(motion::Motion::Still(file_pose));
             entries[object].motion = motion.kind();
-            scene.objects.push(SceneObject { name: spec.name.clone(), entry: object as u32, range, local, motion });
+            scene.objects.push(SceneObject {
+                name: spec.name.clone(),
+                entry: object as u32,
+                range,
+                local,
+                motion,
+                driven: false,
+            });
         }
         for ((entry, _, track), range) in part_tracks.into_iter().zip(ranges) {
             let local = scene.triangles[range.clone()].to_vec();
             let name = entries[entry as usize].name.clone();
             let motion = motion::Motion::Animated(std::sync::Arc::new(track));
-            scene.objects.push(SceneObject { name, entry, range, local, motion });
+            scene.objects.push(SceneObject { name, entry, range, local, motion, driven: false });
         }
     }
     if let Some((scene_file, name)) = animation {

@@ -32,7 +32,7 @@ impl Motion {
     pub fn moves(&self) -> bool {
         match self {
             Motion::Still(_) => false,
-            Motion::Path(t) => t.keyframes.windows(2).any(|w| w[0].1 != w[1].1),
+            Motion::Path(t) => t.then != Twist::ZERO || t.keyframes.windows(2).any(|w| w[0].1 != w[1].1),
             Motion::Constant { twist, .. } => *twist != Twist::ZERO,
             Motion::Animated(track) => track.moves(),
         }

@@ -129,7 +129,7 @@ pub fn scan_lidar(
 
 /// A trajectory that holds the rig at `pose`.
 pub fn still(pose: Pose) -> Trajectory {
-    Trajectory { keyframes: vec![(0.0, pose)] }
+    Trajectory::new(vec![(0.0, pose)])
 }
 
 /// Pings `w` once with `cfg` from sensor world pose `pose`.
