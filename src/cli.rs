@@ -1,4 +1,4 @@
-//! Command-line interface: `render`, `merge`, `info`, `adapters`, `cast`, `bench`, `map`, `match`, `schema`, `keys`.
+//! Command-line interface: `render`, `serve`, `merge`, `info`, `adapters`, `cast`, `bench`, `map`, `match`, `schema`, `keys`.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -57,6 +57,30 @@ enum Command {
         /// The number of shards, for `--shard auto` under Kubernetes (the Job's completions).
         #[arg(long, value_name = "N")]
         shards: Option<u32>,
+    },
+    /// Stream the rig live over the Foxglove WebSocket protocol: every frame's bag topics, as
+    /// it renders along the trajectory, in a loop. Open ws://HOST:PORT in Foxglove.
+    Serve {
+        /// Scene file (.toml).
+        scene: PathBuf,
+        /// The address to listen on (only this machine by default).
+        #[arg(long, default_value = "127.0.0.1")]
+        host: String,
+        /// The port (0: a free one).
+        #[arg(long, default_value_t = rangesim::serve::DEFAULT_PORT)]
+        port: u16,
+        /// Frames per second of wall time (default: the scene's [trajectory] rate_hz).
+        #[arg(long, value_name = "HZ")]
+        rate: Option<f64>,
+        /// Stop after this many passes over the trajectory (default: run until interrupted).
+        #[arg(long, value_name = "N")]
+        loops: Option<u32>,
+        /// Seed (overrides [run] seed).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Where the frame runs (as for render).
+        #[arg(long, value_enum, default_value = "auto")]
+        backend: Backend,
     },
     /// Join the shards of a run rendered with --shard: writes manifest.json, poses.txt and the
     /// bag, or lists the frames still missing.
@@ -199,9 +223,11 @@ enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let level = if cli.quiet { "warn" } else { "info" };
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(format!("warn,rangesim={level}")))
-        .format_timestamp(None)
-        .init();
+    env_logger::Builder::from_env(
+        env_logger::Env::default().default_filter_or(format!("warn,rangesim={level},foxglove={level}")),
+    )
+    .format_timestamp(None)
+    .init();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -239,6 +265,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     }
                 }
             }
+            Ok(())
+        }
+        Command::Serve { scene, host, port, rate, loops, seed, backend } => {
+            let cfg = config::load(&scene)?;
+            let opts = rangesim::serve::ServeOptions { host: host.clone(), port, rate_hz: rate, loops, seed, backend };
+            let quiet = cli.quiet;
+            rangesim::serve::serve(&cfg, &opts, |port| {
+                if !quiet {
+                    println!("serving {} on ws://{host}:{port} (open it in Foxglove; Ctrl-C stops)", cfg.name);
+                }
+            })?;
             Ok(())
         }
         Command::Merge { dir } => {

@@ -30,6 +30,7 @@ pub mod render;
 pub mod rig;
 pub mod scene;
 pub mod schema;
+pub mod serve;
 pub mod sensor;
 pub mod shard;
 
