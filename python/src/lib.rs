@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
 
+use glam::{DQuat, DVec3};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::{PyFileNotFoundError, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -18,9 +19,12 @@ use rangesim::error::Error;
 use rangesim::gpu::Gpu;
 use rangesim::layout::GpuRay;
 use rangesim::output::pointcloud::{self, Point};
+use rangesim::pose::{Pose, Trajectory, Twist};
 use rangesim::product::table::Values;
 use rangesim::product::{CloudFormat, Product, Table};
-use rangesim::render::{self, RenderOptions, Rig};
+use rangesim::render::{self, RenderOptions};
+use rangesim::rig::{FrameAt, Rig, RigFrame};
+use rangesim::scene::motion::Motion;
 
 /// A rangesim error as the Python exception of its kind, carrying the CLI's message.
 fn py_err(e: Error) -> PyErr {
@@ -154,9 +158,47 @@ fn products<'py>(py: Python<'py>, mut list: Vec<Product>) -> PyResult<Bound<'py,
     Ok(out)
 }
 
-/// What `render` needs besides the configuration: the rig, built once.
+/// What `render` and `render_at` need besides the configuration: the rig, built once, and
+/// the path `render_at` has made so far.
 struct Inner {
     rig: Rig<'static>,
+    /// `render_at`'s rig path: the poses given so far.
+    drive: Trajectory,
+    /// Frames `render_at` has captured since the path began.
+    driven: u32,
+    /// Whether the sensors' state is `render_at`'s (else `render`'s).
+    driving: bool,
+    /// Objects placed for the next call: (name, pose, twist).
+    placements: Vec<(String, Pose, Twist)>,
+    /// The live server `serve` started: each frame's bag messages go to it.
+    live: Option<rangesim::serve::Live>,
+}
+
+impl Inner {
+    /// Hands the sensors' state to `render_at` (`driving`) or to `render`: a switch starts
+    /// them afresh, and `render_at`'s path anew.
+    fn drive(&mut self, driving: bool) {
+        if self.driving != driving {
+            self.rig.reset();
+            self.drive = Trajectory::default();
+            self.driven = 0;
+            self.driving = driving;
+        }
+    }
+
+    /// Sends the frame's messages to the live server, when one runs.
+    fn publish(&self, frame: &RigFrame) -> Result<(), Error> {
+        self.live.as_ref().map_or(Ok(()), |l| l.publish(&frame.messages))
+    }
+
+    /// Places the objects `set_object_pose` named, at their poses from time `t` on.
+    fn place(&mut self, t: f64) -> Result<(), Error> {
+        for (name, pose, twist) in std::mem::take(&mut self.placements) {
+            let path = Trajectory { keyframes: vec![(t, pose)], then: twist };
+            self.rig.set_object_motion(&name, Motion::Path(path))?;
+        }
+        Ok(())
+    }
 }
 
 /// A scene file, loaded and validated, with its rig ready to render.
@@ -170,6 +212,37 @@ struct Scene {
 }
 
 impl Scene {
+    /// Builds the rig of the configuration `load` gives.
+    fn build(
+        py: Python<'_>,
+        backend: &str,
+        seed: Option<u64>,
+        load: impl FnOnce() -> Result<RunConfig, Error> + Send,
+    ) -> PyResult<Scene> {
+        let backend = self::backend(backend)?;
+        let gpu = device(backend)?;
+        let engine = Engine::new(gpu);
+        let (cfg, rig) = py
+            .detach(|| {
+                let cfg = load()?;
+                if cfg.sensors.is_empty() {
+                    return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
+                }
+                let scene = render::load_scene(&cfg)?;
+                let rig = Rig::placeable(engine, &cfg, scene, backend)?;
+                Ok((cfg, rig))
+            })
+            .map_err(py_err)?;
+        let seed = seed.unwrap_or(cfg.seed);
+        let inner =
+            Inner { rig, drive: Trajectory::default(), driven: 0, driving: false, placements: Vec::new(), live: None };
+        Ok(Scene { cfg, seed, backend, engine, inner: Mutex::new(inner) })
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     fn check_frame(&self, i: i64) -> PyResult<u32> {
         if i < 0 || i >= self.cfg.frames as i64 {
             return Err(pyo3::exceptions::PyIndexError::new_err(format!(
@@ -180,21 +253,42 @@ impl Scene {
         Ok(i as u32)
     }
 
-    fn render_frame<'py>(&self, py: Python<'py>, i: u32) -> PyResult<Bound<'py, PyDict>> {
-        let frame = py
-            .detach(|| {
-                let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-                inner.rig.warm_up(&self.cfg, i, self.seed)?;
-                inner.rig.capture(&self.cfg, i, self.seed, false)
+    /// The rig indices of the sensors `names` (all for `None`); an unknown name is an error
+    /// that lists the rig's.
+    fn sensor_indices(&self, names: Option<Vec<String>>) -> PyResult<Option<Vec<usize>>> {
+        let Some(names) = names else { return Ok(None) };
+        let all: Vec<&str> = self.cfg.sensors.iter().map(|s| s.name.as_str()).collect();
+        names
+            .iter()
+            .map(|n| {
+                all.iter().position(|a| a == n).ok_or_else(|| {
+                    PyValueError::new_err(format!(
+                        "sensors: no sensor {n:?} in the rig; its sensors: {}",
+                        all.join(", ")
+                    ))
+                })
             })
-            .map_err(py_err)?;
+            .collect::<PyResult<Vec<_>>>()
+            .map(Some)
+    }
+
+    /// A captured frame as `{sensor: {product: array}}` (the sensors `only` names, or all),
+    /// with `objects` where the scene has any.
+    fn frame_dict<'py>(
+        &self,
+        py: Python<'py>,
+        frame: RigFrame,
+        only: Option<&[usize]>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let mut by_sensor: Vec<Vec<Product>> = self.cfg.sensors.iter().map(|_| Vec::new()).collect();
         for (k, p) in frame.products {
             by_sensor[k].push(p);
         }
         let out = PyDict::new(py);
-        for (spec, list) in self.cfg.sensors.iter().zip(by_sensor) {
-            out.set_item(&spec.name, products(py, list)?)?;
+        for (k, (spec, list)) in self.cfg.sensors.iter().zip(by_sensor).enumerate() {
+            if only.is_none_or(|o| o.contains(&k)) {
+                out.set_item(&spec.name, products(py, list)?)?;
+            }
         }
         // With [[object]] entries: the frame's objects (objects/<frame>.json) as a dict.
         if let Some(objects) = &frame.objects {
@@ -202,6 +296,98 @@ impl Scene {
         }
         Ok(out)
     }
+
+    fn render_frame<'py>(&self, py: Python<'py>, i: u32) -> PyResult<Bound<'py, PyDict>> {
+        let frame = py
+            .detach(|| {
+                let mut inner = self.lock();
+                inner.drive(false);
+                inner.place(self.cfg.frame_time(i))?;
+                inner.rig.warm_up(&self.cfg, i, self.seed)?;
+                let live = inner.live.is_some();
+                let frame = inner.rig.capture(&self.cfg, i, self.seed, live)?;
+                inner.publish(&frame)?;
+                Ok(frame)
+            })
+            .map_err(py_err)?;
+        self.frame_dict(py, frame, None)
+    }
+}
+
+/// A float64 vector of `n` numbers from any array-like, or a ValueError naming `what`.
+fn numbers(py: Python<'_>, obj: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<Vec<f64>> {
+    let a = py.import("numpy")?.call_method1("asarray", (obj, "float64"));
+    let v: Option<Vec<f64>> = a.ok().and_then(|a| a.call_method0("ravel").ok()).and_then(|a| a.extract().ok());
+    match v {
+        Some(v) if v.len() == n && v.iter().all(|x| x.is_finite()) => Ok(v),
+        _ => Err(PyValueError::new_err(format!("{what}: expected {n} finite numbers"))),
+    }
+}
+
+/// A rotation from an x y z w quaternion: within 1e-12 of unit length it is taken as it is
+/// (so that the poses `Scene.poses` gives come back bit for bit), within 1 % normalised.
+fn quaternion(q: &[f64], what: &str) -> PyResult<DQuat> {
+    let q = DQuat::from_xyzw(q[0], q[1], q[2], q[3]);
+    match (q.length() - 1.0).abs() {
+        e if e <= 1e-12 => Ok(q),
+        e if e <= 0.01 => Ok(q.normalize()),
+        _ => Err(PyValueError::new_err(format!(
+            "{what}: the quaternion (x y z w) has length {:.4}; expected a unit quaternion",
+            q.length()
+        ))),
+    }
+}
+
+/// A pose from a 4 × 4 homogeneous matrix, a 7-vector `tx ty tz qx qy qz qw` (a row of
+/// `Scene.poses`) or a pair (translation, quaternion x y z w).
+fn pose_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Pose> {
+    let expected = "expected a 4 × 4 matrix, tx ty tz qx qy qz qw, or (translation, quaternion x y z w)";
+    if obj.is_instance_of::<pyo3::types::PyTuple>() || obj.is_instance_of::<PyList>() {
+        if obj.len()? == 2 {
+            let t = numbers(py, &obj.get_item(0)?, 3, &format!("{what}: the translation"))?;
+            let q = numbers(py, &obj.get_item(1)?, 4, &format!("{what}: the quaternion"))?;
+            return Ok(Pose { translation: DVec3::from_slice(&t), rotation: quaternion(&q, what)? });
+        }
+    }
+    let a = py
+        .import("numpy")?
+        .call_method1("asarray", (obj, "float64"))
+        .map_err(|_| PyValueError::new_err(format!("{what}: {expected}")))?;
+    let shape: Vec<usize> = a.getattr("shape")?.extract()?;
+    match shape.as_slice() {
+        [7] => {
+            let v = numbers(py, &a, 7, what)?;
+            Ok(Pose { translation: DVec3::from_slice(&v[..3]), rotation: quaternion(&v[3..], what)? })
+        }
+        [4, 4] => {
+            let m = numbers(py, &a, 16, what)?;
+            let row = |r: usize| DVec3::new(m[4 * r], m[4 * r + 1], m[4 * r + 2]);
+            let r = glam::DMat3::from_cols(row(0), row(1), row(2)).transpose();
+            let bottom = [m[12], m[13], m[14], m[15]];
+            let orthonormal =
+                (r.transpose() * r - glam::DMat3::IDENTITY).to_cols_array().iter().all(|e| e.abs() < 1e-6);
+            if bottom != [0.0, 0.0, 0.0, 1.0] || !orthonormal || r.determinant() <= 0.0 {
+                return Err(PyValueError::new_err(format!(
+                    "{what}: the 4 × 4 matrix must be a rigid transform (a rotation, a translation, bottom row 0 0 0 1)"
+                )));
+            }
+            Ok(Pose { translation: DVec3::new(m[3], m[7], m[11]), rotation: DQuat::from_mat3(&r).normalize() })
+        }
+        _ => Err(PyValueError::new_err(format!("{what}: {expected}; got shape {shape:?}"))),
+    }
+}
+
+/// A twist from (linear m/s, angular rad/s), both world-frame 3-vectors, or a 6-vector.
+fn twist_arg(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Twist> {
+    let pair = (obj.is_instance_of::<pyo3::types::PyTuple>() || obj.is_instance_of::<PyList>()) && obj.len()? == 2;
+    let v = if pair {
+        let mut v = numbers(py, &obj.get_item(0)?, 3, &format!("{what}: the linear velocity"))?;
+        v.extend(numbers(py, &obj.get_item(1)?, 3, &format!("{what}: the angular velocity"))?);
+        v
+    } else {
+        numbers(py, obj, 6, &format!("{what} (vx vy vz wx wy wz, or (linear, angular))"))?
+    };
+    Ok(Twist { linear: DVec3::from_slice(&v[..3]), angular: DVec3::from_slice(&v[3..]) })
 }
 
 #[pymethods]
@@ -209,22 +395,45 @@ impl Scene {
     #[new]
     #[pyo3(signature = (path, backend = "auto", seed = None))]
     fn new(py: Python<'_>, path: PathBuf, backend: &str, seed: Option<u64>) -> PyResult<Scene> {
-        let backend = self::backend(backend)?;
-        let gpu = device(backend)?;
-        let engine = Engine::new(gpu);
-        let (cfg, rig) = py
-            .detach(|| {
-                let cfg = rangesim::config::load(&path)?;
-                if cfg.sensors.is_empty() {
-                    return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
-                }
-                let scene = render::load_scene(&cfg)?;
-                let rig = Rig::new(engine, &cfg, scene, backend)?;
-                Ok((cfg, rig))
-            })
-            .map_err(py_err)?;
-        let seed = seed.unwrap_or(cfg.seed);
-        Ok(Scene { cfg, seed, backend, engine, inner: Mutex::new(Inner { rig }) })
+        Scene::build(py, backend, seed, || rangesim::config::load(&path))
+    }
+
+    /// A scene from TOML text in the scene file's schema; relative paths resolve against
+    /// `base` (default: the working directory).
+    #[staticmethod]
+    #[pyo3(signature = (text, base = None, backend = "auto", seed = None))]
+    fn from_toml(
+        py: Python<'_>,
+        text: &str,
+        base: Option<PathBuf>,
+        backend: &str,
+        seed: Option<u64>,
+    ) -> PyResult<Scene> {
+        let base = base.unwrap_or_else(|| PathBuf::from("."));
+        Scene::build(py, backend, seed, || rangesim::config::from_str(text, std::path::Path::new("<string>"), &base))
+    }
+
+    /// A scene from a dict in the scene file's schema (tables as dicts, arrays of tables as
+    /// lists of dicts; numpy values and paths are taken as numbers, lists and strings);
+    /// relative paths resolve against `base` (default: the working directory).
+    #[staticmethod]
+    #[pyo3(signature = (d, base = None, backend = "auto", seed = None))]
+    fn from_dict(
+        py: Python<'_>,
+        d: &Bound<'_, PyDict>,
+        base: Option<PathBuf>,
+        backend: &str,
+        seed: Option<u64>,
+    ) -> PyResult<Scene> {
+        let base = base.unwrap_or_else(|| PathBuf::from("."));
+        let origin = std::path::Path::new("<dict>");
+        let plain = py.eval(c"lambda o: o.tolist() if hasattr(o, 'tolist') else str(o)", None, None)?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("default", plain)?;
+        let json: String = py.import("json")?.call_method("dumps", (d,), Some(&kwargs))?.extract()?;
+        let value: serde_json::Value =
+            serde_json::from_str(&json).map_err(|e| PyValueError::new_err(format!("<dict>: {e}")))?;
+        Scene::build(py, backend, seed, || rangesim::config::from_json(&value, origin, &base))
     }
 
     /// The scene's name (its output folder).
@@ -239,6 +448,12 @@ impl Scene {
         self.cfg.frames
     }
 
+    /// Frames per second (`[trajectory] rate_hz`): `render_at` steps 1 / rate_hz s by default.
+    #[getter]
+    fn rate_hz(&self) -> f64 {
+        self.cfg.rate_hz
+    }
+
     /// The run's seed.
     #[getter]
     fn seed(&self) -> u64 {
@@ -248,7 +463,7 @@ impl Scene {
     /// Where the passes run: "cpu" (native) or "gpu" (WGSL), and the cast backend.
     #[getter]
     fn backend(&self) -> (String, String) {
-        let rig = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        let rig = self.lock();
         (self.engine.name().to_string(), rig.rig.caster.backend_name().to_string())
     }
 
@@ -281,10 +496,158 @@ impl Scene {
         Ok(PyArray1::from_vec(py, data).reshape([self.cfg.frames as usize, 7])?.into_any())
     }
 
+    /// Rig twists per frame, N × 6: vx vy vz wx wy wz (world frame, m/s and rad/s), as the
+    /// ground-truth odometry gives them.
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let mut data = Vec::with_capacity(self.cfg.frames as usize * 6);
+        for i in 0..self.cfg.frames {
+            let w = self.cfg.trajectory.twist_at(self.cfg.frame_time(i));
+            data.extend(w.linear.to_array());
+            data.extend(w.angular.to_array());
+        }
+        Ok(PyArray1::from_vec(py, data).reshape([self.cfg.frames as usize, 6])?.into_any())
+    }
+
     /// Captures frame `i`: `{sensor: {product: array}}`.
     fn render<'py>(&self, py: Python<'py>, i: i64) -> PyResult<Bound<'py, PyDict>> {
         let i = self.check_frame(i)?;
         self.render_frame(py, i)
+    }
+
+    /// Captures the next frame of a path the caller builds: the rig at `pose` at `time`.
+    #[pyo3(signature = (pose, time = None, sensors = None, velocity = None))]
+    fn render_at<'py>(
+        &self,
+        py: Python<'py>,
+        pose: &Bound<'py, PyAny>,
+        time: Option<f64>,
+        sensors: Option<Vec<String>>,
+        velocity: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let pose = pose_arg(py, pose, "pose")?;
+        let then = velocity.map(|v| twist_arg(py, v, "velocity")).transpose()?;
+        let only = self.sensor_indices(sensors)?;
+        let frame = py.detach(|| {
+            let mut inner = self.lock();
+            inner.drive(true);
+            let t = match (time, inner.drive.keyframes.last()) {
+                (Some(t), _) => t,
+                (None, Some(&(last, _))) => last + 1.0 / self.cfg.rate_hz,
+                (None, None) => self.cfg.frame_time(0),
+            };
+            let before = inner.drive.clone();
+            inner.drive.step(t, pose, then).map_err(|m| Error::Limit(format!("render_at: {m}")))?;
+            let result = inner.place(t).and_then(|()| {
+                let Inner { rig, drive, driven, live, .. } = &mut *inner;
+                let at = FrameAt { index: *driven, time_s: t, trajectory: drive };
+                rig.capture_at(&self.cfg, &at, self.seed, live.is_some(), only.as_deref())
+            });
+            let result = result.and_then(|frame| inner.publish(&frame).map(|()| frame));
+            match result {
+                Ok(frame) => {
+                    inner.driven += 1;
+                    Ok(frame)
+                }
+                Err(e) => {
+                    inner.drive = before;
+                    Err(e)
+                }
+            }
+        });
+        let frame = frame.map_err(|e| match e {
+            Error::Limit(m) => PyValueError::new_err(m),
+            e => py_err(e),
+        })?;
+        self.frame_dict(py, frame, only.as_deref())
+    }
+
+    /// Places object `name` at `pose` for the next call, moving on at `velocity` (default:
+    /// at rest there).
+    #[pyo3(signature = (name, pose, velocity = None))]
+    fn set_object_pose(
+        &self,
+        py: Python<'_>,
+        name: &str,
+        pose: &Bound<'_, PyAny>,
+        velocity: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let pose = pose_arg(py, pose, "pose")?;
+        let twist = velocity.map(|v| twist_arg(py, v, "velocity")).transpose()?.unwrap_or(Twist::ZERO);
+        let mut inner = self.lock();
+        let names = inner.rig.object_names();
+        if !names.contains(&name) {
+            let list: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
+            let has = if list.is_empty() {
+                "the scene has no [[object]] entries".into()
+            } else {
+                format!("its objects: {}", list.join(", "))
+            };
+            return Err(PyValueError::new_err(format!("set_object_pose: no object {name:?} in the scene; {has}")));
+        }
+        inner.placements.retain(|(n, _, _)| n != name);
+        inner.placements.push((name.to_string(), pose, twist));
+        Ok(())
+    }
+
+    /// Streams every frame `render` and `render_at` capture from now on over the Foxglove
+    /// WebSocket protocol on `host`:`port` (0: a free one), as `rangesim serve` does; returns
+    /// the port. The rig's `/tf_static` goes out at once.
+    #[pyo3(signature = (host = "127.0.0.1", port = rangesim::serve::DEFAULT_PORT))]
+    fn serve(&self, py: Python<'_>, host: &str, port: u16) -> PyResult<u16> {
+        for (i, s) in self.cfg.sensors.iter().enumerate() {
+            rangesim::bag::check_name(&self.cfg.path, i, &s.name).map_err(py_err)?;
+        }
+        let name = format!("rangesim {}", self.cfg.name);
+        let live = py.detach(|| rangesim::serve::Live::start(host, port, &name)).map_err(|e| match e {
+            Error::Limit(m) => PyOSError::new_err(m),
+            e => py_err(e),
+        })?;
+        live.publish(&[rangesim::rig::tf_static(&self.cfg, self.cfg.frame_time(0))]).map_err(py_err)?;
+        let port = live.port();
+        self.lock().live = Some(live);
+        Ok(port)
+    }
+
+    /// Stops the server `serve` started (its clients are disconnected).
+    fn stop_serving(&self, py: Python<'_>) {
+        let live = self.lock().live.take();
+        py.detach(|| drop(live));
+    }
+
+    /// Starts `render_at`'s path anew: its next call is frame 0, every sensor afresh.
+    fn reset(&self) {
+        let mut inner = self.lock();
+        inner.rig.reset();
+        inner.drive = Trajectory::default();
+        inner.driven = 0;
+    }
+
+    /// Casts rays against the scene as last placed: origins and unit directions float32 N × 3
+    /// (world frame). Returns distances (float32, +inf for a miss) and the instance ids hit
+    /// (uint16, 0 for a miss).
+    #[pyo3(signature = (origins, directions, query = "closest"))]
+    fn cast<'py>(
+        &self,
+        py: Python<'py>,
+        origins: PyReadonlyArray2<'py, f32>,
+        directions: PyReadonlyArray2<'py, f32>,
+        query: &str,
+    ) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<u16>>)> {
+        let query = self::query(query)?;
+        let rays = rays(&origins, &directions)?;
+        let gpu = self.engine.gpu();
+        let (t, instance) = py
+            .detach(|| {
+                let inner = self.lock();
+                let mut hits = Vec::new();
+                inner.rig.caster.cast_host_into(gpu, &rays, query, Layout::Linear, &mut hits)?;
+                let instance =
+                    hits.iter().map(|h| if h.t.is_finite() { inner.rig.instance_of(h.prim) } else { 0 }).collect();
+                Ok::<_, Error>((hits.iter().map(|h| h.t).collect(), instance))
+            })
+            .map_err(py_err)?;
+        Ok((PyArray1::from_vec(py, t), PyArray1::from_vec(py, instance)))
     }
 
     /// Renders every frame to files as `rangesim render` does: `out_dir/<scene>/`.
@@ -332,6 +695,35 @@ impl Frames {
     }
 }
 
+fn query(name: &str) -> PyResult<Query> {
+    match name {
+        "closest" => Ok(Query::Closest),
+        "any" => Ok(Query::Any),
+        _ => Err(PyValueError::new_err(format!("query {name:?}: expected \"closest\" or \"any\""))),
+    }
+}
+
+/// Rays from float32 N × 3 origins and unit directions.
+fn rays(origins: &PyReadonlyArray2<'_, f32>, directions: &PyReadonlyArray2<'_, f32>) -> PyResult<Vec<GpuRay>> {
+    let (o, d) = (origins.as_array(), directions.as_array());
+    for (name, shape) in [("origins", o.shape()), ("directions", d.shape())] {
+        if shape[1] != 3 {
+            return Err(PyValueError::new_err(format!("{name} must be N × 3, got {shape:?}")));
+        }
+    }
+    if o.shape()[0] != d.shape()[0] {
+        return Err(PyValueError::new_err(format!(
+            "origins ({}) and directions ({}) must have one row per ray",
+            o.shape()[0],
+            d.shape()[0]
+        )));
+    }
+    Ok(o.outer_iter()
+        .zip(d.outer_iter())
+        .map(|(o, d)| GpuRay::new([o[0], o[1], o[2]], [d[0], d[1], d[2]], 0.0, f32::INFINITY))
+        .collect())
+}
+
 /// Casts rays against a triangle mesh: float32 vertices (V × 3), uint32 faces (F × 3), float32
 /// origins and unit directions (N × 3). Returns distances (float32, +inf for a miss) and triangle
 /// indices (int64, −1 for a miss).
@@ -346,27 +738,15 @@ fn cast<'py>(
     query: &str,
     backend: &str,
 ) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<i64>>)> {
-    let query = match query {
-        "closest" => Query::Closest,
-        "any" => Query::Any,
-        _ => return Err(PyValueError::new_err(format!("query {query:?}: expected \"closest\" or \"any\""))),
-    };
+    let query = self::query(query)?;
     let backend = self::backend(backend)?;
-    let (v, f, o, d) = (vertices.as_array(), faces.as_array(), origins.as_array(), directions.as_array());
-    for (name, shape) in
-        [("vertices", v.shape()), ("faces", f.shape()), ("origins", o.shape()), ("directions", d.shape())]
-    {
+    let (v, f) = (vertices.as_array(), faces.as_array());
+    for (name, shape) in [("vertices", v.shape()), ("faces", f.shape())] {
         if shape[1] != 3 {
             return Err(PyValueError::new_err(format!("{name} must be N × 3, got {shape:?}")));
         }
     }
-    if o.shape()[0] != d.shape()[0] {
-        return Err(PyValueError::new_err(format!(
-            "origins ({}) and directions ({}) must have one row per ray",
-            o.shape()[0],
-            d.shape()[0]
-        )));
-    }
+    let rays = rays(&origins, &directions)?;
     if f.shape()[0] == 0 {
         return Err(PyValueError::new_err("faces: the mesh has no triangles"));
     }
@@ -379,11 +759,6 @@ fn cast<'py>(
         }
         triangles.push([vert(row[0]), vert(row[1]), vert(row[2])]);
     }
-    let rays: Vec<GpuRay> = o
-        .outer_iter()
-        .zip(d.outer_iter())
-        .map(|(o, d)| GpuRay::new([o[0], o[1], o[2]], [d[0], d[1], d[2]], 0.0, f32::INFINITY))
-        .collect();
     let gpu = device(backend)?;
     let hits = py
         .detach(|| {
@@ -442,8 +817,15 @@ fn match_run<'py>(
         "scan_to_scan" => Mode::ScanToScan,
         _ => return Err(PyValueError::new_err(format!("mode {mode:?}: expected \"scan_to_map\" or \"scan_to_scan\""))),
     };
-    let opts =
-        MatchOptions { lidar, odometry, mode, metric: self::metric(metric)?, voxel_m: voxel, ..Default::default() };
+    let opts = MatchOptions {
+        lidar,
+        odometry,
+        mode,
+        metric: self::metric(metric)?,
+        voxel_m: voxel,
+        scene,
+        ..Default::default()
+    };
     let gpu = device(self::backend(backend)?)?;
     let r = py.detach(|| rangesim::matching::match_run(Engine::new(gpu), &run_dir, &opts)).map_err(py_err)?;
     let d = PyDict::new(py);
