@@ -71,14 +71,18 @@ def bag(scene_file):
     return messages, types
 
 
-async def listen(port, topics, count, timeout=60.0, subscribed=None):
+async def listen(port, topics, count, timeout=60.0, subscribed=None, advertised=()):
     """Subscribes to `topics` and gathers [(stamp ns, bytes)] per topic until each has `count`
-    (or `timeout` s pass); also returns the advertised channels by topic. `subscribed` (an
-    asyncio.Event) is set once every topic's subscription has gone out."""
+    and every topic of `advertised` is advertised (or `timeout` s pass); also returns the
+    advertised channels by topic. `subscribed` (an asyncio.Event) is set once every topic's
+    subscription has gone out."""
     async with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
         channels, by_sub, got = {}, {}, {t: [] for t in topics}
         deadline = time.monotonic() + timeout
-        while any(len(v) < count for v in got.values()) and time.monotonic() < deadline:
+        def done():
+            return all(len(v) >= count for v in got.values()) and set(advertised) <= set(channels)
+
+        while not done() and time.monotonic() < deadline:
             try:
                 m = await asyncio.wait_for(ws.recv(), max(0.01, deadline - time.monotonic()))
             except asyncio.TimeoutError:
@@ -184,3 +188,38 @@ def test_scene_serve_streams_what_render_at_captures(scene_file, bag):
     scene.stop_serving()
     with pytest.raises(ConnectionRefusedError):
         socket.create_connection(("127.0.0.1", port), timeout=5).close()
+
+
+def test_the_rooms_foxglove_layout_finds_its_topics_live():
+    """Every topic scenes/room.foxglove.json shows (3D, image and plot panels) is advertised by
+    `rangesim serve scenes/room.toml`, with the message type the layout's panels read, beside
+    /tf and /tf_static: the layout made for the bag works on the live stream."""
+    import re
+
+    layout = json.loads((ROOT / "scenes/room.foxglove.json").read_text())
+    used = set()
+    for pid, cfg in layout["configById"].items():
+        kind = pid.split("!")[0]
+        if kind == "3D":
+            used |= set(cfg["topics"])
+        elif kind == "Image":
+            used.add(cfg["imageMode"]["imageTopic"])
+        elif kind == "Plot":
+            used |= {re.match(r"(/[\w/]+)", p["value"]).group(1) for p in cfg["paths"]}
+    proc = subprocess.Popen([BIN, "serve", str(ROOT / "scenes/room.toml"), "--port", "0", "--backend", "cpu"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        port = int(proc.stdout.readline().split("ws://127.0.0.1:")[1].split()[0])
+        # The channels appear with frame 0's messages; wait for them (a debug build is slow).
+        want = used | {"/tf", "/tf_static"}
+        got, channels = asyncio.run(listen(port, ["/tf", "/top/points"], 1, timeout=300.0, advertised=want))
+    finally:
+        proc.terminate()
+        proc.wait(timeout=60)
+    assert got["/top/points"], "no frame arrived"
+    assert want <= set(channels), want - set(channels)
+    types = {"/front/depth/image": "sensor_msgs/msg/Image", "/top/points": "sensor_msgs/msg/PointCloud2",
+             "/kinect/points": "sensor_msgs/msg/PointCloud2", "/planar/scan": "sensor_msgs/msg/LaserScan",
+             "/sonar/range": "sensor_msgs/msg/Range"}
+    for topic, kind in types.items():
+        assert channels[topic]["schemaName"] == kind, topic
