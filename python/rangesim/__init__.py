@@ -9,6 +9,20 @@
     for i, frame in scene: ...                        # every frame in order
     scene.write("out", bag=True)                      # what `rangesim render --bag` writes
 
+Closed loop (`rangesim.gym` holds a Gymnasium environment built on it):
+
+    scene = rangesim.Scene.from_toml(text, base="scenes")   # or Scene.from_dict(d): the file's schema
+    frame = scene.render_at(pose, time=None, sensors=None, velocity=None)
+        # the next frame of a path the caller builds: pose a 4 x 4 matrix, tx ty tz qx qy qz qw
+        # or (translation, quaternion xyzw); time default the last call's + 1 / rate_hz; the
+        # sensors with state go on from the last call as along a trajectory of those poses;
+        # velocity (linear, angular), world frame, the rig's over the frame's own sweep
+        # (default: its last step's)
+    scene.set_object_pose("walker", pose, velocity=None)   # an [[object]], for the next call
+    distances, instance = scene.cast(origins, directions)  # against the scene as last placed
+    scene.reset()                                           # render_at's path anew
+    port = scene.serve(port=8765)   # stream every frame captured from now on to Foxglove, live
+
 Products per sensor kind, named as the files are (`<frame>_<product>.<ext>`):
 
 - camera: depth, range, intensity (float32 H x W), normal (float32 H x W x 3, optical frame),
