@@ -23,7 +23,7 @@ impl Canvas {
     /// A `width` × `height` canvas filled with `bg`, centred on world `centre` at
     /// `metres_per_px`.
     pub fn new(width: u32, height: u32, bg: [u8; 3], centre: [f64; 2], metres_per_px: f64) -> Canvas {
-        let data = bg.iter().copied().cycle().take((width * height * 3) as usize).collect();
+        let data = bg.repeat((width * height) as usize);
         let anchor = [width as f64 / 2.0, height as f64 / 2.0];
         Canvas { width, height, data, centre, anchor, metres_per_px: [metres_per_px; 2] }
     }

@@ -144,7 +144,12 @@ pub fn depth_preview(image: &ImageF32, min: f32, max: f32) -> ImageRgb8 {
 pub fn stretch_rows(image: ImageRgb8) -> ImageRgb8 {
     let k = (image.width / (8 * image.height.max(1))).max(1) as usize;
     let row = 3 * image.width as usize;
-    let data = image.data.chunks(row).flat_map(|r| std::iter::repeat_n(r, k).flatten().copied()).collect();
+    let mut data = Vec::with_capacity(image.data.len() * k);
+    for r in image.data.chunks(row) {
+        for _ in 0..k {
+            data.extend_from_slice(r);
+        }
+    }
     ImageRgb8 { width: image.width, height: image.height * k as u32, data }
 }
 
