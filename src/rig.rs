@@ -58,6 +58,8 @@ pub struct Rig<'g> {
     entries: Vec<crate::scene::Entry>,
     /// Per sensor: whether a sensor after it uses it (it then hands over its readings).
     used: Vec<bool>,
+    /// Whether the sensors draw their 8-bit previews ([`Rig::without_previews`]).
+    previews: bool,
 }
 
 impl<'g> Rig<'g> {
@@ -114,7 +116,15 @@ impl<'g> Rig<'g> {
             backend,
             entries,
             used,
+            previews: true,
         })
+    }
+
+    /// Leaves the 8-bit previews out of every frame (what a caller that keeps arrays, not
+    /// files, has no use for: Python's).
+    pub fn without_previews(mut self) -> Rig<'g> {
+        self.previews = false;
+        self
     }
 
     /// The scene's entries (instance id − 1): its `[[mesh]]` and `[[object]]` entries, then
@@ -248,6 +258,7 @@ impl<'g> Rig<'g> {
             name: &spec.name,
             bag,
             ground_truth: spec.ground_truth,
+            previews: self.previews,
             earlier,
             give: self.used[k],
         };

@@ -229,7 +229,7 @@ impl Scene {
                     return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
                 }
                 let scene = render::load_scene(&cfg)?;
-                let rig = Rig::placeable(engine, &cfg, scene, backend)?;
+                let rig = Rig::placeable(engine, &cfg, scene, backend)?.without_previews();
                 Ok((cfg, rig))
             })
             .map_err(py_err)?;
@@ -536,7 +536,7 @@ impl Scene {
                 (None, Some(&(last, _))) => last + 1.0 / self.cfg.rate_hz,
                 (None, None) => self.cfg.frame_time(0),
             };
-            let before = inner.drive.clone();
+            let (kept, then_before) = (inner.drive.keyframes.len(), inner.drive.then);
             inner.drive.step(t, pose, then).map_err(|m| Error::Limit(format!("render_at: {m}")))?;
             let result = inner.place(t).and_then(|()| {
                 let Inner { rig, drive, driven, live, .. } = &mut *inner;
@@ -550,7 +550,8 @@ impl Scene {
                     Ok(frame)
                 }
                 Err(e) => {
-                    inner.drive = before;
+                    inner.drive.keyframes.truncate(kept);
+                    inner.drive.then = then_before;
                     Err(e)
                 }
             }

@@ -99,6 +99,7 @@ impl<'a> Still<'a> {
     /// mount), seed 1.
     pub fn ctx<'b>(&'b self, caster: &'b Caster) -> crate::sensor::plugin::FrameCtx<'b> {
         crate::sensor::plugin::FrameCtx {
+            previews: true,
             engine: self.engine,
             caster,
             scene: &self.scene,

@@ -107,6 +107,9 @@ pub struct FrameCtx<'a> {
     pub bag: bool,
     /// Whether the sensor writes its ground-truth files (`ground_truth`, default true).
     pub ground_truth: bool,
+    /// Whether the frame's 8-bit previews ([`Product::PngRgb`](crate::product::Product)) are
+    /// drawn: for the files, not for Python's arrays, which leave them out.
+    pub previews: bool,
     /// What the sensors before this one in the rig gave in this frame, by rig index (the
     /// sensors this one [uses](SensorConfig::uses) among them).
     pub earlier: &'a [Given],

@@ -85,6 +85,7 @@ pub fn material(name: &str, rho: f32) -> Material {
 /// A frame context for frame 0 of `w`, with the sensor at world pose `pose`.
 pub fn frame_ctx<'a>(w: &'a World, pose: Pose, trajectory: &'a Trajectory) -> FrameCtx<'a> {
     FrameCtx {
+        previews: true,
         engine: w.engine,
         caster: &w.caster,
         scene: &w.buffers,

@@ -438,8 +438,10 @@ impl Camera {
             }
             ImageRgb8 { width, height, data }
         };
-        let semantic_color = colours(&semantic, &|c| ctx.scene.classes.color(c));
-        let instance_color = colours(&f.object, &|i| if i == 0 { [0; 3] } else { class::custom_color(i as usize - 1) });
+        let semantic_color = ctx.previews.then(|| colours(&semantic, &|c| ctx.scene.classes.color(c)));
+        let instance_color = ctx
+            .previews
+            .then(|| colours(&f.object, &|i| if i == 0 { [0; 3] } else { class::custom_color(i as usize - 1) }));
         // The point each pixel sees, in the optical frame of its row's exposure: along its
         // ray at the measured range.
         let cam = self.cfg.params(&ctx.pose, 0, height);
@@ -461,18 +463,21 @@ impl Camera {
             truth.kitti_labels(k, &ctx.pose, &f.object)
         };
         let image = |data: Vec<u16>| ImageU16 { width, height, data };
-        vec![
+        let mut products = vec![
             Product::Png16 { kind: "semantic".into(), image: image(semantic) },
-            Product::PngRgb { kind: "semantic_color".into(), image: semantic_color },
             Product::Png16 { kind: "instance".into(), image: image(f.object.clone()) },
-            Product::PngRgb { kind: "instance_color".into(), image: instance_color },
             Product::Exr {
                 kind: "velocity".into(),
                 image: ImageF32 { width, height, channels: 3, data: motion.velocity },
             },
             Product::Exr { kind: "flow".into(), image: ImageF32 { width, height, channels: 2, data: motion.flow } },
             Product::Table { kind: "label_2".into(), table: kitti },
-        ]
+        ];
+        let colour =
+            |kind: &str, image: Option<ImageRgb8>| image.map(|image| Product::PngRgb { kind: kind.into(), image });
+        products.extend(colour("semantic_color", semantic_color));
+        products.extend(colour("instance_color", instance_color));
+        products
     }
 }
 
@@ -517,12 +522,10 @@ impl Sensor for Camera {
         let depth = plane(f.depth, 1);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let intensity = plane(f.intensity, 1);
-        let preview = png::depth_preview_with_bar(
-            &depth,
-            self.cfg.min_range_m as f32,
-            self.cfg.max_range_m.min(png::finite_max(&depth.data, 1.0) as f64) as f32,
-            "depth, m",
-        );
+        let preview = ctx.previews.then(|| {
+            let far = self.cfg.max_range_m.min(png::finite_max(&depth.data, 1.0) as f64) as f32;
+            png::depth_preview_with_bar(&depth, self.cfg.min_range_m as f32, far, "depth, m")
+        });
         let topics = match ctx.bag {
             true => vec![
                 Topic::Image { topic: "depth/image", frame: "_optical", pixels: Pixels::F32(depth.clone()) },
@@ -537,7 +540,6 @@ impl Sensor for Camera {
             false => Vec::new(),
         };
         let mut products = vec![
-            Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Exr { kind: "depth".into(), image: depth },
             Product::Exr { kind: "range".into(), image: plane(f.range, 1) },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
@@ -546,6 +548,7 @@ impl Sensor for Camera {
             Product::Exr { kind: "normal".into(), image: plane(f.normal, 3) },
             Product::Png16 { kind: "material".into(), image: labels(f.material) },
         ];
+        products.extend(preview.map(|image| Product::PngRgb { kind: "depth".into(), image }));
         products.extend(truth);
         Ok(Capture { products, topics, ..Capture::default() })
     }

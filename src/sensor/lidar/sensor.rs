@@ -328,17 +328,18 @@ impl Sensor for Lidar {
                 topics.push(Topic::Scan { topic: "scan", frame: "", scan });
             }
         }
-        let preview = preview(&range, self.cfg.min_range_m as f32);
+        let preview = ctx.previews.then(|| preview(&range, self.cfg.min_range_m as f32));
         let cloud = |format| Product::Cloud { format, points: points.clone() };
-        let mut out = vec![
-            Product::PngRgb { kind: "range".into(), image: preview },
+        let mut out: Vec<Product> =
+            preview.map(|image| Product::PngRgb { kind: "range".into(), image }).into_iter().collect();
+        out.extend([
             Product::Png16 { kind: "intensity".into(), image: intensity_png(&intensity) },
             Product::Exr { kind: "range".into(), image: range },
             Product::Exr { kind: "intensity".into(), image: intensity },
             cloud(CloudFormat::Ply),
             cloud(CloudFormat::Pcd),
             cloud(CloudFormat::Kitti),
-        ];
+        ]);
         if ctx.ground_truth {
             out.push(cloud(CloudFormat::SemanticKitti));
         }

@@ -772,18 +772,19 @@ fn srgb8(v: f32) -> u8 {
     (s * 255.0).round() as u8
 }
 
-/// The camera image as files: 16-bit grey, or the linear colour (float) and its 8-bit sRGB
-/// picture.
-fn image_products(cfg: &LightStriperConfig, image: &[[f32; 4]]) -> Vec<Product> {
+/// The camera image as files: 16-bit grey, or the linear colour (float) and, with `previews`,
+/// its 8-bit sRGB picture.
+fn image_products(cfg: &LightStriperConfig, image: &[[f32; 4]], previews: bool) -> Vec<Product> {
     let (width, height) = (cfg.intrinsics.width, cfg.intrinsics.height);
     if cfg.color.is_some() {
-        let data = image.iter().flat_map(|p| [srgb8(p[0]), srgb8(p[1]), srgb8(p[2])]).collect();
         let linear =
             ImageF32 { width, height, channels: 3, data: image.iter().flat_map(|p| [p[0], p[1], p[2]]).collect() };
-        vec![
-            Product::Exr { kind: "image".into(), image: linear },
-            Product::PngRgb { kind: "image".into(), image: ImageRgb8 { width, height, data } },
-        ]
+        let mut out = vec![Product::Exr { kind: "image".into(), image: linear }];
+        if previews {
+            let data = image.iter().flat_map(|p| [srgb8(p[0]), srgb8(p[1]), srgb8(p[2])]).collect();
+            out.push(Product::PngRgb { kind: "image".into(), image: ImageRgb8 { width, height, data } });
+        }
+        out
     } else {
         let img = ImageF32 { width, height, channels: 1, data: image.iter().map(|p| p[0]).collect() };
         vec![Product::Png16 { kind: "image".into(), image: png::to_u16_scaled(&img, 65535.0) }]
@@ -799,7 +800,7 @@ impl Sensor for LightStriper {
         if ctx.bag {
             topics.push(profile_topic(c, &f.profile, &verdict));
         }
-        let mut products = image_products(c, &f.image);
+        let mut products = image_products(c, &f.image, ctx.previews);
         products.extend([
             Product::Table { kind: "profile".into(), table: profile_table(c, &f.profile, &verdict) },
             Product::Table { kind: "segments".into(), table: verdict::segments_table(&verdict) },
@@ -809,8 +810,10 @@ impl Sensor for LightStriper {
             products
                 .push(Product::Table { kind: "crossings".into(), table: crossings_table(c, &f.crossings, &verdict) });
         }
-        let plot = plot::profile_plot(&self.stripe_points(&f), &verdict, &c.stripe_pitches_deg());
-        products.push(Product::PngRgb { kind: "profile".into(), image: plot });
+        if ctx.previews {
+            let plot = plot::profile_plot(&self.stripe_points(&f), &verdict, &c.stripe_pitches_deg());
+            products.push(Product::PngRgb { kind: "profile".into(), image: plot });
+        }
         Ok(Capture { products, topics, ..Capture::default() })
     }
 }

@@ -538,18 +538,21 @@ impl OccupancyGrid {
         value["frame"] = serde_json::json!(ctx.frame);
         value["time_s"] = serde_json::json!(ctx.time_s);
         value["model"] = serde_json::json!(if st.model == Model::Murphy { "murphy" } else { "log_odds" });
-        vec![
+        let mut out = vec![
             Product::Pgm { kind: "grid".into(), image: pgm },
             Product::Text { kind: "grid".into(), ext: "yaml", text: yaml },
             Product::Exr {
                 kind: "probability".into(),
                 image: ImageF32 { width: spec.width, height: spec.height, channels: 1, data },
             },
-            Product::PngRgb { kind: "grid".into(), image: preview(st, p, seen, drawn) },
             Product::Json { kind: "score".into(), value },
             Product::Text { kind: "score".into(), ext: "csv", text: format!("{}\n{row}\n", Score::csv_header()) },
-            Product::PngRgb { kind: "score".into(), image: score_plot(&st.scores) },
-        ]
+        ];
+        if ctx.previews {
+            out.push(Product::PngRgb { kind: "grid".into(), image: preview(st, p, seen, drawn) });
+            out.push(Product::PngRgb { kind: "score".into(), image: score_plot(&st.scores) });
+        }
+        out
     }
 }
 

@@ -570,26 +570,32 @@ impl Sensor for Sonar {
             ImageF32 { width: n, height: 1, channels: 1, data: ping.filtered.iter().map(|&v| v as f32).collect() };
         // Echo image: one row per transducer, time (range) along x.
         let echo = ImageF32 { width: ping.bins, height: n, channels: 1, data: ping.envelope.clone() };
-        let peak = echo.data.iter().copied().fold(0.0f32, f32::max).max(1.0);
-        // Log energy, strongest red, weakest blue, silence black.
-        let weakness = echo.data.iter().map(|v| 1.0 - (1.0 + v).ln() / (1.0 + peak).ln()).collect();
-        let mut preview = png::depth_preview(&ImageF32 { data: weakness, ..echo.clone() }, 0.0, 1.0);
-        for (px, v) in preview.data.chunks_mut(3).zip(&echo.data) {
-            if *v <= 0.0 {
-                px.copy_from_slice(&[0, 0, 0]);
+        let previews = ctx.previews.then(|| {
+            let peak = echo.data.iter().copied().fold(0.0f32, f32::max).max(1.0);
+            // Log energy, strongest red, weakest blue, silence black.
+            let weakness = echo.data.iter().map(|v| 1.0 - (1.0 + v).ln() / (1.0 + peak).ln()).collect();
+            let mut preview = png::depth_preview(&ImageF32 { data: weakness, ..echo.clone() }, 0.0, 1.0);
+            for (px, v) in preview.data.chunks_mut(3).zip(&echo.data) {
+                if *v <= 0.0 {
+                    px.copy_from_slice(&[0, 0, 0]);
+                }
             }
-        }
-        let preview = png::stretch_rows(preview);
-        let centre = ctx.pose.transform_point(DVec3::new(0.0, 0.0, self.cfg.transducers.height_m()));
-        let plot = polar_plot(&ping, &self.cfg, ctx.caster.triangles(), centre);
-        let products = vec![
+            let centre = ctx.pose.transform_point(DVec3::new(0.0, 0.0, self.cfg.transducers.height_m()));
+            [
+                Product::PngRgb { kind: "echo".into(), image: png::stretch_rows(preview) },
+                Product::PngRgb {
+                    kind: "polar".into(),
+                    image: polar_plot(&ping, &self.cfg, ctx.caster.triangles(), centre),
+                },
+            ]
+        });
+        let mut products = vec![
             Product::Json { kind: "ranges".into(), value: ping.json(&self.cfg, &ctx.pose) },
             Product::Table { kind: "ranges".into(), table: ping.table(&ctx.pose) },
             Product::Exr { kind: "range".into(), image: range },
             Product::Exr { kind: "echo".into(), image: echo },
-            Product::PngRgb { kind: "echo".into(), image: preview },
-            Product::PngRgb { kind: "polar".into(), image: plot },
         ];
+        products.extend(previews.into_iter().flatten());
         // The readings a grid fuses: each transducer's (averaged) reading along its axis.
         let beams =
             self.cfg.transducers.local_poses().into_iter().zip(&ping.filtered).map(|(t, &range_m)| BeamReading {

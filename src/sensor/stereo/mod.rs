@@ -343,7 +343,7 @@ impl Sensor for Stereo {
         let (near, far) = (self.cfg.min_depth_m as f32, self.cfg.max_depth_m as f32);
         // Finite depths are at least `near` (nearer ones are −inf).
         let far = png::finite_max(&depth.data, near).min(far).max(near + 0.1);
-        let preview = png::depth_preview_with_bar(&depth, near, far, "depth, m");
+        let preview = ctx.previews.then(|| png::depth_preview_with_bar(&depth, near, far, "depth, m"));
         let left = png::to_u16_scaled(&img(f.left), 65535.0);
         let right = png::to_u16_scaled(&img(f.right), 65535.0);
         let valid = ImageU16 { width, height, data: f.valid.iter().map(|&v| if v { 65535 } else { 0 }).collect() };
@@ -372,10 +372,10 @@ impl Sensor for Stereo {
             Product::Png16 { kind: "right".into(), image: right },
             Product::Exr { kind: "disparity".into(), image: img(f.disparity) },
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
-            Product::PngRgb { kind: "depth".into(), image: preview },
             Product::Png16 { kind: "valid".into(), image: valid },
             Product::Exr { kind: "depth".into(), image: depth },
         ];
+        products.extend(preview.map(|image| Product::PngRgb { kind: "depth".into(), image }));
         products.extend(self.truth.capture(ctx)?);
         Ok(Capture { products, topics, readings, estimate: None })
     }

@@ -577,7 +577,9 @@ impl Sensor for Tof {
         let depth = img(f.depth);
         let depth_mm = png::to_u16_scaled(&depth, 1000.0);
         let near = k.min_range_m as f32;
-        let preview = png::depth_preview_with_bar(&depth, near, png::finite_max(&depth.data, near + 1.0), "depth, m");
+        let preview = ctx
+            .previews
+            .then(|| png::depth_preview_with_bar(&depth, near, png::finite_max(&depth.data, near + 1.0), "depth, m"));
         let amplitude = img(f.amplitude);
         let brightest = png::finite_max(&amplitude.data, 1.0);
         let confidence = png::to_u16_scaled(&img(f.confidence), 65535.0);
@@ -587,14 +589,15 @@ impl Sensor for Tof {
             false => Vec::new(),
         };
         let readings = ctx.give.then(|| depth_readings(&depth, &k.intrinsics, k.max_range_m));
-        let mut products = vec![
-            Product::PngRgb { kind: "depth".into(), image: preview },
+        let mut products: Vec<Product> =
+            preview.map(|image| Product::PngRgb { kind: "depth".into(), image }).into_iter().collect();
+        products.extend([
             Product::Png16 { kind: "depth_mm".into(), image: depth_mm },
             Product::Png16 { kind: "amplitude".into(), image: png::to_u16_scaled(&amplitude, 65535.0 / brightest) },
             Product::Png16 { kind: "confidence".into(), image: confidence },
             Product::Exr { kind: "depth".into(), image: depth },
             Product::Exr { kind: "amplitude".into(), image: amplitude },
-        ];
+        ]);
         products.extend(self.truth.capture(ctx)?);
         Ok(Capture { products, topics, readings, estimate: None })
     }
