@@ -30,8 +30,8 @@ pub mod render;
 pub mod rig;
 pub mod scene;
 pub mod schema;
-pub mod serve;
 pub mod sensor;
+pub mod serve;
 pub mod shard;
 
 pub use error::{Error, Result};
