@@ -98,6 +98,20 @@ impl RunConfig {
         self.sensors.iter().flat_map(|s| s.config.warnings(&s.name, &self.trajectory, t0, t1, self.rate_hz)).collect()
     }
 
+    /// Checks that the rig has a sensor to render and, for a bag (or a live stream of its
+    /// messages), that every sensor's name is a ROS name.
+    pub fn check_sensors(&self, bag: bool) -> Result<()> {
+        if self.sensors.is_empty() {
+            return Err(Error::config(&self.path, "sensor", "the scene has no [[sensor]] to render"));
+        }
+        if bag {
+            for (i, s) in self.sensors.iter().enumerate() {
+                crate::bag::check_name(&self.path, i, &s.name)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Whether a sensor gives `base_link` its parent in the bag (an odometry).
     pub fn odometry_parents_base_link(&self) -> bool {
         self.sensors.iter().any(|s| s.config.parents_base_link())

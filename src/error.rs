@@ -52,6 +52,10 @@ pub enum Error {
     /// The work does not fit the device or the implementation (stack depth, buffer limits).
     #[error("{0}")]
     Limit(String),
+    /// A value a caller gave through the API (Python's arguments, not a file) is not allowed:
+    /// what it is and what is allowed.
+    #[error("{0}")]
+    Argument(String),
 }
 
 /// Shorthand result type.

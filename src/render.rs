@@ -133,16 +133,9 @@ pub fn open_device(backend: Backend) -> Result<Option<Gpu>> {
 }
 
 fn check_options(cfg: &RunConfig, opts: &RenderOptions) -> Result<()> {
-    if cfg.sensors.is_empty() {
-        return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
-    }
+    cfg.check_sensors(opts.bag)?;
     if let Some(f) = opts.frames {
         crate::config::check_frames(Path::new("<command line>"), "--frames", f as u64)?;
-    }
-    if opts.bag {
-        for (i, s) in cfg.sensors.iter().enumerate() {
-            bag::check_name(&cfg.path, i, &s.name)?;
-        }
     }
     Ok(())
 }

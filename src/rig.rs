@@ -133,10 +133,16 @@ impl<'g> Rig<'g> {
         &self.entries
     }
 
-    /// The names of the scene's objects a caller can place (none unless the rig was built
-    /// [`Rig::placeable`] or its objects move).
-    pub fn object_names(&self) -> Vec<&str> {
-        self.scene.iter().flat_map(|s| s.objects.iter().map(|o| o.name.as_str())).collect()
+    /// The index of object `name` among the scene's, or an error listing those a caller can
+    /// place (none unless the rig was built [`Rig::placeable`] or its objects move).
+    pub fn object(&self, name: &str) -> Result<usize> {
+        let Some(scene) = &self.scene else {
+            return Err(Error::Argument(format!("no object {name:?} to place: the scene has no [[object]] entries")));
+        };
+        scene.objects.iter().position(|o| o.name == name).ok_or_else(|| {
+            let names: Vec<_> = scene.objects.iter().map(|o| format!("{:?}", o.name)).collect();
+            Error::Argument(format!("no object {name:?} in the scene; its objects: {}", names.join(", ")))
+        })
     }
 
     /// The instance id of the surface of triangle `prim` (0: none).
@@ -147,23 +153,25 @@ impl<'g> Rig<'g> {
     /// Makes object `name` move as `motion` from now on. An object that stood still until now
     /// becomes an instance of the two-level tree: the cast stage is built again, once.
     pub fn set_object_motion(&mut self, name: &str, motion: Motion) -> Result<()> {
-        let Some(scene) = &mut self.scene else {
-            return Err(Error::Limit(format!("no object {name:?} to place: the scene has no [[object]] entries")));
-        };
-        let Some(o) = scene.objects.iter_mut().find(|o| o.name == name) else {
-            let names: Vec<_> = scene.objects.iter().map(|o| format!("{:?}", o.name)).collect();
-            return Err(Error::Limit(format!("no object {name:?} in the scene; its objects: {}", names.join(", "))));
-        };
+        let k = self.object(name)?;
+        let Some(scene) = &mut self.scene else { unreachable!("Rig::object found it in the scene") };
+        let o = &mut scene.objects[k];
         let in_tree = self.caster.is_two_level() && o.placed();
-        o.motion = motion;
+        o.motion = motion.clone();
         o.driven = true;
+        let entry = o.entry as usize;
         if !in_tree {
             let _span = crate::profile::span("moving objects: cast stage rebuilt");
             scene.place_at(0.0);
             self.caster = Caster::for_scene(self.engine.gpu(), scene, 0.0, self.period_s, self.backend)?;
         }
-        self.scene_buffers.motions = scene.motions().into();
-        self.scene_buffers.boxes = scene.object_boxes().into();
+        // The object's box and its entry's motion change; the rest of the buffers stand.
+        let mut boxes = self.scene_buffers.boxes.to_vec();
+        boxes[k].motion = motion.clone();
+        self.scene_buffers.boxes = boxes.into();
+        let mut motions = self.scene_buffers.motions.to_vec();
+        motions[entry] = motion;
+        self.scene_buffers.motions = motions.into();
         self.placed_at = f64::NAN;
         Ok(())
     }

@@ -80,13 +80,14 @@ impl Live {
             .listener(Arc::new(Latch(latest.clone())))
             .start_blocking()
             .map_err(|e| {
-                let why = match &e {
+                let (kind, why) = match &e {
                     foxglove::FoxgloveError::Bind(io) if io.kind() == std::io::ErrorKind::AddrInUse => {
-                        format!("{host}:{port} is in use ({io}): give another port")
+                        (io.kind(), format!("{host}:{port} is in use ({io}): give another port"))
                     }
-                    _ => format!("cannot listen on {host}:{port}: {e}"),
+                    foxglove::FoxgloveError::Bind(io) => (io.kind(), format!("cannot listen on {host}:{port}: {io}")),
+                    _ => (std::io::ErrorKind::Other, format!("cannot listen on {host}:{port}: {e}")),
                 };
-                Error::Limit(format!("serve: {why}"))
+                Error::io("serve", std::io::Error::new(kind, why))
             })?;
         Ok(Live { ctx, handle: Some(handle), channels: Mutex::default(), latest })
     }
@@ -102,8 +103,10 @@ impl Live {
     }
 
     /// Sends `messages` (a frame's, in the bag's order) to every client subscribed to their
-    /// topics, each at its header stamp, and broadcasts the last stamp as the server's time.
-    pub fn publish(&self, messages: &[Message]) -> Result<()> {
+    /// topics, each at its header stamp, keeps each topic's as its latest, and broadcasts the
+    /// last stamp as the server's time.
+    pub fn publish(&self, messages: Vec<Message>) -> Result<()> {
+        let last = messages.iter().map(|m| m.stamp_ns).max();
         let mut channels = self.channels.lock().unwrap_or_else(|e| e.into_inner());
         let mut latest = self.latest.lock().unwrap_or_else(|e| e.into_inner());
         for m in messages {
@@ -123,9 +126,9 @@ impl Live {
                 }
             };
             ch.log_with_meta(&m.data, PartialMetadata::with_log_time(m.stamp_ns));
-            latest.insert(ch.id(), (ch, m.data.clone(), m.stamp_ns));
+            latest.insert(ch.id(), (ch, m.data, m.stamp_ns));
         }
-        if let (Some(h), Some(last)) = (&self.handle, messages.iter().map(|m| m.stamp_ns).max()) {
+        if let (Some(h), Some(last)) = (&self.handle, last) {
             h.broadcast_time(last);
         }
         Ok(())
@@ -163,12 +166,7 @@ pub struct ServeOptions {
 /// server listens. The scene loads and the rig is built before the server starts, so that a
 /// scene that fails leaves no server behind.
 pub fn serve(cfg: &RunConfig, opts: &ServeOptions, started: impl FnOnce(u16)) -> Result<()> {
-    if cfg.sensors.is_empty() {
-        return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
-    }
-    for (i, s) in cfg.sensors.iter().enumerate() {
-        crate::bag::check_name(&cfg.path, i, &s.name)?;
-    }
+    cfg.check_sensors(true)?;
     let rate = opts.rate_hz.unwrap_or(cfg.rate_hz);
     if !(rate.is_finite() && rate > 0.0) {
         return Err(Error::config(
@@ -191,7 +189,7 @@ pub fn serve(cfg: &RunConfig, opts: &ServeOptions, started: impl FnOnce(u16)) ->
         for i in 0..cfg.frames {
             rig.warm_up(cfg, i, seed)?;
             let frame = rig.capture(cfg, i, seed, true)?;
-            live.publish(&frame.messages)?;
+            live.publish(frame.messages)?;
             next += period;
             match next.checked_duration_since(Instant::now()) {
                 Some(wait) => std::thread::sleep(wait),

@@ -32,7 +32,9 @@ fn py_err(e: Error) -> PyErr {
     match &e {
         Error::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(msg),
         Error::Io { .. } => PyOSError::new_err(msg),
-        Error::Format { .. } | Error::Config { .. } | Error::EmptyScene(_) => PyValueError::new_err(msg),
+        Error::Format { .. } | Error::Config { .. } | Error::EmptyScene(_) | Error::Argument(_) => {
+            PyValueError::new_err(msg)
+        }
         _ => PyRuntimeError::new_err(msg),
     }
 }
@@ -175,20 +177,24 @@ struct Inner {
 }
 
 impl Inner {
-    /// Hands the sensors' state to `render_at` (`driving`) or to `render`: a switch starts
-    /// them afresh, and `render_at`'s path anew.
-    fn drive(&mut self, driving: bool) {
+    /// Starts every sensor afresh and `render_at`'s path anew.
+    fn restart(&mut self) {
+        self.rig.reset();
+        self.drive = Trajectory::default();
+        self.driven = 0;
+    }
+
+    /// Hands the sensors' state to `render_at` (`driving`) or to `render`: a switch restarts.
+    fn hand_to(&mut self, driving: bool) {
         if self.driving != driving {
-            self.rig.reset();
-            self.drive = Trajectory::default();
-            self.driven = 0;
+            self.restart();
             self.driving = driving;
         }
     }
 
-    /// Sends the frame's messages to the live server, when one runs.
-    fn publish(&self, frame: &RigFrame) -> Result<(), Error> {
-        self.live.as_ref().map_or(Ok(()), |l| l.publish(&frame.messages))
+    /// Sends the frame's messages (taken out of it) to the live server, when one runs.
+    fn publish(&self, frame: &mut RigFrame) -> Result<(), Error> {
+        self.live.as_ref().map_or(Ok(()), |l| l.publish(std::mem::take(&mut frame.messages)))
     }
 
     /// Places the objects `set_object_pose` named, at their poses from time `t` on.
@@ -225,9 +231,7 @@ impl Scene {
         let (cfg, rig) = py
             .detach(|| {
                 let cfg = load()?;
-                if cfg.sensors.is_empty() {
-                    return Err(Error::config(&cfg.path, "sensor", "the scene has no [[sensor]] to render"));
-                }
+                cfg.check_sensors(false)?;
                 let scene = render::load_scene(&cfg)?;
                 let rig = Rig::placeable(engine, &cfg, scene, backend)?.without_previews();
                 Ok((cfg, rig))
@@ -301,12 +305,12 @@ impl Scene {
         let frame = py
             .detach(|| {
                 let mut inner = self.lock();
-                inner.drive(false);
+                inner.hand_to(false);
                 inner.place(self.cfg.frame_time(i))?;
                 inner.rig.warm_up(&self.cfg, i, self.seed)?;
                 let live = inner.live.is_some();
-                let frame = inner.rig.capture(&self.cfg, i, self.seed, live)?;
-                inner.publish(&frame)?;
+                let mut frame = inner.rig.capture(&self.cfg, i, self.seed, live)?;
+                inner.publish(&mut frame)?;
                 Ok(frame)
             })
             .map_err(py_err)?;
@@ -530,20 +534,20 @@ impl Scene {
         let only = self.sensor_indices(sensors)?;
         let frame = py.detach(|| {
             let mut inner = self.lock();
-            inner.drive(true);
+            inner.hand_to(true);
             let t = match (time, inner.drive.keyframes.last()) {
                 (Some(t), _) => t,
                 (None, Some(&(last, _))) => last + 1.0 / self.cfg.rate_hz,
                 (None, None) => self.cfg.frame_time(0),
             };
             let (kept, then_before) = (inner.drive.keyframes.len(), inner.drive.then);
-            inner.drive.step(t, pose, then).map_err(|m| Error::Limit(format!("render_at: {m}")))?;
+            inner.drive.step(t, pose, then).map_err(|m| Error::Argument(format!("render_at: {m}")))?;
             let result = inner.place(t).and_then(|()| {
                 let Inner { rig, drive, driven, live, .. } = &mut *inner;
                 let at = FrameAt { index: *driven, time_s: t, trajectory: drive };
                 rig.capture_at(&self.cfg, &at, self.seed, live.is_some(), only.as_deref())
             });
-            let result = result.and_then(|frame| inner.publish(&frame).map(|()| frame));
+            let result = result.and_then(|mut frame| inner.publish(&mut frame).map(|()| frame));
             match result {
                 Ok(frame) => {
                     inner.driven += 1;
@@ -556,11 +560,7 @@ impl Scene {
                 }
             }
         });
-        let frame = frame.map_err(|e| match e {
-            Error::Limit(m) => PyValueError::new_err(m),
-            e => py_err(e),
-        })?;
-        self.frame_dict(py, frame, only.as_deref())
+        self.frame_dict(py, frame.map_err(py_err)?, only.as_deref())
     }
 
     /// Places object `name` at `pose` for the next call, moving on at `velocity` (default:
@@ -576,16 +576,7 @@ impl Scene {
         let pose = pose_arg(py, pose, "pose")?;
         let twist = velocity.map(|v| twist_arg(py, v, "velocity")).transpose()?.unwrap_or(Twist::ZERO);
         let mut inner = self.lock();
-        let names = inner.rig.object_names();
-        if !names.contains(&name) {
-            let list: Vec<String> = names.iter().map(|n| format!("{n:?}")).collect();
-            let has = if list.is_empty() {
-                "the scene has no [[object]] entries".into()
-            } else {
-                format!("its objects: {}", list.join(", "))
-            };
-            return Err(PyValueError::new_err(format!("set_object_pose: no object {name:?} in the scene; {has}")));
-        }
+        inner.rig.object(name).map_err(py_err)?;
         inner.placements.retain(|(n, _, _)| n != name);
         inner.placements.push((name.to_string(), pose, twist));
         Ok(())
@@ -596,15 +587,10 @@ impl Scene {
     /// the port. The rig's `/tf_static` goes out at once.
     #[pyo3(signature = (host = "127.0.0.1", port = rangesim::serve::DEFAULT_PORT))]
     fn serve(&self, py: Python<'_>, host: &str, port: u16) -> PyResult<u16> {
-        for (i, s) in self.cfg.sensors.iter().enumerate() {
-            rangesim::bag::check_name(&self.cfg.path, i, &s.name).map_err(py_err)?;
-        }
+        self.cfg.check_sensors(true).map_err(py_err)?;
         let name = format!("rangesim {}", self.cfg.name);
-        let live = py.detach(|| rangesim::serve::Live::start(host, port, &name)).map_err(|e| match e {
-            Error::Limit(m) => PyOSError::new_err(m),
-            e => py_err(e),
-        })?;
-        live.publish(&[rangesim::rig::tf_static(&self.cfg, self.cfg.frame_time(0))]).map_err(py_err)?;
+        let live = py.detach(|| rangesim::serve::Live::start(host, port, &name)).map_err(py_err)?;
+        live.publish(vec![rangesim::rig::tf_static(&self.cfg, self.cfg.frame_time(0))]).map_err(py_err)?;
         let port = live.port();
         self.lock().live = Some(live);
         Ok(port)
@@ -618,10 +604,7 @@ impl Scene {
 
     /// Starts `render_at`'s path anew: its next call is frame 0, every sensor afresh.
     fn reset(&self) {
-        let mut inner = self.lock();
-        inner.rig.reset();
-        inner.drive = Trajectory::default();
-        inner.driven = 0;
+        self.lock().restart();
     }
 
     /// Casts rays against the scene as last placed: origins and unit directions float32 N × 3
