@@ -162,17 +162,8 @@ impl Trajectory {
             }
         }
         self.keyframes.push((t, pose));
-        self.then = match then {
-            Some(w) => w,
-            None => {
-                let n = self.keyframes.len();
-                if n < 2 {
-                    Twist::ZERO
-                } else {
-                    self.twist_at(self.keyframes[n - 2].0)
-                }
-            }
-        };
+        let n = self.keyframes.len();
+        self.then = then.unwrap_or_else(|| if n < 2 { Twist::ZERO } else { self.twist_at(self.keyframes[n - 2].0) });
         Ok(())
     }
 

@@ -63,14 +63,14 @@ fn rig(cfg: &RunConfig, backend: Backend) -> Rig<'static> {
 
 /// Every product's file suffix and bytes (as encoded for its file), the flow left out.
 fn encoded(frame: &RigFrame) -> Vec<(usize, String, Vec<u8>)> {
-    let dir = tempfile::tempdir().unwrap();
     let mut out: Vec<_> = frame
         .products
         .iter()
         .filter(|(_, p)| p.file_suffix() != "_flow.exr")
         .map(|(k, p)| {
-            let path = dir.path().join(p.file_suffix());
-            (*k, p.file_suffix(), rangesim::output::encode_product(&path, p).unwrap())
+            let suffix = p.file_suffix();
+            let bytes = rangesim::output::encode_product(Path::new(&suffix), p).unwrap();
+            (*k, suffix, bytes)
         })
         .collect();
     out.sort();
